@@ -1,0 +1,17 @@
+# flynn: the FLYNN paper as one Snakemake DAG. This file is the table of contents only.
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/connectome.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        "results/connectome/fly/stats.json",

@@ -1,0 +1,9 @@
+# The paper's protocol: FlyWire FAFB v783, paper counts. Meant for a GPU node or a cluster.
+preset: paper
+connectome:
+  source: flywire
+  min_synapses: 5
+  spectral_radius: 0.9
+  flywire:
+    base_url: https://storage.googleapis.com/flywire-data/codex/data/fafb/783/
+    connections_file: connections.csv.gz

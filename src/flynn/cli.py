@@ -1,0 +1,156 @@
+"""The ``flynn`` command: the pipeline's stages by hand, outside Snakemake.
+
+Errors of the user's input print one line (``flynn: error: ...``) and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import yaml
+
+from flynn import __version__
+from flynn.errors import FlynnError
+
+
+def _config(args: argparse.Namespace) -> dict:
+    from flynn import config as config_module
+
+    root = config_module.find_repo_root()
+    files = [root / "config.yaml", *args.configfile] if not args.no_default else args.configfile
+    return config_module.load(*files, schema_path=root / config_module.SCHEMA_RELATIVE_PATH)
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    resolved = _config(args)
+    from flynn.config import config_sha256
+
+    print(yaml.safe_dump(resolved, sort_keys=False).rstrip())
+    print(f"# config sha256: {config_sha256(resolved)}")
+    return 0
+
+
+def cmd_synthetic(args: argparse.Namespace) -> int:
+    from flynn.config import SyntheticConfig
+    from flynn.connectome import synthetic
+
+    cfg = SyntheticConfig(args.neurons, args.mean_out_degree, args.min_synapses, args.seed)
+    metadata = synthetic.generate(cfg, args.out, log=print)
+    print(f"{metadata['n_neurons']} neurons, {metadata['connected_pairs']} pairs -> {args.out}")
+    return 0
+
+
+def cmd_prepare(args: argparse.Namespace) -> int:
+    from flynn.config import prepare_config
+    from flynn.connectome import prepare
+
+    cfg = prepare_config(_config(args))
+    paths = prepare.FafbPaths.in_folder(args.raw, cfg.connections_file)
+    stats = prepare.run(paths, args.out, cfg, log=print)
+    print(f"{stats['neurons']} neurons, {stats['connections']} connections -> {args.out}")
+    return 0
+
+
+def cmd_download(args: argparse.Namespace) -> int:
+    from flynn.config import flywire_config
+    from flynn.connectome import flywire
+
+    cfg = flywire_config(_config(args))
+    base_url = args.base_url or cfg.base_url
+    names = args.file or list(flywire.required_files(cfg.connections_file))
+    for name in names:
+        flywire.fetch_codex_file(
+            name, Path(args.out) / name, base_url=base_url, sha256_overrides=cfg.sha256,
+            retries=cfg.retries, timeout_s=cfg.timeout_s, log=print,
+        )  # fmt: skip
+    return 0
+
+
+def cmd_stats(args: argparse.Namespace) -> int:
+    from flynn.io import read_json
+
+    print(json.dumps(read_json(Path(args.folder) / "stats.json"), indent=2))
+    return 0
+
+
+def cmd_prov(args: argparse.Namespace) -> int:
+    from flynn.provenance import read_sidecar
+
+    record = read_sidecar(args.file)
+    if args.json:
+        print(json.dumps(record, indent=2))
+        return 0
+    git = record.get("git", {})
+    print(f"{record['output']}  (sha256 {record['output_sha256'][:12]})")
+    print(f"  rule      {record['rule']} {record.get('wildcards') or ''}")
+    print(f"  commit    {git.get('commit')}{' (dirty)' if git.get('dirty') else ''}")
+    print(f"  created   {record['created_utc']}  preset {record.get('preset')}")
+    for path, digest in record["inputs"].items():
+        print(f"  input     {path}  (sha256 {digest[:12]})")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``flynn`` command."""
+    parser = argparse.ArgumentParser(prog="flynn", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"flynn {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    def with_config(sub: argparse.ArgumentParser) -> argparse.ArgumentParser:
+        sub.add_argument("--configfile", type=Path, action="append", default=[],
+                         help="config overrides on top of config.yaml (repeatable)")
+        sub.add_argument("--no-default", action="store_true",
+                         help="do not start from the repository's config.yaml")
+        return sub
+
+    sub = with_config(commands.add_parser("config", help="validate and print the resolved config"))
+    sub.set_defaults(run=cmd_config)
+
+    connectome = commands.add_parser("connectome", help="connectome stage").add_subparsers(
+        dest="action", required=True
+    )
+    sub = connectome.add_parser("synthetic", help="write a synthetic FAFB-format connectome")
+    sub.add_argument("out", type=Path)
+    sub.add_argument("--neurons", type=int, default=4000)
+    sub.add_argument("--mean-out-degree", type=float, default=24.0)
+    sub.add_argument("--min-synapses", type=int, default=5)
+    sub.add_argument("--seed", type=int, default=0)
+    sub.set_defaults(run=cmd_synthetic)
+    sub = with_config(connectome.add_parser("prepare", help="FAFB files -> prepared wiring"))
+    sub.add_argument("raw", type=Path, help="folder with the FAFB-format files")
+    sub.add_argument("out", type=Path, help="output folder (neurons, weights, ports, stats)")
+    sub.set_defaults(run=cmd_prepare)
+    sub = with_config(connectome.add_parser("download", help="download the FlyWire Codex files"))
+    sub.add_argument("out", type=Path)
+    sub.add_argument("--base-url", help="override connectome.flywire.base_url")
+    sub.add_argument("--file", action="append", help="only this file (repeatable)")
+    sub.set_defaults(run=cmd_download)
+    sub = connectome.add_parser("stats", help="print stats.json of a prepared wiring")
+    sub.add_argument("folder", type=Path)
+    sub.set_defaults(run=cmd_stats)
+
+    sub = commands.add_parser("prov", help="show the provenance sidecar of a result file")
+    sub.add_argument("file", type=Path)
+    sub.add_argument("--json", action="store_true")
+    sub.set_defaults(run=cmd_prov)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``flynn`` console script."""
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except FlynnError as error:
+        print(f"flynn: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

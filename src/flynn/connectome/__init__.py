@@ -1,0 +1,1 @@
+"""The connectome stage: FlyWire download, synthetic FAFB-format generator, preparation."""

@@ -1,0 +1,447 @@
+"""FAFB tables -> the prepared wiring: weight matrix, leak classes and port populations.
+
+The same code serves the FlyWire v783 files and the synthetic ones. Steps:
+
+1. neuron index = every root id of ``classification`` (all proofread neurons, isolated ones
+   included), sorted; root ids stay int64 end to end (uint64 <-> int64 mixing in numpy goes
+   through float64 and silently merges neighbouring ids);
+2. rows of the edge list are summed per (pre, post) over neuropils, then pairs with a total
+   below ``min_synapses`` are dropped (thresholding single rows would give other counts);
+3. CSR matrix rows = post, cols = pre, values = synapse counts; weights are the counts scaled so
+   that the spectral radius is ``spectral_radius`` (0.9);
+4. leak class per neuron from ``primary_type``: the sorted distinct types are classes 1..K,
+   untyped neurons class 0 ("unknown");
+5. ports: L1/L2/L3 per eye from ``column_assignment`` (eye from the ``hemisphere`` label, never
+   from coordinates; positions normalised per eye and axis to [-1, 1]), Johnston's-organ wind
+   neurons, left/right head bristles, descending neurons.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from flynn.config import PortsConfig, PrepareConfig
+from flynn.errors import InputError
+from flynn.io import read_csv_table, write_connectome
+
+LOGGER = logging.getLogger("flynn.prepare")
+
+# Figures the paper reports for FlyWire v783 (>= 5 synapses).
+PAPER_V783 = {
+    "neurons": 139_255,
+    "connections": 5_342_445,
+    "sparsity_percent": 99.9725,
+    "descending": 1_303,
+}
+UNKNOWN_CLASS = "unknown"
+INT_ID = "integer root ids"
+
+
+@dataclass(frozen=True)
+class FafbPaths:
+    """The four Codex files prepare needs."""
+
+    connections: Path
+    classification: Path
+    cell_types: Path
+    column_assignment: Path
+
+    @classmethod
+    def in_folder(cls, folder: str | Path, connections_file: str = "connections.csv.gz") -> FafbPaths:
+        folder = Path(folder)
+        return cls(
+            connections=folder / connections_file,
+            classification=folder / "classification.csv.gz",
+            cell_types=folder / "consolidated_cell_types.csv.gz",
+            column_assignment=folder / "column_assignment.csv.gz",
+        )
+
+
+@dataclass(frozen=True)
+class FafbTables:
+    """The columns of the Codex files that prepare uses, as numpy arrays."""
+
+    paths: FafbPaths
+    pre: np.ndarray  # (rows,) int64 root ids
+    post: np.ndarray  # (rows,) int64 root ids
+    syn_count: np.ndarray  # (rows,) int64
+    classification: pd.DataFrame  # root_id, super_class, sub_class, side (+ class, flow)
+    cell_types: pd.DataFrame  # root_id, primary_type
+    columns: pd.DataFrame  # root_id, hemisphere, type, x, y
+
+
+@dataclass(frozen=True)
+class PreparedConnectome:
+    """Everything ``results/connectome/{wiring}/`` holds, in memory."""
+
+    neurons: pd.DataFrame
+    syn_count: sp.csr_matrix  # (n, n) int64, rows = post, cols = pre
+    scale: float
+    spectral_radius_raw: float
+    ports: pd.DataFrame
+    stats: dict[str, Any]
+
+
+def normalise_label(text: object) -> str:
+    """Lower case, spaces/underscores/dashes folded to '_' ('eye bristle' == 'eye_bristle')."""
+    if text is None or (isinstance(text, float) and np.isnan(text)):
+        return ""
+    return re.sub(r"[\s_\-]+", "_", str(text).strip().lower())
+
+
+def _ids(table: pa.Table, column: str, path: Path) -> np.ndarray:
+    values = table.column(column)
+    if values.null_count:
+        raise InputError(f"{path}: column {column}: {values.null_count} empty values, expected {INT_ID}")
+    return values.to_numpy().astype(np.int64, copy=False)
+
+
+def _strings(table: pa.Table, column: str) -> np.ndarray:
+    if column not in table.column_names:
+        return np.full(table.num_rows, "", dtype=object)
+    return np.asarray(table.column(column).fill_null("").to_pylist(), dtype=object)
+
+
+def _check_unique(ids: np.ndarray, path: Path, column: str = "root_id") -> None:
+    uniq, counts = np.unique(ids, return_counts=True)
+    if (counts > 1).any():
+        dupes = uniq[counts > 1]
+        raise InputError(
+            f"{path}: column {column}: {dupes.size} duplicate root ids (first: {dupes[0]}); "
+            "expected one row per neuron"
+        )
+
+
+def load_tables(paths: FafbPaths) -> FafbTables:
+    """Read and check the four Codex files; one-line errors name the file and column."""
+    meaning = {
+        "pre_root_id": INT_ID, "post_root_id": INT_ID, "root_id": INT_ID,
+        "syn_count": "integer synapse counts", "x": "numbers", "y": "numbers",
+    }  # fmt: skip
+    edges = read_csv_table(
+        paths.connections,
+        required={"pre_root_id": pa.int64(), "post_root_id": pa.int64(), "syn_count": pa.int64()},
+        expected_meaning=meaning,
+    )
+    syn = edges.column("syn_count")
+    if syn.null_count:
+        raise InputError(f"{paths.connections}: column syn_count: {syn.null_count} empty values, expected integer synapse counts")
+    syn_count = syn.to_numpy()
+    if (syn_count < 0).any():
+        raise InputError(f"{paths.connections}: column syn_count: negative values, expected counts >= 0")
+    text = pa.string()
+    classes = read_csv_table(
+        paths.classification,
+        required={"root_id": pa.int64(), "super_class": text, "sub_class": text, "side": text},
+        optional={"class": text, "flow": text},
+        expected_meaning=meaning,
+    )
+    types = read_csv_table(
+        paths.cell_types,
+        required={"root_id": pa.int64(), "primary_type": text},
+        expected_meaning=meaning,
+    )
+    columns = read_csv_table(
+        paths.column_assignment,
+        required={"root_id": pa.int64(), "hemisphere": text, "type": text, "x": pa.float64(), "y": pa.float64()},
+        expected_meaning=meaning,
+    )
+    classification = pd.DataFrame({
+        "root_id": _ids(classes, "root_id", paths.classification),
+        **{name: _strings(classes, name) for name in ("super_class", "class", "sub_class", "side", "flow")},
+    })  # fmt: skip
+    _check_unique(classification["root_id"].to_numpy(), paths.classification)
+    cell_types = pd.DataFrame({
+        "root_id": _ids(types, "root_id", paths.cell_types),
+        "primary_type": _strings(types, "primary_type"),
+    })  # fmt: skip
+    _check_unique(cell_types["root_id"].to_numpy(), paths.cell_types)
+    column_frame = pd.DataFrame({
+        "root_id": _ids(columns, "root_id", paths.column_assignment),
+        "hemisphere": _strings(columns, "hemisphere"),
+        "type": _strings(columns, "type"),
+        "x": columns.column("x").to_numpy(zero_copy_only=False),
+        "y": columns.column("y").to_numpy(zero_copy_only=False),
+    })  # fmt: skip
+    _check_unique(column_frame["root_id"].to_numpy(), paths.column_assignment)
+    return FafbTables(
+        paths=paths,
+        pre=_ids(edges, "pre_root_id", paths.connections),
+        post=_ids(edges, "post_root_id", paths.connections),
+        syn_count=syn_count.astype(np.int64, copy=False),
+        classification=classification,
+        cell_types=cell_types,
+        columns=column_frame,
+    )
+
+
+def index_of(sorted_ids: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions of ``ids`` in ``sorted_ids`` (both int64) and a mask of the ids found."""
+    sorted_ids = np.asarray(sorted_ids, dtype=np.int64)
+    ids = np.asarray(ids, dtype=np.int64)
+    position = np.searchsorted(sorted_ids, ids).clip(0, max(sorted_ids.size - 1, 0))
+    found = sorted_ids[position] == ids if sorted_ids.size else np.zeros(ids.size, bool)
+    return position, found
+
+
+def aggregate_pairs(
+    pre_idx: np.ndarray, post_idx: np.ndarray, syn_count: np.ndarray, n: int, min_synapses: int
+) -> tuple[sp.csr_matrix, int]:
+    """Sum rows per (post, pre) over neuropils, then keep pairs with total >= ``min_synapses``.
+
+    Returns the (n, n) int64 CSR matrix (rows = post) and the number of pairs before the cut.
+    """
+    matrix = sp.coo_matrix(
+        (syn_count.astype(np.int64), (post_idx, pre_idx)), shape=(n, n)
+    ).tocsr()  # tocsr sums duplicate (post, pre) entries
+    matrix.sum_duplicates()
+    matrix.eliminate_zeros()
+    pairs_before = int(matrix.nnz)
+    matrix.data[matrix.data < min_synapses] = 0
+    matrix.eliminate_zeros()
+    matrix.sort_indices()
+    return matrix, pairs_before
+
+
+def spectral_radius(matrix: sp.spmatrix) -> float:
+    """Largest |eigenvalue| of a sparse matrix (ARPACK; deterministic start vector)."""
+    n = matrix.shape[0]
+    if matrix.nnz == 0:
+        return 0.0
+    operator = sp.csr_matrix(matrix, dtype=np.float64)
+    if n < 64:
+        return float(np.abs(np.linalg.eigvals(operator.toarray())).max())
+    start = np.ones(n) / np.sqrt(n)
+    try:
+        values = spla.eigs(operator, k=1, which="LM", v0=start, tol=1e-9, maxiter=20 * n,
+                           ncv=min(n - 1, 40), return_eigenvectors=False)
+    except spla.ArpackNoConvergence as error:  # pragma: no cover - rare on these graphs
+        values = error.eigenvalues
+        if len(values) == 0:
+            raise
+    return float(np.abs(values).max())
+
+
+def leak_classes(cell_type: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Class id per neuron: sorted distinct non-empty types -> 1..K, untyped -> 0."""
+    cell_type = np.asarray(cell_type, dtype=object)
+    typed = cell_type != ""
+    names = sorted(set(cell_type[typed].tolist()))
+    code = np.zeros(cell_type.size, dtype=np.int64)
+    if names:
+        code[typed] = np.searchsorted(np.asarray(names, dtype=object), cell_type[typed]) + 1
+    return code, [UNKNOWN_CLASS, *names]
+
+
+def _normalise_to_unit(values: np.ndarray) -> np.ndarray:
+    low, high = float(np.min(values)), float(np.max(values))
+    if high - low < 1e-12:
+        return np.zeros_like(values, dtype=np.float64)
+    return 2.0 * (values - low) / (high - low) - 1.0
+
+
+def _eye_side(label: object) -> str:
+    value = normalise_label(label)
+    return {"l": "left", "left": "left", "r": "right", "right": "right"}.get(value, value)
+
+
+def build_ports(
+    neurons: pd.DataFrame,
+    columns: pd.DataFrame,
+    cfg: PortsConfig,
+    sources: FafbPaths,
+    log: Callable[[str], None] = LOGGER.info,
+) -> pd.DataFrame:
+    """Port populations (population, idx, root_id, x, y); x/y only for eye neurons.
+
+    Raises InputError naming the files and labels when a population comes out empty.
+    """
+    rows: list[pd.DataFrame] = []
+    ids = neurons["root_id"].to_numpy(dtype=np.int64)
+    position, found = index_of(ids, columns["root_id"].to_numpy())
+    if (~found).any():
+        log(f"ports: {int((~found).sum())} column_assignment neurons are not in classification; ignored")
+    eye_columns = columns.assign(idx=position, side=[_eye_side(h) for h in columns["hemisphere"]])[found]
+    wanted = {normalise_label(t): t for t in cfg.eye_types}
+    eye_columns = eye_columns[eye_columns["type"].map(normalise_label).isin(wanted)]
+    for side in ("left", "right"):
+        eye = eye_columns[eye_columns["side"] == side]
+        # L1/L2/L3 of one column share one position: the eye's lattice stretched to [-1, 1].
+        x = _normalise_to_unit(eye["x"].to_numpy(dtype=np.float64)) if len(eye) else np.empty(0)
+        y = _normalise_to_unit(eye["y"].to_numpy(dtype=np.float64)) if len(eye) else np.empty(0)
+        eye = eye.assign(x=x, y=y)
+        for key, type_name in wanted.items():
+            members = eye[eye["type"].map(normalise_label) == key].sort_values("idx")
+            name = f"{type_name}_{side}"
+            if members.empty:
+                raise InputError(
+                    f"{sources.column_assignment}: port population '{name}' is empty "
+                    f"(no row with type {type_name!r} and hemisphere {side!r})"
+                )
+            rows.append(_port_rows(name, members["idx"].to_numpy(), ids, members["x"], members["y"]))
+
+    sub_class = neurons["sub_class"].map(normalise_label)
+    side = neurons["side"].map(normalise_label)
+    jo = sub_class == normalise_label(cfg.jo_sub_class)
+    if cfg.jo_type_prefixes:
+        typed = neurons["cell_type"] != ""
+        prefix = neurons["cell_type"].str.startswith(tuple(cfg.jo_type_prefixes))
+        jo &= prefix | ~typed
+    bristle = sub_class == normalise_label(cfg.bristle_sub_class)
+    descending = neurons["super_class"].map(normalise_label) == normalise_label(cfg.descending_super_class)
+    selections = {
+        "jo": (jo, f"sub_class {cfg.jo_sub_class!r} (types {', '.join(cfg.jo_type_prefixes) or 'any'})"),
+        "bristle_left": (bristle & (side == "left"), f"sub_class {cfg.bristle_sub_class!r} and side 'left'"),
+        "bristle_right": (bristle & (side == "right"), f"sub_class {cfg.bristle_sub_class!r} and side 'right'"),
+        "descending": (descending, f"super_class {cfg.descending_super_class!r}"),
+    }  # fmt: skip
+    for name, (mask, rule) in selections.items():
+        idx = np.flatnonzero(mask.to_numpy())
+        if idx.size == 0:
+            raise InputError(f"{sources.classification}: port population '{name}' is empty (no neuron with {rule})")
+        rows.append(_port_rows(name, idx, ids))
+    return pd.concat(rows, ignore_index=True)
+
+
+def _port_rows(name: str, idx: np.ndarray, ids: np.ndarray, x=None, y=None) -> pd.DataFrame:
+    idx = np.asarray(idx, dtype=np.int64)
+    nan = np.full(idx.size, np.nan)
+    return pd.DataFrame({
+        "population": name,
+        "idx": idx,
+        "root_id": ids[idx],
+        "x": nan if x is None else np.asarray(x, dtype=np.float64),
+        "y": nan if y is None else np.asarray(y, dtype=np.float64),
+    })  # fmt: skip
+
+
+def _summary(values: np.ndarray) -> dict[str, float]:
+    values = np.asarray(values)
+    if values.size == 0:
+        return {"mean": 0.0, "median": 0.0, "std": 0.0, "max": 0.0}
+    return {
+        "mean": round(float(values.mean()), 4),
+        "median": float(np.median(values)),
+        "std": round(float(values.std()), 4),
+        "max": float(values.max()),
+    }
+
+
+def prepare(
+    tables: FafbTables, cfg: PrepareConfig, log: Callable[[str], None] = LOGGER.info
+) -> PreparedConnectome:
+    """Build the prepared wiring from checked tables (no file is written here)."""
+    started = time.monotonic()
+    classification = tables.classification.sort_values("root_id", kind="stable").reset_index(drop=True)
+    ids = classification["root_id"].to_numpy(dtype=np.int64)
+    n = ids.size
+    pre_idx, pre_found = index_of(ids, tables.pre)
+    post_idx, post_found = index_of(ids, tables.post)
+    for found, column, values in ((pre_found, "pre_root_id", tables.pre), (post_found, "post_root_id", tables.post)):
+        if not found.all():
+            raise InputError(
+                f"{tables.paths.connections}: column {column}: {int((~found).sum())} rows name root "
+                f"ids missing from {tables.paths.classification.name} (first: {values[~found][0]})"
+            )
+    syn, pairs_before = aggregate_pairs(pre_idx, post_idx, tables.syn_count, n, cfg.min_synapses)
+    if syn.nnz == 0:
+        raise InputError(f"{tables.paths.connections}: column syn_count: no (pre, post) pair reaches {cfg.min_synapses} synapses")
+    log(f"prepare: {tables.syn_count.size} rows -> {pairs_before} pairs -> {syn.nnz} pairs with "
+        f">= {cfg.min_synapses} synapses over {n} neurons ({time.monotonic() - started:.1f} s)")
+
+    type_pos, type_found = index_of(ids, tables.cell_types["root_id"].to_numpy())
+    cell_type = np.full(n, "", dtype=object)
+    cell_type[type_pos[type_found]] = tables.cell_types["primary_type"].to_numpy()[type_found]
+    cell_type = np.asarray([str(t).strip() for t in cell_type], dtype=object)
+    leak, class_names = leak_classes(cell_type)
+    neurons = pd.DataFrame({
+        "idx": np.arange(n, dtype=np.int64),
+        "root_id": ids,
+        "cell_type": cell_type,
+        "leak_class": leak,
+        "super_class": classification["super_class"].to_numpy(),
+        "sub_class": classification["sub_class"].to_numpy(),
+        "side": classification["side"].to_numpy(),
+    })  # fmt: skip
+    ports = build_ports(neurons, tables.columns, cfg.ports, tables.paths, log)
+
+    rho = spectral_radius(syn)
+    scale = cfg.spectral_radius / rho
+    log(f"prepare: spectral radius of the counts {rho:.4f} -> scale {scale:.6g} "
+        f"({time.monotonic() - started:.1f} s)")
+
+    in_degree = np.diff(syn.indptr)
+    out_degree = np.bincount(syn.indices, minlength=n)
+    stats: dict[str, Any] = {
+        "source": cfg.source,
+        "synthetic": cfg.source == "synthetic",
+        "connections_file": tables.paths.connections.name,
+        "neurons": int(n),
+        "connections": int(syn.nnz),
+        "sparsity_percent": round(100.0 * (1.0 - syn.nnz / float(n) ** 2), 6),
+        "synapses": int(syn.data.sum()),
+        "rows_read": int(tables.syn_count.size),
+        "pairs_before_threshold": pairs_before,
+        "min_synapses": cfg.min_synapses,
+        "isolated_neurons": int(((in_degree + out_degree) == 0).sum()),
+        "degree": {
+            "in": _summary(in_degree),
+            "out": _summary(out_degree),
+            "mean_total": round(float(2 * syn.nnz / n), 4),
+        },
+        "syn_count_per_connection": _summary(syn.data),
+        "spectral_radius": {"counts": rho, "target": cfg.spectral_radius, "scale": scale},
+        "leak_classes": len(class_names),
+        "untyped_neurons": int((leak == 0).sum()),
+        "populations": {k: int(v) for k, v in ports.groupby("population", sort=False).size().items()},
+        "super_class_counts": {k: int(v) for k, v in neurons["super_class"].value_counts().sort_index().items()},
+    }
+    if cfg.source == "flywire":
+        ours = {
+            "neurons": stats["neurons"],
+            "connections": stats["connections"],
+            "sparsity_percent": round(stats["sparsity_percent"], 4),
+            "descending": stats["populations"]["descending"],
+        }
+        stats["paper_comparison"] = {
+            key: {"pipeline": ours[key], "paper": value, "match": ours[key] == value}
+            for key, value in PAPER_V783.items()
+        }
+    return PreparedConnectome(neurons, syn, scale, rho, ports, stats)
+
+
+def run(
+    paths: FafbPaths, out_dir: str | Path, cfg: PrepareConfig, log: Callable[[str], None] = LOGGER.info
+) -> dict[str, Any]:
+    """Read, prepare and write ``out_dir`` (neurons, weights, ports, stats). Returns the stats.
+
+    Everything is computed before the first file is written, so bad input leaves no output.
+    """
+    started = time.monotonic()
+    tables = load_tables(paths)
+    log(f"prepare: read {paths.connections.name} and annotations ({time.monotonic() - started:.1f} s)")
+    prepared = prepare(tables, cfg, log)
+    write_connectome(
+        out_dir,
+        neurons=prepared.neurons,
+        syn_count=prepared.syn_count,
+        scale=prepared.scale,
+        ports=prepared.ports,
+        stats=prepared.stats,
+        weight_meta={"spectral_radius_counts": prepared.spectral_radius_raw,
+                     "spectral_radius_target": cfg.spectral_radius},
+    )
+    log(f"prepare: wrote {out_dir} ({time.monotonic() - started:.1f} s)")
+    return prepared.stats

@@ -1,0 +1,504 @@
+"""Synthetic connectome in the exact file formats of the FlyWire Codex v783 dumps.
+
+Not biology, and its metadata says so; it has the structure the models rely on, so the same
+``prepare_connectome`` code runs on it and on the real files:
+
+* left/right eyes whose columnar neurons (L1, L2, L3, ... as in ``column_assignment``) sit on
+  a hexagonal column lattice, with retinotopic (same/neighbouring column) connections;
+* optic -> visual projection -> central -> descending -> motor pathways, recurrence inside
+  and between them, centrifugal feedback to the optic lobes;
+* Johnston's-organ wind neurons (sub_class ``wind_gravity``, types JO-C*/JO-E*), left and
+  right head-bristle neurons, other sensory classes;
+* heavy-tailed synapse counts per pair, every pair >= ``min_synapses`` in total (Codex keeps a
+  pair by its total) but split over up to three neuropils, so thresholding single rows would
+  give a different answer;
+* cell types shared by groups of neurons, some neurons untyped.
+
+Super-class proportions follow v783 (139,255 neurons); at ``n_neurons=139255`` and
+``mean_out_degree=38.4`` the edge list has ~5.3 M pairs.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from flynn import seeding
+from flynn.config import SyntheticConfig
+from flynn.io import write_csv_gz, write_json
+
+LOGGER = logging.getLogger("flynn.synthetic")
+
+V783_NEURONS = 139_255
+SUPER_CLASS_COUNTS_V783 = {
+    "optic": 77_505,
+    "central": 32_384,
+    "sensory": 16_934,
+    "visual_projection": 8_057,
+    "ascending": 2_362,
+    "descending": 1_303,
+    "visual_centrifugal": 524,
+    "motor": 106,
+    "endocrine": 80,
+}
+# Columnar optic-lobe types in the order they are kept when a small connectome has room for
+# only a few per column (the three camera-fed types always come first).
+COLUMN_TYPES = (
+    "L1", "L2", "L3", "Mi1", "Tm3", "L5", "Mi4", "Mi9", "Tm1", "Tm2", "T4a", "T5a", "L4",
+    "Tm4", "Tm9", "T4b", "T5b", "T4c", "T5c", "T4d", "T5d", "C2", "C3", "Tm20", "TmY5a",
+    "T1", "T2", "T2a", "T3",
+)  # fmt: skip
+V783_COLUMNS_PER_EYE = 800
+COLUMNAR_SHARE_OF_OPTIC = 45_528 / 77_505
+
+CONNECTIONS_HEADER = ("pre_root_id", "post_root_id", "neuropil", "syn_count", "nt_type")
+CLASSIFICATION_HEADER = (
+    "root_id", "flow", "super_class", "class", "sub_class", "hemilineage", "side", "nerve",
+)  # fmt: skip
+CELL_TYPES_HEADER = ("root_id", "primary_type", "additional_type(s)")
+COLUMN_HEADER = ("root_id", "hemisphere", "type", "column_id", "x", "y", "p", "q")
+FILE_NAMES = (
+    "connections.csv.gz",
+    "classification.csv.gz",
+    "consolidated_cell_types.csv.gz",
+    "column_assignment.csv.gz",
+)
+NT_TYPES = ("ACH", "GABA", "GLUT", "DA", "SER", "OCT")
+NT_PROBABILITIES = (0.55, 0.2, 0.17, 0.04, 0.02, 0.02)
+JO_WIND_TYPES = ("JO-CA", "JO-CL", "JO-CM", "JO-EDC", "JO-EDM", "JO-EDP", "JO-EV")
+HEAD_BRISTLE_TYPES = ("BM_InOm", "BM_Vib", "BM_Ant", "BM_Fr", "BM_Oc")
+
+# Neuropils a pair's synapses may be split over, by the region of the post-synaptic neuron.
+REGION_NEUROPILS = {
+    "optic_left": ("ME_L", "LO_L", "LOP_L", "LA_L", "AME_L"),
+    "optic_right": ("ME_R", "LO_R", "LOP_R", "LA_R", "AME_R"),
+    "central": ("FB", "EB", "PB", "NO", "SMP_L", "SMP_R", "LAL_L", "LAL_R", "CRE_L", "CRE_R"),
+    "sensory": ("AL_L", "AL_R", "AMMC_L", "AMMC_R", "SAD", "GNG"),
+    "motor": ("GNG", "SAD", "IPS_L", "IPS_R", "SPS_L", "SPS_R"),
+}
+
+
+@dataclass
+class _Neurons:
+    """Per-neuron labels of the synthetic brain (index = neuron index before shuffling)."""
+
+    super_class: np.ndarray
+    cls: np.ndarray
+    sub_class: np.ndarray
+    side: np.ndarray
+    primary_type: np.ndarray
+    group: np.ndarray  # pathway group name per neuron
+    eye: np.ndarray  # 0 left, 1 right, -1 not columnar
+    column: np.ndarray  # column index within its eye, -1 if not columnar
+    column_type: np.ndarray  # index into the kept column types, -1 if not columnar
+
+    @property
+    def n(self) -> int:
+        return len(self.super_class)
+
+
+def _scaled_counts(n_neurons: int) -> dict[str, int]:
+    scale = n_neurons / V783_NEURONS
+    minimum = {"descending": 8, "motor": 2, "endocrine": 2, "visual_centrifugal": 4}
+    counts = {
+        name: max(minimum.get(name, 4), round(count * scale))
+        for name, count in SUPER_CLASS_COUNTS_V783.items()
+    }
+    counts["central"] += n_neurons - sum(counts.values())
+    return counts
+
+
+def _hex_lattice(n_columns: int) -> np.ndarray:
+    """The ``n_columns`` points of an offset hex lattice closest to its centre: (i, j) ints."""
+    half = int(np.ceil(np.sqrt(n_columns))) + 2
+    i, j = np.meshgrid(np.arange(-half, half + 1), np.arange(-half, half + 1), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    x = i * np.sqrt(3) / 2
+    y = j + 0.5 * (i & 1)
+    # Eyes are taller than wide; the tie-break keeps the choice deterministic.
+    order = np.lexsort((j, i, (x / 0.8) ** 2 + y**2))
+    keep = order[:n_columns]
+    return np.stack([i[keep], j[keep]], axis=1)
+
+
+def _hex_neighbours(lattice: np.ndarray) -> np.ndarray:
+    """(C, 7) column indices of each column and its six hex neighbours (-1 where absent)."""
+    lookup = {(int(a), int(b)): k for k, (a, b) in enumerate(lattice)}
+    table = np.full((len(lattice), 7), -1, dtype=np.int64)
+    for k, (a, b) in enumerate(lattice):
+        a, b = int(a), int(b)
+        # Offset layout: odd columns are shifted half a row up.
+        dj = (0, 1) if a & 1 else (-1, 0)
+        candidates = [(a, b), (a, b - 1), (a, b + 1)]
+        candidates += [(a - 1, b + dj[0]), (a - 1, b + dj[1]), (a + 1, b + dj[0]), (a + 1, b + dj[1])]
+        for slot, key in enumerate(candidates):
+            table[k, slot] = lookup.get(key, -1)
+    return table
+
+
+def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, dict]:
+    counts = _scaled_counts(n_neurons)
+    n_optic_side = counts["optic"] // 2
+    n_columns = max(7, round(V783_COLUMNS_PER_EYE * np.sqrt(n_neurons / V783_NEURONS)))
+    n_types = int(np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // n_columns, 3, len(COLUMN_TYPES)))
+    n_columns = min(n_columns, n_optic_side // n_types)
+    kept_types = COLUMN_TYPES[:n_types]
+
+    labels: dict[str, list] = {k: [] for k in _Neurons.__dataclass_fields__}
+
+    def add(count: int, super_class: str, group: str, side, *, cls: str = "", sub: str = "",
+            types=None, eye: int = -1, column=None, column_type=None) -> None:
+        labels["super_class"] += [super_class] * count
+        labels["cls"] += [cls] * count
+        labels["sub_class"] += [sub] * count
+        labels["group"] += [group] * count
+        labels["side"] += list(side) if not isinstance(side, str) else [side] * count
+        labels["primary_type"] += list(types) if types is not None else [""] * count
+        labels["eye"] += [eye] * count
+        labels["column"] += list(column) if column is not None else [-1] * count
+        labels["column_type"] += list(column_type) if column_type is not None else [-1] * count
+
+    def sides(count: int, options=("left", "right")) -> np.ndarray:
+        return rng.choice(np.asarray(options), size=count)
+
+    for eye, side in enumerate(("left", "right")):
+        n_col = n_columns * n_types
+        col_index = np.repeat(np.arange(n_columns), n_types)
+        type_index = np.tile(np.arange(n_types), n_columns)
+        add(n_col, "optic", f"col_{side}", side, types=[kept_types[t] for t in type_index],
+            eye=eye, column=col_index, column_type=type_index)
+        add(n_optic_side - n_col, "optic", f"optic_{side}", side)
+    add(counts["optic"] - 2 * n_optic_side, "optic", "optic_left", "left")
+
+    sensory = counts["sensory"]
+    scale = n_neurons / V783_NEURONS
+    n_bristle = max(8, round(305 * scale))
+    n_jo = max(8, round(484 * scale))
+    n_auditory = max(2, round(359 * scale))
+    n_eye_bristle = max(2, round(1112 * scale))
+    rest = sensory - n_bristle - n_jo - n_auditory - n_eye_bristle
+    if rest < 4:
+        raise ValueError(f"n_neurons={n_neurons} is too small for the sensory populations")
+    bristle_sides = np.array(["left", "right"] * (n_bristle // 2) + ["left"] * (n_bristle % 2))
+    for side in ("left", "right"):
+        k = int((bristle_sides == side).sum())
+        add(k, "sensory", f"bristle_{side}", side, cls="mechanosensory", sub="head bristle",
+            types=rng.choice(HEAD_BRISTLE_TYPES, size=k))
+    add(n_jo, "sensory", "jo", sides(n_jo), cls="mechanosensory", sub="wind_gravity",
+        types=rng.choice(JO_WIND_TYPES, size=n_jo))
+    add(n_auditory, "sensory", "sensory_other", sides(n_auditory), cls="mechanosensory",
+        sub="auditory", types=rng.choice(("JO-A", "JO-B"), size=n_auditory))
+    add(n_eye_bristle, "sensory", "sensory_other", sides(n_eye_bristle), cls="mechanosensory",
+        sub="eye bristle", types=["EBr"] * n_eye_bristle)
+    n_photo = rest * 6 // 10
+    for side, k in (("left", n_photo // 2), ("right", n_photo - n_photo // 2)):
+        add(k, "sensory", f"photo_{side}", side, cls="visual", sub="photoreceptor",
+            types=rng.choice(("R1-6", "R7", "R8"), size=k, p=(0.75, 0.125, 0.125)))
+    n_olf = (rest - n_photo) * 2 // 3
+    add(n_olf, "sensory", "sensory_other", sides(n_olf), cls="olfactory", sub="ORN")
+    n_gust = rest - n_photo - n_olf
+    add(n_gust, "sensory", "sensory_other", sides(n_gust), cls="gustatory", sub="GRN")
+
+    for side in ("left", "right"):
+        k = counts["visual_projection"] // 2 + (counts["visual_projection"] % 2) * (side == "left")
+        add(k, "visual_projection", f"vpn_{side}", side)
+    add(counts["central"], "central", "central", sides(counts["central"], ("left", "right", "center")))
+    add(counts["visual_centrifugal"], "visual_centrifugal", "vcn", sides(counts["visual_centrifugal"]))
+    add(counts["ascending"], "ascending", "ascending", sides(counts["ascending"]))
+    add(counts["descending"], "descending", "descending", sides(counts["descending"]))
+    add(counts["motor"], "motor", "motor", sides(counts["motor"]))
+    add(counts["endocrine"], "endocrine", "endocrine", sides(counts["endocrine"], ("left", "right", "center")))
+
+    # Object dtype: numpy's fixed-width strings would silently truncate types assigned later.
+    neurons = _Neurons(**{
+        k: np.asarray(v, dtype=object if isinstance(v[0], str) else np.int64)
+        for k, v in labels.items()
+    })  # fmt: skip
+    assert neurons.n == n_neurons, (neurons.n, n_neurons)
+    _assign_group_types(neurons, rng)
+    layout = {"n_columns_per_eye": int(n_columns), "column_types": list(kept_types)}
+    return neurons, layout
+
+
+_TYPE_PREFIX = {
+    "optic": "OL", "central": "CB", "visual_projection": "LC", "visual_centrifugal": "VC",
+    "ascending": "AN", "descending": "DN", "motor": "MN", "endocrine": "EN", "sensory": "SN",
+}  # fmt: skip
+
+
+def _assign_group_types(neurons: _Neurons, rng: np.random.Generator) -> None:
+    """Give untyped neurons shared types (groups of ~1-30), leaving ~8 % untyped."""
+    counter = 0
+    for super_class in _TYPE_PREFIX:
+        members = np.flatnonzero((neurons.super_class == super_class) & (neurons.primary_type == ""))
+        if members.size == 0:
+            continue
+        members = rng.permutation(members)
+        members = members[: int(round(members.size * 0.92))]
+        position = 0
+        while position < members.size:
+            size = int(min(rng.geometric(1 / 8), 30))
+            chunk = members[position : position + size]
+            neurons.primary_type[chunk] = f"{_TYPE_PREFIX[super_class]}{counter:05d}"
+            counter += 1
+            position += size
+
+
+# Pathways: (source group, target group, relative out-degree). "col" targets are retinotopic.
+_PATHWAYS = [
+    ("photo_{s}", "Lcol_{s}", 6.0), ("photo_{s}", "optic_{s}", 1.0),
+    ("col_{s}", "col_{s}", 10.0), ("col_{s}", "optic_{s}", 4.0), ("col_{s}", "vpn_{s}", 1.5),
+    ("optic_{s}", "optic_{s}", 12.0), ("optic_{s}", "col_{s}", 4.0),
+    ("optic_{s}", "vpn_{s}", 3.0), ("optic_{s}", "optic_{o}", 0.5),
+    ("vpn_{s}", "central", 12.0), ("vpn_{s}", "optic_{s}", 2.0), ("vpn_{s}", "descending", 0.5),
+    ("vcn", "optic_left", 5.0), ("vcn", "optic_right", 5.0), ("vcn", "col_left", 2.0),
+    ("vcn", "col_right", 2.0),
+    ("central", "central", 16.0), ("central", "descending", 2.0), ("central", "vcn", 0.6),
+    ("central", "vpn_left", 0.5), ("central", "vpn_right", 0.5), ("central", "ascending", 0.3),
+    ("jo", "central", 8.0), ("jo", "descending", 2.0), ("jo", "jo", 1.0),
+    ("bristle_{s}", "central", 8.0), ("bristle_{s}", "descending", 2.0),
+    ("sensory_other", "central", 10.0),
+    ("ascending", "central", 14.0), ("ascending", "descending", 2.0),
+    ("descending", "motor", 4.0), ("descending", "central", 6.0),
+    ("descending", "descending", 2.0), ("descending", "ascending", 1.0),
+    ("motor", "motor", 1.0), ("endocrine", "central", 3.0), ("endocrine", "endocrine", 1.0),
+]  # fmt: skip
+
+
+def _expand_pathways() -> list[tuple[str, str, float]]:
+    expanded = []
+    for source, target, degree in _PATHWAYS:
+        if "{s}" in source or "{s}" in target:
+            for s, o in (("left", "right"), ("right", "left")):
+                expanded.append((source.format(s=s, o=o), target.format(s=s, o=o), degree))
+        else:
+            expanded.append((source, target, degree))
+    return expanded
+
+
+def _weighted_pick(rng: np.random.Generator, pool: np.ndarray, weights: np.ndarray, k: int) -> np.ndarray:
+    cdf = np.cumsum(weights[pool])
+    return pool[np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right").clip(0, pool.size - 1)]
+
+
+def _sample_edges(
+    neurons: _Neurons, layout: dict, mean_out_degree: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Directed (pre, post) neuron-index pairs, deduplicated, no self-loops."""
+    groups = {name: np.flatnonzero(neurons.group == name) for name in np.unique(neurons.group)}
+    for side, eye in (("left", 0), ("right", 1)):
+        groups[f"Lcol_{side}"] = np.flatnonzero((neurons.eye == eye) & (neurons.column_type < 3))
+    pathways = [(s, t, d) for s, t, d in _expand_pathways() if groups.get(s, np.empty(0)).size and groups.get(t, np.empty(0)).size]
+    expected = sum(groups[s].size * d for s, _, d in pathways)
+    degree_scale = mean_out_degree * neurons.n / expected
+    # Heavy-tailed in- and out-degrees: a lognormal "hubness" per neuron.
+    out_weight = rng.lognormal(0.0, 0.8, neurons.n)
+    in_weight = rng.lognormal(0.0, 0.8, neurons.n)
+
+    n_columns = layout["n_columns_per_eye"]
+    n_types = len(layout["column_types"])
+    lattice = _hex_lattice(n_columns)
+    neighbours = _hex_neighbours(lattice)
+    members = {}
+    for eye in (0, 1):
+        table = np.full((n_columns, n_types), -1, dtype=np.int64)
+        idx = np.flatnonzero(neurons.eye == eye)
+        table[neurons.column[idx], neurons.column_type[idx]] = idx
+        members[eye] = table
+
+    def draw(fraction: float) -> np.ndarray:
+        """Edge keys (pre * n + post) from every pathway, at ``fraction`` of the full rate."""
+        keys = []
+        for source, target, degree in pathways:
+            src = groups[source]
+            rate = fraction * degree * degree_scale * out_weight[src] / out_weight[src].mean()
+            pre = np.repeat(src, rng.poisson(rate))
+            if target.startswith("col_") and source.startswith("col_"):
+                eye = 0 if target.endswith("left") else 1
+                own = neurons.column[pre]
+                slot = np.where(rng.random(pre.size) < 0.6, 0, rng.integers(1, 7, pre.size))
+                column = neighbours[own, slot]
+                column = np.where(column < 0, own, column)
+                post = members[eye][column, rng.integers(0, n_types, pre.size)]
+            else:
+                post = _weighted_pick(rng, groups[target], in_weight, pre.size)
+            keep = pre != post
+            keys.append(pre[keep].astype(np.int64) * neurons.n + post[keep])
+        return np.concatenate(keys)
+
+    # Duplicates are merged, so top up until the pair count reaches the target (within 1 %).
+    target_pairs = mean_out_degree * neurons.n
+    keys = np.unique(draw(1.0))
+    for _ in range(4):
+        if keys.size >= 0.99 * target_pairs:
+            break
+        keys = np.unique(np.concatenate([keys, draw((target_pairs - keys.size) / target_pairs)]))
+    return keys // neurons.n, keys % neurons.n
+
+
+def _split_over_neuropils(
+    totals: np.ndarray, post_region: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split each pair's synapse total over 1-3 neuropils: (pair index, neuropil code, count)."""
+    n_pairs = totals.size
+    parts = 1 + (rng.random(n_pairs) < 0.25) + (rng.random(n_pairs) < 0.08)
+    pair = np.repeat(np.arange(n_pairs), parts)
+    # Cut points in (0, total): sorted uniform cuts per pair; zero-size pieces are dropped.
+    first = np.concatenate([[0], np.cumsum(parts)[:-1]])
+    part_no = np.arange(pair.size) - first[pair]
+    cut = np.where(part_no == 0, 0, rng.integers(1, np.maximum(totals[pair], 2)))
+    order = np.lexsort((cut, pair))
+    cut = cut[order]
+    nxt = np.append(cut[1:], 0)
+    is_last = np.append(pair[1:] != pair[:-1], True)
+    end = np.where(is_last, totals[pair], nxt)
+    count = end - cut
+    region_width = max(len(v) for v in REGION_NEUROPILS.values())
+    base = rng.integers(0, region_width, n_pairs)
+    code = post_region[pair] * region_width + (base[pair] + part_no) % region_width
+    keep = count > 0
+    return pair[keep], code[keep], count[keep]
+
+
+def _region_codes(neurons: _Neurons) -> tuple[np.ndarray, list[str]]:
+    names = list(REGION_NEUROPILS)
+    width = max(len(v) for v in REGION_NEUROPILS.values())
+    vocabulary = [REGION_NEUROPILS[r][k % len(REGION_NEUROPILS[r])] for r in names for k in range(width)]
+    region = np.full(neurons.n, names.index("central"))
+    optic = np.isin(neurons.super_class, ["optic", "visual_projection", "visual_centrifugal"])
+    region[optic & (neurons.side == "left")] = names.index("optic_left")
+    region[optic & (neurons.side != "left")] = names.index("optic_right")
+    region[neurons.super_class == "sensory"] = names.index("sensory")
+    region[np.isin(neurons.super_class, ["motor", "descending", "ascending"])] = names.index("motor")
+    return region, vocabulary
+
+
+def _root_ids(n: int, rng: np.random.Generator) -> np.ndarray:
+    """Unique 18-digit ids like FlyWire's (beyond float64 precision: 2^53 < 7.2e17)."""
+    base = np.int64(720_575_940_000_000_000)
+    draws = np.unique(rng.integers(0, 1 << 40, size=n + n // 10 + 16, dtype=np.int64))
+    while draws.size < n:  # pragma: no cover - collisions are vanishingly rare
+        draws = np.unique(np.concatenate([draws, rng.integers(0, 1 << 40, size=n, dtype=np.int64)]))
+    return base + rng.permutation(draws)[:n]
+
+
+def generate(
+    cfg: SyntheticConfig, out_dir: str | Path, log: Callable[[str], None] = LOGGER.info
+) -> dict:
+    """Write the four Codex-format files and ``metadata.json`` into ``out_dir``.
+
+    Returns the metadata (counts, layout, seed). Deterministic for a given config.
+    """
+    out_dir = Path(out_dir)
+    started = time.monotonic()
+    rng = seeding.rng(cfg.seed, "synthetic_connectome")
+    neurons, layout = _build_neurons(cfg.n_neurons, rng)
+    log(f"synthetic: {neurons.n} neurons, {layout['n_columns_per_eye']} columns per eye, "
+        f"{len(layout['column_types'])} column types")
+    pre, post = _sample_edges(neurons, layout, cfg.mean_out_degree, rng)
+    log(f"synthetic: {pre.size} connected pairs ({time.monotonic() - started:.1f} s)")
+    totals = cfg.min_synapses + np.floor(rng.pareto(1.7, pre.size) * 3).astype(np.int64)
+    totals = np.minimum(totals, 2500)
+    region, vocabulary = _region_codes(neurons)
+    pair, code, count = _split_over_neuropils(totals, region[post], rng)
+    root_ids = _root_ids(neurons.n, rng)
+    neuron_nt = rng.choice(len(NT_TYPES), size=neurons.n, p=NT_PROBABILITIES)
+    row_pre = pre[pair]
+
+    def dictionary(codes: np.ndarray, words) -> pa.Array:
+        words = pa.array(list(words), type=pa.string())
+        return pa.DictionaryArray.from_arrays(pa.array(codes.astype(np.int32)), words).dictionary_decode()
+
+    connections = pa.table({
+        "pre_root_id": pa.array(root_ids[row_pre]),
+        "post_root_id": pa.array(root_ids[post[pair]]),
+        "neuropil": dictionary(code, vocabulary),
+        "syn_count": pa.array(count.astype(np.int64)),
+        "nt_type": dictionary(neuron_nt[row_pre], NT_TYPES),
+    })  # fmt: skip
+    write_csv_gz(out_dir / "connections.csv.gz", connections)
+    log(f"synthetic: wrote {connections.num_rows} connection rows ({time.monotonic() - started:.1f} s)")
+
+    order = rng.permutation(neurons.n)  # Codex files are not sorted by root id
+    write_csv_gz(out_dir / "classification.csv.gz", _classification_table(neurons, root_ids, order))
+    write_csv_gz(out_dir / "consolidated_cell_types.csv.gz", _cell_type_table(neurons, root_ids, order, rng))
+    write_csv_gz(out_dir / "column_assignment.csv.gz", _column_table(neurons, root_ids, layout))
+
+    metadata = {
+        "synthetic": True,
+        "note": "Synthetic FAFB-format connectome generated by flynn; NOT biological data.",
+        "generator": "flynn.connectome.synthetic",
+        "format": "FlyWire Codex v783 static files",
+        "seed": cfg.seed,
+        "n_neurons": cfg.n_neurons,
+        "mean_out_degree_target": cfg.mean_out_degree,
+        "min_synapses": cfg.min_synapses,
+        "connected_pairs": int(pre.size),
+        "connection_rows": int(connections.num_rows),
+        "synapses": int(totals.sum()),
+        "super_class_counts": {k: int(v) for k, v in zip(*np.unique(neurons.super_class, return_counts=True), strict=True)},
+        **layout,
+        "files": list(FILE_NAMES),
+    }  # fmt: skip
+    write_json(out_dir / "metadata.json", metadata)
+    log(f"synthetic: done in {time.monotonic() - started:.1f} s")
+    return metadata
+
+
+_FLOW = {
+    "sensory": "afferent", "ascending": "afferent", "descending": "efferent",
+    "motor": "efferent", "endocrine": "efferent",
+}  # fmt: skip
+
+
+def _classification_table(neurons: _Neurons, root_ids: np.ndarray, order: np.ndarray) -> pa.Table:
+    flow = np.array([_FLOW.get(s, "intrinsic") for s in neurons.super_class])
+    nerve = np.where(np.isin(neurons.sub_class, ["wind_gravity", "auditory", "head bristle"]), "AN", "")
+    nerve = np.where(neurons.sub_class == "eye bristle", "OCN", nerve)
+    columns = {
+        "root_id": root_ids, "flow": flow, "super_class": neurons.super_class,
+        "class": neurons.cls, "sub_class": neurons.sub_class,
+        "hemilineage": np.full(neurons.n, ""), "side": neurons.side, "nerve": nerve,
+    }  # fmt: skip
+    return pa.table({name: pa.array(columns[name][order]) for name in CLASSIFICATION_HEADER})
+
+
+def _cell_type_table(
+    neurons: _Neurons, root_ids: np.ndarray, order: np.ndarray, rng: np.random.Generator
+) -> pa.Table:
+    # Untyped neurons are mostly absent from the file; a few appear with an empty type.
+    typed = neurons.primary_type != ""
+    listed = typed | (rng.random(neurons.n) < 0.2)
+    rows = order[listed[order]]
+    additional = np.where(rng.random(rows.size) < 0.05, "synthetic", "")
+    return pa.table({
+        "root_id": pa.array(root_ids[rows]),
+        "primary_type": pa.array(neurons.primary_type[rows]),
+        "additional_type(s)": pa.array(additional),
+    })  # fmt: skip
+
+
+def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.Table:
+    lattice = _hex_lattice(layout["n_columns_per_eye"])
+    rows = np.flatnonzero(neurons.eye >= 0)
+    column = neurons.column[rows]
+    i, j = lattice[column, 0], lattice[column, 1]
+    # Axial hex coordinates of the offset lattice.
+    p = i
+    q = j - (i - (i & 1)) // 2
+    return pa.table({
+        "root_id": pa.array(root_ids[rows]),
+        "hemisphere": pa.array(np.where(neurons.eye[rows] == 0, "left", "right")),
+        "type": pa.array(neurons.primary_type[rows]),
+        "column_id": pa.array(column + 1 + neurons.eye[rows] * 10_000),
+        "x": pa.array(i * np.sqrt(3) / 2),
+        "y": pa.array(j + 0.5 * (i & 1)),
+        "p": pa.array(p),
+        "q": pa.array(q),
+    })  # fmt: skip

@@ -1,0 +1,188 @@
+"""Provenance sidecars: ``<file>.prov.json`` beside every output of the pipeline.
+
+A sidecar records what made the file (rule, wildcards, params, seeds), from what (sha256 of
+each input), with which code (sha256 of the src/flynn tree and of environment.lock, git commit
+and dirty flag, package versions) and when (UTC). ``flynn audit`` walks these records back.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import importlib.metadata
+import platform
+import subprocess
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import flynn
+from flynn.io import read_json, sha256_file, write_json
+
+SIDECAR_SUFFIX = ".prov.json"
+SIDECAR_VERSION = 1
+
+# Distributions whose versions can change a number; read from metadata, nothing is imported.
+TRACKED_PACKAGES = (
+    "flynn",
+    "numpy",
+    "scipy",
+    "pandas",
+    "pyarrow",
+    "torch",
+    "torchvision",
+    "mujoco",
+    "gymnasium",
+    "scikit-learn",
+    "scikit-image",
+    "networkx",
+    "matplotlib",
+    "opencv-python-headless",
+    "snakemake",
+    "jsonschema",
+    "pyyaml",
+)
+
+
+def sidecar_path(path: str | Path) -> Path:
+    """The sidecar of ``path``: the same name with ``.prov.json`` appended."""
+    path = Path(path)
+    return path.with_name(path.name + SIDECAR_SUFFIX)
+
+
+def package_dir() -> Path:
+    """Folder of the imported flynn package (the tree whose hash is recorded)."""
+    return Path(flynn.__file__).resolve().parent
+
+
+def code_root() -> Path:
+    """The checkout the running flynn package comes from (editable install), else the cwd.
+
+    Its git commit and environment.lock describe the code that ran, whatever the workdir.
+    """
+    for folder in package_dir().parents:
+        if (folder / "environment.lock").is_file() and (folder / "pyproject.toml").is_file():
+            return folder
+    return Path.cwd()
+
+
+def tree_sha256(root: str | Path, pattern: str = "*.py") -> str:
+    """Hash over (relative path, content hash) of every file matching ``pattern`` under root."""
+    root = Path(root)
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob(pattern) if "__pycache__" not in p.parts):
+        digest.update(path.relative_to(root).as_posix().encode("utf-8") + b"\0")
+        digest.update(sha256_file(path).encode("ascii") + b"\n")
+    return digest.hexdigest()
+
+
+def git_state(repo: str | Path = ".") -> dict[str, Any]:
+    """Commit and dirty flag of the checkout at ``repo``; nulls outside a git checkout."""
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(
+                ["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=20
+            )
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    if commit is None:
+        return {"commit": None, "dirty": None}
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": commit, "dirty": bool(status) if status is not None else None}
+
+
+def package_versions(names: Iterable[str] = TRACKED_PACKAGES) -> dict[str, str | None]:
+    """Installed versions of ``names`` (None when a distribution is absent)."""
+    versions: dict[str, str | None] = {}
+    for name in names:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    if hasattr(value, "item"):
+        return value.item()
+    return str(value)
+
+
+def code_identity(repo: str | Path | None = None) -> dict[str, Any]:
+    """The code and environment that ran: tree hash, lock hash, git state, versions, platform."""
+    repo = Path(repo) if repo is not None else code_root()
+    lock = repo / "environment.lock"
+    return {
+        "src_flynn_sha256": tree_sha256(package_dir()),
+        "environment_lock_sha256": sha256_file(lock) if lock.is_file() else None,
+        "git": git_state(repo),
+        "packages": package_versions(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
+
+
+def build_record(
+    *,
+    rule: str,
+    inputs: Iterable[str | Path],
+    wildcards: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | None = None,
+    seeds: Mapping[str, Any] | None = None,
+    config_sha256: str | None = None,
+    preset: str | None = None,
+    device: str = "cpu",
+    repo: str | Path | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The provenance record shared by all outputs of one job (outputs add their own hash)."""
+    input_hashes = {str(Path(p)): sha256_file(p) for p in inputs}
+    return {
+        "sidecar_version": SIDECAR_VERSION,
+        "rule": rule,
+        "wildcards": _jsonable(dict(wildcards or {})),
+        "params": _jsonable(dict(params or {})),
+        "seeds": _jsonable(dict(seeds or {})),
+        "inputs": input_hashes,
+        "config_sha256": config_sha256,
+        "preset": preset,
+        "device": device,
+        **code_identity(repo),
+        "extra": _jsonable(dict(extra or {})),
+        "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+    }
+
+
+def write_sidecars(outputs: Iterable[str | Path], record: Mapping[str, Any]) -> list[Path]:
+    """Write one sidecar per output: the shared record plus the output's own path and sha256."""
+    written = []
+    for output in outputs:
+        output = Path(output)
+        entry = {**record, "output": str(output), "output_sha256": sha256_file(output)}
+        target = sidecar_path(output)
+        write_json(target, entry)
+        written.append(target)
+    return written
+
+
+def read_sidecar(path: str | Path) -> dict[str, Any]:
+    """The sidecar of ``path`` (pass the data file, not the sidecar)."""
+    return read_json(sidecar_path(path))
+
+
+def remove_stale_sidecars(outputs: Iterable[str | Path]) -> None:
+    """Delete sidecars of outputs about to be rebuilt, so a failed job leaves none behind."""
+    for output in outputs:
+        sidecar_path(output).unlink(missing_ok=True)

@@ -1,0 +1,146 @@
+"""What every workflow/scripts adapter shares: logging to the rule's log, one-line errors,
+provenance sidecars for every output.
+
+An adapter is ~20 lines::
+
+    from flynn.rulekit import run_rule
+
+    def body(job):
+        ...  # one call into flynn, returns the seeds it used
+        return {"seed": 3}
+
+    run_rule(snakemake, body)
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from flynn import provenance
+from flynn.config import config_sha256
+from flynn.errors import FlynnError
+
+LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+
+
+@dataclass
+class Job:
+    """The parts of Snakemake's ``snakemake`` object an adapter uses, as plain Python."""
+
+    rule: str
+    input: Any
+    output: Any
+    params: Any
+    wildcards: Mapping[str, Any]
+    log: list[str]
+    threads: int
+    config: Mapping[str, Any]
+    logger: logging.Logger = field(default_factory=lambda: logging.getLogger("flynn"))
+
+    @property
+    def input_paths(self) -> list[Path]:
+        return [Path(p) for p in _flat(self.input)]
+
+    @property
+    def output_paths(self) -> list[Path]:
+        return [Path(p) for p in _flat(self.output)]
+
+
+def _flat(files: Any) -> list[str]:
+    if files is None:
+        return []
+    if isinstance(files, (str, Path)):
+        return [str(files)]
+    flat: list[str] = []
+    for item in files:
+        flat.extend(_flat(item))
+    return flat
+
+
+def _params_dict(params: Any) -> dict[str, Any]:
+    if params is None:
+        return {}
+    if isinstance(params, Mapping):
+        return dict(params)
+    items = getattr(params, "items", None)
+    if callable(items):
+        return dict(items())
+    return {"params": list(params)}
+
+
+def job_from_snakemake(smk: Any) -> Job:
+    """Wrap the ``snakemake`` object a script receives."""
+    return Job(
+        rule=str(smk.rule),
+        input=smk.input,
+        output=smk.output,
+        params=smk.params,
+        wildcards=dict(smk.wildcards.items()) if hasattr(smk.wildcards, "items") else {},
+        log=list(_flat(smk.log)),
+        threads=int(getattr(smk, "threads", 1)),
+        config=dict(smk.config),
+    )
+
+
+def configure_logging(log_path: str | Path | None) -> logging.Logger:
+    """Log to the rule's log file (and stderr), replacing handlers of a previous call."""
+    root = logging.getLogger()
+    for handler in list(root.handlers):
+        root.removeHandler(handler)
+        handler.close()
+    root.setLevel(logging.INFO)
+    formatter = logging.Formatter(LOG_FORMAT)
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if log_path:
+        Path(log_path).parent.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(log_path, mode="w", encoding="utf-8"))
+    for handler in handlers:
+        handler.setFormatter(formatter)
+        root.addHandler(handler)
+    return logging.getLogger("flynn")
+
+
+def run_rule(
+    smk: Any,
+    body: Callable[[Job], Mapping[str, Any] | None],
+    *,
+    job: Job | None = None,
+    exit_on_error: bool = True,
+) -> None:
+    """Run ``body`` for one Snakemake job: log set-up, one-line errors, sidecars for outputs.
+
+    ``body`` returns the seeds it used (recorded in the sidecars) or None.
+    """
+    job = job or job_from_snakemake(smk)
+    job.logger = configure_logging(job.log[0] if job.log else None)
+    provenance.remove_stale_sidecars(job.output_paths)
+    started = time.monotonic()
+    job.logger.info("rule %s %s started", job.rule, dict(job.wildcards) or "")
+    try:
+        seeds = body(job) or {}
+        missing = [str(p) for p in job.output_paths if not p.exists()]
+        if missing:
+            raise FlynnError(f"rule {job.rule}: outputs not written: {', '.join(missing)}")
+        record = provenance.build_record(
+            rule=job.rule,
+            inputs=job.input_paths,
+            wildcards=job.wildcards,
+            params=_params_dict(job.params),
+            seeds=seeds,
+            config_sha256=config_sha256(job.config) if job.config else None,
+            preset=job.config.get("preset") if job.config else None,
+        )
+        provenance.write_sidecars(job.output_paths, record)
+    except FlynnError as error:
+        job.logger.error("%s", error)
+        if not exit_on_error:
+            raise
+        print(f"flynn error: {error}", file=sys.stderr)
+        sys.exit(1)
+    job.logger.info("rule %s done in %.1f s", job.rule, time.monotonic() - started)

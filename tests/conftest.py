@@ -1,0 +1,182 @@
+"""Shared fixtures: the repository's schema, tiny hand-made FAFB files, a local HTTP server."""
+
+from __future__ import annotations
+
+import gzip
+import http.server
+import socket
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from flynn import config as config_module
+
+REPO = Path(__file__).resolve().parents[1]
+BASE_ID = 720_575_940_600_000_000  # adjacent ids differ by 1: beyond float64's resolution
+
+
+@pytest.fixture(scope="session")
+def schema() -> dict:
+    return config_module.load_schema(REPO / config_module.SCHEMA_RELATIVE_PATH)
+
+
+@pytest.fixture
+def default_config(schema) -> dict:
+    return config_module.resolve(config_module.load_yaml(REPO / "config.yaml"), schema)
+
+
+def write_csv_gz(path: Path, header: str, rows: list[str]) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with gzip.open(path, "wt", encoding="utf-8") as stream:
+        stream.write(header + "\n")
+        for row in rows:
+            stream.write(row + "\n")
+    return path
+
+
+# A 16-neuron brain: (offset, super_class, class, sub_class, side, primary_type)
+TINY_NEURONS = [
+    (0, "optic", "", "", "left", "L1"),
+    (1, "optic", "", "", "left", "L2"),
+    (2, "optic", "", "", "left", "L3"),
+    (3, "optic", "", "", "left", "L1"),
+    (4, "optic", "", "", "left", "L2"),
+    (5, "optic", "", "", "left", "L3"),
+    (6, "optic", "", "", "right", "L1"),
+    (7, "optic", "", "", "right", "L2"),
+    (8, "optic", "", "", "right", "L3"),
+    (9, "sensory", "mechanosensory", "wind_gravity", "left", "JO-CA"),
+    (10, "sensory", "mechanosensory", "auditory", "left", "JO-A"),
+    (11, "sensory", "mechanosensory", "head_bristle", "left", "BM_InOm"),
+    (12, "sensory", "mechanosensory", "Head Bristle", "right", "BM_InOm"),
+    (13, "descending", "", "", "left", "DNa01"),
+    (14, "central", "", "", "center", "CB1"),
+    (15, "central", "", "", "center", ""),  # untyped and isolated
+]
+# (pre, post, neuropil, syn_count): (0,14) totals 6 over two neuropils -> kept although no
+# single row reaches 5; (1,14) 4 -> dropped; (13,14) 2+2 -> dropped.
+TINY_EDGES = [
+    (0, 14, "ME_L", 3), (0, 14, "LO_L", 3), (1, 14, "ME_L", 4), (14, 13, "GNG", 10),
+    (9, 14, "AMMC_L", 5), (13, 14, "GNG", 2), (13, 14, "SAD", 2), (11, 13, "GNG", 7),
+    (12, 13, "GNG", 8), (2, 6, "ME_L", 9), (6, 3, "ME_R", 12), (14, 0, "ME_L", 6),
+    (14, 14, "FB", 5), (10, 14, "AMMC_L", 20),
+]  # fmt: skip
+
+
+@dataclass
+class TinyFafb:
+    folder: Path
+    neurons: list = field(default_factory=lambda: list(TINY_NEURONS))
+    edges: list = field(default_factory=lambda: list(TINY_EDGES))
+
+    def write(self) -> Path:
+        f = self.folder
+        write_csv_gz(
+            f / "connections.csv.gz",
+            "pre_root_id,post_root_id,neuropil,syn_count,nt_type",
+            [f"{BASE_ID + a},{BASE_ID + b},{n},{s},ACH" for a, b, n, s in self.edges],
+        )
+        write_csv_gz(
+            f / "classification.csv.gz",
+            "root_id,flow,super_class,class,sub_class,hemilineage,side,nerve",
+            [f"{BASE_ID + o},intrinsic,{sc},{c},{sub},,{side}," for o, sc, c, sub, side, _ in self.neurons][::-1],
+        )
+        write_csv_gz(
+            f / "consolidated_cell_types.csv.gz",
+            "root_id,primary_type,additional_type(s)",
+            [f"{BASE_ID + o},{t}," for o, *_, t in self.neurons if t],
+        )
+        # Left-eye columns carry negative x and the right eye positive x on purpose: eyes must
+        # come from the hemisphere label whatever the coordinates say.
+        write_csv_gz(
+            f / "column_assignment.csv.gz",
+            "root_id,hemisphere,type,column_id,x,y,p,q",
+            [
+                f"{BASE_ID + 0},left,L1,1,5.0,0.0,0,0", f"{BASE_ID + 1},left,L2,1,5.0,0.0,0,0",
+                f"{BASE_ID + 2},left,L3,1,5.0,0.0,0,0", f"{BASE_ID + 3},left,L1,2,7.0,3.0,1,0",
+                f"{BASE_ID + 4},left,L2,2,7.0,3.0,1,0", f"{BASE_ID + 5},left,L3,2,7.0,3.0,1,0",
+                f"{BASE_ID + 6},right,L1,3,-2.0,1.0,0,0", f"{BASE_ID + 7},right,L2,3,-2.0,1.0,0,0",
+                f"{BASE_ID + 8},right,L3,3,-2.0,1.0,0,0",
+            ],
+        )  # fmt: skip
+        return f
+
+
+@pytest.fixture
+def tiny_fafb(tmp_path) -> TinyFafb:
+    fafb = TinyFafb(tmp_path / "raw")
+    fafb.write()
+    return fafb
+
+
+@dataclass
+class ServerState:
+    files: dict = field(default_factory=dict)
+    # name -> bytes after which the first response is cut off
+    cut_after: dict = field(default_factory=dict)
+    # name -> list of statuses to answer before serving the file
+    fail_with: dict = field(default_factory=dict)
+    requests: list = field(default_factory=list)
+
+
+class _Handler(http.server.BaseHTTPRequestHandler):
+    state: ServerState
+
+    def log_message(self, *args) -> None:  # keep pytest output clean
+        pass
+
+    def do_GET(self) -> None:
+        name = self.path.lstrip("/")
+        self.state.requests.append((name, self.headers.get("Range")))
+        if self.state.fail_with.get(name):
+            self.send_error(self.state.fail_with[name].pop(0))
+            return
+        if name not in self.state.files:
+            self.send_error(404)
+            return
+        data = self.state.files[name]
+        start = 0
+        header = self.headers.get("Range")
+        if header and header.startswith("bytes="):
+            start = int(header[6:].split("-")[0])
+            self.send_response(206)
+            self.send_header("Content-Range", f"bytes {start}-{len(data) - 1}/{len(data)}")
+        else:
+            self.send_response(200)
+        body = data[start:]
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        cut = self.state.cut_after.pop(name, None)
+        if cut is not None:
+            self.wfile.write(body[:cut])
+            self.wfile.flush()
+            self.connection.shutdown(socket.SHUT_RDWR)
+            self.close_connection = True
+            return
+        self.wfile.write(body)
+
+
+@pytest.fixture
+def http_server():
+    """A local HTTP server with Range support; yields (base_url, state)."""
+    state = ServerState()
+    handler = type("Handler", (_Handler,), {"state": state})
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}/", state
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@pytest.fixture
+def closed_port_url() -> str:
+    """A URL on a local port nobody listens on."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    return f"http://127.0.0.1:{port}/"

@@ -1,0 +1,177 @@
+import gzip
+
+import numpy as np
+import pytest
+
+from flynn.config import PortsConfig, PrepareConfig, SyntheticConfig
+from flynn.connectome import prepare, synthetic
+from flynn.errors import InputError
+from flynn.io import read_connectome
+
+from ..conftest import BASE_ID, write_csv_gz
+
+PORTS = PortsConfig(("L1", "L2", "L3"), "wind_gravity", ("JO-C", "JO-E"), "head bristle", "descending")
+CFG = PrepareConfig("synthetic", 5, 0.9, PORTS, "connections.csv.gz")
+
+
+def run(folder, out, cfg=CFG):
+    return prepare.run(prepare.FafbPaths.in_folder(folder), out, cfg, log=lambda _: None)
+
+
+def test_pairs_are_summed_over_neuropils_before_the_threshold(tiny_fafb, tmp_path):
+    stats = run(tiny_fafb.folder, tmp_path / "out")
+    wiring = read_connectome(tmp_path / "out")
+    syn = wiring.syn_count.toarray()  # rows = post, cols = pre
+    assert syn[14, 0] == 6  # 3 + 3 in two neuropils: kept
+    assert syn[14, 1] == 0  # 4: dropped
+    assert syn[14, 13] == 0  # 2 + 2: dropped
+    assert syn[13, 14] == 10 and syn[14, 9] == 5 and syn[14, 14] == 5
+    assert stats["rows_read"] == len(tiny_fafb.edges)
+    assert stats["pairs_before_threshold"] == 12 and stats["connections"] == 10 == wiring.syn_count.nnz
+
+
+def test_every_classified_neuron_is_indexed_in_root_id_order(tiny_fafb, tmp_path):
+    stats = run(tiny_fafb.folder, tmp_path / "out")
+    neurons = read_connectome(tmp_path / "out").neurons
+    assert stats["neurons"] == len(neurons) == 16
+    # Adjacent ids (BASE_ID + k) stay distinct: no float64 round trip.
+    assert neurons["root_id"].tolist() == [BASE_ID + k for k in range(16)]
+    assert neurons["idx"].tolist() == list(range(16))
+    assert stats["isolated_neurons"] == 6  # 1 (its only pair is cut), 4, 5, 7, 8, 15
+
+
+def test_weights_have_the_target_spectral_radius(tmp_path):
+    cfg = SyntheticConfig(n_neurons=800, mean_out_degree=12.0, min_synapses=5, seed=2)
+    synthetic.generate(cfg, tmp_path / "raw", log=lambda _: None)
+    stats = run(tmp_path / "raw", tmp_path / "out")
+    weight = read_connectome(tmp_path / "out").weight.toarray().astype(np.float64)
+    radius = np.abs(np.linalg.eigvals(weight)).max()
+    assert radius == pytest.approx(0.9, rel=1e-4)
+    assert stats["spectral_radius"]["counts"] == pytest.approx(radius / stats["spectral_radius"]["scale"], rel=1e-4)
+
+
+def test_leak_classes_number_sorted_types_and_untyped_is_zero(tiny_fafb, tmp_path):
+    stats = run(tiny_fafb.folder, tmp_path / "out")
+    neurons = read_connectome(tmp_path / "out").neurons.set_index("idx")
+    types = sorted({t for *_, t in tiny_fafb.neurons if t})
+    assert stats["leak_classes"] == len(types) + 1
+    for idx, row in neurons.iterrows():
+        expected = types.index(row["cell_type"]) + 1 if row["cell_type"] else 0
+        assert row["leak_class"] == expected, idx
+    assert neurons.loc[15, "leak_class"] == 0 and stats["untyped_neurons"] == 1
+
+
+def test_ports_come_from_labels_and_positions_are_normalised(tiny_fafb, tmp_path):
+    stats = run(tiny_fafb.folder, tmp_path / "out")
+    ports = read_connectome(tmp_path / "out").ports
+    members = ports.groupby("population")["idx"].apply(list).to_dict()
+    # Left-eye columns were given the "right-looking" coordinates: labels decide.
+    assert members["L1_left"] == [0, 3] and members["L3_left"] == [2, 5]
+    assert members["L1_right"] == [6] and members["L2_right"] == [7]
+    assert members["jo"] == [9]  # the auditory JO-A neuron is not a wind neuron
+    assert members["bristle_left"] == [11]
+    assert members["bristle_right"] == [12]  # "Head Bristle" matches "head bristle"
+    assert members["descending"] == [13]
+    left = ports[ports["population"].str.endswith("_left") & ports["population"].str.startswith("L")]
+    assert left["x"].min() == -1.0 and left["x"].max() == 1.0
+    assert left["y"].min() == -1.0 and left["y"].max() == 1.0
+    right = ports[ports["population"] == "L1_right"]
+    assert right["x"].tolist() == [0.0]  # a single column: the centre
+    assert stats["populations"]["descending"] == 1
+    assert ports[ports["population"] == "jo"][["x", "y"]].isna().all().all()
+
+
+def test_flywire_stats_compare_with_the_paper(tiny_fafb, tmp_path):
+    cfg = PrepareConfig("flywire", 5, 0.9, PORTS, "connections.csv.gz")
+    stats = run(tiny_fafb.folder, tmp_path / "out", cfg)
+    comparison = stats["paper_comparison"]
+    assert comparison["neurons"] == {"pipeline": 16, "paper": 139255, "match": False}
+    assert comparison["descending"]["paper"] == 1303
+    assert stats["synthetic"] is False
+
+
+def test_synthetic_stats_have_no_paper_comparison(tiny_fafb, tmp_path):
+    stats = run(tiny_fafb.folder, tmp_path / "out")
+    assert "paper_comparison" not in stats and stats["synthetic"] is True
+
+
+def _replace(folder, name, header, rows):
+    write_csv_gz(folder / name, header, rows)
+
+
+@pytest.mark.parametrize(
+    ("name", "header", "rows", "message"),
+    [
+        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,nt_type", [f"{BASE_ID},{BASE_ID + 1},ME_L,ACH"],
+         r"connections.csv.gz: missing column syn_count"),
+        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,syn_count,nt_type", [f"{BASE_ID},{BASE_ID + 1},ME_L,many,ACH"],
+         r"connections.csv.gz: column syn_count: expected integer synapse counts"),
+        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,syn_count,nt_type", [f"{BASE_ID},{BASE_ID + 99},ME_L,9,ACH"],
+         r"connections.csv.gz: column post_root_id: 1 rows name root ids missing from classification.csv.gz"),
+        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,syn_count,nt_type", [f"{BASE_ID},{BASE_ID + 1},ME_L,2,ACH"],
+         r"connections.csv.gz: column syn_count: no \(pre, post\) pair reaches 5 synapses"),
+        ("classification.csv.gz", "root_id,flow,super_class,class,sub_class,hemilineage,side,nerve",
+         [f"{BASE_ID},intrinsic,optic,,,,left,"] * 2, r"classification.csv.gz: column root_id: 1 duplicate root ids"),
+        ("classification.csv.gz", "root_id,flow,class,sub_class,hemilineage,side,nerve",
+         [f"{BASE_ID},intrinsic,,,,left,"], r"classification.csv.gz: missing column super_class"),
+        ("consolidated_cell_types.csv.gz", "root_id,primary_type,additional_type(s)",
+         [f"{BASE_ID},L1,", f"{BASE_ID},L2,"], r"consolidated_cell_types.csv.gz: column root_id: 1 duplicate"),
+        ("column_assignment.csv.gz", "root_id,hemisphere,type,column_id,x,y,p,q",
+         [f"{BASE_ID},left,L1,1,left-ish,0,0,0"], r"column_assignment.csv.gz: column x: expected numbers"),
+    ],
+)  # fmt: skip
+def test_bad_input_is_one_line_naming_file_and_column(tiny_fafb, tmp_path, name, header, rows, message):
+    _replace(tiny_fafb.folder, name, header, rows)
+    out = tmp_path / "out"
+    with pytest.raises(InputError, match=message) as error:
+        run(tiny_fafb.folder, out)
+    assert "\n" not in str(error.value)
+    assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_empty_file_is_named(tiny_fafb, tmp_path):
+    (tiny_fafb.folder / "consolidated_cell_types.csv.gz").write_bytes(gzip.compress(b""))
+    with pytest.raises(InputError, match=r"consolidated_cell_types.csv.gz: file is empty"):
+        run(tiny_fafb.folder, tmp_path / "out")
+
+
+@pytest.mark.parametrize(
+    ("drop", "population", "file"),
+    [(12, "bristle_right", "classification.csv.gz"), (9, "jo", "classification.csv.gz"),
+     (13, "descending", "classification.csv.gz")],
+)  # fmt: skip
+def test_empty_port_population_is_an_error(tiny_fafb, tmp_path, drop, population, file):
+    tiny_fafb.neurons = [n if n[0] != drop else (drop, "central", "", "", "left", "CB1") for n in tiny_fafb.neurons]
+    tiny_fafb.write()
+    with pytest.raises(InputError, match=rf"{file}: port population '{population}' is empty"):
+        run(tiny_fafb.folder, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_missing_eye_type_is_an_error(tiny_fafb, tmp_path):
+    ports = PortsConfig(("L1", "L2", "L4"), "wind_gravity", (), "head bristle", "descending")
+    cfg = PrepareConfig("synthetic", 5, 0.9, ports, "connections.csv.gz")
+    with pytest.raises(InputError, match=r"column_assignment.csv.gz: port population 'L4_left' is empty"):
+        run(tiny_fafb.folder, tmp_path / "out", cfg)
+
+
+def test_index_of_is_exact_for_neighbouring_ids():
+    ids = np.array([BASE_ID, BASE_ID + 1, BASE_ID + 2], dtype=np.int64)
+    position, found = prepare.index_of(ids, np.array([BASE_ID + 2, BASE_ID + 1, BASE_ID + 7]))
+    assert position[:2].tolist() == [2, 1] and found.tolist() == [True, True, False]
+
+
+def test_normalise_label():
+    assert prepare.normalise_label("Eye Bristle") == prepare.normalise_label("eye_bristle") == "eye_bristle"
+    assert prepare.normalise_label(None) == "" and prepare.normalise_label(float("nan")) == ""
+
+
+def test_full_synthetic_prepares_with_all_ports(tmp_path):
+    cfg = SyntheticConfig(n_neurons=1500, mean_out_degree=16.0, min_synapses=5, seed=0)
+    synthetic.generate(cfg, tmp_path / "raw", log=lambda _: None)
+    stats = run(tmp_path / "raw", tmp_path / "out")
+    assert set(stats["populations"]) == {
+        "L1_left", "L2_left", "L3_left", "L1_right", "L2_right", "L3_right",
+        "jo", "bristle_left", "bristle_right", "descending",
+    }  # fmt: skip
+    assert stats["neurons"] == 1500 and stats["degree"]["in"]["max"] > stats["degree"]["in"]["median"]

@@ -1,0 +1,111 @@
+from pathlib import Path
+
+import pytest
+import yaml
+
+from flynn import config as cfg
+from flynn.errors import ConfigError
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _walk(schema, path=""):
+    for key, sub in schema.get("properties", {}).items():
+        yield f"{path}{key}", sub
+        yield from _walk(sub, f"{path}{key}.")
+
+
+def test_every_schema_key_has_type_default_and_description(schema):
+    keys = list(_walk(schema))
+    assert len(keys) > 15
+    for name, sub in keys:
+        assert "type" in sub, name
+        assert "default" in sub, name
+        assert sub.get("description", "").strip(), name
+        if sub["type"] == "object" and "properties" in sub:
+            assert sub.get("additionalProperties") is False, name
+
+
+def test_defaults_fill_every_key(schema):
+    resolved = cfg.resolve({}, schema)
+    assert resolved["connectome"]["source"] == "synthetic"
+    assert resolved["connectome"]["min_synapses"] == 5
+    assert resolved["connectome"]["spectral_radius"] == 0.9
+    assert resolved["connectome"]["ports"]["eye_types"] == ["L1", "L2", "L3"]
+    assert resolved["connectome"]["flywire"]["base_url"].endswith("/fafb/783/")
+
+
+def test_resolve_does_not_mutate_its_input(schema):
+    raw = {"connectome": {"synthetic": {"n_neurons": 800}}}
+    cfg.resolve(raw, schema)
+    assert raw == {"connectome": {"synthetic": {"n_neurons": 800}}}
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ({"connectome": {"sourc": "flywire"}}, "config key 'connectome.sourc': unknown key"),
+        ({"colour": 3}, "config key 'colour': unknown key"),
+        ({"connectome": {"source": "zenodo"}}, "config key 'connectome.source': expected one of [synthetic, flywire]"),
+        ({"connectome": {"synthetic": {"n_neurons": "many"}}}, "config key 'connectome.synthetic.n_neurons': expected integer"),
+        ({"connectome": {"synthetic": {"n_neurons": 10}}}, "config key 'connectome.synthetic.n_neurons': expected minimum 500"),
+        ({"seed": -1}, "config key 'seed': expected minimum 0"),
+        ({"connectome": {"flywire": {"base_url": "storage/no-slash"}}}, "config key 'connectome.flywire.base_url'"),
+        ({"connectome": {"flywire": {"sha256": {"a.csv.gz": "xyz"}}}}, "config key 'connectome.flywire.sha256.a.csv.gz'"),
+    ],
+)  # fmt: skip
+def test_bad_keys_and_values_name_the_key(schema, override, message):
+    with pytest.raises(ConfigError) as error:
+        cfg.resolve(override, schema)
+    text = str(error.value)
+    assert message in text
+    assert "\n" not in text
+
+
+@pytest.mark.parametrize("preset", ["config/tiny.yaml", "config/paper.yaml"])
+def test_presets_validate_on_top_of_the_default(preset):
+    resolved = cfg.load(REPO / "config.yaml", REPO / preset, schema_path=REPO / cfg.SCHEMA_RELATIVE_PATH)
+    assert resolved["preset"] == Path(preset).stem
+
+
+def test_paper_preset_uses_flywire():
+    resolved = cfg.load(REPO / "config.yaml", REPO / "config/paper.yaml")
+    assert resolved["connectome"]["source"] == "flywire"
+    assert cfg.prepare_config(resolved).connections_file == "connections.csv.gz"
+
+
+def test_merge_is_deep_and_override_wins():
+    merged = cfg.merge({"a": {"b": 1, "c": 2}, "d": 1}, {"a": {"b": 5}})
+    assert merged == {"a": {"b": 5, "c": 2}, "d": 1}
+
+
+def test_load_reports_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError, match="file not found"):
+        cfg.load(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("connectome: [unclosed\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml: line \d+ not valid YAML"):
+        cfg.load(bad)
+    listing = tmp_path / "list.yaml"
+    listing.write_text(yaml.safe_dump([1, 2]))
+    with pytest.raises(ConfigError, match="expected a mapping"):
+        cfg.load(listing)
+
+
+def test_config_hash_is_stable_and_sensitive(schema):
+    a = cfg.resolve({}, schema)
+    b = cfg.resolve({}, schema)
+    assert cfg.config_sha256(a) == cfg.config_sha256(b)
+    c = cfg.resolve({"seed": 1}, schema)
+    assert cfg.config_sha256(a) != cfg.config_sha256(c)
+
+
+def test_typed_views(default_config):
+    synthetic = cfg.synthetic_config(default_config)
+    assert synthetic.n_neurons == default_config["connectome"]["synthetic"]["n_neurons"]
+    assert synthetic.min_synapses == 5
+    prepare = cfg.prepare_config(default_config)
+    assert prepare.source == "synthetic" and prepare.connections_file == "connections.csv.gz"
+    assert prepare.ports.jo_type_prefixes == ("JO-C", "JO-E")
+    flywire = cfg.flywire_config(default_config)
+    assert flywire.retries == 5

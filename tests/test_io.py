@@ -1,0 +1,82 @@
+import gzip
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pytest
+import scipy.sparse as sp
+
+from flynn import io
+from flynn.errors import InputError
+
+
+def test_atomic_path_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "out.json"
+    with pytest.raises(RuntimeError), io.atomic_path(target) as temp:
+        temp.write_text("half")
+        raise RuntimeError("crash")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_path_keeps_old_file_until_success(tmp_path):
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+    with pytest.raises(RuntimeError), io.atomic_path(target) as temp:
+        temp.write_text("new")
+        raise RuntimeError
+    assert target.read_text() == "old"
+    io.write_text(target, "new")
+    assert target.read_text() == "new"
+    assert oct(target.stat().st_mode & 0o777) != oct(0o600)
+
+
+def test_csv_gz_is_unquoted_and_byte_reproducible(tmp_path):
+    table = pa.table({"root_id": [720575940600000001, 2], "type": ["L1", "JO-CA"]})
+    io.write_csv_gz(tmp_path / "a.csv.gz", table)
+    io.write_csv_gz(tmp_path / "b.csv.gz", table)
+    assert (tmp_path / "a.csv.gz").read_bytes() == (tmp_path / "b.csv.gz").read_bytes()
+    text = gzip.decompress((tmp_path / "a.csv.gz").read_bytes()).decode()
+    assert text == "root_id,type\n720575940600000001,L1\n2,JO-CA\n"
+
+
+def test_read_csv_table_checks_header_and_types(tmp_path):
+    path = tmp_path / "t.csv.gz"
+    path.write_bytes(gzip.compress(b"a,b\n1,x\n2,y\n"))
+    table = io.read_csv_table(path, required={"a": pa.int64()}, optional={"zz": pa.string()})
+    assert table.column_names == ["a"]
+    with pytest.raises(InputError, match=r"t.csv.gz: missing column c \(header is: a,b\)"):
+        io.read_csv_table(path, required={"c": pa.int64()})
+    with pytest.raises(InputError, match="t.csv.gz: column b: expected numbers"):
+        io.read_csv_table(path, required={"b": pa.int64()}, expected_meaning={"b": "numbers"})
+
+
+@pytest.mark.parametrize("content", [b"", gzip.compress(b""), gzip.compress(b"a,b\n")])
+def test_read_csv_table_rejects_empty_files(tmp_path, content):
+    path = tmp_path / "empty.csv.gz"
+    path.write_bytes(content)
+    with pytest.raises(InputError, match="empty.csv.gz: .*empty"):
+        io.read_csv_table(path, required={"a": pa.int64()})
+
+
+def test_connectome_round_trip(tmp_path):
+    syn = sp.csr_matrix(np.array([[0, 5, 0], [7, 0, 9], [0, 0, 0]]))
+    neurons = pd.DataFrame({"idx": [0, 1, 2], "root_id": [10, 11, 12]})
+    ports = pd.DataFrame({"population": ["jo", "jo", "descending"], "idx": [0, 1, 2],
+                          "root_id": [10, 11, 12], "x": np.nan, "y": np.nan})
+    io.write_connectome(tmp_path, neurons=neurons, syn_count=syn, scale=0.5, ports=ports,
+                        stats={"neurons": 3}, weight_meta={"spectral_radius_counts": 2.0})
+    loaded = io.read_connectome(tmp_path)
+    assert loaded.n_neurons == 3
+    np.testing.assert_array_equal(loaded.syn_count.toarray(), syn.toarray())
+    np.testing.assert_allclose(loaded.weight.toarray(), 0.5 * syn.toarray())
+    assert loaded.weight.dtype == np.float32
+    np.testing.assert_array_equal(loaded.population("jo"), [0, 1])
+    with pytest.raises(KeyError):
+        loaded.population("nope")
+    _, _, meta = io.read_weights(tmp_path / "weights.npz")
+    assert meta["scale"] == 0.5 and meta["spectral_radius_counts"] == 2.0
+
+
+def test_read_connectome_names_the_missing_file(tmp_path):
+    with pytest.raises(InputError, match="neurons.parquet: file not found"):
+        io.read_connectome(tmp_path)

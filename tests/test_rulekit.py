@@ -1,0 +1,54 @@
+import json
+
+import pytest
+
+from flynn.errors import InputError
+from flynn.rulekit import Job, run_rule
+
+
+def _job(tmp_path, outputs):
+    source = tmp_path / "in.txt"
+    source.write_text("data")
+    return Job(
+        rule="demo", input=[str(source)], output=[str(p) for p in outputs], params={"a": 1},
+        wildcards={"model": "flynn"}, log=[str(tmp_path / "logs" / "demo.log")], threads=1,
+        config={"preset": "tiny", "seed": 0},
+    )  # fmt: skip
+
+
+def test_run_rule_logs_and_writes_a_sidecar_per_output(tmp_path):
+    outputs = [tmp_path / "a.txt", tmp_path / "b.txt"]
+
+    def body(job):
+        job.logger.info("working on %s", job.wildcards["model"])
+        for path in job.output_paths:
+            path.write_text("ok")
+        return {"seed": 11}
+
+    run_rule(None, body, job=_job(tmp_path, outputs))
+    for path in outputs:
+        record = json.loads((tmp_path / f"{path.name}.prov.json").read_text())
+        assert record["rule"] == "demo" and record["seeds"] == {"seed": 11}
+        assert record["preset"] == "tiny" and len(record["config_sha256"]) == 64
+    log = (tmp_path / "logs" / "demo.log").read_text()
+    assert "working on flynn" in log and "rule demo done" in log
+
+
+def test_flynn_errors_exit_with_one_line_and_no_sidecar(tmp_path, capsys):
+    output = tmp_path / "a.txt"
+    (tmp_path / "a.txt.prov.json").write_text("stale")
+
+    def body(job):
+        raise InputError("x.csv.gz: column syn_count: expected integer synapse counts")
+
+    with pytest.raises(SystemExit) as stop:
+        run_rule(None, body, job=_job(tmp_path, [output]))
+    assert stop.value.code == 1
+    assert "flynn error: x.csv.gz: column syn_count" in capsys.readouterr().err
+    assert not (tmp_path / "a.txt.prov.json").exists()
+    assert "expected integer synapse counts" in (tmp_path / "logs" / "demo.log").read_text()
+
+
+def test_missing_output_is_an_error(tmp_path):
+    with pytest.raises(Exception, match="outputs not written"):
+        run_rule(None, lambda job: None, job=_job(tmp_path, [tmp_path / "never.txt"]), exit_on_error=False)

@@ -1,0 +1,63 @@
+# Connectome stage: FAFB-format files (FlyWire download or synthetic) -> results/connectome/fly/.
+from flynn.connectome.synthetic import FILE_NAMES as SYNTHETIC_FILES
+
+
+rule make_synthetic:
+    output:
+        files=expand(f"{RESULTS}/raw/synthetic/{{name}}", name=SYNTHETIC_FILES),
+        metadata=f"{RESULTS}/raw/synthetic/metadata.json",
+    params:
+        synthetic=CONNECTOME["synthetic"],
+        min_synapses=CONNECTOME["min_synapses"],
+        seed=config["seed"],
+    log:
+        log_path("make_synthetic"),
+    benchmark:
+        benchmark_path("make_synthetic")
+    script:
+        "../scripts/make_synthetic.py"
+
+
+rule download_flywire:
+    output:
+        f"{RESULTS}/raw/flywire/{{fafb_file}}",
+    params:
+        url=lambda wildcards: CONNECTOME["flywire"]["base_url"] + wildcards.fafb_file,
+        flywire=CONNECTOME["flywire"],
+    log:
+        log_path("download_flywire", "{fafb_file}"),
+    benchmark:
+        benchmark_path("download_flywire", "{fafb_file}")
+    script:
+        "../scripts/download_flywire.py"
+
+
+rule prepare_connectome:
+    input:
+        connections=raw_fafb(
+            CONNECTOME["flywire"]["connections_file"]
+            if CONNECTOME["source"] == "flywire"
+            else "connections.csv.gz"
+        ),
+        classification=raw_fafb("classification.csv.gz"),
+        cell_types=raw_fafb("consolidated_cell_types.csv.gz"),
+        column_assignment=raw_fafb("column_assignment.csv.gz"),
+    output:
+        neurons=f"{RESULTS}/connectome/fly/neurons.parquet",
+        weights=f"{RESULTS}/connectome/fly/weights.npz",
+        ports=f"{RESULTS}/connectome/fly/ports.parquet",
+        stats=f"{RESULTS}/connectome/fly/stats.json",
+    params:
+        source=CONNECTOME["source"],
+        min_synapses=CONNECTOME["min_synapses"],
+        spectral_radius=CONNECTOME["spectral_radius"],
+        ports=CONNECTOME["ports"],
+    threads: 2
+    resources:
+        mem_mb=8000,
+    log:
+        log_path("prepare_connectome"),
+    benchmark:
+        benchmark_path("prepare_connectome")
+    script:
+        "../scripts/prepare_connectome.py"

@@ -1,0 +1,126 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: flynn pipeline configuration
+description: >-
+  Every key of config.yaml, config/tiny.yaml and config/paper.yaml. Unknown keys are rejected;
+  missing keys take the default given here.
+type: object
+additionalProperties: false
+properties:
+  preset:
+    type: string
+    enum: [default, tiny, paper]
+    default: default
+    description: Name of the preset this run follows; recorded in provenance and table captions.
+  seed:
+    type: integer
+    minimum: 0
+    default: 0
+    description: Base seed; every random stream of the run is derived from it (flynn.seeding).
+  connectome:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Where the connectome comes from and how it is turned into a weight matrix.
+    properties:
+      source:
+        type: string
+        enum: [synthetic, flywire]
+        default: synthetic
+        description: >-
+          synthetic = generated FAFB-format files (offline); flywire = download the FlyWire
+          FAFB v783 Codex files.
+      min_synapses:
+        type: integer
+        minimum: 1
+        default: 5
+        description: Keep a (pre, post) pair when its synapse total over all neuropils is at least this.
+      spectral_radius:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.9
+        description: Synapse counts are scaled so that the weight matrix has this spectral radius.
+      synthetic:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: Size and density of the synthetic FAFB-format connectome.
+        properties:
+          n_neurons:
+            type: integer
+            minimum: 500
+            default: 4000
+            description: Number of neurons (139255 reproduces the FlyWire v783 size).
+          mean_out_degree:
+            type: number
+            exclusiveMinimum: 0
+            default: 24.0
+            description: Target connections per neuron (38.4 at FlyWire v783 density).
+      flywire:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: FlyWire Codex static-file download.
+        properties:
+          base_url:
+            type: string
+            pattern: "^(https?|file)://.+/$"
+            default: https://storage.googleapis.com/flywire-data/codex/data/fafb/783/
+            description: URL of the folder holding the Codex v783 files (must end with '/').
+          connections_file:
+            type: string
+            enum: [connections.csv.gz, connections_princeton.csv.gz]
+            default: connections.csv.gz
+            description: >-
+              Which Codex edge list to use; connections_princeton.csv.gz is the variant the
+              authors used.
+          sha256:
+            type: object
+            default: {}
+            additionalProperties:
+              type: string
+              pattern: "^[0-9a-f]{64}$"
+            description: >-
+              Extra or overriding sha256 pins per file name; files with no pin here or in
+              flynn.connectome.flywire have the hash of their first download recorded and
+              enforced from then on.
+          retries:
+            type: integer
+            minimum: 0
+            default: 5
+            description: Retries after an interrupted or failed transfer (resumed with HTTP Range).
+          timeout_s:
+            type: number
+            exclusiveMinimum: 0
+            default: 60
+            description: Socket timeout of each request, in seconds.
+      ports:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: Which labelled neurons form the sensory and motor port populations.
+        properties:
+          eye_types:
+            type: array
+            items: {type: string}
+            minItems: 1
+            default: [L1, L2, L3]
+            description: column_assignment types fed by the cameras (one population per type and eye).
+          jo_sub_class:
+            type: string
+            default: wind_gravity
+            description: classification sub_class of the Johnston's-organ wind neurons.
+          jo_type_prefixes:
+            type: array
+            items: {type: string}
+            default: [JO-C, JO-E]
+            description: >-
+              Keep JO neurons whose primary_type starts with one of these (untyped neurons of
+              the sub_class are kept too); empty = the whole sub_class.
+          bristle_sub_class:
+            type: string
+            default: head bristle
+            description: classification sub_class of the head-bristle (touch) neurons.
+          descending_super_class:
+            type: string
+            default: descending
+            description: classification super_class of the descending (motor-command) neurons.
