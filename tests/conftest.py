@@ -58,11 +58,21 @@ TINY_NEURONS = [
 # (pre, post, neuropil, syn_count): (0,14) totals 6 over two neuropils -> kept although no
 # single row reaches 5; (1,14) 4 -> dropped; (13,14) 2+2 -> dropped.
 TINY_EDGES = [
-    (0, 14, "ME_L", 3), (0, 14, "LO_L", 3), (1, 14, "ME_L", 4), (14, 13, "GNG", 10),
-    (9, 14, "AMMC_L", 5), (13, 14, "GNG", 2), (13, 14, "SAD", 2), (11, 13, "GNG", 7),
-    (12, 13, "GNG", 8), (2, 6, "ME_L", 9), (6, 3, "ME_R", 12), (14, 0, "ME_L", 6),
-    (14, 14, "FB", 5), (10, 14, "AMMC_L", 20),
-]  # fmt: skip
+    (0, 14, "ME_L", 3),
+    (0, 14, "LO_L", 3),
+    (1, 14, "ME_L", 4),
+    (14, 13, "GNG", 10),
+    (9, 14, "AMMC_L", 5),
+    (13, 14, "GNG", 2),
+    (13, 14, "SAD", 2),
+    (11, 13, "GNG", 7),
+    (12, 13, "GNG", 8),
+    (2, 6, "ME_L", 9),
+    (6, 3, "ME_R", 12),
+    (14, 0, "ME_L", 6),
+    (14, 14, "FB", 5),
+    (10, 14, "AMMC_L", 20),
+]
 
 
 @dataclass
@@ -81,7 +91,10 @@ class TinyFafb:
         write_csv_gz(
             f / "classification.csv.gz",
             "root_id,flow,super_class,class,sub_class,hemilineage,side,nerve",
-            [f"{BASE_ID + o},intrinsic,{sc},{c},{sub},,{side}," for o, sc, c, sub, side, _ in self.neurons][::-1],
+            [
+                f"{BASE_ID + o},intrinsic,{sc},{c},{sub},,{side},"
+                for o, sc, c, sub, side, _ in self.neurons
+            ][::-1],
         )
         write_csv_gz(
             f / "consolidated_cell_types.csv.gz",
@@ -94,13 +107,17 @@ class TinyFafb:
             f / "column_assignment.csv.gz",
             "root_id,hemisphere,type,column_id,x,y,p,q",
             [
-                f"{BASE_ID + 0},left,L1,1,5.0,0.0,0,0", f"{BASE_ID + 1},left,L2,1,5.0,0.0,0,0",
-                f"{BASE_ID + 2},left,L3,1,5.0,0.0,0,0", f"{BASE_ID + 3},left,L1,2,7.0,3.0,1,0",
-                f"{BASE_ID + 4},left,L2,2,7.0,3.0,1,0", f"{BASE_ID + 5},left,L3,2,7.0,3.0,1,0",
-                f"{BASE_ID + 6},right,L1,3,-2.0,1.0,0,0", f"{BASE_ID + 7},right,L2,3,-2.0,1.0,0,0",
+                f"{BASE_ID + 0},left,L1,1,5.0,0.0,0,0",
+                f"{BASE_ID + 1},left,L2,1,5.0,0.0,0,0",
+                f"{BASE_ID + 2},left,L3,1,5.0,0.0,0,0",
+                f"{BASE_ID + 3},left,L1,2,7.0,3.0,1,0",
+                f"{BASE_ID + 4},left,L2,2,7.0,3.0,1,0",
+                f"{BASE_ID + 5},left,L3,2,7.0,3.0,1,0",
+                f"{BASE_ID + 6},right,L1,3,-2.0,1.0,0,0",
+                f"{BASE_ID + 7},right,L2,3,-2.0,1.0,0,0",
                 f"{BASE_ID + 8},right,L3,3,-2.0,1.0,0,0",
             ],
-        )  # fmt: skip
+        )
         return f
 
 

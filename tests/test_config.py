@@ -46,14 +46,29 @@ def test_resolve_does_not_mutate_its_input(schema):
     [
         ({"connectome": {"sourc": "flywire"}}, "config key 'connectome.sourc': unknown key"),
         ({"colour": 3}, "config key 'colour': unknown key"),
-        ({"connectome": {"source": "zenodo"}}, "config key 'connectome.source': expected one of [synthetic, flywire]"),
-        ({"connectome": {"synthetic": {"n_neurons": "many"}}}, "config key 'connectome.synthetic.n_neurons': expected integer"),
-        ({"connectome": {"synthetic": {"n_neurons": 10}}}, "config key 'connectome.synthetic.n_neurons': expected minimum 500"),
+        (
+            {"connectome": {"source": "zenodo"}},
+            "config key 'connectome.source': expected one of [synthetic, flywire]",
+        ),
+        (
+            {"connectome": {"synthetic": {"n_neurons": "many"}}},
+            "config key 'connectome.synthetic.n_neurons': expected integer",
+        ),
+        (
+            {"connectome": {"synthetic": {"n_neurons": 10}}},
+            "config key 'connectome.synthetic.n_neurons': expected minimum 500",
+        ),
         ({"seed": -1}, "config key 'seed': expected minimum 0"),
-        ({"connectome": {"flywire": {"base_url": "storage/no-slash"}}}, "config key 'connectome.flywire.base_url'"),
-        ({"connectome": {"flywire": {"sha256": {"a.csv.gz": "xyz"}}}}, "config key 'connectome.flywire.sha256.a.csv.gz'"),
+        (
+            {"connectome": {"flywire": {"base_url": "storage/no-slash"}}},
+            "config key 'connectome.flywire.base_url'",
+        ),
+        (
+            {"connectome": {"flywire": {"sha256": {"a.csv.gz": "xyz"}}}},
+            "config key 'connectome.flywire.sha256.a.csv.gz'",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_keys_and_values_name_the_key(schema, override, message):
     with pytest.raises(ConfigError) as error:
         cfg.resolve(override, schema)
@@ -64,7 +79,9 @@ def test_bad_keys_and_values_name_the_key(schema, override, message):
 
 @pytest.mark.parametrize("preset", ["config/tiny.yaml", "config/paper.yaml"])
 def test_presets_validate_on_top_of_the_default(preset):
-    resolved = cfg.load(REPO / "config.yaml", REPO / preset, schema_path=REPO / cfg.SCHEMA_RELATIVE_PATH)
+    resolved = cfg.load(
+        REPO / "config.yaml", REPO / preset, schema_path=REPO / cfg.SCHEMA_RELATIVE_PATH
+    )
     assert resolved["preset"] == Path(preset).stem
 
 

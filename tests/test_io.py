@@ -46,7 +46,7 @@ def test_read_csv_table_checks_header_and_types(tmp_path):
     assert table.column_names == ["a"]
     with pytest.raises(InputError, match=r"t.csv.gz: missing column c \(header is: a,b\)"):
         io.read_csv_table(path, required={"c": pa.int64()})
-    with pytest.raises(InputError, match="t.csv.gz: column b: expected numbers"):
+    with pytest.raises(InputError, match=r"t\.csv\.gz: column b: expected numbers"):
         io.read_csv_table(path, required={"b": pa.int64()}, expected_meaning={"b": "numbers"})
 
 
@@ -54,17 +54,31 @@ def test_read_csv_table_checks_header_and_types(tmp_path):
 def test_read_csv_table_rejects_empty_files(tmp_path, content):
     path = tmp_path / "empty.csv.gz"
     path.write_bytes(content)
-    with pytest.raises(InputError, match="empty.csv.gz: .*empty"):
+    with pytest.raises(InputError, match=r"empty\.csv\.gz: .*empty"):
         io.read_csv_table(path, required={"a": pa.int64()})
 
 
 def test_connectome_round_trip(tmp_path):
     syn = sp.csr_matrix(np.array([[0, 5, 0], [7, 0, 9], [0, 0, 0]]))
     neurons = pd.DataFrame({"idx": [0, 1, 2], "root_id": [10, 11, 12]})
-    ports = pd.DataFrame({"population": ["jo", "jo", "descending"], "idx": [0, 1, 2],
-                          "root_id": [10, 11, 12], "x": np.nan, "y": np.nan})
-    io.write_connectome(tmp_path, neurons=neurons, syn_count=syn, scale=0.5, ports=ports,
-                        stats={"neurons": 3}, weight_meta={"spectral_radius_counts": 2.0})
+    ports = pd.DataFrame(
+        {
+            "population": ["jo", "jo", "descending"],
+            "idx": [0, 1, 2],
+            "root_id": [10, 11, 12],
+            "x": np.nan,
+            "y": np.nan,
+        }
+    )
+    io.write_connectome(
+        tmp_path,
+        neurons=neurons,
+        syn_count=syn,
+        scale=0.5,
+        ports=ports,
+        stats={"neurons": 3},
+        weight_meta={"spectral_radius_counts": 2.0},
+    )
     loaded = io.read_connectome(tmp_path)
     assert loaded.n_neurons == 3
     np.testing.assert_array_equal(loaded.syn_count.toarray(), syn.toarray())
@@ -78,5 +92,5 @@ def test_connectome_round_trip(tmp_path):
 
 
 def test_read_connectome_names_the_missing_file(tmp_path):
-    with pytest.raises(InputError, match="neurons.parquet: file not found"):
+    with pytest.raises(InputError, match=r"neurons\.parquet: file not found"):
         io.read_connectome(tmp_path)

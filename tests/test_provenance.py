@@ -13,9 +13,14 @@ def test_sidecar_records_inputs_code_and_output_hash(tmp_path):
     output = tmp_path / "out.txt"
     output.write_text("output")
     record = provenance.build_record(
-        rule="demo", inputs=[source], wildcards={"wiring": "fly"}, params={"k": (1, 2)},
-        seeds={"seed": 4}, config_sha256="c" * 64, preset="tiny",
-    )  # fmt: skip
+        rule="demo",
+        inputs=[source],
+        wildcards={"wiring": "fly"},
+        params={"k": (1, 2)},
+        seeds={"seed": 4},
+        config_sha256="c" * 64,
+        preset="tiny",
+    )
     (sidecar,) = provenance.write_sidecars([output], record)
     assert sidecar.name == "out.txt.prov.json"
     data = json.loads(sidecar.read_text())
@@ -26,7 +31,9 @@ def test_sidecar_records_inputs_code_and_output_hash(tmp_path):
     assert data["inputs"] == {str(source): sha256_file(source)}
     assert data["output_sha256"] == sha256_file(output)
     assert len(data["src_flynn_sha256"]) == 64
-    assert data["environment_lock_sha256"] == sha256_file(provenance.code_root() / "environment.lock")
+    assert data["environment_lock_sha256"] == sha256_file(
+        provenance.code_root() / "environment.lock"
+    )
     assert set(data["git"]) == {"commit", "dirty"}
     assert data["packages"]["numpy"]
     assert data["created_utc"].endswith("+00:00")

@@ -10,10 +10,15 @@ def _job(tmp_path, outputs):
     source = tmp_path / "in.txt"
     source.write_text("data")
     return Job(
-        rule="demo", input=[str(source)], output=[str(p) for p in outputs], params={"a": 1},
-        wildcards={"model": "flynn"}, log=[str(tmp_path / "logs" / "demo.log")], threads=1,
+        rule="demo",
+        input=[str(source)],
+        output=[str(p) for p in outputs],
+        params={"a": 1},
+        wildcards={"model": "flynn"},
+        log=[str(tmp_path / "logs" / "demo.log")],
+        threads=1,
         config={"preset": "tiny", "seed": 0},
-    )  # fmt: skip
+    )
 
 
 def test_run_rule_logs_and_writes_a_sidecar_per_output(tmp_path):
@@ -51,4 +56,9 @@ def test_flynn_errors_exit_with_one_line_and_no_sidecar(tmp_path, capsys):
 
 def test_missing_output_is_an_error(tmp_path):
     with pytest.raises(Exception, match="outputs not written"):
-        run_rule(None, lambda job: None, job=_job(tmp_path, [tmp_path / "never.txt"]), exit_on_error=False)
+        run_rule(
+            None,
+            lambda job: None,
+            job=_job(tmp_path, [tmp_path / "never.txt"]),
+            exit_on_error=False,
+        )

@@ -65,9 +65,14 @@ def cmd_download(args: argparse.Namespace) -> int:
     names = args.file or list(flywire.required_files(cfg.connections_file))
     for name in names:
         flywire.fetch_codex_file(
-            name, Path(args.out) / name, base_url=base_url, sha256_overrides=cfg.sha256,
-            retries=cfg.retries, timeout_s=cfg.timeout_s, log=print,
-        )  # fmt: skip
+            name,
+            Path(args.out) / name,
+            base_url=base_url,
+            sha256_overrides=cfg.sha256,
+            retries=cfg.retries,
+            timeout_s=cfg.timeout_s,
+            log=print,
+        )
     return 0
 
 
@@ -102,10 +107,18 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     def with_config(sub: argparse.ArgumentParser) -> argparse.ArgumentParser:
-        sub.add_argument("--configfile", type=Path, action="append", default=[],
-                         help="config overrides on top of config.yaml (repeatable)")
-        sub.add_argument("--no-default", action="store_true",
-                         help="do not start from the repository's config.yaml")
+        sub.add_argument(
+            "--configfile",
+            type=Path,
+            action="append",
+            default=[],
+            help="config overrides on top of config.yaml (repeatable)",
+        )
+        sub.add_argument(
+            "--no-default",
+            action="store_true",
+            help="do not start from the repository's config.yaml",
+        )
         return sub
 
     sub = with_config(commands.add_parser("config", help="validate and print the resolved config"))

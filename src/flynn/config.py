@@ -48,7 +48,8 @@ def load_yaml(path: str | Path) -> Any:
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}:{where} not valid YAML ({getattr(error, 'problem', error)})")
+        problem = getattr(error, "problem", error)
+        raise ConfigError(f"{path}:{where} not valid YAML ({problem})") from error
 
 
 def load_schema(schema_path: str | Path | None = None) -> dict[str, Any]:
@@ -81,7 +82,9 @@ def _describe(error: jsonschema.ValidationError) -> str:
     key = _key_path(error.absolute_path)
     if error.validator == "additionalProperties":
         allowed = sorted(error.schema.get("properties", {}))
-        extra = sorted(set(error.instance) - set(allowed)) if isinstance(error.instance, dict) else []
+        extra = (
+            sorted(set(error.instance) - set(allowed)) if isinstance(error.instance, dict) else []
+        )
         prefix = "" if key == "<top level>" else key + "."
         names = ", ".join(prefix + name for name in extra) or key
         hint = f" (allowed here: {', '.join(allowed)})" if allowed else ""
@@ -108,7 +111,9 @@ def resolve(config: Mapping[str, Any], schema: Mapping[str, Any] | None = None) 
     """
     schema = schema if schema is not None else load_schema()
     if not isinstance(config, Mapping):
-        raise ConfigError(f"config: expected a mapping at the top level, got {type(config).__name__}")
+        raise ConfigError(
+            f"config: expected a mapping at the top level, got {type(config).__name__}"
+        )
     filled = _fill_defaults(json.loads(json.dumps(config)), schema)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(filled), key=lambda e: (len(e.absolute_path), e.path))

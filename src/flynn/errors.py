@@ -1,4 +1,5 @@
-"""Exceptions whose message is the whole story: one line naming the file/key and what was expected."""
+"""Exceptions whose message is the whole story: one line naming the file or key and what was
+expected."""
 
 
 class FlynnError(Exception):

@@ -92,20 +92,21 @@ def write_csv_gz(target: str | Path, table: pa.Table, rows_per_block: int = 1 <<
     """Write an Arrow table as gzip CSV with a header row, atomically and byte-reproducibly.
 
     Unquoted, like the Codex dumps (no value written here holds a comma or quote). gzip level
-    1, no name and mtime 0 in the header: these files are regenerated, not archived (level 9 is 6x slower), and the
-    same table must give the same bytes.
+    1 with no name and mtime 0 in the header: these files are regenerated, not archived (level
+    9 is 6x slower), and the same table must give the same bytes.
     """
-    with atomic_path(target) as temp:
-        with open(temp, "wb") as raw, gzip.GzipFile(
-            filename="", fileobj=raw, mode="wb", compresslevel=1, mtime=0
-        ) as sink:
-            # Arrow always quotes header names; the Codex files do not.
-            sink.write((",".join(table.column_names) + "\n").encode("utf-8"))
-            options = pa_csv.WriteOptions(include_header=False, quoting_style="none")
-            for start in range(0, table.num_rows, rows_per_block):
-                block = pa.BufferOutputStream()
-                pa_csv.write_csv(table.slice(start, rows_per_block), block, write_options=options)
-                sink.write(memoryview(block.getvalue()))
+    with (
+        atomic_path(target) as temp,
+        open(temp, "wb") as raw,
+        gzip.GzipFile(filename="", fileobj=raw, mode="wb", compresslevel=1, mtime=0) as sink,
+    ):
+        # Arrow always quotes header names; the Codex files do not.
+        sink.write((",".join(table.column_names) + "\n").encode("utf-8"))
+        options = pa_csv.WriteOptions(include_header=False, quoting_style="none")
+        for start in range(0, table.num_rows, rows_per_block):
+            block = pa.BufferOutputStream()
+            pa_csv.write_csv(table.slice(start, rows_per_block), block, write_options=options)
+            sink.write(memoryview(block.getvalue()))
 
 
 def read_csv_table(
@@ -192,7 +193,9 @@ class Connectome:
 CONNECTOME_FILES: Sequence[str] = ("neurons.parquet", "weights.npz", "ports.parquet", "stats.json")
 
 
-def write_weights(target: str | Path, syn_count: sp.csr_matrix, scale: float, **meta: float) -> None:
+def write_weights(
+    target: str | Path, syn_count: sp.csr_matrix, scale: float, **meta: float
+) -> None:
     """Write the CSR weight matrix (post x pre): synapse counts and the scaled float32 weights."""
     csr = syn_count.tocsr()
     csr.sort_indices()

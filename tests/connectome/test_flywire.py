@@ -115,12 +115,19 @@ def test_unpinned_file_records_then_enforces_its_first_hash(http_server, tmp_pat
 def test_package_pins_and_config_overrides(tmp_path):
     pin = flywire.expected_sha256("connections.csv.gz", tmp_path / "c", {})
     assert pin == "d49dd692e59e153aa3c83f5257bfc0eff51247b86d7bb183386c6d1622c70fc9"
-    assert flywire.expected_sha256("connections.csv.gz", tmp_path / "c", {"connections.csv.gz": "AB" * 32}) == "ab" * 32
+    assert (
+        flywire.expected_sha256(
+            "connections.csv.gz", tmp_path / "c", {"connections.csv.gz": "AB" * 32}
+        )
+        == "ab" * 32
+    )
     assert flywire.expected_sha256("column_assignment.csv.gz", tmp_path / "c", {}) is None
 
 
 def test_required_files_follow_the_connections_choice():
     assert flywire.required_files("connections_princeton.csv.gz") == (
-        "connections_princeton.csv.gz", "classification.csv.gz",
-        "consolidated_cell_types.csv.gz", "column_assignment.csv.gz",
-    )  # fmt: skip
+        "connections_princeton.csv.gz",
+        "classification.csv.gz",
+        "consolidated_cell_types.csv.gz",
+        "column_assignment.csv.gz",
+    )

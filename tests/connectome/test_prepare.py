@@ -10,7 +10,9 @@ from flynn.io import read_connectome
 
 from ..conftest import BASE_ID, write_csv_gz
 
-PORTS = PortsConfig(("L1", "L2", "L3"), "wind_gravity", ("JO-C", "JO-E"), "head bristle", "descending")
+PORTS = PortsConfig(
+    ("L1", "L2", "L3"), "wind_gravity", ("JO-C", "JO-E"), "head bristle", "descending"
+)
 CFG = PrepareConfig("synthetic", 5, 0.9, PORTS, "connections.csv.gz")
 
 
@@ -27,7 +29,9 @@ def test_pairs_are_summed_over_neuropils_before_the_threshold(tiny_fafb, tmp_pat
     assert syn[14, 13] == 0  # 2 + 2: dropped
     assert syn[13, 14] == 10 and syn[14, 9] == 5 and syn[14, 14] == 5
     assert stats["rows_read"] == len(tiny_fafb.edges)
-    assert stats["pairs_before_threshold"] == 12 and stats["connections"] == 10 == wiring.syn_count.nnz
+    assert (
+        stats["pairs_before_threshold"] == 12 and stats["connections"] == 10 == wiring.syn_count.nnz
+    )
 
 
 def test_every_classified_neuron_is_indexed_in_root_id_order(tiny_fafb, tmp_path):
@@ -47,7 +51,9 @@ def test_weights_have_the_target_spectral_radius(tmp_path):
     weight = read_connectome(tmp_path / "out").weight.toarray().astype(np.float64)
     radius = np.abs(np.linalg.eigvals(weight)).max()
     assert radius == pytest.approx(0.9, rel=1e-4)
-    assert stats["spectral_radius"]["counts"] == pytest.approx(radius / stats["spectral_radius"]["scale"], rel=1e-4)
+    assert stats["spectral_radius"]["counts"] == pytest.approx(
+        radius / stats["spectral_radius"]["scale"], rel=1e-4
+    )
 
 
 def test_leak_classes_number_sorted_types_and_untyped_is_zero(tiny_fafb, tmp_path):
@@ -72,7 +78,9 @@ def test_ports_come_from_labels_and_positions_are_normalised(tiny_fafb, tmp_path
     assert members["bristle_left"] == [11]
     assert members["bristle_right"] == [12]  # "Head Bristle" matches "head bristle"
     assert members["descending"] == [13]
-    left = ports[ports["population"].str.endswith("_left") & ports["population"].str.startswith("L")]
+    left = ports[
+        ports["population"].str.endswith("_left") & ports["population"].str.startswith("L")
+    ]
     assert left["x"].min() == -1.0 and left["x"].max() == 1.0
     assert left["y"].min() == -1.0 and left["y"].max() == 1.0
     right = ports[ports["population"] == "L1_right"]
@@ -102,25 +110,60 @@ def _replace(folder, name, header, rows):
 @pytest.mark.parametrize(
     ("name", "header", "rows", "message"),
     [
-        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,nt_type", [f"{BASE_ID},{BASE_ID + 1},ME_L,ACH"],
-         r"connections.csv.gz: missing column syn_count"),
-        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,syn_count,nt_type", [f"{BASE_ID},{BASE_ID + 1},ME_L,many,ACH"],
-         r"connections.csv.gz: column syn_count: expected integer synapse counts"),
-        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,syn_count,nt_type", [f"{BASE_ID},{BASE_ID + 99},ME_L,9,ACH"],
-         r"connections.csv.gz: column post_root_id: 1 rows name root ids missing from classification.csv.gz"),
-        ("connections.csv.gz", "pre_root_id,post_root_id,neuropil,syn_count,nt_type", [f"{BASE_ID},{BASE_ID + 1},ME_L,2,ACH"],
-         r"connections.csv.gz: column syn_count: no \(pre, post\) pair reaches 5 synapses"),
-        ("classification.csv.gz", "root_id,flow,super_class,class,sub_class,hemilineage,side,nerve",
-         [f"{BASE_ID},intrinsic,optic,,,,left,"] * 2, r"classification.csv.gz: column root_id: 1 duplicate root ids"),
-        ("classification.csv.gz", "root_id,flow,class,sub_class,hemilineage,side,nerve",
-         [f"{BASE_ID},intrinsic,,,,left,"], r"classification.csv.gz: missing column super_class"),
-        ("consolidated_cell_types.csv.gz", "root_id,primary_type,additional_type(s)",
-         [f"{BASE_ID},L1,", f"{BASE_ID},L2,"], r"consolidated_cell_types.csv.gz: column root_id: 1 duplicate"),
-        ("column_assignment.csv.gz", "root_id,hemisphere,type,column_id,x,y,p,q",
-         [f"{BASE_ID},left,L1,1,left-ish,0,0,0"], r"column_assignment.csv.gz: column x: expected numbers"),
+        (
+            "connections.csv.gz",
+            "pre_root_id,post_root_id,neuropil,nt_type",
+            [f"{BASE_ID},{BASE_ID + 1},ME_L,ACH"],
+            r"connections.csv.gz: missing column syn_count",
+        ),
+        (
+            "connections.csv.gz",
+            "pre_root_id,post_root_id,neuropil,syn_count,nt_type",
+            [f"{BASE_ID},{BASE_ID + 1},ME_L,many,ACH"],
+            r"connections.csv.gz: column syn_count: expected integer synapse counts",
+        ),
+        (
+            "connections.csv.gz",
+            "pre_root_id,post_root_id,neuropil,syn_count,nt_type",
+            [f"{BASE_ID},{BASE_ID + 99},ME_L,9,ACH"],
+            r"connections.csv.gz: column post_root_id: 1 rows name root ids missing from "
+            r"classification.csv.gz",
+        ),
+        (
+            "connections.csv.gz",
+            "pre_root_id,post_root_id,neuropil,syn_count,nt_type",
+            [f"{BASE_ID},{BASE_ID + 1},ME_L,2,ACH"],
+            r"connections.csv.gz: column syn_count: no \(pre, post\) pair reaches 5 synapses",
+        ),
+        (
+            "classification.csv.gz",
+            "root_id,flow,super_class,class,sub_class,hemilineage,side,nerve",
+            [f"{BASE_ID},intrinsic,optic,,,,left,"] * 2,
+            r"classification.csv.gz: column root_id: 1 duplicate root ids",
+        ),
+        (
+            "classification.csv.gz",
+            "root_id,flow,class,sub_class,hemilineage,side,nerve",
+            [f"{BASE_ID},intrinsic,,,,left,"],
+            r"classification.csv.gz: missing column super_class",
+        ),
+        (
+            "consolidated_cell_types.csv.gz",
+            "root_id,primary_type,additional_type(s)",
+            [f"{BASE_ID},L1,", f"{BASE_ID},L2,"],
+            r"consolidated_cell_types.csv.gz: column root_id: 1 duplicate",
+        ),
+        (
+            "column_assignment.csv.gz",
+            "root_id,hemisphere,type,column_id,x,y,p,q",
+            [f"{BASE_ID},left,L1,1,left-ish,0,0,0"],
+            r"column_assignment.csv.gz: column x: expected numbers",
+        ),
     ],
-)  # fmt: skip
-def test_bad_input_is_one_line_naming_file_and_column(tiny_fafb, tmp_path, name, header, rows, message):
+)
+def test_bad_input_is_one_line_naming_file_and_column(
+    tiny_fafb, tmp_path, name, header, rows, message
+):
     _replace(tiny_fafb.folder, name, header, rows)
     out = tmp_path / "out"
     with pytest.raises(InputError, match=message) as error:
@@ -137,11 +180,16 @@ def test_empty_file_is_named(tiny_fafb, tmp_path):
 
 @pytest.mark.parametrize(
     ("drop", "population", "file"),
-    [(12, "bristle_right", "classification.csv.gz"), (9, "jo", "classification.csv.gz"),
-     (13, "descending", "classification.csv.gz")],
-)  # fmt: skip
+    [
+        (12, "bristle_right", "classification.csv.gz"),
+        (9, "jo", "classification.csv.gz"),
+        (13, "descending", "classification.csv.gz"),
+    ],
+)
 def test_empty_port_population_is_an_error(tiny_fafb, tmp_path, drop, population, file):
-    tiny_fafb.neurons = [n if n[0] != drop else (drop, "central", "", "", "left", "CB1") for n in tiny_fafb.neurons]
+    tiny_fafb.neurons = [
+        n if n[0] != drop else (drop, "central", "", "", "left", "CB1") for n in tiny_fafb.neurons
+    ]
     tiny_fafb.write()
     with pytest.raises(InputError, match=rf"{file}: port population '{population}' is empty"):
         run(tiny_fafb.folder, tmp_path / "out")
@@ -151,7 +199,9 @@ def test_empty_port_population_is_an_error(tiny_fafb, tmp_path, drop, population
 def test_missing_eye_type_is_an_error(tiny_fafb, tmp_path):
     ports = PortsConfig(("L1", "L2", "L4"), "wind_gravity", (), "head bristle", "descending")
     cfg = PrepareConfig("synthetic", 5, 0.9, ports, "connections.csv.gz")
-    with pytest.raises(InputError, match=r"column_assignment.csv.gz: port population 'L4_left' is empty"):
+    with pytest.raises(
+        InputError, match=r"column_assignment.csv.gz: port population 'L4_left' is empty"
+    ):
         run(tiny_fafb.folder, tmp_path / "out", cfg)
 
 
@@ -162,7 +212,11 @@ def test_index_of_is_exact_for_neighbouring_ids():
 
 
 def test_normalise_label():
-    assert prepare.normalise_label("Eye Bristle") == prepare.normalise_label("eye_bristle") == "eye_bristle"
+    assert (
+        prepare.normalise_label("Eye Bristle")
+        == prepare.normalise_label("eye_bristle")
+        == "eye_bristle"
+    )
     assert prepare.normalise_label(None) == "" and prepare.normalise_label(float("nan")) == ""
 
 
@@ -171,7 +225,17 @@ def test_full_synthetic_prepares_with_all_ports(tmp_path):
     synthetic.generate(cfg, tmp_path / "raw", log=lambda _: None)
     stats = run(tmp_path / "raw", tmp_path / "out")
     assert set(stats["populations"]) == {
-        "L1_left", "L2_left", "L3_left", "L1_right", "L2_right", "L3_right",
-        "jo", "bristle_left", "bristle_right", "descending",
-    }  # fmt: skip
-    assert stats["neurons"] == 1500 and stats["degree"]["in"]["max"] > stats["degree"]["in"]["median"]
+        "L1_left",
+        "L2_left",
+        "L3_left",
+        "L1_right",
+        "L2_right",
+        "L3_right",
+        "jo",
+        "bristle_left",
+        "bristle_right",
+        "descending",
+    }
+    assert (
+        stats["neurons"] == 1500 and stats["degree"]["in"]["max"] > stats["degree"]["in"]["median"]
+    )

@@ -46,7 +46,9 @@ def test_same_seed_same_bytes_other_seed_other_brain(generated, tmp_path):
         assert (tmp_path / "again" / name).read_bytes() == (folder / name).read_bytes(), name
     other = SyntheticConfig(CFG.n_neurons, CFG.mean_out_degree, CFG.min_synapses, seed=1)
     synthetic.generate(other, tmp_path / "other", log=lambda _: None)
-    assert (tmp_path / "other" / "connections.csv.gz").read_bytes() != (folder / "connections.csv.gz").read_bytes()
+    assert (tmp_path / "other" / "connections.csv.gz").read_bytes() != (
+        folder / "connections.csv.gz"
+    ).read_bytes()
 
 
 def test_pairs_reach_min_synapses_in_total_but_not_always_per_row(generated):
@@ -69,7 +71,9 @@ def test_root_ids_are_unique_eighteen_digit_ints(generated):
     assert ids.is_unique and ids.dtype == np.int64
     assert ids.astype(str).str.len().eq(18).all()
     edges = tables["connections.csv.gz"]
-    assert set(edges["pre_root_id"]).issubset(set(ids)) and set(edges["post_root_id"]).issubset(set(ids))
+    assert set(edges["pre_root_id"]).issubset(set(ids)) and set(edges["post_root_id"]).issubset(
+        set(ids)
+    )
 
 
 def test_port_populations_are_present(generated):
@@ -105,7 +109,9 @@ def test_columnar_wiring_is_retinotopic(generated):
     _, _, tables = generated
     columns = tables["column_assignment.csv.gz"].set_index("root_id")
     edges = tables["connections.csv.gz"].drop_duplicates(["pre_root_id", "post_root_id"])
-    both = edges[edges["pre_root_id"].isin(columns.index) & edges["post_root_id"].isin(columns.index)]
+    both = edges[
+        edges["pre_root_id"].isin(columns.index) & edges["post_root_id"].isin(columns.index)
+    ]
     pre = columns.loc[both["pre_root_id"], ["x", "y"]].to_numpy()
     post = columns.loc[both["post_root_id"], ["x", "y"]].to_numpy()
     near = np.linalg.norm(pre - post, axis=1) <= 1.0 + 1e-9

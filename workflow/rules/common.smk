@@ -1,17 +1,18 @@
-# Shared by every rule file: the validated config, wildcard constraints, path helpers.
+# Shared by the rule files (validated config, wildcard constraints, path helpers).
+import os
 import re
 from pathlib import Path
 
 import flynn.config
 from flynn.connectome.flywire import required_files
 
-
 # Fails before any job runs, with one line naming the bad key.
 try:
     _resolved = flynn.config.resolve(
-        config, flynn.config.load_schema(
+        config,
+        flynn.config.load_schema(
             Path(workflow.main_snakefile).parent / flynn.config.SCHEMA_RELATIVE_PATH
-        )
+        ),
     )
 except flynn.config.ConfigError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
@@ -20,6 +21,7 @@ config.update(_resolved)
 
 RESULTS = "results"
 CONNECTOME = config["connectome"]
+ENV = "../envs/flynn.yaml"
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
 
@@ -34,8 +36,10 @@ def raw_fafb(name):
 
 
 def log_path(rule_name, *parts):
-    return "/".join([RESULTS, "logs", rule_name, *parts]) + ".log"
+    """results/logs/<rule>/<parts>.log"""
+    return os.path.join(RESULTS, "logs", rule_name, *parts) + ".log"
 
 
 def benchmark_path(rule_name, *parts):
-    return "/".join([RESULTS, "benchmarks", rule_name, *parts]) + ".tsv"
+    """results/benchmarks/<rule>/<parts>.tsv"""
+    return os.path.join(RESULTS, "benchmarks", rule_name, *parts) + ".tsv"

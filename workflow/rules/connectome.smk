@@ -6,14 +6,16 @@ rule make_synthetic:
     output:
         files=expand(f"{RESULTS}/raw/synthetic/{{name}}", name=SYNTHETIC_FILES),
         metadata=f"{RESULTS}/raw/synthetic/metadata.json",
-    params:
-        synthetic=CONNECTOME["synthetic"],
-        min_synapses=CONNECTOME["min_synapses"],
-        seed=config["seed"],
     log:
         log_path("make_synthetic"),
     benchmark:
         benchmark_path("make_synthetic")
+    conda:
+        ENV
+    params:
+        synthetic=CONNECTOME["synthetic"],
+        min_synapses=CONNECTOME["min_synapses"],
+        seed=config["seed"],
     script:
         "../scripts/make_synthetic.py"
 
@@ -21,13 +23,15 @@ rule make_synthetic:
 rule download_flywire:
     output:
         f"{RESULTS}/raw/flywire/{{fafb_file}}",
-    params:
-        url=lambda wildcards: CONNECTOME["flywire"]["base_url"] + wildcards.fafb_file,
-        flywire=CONNECTOME["flywire"],
     log:
         log_path("download_flywire", "{fafb_file}"),
     benchmark:
         benchmark_path("download_flywire", "{fafb_file}")
+    conda:
+        ENV
+    params:
+        url=lambda wildcards: CONNECTOME["flywire"]["base_url"] + wildcards.fafb_file,
+        flywire=CONNECTOME["flywire"],
     script:
         "../scripts/download_flywire.py"
 
@@ -47,17 +51,19 @@ rule prepare_connectome:
         weights=f"{RESULTS}/connectome/fly/weights.npz",
         ports=f"{RESULTS}/connectome/fly/ports.parquet",
         stats=f"{RESULTS}/connectome/fly/stats.json",
+    log:
+        log_path("prepare_connectome"),
+    benchmark:
+        benchmark_path("prepare_connectome")
+    conda:
+        ENV
+    threads: 2
+    resources:
+        mem_mb=8000,
     params:
         source=CONNECTOME["source"],
         min_synapses=CONNECTOME["min_synapses"],
         spectral_radius=CONNECTOME["spectral_radius"],
         ports=CONNECTOME["ports"],
-    threads: 2
-    resources:
-        mem_mb=8000,
-    log:
-        log_path("prepare_connectome"),
-    benchmark:
-        benchmark_path("prepare_connectome")
     script:
         "../scripts/prepare_connectome.py"

@@ -14,7 +14,9 @@ def body(job):
         cell_types=Path(job.input.cell_types),
         column_assignment=Path(job.input.column_assignment),
     )
-    stats = prepare.run(paths, Path(job.output.stats).parent, prepare_config(job.config), job.logger.info)
+    stats = prepare.run(
+        paths, Path(job.output.stats).parent, prepare_config(job.config), job.logger.info
+    )
     job.logger.info("%d neurons, %d connections", stats["neurons"], stats["connections"])
     return {}
 

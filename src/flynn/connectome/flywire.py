@@ -160,8 +160,10 @@ def download(
             raise DownloadError(f"{url}: gave up after {retries} retries (last error: {reason})")
         wait = backoff_s * 2 ** (attempt - 1)
         have = part.stat().st_size if part.exists() else 0
-        log(f"{url}: transfer failed ({reason}); retry {attempt}/{retries} in {wait:.1f} s, "
-            f"resuming at byte {have}")
+        log(
+            f"{url}: transfer failed ({reason}); retry {attempt}/{retries} in {wait:.1f} s, "
+            f"resuming at byte {have}"
+        )
         time.sleep(wait)
     digest = sha256_file(part)
     if sha256 is not None and digest != sha256.lower():
@@ -243,9 +245,10 @@ def fetch_codex_file(
         with atomic_path(record_path(dest)) as temp:
             temp.write_text(f"{digest}  {name}\n", encoding="ascii")
         recorded = True
-        log(f"{name}: no pinned sha256; recorded {digest} in {record_path(dest).name}, "
-            "enforced from now on")
+        log(
+            f"{name}: no pinned sha256; recorded {digest} in {record_path(dest).name}, "
+            "enforced from now on"
+        )
     else:
         log(f"{name}: sha256 verified ({digest})")
     return {"url": url, "sha256": digest, "pinned": pin is not None, "recorded": recorded}
-

@@ -59,7 +59,9 @@ class FafbPaths:
     column_assignment: Path
 
     @classmethod
-    def in_folder(cls, folder: str | Path, connections_file: str = "connections.csv.gz") -> FafbPaths:
+    def in_folder(
+        cls, folder: str | Path, connections_file: str = "connections.csv.gz"
+    ) -> FafbPaths:
         folder = Path(folder)
         return cls(
             connections=folder / connections_file,
@@ -104,7 +106,9 @@ def normalise_label(text: object) -> str:
 def _ids(table: pa.Table, column: str, path: Path) -> np.ndarray:
     values = table.column(column)
     if values.null_count:
-        raise InputError(f"{path}: column {column}: {values.null_count} empty values, expected {INT_ID}")
+        raise InputError(
+            f"{path}: column {column}: {values.null_count} empty values, expected {INT_ID}"
+        )
     return values.to_numpy().astype(np.int64, copy=False)
 
 
@@ -127,9 +131,13 @@ def _check_unique(ids: np.ndarray, path: Path, column: str = "root_id") -> None:
 def load_tables(paths: FafbPaths) -> FafbTables:
     """Read and check the four Codex files; one-line errors name the file and column."""
     meaning = {
-        "pre_root_id": INT_ID, "post_root_id": INT_ID, "root_id": INT_ID,
-        "syn_count": "integer synapse counts", "x": "numbers", "y": "numbers",
-    }  # fmt: skip
+        "pre_root_id": INT_ID,
+        "post_root_id": INT_ID,
+        "root_id": INT_ID,
+        "syn_count": "integer synapse counts",
+        "x": "numbers",
+        "y": "numbers",
+    }
     edges = read_csv_table(
         paths.connections,
         required={"pre_root_id": pa.int64(), "post_root_id": pa.int64(), "syn_count": pa.int64()},
@@ -137,10 +145,15 @@ def load_tables(paths: FafbPaths) -> FafbTables:
     )
     syn = edges.column("syn_count")
     if syn.null_count:
-        raise InputError(f"{paths.connections}: column syn_count: {syn.null_count} empty values, expected integer synapse counts")
+        raise InputError(
+            f"{paths.connections}: column syn_count: {syn.null_count} empty values, "
+            "expected integer synapse counts"
+        )
     syn_count = syn.to_numpy()
     if (syn_count < 0).any():
-        raise InputError(f"{paths.connections}: column syn_count: negative values, expected counts >= 0")
+        raise InputError(
+            f"{paths.connections}: column syn_count: negative values, expected counts >= 0"
+        )
     text = pa.string()
     classes = read_csv_table(
         paths.classification,
@@ -155,26 +168,41 @@ def load_tables(paths: FafbPaths) -> FafbTables:
     )
     columns = read_csv_table(
         paths.column_assignment,
-        required={"root_id": pa.int64(), "hemisphere": text, "type": text, "x": pa.float64(), "y": pa.float64()},
+        required={
+            "root_id": pa.int64(),
+            "hemisphere": text,
+            "type": text,
+            "x": pa.float64(),
+            "y": pa.float64(),
+        },
         expected_meaning=meaning,
     )
-    classification = pd.DataFrame({
-        "root_id": _ids(classes, "root_id", paths.classification),
-        **{name: _strings(classes, name) for name in ("super_class", "class", "sub_class", "side", "flow")},
-    })  # fmt: skip
+    classification = pd.DataFrame(
+        {
+            "root_id": _ids(classes, "root_id", paths.classification),
+            **{
+                name: _strings(classes, name)
+                for name in ("super_class", "class", "sub_class", "side", "flow")
+            },
+        }
+    )
     _check_unique(classification["root_id"].to_numpy(), paths.classification)
-    cell_types = pd.DataFrame({
-        "root_id": _ids(types, "root_id", paths.cell_types),
-        "primary_type": _strings(types, "primary_type"),
-    })  # fmt: skip
+    cell_types = pd.DataFrame(
+        {
+            "root_id": _ids(types, "root_id", paths.cell_types),
+            "primary_type": _strings(types, "primary_type"),
+        }
+    )
     _check_unique(cell_types["root_id"].to_numpy(), paths.cell_types)
-    column_frame = pd.DataFrame({
-        "root_id": _ids(columns, "root_id", paths.column_assignment),
-        "hemisphere": _strings(columns, "hemisphere"),
-        "type": _strings(columns, "type"),
-        "x": columns.column("x").to_numpy(zero_copy_only=False),
-        "y": columns.column("y").to_numpy(zero_copy_only=False),
-    })  # fmt: skip
+    column_frame = pd.DataFrame(
+        {
+            "root_id": _ids(columns, "root_id", paths.column_assignment),
+            "hemisphere": _strings(columns, "hemisphere"),
+            "type": _strings(columns, "type"),
+            "x": columns.column("x").to_numpy(zero_copy_only=False),
+            "y": columns.column("y").to_numpy(zero_copy_only=False),
+        }
+    )
     _check_unique(column_frame["root_id"].to_numpy(), paths.column_assignment)
     return FafbTables(
         paths=paths,
@@ -225,8 +253,16 @@ def spectral_radius(matrix: sp.spmatrix) -> float:
         return float(np.abs(np.linalg.eigvals(operator.toarray())).max())
     start = np.ones(n) / np.sqrt(n)
     try:
-        values = spla.eigs(operator, k=1, which="LM", v0=start, tol=1e-9, maxiter=20 * n,
-                           ncv=min(n - 1, 40), return_eigenvectors=False)
+        values = spla.eigs(
+            operator,
+            k=1,
+            which="LM",
+            v0=start,
+            tol=1e-9,
+            maxiter=20 * n,
+            ncv=min(n - 1, 40),
+            return_eigenvectors=False,
+        )
     except spla.ArpackNoConvergence as error:  # pragma: no cover - rare on these graphs
         values = error.eigenvalues
         if len(values) == 0:
@@ -272,8 +308,13 @@ def build_ports(
     ids = neurons["root_id"].to_numpy(dtype=np.int64)
     position, found = index_of(ids, columns["root_id"].to_numpy())
     if (~found).any():
-        log(f"ports: {int((~found).sum())} column_assignment neurons are not in classification; ignored")
-    eye_columns = columns.assign(idx=position, side=[_eye_side(h) for h in columns["hemisphere"]])[found]
+        log(
+            f"ports: {int((~found).sum())} column_assignment neurons are not in "
+            "classification; ignored"
+        )
+    eye_columns = columns.assign(idx=position, side=[_eye_side(h) for h in columns["hemisphere"]])[
+        found
+    ]
     wanted = {normalise_label(t): t for t in cfg.eye_types}
     eye_columns = eye_columns[eye_columns["type"].map(normalise_label).isin(wanted)]
     for side in ("left", "right"):
@@ -290,7 +331,9 @@ def build_ports(
                     f"{sources.column_assignment}: port population '{name}' is empty "
                     f"(no row with type {type_name!r} and hemisphere {side!r})"
                 )
-            rows.append(_port_rows(name, members["idx"].to_numpy(), ids, members["x"], members["y"]))
+            rows.append(
+                _port_rows(name, members["idx"].to_numpy(), ids, members["x"], members["y"])
+            )
 
     sub_class = neurons["sub_class"].map(normalise_label)
     side = neurons["side"].map(normalise_label)
@@ -300,17 +343,31 @@ def build_ports(
         prefix = neurons["cell_type"].str.startswith(tuple(cfg.jo_type_prefixes))
         jo &= prefix | ~typed
     bristle = sub_class == normalise_label(cfg.bristle_sub_class)
-    descending = neurons["super_class"].map(normalise_label) == normalise_label(cfg.descending_super_class)
+    descending = neurons["super_class"].map(normalise_label) == normalise_label(
+        cfg.descending_super_class
+    )
     selections = {
-        "jo": (jo, f"sub_class {cfg.jo_sub_class!r} (types {', '.join(cfg.jo_type_prefixes) or 'any'})"),
-        "bristle_left": (bristle & (side == "left"), f"sub_class {cfg.bristle_sub_class!r} and side 'left'"),
-        "bristle_right": (bristle & (side == "right"), f"sub_class {cfg.bristle_sub_class!r} and side 'right'"),
+        "jo": (
+            jo,
+            f"sub_class {cfg.jo_sub_class!r} (types {', '.join(cfg.jo_type_prefixes) or 'any'})",
+        ),
+        "bristle_left": (
+            bristle & (side == "left"),
+            f"sub_class {cfg.bristle_sub_class!r} and side 'left'",
+        ),
+        "bristle_right": (
+            bristle & (side == "right"),
+            f"sub_class {cfg.bristle_sub_class!r} and side 'right'",
+        ),
         "descending": (descending, f"super_class {cfg.descending_super_class!r}"),
-    }  # fmt: skip
+    }
     for name, (mask, rule) in selections.items():
         idx = np.flatnonzero(mask.to_numpy())
         if idx.size == 0:
-            raise InputError(f"{sources.classification}: port population '{name}' is empty (no neuron with {rule})")
+            raise InputError(
+                f"{sources.classification}: port population '{name}' is empty "
+                f"(no neuron with {rule})"
+            )
         rows.append(_port_rows(name, idx, ids))
     return pd.concat(rows, ignore_index=True)
 
@@ -318,13 +375,15 @@ def build_ports(
 def _port_rows(name: str, idx: np.ndarray, ids: np.ndarray, x=None, y=None) -> pd.DataFrame:
     idx = np.asarray(idx, dtype=np.int64)
     nan = np.full(idx.size, np.nan)
-    return pd.DataFrame({
-        "population": name,
-        "idx": idx,
-        "root_id": ids[idx],
-        "x": nan if x is None else np.asarray(x, dtype=np.float64),
-        "y": nan if y is None else np.asarray(y, dtype=np.float64),
-    })  # fmt: skip
+    return pd.DataFrame(
+        {
+            "population": name,
+            "idx": idx,
+            "root_id": ids[idx],
+            "x": nan if x is None else np.asarray(x, dtype=np.float64),
+            "y": nan if y is None else np.asarray(y, dtype=np.float64),
+        }
+    )
 
 
 def _summary(values: np.ndarray) -> dict[str, float]:
@@ -344,43 +403,58 @@ def prepare(
 ) -> PreparedConnectome:
     """Build the prepared wiring from checked tables (no file is written here)."""
     started = time.monotonic()
-    classification = tables.classification.sort_values("root_id", kind="stable").reset_index(drop=True)
+    classification = tables.classification.sort_values("root_id", kind="stable").reset_index(
+        drop=True
+    )
     ids = classification["root_id"].to_numpy(dtype=np.int64)
     n = ids.size
     pre_idx, pre_found = index_of(ids, tables.pre)
     post_idx, post_found = index_of(ids, tables.post)
-    for found, column, values in ((pre_found, "pre_root_id", tables.pre), (post_found, "post_root_id", tables.post)):
+    for found, column, values in (
+        (pre_found, "pre_root_id", tables.pre),
+        (post_found, "post_root_id", tables.post),
+    ):
         if not found.all():
             raise InputError(
-                f"{tables.paths.connections}: column {column}: {int((~found).sum())} rows name root "
-                f"ids missing from {tables.paths.classification.name} (first: {values[~found][0]})"
+                f"{tables.paths.connections}: column {column}: {int((~found).sum())} rows name "
+                f"root ids missing from {tables.paths.classification.name} "
+                f"(first: {values[~found][0]})"
             )
     syn, pairs_before = aggregate_pairs(pre_idx, post_idx, tables.syn_count, n, cfg.min_synapses)
     if syn.nnz == 0:
-        raise InputError(f"{tables.paths.connections}: column syn_count: no (pre, post) pair reaches {cfg.min_synapses} synapses")
-    log(f"prepare: {tables.syn_count.size} rows -> {pairs_before} pairs -> {syn.nnz} pairs with "
-        f">= {cfg.min_synapses} synapses over {n} neurons ({time.monotonic() - started:.1f} s)")
+        raise InputError(
+            f"{tables.paths.connections}: column syn_count: no (pre, post) pair reaches "
+            f"{cfg.min_synapses} synapses"
+        )
+    log(
+        f"prepare: {tables.syn_count.size} rows -> {pairs_before} pairs -> {syn.nnz} pairs with "
+        f">= {cfg.min_synapses} synapses over {n} neurons ({time.monotonic() - started:.1f} s)"
+    )
 
     type_pos, type_found = index_of(ids, tables.cell_types["root_id"].to_numpy())
     cell_type = np.full(n, "", dtype=object)
     cell_type[type_pos[type_found]] = tables.cell_types["primary_type"].to_numpy()[type_found]
     cell_type = np.asarray([str(t).strip() for t in cell_type], dtype=object)
     leak, class_names = leak_classes(cell_type)
-    neurons = pd.DataFrame({
-        "idx": np.arange(n, dtype=np.int64),
-        "root_id": ids,
-        "cell_type": cell_type,
-        "leak_class": leak,
-        "super_class": classification["super_class"].to_numpy(),
-        "sub_class": classification["sub_class"].to_numpy(),
-        "side": classification["side"].to_numpy(),
-    })  # fmt: skip
+    neurons = pd.DataFrame(
+        {
+            "idx": np.arange(n, dtype=np.int64),
+            "root_id": ids,
+            "cell_type": cell_type,
+            "leak_class": leak,
+            "super_class": classification["super_class"].to_numpy(),
+            "sub_class": classification["sub_class"].to_numpy(),
+            "side": classification["side"].to_numpy(),
+        }
+    )
     ports = build_ports(neurons, tables.columns, cfg.ports, tables.paths, log)
 
     rho = spectral_radius(syn)
     scale = cfg.spectral_radius / rho
-    log(f"prepare: spectral radius of the counts {rho:.4f} -> scale {scale:.6g} "
-        f"({time.monotonic() - started:.1f} s)")
+    log(
+        f"prepare: spectral radius of the counts {rho:.4f} -> scale {scale:.6g} "
+        f"({time.monotonic() - started:.1f} s)"
+    )
 
     in_degree = np.diff(syn.indptr)
     out_degree = np.bincount(syn.indices, minlength=n)
@@ -405,8 +479,12 @@ def prepare(
         "spectral_radius": {"counts": rho, "target": cfg.spectral_radius, "scale": scale},
         "leak_classes": len(class_names),
         "untyped_neurons": int((leak == 0).sum()),
-        "populations": {k: int(v) for k, v in ports.groupby("population", sort=False).size().items()},
-        "super_class_counts": {k: int(v) for k, v in neurons["super_class"].value_counts().sort_index().items()},
+        "populations": {
+            k: int(v) for k, v in ports.groupby("population", sort=False).size().items()
+        },
+        "super_class_counts": {
+            k: int(v) for k, v in neurons["super_class"].value_counts().sort_index().items()
+        },
     }
     if cfg.source == "flywire":
         ours = {
@@ -423,7 +501,10 @@ def prepare(
 
 
 def run(
-    paths: FafbPaths, out_dir: str | Path, cfg: PrepareConfig, log: Callable[[str], None] = LOGGER.info
+    paths: FafbPaths,
+    out_dir: str | Path,
+    cfg: PrepareConfig,
+    log: Callable[[str], None] = LOGGER.info,
 ) -> dict[str, Any]:
     """Read, prepare and write ``out_dir`` (neurons, weights, ports, stats). Returns the stats.
 
@@ -431,7 +512,10 @@ def run(
     """
     started = time.monotonic()
     tables = load_tables(paths)
-    log(f"prepare: read {paths.connections.name} and annotations ({time.monotonic() - started:.1f} s)")
+    log(
+        f"prepare: read {paths.connections.name} and annotations "
+        f"({time.monotonic() - started:.1f} s)"
+    )
     prepared = prepare(tables, cfg, log)
     write_connectome(
         out_dir,
@@ -440,8 +524,10 @@ def run(
         scale=prepared.scale,
         ports=prepared.ports,
         stats=prepared.stats,
-        weight_meta={"spectral_radius_counts": prepared.spectral_radius_raw,
-                     "spectral_radius_target": cfg.spectral_radius},
+        weight_meta={
+            "spectral_radius_counts": prepared.spectral_radius_raw,
+            "spectral_radius_target": cfg.spectral_radius,
+        },
     )
     log(f"prepare: wrote {out_dir} ({time.monotonic() - started:.1f} s)")
     return prepared.stats

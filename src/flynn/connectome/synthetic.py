@@ -50,17 +50,50 @@ SUPER_CLASS_COUNTS_V783 = {
 # Columnar optic-lobe types in the order they are kept when a small connectome has room for
 # only a few per column (the three camera-fed types always come first).
 COLUMN_TYPES = (
-    "L1", "L2", "L3", "Mi1", "Tm3", "L5", "Mi4", "Mi9", "Tm1", "Tm2", "T4a", "T5a", "L4",
-    "Tm4", "Tm9", "T4b", "T5b", "T4c", "T5c", "T4d", "T5d", "C2", "C3", "Tm20", "TmY5a",
-    "T1", "T2", "T2a", "T3",
-)  # fmt: skip
+    "L1",
+    "L2",
+    "L3",
+    "Mi1",
+    "Tm3",
+    "L5",
+    "Mi4",
+    "Mi9",
+    "Tm1",
+    "Tm2",
+    "T4a",
+    "T5a",
+    "L4",
+    "Tm4",
+    "Tm9",
+    "T4b",
+    "T5b",
+    "T4c",
+    "T5c",
+    "T4d",
+    "T5d",
+    "C2",
+    "C3",
+    "Tm20",
+    "TmY5a",
+    "T1",
+    "T2",
+    "T2a",
+    "T3",
+)
 V783_COLUMNS_PER_EYE = 800
 COLUMNAR_SHARE_OF_OPTIC = 45_528 / 77_505
 
 CONNECTIONS_HEADER = ("pre_root_id", "post_root_id", "neuropil", "syn_count", "nt_type")
 CLASSIFICATION_HEADER = (
-    "root_id", "flow", "super_class", "class", "sub_class", "hemilineage", "side", "nerve",
-)  # fmt: skip
+    "root_id",
+    "flow",
+    "super_class",
+    "class",
+    "sub_class",
+    "hemilineage",
+    "side",
+    "nerve",
+)
 CELL_TYPES_HEADER = ("root_id", "primary_type", "additional_type(s)")
 COLUMN_HEADER = ("root_id", "hemisphere", "type", "column_id", "x", "y", "p", "q")
 FILE_NAMES = (
@@ -136,7 +169,12 @@ def _hex_neighbours(lattice: np.ndarray) -> np.ndarray:
         # Offset layout: odd columns are shifted half a row up.
         dj = (0, 1) if a & 1 else (-1, 0)
         candidates = [(a, b), (a, b - 1), (a, b + 1)]
-        candidates += [(a - 1, b + dj[0]), (a - 1, b + dj[1]), (a + 1, b + dj[0]), (a + 1, b + dj[1])]
+        candidates += [
+            (a - 1, b + dj[0]),
+            (a - 1, b + dj[1]),
+            (a + 1, b + dj[0]),
+            (a + 1, b + dj[1]),
+        ]
         for slot, key in enumerate(candidates):
             table[k, slot] = lookup.get(key, -1)
     return table
@@ -146,14 +184,27 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
     counts = _scaled_counts(n_neurons)
     n_optic_side = counts["optic"] // 2
     n_columns = max(7, round(V783_COLUMNS_PER_EYE * np.sqrt(n_neurons / V783_NEURONS)))
-    n_types = int(np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // n_columns, 3, len(COLUMN_TYPES)))
+    n_types = int(
+        np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // n_columns, 3, len(COLUMN_TYPES))
+    )
     n_columns = min(n_columns, n_optic_side // n_types)
     kept_types = COLUMN_TYPES[:n_types]
 
     labels: dict[str, list] = {k: [] for k in _Neurons.__dataclass_fields__}
 
-    def add(count: int, super_class: str, group: str, side, *, cls: str = "", sub: str = "",
-            types=None, eye: int = -1, column=None, column_type=None) -> None:
+    def add(
+        count: int,
+        super_class: str,
+        group: str,
+        side,
+        *,
+        cls: str = "",
+        sub: str = "",
+        types=None,
+        eye: int = -1,
+        column=None,
+        column_type=None,
+    ) -> None:
         labels["super_class"] += [super_class] * count
         labels["cls"] += [cls] * count
         labels["sub_class"] += [sub] * count
@@ -171,8 +222,16 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
         n_col = n_columns * n_types
         col_index = np.repeat(np.arange(n_columns), n_types)
         type_index = np.tile(np.arange(n_types), n_columns)
-        add(n_col, "optic", f"col_{side}", side, types=[kept_types[t] for t in type_index],
-            eye=eye, column=col_index, column_type=type_index)
+        add(
+            n_col,
+            "optic",
+            f"col_{side}",
+            side,
+            types=[kept_types[t] for t in type_index],
+            eye=eye,
+            column=col_index,
+            column_type=type_index,
+        )
         add(n_optic_side - n_col, "optic", f"optic_{side}", side)
     add(counts["optic"] - 2 * n_optic_side, "optic", "optic_left", "left")
 
@@ -188,18 +247,53 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
     bristle_sides = np.array(["left", "right"] * (n_bristle // 2) + ["left"] * (n_bristle % 2))
     for side in ("left", "right"):
         k = int((bristle_sides == side).sum())
-        add(k, "sensory", f"bristle_{side}", side, cls="mechanosensory", sub="head bristle",
-            types=rng.choice(HEAD_BRISTLE_TYPES, size=k))
-    add(n_jo, "sensory", "jo", sides(n_jo), cls="mechanosensory", sub="wind_gravity",
-        types=rng.choice(JO_WIND_TYPES, size=n_jo))
-    add(n_auditory, "sensory", "sensory_other", sides(n_auditory), cls="mechanosensory",
-        sub="auditory", types=rng.choice(("JO-A", "JO-B"), size=n_auditory))
-    add(n_eye_bristle, "sensory", "sensory_other", sides(n_eye_bristle), cls="mechanosensory",
-        sub="eye bristle", types=["EBr"] * n_eye_bristle)
+        add(
+            k,
+            "sensory",
+            f"bristle_{side}",
+            side,
+            cls="mechanosensory",
+            sub="head bristle",
+            types=rng.choice(HEAD_BRISTLE_TYPES, size=k),
+        )
+    add(
+        n_jo,
+        "sensory",
+        "jo",
+        sides(n_jo),
+        cls="mechanosensory",
+        sub="wind_gravity",
+        types=rng.choice(JO_WIND_TYPES, size=n_jo),
+    )
+    add(
+        n_auditory,
+        "sensory",
+        "sensory_other",
+        sides(n_auditory),
+        cls="mechanosensory",
+        sub="auditory",
+        types=rng.choice(("JO-A", "JO-B"), size=n_auditory),
+    )
+    add(
+        n_eye_bristle,
+        "sensory",
+        "sensory_other",
+        sides(n_eye_bristle),
+        cls="mechanosensory",
+        sub="eye bristle",
+        types=["EBr"] * n_eye_bristle,
+    )
     n_photo = rest * 6 // 10
     for side, k in (("left", n_photo // 2), ("right", n_photo - n_photo // 2)):
-        add(k, "sensory", f"photo_{side}", side, cls="visual", sub="photoreceptor",
-            types=rng.choice(("R1-6", "R7", "R8"), size=k, p=(0.75, 0.125, 0.125)))
+        add(
+            k,
+            "sensory",
+            f"photo_{side}",
+            side,
+            cls="visual",
+            sub="photoreceptor",
+            types=rng.choice(("R1-6", "R7", "R8"), size=k, p=(0.75, 0.125, 0.125)),
+        )
     n_olf = (rest - n_photo) * 2 // 3
     add(n_olf, "sensory", "sensory_other", sides(n_olf), cls="olfactory", sub="ORN")
     n_gust = rest - n_photo - n_olf
@@ -208,18 +302,35 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
     for side in ("left", "right"):
         k = counts["visual_projection"] // 2 + (counts["visual_projection"] % 2) * (side == "left")
         add(k, "visual_projection", f"vpn_{side}", side)
-    add(counts["central"], "central", "central", sides(counts["central"], ("left", "right", "center")))
-    add(counts["visual_centrifugal"], "visual_centrifugal", "vcn", sides(counts["visual_centrifugal"]))
+    add(
+        counts["central"],
+        "central",
+        "central",
+        sides(counts["central"], ("left", "right", "center")),
+    )
+    add(
+        counts["visual_centrifugal"],
+        "visual_centrifugal",
+        "vcn",
+        sides(counts["visual_centrifugal"]),
+    )
     add(counts["ascending"], "ascending", "ascending", sides(counts["ascending"]))
     add(counts["descending"], "descending", "descending", sides(counts["descending"]))
     add(counts["motor"], "motor", "motor", sides(counts["motor"]))
-    add(counts["endocrine"], "endocrine", "endocrine", sides(counts["endocrine"], ("left", "right", "center")))
+    add(
+        counts["endocrine"],
+        "endocrine",
+        "endocrine",
+        sides(counts["endocrine"], ("left", "right", "center")),
+    )
 
     # Object dtype: numpy's fixed-width strings would silently truncate types assigned later.
-    neurons = _Neurons(**{
-        k: np.asarray(v, dtype=object if isinstance(v[0], str) else np.int64)
-        for k, v in labels.items()
-    })  # fmt: skip
+    neurons = _Neurons(
+        **{
+            k: np.asarray(v, dtype=object if isinstance(v[0], str) else np.int64)
+            for k, v in labels.items()
+        }
+    )
     assert neurons.n == n_neurons, (neurons.n, n_neurons)
     _assign_group_types(neurons, rng)
     layout = {"n_columns_per_eye": int(n_columns), "column_types": list(kept_types)}
@@ -227,20 +338,29 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
 
 
 _TYPE_PREFIX = {
-    "optic": "OL", "central": "CB", "visual_projection": "LC", "visual_centrifugal": "VC",
-    "ascending": "AN", "descending": "DN", "motor": "MN", "endocrine": "EN", "sensory": "SN",
-}  # fmt: skip
+    "optic": "OL",
+    "central": "CB",
+    "visual_projection": "LC",
+    "visual_centrifugal": "VC",
+    "ascending": "AN",
+    "descending": "DN",
+    "motor": "MN",
+    "endocrine": "EN",
+    "sensory": "SN",
+}
 
 
 def _assign_group_types(neurons: _Neurons, rng: np.random.Generator) -> None:
     """Give untyped neurons shared types (groups of ~1-30), leaving ~8 % untyped."""
     counter = 0
     for super_class in _TYPE_PREFIX:
-        members = np.flatnonzero((neurons.super_class == super_class) & (neurons.primary_type == ""))
+        members = np.flatnonzero(
+            (neurons.super_class == super_class) & (neurons.primary_type == "")
+        )
         if members.size == 0:
             continue
         members = rng.permutation(members)
-        members = members[: int(round(members.size * 0.92))]
+        members = members[: round(members.size * 0.92)]
         position = 0
         while position < members.size:
             size = int(min(rng.geometric(1 / 8), 30))
@@ -252,23 +372,44 @@ def _assign_group_types(neurons: _Neurons, rng: np.random.Generator) -> None:
 
 # Pathways: (source group, target group, relative out-degree). "col" targets are retinotopic.
 _PATHWAYS = [
-    ("photo_{s}", "Lcol_{s}", 6.0), ("photo_{s}", "optic_{s}", 1.0),
-    ("col_{s}", "col_{s}", 10.0), ("col_{s}", "optic_{s}", 4.0), ("col_{s}", "vpn_{s}", 1.5),
-    ("optic_{s}", "optic_{s}", 12.0), ("optic_{s}", "col_{s}", 4.0),
-    ("optic_{s}", "vpn_{s}", 3.0), ("optic_{s}", "optic_{o}", 0.5),
-    ("vpn_{s}", "central", 12.0), ("vpn_{s}", "optic_{s}", 2.0), ("vpn_{s}", "descending", 0.5),
-    ("vcn", "optic_left", 5.0), ("vcn", "optic_right", 5.0), ("vcn", "col_left", 2.0),
+    ("photo_{s}", "Lcol_{s}", 6.0),
+    ("photo_{s}", "optic_{s}", 1.0),
+    ("col_{s}", "col_{s}", 10.0),
+    ("col_{s}", "optic_{s}", 4.0),
+    ("col_{s}", "vpn_{s}", 1.5),
+    ("optic_{s}", "optic_{s}", 12.0),
+    ("optic_{s}", "col_{s}", 4.0),
+    ("optic_{s}", "vpn_{s}", 3.0),
+    ("optic_{s}", "optic_{o}", 0.5),
+    ("vpn_{s}", "central", 12.0),
+    ("vpn_{s}", "optic_{s}", 2.0),
+    ("vpn_{s}", "descending", 0.5),
+    ("vcn", "optic_left", 5.0),
+    ("vcn", "optic_right", 5.0),
+    ("vcn", "col_left", 2.0),
     ("vcn", "col_right", 2.0),
-    ("central", "central", 16.0), ("central", "descending", 2.0), ("central", "vcn", 0.6),
-    ("central", "vpn_left", 0.5), ("central", "vpn_right", 0.5), ("central", "ascending", 0.3),
-    ("jo", "central", 8.0), ("jo", "descending", 2.0), ("jo", "jo", 1.0),
-    ("bristle_{s}", "central", 8.0), ("bristle_{s}", "descending", 2.0),
+    ("central", "central", 16.0),
+    ("central", "descending", 2.0),
+    ("central", "vcn", 0.6),
+    ("central", "vpn_left", 0.5),
+    ("central", "vpn_right", 0.5),
+    ("central", "ascending", 0.3),
+    ("jo", "central", 8.0),
+    ("jo", "descending", 2.0),
+    ("jo", "jo", 1.0),
+    ("bristle_{s}", "central", 8.0),
+    ("bristle_{s}", "descending", 2.0),
     ("sensory_other", "central", 10.0),
-    ("ascending", "central", 14.0), ("ascending", "descending", 2.0),
-    ("descending", "motor", 4.0), ("descending", "central", 6.0),
-    ("descending", "descending", 2.0), ("descending", "ascending", 1.0),
-    ("motor", "motor", 1.0), ("endocrine", "central", 3.0), ("endocrine", "endocrine", 1.0),
-]  # fmt: skip
+    ("ascending", "central", 14.0),
+    ("ascending", "descending", 2.0),
+    ("descending", "motor", 4.0),
+    ("descending", "central", 6.0),
+    ("descending", "descending", 2.0),
+    ("descending", "ascending", 1.0),
+    ("motor", "motor", 1.0),
+    ("endocrine", "central", 3.0),
+    ("endocrine", "endocrine", 1.0),
+]
 
 
 def _expand_pathways() -> list[tuple[str, str, float]]:
@@ -282,7 +423,9 @@ def _expand_pathways() -> list[tuple[str, str, float]]:
     return expanded
 
 
-def _weighted_pick(rng: np.random.Generator, pool: np.ndarray, weights: np.ndarray, k: int) -> np.ndarray:
+def _weighted_pick(
+    rng: np.random.Generator, pool: np.ndarray, weights: np.ndarray, k: int
+) -> np.ndarray:
     cdf = np.cumsum(weights[pool])
     return pool[np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right").clip(0, pool.size - 1)]
 
@@ -294,7 +437,11 @@ def _sample_edges(
     groups = {name: np.flatnonzero(neurons.group == name) for name in np.unique(neurons.group)}
     for side, eye in (("left", 0), ("right", 1)):
         groups[f"Lcol_{side}"] = np.flatnonzero((neurons.eye == eye) & (neurons.column_type < 3))
-    pathways = [(s, t, d) for s, t, d in _expand_pathways() if groups.get(s, np.empty(0)).size and groups.get(t, np.empty(0)).size]
+    pathways = [
+        (s, t, d)
+        for s, t, d in _expand_pathways()
+        if groups.get(s, np.empty(0)).size and groups.get(t, np.empty(0)).size
+    ]
     expected = sum(groups[s].size * d for s, _, d in pathways)
     degree_scale = mean_out_degree * neurons.n / expected
     # Heavy-tailed in- and out-degrees: a lognormal "hubness" per neuron.
@@ -369,13 +516,17 @@ def _split_over_neuropils(
 def _region_codes(neurons: _Neurons) -> tuple[np.ndarray, list[str]]:
     names = list(REGION_NEUROPILS)
     width = max(len(v) for v in REGION_NEUROPILS.values())
-    vocabulary = [REGION_NEUROPILS[r][k % len(REGION_NEUROPILS[r])] for r in names for k in range(width)]
+    vocabulary = [
+        REGION_NEUROPILS[r][k % len(REGION_NEUROPILS[r])] for r in names for k in range(width)
+    ]
     region = np.full(neurons.n, names.index("central"))
     optic = np.isin(neurons.super_class, ["optic", "visual_projection", "visual_centrifugal"])
     region[optic & (neurons.side == "left")] = names.index("optic_left")
     region[optic & (neurons.side != "left")] = names.index("optic_right")
     region[neurons.super_class == "sensory"] = names.index("sensory")
-    region[np.isin(neurons.super_class, ["motor", "descending", "ascending"])] = names.index("motor")
+    region[np.isin(neurons.super_class, ["motor", "descending", "ascending"])] = names.index(
+        "motor"
+    )
     return region, vocabulary
 
 
@@ -399,8 +550,10 @@ def generate(
     started = time.monotonic()
     rng = seeding.rng(cfg.seed, "synthetic_connectome")
     neurons, layout = _build_neurons(cfg.n_neurons, rng)
-    log(f"synthetic: {neurons.n} neurons, {layout['n_columns_per_eye']} columns per eye, "
-        f"{len(layout['column_types'])} column types")
+    log(
+        f"synthetic: {neurons.n} neurons, {layout['n_columns_per_eye']} columns per eye, "
+        f"{len(layout['column_types'])} column types"
+    )
     pre, post = _sample_edges(neurons, layout, cfg.mean_out_degree, rng)
     log(f"synthetic: {pre.size} connected pairs ({time.monotonic() - started:.1f} s)")
     totals = cfg.min_synapses + np.floor(rng.pareto(1.7, pre.size) * 3).astype(np.int64)
@@ -413,21 +566,30 @@ def generate(
 
     def dictionary(codes: np.ndarray, words) -> pa.Array:
         words = pa.array(list(words), type=pa.string())
-        return pa.DictionaryArray.from_arrays(pa.array(codes.astype(np.int32)), words).dictionary_decode()
+        return pa.DictionaryArray.from_arrays(
+            pa.array(codes.astype(np.int32)), words
+        ).dictionary_decode()
 
-    connections = pa.table({
-        "pre_root_id": pa.array(root_ids[row_pre]),
-        "post_root_id": pa.array(root_ids[post[pair]]),
-        "neuropil": dictionary(code, vocabulary),
-        "syn_count": pa.array(count.astype(np.int64)),
-        "nt_type": dictionary(neuron_nt[row_pre], NT_TYPES),
-    })  # fmt: skip
+    connections = pa.table(
+        {
+            "pre_root_id": pa.array(root_ids[row_pre]),
+            "post_root_id": pa.array(root_ids[post[pair]]),
+            "neuropil": dictionary(code, vocabulary),
+            "syn_count": pa.array(count.astype(np.int64)),
+            "nt_type": dictionary(neuron_nt[row_pre], NT_TYPES),
+        }
+    )
     write_csv_gz(out_dir / "connections.csv.gz", connections)
-    log(f"synthetic: wrote {connections.num_rows} connection rows ({time.monotonic() - started:.1f} s)")
+    log(
+        f"synthetic: wrote {connections.num_rows} connection rows "
+        f"({time.monotonic() - started:.1f} s)"
+    )
 
     order = rng.permutation(neurons.n)  # Codex files are not sorted by root id
     write_csv_gz(out_dir / "classification.csv.gz", _classification_table(neurons, root_ids, order))
-    write_csv_gz(out_dir / "consolidated_cell_types.csv.gz", _cell_type_table(neurons, root_ids, order, rng))
+    write_csv_gz(
+        out_dir / "consolidated_cell_types.csv.gz", _cell_type_table(neurons, root_ids, order, rng)
+    )
     write_csv_gz(out_dir / "column_assignment.csv.gz", _column_table(neurons, root_ids, layout))
 
     metadata = {
@@ -442,30 +604,43 @@ def generate(
         "connected_pairs": int(pre.size),
         "connection_rows": int(connections.num_rows),
         "synapses": int(totals.sum()),
-        "super_class_counts": {k: int(v) for k, v in zip(*np.unique(neurons.super_class, return_counts=True), strict=True)},
+        "super_class_counts": {
+            k: int(v)
+            for k, v in zip(*np.unique(neurons.super_class, return_counts=True), strict=True)
+        },
         **layout,
         "files": list(FILE_NAMES),
-    }  # fmt: skip
+    }
     write_json(out_dir / "metadata.json", metadata)
     log(f"synthetic: done in {time.monotonic() - started:.1f} s")
     return metadata
 
 
 _FLOW = {
-    "sensory": "afferent", "ascending": "afferent", "descending": "efferent",
-    "motor": "efferent", "endocrine": "efferent",
-}  # fmt: skip
+    "sensory": "afferent",
+    "ascending": "afferent",
+    "descending": "efferent",
+    "motor": "efferent",
+    "endocrine": "efferent",
+}
 
 
 def _classification_table(neurons: _Neurons, root_ids: np.ndarray, order: np.ndarray) -> pa.Table:
     flow = np.array([_FLOW.get(s, "intrinsic") for s in neurons.super_class])
-    nerve = np.where(np.isin(neurons.sub_class, ["wind_gravity", "auditory", "head bristle"]), "AN", "")
+    nerve = np.where(
+        np.isin(neurons.sub_class, ["wind_gravity", "auditory", "head bristle"]), "AN", ""
+    )
     nerve = np.where(neurons.sub_class == "eye bristle", "OCN", nerve)
     columns = {
-        "root_id": root_ids, "flow": flow, "super_class": neurons.super_class,
-        "class": neurons.cls, "sub_class": neurons.sub_class,
-        "hemilineage": np.full(neurons.n, ""), "side": neurons.side, "nerve": nerve,
-    }  # fmt: skip
+        "root_id": root_ids,
+        "flow": flow,
+        "super_class": neurons.super_class,
+        "class": neurons.cls,
+        "sub_class": neurons.sub_class,
+        "hemilineage": np.full(neurons.n, ""),
+        "side": neurons.side,
+        "nerve": nerve,
+    }
     return pa.table({name: pa.array(columns[name][order]) for name in CLASSIFICATION_HEADER})
 
 
@@ -477,11 +652,13 @@ def _cell_type_table(
     listed = typed | (rng.random(neurons.n) < 0.2)
     rows = order[listed[order]]
     additional = np.where(rng.random(rows.size) < 0.05, "synthetic", "")
-    return pa.table({
-        "root_id": pa.array(root_ids[rows]),
-        "primary_type": pa.array(neurons.primary_type[rows]),
-        "additional_type(s)": pa.array(additional),
-    })  # fmt: skip
+    return pa.table(
+        {
+            "root_id": pa.array(root_ids[rows]),
+            "primary_type": pa.array(neurons.primary_type[rows]),
+            "additional_type(s)": pa.array(additional),
+        }
+    )
 
 
 def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.Table:
@@ -492,13 +669,15 @@ def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.T
     # Axial hex coordinates of the offset lattice.
     p = i
     q = j - (i - (i & 1)) // 2
-    return pa.table({
-        "root_id": pa.array(root_ids[rows]),
-        "hemisphere": pa.array(np.where(neurons.eye[rows] == 0, "left", "right")),
-        "type": pa.array(neurons.primary_type[rows]),
-        "column_id": pa.array(column + 1 + neurons.eye[rows] * 10_000),
-        "x": pa.array(i * np.sqrt(3) / 2),
-        "y": pa.array(j + 0.5 * (i & 1)),
-        "p": pa.array(p),
-        "q": pa.array(q),
-    })  # fmt: skip
+    return pa.table(
+        {
+            "root_id": pa.array(root_ids[rows]),
+            "hemisphere": pa.array(np.where(neurons.eye[rows] == 0, "left", "right")),
+            "type": pa.array(neurons.primary_type[rows]),
+            "column_id": pa.array(column + 1 + neurons.eye[rows] * 10_000),
+            "x": pa.array(i * np.sqrt(3) / 2),
+            "y": pa.array(j + 0.5 * (i & 1)),
+            "p": pa.array(p),
+            "q": pa.array(q),
+        }
+    )

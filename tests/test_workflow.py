@@ -1,0 +1,116 @@
+"""End to end: the Snakemake DAG on the tiny preset, config errors, FlyWire offline/online."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from flynn.io import sha256_file
+from flynn.provenance import sidecar_path
+
+from .conftest import REPO
+
+pytestmark = pytest.mark.slow
+
+FLY = ("neurons.parquet", "weights.npz", "ports.parquet", "stats.json")
+
+
+def snakemake(workdir, *args, timeout=600):
+    command = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-s",
+        str(REPO / "Snakefile"),
+        "-d",
+        str(workdir),
+        "--cores",
+        "2",
+        "--configfile",
+        str(REPO / "config/tiny.yaml"),
+        *args,
+    ]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+
+def test_tiny_dag_builds_the_connectome_with_provenance(tmp_path):
+    done = snakemake(tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    fly = tmp_path / "results/connectome/fly"
+    stats = json.loads((fly / "stats.json").read_text())
+    assert stats["neurons"] == 1500 and stats["synthetic"] is True
+    for name in FLY:
+        record = json.loads(sidecar_path(fly / name).read_text())
+        assert record["rule"] == "prepare_connectome" and record["preset"] == "tiny"
+        assert record["output_sha256"] == sha256_file(fly / name)
+        for path, digest in record["inputs"].items():
+            assert digest == sha256_file(tmp_path / path)
+    raw = json.loads(
+        sidecar_path(tmp_path / "results/raw/synthetic/connections.csv.gz").read_text()
+    )
+    assert raw["rule"] == "make_synthetic" and raw["seeds"]["seed"] == 0
+    log = (tmp_path / "results/logs/prepare_connectome.log").read_text()
+    assert "pairs with >= 5 synapses" in log and "spectral radius" in log
+    assert (tmp_path / "results/benchmarks/prepare_connectome.tsv").is_file()
+    again = snakemake(tmp_path)
+    assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
+
+
+def test_a_bad_config_key_fails_before_any_job(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"connectome": {"synthetic": {"n_neuron": 900}}}))
+    done = snakemake(tmp_path, "--configfile", str(bad))
+    assert done.returncode != 0
+    assert "config key 'connectome.synthetic.n_neuron': unknown key" in done.stderr
+    assert not (tmp_path / "results").exists()
+
+
+def test_flywire_offline_fails_at_once_with_a_hint(tmp_path, closed_port_url):
+    override = tmp_path / "offline.yaml"
+    override.write_text(
+        yaml.safe_dump(
+            {"connectome": {"source": "flywire", "flywire": {"base_url": closed_port_url}}}
+        )
+    )
+    done = snakemake(tmp_path, "--configfile", str(override), timeout=120)
+    assert done.returncode != 0
+    assert "connectome.source: synthetic" in done.stderr
+    # Snakemake stops at the first failed download; whichever ran logged the reason.
+    logs = [p.read_text() for p in (tmp_path / "results/logs/download_flywire").glob("*.log")]
+    assert logs and all(f"cannot reach {closed_port_url}" in log for log in logs)
+    assert not list((tmp_path / "results/raw").rglob("*.csv.gz"))
+
+
+def test_flywire_source_downloads_verifies_and_prepares(tmp_path, http_server):
+    from flynn.config import SyntheticConfig
+    from flynn.connectome import synthetic
+
+    base_url, state = http_server
+    served = tmp_path / "served"
+    synthetic.generate(SyntheticConfig(1500, 16.0, 5, 3), served, log=lambda _: None)
+    for name in synthetic.FILE_NAMES:
+        state.files[name] = (served / name).read_bytes()
+    pins = {
+        name: sha256_file(served / name) for name in ("connections.csv.gz", "classification.csv.gz")
+    }
+    override = tmp_path / "flywire.yaml"
+    override.write_text(
+        yaml.safe_dump(
+            {"connectome": {"source": "flywire", "flywire": {"base_url": base_url, "sha256": pins}}}
+        )
+    )
+    work = tmp_path / "work"
+    done = snakemake(work, "--configfile", str(override))
+    assert done.returncode == 0, done.stderr[-3000:]
+    raw = work / "results/raw/flywire"
+    for name in synthetic.FILE_NAMES:
+        assert sha256_file(raw / name) == sha256_file(served / name)
+    # Unpinned files have their first hash recorded; pinned ones do not.
+    assert (raw / "column_assignment.csv.gz.sha256").read_text().split()[0] == sha256_file(
+        served / "column_assignment.csv.gz"
+    )
+    assert not (raw / "connections.csv.gz.sha256").exists()
+    stats = json.loads((work / "results/connectome/fly/stats.json").read_text())
+    assert stats["source"] == "flywire" and stats["paper_comparison"]["neurons"]["paper"] == 139255
