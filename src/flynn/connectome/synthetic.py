@@ -49,37 +49,13 @@ SUPER_CLASS_COUNTS_V783 = {
 }
 # Columnar optic-lobe types in the order they are kept when a small connectome has room for
 # only a few per column (the three camera-fed types always come first).
+# fmt: off
 COLUMN_TYPES = (
-    "L1",
-    "L2",
-    "L3",
-    "Mi1",
-    "Tm3",
-    "L5",
-    "Mi4",
-    "Mi9",
-    "Tm1",
-    "Tm2",
-    "T4a",
-    "T5a",
-    "L4",
-    "Tm4",
-    "Tm9",
-    "T4b",
-    "T5b",
-    "T4c",
-    "T5c",
-    "T4d",
-    "T5d",
-    "C2",
-    "C3",
-    "Tm20",
-    "TmY5a",
-    "T1",
-    "T2",
-    "T2a",
-    "T3",
+    "L1", "L2", "L3", "Mi1", "Tm3", "L5", "Mi4", "Mi9", "Tm1", "Tm2", "T4a", "T5a", "L4", "Tm4",
+    "Tm9", "T4b", "T5b", "T4c", "T5c", "T4d", "T5d", "C2", "C3", "Tm20", "TmY5a", "T1", "T2",
+    "T2a", "T3",
 )
+# fmt: on
 V783_COLUMNS_PER_EYE = 800
 COLUMNAR_SHARE_OF_OPTIC = 45_528 / 77_505
 
@@ -579,6 +555,7 @@ def generate(
             "nt_type": dictionary(neuron_nt[row_pre], NT_TYPES),
         }
     )
+    connections = connections.select(CONNECTIONS_HEADER)
     write_csv_gz(out_dir / "connections.csv.gz", connections)
     log(
         f"synthetic: wrote {connections.num_rows} connection rows "
@@ -652,13 +629,14 @@ def _cell_type_table(
     listed = typed | (rng.random(neurons.n) < 0.2)
     rows = order[listed[order]]
     additional = np.where(rng.random(rows.size) < 0.05, "synthetic", "")
-    return pa.table(
+    table = pa.table(
         {
             "root_id": pa.array(root_ids[rows]),
             "primary_type": pa.array(neurons.primary_type[rows]),
             "additional_type(s)": pa.array(additional),
         }
     )
+    return table.select(CELL_TYPES_HEADER)
 
 
 def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.Table:
@@ -669,7 +647,7 @@ def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.T
     # Axial hex coordinates of the offset lattice.
     p = i
     q = j - (i - (i & 1)) // 2
-    return pa.table(
+    table = pa.table(
         {
             "root_id": pa.array(root_ids[rows]),
             "hemisphere": pa.array(np.where(neurons.eye[rows] == 0, "left", "right")),
@@ -681,3 +659,4 @@ def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.T
             "q": pa.array(q),
         }
     )
+    return table.select(COLUMN_HEADER)

@@ -1,0 +1,58 @@
+import json
+
+import yaml
+
+from flynn import cli
+
+from .conftest import REPO
+
+
+def test_config_prints_the_resolved_config_and_its_hash(capsys):
+    assert cli.main(["config", "--configfile", str(REPO / "config/tiny.yaml")]) == 0
+    out = capsys.readouterr().out
+    body, _, tail = out.rpartition("# config sha256: ")
+    resolved = yaml.safe_load(body)
+    assert resolved["preset"] == "tiny" and resolved["connectome"]["min_synapses"] == 5
+    assert len(tail.strip()) == 64
+
+
+def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("seed: minus one\n")
+    assert cli.main(["config", "--configfile", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "flynn: error: config key 'seed': expected integer, got \"minus one\""
+
+
+def test_synthetic_prepare_stats_and_prov_by_hand(tmp_path, capsys):
+    raw, out = tmp_path / "raw", tmp_path / "out"
+    assert cli.main(["connectome", "synthetic", str(raw), "--neurons", "900", "--seed", "5"]) == 0
+    assert cli.main(["connectome", "prepare", str(raw), str(out)]) == 0
+    capsys.readouterr()
+    assert cli.main(["connectome", "stats", str(out)]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert stats["neurons"] == 900 and stats["synthetic"] is True
+
+
+def test_prov_shows_the_sidecar(tmp_path, capsys):
+    from flynn import provenance
+
+    data = tmp_path / "table.csv"
+    data.write_text("a\n1\n")
+    source = tmp_path / "in.txt"
+    source.write_text("x")
+    record = provenance.build_record(rule="make_table1", inputs=[source])
+    provenance.write_sidecars([data], record)
+    assert cli.main(["prov", str(data)]) == 0
+    out = capsys.readouterr().out
+    assert "rule      make_table1" in out and f"input     {source}" in out
+    assert cli.main(["prov", str(source)]) == 2
+    assert "in.txt.prov.json: file not found" in capsys.readouterr().err
+
+
+def test_download_offline_is_a_one_line_error(tmp_path, closed_port_url, capsys):
+    code = cli.main(["connectome", "download", str(tmp_path), "--base-url", closed_port_url,
+                     "--file", "classification.csv.gz"])  # fmt: skip
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "connectome.source: synthetic" in err
