@@ -15,3 +15,4 @@ rule all:
     default_target: True
     input:
         "results/connectome/fly/stats.json",
+        "results/connectome/smallworld/stats.json",

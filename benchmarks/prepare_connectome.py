@@ -17,26 +17,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
+from _measure import in_fresh_process, peak_rss_gb
+
 TARGET_SECONDS = 120.0
 TARGET_GB = 6.0
-
-
-def peak_rss_gb() -> float:
-    """This process's peak resident memory (VmHWM, GiB).
-
-    Not getrusage: on Linux ru_maxrss survives fork+exec, so a child would report the
-    generating parent's peak.
-    """
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024**2
-    raise RuntimeError("no VmHWM in /proc/self/status (Linux only)")
 
 
 def child(mode: str, raw: Path, out: Path) -> None:
@@ -61,14 +49,6 @@ def child(mode: str, raw: Path, out: Path) -> None:
     seconds = time.perf_counter() - started
     peak_gb = peak_rss_gb()
     print(json.dumps({"mode": mode, "seconds": seconds, "peak_gb": peak_gb, "rows": rows}))
-
-
-def measure(mode: str, raw: Path, out: Path) -> dict:
-    done = subprocess.run(
-        [sys.executable, __file__, "--child", mode, "--raw", str(raw), "--out", str(out)],
-        capture_output=True, text=True, check=True,
-    )  # fmt: skip
-    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
@@ -99,8 +79,12 @@ def main() -> None:
                 f"generated {meta['n_neurons']} neurons, {meta['connected_pairs']} pairs, "
                 f"{meta['connection_rows']} rows in {seconds:.1f} s"
             )
-        baseline = measure("baseline", raw, scratch / "out")
-        prepared = measure("prepare", raw, scratch / "out")
+        baseline = in_fresh_process(
+            __file__, "baseline", "--raw", str(raw), "--out", str(scratch / "out")
+        )
+        prepared = in_fresh_process(
+            __file__, "prepare", "--raw", str(raw), "--out", str(scratch / "out")
+        )
     result = {
         "neurons": args.neurons,
         "rows": prepared["rows"],

@@ -35,7 +35,7 @@ def snakemake(workdir, *args, timeout=600):
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
-def test_tiny_dag_builds_the_connectome_with_provenance(tmp_path):
+def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
     done = snakemake(tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     fly = tmp_path / "results/connectome/fly"

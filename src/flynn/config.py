@@ -191,6 +191,37 @@ class PrepareConfig:
     spectral_radius: float
     ports: PortsConfig
     connections_file: str
+    seed: int = 0
+    clustering_nodes: int = 2000
+    path_sources: int = 32
+
+
+@dataclass(frozen=True)
+class SmallWorldConfig:
+    """Settings of the Watts-Strogatz control wiring (SmallWorldNet)."""
+
+    rewire_p: float = 0.1
+    community_size: int = 0
+    restarts: int = 200
+    seed: int = 0
+    spectral_radius: float = 0.9
+    clustering_nodes: int = 2000
+    path_sources: int = 32
+
+
+def smallworld_config(config: Mapping[str, Any]) -> SmallWorldConfig:
+    """Typed view of ``connectome.smallworld`` (plus the seed and shared scaling/metrics)."""
+    section = config["connectome"]
+    small = section["smallworld"]
+    return SmallWorldConfig(
+        rewire_p=float(small["rewire_p"]),
+        community_size=int(small["community_size"]),
+        restarts=int(small["restarts"]),
+        seed=int(config["seed"]),
+        spectral_radius=float(section["spectral_radius"]),
+        clustering_nodes=int(section["graph_metrics"]["clustering_nodes"]),
+        path_sources=int(section["graph_metrics"]["path_sources"]),
+    )
 
 
 def synthetic_config(config: Mapping[str, Any]) -> SyntheticConfig:
@@ -240,4 +271,7 @@ def prepare_config(config: Mapping[str, Any]) -> PrepareConfig:
         spectral_radius=float(section["spectral_radius"]),
         ports=ports_config(section["ports"]),
         connections_file=str(connections_file),
+        seed=int(config["seed"]),
+        clustering_nodes=int(section["graph_metrics"]["clustering_nodes"]),
+        path_sources=int(section["graph_metrics"]["path_sources"]),
     )

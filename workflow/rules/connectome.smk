@@ -1,5 +1,7 @@
-# Connectome stage: FAFB-format files (FlyWire download or synthetic) -> results/connectome/fly/.
+# Connectome stage: FAFB-format files (FlyWire download or synthetic) -> results/connectome/fly/,
+# and the Watts-Strogatz control built from it -> results/connectome/smallworld/.
 from flynn.connectome.synthetic import FILE_NAMES as SYNTHETIC_FILES
+from flynn.io import CONNECTOME_FILES
 
 
 rule make_synthetic:
@@ -67,3 +69,29 @@ rule prepare_connectome:
         ports=CONNECTOME["ports"],
     script:
         "../scripts/prepare_connectome.py"
+
+
+rule make_smallworld:
+    input:
+        fly=expand(f"{RESULTS}/connectome/fly/{{name}}", name=CONNECTOME_FILES),
+    output:
+        neurons=f"{RESULTS}/connectome/smallworld/neurons.parquet",
+        weights=f"{RESULTS}/connectome/smallworld/weights.npz",
+        ports=f"{RESULTS}/connectome/smallworld/ports.parquet",
+        stats=f"{RESULTS}/connectome/smallworld/stats.json",
+    log:
+        log_path("make_smallworld"),
+    benchmark:
+        benchmark_path("make_smallworld")
+    conda:
+        ENV
+    threads: 2
+    resources:
+        mem_mb=8000,
+    params:
+        smallworld=CONNECTOME["smallworld"],
+        graph_metrics=CONNECTOME["graph_metrics"],
+        spectral_radius=CONNECTOME["spectral_radius"],
+        seed=config["seed"],
+    script:
+        "../scripts/make_smallworld.py"

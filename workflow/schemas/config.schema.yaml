@@ -93,6 +93,47 @@ properties:
             exclusiveMinimum: 0
             default: 60
             description: Socket timeout of each request, in seconds.
+      graph_metrics:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: Sampling behind the clustering and path-length figures in stats.json.
+        properties:
+          clustering_nodes:
+            type: integer
+            minimum: 10
+            default: 2000
+            description: Nodes whose local clustering coefficient is averaged.
+          path_sources:
+            type: integer
+            minimum: 1
+            default: 32
+            description: BFS sources for the mean shortest path (to all reachable nodes).
+      smallworld:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: The Watts-Strogatz control wiring (SmallWorldNet).
+        properties:
+          rewire_p:
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.1
+            description: Watts-Strogatz rewiring probability of each lattice edge.
+          community_size:
+            type: integer
+            minimum: 0
+            default: 0
+            description: >-
+              Nodes per community (contiguous arc of the ring lattice) from which sensory
+              populations are sampled; 0 = 1.25 x the largest population (1.05 x when the
+              graph is too small for at least 8 communities).
+          restarts:
+            type: integer
+            minimum: 1
+            default: 200
+            description: Random restarts of the community-assignment search (local search).
       ports:
         type: object
         additionalProperties: false

@@ -32,7 +32,9 @@ import pyarrow as pa
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from flynn import seeding
 from flynn.config import PortsConfig, PrepareConfig
+from flynn.connectome import graph
 from flynn.errors import InputError
 from flynn.io import read_csv_table, write_connectome
 
@@ -398,6 +400,61 @@ def _summary(values: np.ndarray) -> dict[str, float]:
     }
 
 
+def wiring_stats(
+    syn: sp.csr_matrix,
+    neurons: pd.DataFrame,
+    ports: pd.DataFrame,
+    spectral_radius_counts: float,
+    spectral_radius_target: float,
+) -> dict[str, Any]:
+    """The figures every wiring's stats.json reports (fly and small-world alike)."""
+    n = syn.shape[0]
+    in_degree = np.diff(syn.indptr)
+    out_degree = np.bincount(syn.indices, minlength=n)
+    return {
+        "neurons": int(n),
+        "connections": int(syn.nnz),
+        "sparsity_percent": round(100.0 * (1.0 - syn.nnz / float(n) ** 2), 6),
+        "synapses": int(syn.data.sum()),
+        "isolated_neurons": int(((in_degree + out_degree) == 0).sum()),
+        "degree": {
+            "in": _summary(in_degree),
+            "out": _summary(out_degree),
+            "mean_total": round(float(2 * syn.nnz / n), 4),
+        },
+        "syn_count_per_connection": _summary(syn.data),
+        "spectral_radius": {
+            "counts": spectral_radius_counts,
+            "target": spectral_radius_target,
+            "scale": spectral_radius_target / spectral_radius_counts,
+        },
+        "leak_classes": int(neurons["leak_class"].max()) + 1,
+        "untyped_neurons": int((neurons["leak_class"] == 0).sum()),
+        "populations": {
+            k: int(v) for k, v in ports.groupby("population", sort=False).size().items()
+        },
+        "super_class_counts": {
+            k: int(v) for k, v in neurons["super_class"].value_counts().sort_index().items()
+        },
+    }
+
+
+def write_prepared(prepared: PreparedConnectome, out_dir: str | Path, target: float) -> None:
+    """Write a prepared wiring's four files (the format every later stage reads)."""
+    write_connectome(
+        out_dir,
+        neurons=prepared.neurons,
+        syn_count=prepared.syn_count,
+        scale=prepared.scale,
+        ports=prepared.ports,
+        stats=prepared.stats,
+        weight_meta={
+            "spectral_radius_counts": prepared.spectral_radius_raw,
+            "spectral_radius_target": target,
+        },
+    )
+
+
 def prepare(
     tables: FafbTables, cfg: PrepareConfig, log: Callable[[str], None] = LOGGER.info
 ) -> PreparedConnectome:
@@ -435,7 +492,7 @@ def prepare(
     cell_type = np.full(n, "", dtype=object)
     cell_type[type_pos[type_found]] = tables.cell_types["primary_type"].to_numpy()[type_found]
     cell_type = np.asarray([str(t).strip() for t in cell_type], dtype=object)
-    leak, class_names = leak_classes(cell_type)
+    leak, _ = leak_classes(cell_type)
     neurons = pd.DataFrame(
         {
             "idx": np.arange(n, dtype=np.int64),
@@ -456,36 +513,22 @@ def prepare(
         f"({time.monotonic() - started:.1f} s)"
     )
 
-    in_degree = np.diff(syn.indptr)
-    out_degree = np.bincount(syn.indices, minlength=n)
     stats: dict[str, Any] = {
         "source": cfg.source,
         "synthetic": cfg.source == "synthetic",
         "connections_file": tables.paths.connections.name,
-        "neurons": int(n),
-        "connections": int(syn.nnz),
-        "sparsity_percent": round(100.0 * (1.0 - syn.nnz / float(n) ** 2), 6),
-        "synapses": int(syn.data.sum()),
         "rows_read": int(tables.syn_count.size),
         "pairs_before_threshold": pairs_before,
         "min_synapses": cfg.min_synapses,
-        "isolated_neurons": int(((in_degree + out_degree) == 0).sum()),
-        "degree": {
-            "in": _summary(in_degree),
-            "out": _summary(out_degree),
-            "mean_total": round(float(2 * syn.nnz / n), 4),
-        },
-        "syn_count_per_connection": _summary(syn.data),
-        "spectral_radius": {"counts": rho, "target": cfg.spectral_radius, "scale": scale},
-        "leak_classes": len(class_names),
-        "untyped_neurons": int((leak == 0).sum()),
-        "populations": {
-            k: int(v) for k, v in ports.groupby("population", sort=False).size().items()
-        },
-        "super_class_counts": {
-            k: int(v) for k, v in neurons["super_class"].value_counts().sort_index().items()
-        },
+        **wiring_stats(syn, neurons, ports, rho, cfg.spectral_radius),
     }
+    stats["graph"] = graph.graph_summary(
+        syn,
+        seeding.rng(cfg.seed, "graph_metrics", 0),
+        clustering_nodes=cfg.clustering_nodes,
+        path_sources=cfg.path_sources,
+    )
+    log(f"prepare: graph figures {stats['graph']} ({time.monotonic() - started:.1f} s)")
     if cfg.source == "flywire":
         ours = {
             "neurons": stats["neurons"],
@@ -517,17 +560,6 @@ def run(
         f"({time.monotonic() - started:.1f} s)"
     )
     prepared = prepare(tables, cfg, log)
-    write_connectome(
-        out_dir,
-        neurons=prepared.neurons,
-        syn_count=prepared.syn_count,
-        scale=prepared.scale,
-        ports=prepared.ports,
-        stats=prepared.stats,
-        weight_meta={
-            "spectral_radius_counts": prepared.spectral_radius_raw,
-            "spectral_radius_target": cfg.spectral_radius,
-        },
-    )
+    write_prepared(prepared, out_dir, cfg.spectral_radius)
     log(f"prepare: wrote {out_dir} ({time.monotonic() - started:.1f} s)")
     return prepared.stats

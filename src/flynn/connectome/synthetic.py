@@ -457,12 +457,19 @@ def _sample_edges(
 
     # Duplicates are merged, so top up until the pair count reaches the target (within 1 %).
     target_pairs = mean_out_degree * neurons.n
-    keys = np.unique(draw(1.0))
+    keys = _sorted_unique(draw(1.0))
     for _ in range(4):
         if keys.size >= 0.99 * target_pairs:
             break
-        keys = np.unique(np.concatenate([keys, draw((target_pairs - keys.size) / target_pairs)]))
+        extra = draw((target_pairs - keys.size) / target_pairs)
+        keys = _sorted_unique(np.concatenate([keys, extra]))
     return keys // neurons.n, keys % neurons.n
+
+
+def _sorted_unique(values: np.ndarray) -> np.ndarray:
+    """np.unique for int keys via one sort (numpy 2.4's hash-based unique is ~10x slower here)."""
+    values = np.sort(values)
+    return values[np.concatenate([[True], values[1:] != values[:-1]])] if values.size else values
 
 
 def _split_over_neuropils(

@@ -1,0 +1,449 @@
+"""SmallWorldNet wiring: a Watts-Strogatz graph matched to the fly connectome.
+
+Shares everything with the fly wiring except the specific connections (paper, "Small-World
+Model"): same N, mean degree matched (k = even round of 2E/N), rewiring p = 0.1, each
+undirected edge given one random direction, synapse counts resampled from the fly's
+distribution with the fly's total, then the same spectral-radius scaling.
+
+Port populations: descending neurons drawn at random (the fly's count); the five sensory
+modalities (left eye, right eye, JO, left and right head bristles) are sampled from
+communities of the WS graph chosen so that the 15 mean shortest-path distances (each modality
+to the descending set, and the 10 modality pairs) match the fly's in the least-squares sense.
+
+Communities are contiguous arcs of the ring lattice. The authors ran Louvain; on a WS graph
+with p = 0.1 the modular structure *is* the ring (rewired edges are the only long-range
+ones), arcs are what Louvain recovers, and arcs cost nothing to compute at 139k nodes. The
+partition's modularity is reported in stats.json.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import scipy.sparse as sp
+
+from flynn import seeding
+from flynn.config import SmallWorldConfig
+from flynn.connectome import graph
+from flynn.connectome.prepare import PreparedConnectome, leak_classes, spectral_radius, wiring_stats
+from flynn.io import Connectome
+
+LOGGER = logging.getLogger("flynn.smallworld")
+
+# Modalities whose placement is matched, and the fly port populations each one covers.
+MODALITIES = {
+    "eye_left": ("L1_left", "L2_left", "L3_left"),
+    "eye_right": ("L1_right", "L2_right", "L3_right"),
+    "jo": ("jo",),
+    "bristle_left": ("bristle_left",),
+    "bristle_right": ("bristle_right",),
+}
+MOD_INDEX = {name: i for i, name in enumerate(MODALITIES)}
+PAIRS = tuple(itertools.combinations(MODALITIES, 2))
+DISTANCE_NAMES = tuple(f"{m}->descending" for m in MODALITIES) + tuple(
+    f"{a}->{b}" for a, b in PAIRS
+)
+BRUTE_FORCE_MAX_ASSIGNMENTS = 200_000
+GRAPH_COMPARISON_KEYS = (
+    "neurons",
+    "undirected_edges",
+    "mean_degree",
+    "clustering",
+    "mean_shortest_path",
+    "small_world_sigma",
+)
+
+
+def even_degree(n_edges: int, n_nodes: int) -> int:
+    """k = round(2E/N), bumped up to the next even number when odd (78 for FlyWire v783)."""
+    k = max(2, round(2 * n_edges / n_nodes))
+    return k + (k % 2)
+
+
+def watts_strogatz(
+    n: int, k: int, p: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Undirected Watts-Strogatz edges (u, v), exactly n*k/2 of them, no self-loops or repeats.
+
+    Ring lattice: each node joined to its k/2 successors; each such edge keeps u and, with
+    probability p, gets a new endpoint drawn uniformly among nodes not already joined to u
+    (as networkx does; rejected draws are redrawn). Vectorised over edges.
+    """
+    if k % 2 or not 2 <= k < n:
+        raise ValueError(f"Watts-Strogatz needs an even k with 2 <= k < n, got k={k}, n={n}")
+    u = np.repeat(np.arange(n, dtype=np.int64), k // 2)
+    v = (u + np.tile(np.arange(1, k // 2 + 1, dtype=np.int64), n)) % n
+    rewire = rng.random(u.size) < p
+
+    def key(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.minimum(a, b) * n + np.maximum(a, b)
+
+    kept = np.sort(key(u[~rewire], v[~rewire]))
+    pending_u = u[rewire]
+    new_u, new_v = [], []
+    while pending_u.size:
+        w = rng.integers(0, n, pending_u.size)
+        candidate = key(pending_u, w)
+        _, first = np.unique(candidate, return_index=True)
+        unique_in_draw = np.zeros(candidate.size, dtype=bool)
+        unique_in_draw[first] = True
+        position = np.searchsorted(kept, candidate).clip(0, kept.size - 1)
+        ok = (pending_u != w) & unique_in_draw & (kept[position] != candidate)
+        new_u.append(pending_u[ok])
+        new_v.append(w[ok])
+        accepted = np.sort(candidate[ok])
+        # A sorted insert: np.union1d re-sorts (hashes, in numpy 2.4) all n*k/2 keys each round.
+        kept = np.insert(kept, np.searchsorted(kept, accepted), accepted)
+        pending_u = pending_u[~ok]
+    edges_u = np.concatenate([u[~rewire], *new_u])
+    edges_v = np.concatenate([v[~rewire], *new_v])
+    return edges_u, edges_v
+
+
+def resample_counts(fly_counts: np.ndarray, n_edges: int, rng: np.random.Generator) -> np.ndarray:
+    """``n_edges`` synapse counts drawn from the fly's, adjusted by +-1 to the fly's exact total.
+
+    Adjustments go to random edges above the fly's minimum count, so no edge falls below it.
+    """
+    fly_counts = np.asarray(fly_counts, dtype=np.int64)
+    counts = rng.choice(fly_counts, size=n_edges, replace=True)
+    floor = int(fly_counts.min())
+    residual = int(fly_counts.sum() - counts.sum())
+    while residual:
+        step = 1 if residual > 0 else -1
+        eligible = np.arange(n_edges) if step > 0 else np.flatnonzero(counts > floor)
+        if eligible.size == 0:
+            raise ValueError("cannot match the fly's synapse total: every count at its minimum")
+        chosen = rng.choice(eligible, size=min(abs(residual), eligible.size), replace=False)
+        counts[chosen] += step
+        residual -= step * chosen.size
+    return counts
+
+
+def modality_nodes(ports: pd.DataFrame) -> dict[str, np.ndarray]:
+    """Fly node indices per matched modality (eye = its L1, L2 and L3 populations)."""
+    nodes = {}
+    for modality, populations in MODALITIES.items():
+        rows = ports[ports["population"].isin(populations)]
+        nodes[modality] = rows["idx"].to_numpy(dtype=np.int64)
+    return nodes
+
+
+def matched_distances(
+    adjacency: sp.csr_matrix, populations: dict[str, np.ndarray], descending: np.ndarray
+) -> dict[str, float]:
+    """The 15 mean hop distances: each modality to the descending set, and each modality pair.
+
+    Modality A -> B is the mean over B's nodes of their distance to the set A.
+    """
+    names = list(MODALITIES)
+    distances = graph.bfs_distances(adjacency, [descending, *(populations[m] for m in names)])
+    result = {
+        f"{m}->descending": graph.mean_distance(distances[:, 0], populations[m]) for m in names
+    }
+    for a, b in PAIRS:
+        result[f"{a}->{b}"] = graph.mean_distance(distances[:, 1 + names.index(a)], populations[b])
+    return result
+
+
+def objective(distances: dict[str, float], target: dict[str, float]) -> float:
+    """Sum of squared differences over the 15 matched distances."""
+    return float(sum((distances[name] - target[name]) ** 2 for name in DISTANCE_NAMES))
+
+
+def ring_communities(n: int, size: int) -> np.ndarray:
+    """Community per node: consecutive arcs of ``size`` nodes (the remainder joins the last)."""
+    count = max(1, n // size)
+    return np.minimum(np.arange(n) // size, count - 1)
+
+
+def modularity(adjacency: sp.csr_matrix, labels: np.ndarray) -> float:
+    """Newman modularity of a partition of an undirected 0/1 graph."""
+    coo = adjacency.tocoo()
+    two_m = float(coo.data.size)
+    inside = np.bincount(
+        labels[coo.row][labels[coo.row] == labels[coo.col]], minlength=labels.max() + 1
+    )
+    degree = np.asarray(adjacency.sum(axis=1)).ravel()
+    total = np.bincount(labels, weights=degree, minlength=labels.max() + 1)
+    return float((inside / two_m - (total / two_m) ** 2).sum())
+
+
+def _community_size(cfg: SmallWorldConfig, n: int, largest: int) -> int:
+    if cfg.community_size:
+        return cfg.community_size
+    size = math.ceil(1.25 * largest)
+    return size if n // size >= 8 else math.ceil(1.05 * largest)
+
+
+def _search(
+    to_dn: np.ndarray,
+    pair: np.ndarray,
+    target_dn: np.ndarray,
+    target_pair: np.ndarray,
+    restarts: int,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, float]:
+    """Distinct community per modality minimising the 15-term squared error.
+
+    to_dn: (M, C) modality-sample -> DN distance; pair: (P, C, C) distance of pair p between
+    the samples of its two modalities in communities (ca, cb). Brute force when small, else
+    random-restart coordinate descent with pairwise swaps.
+    """
+    n_mod, n_com = to_dn.shape
+    pair_index = [(MOD_INDEX[a], MOD_INDEX[b]) for a, b in PAIRS]
+
+    def cost(assign: np.ndarray) -> np.ndarray:
+        # assign: (A, M) community per modality -> (A,) costs
+        total = ((to_dn[np.arange(n_mod), assign] - target_dn) ** 2).sum(axis=1)
+        for p, (a, b) in enumerate(pair_index):
+            total += (pair[p, assign[:, a], assign[:, b]] - target_pair[p]) ** 2
+        return total
+
+    n_assignments = math.perm(n_com, n_mod)
+    if n_assignments <= BRUTE_FORCE_MAX_ASSIGNMENTS:
+        every = np.array(list(itertools.permutations(range(n_com), n_mod)), dtype=np.int64)
+        costs = cost(every)
+        best = int(np.argmin(costs))
+        return every[best], float(costs[best])
+
+    best_assign, best_cost = None, np.inf
+    for _ in range(restarts):
+        assign = rng.choice(n_com, size=n_mod, replace=False)
+        current = float(cost(assign[None])[0])
+        improved = True
+        while improved:
+            improved = False
+            for m in range(n_mod):
+                options = np.setdiff1d(np.arange(n_com), np.delete(assign, m))
+                trial = np.repeat(assign[None], options.size, axis=0)
+                trial[:, m] = options
+                costs = cost(trial)
+                k = int(np.argmin(costs))
+                if costs[k] < current - 1e-12:
+                    assign, current, improved = trial[k], float(costs[k]), True
+            for a, b in itertools.combinations(range(n_mod), 2):
+                swapped = assign.copy()
+                swapped[[a, b]] = swapped[[b, a]]
+                value = float(cost(swapped[None])[0])
+                if value < current - 1e-12:
+                    assign, current, improved = swapped, value, True
+        if current < best_cost:
+            best_assign, best_cost = assign.copy(), current
+    return best_assign, best_cost
+
+
+def deal_cell_types(
+    fly_types: np.ndarray, fly_to_dn: np.ndarray, ws_to_dn: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """WS cell types: the fly's type counts dealt out by rank of distance to the descending set.
+
+    Fly types are ordered by their members' mean distance to the DNs; WS nodes by their own
+    distance (random tie-break). The closest WS nodes get the closest type, and so on.
+    """
+    frame = pd.DataFrame({"type": fly_types, "distance": np.where(fly_to_dn < 0, 1e6, fly_to_dn)})
+    summary = frame.groupby("type", sort=True)["distance"].agg(["mean", "size"])
+    summary = summary.sort_values(["mean"], kind="stable")
+    ws_distance = np.where(ws_to_dn < 0, 1e6, ws_to_dn)
+    order = np.lexsort((rng.random(ws_to_dn.size), ws_distance))
+    dealt = np.repeat(summary.index.to_numpy(dtype=object), summary["size"].to_numpy())
+    types = np.empty(ws_to_dn.size, dtype=object)
+    types[order] = dealt
+    return types
+
+
+def build(
+    fly: Connectome, cfg: SmallWorldConfig, log: Callable[[str], None] = LOGGER.info
+) -> PreparedConnectome:
+    """The small-world wiring for ``fly``, in the prepared format (no file is written here)."""
+    started = time.monotonic()
+    rng = seeding.rng(cfg.seed, "smallworld")
+    n = fly.n_neurons
+    fly_pairs = int(fly.syn_count.nnz)
+    k = even_degree(fly_pairs, n)
+    u, v = watts_strogatz(n, k, cfg.rewire_p, rng)
+    flip = rng.random(u.size) < 0.5
+    pre, post = np.where(flip, v, u), np.where(flip, u, v)
+    counts = resample_counts(fly.syn_count.data, u.size, rng)
+    syn = sp.csr_matrix((counts, (post, pre)), shape=(n, n))
+    syn.sort_indices()
+    log(
+        f"smallworld: WS graph n={n} k={k} p={cfg.rewire_p}: {syn.nnz} directed edges, "
+        f"{int(syn.data.sum())} synapses ({time.monotonic() - started:.1f} s)"
+    )
+
+    fly_adj = graph.undirected(fly.syn_count)
+    ws_adj = graph.undirected(syn)
+    fly_dn = fly.population("descending")
+    fly_sets = modality_nodes(fly.ports)
+    target = matched_distances(fly_adj, fly_sets, fly_dn)
+    log(f"smallworld: fly distances {', '.join(f'{k}={v:.3f}' for k, v in target.items())}")
+
+    ws_dn = np.sort(rng.choice(n, size=fly_dn.size, replace=False))
+    sizes = {m: nodes.size for m, nodes in fly_sets.items()}
+    size = _community_size(cfg, n, max(sizes.values()))
+    labels = ring_communities(n, size)
+    n_com = int(labels.max()) + 1
+    if n_com < len(MODALITIES):
+        raise ValueError(
+            f"smallworld: only {n_com} communities of {size} nodes; the graph is too small"
+        )
+    is_dn = np.zeros(n, dtype=bool)
+    is_dn[ws_dn] = True
+
+    # One sample per (modality, community): the population that community would supply.
+    samples: dict[tuple[int, int], np.ndarray] = {}
+    for m, modality in enumerate(MODALITIES):
+        for c in range(n_com):
+            members = np.flatnonzero((labels == c) & ~is_dn)
+            if members.size >= sizes[modality]:
+                samples[m, c] = np.sort(rng.choice(members, size=sizes[modality], replace=False))
+    keys = list(samples)
+    distances = graph.bfs_distances(ws_adj, [ws_dn, *(samples[key] for key in keys)])
+    column = {key: i + 1 for i, key in enumerate(keys)}
+    big = 1e3  # a modality that a community cannot supply never wins
+    to_dn = np.full((len(MODALITIES), n_com), big)
+    for (m, c), nodes in samples.items():
+        to_dn[m, c] = graph.mean_distance(distances[:, 0], nodes)
+    pair = np.full((len(PAIRS), n_com, n_com), big)
+    for p, (a, b) in enumerate(PAIRS):
+        ma, mb = MOD_INDEX[a], MOD_INDEX[b]
+        for ca in range(n_com):
+            if (ma, ca) not in samples:
+                continue
+            source = distances[:, column[ma, ca]]
+            for cb in range(n_com):
+                if (mb, cb) in samples and ca != cb:
+                    pair[p, ca, cb] = graph.mean_distance(source, samples[mb, cb])
+    target_dn = np.array([target[f"{m}->descending"] for m in MODALITIES])
+    target_pair = np.array([target[f"{a}->{b}"] for a, b in PAIRS])
+    assign, best = _search(to_dn, pair, target_dn, target_pair, cfg.restarts, rng)
+    chosen = {modality: samples[m, int(assign[m])] for m, modality in enumerate(MODALITIES)}
+    log(
+        f"smallworld: {n_com} communities of {size}; chosen {assign.tolist()} with squared "
+        f"error {best:.4f} ({time.monotonic() - started:.1f} s)"
+    )
+
+    # Random baseline: the same sizes drawn uniformly from all non-descending nodes.
+    pool = rng.permutation(np.flatnonzero(~is_dn))
+    offsets = np.cumsum([0, *sizes.values()])
+    random_sets = {m: np.sort(pool[offsets[i] : offsets[i + 1]]) for i, m in enumerate(MODALITIES)}
+    chosen_distances = matched_distances(ws_adj, chosen, ws_dn)
+    random_distances = matched_distances(ws_adj, random_sets, ws_dn)
+
+    fly_to_dn = graph.bfs_distances(fly_adj, [fly_dn])[:, 0]
+    ws_to_dn = distances[:, 0]
+    cell_type = deal_cell_types(
+        fly.neurons["cell_type"].to_numpy(dtype=object), fly_to_dn, ws_to_dn, rng
+    )
+    leak, _ = leak_classes(cell_type)
+    neurons, ports = _neurons_and_ports(fly, n, cell_type, leak, chosen, ws_dn)
+
+    rho = spectral_radius(syn)
+    stats: dict[str, Any] = {
+        "source": "smallworld",
+        "wiring": "smallworld",
+        "derived_from": {"source": fly.stats.get("source"), "neurons": n, "connections": fly_pairs},
+        **wiring_stats(syn, neurons, ports, rho, cfg.spectral_radius),
+        "watts_strogatz": {
+            "k": k,
+            "rewire_p": cfg.rewire_p,
+            "undirected_edges": int(u.size),
+            "communities": n_com,
+            "community_size": size,
+            "community_modularity": round(modularity(ws_adj, labels), 4),
+            "chosen_communities": dict(zip(MODALITIES, map(int, assign), strict=True)),
+        },
+        "matched_distances": {
+            name: {
+                "fly": round(target[name], 4),
+                "smallworld": round(chosen_distances[name], 4),
+                "random_baseline": round(random_distances[name], 4),
+            }
+            for name in DISTANCE_NAMES
+        },
+        "matching_squared_error": {
+            "smallworld": round(objective(chosen_distances, target), 5),
+            "random_baseline": round(objective(random_distances, target), 5),
+        },
+    }
+    metric_rng = seeding.rng(cfg.seed, "graph_metrics", 0)
+    fly_graph = fly.stats.get("graph") or graph.graph_summary(
+        fly.syn_count,
+        metric_rng,
+        clustering_nodes=cfg.clustering_nodes,
+        path_sources=cfg.path_sources,
+    )
+    ws_graph = graph.graph_summary(
+        syn,
+        seeding.rng(cfg.seed, "graph_metrics", 1),
+        clustering_nodes=cfg.clustering_nodes,
+        path_sources=cfg.path_sources,
+    )
+    stats["graph"] = ws_graph
+    stats["graph_comparison"] = {
+        key: {"fly": fly_graph[key], "smallworld": ws_graph[key]} for key in GRAPH_COMPARISON_KEYS
+    }
+    log(
+        f"smallworld: done ({time.monotonic() - started:.1f} s); squared error "
+        f"{stats['matching_squared_error']}"
+    )
+    return PreparedConnectome(neurons, syn, cfg.spectral_radius / rho, rho, ports, stats)
+
+
+def _neurons_and_ports(
+    fly: Connectome,
+    n: int,
+    cell_type: np.ndarray,
+    leak: np.ndarray,
+    chosen: dict[str, np.ndarray],
+    ws_dn: np.ndarray,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Neuron and port tables in the fly's format; port rows map one to one onto the fly's.
+
+    The k-th WS node of a modality takes the k-th fly row of that modality (fly port order):
+    the eye's L1/L2/L3 labels and column positions carry over, so the retina needs no special
+    case. Labels of mapped neurons (super_class, sub_class, side) come from their fly twin.
+    """
+    fly_neurons = fly.neurons.set_index("idx")
+    super_class = np.full(n, "", dtype=object)
+    sub_class = np.full(n, "", dtype=object)
+    side = np.full(n, "", dtype=object)
+    rows = []
+    for modality, populations in MODALITIES.items():
+        fly_rows = fly.ports[fly.ports["population"].isin(populations)]
+        nodes = chosen[modality]
+        rows.append(fly_rows.assign(idx=nodes, root_id=nodes))
+        twins = fly_neurons.loc[fly_rows["idx"].to_numpy()]
+        super_class[nodes] = twins["super_class"].to_numpy()
+        sub_class[nodes] = twins["sub_class"].to_numpy()
+        side[nodes] = twins["side"].to_numpy()
+    fly_dn_rows = fly.ports[fly.ports["population"] == "descending"]
+    rows.append(fly_dn_rows.assign(idx=ws_dn, root_id=ws_dn))
+    super_class[ws_dn] = "descending"
+    ports = pd.concat(rows, ignore_index=True)
+    order = {name: i for i, name in enumerate(fly.ports["population"].unique())}
+    ports = ports.sort_values("population", key=lambda s: s.map(order), kind="stable").reset_index(
+        drop=True
+    )
+    ports = ports.astype(fly.ports.dtypes.to_dict())
+    index = np.arange(n, dtype=np.int64)
+    neurons = pd.DataFrame(
+        {
+            "idx": index,
+            "root_id": index,
+            "cell_type": cell_type,
+            "leak_class": leak,
+            "super_class": super_class,
+            "sub_class": sub_class,
+            "side": side,
+        }
+    )
+    return neurons, ports
