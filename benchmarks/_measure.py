@@ -41,3 +41,15 @@ def full_size_fly(folder: Path, n_neurons: int = 139_255, mean_out_degree: float
         prepare.FafbPaths.in_folder(raw), fly, config.prepare_config(resolved), log=lambda _: None
     )
     return fly
+
+
+def report_targets(
+    result: dict, measured: dict, seconds: float, peak_gb: float, json_path: Path | None
+) -> None:
+    """Add the verdict against the targets to ``result``, print it, and write the JSON file."""
+    result["targets"] = {"seconds": seconds, "peak_gb": peak_gb}
+    result["meets_targets"] = measured["seconds"] <= seconds and measured["peak_gb"] <= peak_gb
+    verdict = "met" if result["meets_targets"] else "NOT met"
+    print(f"targets (<= {seconds:.0f} s, <= {peak_gb:.0f} GB): {verdict}")
+    if json_path:
+        json_path.write_text(json.dumps(result, indent=2) + "\n")

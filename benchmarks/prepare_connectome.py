@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _measure import in_fresh_process, peak_rss_gb
+from _measure import in_fresh_process, peak_rss_gb, report_targets
 
 TARGET_SECONDS = 120.0
 TARGET_GB = 6.0
@@ -92,18 +92,13 @@ def main() -> None:
         "prepare": prepared,
         "time_ratio": prepared["seconds"] / baseline["seconds"],
         "memory_ratio": prepared["peak_gb"] / baseline["peak_gb"],
-        "targets": {"seconds": TARGET_SECONDS, "peak_gb": TARGET_GB},
-        "meets_targets": prepared["seconds"] <= TARGET_SECONDS and prepared["peak_gb"] <= TARGET_GB,
     }
     print(f"{'step':<22}{'seconds':>10}{'peak GB':>10}")
     print(f"{'pandas.read_csv':<22}{baseline['seconds']:>10.1f}{baseline['peak_gb']:>10.2f}")
     print(f"{'prepare_connectome':<22}{prepared['seconds']:>10.1f}{prepared['peak_gb']:>10.2f}")
     time_ratio, memory_ratio = result["time_ratio"], result["memory_ratio"]
     print(f"ratio prepare/baseline: time {time_ratio:.2f}x, memory {memory_ratio:.2f}x")
-    verdict = "met" if result["meets_targets"] else "NOT met"
-    print(f"targets (<= {TARGET_SECONDS:.0f} s, <= {TARGET_GB:.0f} GB): {verdict}")
-    if args.json:
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+    report_targets(result, prepared, TARGET_SECONDS, TARGET_GB, args.json)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _measure import full_size_fly, in_fresh_process, peak_rss_gb
+from _measure import full_size_fly, in_fresh_process, peak_rss_gb, report_targets
 
 TARGET_SECONDS = 600.0
 TARGET_GB = 8.0
@@ -79,8 +79,6 @@ def main() -> None:
         },
         "ws_speedup_vs_networkx": networkx["seconds"] / ours["seconds"],
         "ws_memory_ratio_vs_networkx": ours["peak_gb"] / networkx["peak_gb"],
-        "targets": {"seconds": TARGET_SECONDS, "peak_gb": TARGET_GB},
-        "meets_targets": build["seconds"] <= TARGET_SECONDS and build["peak_gb"] <= TARGET_GB,
     }
     print(
         f"full-size make_smallworld: {build['seconds']:.1f} s, {build['peak_gb']:.2f} GB peak, "
@@ -91,10 +89,7 @@ def main() -> None:
         f"networkx {networkx['seconds']:.2f} s -> {result['ws_speedup_vs_networkx']:.1f}x faster, "
         f"memory {result['ws_memory_ratio_vs_networkx']:.2f}x"
     )
-    verdict = "met" if result["meets_targets"] else "NOT met"
-    print(f"targets (<= {TARGET_SECONDS:.0f} s, <= {TARGET_GB:.0f} GB): {verdict}")
-    if args.json:
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+    report_targets(result, build, TARGET_SECONDS, TARGET_GB, args.json)
 
 
 if __name__ == "__main__":
