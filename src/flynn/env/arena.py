@@ -199,7 +199,7 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
     <light directional="true" pos="0 0 10" dir="0 0 -1" diffuse="0.3 0.3 0.3" ambient="0.6 0.6 0.6" castshadow="false"/>
     <light directional="true" pos="0 10 5" dir="0 -1 -0.5" diffuse="0.1 0.1 0.1" ambient="0.3 0.3 0.3" castshadow="false"/>
     <light directional="true" pos="0 -10 5" dir="0 1 -0.5" diffuse="0.1 0.1 0.1" ambient="0.3 0.3 0.3" castshadow="false"/>
-    <camera name="top" pos="0 0 13" xyaxes="1 0 0 0 1 0" fovy="60"/>
+    <camera name="top" pos="0 0 13" xyaxes="1 0 0 0 1 0" projection="orthographic" fovy="14.4"/>
     <geom name="floor" type="plane" size="10 10 1" material="floor_mat"/>
     <geom name="wall_north" type="box" {wall} pos="0 {ARENA_HALF} {WALL_HALF_HEIGHT}" material="wall_mat"/>
     <geom name="wall_south" type="box" {wall} pos="0 {-ARENA_HALF} {WALL_HALF_HEIGHT}" material="wall_mat"/>
