@@ -100,6 +100,38 @@ def cmd_prov(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_episode(args: argparse.Namespace) -> int:
+    from flynn.analysis.figures import save_figure, trajectory_figure
+    from flynn.env.arena import sample_layout
+    from flynn.episode import run_expert_episode
+
+    video = args.out if args.out.suffix == ".mp4" else None
+    result = run_expert_episode(args.seed, args.texture, args.condition, video=video)
+    outcome = "reached the goal" if result.success else "did not reach the goal"
+    title = (
+        f"expert, seed {args.seed}, {args.texture}, {args.condition}: {outcome} in "
+        f"{result.steps} steps, {result.collisions} collisions, path {result.path_length:.2f} m"
+    )
+    png = args.out.with_suffix(".png")
+    figure = trajectory_figure(sample_layout(args.seed), [("expert", result.trajectory)], title)
+    save_figure(figure, png)
+    print(title)
+    print(f"wrote {png}" + (f" and {video}" if video else ""))
+    return 0
+
+
+def cmd_expert_eval(args: argparse.Namespace) -> int:
+    from flynn.expert.evaluate import evaluate_expert
+
+    summary = evaluate_expert(range(args.first_seed, args.first_seed + args.episodes), log=print)
+    print(json.dumps(summary, indent=2))
+    if args.json:
+        from flynn.io import write_json
+
+        write_json(args.json, summary)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flynn`` command."""
     parser = argparse.ArgumentParser(prog="flynn", description=__doc__.splitlines()[0])
@@ -146,6 +178,31 @@ def build_parser() -> argparse.ArgumentParser:
     sub = connectome.add_parser("stats", help="print stats.json of a prepared wiring")
     sub.add_argument("folder", type=Path)
     sub.set_defaults(run=cmd_stats)
+
+    sub = commands.add_parser("episode", help="drive the expert for one episode: video + PNG")
+    sub.add_argument("--seed", type=int, default=1)
+    sub.add_argument("--texture", choices=["checker", "realistic"], default="checker")
+    sub.add_argument(
+        "--condition", choices=["full", "left_eye", "right_eye", "blind"], default="full"
+    )
+    sub.add_argument(
+        "--out",
+        type=Path,
+        default=Path("episode.mp4"),
+        help="video path (.mp4); the trajectory PNG goes beside it",
+    )
+    sub.set_defaults(run=cmd_episode)
+
+    sub = commands.add_parser("expert-eval", help="expert success rate over random layouts")
+    sub.add_argument("--episodes", type=int, default=200)
+    sub.add_argument(
+        "--first-seed",
+        type=int,
+        default=10_000_000,
+        help="layout seeds first-seed.. (far from training/evaluation seeds)",
+    )
+    sub.add_argument("--json", type=Path)
+    sub.set_defaults(run=cmd_expert_eval)
 
     sub = commands.add_parser("prov", help="show the provenance sidecar of a result file")
     sub.add_argument("file", type=Path)

@@ -1,0 +1,44 @@
+"""How good is the teacher: success, collisions and SPL of the expert over random layouts."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+
+import numpy as np
+
+from flynn.env.arena import sample_layout
+from flynn.episode import run_expert_episode
+from flynn.expert.optimal_path import shortest_path_length
+
+
+def evaluate_expert(seeds: Iterable[int], log: Callable[[str], None] = print) -> dict:
+    """Run the expert (no rendering) on each layout seed; success rate, collisions, SPL."""
+    seeds = list(seeds)
+    started = time.monotonic()
+    rows = []
+    for k, seed in enumerate(seeds, start=1):
+        result = run_expert_episode(seed)
+        layout = sample_layout(seed)
+        optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
+        spl = float(result.success) * optimal / max(optimal, result.path_length)
+        rows.append((seed, result.success, result.collisions, result.steps, spl))
+        if k % 20 == 0 or k == len(seeds):
+            elapsed = time.monotonic() - started
+            eta = elapsed / k * (len(seeds) - k)
+            done = sum(r[1] for r in rows)
+            log(
+                f"expert: {k}/{len(seeds)} episodes, {done} successes, {sum(r[3] for r in rows) / elapsed:.0f} steps/s, ETA {eta:.0f} s"
+            )
+    success = np.array([r[1] for r in rows], dtype=bool)
+    collisions = np.array([r[2] for r in rows], dtype=float)
+    return {
+        "episodes": len(rows),
+        "seeds": [seeds[0], seeds[-1]] if seeds else [],
+        "success_rate": float(success.mean()),
+        "collisions_per_episode": float(collisions.mean()),
+        "episodes_with_collision": int((collisions > 0).sum()),
+        "mean_steps": float(np.mean([r[3] for r in rows])),
+        "mean_spl": float(np.mean([r[4] for r in rows])),
+        "failed_seeds": [r[0] for r in rows if not r[1]],
+    }
