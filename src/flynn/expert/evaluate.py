@@ -27,8 +27,10 @@ def evaluate_expert(seeds: Iterable[int], log: Callable[[str], None] = print) ->
             elapsed = time.monotonic() - started
             eta = elapsed / k * (len(seeds) - k)
             done = sum(r[1] for r in rows)
+            rate = sum(r[3] for r in rows) / elapsed
             log(
-                f"expert: {k}/{len(seeds)} episodes, {done} successes, {sum(r[3] for r in rows) / elapsed:.0f} steps/s, ETA {eta:.0f} s"
+                f"expert: {k}/{len(seeds)} episodes, {done} successes, {rate:.0f} steps/s, "
+                f"ETA {eta:.0f} s"
             )
     success = np.array([r[1] for r in rows], dtype=bool)
     collisions = np.array([r[2] for r in rows], dtype=float)
