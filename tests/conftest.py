@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+import flynn.env  # noqa: F401  (chooses the headless GL backend before anything imports mujoco)
 from flynn import config as config_module
 
 REPO = Path(__file__).resolve().parents[1]

@@ -56,3 +56,29 @@ def test_download_offline_is_a_one_line_error(tmp_path, closed_port_url, capsys)
     assert code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "connectome.source: synthetic" in err
+
+
+def test_episode_writes_a_video_and_a_trajectory_png(tmp_path, capsys):
+    import cv2
+
+    out = tmp_path / "ep.mp4"
+    assert cli.main(["episode", "--seed", "21", "--condition", "left_eye", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "reached the goal" in text
+    video = cv2.VideoCapture(str(out))
+    frames = int(video.get(cv2.CAP_PROP_FRAME_COUNT))
+    ok, frame = video.read()
+    assert ok and frame.shape == (256, 768, 3) and frames > 50
+    assert frame[:, 512:].max() == 0  # right eye disabled: black
+    png = cv2.imread(str(tmp_path / "ep.png"))
+    assert png is not None and png.shape[0] > 300
+
+
+def test_expert_eval_reports_success(tmp_path, capsys):
+    out = tmp_path / "expert.json"
+    assert (
+        cli.main(["expert-eval", "--episodes", "2", "--first-seed", "21", "--json", str(out)]) == 0
+    )
+    summary = json.loads(out.read_text())
+    assert summary["episodes"] == 2 and summary["success_rate"] == 1.0
+    assert 0.5 < summary["mean_spl"] <= 1.0

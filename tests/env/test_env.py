@@ -1,0 +1,146 @@
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from flynn.env import arena, sensors
+from flynn.env.conditions import EVAL_CONDITIONS, camera_mask
+from flynn.env.robot_env import NavigationEnv
+from flynn.expert.policy import ExpertPolicy
+
+
+def clear_arena(env, pose=(0.0, 0.0, 0.0)):
+    """Obstacles out of the way, robot at ``pose``."""
+    env.model.geom_pos[env._obstacle_geoms, :2] = 50.0 + 2.0 * np.arange(20)[:, None]
+    mujoco.mj_resetData(env.model, env.data)
+    x, y, yaw = pose
+    env.data.qpos[:7] = [
+        x,
+        y,
+        arena.BASE_HEIGHT + 0.002,
+        math.cos(yaw / 2),
+        0,
+        0,
+        math.sin(yaw / 2),
+    ]
+    mujoco.mj_forward(env.model, env.data)
+
+
+def drive(env, seed, steps):
+    expert = ExpertPolicy()
+    obs, info = env.reset(seed=seed)
+    for _ in range(steps):
+        obs, _, done, cut, info = env.step(expert.act(info, obs["collision"]))
+        if done or cut:
+            break
+    return env.trajectory.frame()
+
+
+def test_same_seed_same_trajectory_other_seed_other():
+    a = drive(NavigationEnv(render_eyes=False), 11, 120)
+    b = drive(NavigationEnv(render_eyes=False), 11, 120)
+    c = drive(NavigationEnv(render_eyes=False), 12, 120)
+    assert a.equals(b)
+    assert not np.allclose(a[["x", "y"]].to_numpy()[:50], c[["x", "y"]].to_numpy()[:50])
+
+
+def test_observation_matches_its_space_and_info_is_privileged():
+    env = NavigationEnv()
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    assert obs["left"].shape == (128, 128) and obs["left"].dtype == np.uint8
+    assert obs["left"].std() > 5 and obs["right"].std() > 5
+    assert info["obstacles"].shape == (20, 2) and info["goal"].shape == (2,)
+    np.testing.assert_allclose(obs["wind"], sensors.wind(info["pose"], info["goal"]), atol=1e-6)
+    assert np.hypot(*obs["wind"]) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_full_speed_is_about_1_25_m_per_s_and_turns_follow_the_command():
+    env = NavigationEnv(render_eyes=False)
+    env.reset(seed=0)
+    clear_arena(env)
+    for _ in range(60):
+        *_, info = env.step(np.array([1.0, 1.0]))
+    assert np.hypot(*info["velocity"][:2]) == pytest.approx(arena.MAX_WHEEL_SPEED, rel=0.08)
+    for _ in range(40):
+        *_, info = env.step(np.array([-1.0, 1.0]))  # right wheel forward: turn left
+    expected = 2 * arena.MAX_WHEEL_SPEED / arena.TRACK_WIDTH
+    assert info["velocity"][2] == pytest.approx(expected, rel=0.1)
+
+
+@pytest.mark.parametrize(
+    ("bearing", "flags"),
+    [(0.0, [1.0, 1.0]), (40.0, [1.0, 0.0]), (-40.0, [0.0, 1.0])],
+)
+def test_collision_side_comes_from_the_contact_bearing(bearing, flags):
+    env = NavigationEnv(render_eyes=False)
+    env.reset(seed=1)
+    clear_arena(env)
+    angle = math.radians(bearing)
+    env.model.geom_pos[env._obstacle_geoms[0], :2] = [
+        0.75 * math.cos(angle),
+        0.75 * math.sin(angle),
+    ]
+    mujoco.mj_forward(env.model, env.data)
+    for _ in range(100):
+        obs, *_, info = env.step(np.array([0.5, 0.5]))
+        if obs["collision"].any():
+            break
+    assert obs["collision"].tolist() == flags
+    # The robot has moved on by the time it touches: the bearing grows a little.
+    assert math.degrees(info["collision_bearing"]) == pytest.approx(1.3 * bearing, abs=8)
+    steps = env.trajectory.frame()
+    assert steps[["collision_left", "collision_right"]].to_numpy()[-1].tolist() == [
+        bool(f) for f in flags
+    ]
+
+
+def test_touch_flags_overlap_within_10_degrees():
+    assert sensors.touch_flags(np.radians([5.0])).tolist() == [1.0, 1.0]
+    assert sensors.touch_flags(np.radians([-9.0])).tolist() == [1.0, 1.0]
+    assert sensors.touch_flags(np.radians([11.0])).tolist() == [1.0, 0.0]
+    assert sensors.touch_flags(np.radians([-90.0])).tolist() == [0.0, 1.0]
+    assert sensors.touch_flags(np.array([])).tolist() == [0.0, 0.0]
+
+
+@pytest.mark.parametrize("vision", ["full", "left_eye", "right_eye", "blind"])
+def test_vision_condition_masks_and_skips_disabled_cameras(vision):
+    env = NavigationEnv(vision=vision)
+    obs, _ = env.reset(seed=2)
+    left_on, right_on = camera_mask(vision)
+    assert (obs["left"].any()) == left_on and (obs["right"].any()) == right_on
+    if vision == "blind":
+        assert env._renderer is None  # nothing was rendered at all
+
+
+def test_eval_conditions_are_the_papers_five():
+    assert list(EVAL_CONDITIONS) == ["checker", "realistic", "left_eye", "right_eye", "blind"]
+    assert EVAL_CONDITIONS["realistic"].texture == "realistic"
+    assert {c.texture for k, c in EVAL_CONDITIONS.items() if k != "realistic"} == {"checker"}
+    with pytest.raises(ValueError, match="unknown vision condition"):
+        camera_mask("one_eye")
+
+
+def test_episode_ends_at_the_goal_or_the_step_limit():
+    env = NavigationEnv(render_eyes=False, max_steps=5)
+    env.reset(seed=4)
+    goal = env.layout.goal
+    clear_arena(env, (goal[0] - 0.7, goal[1], 0.0))
+    _, _, done, cut, info = env.step(np.zeros(2))
+    assert done and not cut and info["success"]
+    env.reset(seed=4)
+    for _ in range(5):
+        _, _, done, cut, _ = env.step(np.zeros(2))
+    assert cut and not done
+    steps = env.trajectory.frame()
+    assert len(steps) == 5 and len(env.trajectory.poses) == 6
+
+
+def test_realistic_textures_change_appearance_not_geometry():
+    checker, realistic = NavigationEnv("checker"), NavigationEnv("realistic")
+    a, info_a = checker.reset(seed=8)
+    b, info_b = realistic.reset(seed=8)
+    np.testing.assert_array_equal(info_a["obstacles"], info_b["obstacles"])
+    np.testing.assert_array_equal(info_a["pose"], info_b["pose"])
+    assert np.abs(a["left"].astype(int) - b["left"].astype(int)).mean() > 10

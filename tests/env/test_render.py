@@ -1,0 +1,56 @@
+"""Camera fields of view, checked by rendering a marker (the goal sphere) at known bearings."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from flynn.env.robot_env import NavigationEnv
+
+from .test_env import clear_arena
+
+DISTANCE = 6.0  # the 0.25 m sphere then spans +-2.4 degrees
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = NavigationEnv()
+    env.reset(seed=0)
+    clear_arena(env)
+    return env
+
+
+def seen(env, bearing_deg):
+    """(left, right): does the marker at ``bearing_deg`` change each eye's image?"""
+    goal = env._goal_geom
+    angle = math.radians(bearing_deg)
+    env.model.geom_pos[goal] = [0.0, 0.0, -5.0]  # under the floor
+    mujoco.mj_forward(env.model, env.data)
+    empty = env._eyes_gray()
+    env.model.geom_pos[goal] = [DISTANCE * math.cos(angle), DISTANCE * math.sin(angle), 0.25]
+    mujoco.mj_forward(env.model, env.data)
+    marked = env._eyes_gray()
+    return tuple(
+        bool(np.abs(m.astype(int) - e.astype(int)).max() > 30)
+        for m, e in zip(marked, empty, strict=True)
+    )
+
+
+@pytest.mark.parametrize(
+    ("bearing", "expected"),
+    [
+        (0, (True, True)),
+        (2, (True, True)),
+        (-2, (True, True)),  # the 10-degree overlap
+        (12, (True, False)),
+        (-12, (False, True)),
+        (108, (True, False)),
+        (-108, (False, True)),  # each eye reaches 115 degrees out
+        (122, (False, False)),
+        (-122, (False, False)),
+        (180, (False, False)),
+    ],
+)
+def test_fields_of_view_overlap_by_10_degrees(env, bearing, expected):
+    assert seen(env, bearing) == expected

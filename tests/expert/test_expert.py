@@ -1,0 +1,74 @@
+import math
+
+import numpy as np
+import pytest
+
+from flynn.env import arena
+from flynn.episode import collision_count, run_expert_episode
+from flynn.expert.follower import HeadingFollower, wheels
+from flynn.expert.optimal_path import shortest_path_length
+from flynn.expert.recovery import CollisionRecovery, RecoveryConfig
+from flynn.expert.vfh_star import VFHStar
+
+
+def test_histogram_blocks_the_enlarged_obstacle_and_near_walls():
+    planner = VFHStar()
+    free = planner.free_sectors(np.zeros(2), np.array([[1.5, 0.0]]))
+    half_width = math.degrees(math.asin(planner.cfg.enlarged_radius / 1.5))
+    for degrees in (0.0, half_width - 3):
+        assert not free[planner.sector(math.radians(degrees))]
+    for degrees in (half_width + 3, 90.0, 180.0):
+        assert free[planner.sector(math.radians(degrees))]
+    near_wall = planner.free_sectors(
+        np.array([planner.cfg.wall_limit - 0.3, 0.0]), np.empty((0, 2))
+    )
+    assert not near_wall[planner.sector(0.0)] and near_wall[planner.sector(math.pi)]
+
+
+def test_plan_goes_straight_when_clear_and_around_when_blocked():
+    planner = VFHStar()
+    assert planner.plan(np.array([0, 0, 0.0]), np.array([4.0, 0.0]), np.array([[0.0, 3.0]])) == 0.0
+    heading = planner.plan(np.array([0, 0, 0.0]), np.array([4.0, 0.0]), np.array([[2.0, 0.0]]))
+    assert heading is not None and abs(heading) > 0.3  # steers off the direct line
+    step = np.array([math.cos(heading), math.sin(heading)]) * planner.cfg.step
+    assert planner.segment_clear(np.zeros(2), step, np.array([[2.0, 0.0]]))
+
+
+def test_follower_turns_towards_the_heading_and_slows_for_big_errors():
+    follower = HeadingFollower()
+    left_turn = follower.command(0.0, 0.5)
+    assert left_turn[1] > left_turn[0] > 0  # right wheel faster: turning left
+    follower.reset()
+    about_face = follower.command(0.0, math.pi - 0.1)
+    assert about_face[0] == pytest.approx(-about_face[1])  # on the spot
+    assert np.abs(wheels(1.0, 0.8)).max() == pytest.approx(1.0)
+
+
+def test_recovery_backs_up_then_turns_away_from_the_contact():
+    recovery = CollisionRecovery(RecoveryConfig(back_steps=3, turn_steps=2))
+    assert recovery.update(np.array([0.0, 0.0]), 0.0) is None
+    commands = [recovery.update(np.array([1.0, 0.0]), 0.0)]  # contact on the left
+    commands += [recovery.update(np.array([0.0, 0.0]), 0.0) for _ in range(4)]
+    backing, turning = commands[:3], commands[3:]
+    assert all(c.sum() < 0 for c in backing)  # reversing
+    assert all(c[0] > 0 > c[1] for c in turning)  # left wheel forward: nose turns right
+    assert recovery.update(np.array([0.0, 0.0]), 0.0) is None  # done: planner again
+
+
+def test_collision_count_merges_contacts_within_10_steps():
+    import pandas as pd
+
+    flags = np.zeros(60, dtype=bool)
+    flags[[3, 4, 9, 30, 45]] = True
+    steps = pd.DataFrame({"collision_left": flags, "collision_right": np.zeros(60, dtype=bool)})
+    assert collision_count(steps) == 3  # {3, 4, 9} | {30} | {45}
+
+
+@pytest.mark.parametrize("seed", [21, 22, 23, 24, 25])
+def test_expert_reaches_the_goal_and_its_path_is_no_shorter_than_the_optimum(seed):
+    result = run_expert_episode(seed)
+    assert result.success and result.steps < arena.MAX_STEPS
+    layout = arena.sample_layout(seed)
+    optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
+    assert optimal <= result.path_length + 1e-6
+    assert result.path_length < 1.6 * optimal
