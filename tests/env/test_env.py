@@ -144,3 +144,21 @@ def test_realistic_textures_change_appearance_not_geometry():
     np.testing.assert_array_equal(info_a["obstacles"], info_b["obstacles"])
     np.testing.assert_array_equal(info_a["pose"], info_b["pose"])
     assert np.abs(a["left"].astype(int) - b["left"].astype(int)).mean() > 10
+
+
+def test_obstacle_colours_show_in_the_images():
+    env = NavigationEnv()
+    env.reset(seed=5)
+    goal = env.layout.goal
+    # Face the nearest obstacle so that it fills part of the view.
+    nearest = env.layout.obstacles[np.argmin(np.hypot(*(env.layout.obstacles - goal).T))]
+    yaw = math.atan2(nearest[1] - goal[1], nearest[0] - goal[0])
+    clear = env.model.geom_pos[env._obstacle_geoms, :2].copy()
+    clear_arena(env, (goal[0], goal[1], yaw))
+    env.model.geom_pos[env._obstacle_geoms, :2] = clear
+    mujoco.mj_forward(env.model, env.data)
+    env.model.geom_rgba[env._obstacle_geoms, :3] = 0.2
+    dark = env._eyes_gray()
+    env.model.geom_rgba[env._obstacle_geoms, :3] = 1.0
+    bright = env._eyes_gray()
+    assert sum(int(b.sum()) - int(d.sum()) for b, d in zip(bright, dark, strict=True)) > 1000

@@ -44,7 +44,7 @@ class ExpertPolicy:
         if command is not None:
             self.follower.reset()
             return command
-        heading = self.planner.plan(pose, goal, np.asarray(info["obstacles"]))
+        heading = self.planner.plan(pose, goal, np.asarray(info["obstacles"]), self.last_heading)
         if heading is None:  # boxed in: turn towards the goal on the spot
             heading = pose[2] + bearing
         self.last_heading = heading

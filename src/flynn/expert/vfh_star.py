@@ -36,6 +36,9 @@ class VFHConfig:
     max_candidates: int = 5
     goal_weight: float = 0.6
     turn_weight: float = 0.3
+    # Hysteresis: the first step also pays for leaving the previous plan's heading, so the
+    # robot does not dither between two equally good gaps.
+    previous_weight: float = 0.5
 
     @property
     def enlarged_radius(self) -> float:
@@ -134,8 +137,17 @@ class VFHStar:
         closest = start + t[:, None] * seg
         return bool((np.hypot(*(obstacles - closest).T) >= self.cfg.enlarged_radius).all())
 
-    def plan(self, pose: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> float | None:
-        """Heading (rad, world frame) to steer now; None when every direction is blocked."""
+    def plan(
+        self,
+        pose: np.ndarray,
+        goal: np.ndarray,
+        obstacles: np.ndarray,
+        previous: float | None = None,
+    ) -> float | None:
+        """Heading (rad, world frame) to steer now; None when every direction is blocked.
+
+        ``previous`` is the heading planned at the last step (None at an episode's start).
+        """
         cfg = self.cfg
         position = np.asarray(pose[:2], dtype=np.float64)
         goal = np.asarray(goal, dtype=np.float64)
@@ -166,6 +178,11 @@ class VFHStar:
             penalties = [
                 cfg.goal_weight * abs(wrap_angle(c - local_goal))
                 + cfg.turn_weight * abs(wrap_angle(c - heading))
+                + (
+                    cfg.previous_weight * abs(wrap_angle(c - previous))
+                    if depth == 0 and previous is not None
+                    else 0.0
+                )
                 for c in options
             ]
             order = np.argsort(penalties)[: cfg.max_candidates]
