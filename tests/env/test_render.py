@@ -54,3 +54,22 @@ def seen(env, bearing_deg):
 )
 def test_fields_of_view_overlap_by_10_degrees(env, bearing, expected):
     assert seen(env, bearing) == expected
+
+
+def test_rendering_then_torch_checkpointing_does_not_crash():
+    """Regression: Triton's LLVM loaded after Mesa's used to segfault the process."""
+    import subprocess
+    import sys
+
+    script = (
+        "import torch, numpy as np\n"
+        "from flynn.env.robot_env import NavigationEnv\n"
+        "env = NavigationEnv(); obs, _ = env.reset(seed=1)\n"
+        "from torch.utils.checkpoint import checkpoint\n"
+        "x = torch.ones(3, requires_grad=True)\n"
+        "checkpoint(lambda t: (t * 2).sum(), x, use_reentrant=False).backward()\n"
+        "print('ok', float(x.grad.sum()))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "ok 6.0" in done.stdout

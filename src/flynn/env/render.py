@@ -9,10 +9,21 @@ buffer; a single ``mjr_readPixels`` returns all views. Disabled cameras are skip
 from __future__ import annotations
 
 import contextlib
+import importlib
+import importlib.util
 from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+
+
+def _load_triton_first() -> None:
+    """Load Triton's LLVM before Mesa's: torch's Triton (imported lazily by torch.utils.checkpoint
+    and the optimisers through torch._dynamo) bundles its own LLVM, and loading it after
+    llvmpipe has loaded the system LLVM into the process segfaults. Loading Triton first is
+    safe both ways. A no-op where Triton is not installed."""
+    if importlib.util.find_spec("triton") is not None:
+        importlib.import_module("triton")
 
 
 class MultiCameraRenderer:
@@ -25,6 +36,7 @@ class MultiCameraRenderer:
                 f"offscreen buffer {model.vis.global_.offwidth}x{model.vis.global_.offheight} "
                 f"is smaller than {width}x{height}; raise <global offwidth/offheight>"
             )
+        _load_triton_first()
         self.model = model
         self.size = size
         self.max_views = max_views

@@ -1,0 +1,242 @@
+"""FLYNN and SmallWorldNet: a leaky recurrent network on a wiring's sparse matrix.
+
+    h(t+1) = alpha * h(t) + (1 - alpha) * tanh(W h(t) + x(t) + b)
+
+W has trainable values on the wiring's nonzeros only (rows = post, cols = pre), b one bias per
+neuron, alpha one trainable retention per leak class (cell type), kept in (alpha_min,
+alpha_max). One network step per environment step; h starts at zero. Inputs x(t) reach only
+the port neurons: L1/L2/L3 from the retina, the head bristles from the touch flags, the
+Johnston's-organ neurons from the wind through an MLP. The command is read from the
+descending neurons by an MLP, tanh-bounded.
+
+Shapes: h (B, n); compact input (B, P_left + P_right + 4) = intensities at the left and right
+eye's column positions, wind (cos, sin), touch (left, right).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from torch.utils.checkpoint import checkpoint
+
+from flynn.io import Connectome
+from flynn.models.policy import Policy, State
+from flynn.models.retina import RetinaFilters, sample_eye, unique_positions
+from flynn.models.sparse import CSRPattern, csr_matmul
+
+# Retina channel per eye type: L1, L2 high-pass; L3 low-pass (RetinaFilters' outputs).
+RETINA_CHANNEL = {"L1": 0, "L2": 1, "L3": 2}
+GAINS = ("L1", "L2", "L3", "touch", "wind")
+
+
+@dataclass(frozen=True)
+class ConnectomeModelConfig:
+    """Constants of the connectome RNN (config.yaml: models.connectome)."""
+
+    alpha_init: float = 0.792  # retention; the authors' update rate 0.208 = 1 - alpha
+    alpha_min: float = 0.01
+    alpha_max: float = 0.99
+    wind_hidden: int = 128
+    readout_hidden: tuple[int, int] = (128, 64)
+    checkpoint_segment: int = 10  # steps per recomputed segment in forward_sequence
+
+
+class ConnectomeRNN(Policy):
+    """The connectome network with its retina, wind MLP and readout."""
+
+    def __init__(
+        self, wiring: Connectome, cfg: ConnectomeModelConfig | None = None, name: str = "flynn"
+    ) -> None:
+        super().__init__()
+        cfg = cfg or ConnectomeModelConfig()
+        self.cfg = cfg
+        self.name = name
+        self.n_neurons = wiring.n_neurons
+        weight = wiring.weight.tocsr()
+        weight.sort_indices()
+        pattern = CSRPattern.from_scipy(weight)
+        for key in ("crow", "col", "crow_t", "col_t", "to_transposed"):
+            # Not saved in checkpoints: the structure is re-derived from the wiring files.
+            self.register_buffer(f"_pattern_{key}", getattr(pattern, key), persistent=False)
+        self._shape = pattern.shape
+        self.weight_values = nn.Parameter(torch.as_tensor(weight.data, dtype=torch.float32))
+        self.bias = nn.Parameter(torch.zeros(self.n_neurons))
+        leak_class = torch.as_tensor(
+            wiring.neurons.sort_values("idx")["leak_class"].to_numpy(), dtype=torch.long
+        )
+        self.register_buffer("leak_class", leak_class)
+        fraction = (cfg.alpha_init - cfg.alpha_min) / (cfg.alpha_max - cfg.alpha_min)
+        self.leak_logit = nn.Parameter(
+            torch.full((int(leak_class.max()) + 1,), math.log(fraction / (1 - fraction)))
+        )
+
+        ports = wiring.ports
+        eyes = ports[np.isfinite(ports["x"].to_numpy())]
+        inject_idx, inject_pos, inject_channel = [], [], []
+        offset = 0
+        self.eye_sizes = {}
+        for side in ("left", "right"):
+            rows = eyes[eyes["population"].str.endswith(f"_{side}")]
+            positions, inverse = unique_positions(rows[["x", "y"]].to_numpy())
+            self.register_buffer(f"positions_{side}", torch.as_tensor(positions))
+            self.eye_sizes[side] = len(positions)
+            for population in rows["population"]:
+                cell_type = population.rsplit("_", 1)[0]
+                if cell_type not in RETINA_CHANNEL:
+                    raise ValueError(
+                        f"eye population {population!r}: no retina channel for type {cell_type!r}"
+                    )
+                inject_channel.append(RETINA_CHANNEL[cell_type])
+            inject_idx.append(rows["idx"].to_numpy())
+            inject_pos.append(inverse + offset)
+            offset += len(positions)
+        self.n_positions = offset
+        self.register_buffer(
+            "eye_idx", torch.as_tensor(np.concatenate(inject_idx), dtype=torch.long)
+        )
+        self.register_buffer(
+            "eye_pos", torch.as_tensor(np.concatenate(inject_pos), dtype=torch.long)
+        )
+        self.register_buffer("eye_channel", torch.as_tensor(inject_channel, dtype=torch.long))
+        populations = {
+            name: torch.as_tensor(wiring.population(name), dtype=torch.long)
+            for name in ("bristle_left", "bristle_right", "jo", "descending")
+        }
+        for key, value in populations.items():
+            self.register_buffer(f"{key}_idx", value)
+        self.register_buffer(
+            "port_idx",
+            torch.cat(
+                [
+                    self.eye_idx,
+                    populations["bristle_left"],
+                    populations["bristle_right"],
+                    populations["jo"],
+                ]
+            ),
+        )
+        self.retina = RetinaFilters()
+        self.gains = nn.Parameter(torch.ones(len(GAINS)))
+        n_jo, n_dn = len(populations["jo"]), len(populations["descending"])
+        self.wind_mlp = nn.Sequential(
+            nn.Linear(2, cfg.wind_hidden), nn.ReLU(), nn.Linear(cfg.wind_hidden, n_jo)
+        )
+        h1, h2 = cfg.readout_hidden
+        self.readout = nn.Sequential(
+            nn.Linear(n_dn, h1), nn.ReLU(), nn.Linear(h1, h2), nn.ReLU(), nn.Linear(h2, 2)
+        )
+        self.encoded_size = self.n_positions + 4
+
+    # -- pieces --------------------------------------------------------------------------------
+    @property
+    def pattern(self) -> CSRPattern:
+        return CSRPattern(
+            self._shape,
+            self._pattern_crow,
+            self._pattern_col,
+            self._pattern_crow_t,
+            self._pattern_col_t,
+            self._pattern_to_transposed,
+        )
+
+    def alpha(self) -> torch.Tensor:
+        """Retention per neuron (n,), shared within a leak class."""
+        cfg = self.cfg
+        per_class = cfg.alpha_min + (cfg.alpha_max - cfg.alpha_min) * torch.sigmoid(self.leak_logit)
+        return per_class[self.leak_class]
+
+    @torch.no_grad()
+    def encode(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """(B, P_left + P_right + 4): eye intensities at the column positions, wind, touch."""
+        device = self.positions_left.device
+        left = sample_eye(torch.as_tensor(observation["left"], device=device), self.positions_left)
+        right = sample_eye(
+            torch.as_tensor(observation["right"], device=device), self.positions_right
+        )
+        wind = torch.as_tensor(observation["wind"], dtype=torch.float32, device=device)
+        touch = torch.as_tensor(observation["collision"], dtype=torch.float32, device=device)
+        return torch.cat([left, right, wind, touch], dim=1).cpu().numpy()
+
+    def inputs(
+        self, compact: torch.Tensor, retina_state: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """External input x (B, n), nonzero only at port neurons, and the new retina state."""
+        batch = compact.shape[0]
+        intensity = compact[:, : self.n_positions]
+        wind = compact[:, self.n_positions : self.n_positions + 2]
+        touch = compact[:, self.n_positions + 2 : self.n_positions + 4]
+        l1, l2, l3, retina_state = self.retina(intensity, retina_state)
+        channels = torch.stack([l1, l2, l3], dim=1)  # (B, 3, P)
+        eye = channels[:, self.eye_channel, self.eye_pos] * self.gains[self.eye_channel]
+        values = torch.cat(
+            [
+                eye,
+                self.gains[3] * touch[:, :1].expand(batch, self.bristle_left_idx.numel()),
+                self.gains[3] * touch[:, 1:].expand(batch, self.bristle_right_idx.numel()),
+                self.gains[4] * self.wind_mlp(wind),
+            ],
+            dim=1,
+        )
+        x = torch.zeros(batch, self.n_neurons, dtype=values.dtype, device=values.device)
+        return x.index_add(1, self.port_idx, values), retina_state
+
+    # -- policy interface ----------------------------------------------------------------------
+    def initial_state(self, batch_size: int) -> State:
+        return {
+            "h": torch.zeros(batch_size, self.n_neurons, device=self.bias.device),
+            "retina": None,
+        }
+
+    def _advance(self, h: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        recurrent = csr_matmul(self.weight_values, h.t(), self.pattern).t()
+        alpha = self.alpha()
+        return alpha * h + (1 - alpha) * torch.tanh(recurrent + x + self.bias)
+
+    def command(self, h: torch.Tensor) -> torch.Tensor:
+        """Wheel command (B, 2) from the descending neurons."""
+        return torch.tanh(self.readout(h[:, self.descending_idx]))
+
+    def step(self, compact: torch.Tensor, state: State) -> tuple[torch.Tensor, State]:
+        x, retina = self.inputs(compact.to(torch.float32), state["retina"])
+        h = self._advance(state["h"], x)
+        return self.command(h), {"h": h, "retina": retina}
+
+    def keep(self, rows: np.ndarray) -> None:
+        index = torch.as_tensor(np.asarray(rows, dtype=np.int64), device=self.bias.device)
+        retina = self._state["retina"]
+        self._state = {
+            "h": self._state["h"].index_select(0, index),
+            "retina": None if retina is None else retina.index_select(1, index),
+        }
+
+    def _segment(self, h: torch.Tensor, retina: torch.Tensor | None, chunk: torch.Tensor):
+        commands = []
+        for t in range(chunk.shape[1]):
+            x, retina = self.inputs(chunk[:, t], retina)
+            h = self._advance(h, x)
+            commands.append(self.command(h))
+        return torch.stack(commands, dim=1), h, retina
+
+    def forward_sequence(self, compact: torch.Tensor) -> torch.Tensor:
+        """Commands (B, T, 2) for compact inputs (B, T, D); segments are recomputed in the
+        backward pass (activation checkpointing) so memory grows with T / segment."""
+        compact = compact.to(torch.float32)
+        state = self.initial_state(compact.shape[0])
+        h, retina = state["h"], None
+        outputs = []
+        segment = max(1, self.cfg.checkpoint_segment)
+        for start in range(0, compact.shape[1], segment):
+            chunk = compact[:, start : start + segment]
+            if torch.is_grad_enabled():
+                commands, h, retina = checkpoint(
+                    self._segment, h, retina, chunk, use_reentrant=False
+                )
+            else:
+                commands, h, retina = self._segment(h, retina, chunk)
+            outputs.append(commands)
+        return torch.cat(outputs, dim=1)

@@ -1,0 +1,89 @@
+"""The interface every policy implements.
+
+A policy owns its encoder from raw observations to a compact input vector (what training data
+stores), a recurrent ``step`` on compact inputs, and a ``forward_sequence`` for training on
+stored chunks. ``reset`` / ``act`` / ``keep`` run it statefully over a batch of episodes.
+
+Observation batches are dicts of stacked arrays: ``left``/``right`` (B, 128, 128) uint8,
+``wind`` (B, 2) and ``collision`` (B, 2) float32. Commands are (B, 2): left/right wheel speed
+in [-1, 1].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+State = dict[str, Any]
+
+
+class Policy(nn.Module):
+    """Base class: subclasses define ``encode``, ``initial_state`` and ``step``."""
+
+    name: str = "policy"
+    encoded_size: int = 0
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._state: State | None = None
+
+    # -- to implement --------------------------------------------------------------------------
+    def encode(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Observation batch -> compact inputs (B, encoded_size) float32."""
+        raise NotImplementedError
+
+    def initial_state(self, batch_size: int) -> State:
+        """Recurrent state at an episode or chunk start."""
+        raise NotImplementedError
+
+    def step(self, compact: torch.Tensor, state: State) -> tuple[torch.Tensor, State]:
+        """One environment step: compact (B, D) -> command (B, 2), new state."""
+        raise NotImplementedError
+
+    # -- shared --------------------------------------------------------------------------------
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    def forward_sequence(self, compact: torch.Tensor) -> torch.Tensor:
+        """Commands (B, T, 2) for a chunk of compact inputs (B, T, D), state from zero."""
+        state = self.initial_state(compact.shape[0])
+        commands = []
+        for t in range(compact.shape[1]):
+            command, state = self.step(compact[:, t], state)
+            commands.append(command)
+        return torch.stack(commands, dim=1)
+
+    def reset(self, batch_size: int) -> None:
+        """Start ``batch_size`` episodes from the initial state."""
+        self._state = self.initial_state(batch_size)
+
+    @torch.no_grad()
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Commands (B, 2) float32 for an observation batch; advances the episodes' state."""
+        if self._state is None:
+            raise RuntimeError("call reset(batch_size) before act()")
+        compact = torch.as_tensor(self.encode(observation), device=self.device)
+        command, self._state = self.step(compact, self._state)
+        return command.float().cpu().numpy()
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the episodes at ``rows`` (finished episodes drop out of the batch)."""
+        index = torch.as_tensor(np.asarray(rows, dtype=np.int64), device=self.device)
+        self._state = {
+            k: (v.index_select(0, index) if torch.is_tensor(v) else v)
+            for k, v in self._state.items()
+        }
+
+    def parameter_count(self) -> int:
+        """Trainable parameters."""
+        return sum(p.numel() for p in self.parameters() if p.requires_grad)
+
+
+def observation_batch(observations: list[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Stack per-episode observation dicts into one batch."""
+    return {key: np.stack([o[key] for o in observations]) for key in observations[0]}
