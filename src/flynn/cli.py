@@ -132,6 +132,21 @@ def cmd_expert_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_models_summary(args: argparse.Namespace) -> int:
+    from flynn.models.registry import summary
+
+    rows = summary(_config(args), args.connectome)
+    print(f"{'model':<13}{'parameters':>12}{'neurons':>10}{'edges':>11}{'input':>8}  paper")
+    for row in rows:
+        neurons = f"{row['neurons']:,}" if "neurons" in row else "-"
+        edges = f"{row['edges']:,}" if "edges" in row else "-"
+        print(
+            f"{row['model']:<13}{row['parameters']:>12,}{neurons:>10}{edges:>11}"
+            f"{row['encoded_input']:>8}  {row['paper']}"
+        )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flynn`` command."""
     parser = argparse.ArgumentParser(prog="flynn", description=__doc__.splitlines()[0])
@@ -203,6 +218,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub.add_argument("--json", type=Path)
     sub.set_defaults(run=cmd_expert_eval)
+
+    models = commands.add_parser("models", help="the four policies").add_subparsers(
+        dest="action", required=True
+    )
+    sub = with_config(models.add_parser("summary", help="parameters, neurons, edges, input size"))
+    sub.add_argument(
+        "--connectome",
+        type=Path,
+        default=Path("results/connectome"),
+        help="folder holding the prepared fly/ and smallworld/ wirings",
+    )
+    sub.set_defaults(run=cmd_models_summary)
 
     sub = commands.add_parser("prov", help="show the provenance sidecar of a result file")
     sub.add_argument("file", type=Path)

@@ -70,6 +70,8 @@ def test_rendering_then_torch_checkpointing_does_not_crash():
         "checkpoint(lambda t: (t * 2).sum(), x, use_reentrant=False).backward()\n"
         "print('ok', float(x.grad.sum()))\n"
     )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert "ok 6.0" in done.stdout

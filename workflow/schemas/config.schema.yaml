@@ -165,3 +165,79 @@ properties:
             type: string
             default: descending
             description: classification super_class of the descending (motor-command) neurons.
+  models:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Architecture constants of the four policies.
+    properties:
+      connectome:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: FLYNN and SmallWorldNet (the connectome RNN on the fly / small-world wiring).
+        properties:
+          alpha_init:
+            type: number
+            exclusiveMinimum: 0
+            exclusiveMaximum: 1
+            default: 0.792
+            description: >-
+              Initial retention alpha of every leak class in h' = alpha h + (1 - alpha)
+              tanh(...); the authors' update rate 0.208 is 1 - alpha.
+          alpha_min:
+            type: number
+            minimum: 0
+            exclusiveMaximum: 1
+            default: 0.01
+            description: Lower bound of alpha (alpha = min + (max - min) * sigmoid(logit)).
+          alpha_max:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 0.99
+            description: Upper bound of alpha.
+          wind_hidden:
+            type: integer
+            minimum: 1
+            default: 128
+            description: Hidden width of the wind MLP 2 -> hidden -> n_JO.
+          readout_hidden:
+            type: array
+            items: {type: integer, minimum: 1}
+            minItems: 2
+            maxItems: 2
+            default: [128, 64]
+            description: Hidden widths of the readout MLP n_DN -> h1 -> h2 -> 2.
+          checkpoint_segment:
+            type: integer
+            minimum: 1
+            default: 10
+            description: Steps per recomputed segment when training on chunks (memory vs time).
+      vision:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: EfficientNet-B0 / MobileNetV3-large + GRU baselines.
+        properties:
+          image_side:
+            type: integer
+            minimum: 8
+            default: 30
+            description: Each eye is resized to image_side x image_side (area interpolation).
+          gru_hidden:
+            type: integer
+            minimum: 1
+            default: 256
+            description: GRU hidden size.
+          head_hidden:
+            type: integer
+            minimum: 1
+            default: 128
+            description: Hidden width of the MLP after the GRU.
+          pretrained_weights:
+            type: string
+            default: ""
+            description: >-
+              Local torchvision ImageNet state dict for the backbone ("" = random
+              initialisation; nothing is ever downloaded).

@@ -66,7 +66,7 @@ class ConnectomeRNN(Policy):
         self._shape = pattern.shape
         self.weight_values = nn.Parameter(torch.as_tensor(weight.data, dtype=torch.float32))
         self.bias = nn.Parameter(torch.zeros(self.n_neurons))
-        leak_class = torch.as_tensor(
+        leak_class = torch.tensor(
             wiring.neurons.sort_values("idx")["leak_class"].to_numpy(), dtype=torch.long
         )
         self.register_buffer("leak_class", leak_class)
@@ -104,7 +104,7 @@ class ConnectomeRNN(Policy):
         )
         self.register_buffer("eye_channel", torch.as_tensor(inject_channel, dtype=torch.long))
         populations = {
-            name: torch.as_tensor(wiring.population(name), dtype=torch.long)
+            name: torch.tensor(wiring.population(name), dtype=torch.long)
             for name in ("bristle_left", "bristle_right", "jo", "descending")
         }
         for key, value in populations.items():

@@ -72,12 +72,18 @@ class CSRPattern:
         )
 
     def matrix(self, values: torch.Tensor) -> torch.Tensor:
-        return torch.sparse_csr_tensor(self.crow, self.col, values, size=self.shape)
+        return torch.sparse_csr_tensor(
+            self.crow, self.col, values, size=self.shape, check_invariants=False
+        )
 
     def transposed(self, values: torch.Tensor) -> torch.Tensor:
         rows, cols = self.shape
         return torch.sparse_csr_tensor(
-            self.crow_t, self.col_t, values[self.to_transposed], size=(cols, rows)
+            self.crow_t,
+            self.col_t,
+            values[self.to_transposed],
+            size=(cols, rows),
+            check_invariants=False,
         )
 
 

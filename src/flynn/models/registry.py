@@ -1,0 +1,85 @@
+"""The four models by name: how to build each one, and their sizes beside the paper's."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from flynn import seeding
+from flynn.io import read_connectome
+from flynn.models.connectome_rnn import ConnectomeModelConfig, ConnectomeRNN
+from flynn.models.policy import Policy
+from flynn.models.vision_gru import VisionGRU, VisionModelConfig
+
+MODELS = ("flynn", "smallworld", "efficientnet", "mobilenet")
+WIRING = {"flynn": "fly", "smallworld": "smallworld"}
+# Parameter counts: the paper says ~5 M for all; the authors' code gives these [reference facts].
+PAPER_PARAMETERS = {
+    "flynn": "~5 M (paper); ~5.7 M in the authors' code",
+    "smallworld": "~5 M (paper)",
+    "efficientnet": "~5 M (paper); 5.22 M in the authors' code",
+    "mobilenet": "~5 M (paper); 3.94 M in the authors' code",
+}
+
+
+def connectome_model_config(config: Mapping[str, Any]) -> ConnectomeModelConfig:
+    """Typed view of ``models.connectome``."""
+    section = config["models"]["connectome"]
+    return ConnectomeModelConfig(
+        alpha_init=float(section["alpha_init"]),
+        alpha_min=float(section["alpha_min"]),
+        alpha_max=float(section["alpha_max"]),
+        wind_hidden=int(section["wind_hidden"]),
+        readout_hidden=tuple(int(v) for v in section["readout_hidden"]),
+        checkpoint_segment=int(section["checkpoint_segment"]),
+    )
+
+
+def vision_model_config(config: Mapping[str, Any]) -> VisionModelConfig:
+    """Typed view of ``models.vision``."""
+    section = config["models"]["vision"]
+    return VisionModelConfig(
+        image_side=int(section["image_side"]),
+        gru_hidden=int(section["gru_hidden"]),
+        head_hidden=int(section["head_hidden"]),
+        pretrained_weights=str(section["pretrained_weights"]),
+    )
+
+
+def build_policy(
+    name: str, config: Mapping[str, Any], connectome_root: str | Path = "results/connectome"
+) -> Policy:
+    """A freshly initialised model; the initial weights follow from ``config['seed']`` alone."""
+    if name not in MODELS:
+        raise ValueError(f"unknown model {name!r} (expected one of {', '.join(MODELS)})")
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(
+            seeding.derived_seed(int(config["seed"]), "model_init", MODELS.index(name))
+        )
+        if name in WIRING:
+            wiring = read_connectome(Path(connectome_root) / WIRING[name])
+            return ConnectomeRNN(wiring, connectome_model_config(config), name=name)
+        return VisionGRU(name, vision_model_config(config))
+
+
+def summary(
+    config: Mapping[str, Any], connectome_root: str | Path = "results/connectome"
+) -> list[dict[str, Any]]:
+    """Per model: trainable parameters, neurons / edges (connectome models), encoded input size."""
+    rows = []
+    for name in MODELS:
+        policy = build_policy(name, config, connectome_root)
+        row = {
+            "model": name,
+            "parameters": policy.parameter_count(),
+            "encoded_input": policy.encoded_size,
+            "paper": PAPER_PARAMETERS[name],
+        }
+        if isinstance(policy, ConnectomeRNN):
+            row["neurons"] = policy.n_neurons
+            row["edges"] = int(policy.weight_values.numel())
+        rows.append(row)
+    return rows

@@ -1,0 +1,144 @@
+"""The hand-crafted baselines: EfficientNet-B0 or MobileNetV3-large, then a GRU.
+
+Input: both eyes resized to 30 x 30 (area interpolation) side by side, 1 x 30 x 60, normalised
+as (x / 255 - 0.449) / 0.226. The backbone (torchvision, random initialisation unless a local
+ImageNet state dict is given) has its first conv replaced by a 1-channel one and its classifier
+removed; its pooled features, the wind (cos, sin) and the touch flags feed a GRU cell (256),
+then Linear 256 -> 128 -> ReLU -> 2, tanh-bounded.
+
+Compact input (B, 30 * 60 + 4): the 30 x 60 image as 0..255 values, wind, touch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+import torchvision
+from torch import nn
+
+from flynn.errors import InputError
+from flynn.models.policy import Policy, State
+
+IMAGE_SIDE = 30
+IMAGE_MEAN, IMAGE_STD = 0.449, 0.226
+BACKBONES = {
+    "efficientnet": ("efficientnet_b0", 1280),
+    "mobilenet": ("mobilenet_v3_large", 960),
+}
+
+
+@dataclass(frozen=True)
+class VisionModelConfig:
+    """Constants of the CNN + GRU baselines (config.yaml: models.vision)."""
+
+    image_side: int = IMAGE_SIDE
+    gru_hidden: int = 256
+    head_hidden: int = 128
+    pretrained_weights: str = ""  # path to a local torchvision state dict, "" = random init
+
+
+def downsample_eyes(left: np.ndarray, right: np.ndarray, side: int = IMAGE_SIDE) -> np.ndarray:
+    """(B, 128, 128) uint8 eyes -> (B, side, 2 * side) uint8, left eye on the left."""
+    resize = lambda eye: cv2.resize(eye, (side, side), interpolation=cv2.INTER_AREA)  # noqa: E731
+    return np.stack(
+        [np.concatenate([resize(a), resize(b)], axis=1) for a, b in zip(left, right, strict=True)]
+    )
+
+
+def _one_channel_stem(backbone: nn.Module) -> None:
+    """Replace the first 3-channel conv with a fresh 1-channel conv of the same geometry."""
+    stem_block = backbone.features[0]
+    old = stem_block[0]
+    stem_block[0] = nn.Conv2d(
+        1, old.out_channels, old.kernel_size, old.stride, old.padding, bias=old.bias is not None
+    )
+
+
+class VisionGRU(Policy):
+    """EfficientNet-B0 or MobileNetV3-large features + wind + touch -> GRU -> command."""
+
+    def __init__(
+        self, backbone: str = "efficientnet", cfg: VisionModelConfig | None = None
+    ) -> None:
+        super().__init__()
+        if backbone not in BACKBONES:
+            raise ValueError(
+                f"unknown backbone {backbone!r} (expected one of {', '.join(BACKBONES)})"
+            )
+        cfg = cfg or VisionModelConfig()
+        self.cfg = cfg
+        self.name = backbone
+        factory, features = BACKBONES[backbone]
+        network = getattr(torchvision.models, factory)(weights=None)
+        if cfg.pretrained_weights:
+            self._load_pretrained(network, Path(cfg.pretrained_weights))
+        _one_channel_stem(network)
+        self.features = network.features
+        self.pool = nn.AdaptiveAvgPool2d(1)
+        self.gru = nn.GRUCell(features + 4, cfg.gru_hidden)
+        self.head = nn.Sequential(
+            nn.Linear(cfg.gru_hidden, cfg.head_hidden), nn.ReLU(), nn.Linear(cfg.head_hidden, 2)
+        )
+        self.pixels = cfg.image_side * cfg.image_side * 2
+        self.encoded_size = self.pixels + 4
+
+    @staticmethod
+    def _load_pretrained(network: nn.Module, path: Path) -> None:
+        """ImageNet weights from a local file (nothing is downloaded); the stem is replaced
+        afterwards, so its pretrained weights are discarded as in the authors' code."""
+        if not path.is_file():
+            raise InputError(
+                f"{path}: pretrained backbone weights not found (models.vision.pretrained_weights)"
+            )
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        missing, unexpected = network.load_state_dict(state, strict=False)
+        if unexpected or any(not k.startswith("classifier") for k in missing):
+            raise InputError(
+                f"{path}: not a state dict of this backbone "
+                f"(missing {missing[:3]}, unexpected {unexpected[:3]})"
+            )
+
+    def encode(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        image = downsample_eyes(observation["left"], observation["right"], self.cfg.image_side)
+        return np.concatenate(
+            [
+                image.reshape(len(image), -1).astype(np.float32),
+                np.asarray(observation["wind"], dtype=np.float32),
+                np.asarray(observation["collision"], dtype=np.float32),
+            ],
+            axis=1,
+        )
+
+    def initial_state(self, batch_size: int) -> State:
+        return {
+            "h": torch.zeros(batch_size, self.cfg.gru_hidden, device=self.head[0].weight.device)
+        }
+
+    def _embed(self, compact: torch.Tensor) -> torch.Tensor:
+        """(N, D) compact -> (N, features + 4) GRU input."""
+        side = self.cfg.image_side
+        image = compact[:, : self.pixels].reshape(-1, 1, side, 2 * side) / 255.0
+        features = self.pool(self.features((image - IMAGE_MEAN) / IMAGE_STD)).flatten(1)
+        return torch.cat([features, compact[:, self.pixels :]], dim=1)
+
+    def step(self, compact: torch.Tensor, state: State) -> tuple[torch.Tensor, State]:
+        h = self.gru(self._embed(compact.to(torch.float32)), state["h"])
+        return torch.tanh(self.head(h)), {"h": h}
+
+    def forward_sequence(self, compact: torch.Tensor) -> torch.Tensor:
+        """(B, T, D) -> (B, T, 2); the CNN runs once over all B * T frames."""
+        batch, steps, _ = compact.shape
+        embedded = self._embed(compact.reshape(batch * steps, -1).to(torch.float32)).reshape(
+            batch, steps, -1
+        )
+        h = self.initial_state(batch)["h"]
+        outputs = []
+        for t in range(steps):
+            h = self.gru(embedded[:, t], h)
+            outputs.append(torch.tanh(self.head(h)))
+        return torch.stack(outputs, dim=1)

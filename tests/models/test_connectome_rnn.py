@@ -1,0 +1,169 @@
+import itertools
+
+import numpy as np
+import pytest
+import torch
+
+from flynn.models.connectome_rnn import ConnectomeRNN
+from flynn.models.registry import build_policy
+from flynn.models.retina import RetinaFilters, sample_eye
+
+
+@pytest.fixture(scope="module")
+def model(wirings, base_config):
+    return build_policy("flynn", base_config, wirings)
+
+
+def random_compact(model, batch=3, steps=6, seed=0):
+    generator = torch.Generator().manual_seed(seed)
+    compact = torch.rand(batch, steps, model.encoded_size, generator=generator)
+    compact[..., -4:-2] = torch.nn.functional.normalize(compact[..., -4:-2] - 0.5, dim=-1)  # wind
+    compact[..., -2:] = (compact[..., -2:] > 0.7).float()  # touch
+    return compact
+
+
+def test_shapes(model):
+    compact = random_compact(model)
+    assert model.forward_sequence(compact).shape == (3, 6, 2)
+    obs = {
+        "left": np.zeros((4, 128, 128), np.uint8),
+        "right": np.full((4, 128, 128), 200, np.uint8),
+        "wind": np.tile([1.0, 0.0], (4, 1)).astype(np.float32),
+        "collision": np.zeros((4, 2), np.float32),
+    }
+    encoded = model.encode(obs)
+    assert encoded.shape == (4, model.encoded_size) == (4, model.n_positions + 4)
+    left = model.eye_sizes["left"]
+    assert np.allclose(encoded[:, :left], 0) and np.allclose(
+        encoded[:, left : model.n_positions], 200 / 255, atol=1e-5
+    )
+    model.reset(4)
+    command = model.act(obs)
+    assert command.shape == (4, 2) and np.abs(command).max() <= 1
+
+
+def test_only_port_neurons_receive_input(model):
+    x, _ = model.inputs(random_compact(model, steps=1)[:, 0], None)
+    receiving = torch.zeros(model.n_neurons, dtype=torch.bool)
+    receiving[model.port_idx] = True
+    assert (x[:, ~receiving] == 0).all()
+    # The wind MLP reaches every JO neuron, touch the bristles of its side only.
+    touch_left = torch.zeros(1, model.encoded_size)
+    touch_left[0, -2] = 1.0
+    x, _ = model.inputs(touch_left, None)
+    assert (x[0, model.bristle_left_idx] != 0).all() and (x[0, model.bristle_right_idx] == 0).all()
+
+
+def test_leak_classes_share_one_parameter(model):
+    alpha = model.alpha().detach()
+    classes = model.leak_class
+    for cls in torch.unique(classes)[:20]:
+        members = alpha[classes == cls]
+        assert torch.allclose(members, members[0].expand_as(members))
+    assert model.leak_logit.numel() == int(classes.max()) + 1
+    assert float(alpha.min()) > 0 and float(alpha.max()) < 1
+    assert alpha[0] == pytest.approx(model.cfg.alpha_init, rel=1e-5)
+    with torch.no_grad():
+        model.leak_logit[3] += 1.0
+        changed = (model.alpha() != alpha).nonzero().flatten()
+        model.leak_logit[3] -= 1.0
+    assert torch.equal(changed, (classes == 3).nonzero().flatten())
+
+
+def test_every_parameter_gets_a_gradient(model):
+    model.zero_grad()
+    model.forward_sequence(random_compact(model)).pow(2).mean().backward()
+    for name, parameter in model.named_parameters():
+        assert parameter.grad is not None and torch.isfinite(parameter.grad).all(), name
+    assert model.weight_values.grad.abs().sum() > 0 and model.leak_logit.grad.abs().sum() > 0
+
+
+def test_checkpointed_sequence_equals_plain_stepping(model):
+    compact = random_compact(model, steps=7)
+    model.zero_grad()
+    model.forward_sequence(compact).sum().backward()
+    checkpointed = model.weight_values.grad.clone()
+    with torch.no_grad():
+        plain = model.forward_sequence(compact)  # no grad: no recomputation
+    state, steps = model.initial_state(3), []
+    model.zero_grad()
+    for t in range(7):
+        command, state = model.step(compact[:, t], state)
+        steps.append(command)
+    stepped = torch.stack(steps, 1)
+    stepped.sum().backward()
+    torch.testing.assert_close(plain, stepped.detach())
+    torch.testing.assert_close(checkpointed, model.weight_values.grad)
+
+
+def test_retina_high_pass_and_low_pass():
+    retina = RetinaFilters()
+    constant = torch.full((1, 4), 0.5)
+    state = None
+    for _ in range(5):
+        l1, l2, l3, state = retina(constant, state)
+        assert torch.allclose(l1, torch.zeros(1, 4)) and torch.allclose(l2, torch.zeros(1, 4))
+        expected = retina.log_scale * torch.log(
+            constant + torch.nn.functional.softplus(retina.log_bias)
+        )
+        assert torch.allclose(l3, expected)
+    bright = torch.full((1, 4), 0.9)
+    l1_trace, l3_trace = [], []
+    for _ in range(6):
+        l1, _, l3, state = retina(bright, state)
+        l1_trace.append(float(l1[0, 0].detach()))
+        l3_trace.append(float(l3[0, 0].detach()))
+    rate = torch.sigmoid(retina.rate.detach())
+    assert l1_trace[0] > 0 and all(b < a for a, b in itertools.pairwise(l1_trace))
+    assert l1_trace[1] == pytest.approx(l1_trace[0] * (1 - float(rate[0])), rel=1e-4)  # EMA decay
+    assert all(b > a for a, b in itertools.pairwise(l3_trace))  # creeping up
+
+
+def test_sample_eye_reads_the_right_pixels():
+    image = np.zeros((1, 128, 128), np.uint8)
+    image[0, :10, :10] = 255  # top-left corner
+    positions = torch.tensor([[-1.0, 1.0], [1.0, -1.0], [0.0, 0.0]])
+    values = sample_eye(torch.as_tensor(image), positions)[0]
+    assert values[0] > 0.9 and values[1] == 0 and values[2] == 0
+
+
+def test_blind_input_gives_a_deterministic_finite_command(model):
+    blind = torch.zeros(2, 30, model.encoded_size)
+    blind[..., -4] = 1.0  # wind straight ahead
+    with torch.no_grad():
+        a, b = model.forward_sequence(blind), model.forward_sequence(blind)
+    assert torch.isfinite(a).all() and torch.equal(a, b)
+
+
+def test_keep_drops_finished_episodes(model):
+    compact = random_compact(model, batch=3, steps=5)
+
+    def run(rows, keep_after=None):
+        model.reset(len(rows))
+        state_rows = list(rows)
+        out = []
+        for t in range(5):
+            if keep_after is not None and t == keep_after:
+                model.keep([0, 2])
+                state_rows = [state_rows[0], state_rows[2]]
+            with torch.no_grad():
+                command, model._state = model.step(compact[state_rows, t], model._state)
+            out.append(command)
+        return out[-1]
+
+    torch.testing.assert_close(run([0, 1, 2], keep_after=3), run([0, 2]))
+
+
+def test_same_seed_same_initial_weights(wirings, base_config):
+    a = build_policy("flynn", base_config, wirings).state_dict()
+    b = build_policy("flynn", base_config, wirings).state_dict()
+    c = build_policy("flynn", {**base_config, "seed": 1}, wirings).state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not torch.equal(a["wind_mlp.0.weight"], c["wind_mlp.0.weight"])
+    assert torch.equal(a["weight_values"], c["weight_values"])  # the wiring is data, not seed
+
+
+def test_smallworld_builds_from_its_own_wiring(wirings, base_config):
+    model = build_policy("smallworld", base_config, wirings)
+    assert isinstance(model, ConnectomeRNN) and model.name == "smallworld"
+    assert model.forward_sequence(torch.zeros(1, 2, model.encoded_size)).shape == (1, 2, 2)

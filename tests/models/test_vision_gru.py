@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+import torch
+
+from flynn.errors import InputError
+from flynn.models.registry import build_policy, summary
+from flynn.models.vision_gru import VisionGRU, VisionModelConfig, downsample_eyes
+
+
+def test_downsampling_keeps_eyes_apart_and_averages():
+    left = np.zeros((2, 128, 128), np.uint8)
+    right = np.full((2, 128, 128), 90, np.uint8)
+    image = downsample_eyes(left, right)
+    assert image.shape == (2, 30, 60)
+    assert (image[:, :, :30] == 0).all() and (image[:, :, 30:] == 90).all()
+
+
+@pytest.mark.parametrize(
+    ("name", "expected"), [("efficientnet", 5_224_382), ("mobilenet", 3_943_314)]
+)
+def test_parameter_counts_match_the_authors_models(base_config, name, expected):
+    policy = build_policy(name, base_config)
+    assert policy.parameter_count() == expected  # reference-facts: 5.22 M and 3.94 M
+    assert policy.features[0][0].in_channels == 1
+
+
+def test_sequence_equals_stepping_and_act(base_config):
+    policy = build_policy("mobilenet", base_config).eval()
+    generator = torch.Generator().manual_seed(0)
+    compact = torch.rand(2, 4, policy.encoded_size, generator=generator) * 255
+    compact[..., -4:] = torch.tensor([1.0, 0.0, 0.0, 1.0])
+    with torch.no_grad():
+        sequence = policy.forward_sequence(compact)
+        state, steps = policy.initial_state(2), []
+        for t in range(4):
+            command, state = policy.step(compact[:, t], state)
+            steps.append(command)
+    torch.testing.assert_close(sequence, torch.stack(steps, 1), atol=1e-5, rtol=1e-4)
+    assert sequence.abs().max() <= 1
+
+
+def test_missing_pretrained_weights_is_a_clear_error(tmp_path):
+    with pytest.raises(InputError, match=r"nowhere.pt: pretrained backbone weights not found"):
+        VisionGRU(
+            "efficientnet", VisionModelConfig(pretrained_weights=str(tmp_path / "nowhere.pt"))
+        )
+
+
+def test_pretrained_weights_load_from_a_local_file(tmp_path):
+    import torchvision
+
+    torch.manual_seed(3)
+    reference = torchvision.models.mobilenet_v3_large(weights=None)
+    path = tmp_path / "imagenet.pt"
+    torch.save(reference.state_dict(), path)
+    policy = VisionGRU("mobilenet", VisionModelConfig(pretrained_weights=str(path)))
+    torch.testing.assert_close(
+        policy.features[1].block[0][0].weight, reference.features[1].block[0][0].weight
+    )
+
+
+def test_unknown_backbone():
+    with pytest.raises(ValueError, match="unknown backbone 'resnet'"):
+        VisionGRU("resnet")
+
+
+def test_summary_lists_all_four(wirings, base_config):
+    rows = {row["model"]: row for row in summary(base_config, wirings)}
+    assert list(rows) == ["flynn", "smallworld", "efficientnet", "mobilenet"]
+    assert rows["flynn"]["neurons"] == 1200 and rows["flynn"]["edges"] > 10_000
+    assert "edges" not in rows["mobilenet"] and rows["mobilenet"]["encoded_input"] == 30 * 60 + 4
