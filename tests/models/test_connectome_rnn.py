@@ -46,12 +46,13 @@ def test_only_port_neurons_receive_input(model):
     x, _ = model.inputs(random_compact(model, steps=1)[:, 0], None)
     receiving = torch.zeros(model.n_neurons, dtype=torch.bool)
     receiving[model.port_idx] = True
-    assert (x[:, ~receiving] == 0).all()
+    assert x.shape == (model.n_neurons, 3)  # neuron-major
+    assert (x[~receiving] == 0).all()
     # The wind MLP reaches every JO neuron, touch the bristles of its side only.
     touch_left = torch.zeros(1, model.encoded_size)
     touch_left[0, -2] = 1.0
     x, _ = model.inputs(touch_left, None)
-    assert (x[0, model.bristle_left_idx] != 0).all() and (x[0, model.bristle_right_idx] == 0).all()
+    assert (x[model.bristle_left_idx, 0] != 0).all() and (x[model.bristle_right_idx, 0] == 0).all()
 
 
 def test_leak_classes_share_one_parameter(model):
