@@ -134,19 +134,10 @@ def main() -> None:
         wiring = args.wiring or full_size_fly(Path(scratch), args.neurons)
 
         def run(mode: str, batch: int, steps: int = 1) -> dict:
-            record = in_fresh_process(
-                __file__,
-                mode,
-                "--wiring",
-                str(wiring),
-                "--batch",
-                str(batch),
-                "--steps",
-                str(steps),
-            )
-            print(
-                f"  {mode:<16} batch {batch:>2} steps {steps:>3}: {json.dumps({k: round(v, 4) for k, v in record.items() if isinstance(v, float)})}"
-            )
+            sizes = ("--batch", str(batch), "--steps", str(steps))
+            record = in_fresh_process(__file__, mode, "--wiring", str(wiring), *sizes)
+            figures = {k: round(v, 4) for k, v in record.items() if isinstance(v, float)}
+            print(f"  {mode:<16} batch {batch:>2} steps {steps:>3}: {json.dumps(figures)}")
             return record
 
         ours = run("train_ours", 16, args.compare_steps)
@@ -174,16 +165,16 @@ def main() -> None:
         and result["act_speedup"] >= TARGET_BATCHED_ACT
     )
     print(
-        f"training step (batch 16, {args.compare_steps} steps): {result['train_speedup']:.1f}x faster, "
-        f"{result['train_memory_ratio']:.2f}x the memory of the index_add_ baseline "
-        f"(targets >= {TARGET_SPEEDUP}x, <= {TARGET_MEMORY_RATIO:.2f}x)"
+        f"training step (batch 16, {args.compare_steps} steps): "
+        f"{result['train_speedup']:.1f}x faster, {result['train_memory_ratio']:.2f}x the memory "
+        f"of the index_add_ baseline (targets >= {TARGET_SPEEDUP}x, <= {TARGET_MEMORY_RATIO:.2f}x)"
     )
+    ms, gb = full_chunk["seconds_per_step"] * 1e3, full_chunk["peak_gb"]
+    print(f"{args.chunk}-step chunk at batch 16: {ms:.0f} ms/step, {gb:.2f} GB peak")
+    ours_ms, theirs_ms = (r["seconds_per_env_step"] * 1e3 for r in (batched, single))
     print(
-        f"130-step chunk at batch 16: {full_chunk['seconds_per_step'] * 1e3:.0f} ms/step, {full_chunk['peak_gb']:.2f} GB peak"
-    )
-    print(
-        f"act, 64 episodes: batched {batched['seconds_per_env_step'] * 1e3:.0f} ms vs 64 x batch-1 "
-        f"{single['seconds_per_env_step'] * 1e3:.0f} ms per env step: {result['act_speedup']:.1f}x (target >= {TARGET_BATCHED_ACT}x)"
+        f"act, 64 episodes: batched {ours_ms:.0f} ms vs 64 x batch-1 {theirs_ms:.0f} ms per env "
+        f"step: {result['act_speedup']:.1f}x (target >= {TARGET_BATCHED_ACT}x)"
     )
     for name, record in cnn.items():
         print(f"{name} act at batch 64: {record['seconds_per_env_step'] * 1e3:.0f} ms per env step")

@@ -79,13 +79,19 @@ def test_every_parameter_gets_a_gradient(model):
     assert model.weight_values.grad.abs().sum() > 0 and model.leak_logit.grad.abs().sum() > 0
 
 
-def test_checkpointed_sequence_equals_plain_stepping(model):
+def test_recomputed_segments_give_the_same_outputs_and_gradients(wirings):
+    from flynn.io import read_connectome
+    from flynn.models.connectome_rnn import ConnectomeModelConfig
+
+    torch.manual_seed(0)
+    model = ConnectomeRNN(
+        read_connectome(wirings / "fly"), ConnectomeModelConfig(checkpoint_segment=3)
+    )
     compact = random_compact(model, steps=7)
     model.zero_grad()
-    model.forward_sequence(compact).sum().backward()
-    checkpointed = model.weight_values.grad.clone()
-    with torch.no_grad():
-        plain = model.forward_sequence(compact)  # no grad: no recomputation
+    recomputed = model.forward_sequence(compact)  # segments 3 + 3 + 1, recomputed in backward
+    recomputed.sum().backward()
+    grads = {name: p.grad.clone() for name, p in model.named_parameters()}
     state, steps = model.initial_state(3), []
     model.zero_grad()
     for t in range(7):
@@ -93,8 +99,9 @@ def test_checkpointed_sequence_equals_plain_stepping(model):
         steps.append(command)
     stepped = torch.stack(steps, 1)
     stepped.sum().backward()
-    torch.testing.assert_close(plain, stepped.detach())
-    torch.testing.assert_close(checkpointed, model.weight_values.grad)
+    torch.testing.assert_close(recomputed.detach(), stepped.detach())
+    for name, parameter in model.named_parameters():
+        torch.testing.assert_close(grads[name], parameter.grad, msg=name)
 
 
 def test_retina_high_pass_and_low_pass():

@@ -24,12 +24,45 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from torch import nn
-from torch.utils.checkpoint import checkpoint
 
 from flynn.io import Connectome
 from flynn.models.policy import Policy, State
 from flynn.models.retina import RetinaFilters, sample_eye, unique_positions
 from flynn.models.sparse import CSRPattern, csr_matmul
+
+
+class _Recompute(torch.autograd.Function):
+    """Run a segment of steps without keeping its activations; recompute them in backward.
+
+    torch.utils.checkpoint (non-reentrant) still let memory grow with the chunk length here
+    (~0.1 GB per step at full size), so this is the plain reentrant scheme: forward under
+    no_grad, backward re-runs the segment with grad and back-propagates through it. Parameter
+    gradients are accumulated directly by that inner backward (so use .backward(), not
+    torch.autograd.grad); the parameters are passed in only so that the outputs require grad.
+    """
+
+    @staticmethod
+    def forward(ctx, run, h, retina, chunk, *parameters):
+        ctx.run = run
+        ctx.save_for_backward(h, retina, chunk)
+        with torch.no_grad():
+            return run(h, retina, chunk)
+
+    @staticmethod
+    def backward(ctx, grad_commands, grad_h, grad_retina):
+        h, retina, chunk = ctx.saved_tensors
+        h = h.detach().requires_grad_(True)
+        retina = retina.detach().requires_grad_(True)
+        with torch.enable_grad():
+            outputs = ctx.run(h, retina, chunk)
+        pairs = [
+            (o, g)
+            for o, g in zip(outputs, (grad_commands, grad_h, grad_retina), strict=True)
+            if g is not None and o.requires_grad
+        ]
+        torch.autograd.backward([o for o, _ in pairs], [g for _, g in pairs])
+        return (None, h.grad, retina.grad, None, *([None] * (len(ctx.needs_input_grad) - 4)))
+
 
 # Retina channel per eye type: L1, L2 high-pass; L3 low-pass (RetinaFilters' outputs).
 RETINA_CHANNEL = {"L1": 0, "L2": 1, "L3": 2}
@@ -217,28 +250,31 @@ class ConnectomeRNN(Policy):
             "retina": None if retina is None else retina.index_select(1, index),
         }
 
-    def _segment(self, h: torch.Tensor, retina: torch.Tensor | None, chunk: torch.Tensor):
+    def _segment(self, h: torch.Tensor, retina: torch.Tensor, chunk: torch.Tensor):
+        """Steps over ``chunk`` (B, S, D); an empty ``retina`` means "start from the frame"."""
         commands = []
+        state = retina if retina.numel() else None
         for t in range(chunk.shape[1]):
-            x, retina = self.inputs(chunk[:, t], retina)
+            x, state = self.inputs(chunk[:, t], state)
             h = self._advance(h, x)
             commands.append(self.command(h))
-        return torch.stack(commands, dim=1), h, retina
+        return torch.stack(commands, dim=1), h, state
 
     def forward_sequence(self, compact: torch.Tensor) -> torch.Tensor:
-        """Commands (B, T, 2) for compact inputs (B, T, D); segments are recomputed in the
-        backward pass (activation checkpointing) so memory grows with T / segment."""
+        """Commands (B, T, 2) for compact inputs (B, T, D). With grad enabled, segments of
+        ``checkpoint_segment`` steps are recomputed in backward, so memory grows with
+        T / segment instead of T."""
         compact = compact.to(torch.float32)
-        state = self.initial_state(compact.shape[0])
-        h, retina = state["h"], None
+        h = self.initial_state(compact.shape[0])["h"]
+        retina = h.new_zeros(0)
         outputs = []
         segment = max(1, self.cfg.checkpoint_segment)
+        recompute = torch.is_grad_enabled() and segment < compact.shape[1]
+        parameters = [p for p in self.parameters() if p.requires_grad]
         for start in range(0, compact.shape[1], segment):
             chunk = compact[:, start : start + segment]
-            if torch.is_grad_enabled():
-                commands, h, retina = checkpoint(
-                    self._segment, h, retina, chunk, use_reentrant=False
-                )
+            if recompute:
+                commands, h, retina = _Recompute.apply(self._segment, h, retina, chunk, *parameters)
             else:
                 commands, h, retina = self._segment(h, retina, chunk)
             outputs.append(commands)
