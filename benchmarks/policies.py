@@ -57,9 +57,10 @@ def _connectome_model(wiring: Path, baseline: bool):
                 persistent=False,
             )
 
-        def _advance(self, h, x):  # h (n, B)
+        def _advance(self, h, drive):  # h (n, B), drive (B, M)
             messages = h[self._pattern_col.long()] * self.weight_values.unsqueeze(1)
             recurrent = torch.zeros_like(h).index_add_(0, self._post, messages)
+            x = torch.zeros_like(h).index_add_(0, self.port_idx, drive.t())
             alpha = self.alpha().unsqueeze(1)
             return alpha * h + (1 - alpha) * torch.tanh(recurrent + x + self.bias.unsqueeze(1))
 

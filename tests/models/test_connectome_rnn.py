@@ -6,7 +6,7 @@ import torch
 
 from flynn.models.connectome_rnn import ConnectomeRNN
 from flynn.models.registry import build_policy
-from flynn.models.retina import RetinaFilters, sample_eye
+from flynn.models.retina import RetinaFilters, sample_eye, sampling_matrix
 
 
 @pytest.fixture(scope="module")
@@ -127,11 +127,32 @@ def test_retina_high_pass_and_low_pass():
     assert all(b > a for a, b in itertools.pairwise(l3_trace))  # creeping up
 
 
+def reference_sample(images: np.ndarray, positions: np.ndarray) -> torch.Tensor:
+    """The encoder written the obvious way: blur every pixel, then grid_sample."""
+    import torch.nn.functional as F
+
+    pixels = torch.as_tensor(images, dtype=torch.float32).unsqueeze(1) / 255.0
+    blurred = F.avg_pool2d(pixels, 5, stride=1, padding=2, count_include_pad=False)
+    pos = torch.as_tensor(positions, dtype=torch.float32)
+    grid = (
+        torch.stack([pos[:, 0], -pos[:, 1]], -1).view(1, 1, -1, 2).expand(len(images), -1, -1, -1)
+    )
+    return F.grid_sample(blurred, grid, align_corners=True).view(len(images), -1)
+
+
+def test_sampling_matrix_equals_blur_then_grid_sample():
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 256, (3, 128, 128), dtype=np.uint8)
+    positions = np.concatenate([rng.uniform(-1, 1, (200, 2)), [[-1, 1], [1, -1], [1, 1], [0, 0]]])
+    ours = sample_eye(torch.as_tensor(images), sampling_matrix(positions, 128, 128))
+    torch.testing.assert_close(ours, reference_sample(images, positions), atol=1e-5, rtol=1e-5)
+
+
 def test_sample_eye_reads_the_right_pixels():
     image = np.zeros((1, 128, 128), np.uint8)
     image[0, :10, :10] = 255  # top-left corner
-    positions = torch.tensor([[-1.0, 1.0], [1.0, -1.0], [0.0, 0.0]])
-    values = sample_eye(torch.as_tensor(image), positions)[0]
+    positions = np.array([[-1.0, 1.0], [1.0, -1.0], [0.0, 0.0]])
+    values = sample_eye(torch.as_tensor(image), sampling_matrix(positions, 128, 128))[0]
     assert values[0] > 0.9 and values[1] == 0 and values[2] == 0
 
 
@@ -175,3 +196,11 @@ def test_smallworld_builds_from_its_own_wiring(wirings, base_config):
     model = build_policy("smallworld", base_config, wirings)
     assert isinstance(model, ConnectomeRNN) and model.name == "smallworld"
     assert model.forward_sequence(torch.zeros(1, 2, model.encoded_size)).shape == (1, 2, 2)
+
+
+def test_rollout_fast_path_equals_the_training_arithmetic(model):
+    compact = random_compact(model, steps=4)
+    with torch.no_grad():
+        fast = model.forward_sequence(compact)
+    slow = model.forward_sequence(compact)  # grad enabled: the out-of-place path
+    torch.testing.assert_close(fast, slow.detach())

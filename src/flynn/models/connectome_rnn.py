@@ -27,7 +27,7 @@ from torch import nn
 
 from flynn.io import Connectome
 from flynn.models.policy import Policy, State
-from flynn.models.retina import RetinaFilters, sample_eye, unique_positions
+from flynn.models.retina import RetinaFilters, sample_eye, sampling_matrix, unique_positions
 from flynn.models.sparse import CSRPattern, csr_matmul
 
 
@@ -166,6 +166,7 @@ class ConnectomeRNN(Policy):
             nn.Linear(n_dn, h1), nn.ReLU(), nn.Linear(h1, h2), nn.ReLU(), nn.Linear(h2, 2)
         )
         self.encoded_size = self.n_positions + 4
+        self._samplers: dict = {}
 
     # -- pieces --------------------------------------------------------------------------------
     @property
@@ -189,18 +190,19 @@ class ConnectomeRNN(Policy):
     def encode(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """(B, P_left + P_right + 4): eye intensities at the column positions, wind, touch."""
         device = self.positions_left.device
-        left = sample_eye(torch.as_tensor(observation["left"], device=device), self.positions_left)
-        right = sample_eye(
-            torch.as_tensor(observation["right"], device=device), self.positions_right
-        )
+        left = torch.as_tensor(observation["left"], device=device)
+        right = torch.as_tensor(observation["right"], device=device)
+        left = sample_eye(left, self._sampler("left", left.shape[-2:]))
+        right = sample_eye(right, self._sampler("right", right.shape[-2:]))
         wind = torch.as_tensor(observation["wind"], dtype=torch.float32, device=device)
         touch = torch.as_tensor(observation["collision"], dtype=torch.float32, device=device)
         return torch.cat([left, right, wind, touch], dim=1).cpu().numpy()
 
-    def inputs(
+    def port_drive(
         self, compact: torch.Tensor, retina_state: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """External input x (n, B), nonzero only at port neurons, and the new retina state."""
+        """Input values (B, M) for the M port neurons (``port_idx``; repeats add up) and the
+        new retina state."""
         batch = compact.shape[0]
         intensity = compact[:, : self.n_positions]
         wind = compact[:, self.n_positions : self.n_positions + 2]
@@ -217,7 +219,23 @@ class ConnectomeRNN(Policy):
             ],
             dim=1,
         )
-        x = torch.zeros(self.n_neurons, batch, dtype=values.dtype, device=values.device)
+        return values, retina_state
+
+    def _sampler(self, side: str, size: tuple[int, int]) -> torch.Tensor:
+        """The eye's sparse sampling matrix for images of ``size`` (built once per size)."""
+        positions = getattr(self, f"positions_{side}")
+        key = (side, tuple(size), positions.device)
+        if key not in self._samplers:
+            matrix = sampling_matrix(positions.cpu().numpy(), *size)
+            self._samplers[key] = matrix.to(positions.device)
+        return self._samplers[key]
+
+    def inputs(
+        self, compact: torch.Tensor, retina_state: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """External input x (n, B), nonzero only at port neurons, and the new retina state."""
+        values, retina_state = self.port_drive(compact, retina_state)
+        x = values.new_zeros(self.n_neurons, values.shape[0])
         return x.index_add(0, self.port_idx, values.t()), retina_state
 
     # -- policy interface ----------------------------------------------------------------------
@@ -227,19 +245,25 @@ class ConnectomeRNN(Policy):
             "retina": None,
         }
 
-    def _advance(self, h: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-        """One network step on the neuron-major state h (n, B)."""
+    def _advance(self, h: torch.Tensor, drive: torch.Tensor) -> torch.Tensor:
+        """One network step on the neuron-major state h (n, B); ``drive`` (B, M) feeds the
+        port neurons. The input is added at the ports only: no dense (n, B) x is built."""
         recurrent = csr_matmul(self.weight_values, h, self.pattern)
         alpha = self.alpha().unsqueeze(1)
-        return alpha * h + (1 - alpha) * torch.tanh(recurrent + x + self.bias.unsqueeze(1))
+        if torch.is_grad_enabled():
+            pre = recurrent.index_add(0, self.port_idx, drive.t()) + self.bias.unsqueeze(1)
+            return alpha * h + (1 - alpha) * torch.tanh(pre)
+        # Rollouts: the same arithmetic in place; lerp(h, y, 1 - alpha) = alpha h + (1 - alpha) y.
+        recurrent.index_add_(0, self.port_idx, drive.t()).add_(self.bias.unsqueeze(1)).tanh_()
+        return torch.lerp(h, recurrent, 1 - alpha)
 
     def command(self, h: torch.Tensor) -> torch.Tensor:
         """Wheel command (B, 2) from the descending neurons of h (n, B)."""
         return torch.tanh(self.readout(h[self.descending_idx].t()))
 
     def step(self, compact: torch.Tensor, state: State) -> tuple[torch.Tensor, State]:
-        x, retina = self.inputs(compact.to(torch.float32), state["retina"])
-        h = self._advance(state["h"], x)
+        drive, retina = self.port_drive(compact.to(torch.float32), state["retina"])
+        h = self._advance(state["h"], drive)
         return self.command(h), {"h": h, "retina": retina}
 
     def keep(self, rows: np.ndarray) -> None:
@@ -255,8 +279,8 @@ class ConnectomeRNN(Policy):
         commands = []
         state = retina if retina.numel() else None
         for t in range(chunk.shape[1]):
-            x, state = self.inputs(chunk[:, t], state)
-            h = self._advance(h, x)
+            drive, state = self.port_drive(chunk[:, t], state)
+            h = self._advance(h, drive)
             commands.append(self.command(h))
         return torch.stack(commands, dim=1), h, state
 

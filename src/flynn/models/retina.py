@@ -11,6 +11,7 @@ trainable parameters; the running means start at the first frame, so L1/L2 begin
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -25,21 +26,53 @@ def unique_positions(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return positions.astype(np.float32), inverse.reshape(-1).astype(np.int64)
 
 
-def sample_eye(images: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:
-    """Blurred intensities at ``positions``: images (B, H, W) uint8, positions (P, 2) -> (B, P)."""
-    batch = images.shape[0]
-    pixels = images.to(torch.float32).unsqueeze(1) / 255.0
-    blurred = F.avg_pool2d(pixels, BLUR, stride=1, padding=BLUR // 2, count_include_pad=False)
-    # grid_sample's y runs down the image; the positions' y runs up.
-    grid = torch.stack([positions[:, 0], -positions[:, 1]], dim=-1).view(1, 1, -1, 2)
-    sampled = F.grid_sample(
-        blurred,
-        grid.expand(batch, -1, -1, -1),
-        mode="bilinear",
-        padding_mode="zeros",
-        align_corners=True,
+def sampling_matrix(positions: np.ndarray, height: int, width: int) -> torch.Tensor:
+    """The encoder as one sparse (P, H * W) matrix: blur then bilinear sampling, both linear.
+
+    Row p holds, for each of the 4 pixels around position p (grid_sample, align_corners=True,
+    y up), its bilinear weight spread evenly over that pixel's 5 x 5 blur window clipped to
+    the image (avg_pool2d with count_include_pad=False). Applying it costs O(P * 100) per image
+    instead of blurring all H * W pixels.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    u = (positions[:, 0] + 1) / 2 * (width - 1)  # column
+    v = (1 - positions[:, 1]) / 2 * (height - 1)  # row (image y runs down)
+    u0, v0 = np.floor(u).astype(np.int64), np.floor(v).astype(np.int64)
+    rows, cols, weights = [], [], []
+    half = BLUR // 2
+    for du in (0, 1):
+        for dv in (0, 1):
+            cu, cv = u0 + du, v0 + dv
+            bilinear = (1 - np.abs(u - cu)) * (1 - np.abs(v - cv))
+            inside = (cu >= 0) & (cu < width) & (cv >= 0) & (cv < height) & (bilinear > 0)
+            lo_u, hi_u = np.maximum(cu - half, 0), np.minimum(cu + half, width - 1)
+            lo_v, hi_v = np.maximum(cv - half, 0), np.minimum(cv + half, height - 1)
+            count = (hi_u - lo_u + 1) * (hi_v - lo_v + 1)
+            for ou in range(-half, half + 1):
+                for ov in range(-half, half + 1):
+                    pu, pv = cu + ou, cv + ov
+                    ok = inside & (pu >= lo_u) & (pu <= hi_u) & (pv >= lo_v) & (pv <= hi_v)
+                    rows.append(np.flatnonzero(ok))
+                    cols.append((pv * width + pu)[ok])
+                    weights.append((bilinear / np.maximum(count, 1))[ok])
+    matrix = sp.csr_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(len(positions), height * width),
+    )  # duplicates (shared window pixels) are summed
+    matrix.sum_duplicates()
+    return torch.sparse_csr_tensor(
+        torch.as_tensor(matrix.indptr.astype(np.int32)),
+        torch.as_tensor(matrix.indices.astype(np.int32)),
+        torch.as_tensor(matrix.data.astype(np.float32)),
+        size=matrix.shape,
+        check_invariants=False,
     )
-    return sampled.view(batch, -1)
+
+
+def sample_eye(images: torch.Tensor, matrix: torch.Tensor) -> torch.Tensor:
+    """Blurred intensities in [0, 1]: images (B, H, W) uint8, matrix (P, H * W) -> (B, P)."""
+    pixels = images.reshape(images.shape[0], -1).to(torch.float32).t().contiguous() / 255.0
+    return (matrix @ pixels).t()
 
 
 class RetinaFilters(nn.Module):
