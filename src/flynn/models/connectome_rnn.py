@@ -248,14 +248,17 @@ class ConnectomeRNN(Policy):
     def _advance(self, h: torch.Tensor, drive: torch.Tensor) -> torch.Tensor:
         """One network step on the neuron-major state h (n, B); ``drive`` (B, M) feeds the
         port neurons. The input is added at the ports only: no dense (n, B) x is built."""
-        recurrent = csr_matmul(self.weight_values, h, self.pattern)
         alpha = self.alpha().unsqueeze(1)
         if torch.is_grad_enabled():
+            recurrent = csr_matmul(self.weight_values, h, self.pattern)
             pre = recurrent.index_add(0, self.port_idx, drive.t()) + self.bias.unsqueeze(1)
             return alpha * h + (1 - alpha) * torch.tanh(pre)
-        # Rollouts: the same arithmetic in place; lerp(h, y, 1 - alpha) = alpha h + (1 - alpha) y.
-        recurrent.index_add_(0, self.port_idx, drive.t()).add_(self.bias.unsqueeze(1)).tanh_()
-        return torch.lerp(h, recurrent, 1 - alpha)
+        # Rollouts: the same arithmetic with fewer passes over (n, B): the bias rides in the
+        # sparse product (addmm), the rest is in place; lerp(h, y, 1 - a) = a h + (1 - a) y.
+        bias = self.bias.unsqueeze(1).expand(-1, h.shape[1])
+        pre = torch.addmm(bias, self.pattern.matrix(self.weight_values), h)
+        pre.index_add_(0, self.port_idx, drive.t()).tanh_()
+        return torch.lerp(h, pre, 1 - alpha)
 
     def command(self, h: torch.Tensor) -> torch.Tensor:
         """Wheel command (B, 2) from the descending neurons of h (n, B)."""
