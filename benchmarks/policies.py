@@ -85,22 +85,16 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
     elif mode in ("act_batched", "act_single"):
         model = _connectome_model(wiring, baseline=False).eval()
         obs = _observations(batch)
-        repeats = 3
-        if mode == "act_batched":
-            model.reset(batch)
-            model.act(obs)
+        calls = [obs] if mode == "act_batched" else [{k: v[:1] for k, v in obs.items()}] * batch
+        model.reset(len(calls[0]["wind"]))
+        timings = []
+        for repeat in range(8):  # the median of 5 timed env steps after 3 warm-up ones
             started = time.perf_counter()
-            for _ in range(repeats):
-                model.act(obs)
-        else:
-            single = {k: v[:1] for k, v in obs.items()}
-            model.reset(1)
-            model.act(single)
-            started = time.perf_counter()
-            for _ in range(repeats):
-                for _ in range(batch):
-                    model.act(single)
-        result["seconds_per_env_step"] = (time.perf_counter() - started) / repeats
+            for call in calls:
+                model.act(call)
+            if repeat >= 3:
+                timings.append(time.perf_counter() - started)
+        result["seconds_per_env_step"] = float(sorted(timings)[len(timings) // 2])
     else:
         from flynn.models.vision_gru import VisionGRU
 
