@@ -9,6 +9,7 @@ configfile: "config.yaml"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/connectome.smk"
+include: "workflow/rules/dagger.smk"
 
 
 rule all:
@@ -16,3 +17,8 @@ rule all:
     input:
         "results/connectome/fly/stats.json",
         "results/connectome/smallworld/stats.json",
+        expand(
+            "results/models/{model}/iter{iteration}/checkpoint.pt",
+            model=config["dagger"]["models"],
+            iteration=config["dagger"]["iterations"],
+        ),

@@ -4,3 +4,10 @@ connectome:
   synthetic:
     n_neurons: 1500
     mean_out_degree: 16.0
+dagger:
+  iterations: 2
+  episodes_per_iteration: 2
+  shards: 1
+  train_steps: 3
+  batch_chunks: 4
+  validation_episodes: 0

@@ -9,14 +9,15 @@ from flynn.errors import ConfigError
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _walk(schema, path=""):
+def _walk(schema, root, path=""):
     for key, sub in schema.get("properties", {}).items():
+        sub = cfg._deref(sub, root)
         yield f"{path}{key}", sub
-        yield from _walk(sub, f"{path}{key}.")
+        yield from _walk(sub, root, f"{path}{key}.")
 
 
 def test_every_schema_key_has_type_default_and_description(schema):
-    keys = list(_walk(schema))
+    keys = list(_walk(schema, schema))
     assert len(keys) > 15
     for name, sub in keys:
         assert "type" in sub, name
@@ -33,6 +34,10 @@ def test_defaults_fill_every_key(schema):
     assert resolved["connectome"]["spectral_radius"] == 0.9
     assert resolved["connectome"]["ports"]["eye_types"] == ["L1", "L2", "L3"]
     assert resolved["connectome"]["flywire"]["base_url"].endswith("/fafb/783/")
+    # Shared $defs blocks get their defaults too, overridden where a section sets its own.
+    assert resolved["dagger"]["connectome"]["unroll"] == 80
+    assert resolved["dagger"]["vision"]["unroll"] == 40
+    assert resolved["dagger"]["vision"]["camera_dropout"] == [0.2, 0.2, 0.2]
 
 
 def test_resolve_does_not_mutate_its_input(schema):

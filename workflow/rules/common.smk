@@ -5,6 +5,8 @@ from pathlib import Path
 
 import flynn.config
 from flynn.connectome.flywire import required_files
+from flynn.io import CONNECTOME_FILES
+from flynn.models.registry import WIRING as MODEL_WIRING
 
 # Fails before any job runs, with one line naming the bad key.
 try:
@@ -22,11 +24,15 @@ config.update(_resolved)
 RESULTS = "results"
 CONNECTOME = config["connectome"]
 ENV = "../envs/flynn.yaml"
+DAGGER = config["dagger"]
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
 
 wildcard_constraints:
     wiring="fly|smallworld",
+    model="flynn|smallworld|efficientnet|mobilenet",
+    iteration=r"\d+",
+    shard=r"\d+",
     fafb_file="|".join(re.escape(name) for name in FLYWIRE_FILES),
 
 
@@ -43,3 +49,40 @@ def log_path(rule_name, *parts):
 def benchmark_path(rule_name, *parts):
     """results/benchmarks/<rule>/<parts>.tsv"""
     return os.path.join(RESULTS, "benchmarks", rule_name, *parts) + ".tsv"
+
+
+def wiring_files(wildcards):
+    """The prepared wiring a connectome model is built on (none for the CNNs)."""
+    wiring = MODEL_WIRING.get(wildcards.model)
+    if wiring is None:
+        return []
+    return expand(f"{RESULTS}/connectome/{wiring}/{{name}}", name=CONNECTOME_FILES)
+
+
+def previous_checkpoint(wildcards):
+    """Iteration i collects and trains starting from iteration i - 1's weights."""
+    iteration = int(wildcards.iteration)
+    if iteration == 1:
+        return []
+    return f"{RESULTS}/models/{wildcards.model}/iter{iteration - 1}/checkpoint.pt"
+
+
+def cumulative_shards(wildcards):
+    """Every shard collected for the model up to this iteration (the DAgger pool)."""
+    return [
+        f"{RESULTS}/models/{wildcards.model}/iter{i}/data/shard{s}.parquet"
+        for i in range(1, int(wildcards.iteration) + 1)
+        for s in range(DAGGER["shards"])
+    ]
+
+
+def model_settings(wildcards):
+    """Only the config a model's jobs depend on, so that editing another model's section
+    (a params change) does not rerun this model."""
+    family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
+    shared = {k: v for k, v in DAGGER.items() if k not in ("connectome", "vision", "models")}
+    return {
+        "dagger": {**shared, family: DAGGER[family]},
+        "model": config["models"][family],
+        "seed": config["seed"],
+    }

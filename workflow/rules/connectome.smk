@@ -1,7 +1,6 @@
 # Connectome stage: FAFB-format files (FlyWire download or synthetic) -> results/connectome/fly/,
 # and the Watts-Strogatz control built from it -> results/connectome/smallworld/.
 from flynn.connectome.synthetic import FILE_NAMES as SYNTHETIC_FILES
-from flynn.io import CONNECTOME_FILES
 
 
 rule make_synthetic:

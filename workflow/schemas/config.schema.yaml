@@ -241,3 +241,145 @@ properties:
             description: >-
               Local torchvision ImageNet state dict for the backbone ("" = random
               initialisation; nothing is ever downloaded).
+  dagger:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: DAgger training of every model (paper section "Model Training").
+    properties:
+      models:
+        type: array
+        items: {type: string, enum: [flynn, smallworld, efficientnet, mobilenet]}
+        minItems: 1
+        default: [flynn, smallworld, efficientnet, mobilenet]
+        description: Models trained (and later evaluated) by this run.
+      iterations:
+        type: integer
+        minimum: 1
+        maximum: 8
+        default: 4
+        description: DAgger iterations per model.
+      beta:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        minItems: 1
+        default: [1.0, 0.5, 0.0, 0.0]
+        description: Teacher share of the executed command per iteration (last value repeats).
+      noise:
+        type: array
+        items: {type: number, minimum: 0}
+        minItems: 1
+        default: [0.5, 0.3, 0.1, 0.0]
+        description: >-
+          Steering noise amplitude per iteration, as a fraction of the maximum wheel speed
+          (last value repeats).
+      noise_hold_steps:
+        type: integer
+        minimum: 1
+        default: 50
+        description: Each noise draw is held for this many steps...
+      noise_period_steps:
+        type: integer
+        minimum: 1
+        default: 60
+        description: ...and a new one starts every this many steps.
+      episodes_per_iteration:
+        type: integer
+        minimum: 1
+        default: 16
+        description: New episodes collected per iteration (500 in the paper).
+      shards:
+        type: integer
+        minimum: 1
+        default: 2
+        description: Collection jobs per iteration (episodes are split evenly between them).
+      train_steps:
+        type: integer
+        minimum: 1
+        default: 40
+        description: Optimiser steps per iteration (300 in the paper).
+      batch_chunks:
+        type: integer
+        minimum: 1
+        default: 16
+        description: Chunks per optimiser step (128 in the paper), split over accumulation.
+      accumulation:
+        type: integer
+        minimum: 1
+        default: 1
+        description: Gradient-accumulation micro-batches per optimiser step (2 in the paper).
+      buffer_capacity:
+        type: integer
+        minimum: 1
+        default: 10000
+        description: FIFO capacity of each behaviour category, in chunks.
+      validation_episodes:
+        type: integer
+        minimum: 0
+        default: 8
+        description: Held-out checker episodes run after each iteration (success rate logged).
+      connectome:
+        $ref: "#/$defs/train_settings"
+        default: {}
+        description: Training constants of FLYNN and SmallWorldNet.
+      vision:
+        $ref: "#/$defs/train_settings"
+        default:
+          burn_in: 32
+          unroll: 40
+          stride: 32
+          learning_rate: 0.0001
+          grad_clip: 1.0
+          ratios: {straight: 0.25, turn: 0.25, collision: 0.2, pre_collision: 0.2, start: 0.1}
+          camera_dropout: [0.2, 0.2, 0.2]
+        description: Training constants of the EfficientNet and MobileNet baselines.
+$defs:
+  train_settings:
+    type: object
+    additionalProperties: false
+    properties:
+      burn_in:
+        type: integer
+        minimum: 0
+        default: 50
+        description: Steps run before the loss counts (the state warms up).
+      unroll:
+        type: integer
+        minimum: 1
+        default: 80
+        description: Steps that count in the loss; a chunk is burn_in + unroll steps.
+      stride:
+        type: integer
+        minimum: 1
+        default: 50
+        description: Steps between consecutive chunk starts in a segment.
+      learning_rate:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.0003
+        description: Adam learning rate (leak and retina rates get 0.1 x this).
+      grad_clip:
+        type: number
+        exclusiveMinimum: 0
+        default: 2.0
+        description: Gradient-norm clip.
+      ratios:
+        type: object
+        additionalProperties: false
+        default: {straight: 0.2, turn: 0.25, collision: 0.2, pre_collision: 0.25, start: 0.1}
+        description: Share of each behaviour category in a batch (renormalised over non-empty ones).
+        properties:
+          straight: {type: number, minimum: 0, default: 0.2, description: straight driving}
+          turn: {type: number, minimum: 0, default: 0.25, description: turning}
+          collision: {type: number, minimum: 0, default: 0.2, description: around a collision}
+          pre_collision: {type: number, minimum: 0, default: 0.25, description: just before a collision}
+          start: {type: number, minimum: 0, default: 0.1, description: the first steps of an episode}
+      camera_dropout:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        minItems: 3
+        maxItems: 3
+        default: [0.0, 0.0, 0.0]
+        description: >-
+          Per-chunk probability of (left eye off, right eye off, both off); the connectome
+          models never see dropout.

@@ -62,13 +62,16 @@ class Policy(nn.Module):
         """Start ``batch_size`` episodes from the initial state."""
         self._state = self.initial_state(batch_size)
 
-    @torch.no_grad()
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Commands (B, 2) float32 for an observation batch; advances the episodes' state."""
+        return self.act_encoded(self.encode(observation))
+
+    @torch.no_grad()
+    def act_encoded(self, compact: np.ndarray) -> np.ndarray:
+        """``act`` on already encoded inputs (B, D) (collection encodes once for storage)."""
         if self._state is None:
             raise RuntimeError("call reset(batch_size) before act()")
-        compact = torch.as_tensor(self.encode(observation), device=self.device)
-        command, self._state = self.step(compact, self._state)
+        command, self._state = self.step(torch.as_tensor(compact, device=self.device), self._state)
         return command.float().cpu().numpy()
 
     def keep(self, rows: np.ndarray) -> None:

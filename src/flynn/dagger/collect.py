@@ -1,0 +1,147 @@
+"""DAgger collection: the teacher labels every step; the executed command mixes teacher and
+student (beta) and carries held steering noise; episodes run in lockstep."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from flynn import seeding
+from flynn.dagger.data import write_shard
+from flynn.dagger.settings import DaggerSettings
+from flynn.env.robot_env import NavigationEnv
+from flynn.expert.follower import wheels
+from flynn.expert.policy import ExpertPolicy
+from flynn.models.policy import Policy, observation_batch
+
+
+def steering_noise(
+    rng: np.random.Generator, step: int, amplitude: float, hold: int, period: int, current: float
+) -> float:
+    """Held steering perturbation: a new uniform(-a, a) draw at the start of each period, on
+    for ``hold`` steps, off for the rest of the period."""
+    phase = step % period
+    if amplitude <= 0 or phase >= hold:
+        return 0.0
+    return float(rng.uniform(-amplitude, amplitude)) if phase == 0 else current
+
+
+def collect_shard(
+    settings: DaggerSettings,
+    iteration: int,
+    shard: int,
+    policy: Policy,
+    out_path: str | Path,
+    log: Callable[[str], None] = print,
+) -> dict:
+    """Run the shard's episodes and write the parquet shard. ``policy`` encodes every step's
+    observation (what is stored) and, when beta < 1, acts as the student."""
+    seeds = settings.shard_episodes(iteration, shard)
+    beta, amplitude = settings.beta_at(iteration), settings.noise_at(iteration)
+    envs = [NavigationEnv("checker", "full") for _ in seeds]
+    experts = [ExpertPolicy() for _ in seeds]
+    rngs = [
+        seeding.rng(settings.seed, f"dagger_noise/{settings.model}", iteration, int(s) % 2**31)
+        for s in seeds
+    ]
+    noise = [0.0] * len(seeds)
+    observations, infos = [], []
+    for env, seed in zip(envs, seeds, strict=True):
+        obs, info = env.reset(seed=int(seed))
+        observations.append(obs)
+        infos.append(info)
+    active = list(range(len(envs)))
+    policy.eval()
+    policy.reset(len(active))
+    rows, compacts = [], []
+    started, steps_done, last_log = time.monotonic(), 0, time.monotonic()
+    while active:
+        batch = observation_batch([observations[i] for i in active])
+        compact = policy.encode(batch)
+        student = policy.act_encoded(compact) if beta < 1.0 else None
+        still = []
+        for row, index in enumerate(active):
+            env, expert = envs[index], experts[index]
+            teacher = expert.act(infos[index], observations[index]["collision"])
+            executed = teacher.copy()
+            if not expert.recovering:  # recovery runs the pure teacher, as the authors did
+                if student is not None:
+                    executed = beta * teacher + (1 - beta) * student[row]
+                noise[index] = steering_noise(
+                    rngs[index],
+                    env.steps,
+                    amplitude,
+                    settings.noise_hold,
+                    settings.noise_period,
+                    noise[index],
+                )
+                if noise[index]:
+                    executed = executed + wheels(0.0, noise[index])
+            executed = np.clip(executed, -1.0, 1.0)
+            pose = infos[index]["pose"]
+            touch = observations[index]["collision"]
+            rows.append(
+                (
+                    int(seeds[index]),
+                    env.steps,
+                    *teacher,
+                    *executed,
+                    bool(touch[0]),
+                    bool(touch[1]),
+                    *pose,
+                    beta,
+                    noise[index],
+                )
+            )
+            compacts.append(compact[row])
+            obs, _, done, cut, info = env.step(executed)
+            observations[index], infos[index] = obs, info
+            steps_done += 1
+            if done or cut:
+                env.close()
+            else:
+                still.append(row)
+        if len(still) < len(active):
+            policy.keep(np.asarray(still))
+            active = [active[row] for row in still]
+        now = time.monotonic()
+        if now - last_log > 10 or not active:
+            last_log = now
+            finished = len(envs) - len(active)
+            rate = steps_done / max(now - started, 1e-9)
+            # ETA from the expert's ~300 steps per episode; a rough figure by design.
+            eta = (len(active) * 300) / rate if active else 0.0
+            log(
+                f"collect {settings.model} iter {iteration} shard {shard}: {finished}/{len(envs)} "
+                f"episodes, {steps_done} steps, {rate:.0f} steps/s, ETA ~{eta:.0f} s"
+            )
+    columns = [
+        "episode",
+        "step",
+        "teacher_left",
+        "teacher_right",
+        "executed_left",
+        "executed_right",
+        "collision_left",
+        "collision_right",
+        "x",
+        "y",
+        "yaw",
+        "beta",
+        "noise",
+    ]
+    steps = pd.DataFrame(rows, columns=columns).astype(
+        {"step": np.int32, "x": np.float32, "y": np.float32, "yaw": np.float32}
+    )
+    write_shard(out_path, steps, np.stack(compacts))
+    return {
+        "episodes": len(seeds),
+        "steps": len(rows),
+        "beta": beta,
+        "noise": amplitude,
+        "seeds": [int(s) for s in seeds],
+    }

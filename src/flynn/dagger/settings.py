@@ -1,0 +1,114 @@
+"""Typed DAgger settings from config.yaml (dagger.*), and the per-iteration schedules."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from flynn import seeding
+
+CATEGORIES = ("start", "pre_collision", "collision", "straight", "turn")
+CONNECTOME_MODELS = ("flynn", "smallworld")
+# Training-episode seeds live in [10^9, 2 * 10^9); evaluation uses small seeds (1..10^6).
+TRAIN_SEED_BASE = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """Chunking and optimisation constants of one model family."""
+
+    burn_in: int
+    unroll: int
+    stride: int
+    learning_rate: float
+    grad_clip: float
+    ratios: dict[str, float]
+    camera_dropout: tuple[float, float, float]
+
+    @property
+    def chunk(self) -> int:
+        return self.burn_in + self.unroll
+
+
+@dataclass(frozen=True)
+class DaggerSettings:
+    """Everything DAgger needs for one model."""
+
+    model: str
+    iterations: int
+    beta: tuple[float, ...]
+    noise: tuple[float, ...]
+    noise_hold: int
+    noise_period: int
+    episodes_per_iteration: int
+    shards: int
+    train_steps: int
+    batch_chunks: int
+    accumulation: int
+    buffer_capacity: int
+    validation_episodes: int
+    train: TrainSettings
+    seed: int
+
+    def beta_at(self, iteration: int) -> float:
+        """Teacher share in iteration (1-based); the last value repeats."""
+        return self.beta[min(iteration, len(self.beta)) - 1]
+
+    def noise_at(self, iteration: int) -> float:
+        return self.noise[min(iteration, len(self.noise)) - 1]
+
+    def shard_episodes(self, iteration: int, shard: int) -> list[int]:
+        """Episode seeds of one collection shard (disjoint across models, iterations, shards
+        and from the evaluation seeds)."""
+        per_shard = -(-self.episodes_per_iteration // self.shards)
+        first = shard * per_shard
+        count = max(0, min(per_shard, self.episodes_per_iteration - first))
+        return [
+            TRAIN_SEED_BASE
+            + seeding.derived_seed(self.seed, f"dagger/{self.model}", iteration, first + k)
+            % TRAIN_SEED_BASE
+            for k in range(count)
+        ]
+
+    def validation_seeds(self) -> list[int]:
+        """Held-out checker layouts for the progress check after each iteration."""
+        return [
+            TRAIN_SEED_BASE
+            + seeding.derived_seed(self.seed, "dagger/validation", k) % TRAIN_SEED_BASE
+            for k in range(self.validation_episodes)
+        ]
+
+
+def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
+    """Typed view of ``dagger`` for ``model``."""
+    section = config["dagger"]
+    family = section["connectome" if model in CONNECTOME_MODELS else "vision"]
+    train = TrainSettings(
+        burn_in=int(family["burn_in"]),
+        unroll=int(family["unroll"]),
+        stride=int(family["stride"]),
+        learning_rate=float(family["learning_rate"]),
+        grad_clip=float(family["grad_clip"]),
+        ratios={k: float(v) for k, v in family["ratios"].items()},
+        camera_dropout=tuple(float(v) for v in family["camera_dropout"])
+        if model not in CONNECTOME_MODELS
+        else (0.0, 0.0, 0.0),
+    )
+    return DaggerSettings(
+        model=model,
+        iterations=int(section["iterations"]),
+        beta=tuple(float(v) for v in section["beta"]),
+        noise=tuple(float(v) for v in section["noise"]),
+        noise_hold=int(section["noise_hold_steps"]),
+        noise_period=int(section["noise_period_steps"]),
+        episodes_per_iteration=int(section["episodes_per_iteration"]),
+        shards=int(section["shards"]),
+        train_steps=int(section["train_steps"]),
+        batch_chunks=int(section["batch_chunks"]),
+        accumulation=int(section["accumulation"]),
+        buffer_capacity=int(section["buffer_capacity"]),
+        validation_episodes=int(section["validation_episodes"]),
+        train=train,
+        seed=int(config["seed"]),
+    )

@@ -1,0 +1,163 @@
+"""DAgger training of one iteration: balanced chunks from the cumulative pool, Adam on the MSE
+between student and teacher commands after the burn-in, gradient clipping, camera dropout for
+the CNN baselines only; then a validation on held-out checker layouts."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+
+from flynn import seeding
+from flynn.dagger.data import ChunkPool, read_episodes
+from flynn.dagger.settings import DaggerSettings
+from flynn.evaluate.rollout import run_policy_episodes
+from flynn.io import atomic_path, sha256_file, write_parquet
+from flynn.models.policy import Policy
+
+# Parameters trained at 0.1 x the learning rate (the authors: every name containing "alpha").
+SLOW_PARAMETERS = ("leak_logit", "retina.rate")
+CHECKPOINT_VERSION = 1
+
+
+def dropout_masks(
+    rng: np.random.Generator, batch: int, probabilities: Sequence[float]
+) -> np.ndarray:
+    """(B, 2) eye-on flags per chunk: left-off, right-off, both-off with the given chances."""
+    left_off, right_off, both_off = probabilities
+    draw = rng.random(batch)
+    masks = np.ones((batch, 2), dtype=bool)
+    masks[draw < left_off, 0] = False
+    masks[(draw >= left_off) & (draw < left_off + right_off), 1] = False
+    masks[(draw >= left_off + right_off) & (draw < left_off + right_off + both_off)] = False
+    return masks
+
+
+def apply_camera_dropout(compact: torch.Tensor, masks: np.ndarray, side: int) -> torch.Tensor:
+    """Zero the switched-off eye's half of the (side x 2 side) image in CNN compact inputs."""
+    batch, steps, _ = compact.shape
+    image = compact[..., : side * side * 2].reshape(batch, steps, side, 2 * side).clone()
+    for eye in (0, 1):
+        off = torch.as_tensor(~masks[:, eye])
+        image[off, :, :, eye * side : (eye + 1) * side] = 0.0
+    return torch.cat([image.reshape(batch, steps, -1), compact[..., side * side * 2 :]], dim=-1)
+
+
+def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
+    """Load weights saved by :func:`train_iteration` into ``policy``; returns the checkpoint."""
+    checkpoint = torch.load(path, map_location=policy.device, weights_only=True)
+    policy.load_state_dict(checkpoint["state_dict"])
+    return checkpoint
+
+
+def success_rate(
+    policy: Policy, seeds: Sequence[int], log: Callable[[str], None]
+) -> tuple[float, list[bool]]:
+    """Fraction of checker layouts where ``policy`` alone reaches the goal."""
+    if not seeds:
+        return float("nan"), []
+    outcomes = run_policy_episodes(policy, seeds, log=log)
+    flags = [o.success for o in outcomes]
+    return float(np.mean(flags)), flags
+
+
+def train_iteration(
+    policy: Policy,
+    settings: DaggerSettings,
+    iteration: int,
+    shards: Sequence[str | Path],
+    out_checkpoint: str | Path,
+    out_log: str | Path,
+    model_config: dict[str, Any],
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Train ``policy`` (already holding iteration - 1's weights) on the shards; write the
+    checkpoint and the loss log; return the validation summary."""
+    train = settings.train
+    torch.manual_seed(
+        seeding.derived_seed(settings.seed, f"dagger_train/{settings.model}", iteration)
+    )
+    rng = seeding.rng(settings.seed, f"dagger_sampler/{settings.model}", iteration)
+    validation = settings.validation_seeds()
+    summary: dict[str, Any] = {"model": settings.model, "iteration": iteration}
+    if iteration == 1:
+        summary["success_before"], _ = success_rate(policy, validation, log)
+        log(
+            f"{settings.model}: untrained success on {len(validation)} held-out layouts: "
+            f"{summary['success_before']:.2f}"
+        )
+
+    pool = ChunkPool(read_episodes(shards), train, settings.buffer_capacity)
+    log(
+        f"{settings.model} iter {iteration}: {len(pool.episodes)} episodes, "
+        f"chunks per category {pool.sizes()}"
+    )
+    slow = [p for n, p in policy.named_parameters() if n.startswith(SLOW_PARAMETERS)]
+    fast = [p for n, p in policy.named_parameters() if not n.startswith(SLOW_PARAMETERS)]
+    groups = [{"params": fast, "lr": train.learning_rate}]
+    if slow:
+        groups.append({"params": slow, "lr": 0.1 * train.learning_rate})
+    optimizer = torch.optim.Adam(groups)
+    micro = max(1, settings.batch_chunks // settings.accumulation)
+    side = getattr(policy.cfg, "image_side", 0)
+    rows = []
+    policy.train()
+    started = time.monotonic()
+    for step in range(settings.train_steps):
+        optimizer.zero_grad(set_to_none=True)
+        total = 0.0
+        for _ in range(settings.accumulation):
+            compact, teacher = pool.tensors(pool.sample(rng, micro))
+            if any(train.camera_dropout):
+                compact = apply_camera_dropout(
+                    compact, dropout_masks(rng, micro, train.camera_dropout), side
+                )
+            predicted = policy.forward_sequence(compact.to(policy.device))
+            loss = (
+                (predicted[:, train.burn_in :] - teacher[:, train.burn_in :].to(policy.device))
+                .pow(2)
+                .mean()
+            )
+            (loss / settings.accumulation).backward()
+            total += float(loss.detach()) / settings.accumulation
+        norm = float(torch.nn.utils.clip_grad_norm_(policy.parameters(), train.grad_clip))
+        optimizer.step()
+        elapsed = time.monotonic() - started
+        rows.append({"step": step, "loss": total, "grad_norm": norm, "seconds": elapsed})
+        if step % 10 == 0 or step == settings.train_steps - 1:
+            eta = elapsed / (step + 1) * (settings.train_steps - step - 1)
+            log(
+                f"{settings.model} iter {iteration}: step {step + 1}/{settings.train_steps} "
+                f"loss {total:.4f} grad {norm:.3f} ({elapsed:.0f} s, ETA {eta:.0f} s)"
+            )
+    write_parquet(out_log, pd.DataFrame(rows))
+    checkpoint = {
+        "version": CHECKPOINT_VERSION,
+        "model": settings.model,
+        "iteration": iteration,
+        "state_dict": policy.state_dict(),
+        "model_config": model_config,
+        "train_config": {**asdict(settings), "train": asdict(train)},
+        "seed": settings.seed,
+        "data_sha256": {str(Path(p)): sha256_file(p) for p in shards},
+    }
+    with atomic_path(out_checkpoint) as temp:
+        torch.save(checkpoint, temp)
+    summary["success_after"], summary["validation_success"] = success_rate(policy, validation, log)
+    summary.update(
+        first_loss=rows[0]["loss"],
+        last_loss=rows[-1]["loss"],
+        chunks=pool.sizes(),
+        validation_seeds=validation,
+    )
+    log(
+        f"{settings.model} iter {iteration}: loss {rows[0]['loss']:.4f} -> "
+        f"{rows[-1]['loss']:.4f}; held-out success {summary['success_after']:.2f}"
+    )
+    return summary

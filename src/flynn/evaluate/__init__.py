@@ -1,0 +1,1 @@
+"""Batched lockstep rollouts of policies and the episode metrics."""

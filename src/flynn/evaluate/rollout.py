@@ -1,0 +1,75 @@
+"""Many episodes stepping together: the policy acts on the whole batch in one call, finished
+episodes drop out (``Policy.keep``)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from flynn.env.robot_env import NavigationEnv
+from flynn.episode import collision_count
+from flynn.models.policy import Policy, observation_batch
+
+
+@dataclass
+class EpisodeOutcome:
+    """What one policy episode did."""
+
+    seed: int
+    success: bool
+    steps: int
+    collisions: int
+    path_length: float
+    trajectory: pd.DataFrame
+
+
+def run_policy_episodes(
+    policy: Policy,
+    seeds: Sequence[int],
+    *,
+    texture: str = "checker",
+    vision: str = "full",
+    max_steps: int = 600,
+    log: Callable[[str], None] | None = None,
+) -> list[EpisodeOutcome]:
+    """Run ``policy`` alone on every layout seed, all episodes in lockstep."""
+    envs = [NavigationEnv(texture, vision, max_steps=max_steps) for _ in seeds]
+    observations = [env.reset(seed=int(seed))[0] for env, seed in zip(envs, seeds, strict=True)]
+    active = list(range(len(envs)))
+    policy.eval()
+    policy.reset(len(active))
+    outcomes: dict[int, EpisodeOutcome] = {}
+    started, steps_done, last_log = time.monotonic(), 0, time.monotonic()
+    while active:
+        commands = policy.act(observation_batch([observations[i] for i in active]))
+        still = []
+        for row, index in enumerate(active):
+            obs, _, done, cut, _ = envs[index].step(commands[row])
+            observations[index] = obs
+            steps_done += 1
+            if done or cut:
+                env = envs[index]
+                steps = env.trajectory.frame()
+                outcomes[index] = EpisodeOutcome(
+                    int(seeds[index]),
+                    bool(done),
+                    env.steps,
+                    collision_count(steps),
+                    env.trajectory.path_length(),
+                    steps,
+                )
+                env.close()
+            else:
+                still.append(row)
+        if len(still) < len(active):
+            policy.keep(np.asarray(still))
+            active = [active[row] for row in still]
+        if log and time.monotonic() - last_log > 10:
+            last_log = time.monotonic()
+            rate = steps_done / (last_log - started)
+            log(f"rollout: {len(outcomes)}/{len(envs)} episodes done, {rate:.0f} steps/s")
+    return [outcomes[i] for i in range(len(envs))]

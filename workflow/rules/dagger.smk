@@ -1,0 +1,45 @@
+# DAgger: collect_dagger(model, iteration, shard) -> train_dagger(model, iteration), per model.
+
+
+rule collect_dagger:
+    input:
+        checkpoint=previous_checkpoint,
+        wiring=wiring_files,
+    output:
+        f"{RESULTS}/models/{{model}}/iter{{iteration}}/data/shard{{shard}}.parquet",
+    log:
+        log_path("collect_dagger", "{model}", "iter{iteration}", "shard{shard}"),
+    benchmark:
+        benchmark_path("collect_dagger", "{model}", "iter{iteration}", "shard{shard}")
+    conda:
+        ENV
+    resources:
+        mem_mb=4000,
+    params:
+        settings=model_settings,
+    script:
+        "../scripts/collect_dagger.py"
+
+
+rule train_dagger:
+    input:
+        shards=cumulative_shards,
+        checkpoint=previous_checkpoint,
+        wiring=wiring_files,
+    output:
+        checkpoint=f"{RESULTS}/models/{{model}}/iter{{iteration}}/checkpoint.pt",
+        train_log=f"{RESULTS}/models/{{model}}/iter{{iteration}}/train_log.parquet",
+        validation=f"{RESULTS}/models/{{model}}/iter{{iteration}}/validation.json",
+    log:
+        log_path("train_dagger", "{model}", "iter{iteration}"),
+    benchmark:
+        benchmark_path("train_dagger", "{model}", "iter{iteration}")
+    conda:
+        ENV
+    threads: 2
+    resources:
+        mem_mb=8000,
+    params:
+        settings=model_settings,
+    script:
+        "../scripts/train_dagger.py"

@@ -1,0 +1,30 @@
+"""Adapter: rule train_dagger -> flynn.dagger.train.train_iteration."""
+
+from flynn.dagger.settings import dagger_settings
+from flynn.dagger.train import load_checkpoint, train_iteration
+from flynn.io import write_json
+from flynn.models.registry import build_policy
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    model, iteration = job.wildcards["model"], int(job.wildcards["iteration"])
+    settings = dagger_settings(job.config, model)
+    policy = build_policy(model, job.config)
+    if job.input.checkpoint:
+        load_checkpoint(policy, job.input.checkpoint)
+    summary = train_iteration(
+        policy,
+        settings,
+        iteration,
+        list(job.input.shards),
+        job.output.checkpoint,
+        job.output.train_log,
+        job.config["models"],
+        job.logger.info,
+    )
+    write_json(job.output.validation, summary)
+    return {"seed": settings.seed, "validation_seeds": summary["validation_seeds"]}
+
+
+run_rule(snakemake, body)
