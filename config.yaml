@@ -9,3 +9,15 @@ connectome:
   synthetic:
     n_neurons: 4000
     mean_out_degree: 24.0
+dagger:
+  # Laptop budget (the paper: 500 episodes, 300 steps x 128 chunks per iteration, see
+  # config/paper.yaml). The CNNs cost ~20x more per chunk on a CPU, so they take fewer.
+  iterations: 4
+  episodes_per_iteration: 16
+  shards: 2
+  train_steps: 40
+  batch_chunks: 16
+  validation_episodes: 8
+  vision:
+    train_steps: 20
+    batch_chunks: 8

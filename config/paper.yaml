@@ -7,3 +7,12 @@ connectome:
   flywire:
     base_url: https://storage.googleapis.com/flywire-data/codex/data/fafb/783/
     connections_file: connections.csv.gz
+dagger:
+  iterations: 4
+  episodes_per_iteration: 500
+  shards: 50
+  train_steps: 300
+  batch_chunks: 128
+  accumulation: 2
+  validation_episodes: 50
+  train_gpus: 1

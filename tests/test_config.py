@@ -9,15 +9,14 @@ from flynn.errors import ConfigError
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _walk(schema, root, path=""):
+def _walk(schema, path=""):
     for key, sub in schema.get("properties", {}).items():
-        sub = cfg._deref(sub, root)
         yield f"{path}{key}", sub
-        yield from _walk(sub, root, f"{path}{key}.")
+        yield from _walk(sub, f"{path}{key}.")
 
 
 def test_every_schema_key_has_type_default_and_description(schema):
-    keys = list(_walk(schema, schema))
+    keys = list(_walk(schema))
     assert len(keys) > 15
     for name, sub in keys:
         assert "type" in sub, name
@@ -34,10 +33,13 @@ def test_defaults_fill_every_key(schema):
     assert resolved["connectome"]["spectral_radius"] == 0.9
     assert resolved["connectome"]["ports"]["eye_types"] == ["L1", "L2", "L3"]
     assert resolved["connectome"]["flywire"]["base_url"].endswith("/fafb/783/")
-    # Shared $defs blocks get their defaults too, overridden where a section sets its own.
+    # The two model families have their own training constants.
     assert resolved["dagger"]["connectome"]["unroll"] == 80
     assert resolved["dagger"]["vision"]["unroll"] == 40
     assert resolved["dagger"]["vision"]["camera_dropout"] == [0.2, 0.2, 0.2]
+    # Setting one key of a family keeps the family's other defaults.
+    partial = cfg.resolve({"dagger": {"vision": {"train_steps": 5}}}, schema)["dagger"]["vision"]
+    assert partial["learning_rate"] == 1e-4 and partial["ratios"]["straight"] == 0.25
 
 
 def test_resolve_does_not_mutate_its_input(schema):

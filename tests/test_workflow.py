@@ -1,6 +1,7 @@
 """End to end: the Snakemake DAG on the tiny preset, config errors, FlyWire offline/online."""
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -15,9 +16,10 @@ from .conftest import REPO
 pytestmark = pytest.mark.slow
 
 FLY = ("neurons.parquet", "weights.npz", "ports.parquet", "stats.json")
+CONNECTOME_TARGET = "results/connectome/smallworld/stats.json"
 
 
-def snakemake(workdir, *args, timeout=600):
+def snakemake(workdir, *args, timeout=900):
     command = [
         sys.executable,
         "-m",
@@ -36,7 +38,7 @@ def snakemake(workdir, *args, timeout=600):
 
 
 def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
-    done = snakemake(tmp_path)
+    done = snakemake(tmp_path, CONNECTOME_TARGET)
     assert done.returncode == 0, done.stderr[-3000:]
     fly = tmp_path / "results/connectome/fly"
     stats = json.loads((fly / "stats.json").read_text())
@@ -54,14 +56,14 @@ def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
     log = (tmp_path / "results/logs/prepare_connectome.log").read_text()
     assert "pairs with >= 5 synapses" in log and "spectral radius" in log
     assert (tmp_path / "results/benchmarks/prepare_connectome.tsv").is_file()
-    again = snakemake(tmp_path)
+    again = snakemake(tmp_path, CONNECTOME_TARGET)
     assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
 
 
 def test_a_bad_config_key_fails_before_any_job(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"connectome": {"synthetic": {"n_neuron": 900}}}))
-    done = snakemake(tmp_path, "--configfile", str(bad))
+    done = snakemake(tmp_path, "--configfile", str(bad), CONNECTOME_TARGET)
     assert done.returncode != 0
     assert "config key 'connectome.synthetic.n_neuron': unknown key" in done.stderr
     assert not (tmp_path / "results").exists()
@@ -74,7 +76,7 @@ def test_flywire_offline_fails_at_once_with_a_hint(tmp_path, closed_port_url):
             {"connectome": {"source": "flywire", "flywire": {"base_url": closed_port_url}}}
         )
     )
-    done = snakemake(tmp_path, "--configfile", str(override), timeout=120)
+    done = snakemake(tmp_path, "--configfile", str(override), CONNECTOME_TARGET, timeout=120)
     assert done.returncode != 0
     assert "connectome.source: synthetic" in done.stderr
     # Snakemake stops at the first failed download; whichever ran logged the reason.
@@ -102,7 +104,7 @@ def test_flywire_source_downloads_verifies_and_prepares(tmp_path, http_server):
         )
     )
     work = tmp_path / "work"
-    done = snakemake(work, "--configfile", str(override))
+    done = snakemake(work, "--configfile", str(override), CONNECTOME_TARGET)
     assert done.returncode == 0, done.stderr[-3000:]
     raw = work / "results/raw/flywire"
     for name in synthetic.FILE_NAMES:
@@ -114,3 +116,62 @@ def test_flywire_source_downloads_verifies_and_prepares(tmp_path, http_server):
     assert not (raw / "connections.csv.gz.sha256").exists()
     stats = json.loads((work / "results/connectome/fly/stats.json").read_text())
     assert stats["source"] == "flywire" and stats["paper_comparison"]["neurons"]["paper"] == 139255
+
+
+def _hashes(folder):
+    return {
+        str(p.relative_to(folder)): (sha256_file(p), p.stat().st_mtime_ns)
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_dagger_branches_resume_and_rerun_alone(tmp_path):
+    override = tmp_path / "two.yaml"
+    override.write_text(
+        yaml.safe_dump({"dagger": {"models": ["flynn", "mobilenet"], "train_steps": 2}})
+    )
+    args = ("--configfile", str(override))
+    done = snakemake(tmp_path, *args)
+    assert done.returncode == 0, done.stderr[-3000:]
+    models = tmp_path / "results/models"
+    for model in ("flynn", "mobilenet"):
+        for name in (
+            "checkpoint.pt",
+            "train_log.parquet",
+            "validation.json",
+            "data/shard0.parquet",
+        ):
+            assert (models / model / "iter2" / name).is_file()
+            assert sidecar_path(models / model / "iter2" / name).is_file()
+    mobilenet = _hashes(models / "mobilenet")
+    flynn_iter1 = _hashes(models / "flynn" / "iter1")
+
+    # A train job killed mid-way leaves no output (Snakemake removes it): only that job reruns.
+    (models / "flynn/iter2/checkpoint.pt").unlink()
+    plan = snakemake(tmp_path, *args, "-n", "--quiet", "rules")
+    assert "train_dagger" in plan.stdout and "collect_dagger" not in plan.stdout, plan.stdout
+    assert snakemake(tmp_path, *args).returncode == 0
+    assert _hashes(models / "flynn" / "iter1") == flynn_iter1
+
+    # Retraining FLYNN alone (the README's command) leaves the other models untouched.
+    shutil.rmtree(models / "flynn")
+    assert snakemake(tmp_path, *args).returncode == 0
+    assert (models / "flynn/iter2/checkpoint.pt").is_file()
+    assert _hashes(models / "mobilenet") == mobilenet
+
+    # A change in the connectome models' training section plans connectome jobs only.
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(
+        yaml.safe_dump(
+            {
+                "dagger": {
+                    "models": ["flynn", "mobilenet"],
+                    "train_steps": 2,
+                    "connectome": {"learning_rate": 0.001},
+                }
+            }
+        )
+    )
+    plan = snakemake(tmp_path, "--configfile", str(changed), "-n")
+    assert "model=flynn" in plan.stdout and "model=mobilenet" not in plan.stdout

@@ -60,32 +60,16 @@ def load_schema(schema_path: str | Path | None = None) -> dict[str, Any]:
     return schema
 
 
-def _deref(schema: Mapping[str, Any], root: Mapping[str, Any]) -> Mapping[str, Any]:
-    """``schema`` with a local ``$ref`` ("#/$defs/name") merged in (its own keys win)."""
-    ref = schema.get("$ref")
-    if not ref:
-        return schema
-    target: Any = root
-    for part in ref.removeprefix("#/").split("/"):
-        target = target[part]
-    return {**target, **{k: v for k, v in schema.items() if k != "$ref"}}
-
-
-def _fill_defaults(
-    value: Any, schema: Mapping[str, Any], root: Mapping[str, Any] | None = None
-) -> Any:
+def _fill_defaults(value: Any, schema: Mapping[str, Any]) -> Any:
     """Copy of ``value`` with every missing object property set to its schema default."""
-    root = root if root is not None else schema
-    schema = _deref(schema, root)
     if schema.get("type") != "object" or not isinstance(value, dict):
         return value
     filled = dict(value)
     for key, sub_schema in schema.get("properties", {}).items():
-        sub_schema = _deref(sub_schema, root)
         if key not in filled and "default" in sub_schema:
             filled[key] = copy.deepcopy(sub_schema["default"])
         if key in filled:
-            filled[key] = _fill_defaults(filled[key], sub_schema, root)
+            filled[key] = _fill_defaults(filled[key], sub_schema)
     return filled
 
 

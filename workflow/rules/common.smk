@@ -80,7 +80,8 @@ def model_settings(wildcards):
     """Only the config a model's jobs depend on, so that editing another model's section
     (a params change) does not rerun this model."""
     family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
-    shared = {k: v for k, v in DAGGER.items() if k not in ("connectome", "vision", "models")}
+    others = ("connectome", "vision", "models", "train_gpus")
+    shared = {k: v for k, v in DAGGER.items() if k not in others}
     return {
         "dagger": {**shared, family: DAGGER[family]},
         "model": config["models"][family],

@@ -39,6 +39,7 @@ rule train_dagger:
     threads: 2
     resources:
         mem_mb=8000,
+        gpu=DAGGER["train_gpus"],
     params:
         settings=model_settings,
     script:

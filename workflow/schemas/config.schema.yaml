@@ -313,73 +313,139 @@ properties:
         minimum: 1
         default: 10000
         description: FIFO capacity of each behaviour category, in chunks.
+      train_gpus:
+        type: integer
+        minimum: 0
+        default: 0
+        description: GPUs requested per train_dagger job (a resource for cluster executors).
       validation_episodes:
         type: integer
         minimum: 0
         default: 8
         description: Held-out checker episodes run after each iteration (success rate logged).
       connectome:
-        $ref: "#/$defs/train_settings"
-        default: {}
-        description: Training constants of FLYNN and SmallWorldNet.
-      vision:
-        $ref: "#/$defs/train_settings"
-        default:
-          burn_in: 32
-          unroll: 40
-          stride: 32
-          learning_rate: 0.0001
-          grad_clip: 1.0
-          ratios: {straight: 0.25, turn: 0.25, collision: 0.2, pre_collision: 0.2, start: 0.1}
-          camera_dropout: [0.2, 0.2, 0.2]
-        description: Training constants of the EfficientNet and MobileNet baselines.
-$defs:
-  train_settings:
-    type: object
-    additionalProperties: false
-    properties:
-      burn_in:
-        type: integer
-        minimum: 0
-        default: 50
-        description: Steps run before the loss counts (the state warms up).
-      unroll:
-        type: integer
-        minimum: 1
-        default: 80
-        description: Steps that count in the loss; a chunk is burn_in + unroll steps.
-      stride:
-        type: integer
-        minimum: 1
-        default: 50
-        description: Steps between consecutive chunk starts in a segment.
-      learning_rate:
-        type: number
-        exclusiveMinimum: 0
-        default: 0.0003
-        description: Adam learning rate (leak and retina rates get 0.1 x this).
-      grad_clip:
-        type: number
-        exclusiveMinimum: 0
-        default: 2.0
-        description: Gradient-norm clip.
-      ratios:
         type: object
         additionalProperties: false
-        default: {straight: 0.2, turn: 0.25, collision: 0.2, pre_collision: 0.25, start: 0.1}
-        description: Share of each behaviour category in a batch (renormalised over non-empty ones).
+        default: {}
+        description: Training constants of FLYNN and SmallWorldNet.
         properties:
-          straight: {type: number, minimum: 0, default: 0.2, description: straight driving}
-          turn: {type: number, minimum: 0, default: 0.25, description: turning}
-          collision: {type: number, minimum: 0, default: 0.2, description: around a collision}
-          pre_collision: {type: number, minimum: 0, default: 0.25, description: just before a collision}
-          start: {type: number, minimum: 0, default: 0.1, description: the first steps of an episode}
-      camera_dropout:
-        type: array
-        items: {type: number, minimum: 0, maximum: 1}
-        minItems: 3
-        maxItems: 3
-        default: [0.0, 0.0, 0.0]
-        description: >-
-          Per-chunk probability of (left eye off, right eye off, both off); the connectome
-          models never see dropout.
+          train_steps:
+            type: [integer, "null"]
+            minimum: 1
+            default: null
+            description: This family's optimiser steps per iteration (null = dagger.train_steps).
+          batch_chunks:
+            type: [integer, "null"]
+            minimum: 1
+            default: null
+            description: This family's chunks per optimiser step (null = dagger.batch_chunks).
+          burn_in:
+            type: integer
+            minimum: 0
+            default: 50
+            description: Steps run before the loss counts (the state warms up).
+          unroll:
+            type: integer
+            minimum: 1
+            default: 80
+            description: Steps that count in the loss; a chunk is burn_in + unroll steps.
+          stride:
+            type: integer
+            minimum: 1
+            default: 50
+            description: Steps between consecutive chunk starts in a segment.
+          learning_rate:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.0003
+            description: Adam learning rate (leak and retina rates get 0.1 x this).
+          grad_clip:
+            type: number
+            exclusiveMinimum: 0
+            default: 2.0
+            description: Gradient-norm clip.
+          ratios:
+            type: object
+            additionalProperties: false
+            default: {straight: 0.2, turn: 0.25, collision: 0.2, pre_collision: 0.25, start: 0.1}
+            description: >-
+              Share of each behaviour category in a batch (renormalised over the non-empty
+              ones).
+            properties:
+              straight: {type: number, minimum: 0, default: 0.25, description: straight driving}
+              turn: {type: number, minimum: 0, default: 0.25, description: turning}
+              collision: {type: number, minimum: 0, default: 0.2, description: around a collision}
+              pre_collision: {type: number, minimum: 0, default: 0.2, description: just before a collision}
+              start: {type: number, minimum: 0, default: 0.1, description: the first steps of an episode}
+          camera_dropout:
+            type: array
+            items: {type: number, minimum: 0, maximum: 1}
+            minItems: 3
+            maxItems: 3
+            default: [0.0, 0.0, 0.0]
+            description: >-
+              Per-chunk probability of (left eye off, right eye off, both off); the connectome
+              models never see dropout.
+      vision:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: Training constants of the EfficientNet and MobileNet baselines.
+        properties:
+          train_steps:
+            type: [integer, "null"]
+            minimum: 1
+            default: null
+            description: This family's optimiser steps per iteration (null = dagger.train_steps).
+          batch_chunks:
+            type: [integer, "null"]
+            minimum: 1
+            default: null
+            description: This family's chunks per optimiser step (null = dagger.batch_chunks).
+          burn_in:
+            type: integer
+            minimum: 0
+            default: 32
+            description: Steps run before the loss counts (the state warms up).
+          unroll:
+            type: integer
+            minimum: 1
+            default: 40
+            description: Steps that count in the loss; a chunk is burn_in + unroll steps.
+          stride:
+            type: integer
+            minimum: 1
+            default: 32
+            description: Steps between consecutive chunk starts in a segment.
+          learning_rate:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.0001
+            description: Adam learning rate (leak and retina rates get 0.1 x this).
+          grad_clip:
+            type: number
+            exclusiveMinimum: 0
+            default: 1.0
+            description: Gradient-norm clip.
+          ratios:
+            type: object
+            additionalProperties: false
+            default: {straight: 0.25, turn: 0.25, collision: 0.2, pre_collision: 0.2, start: 0.1}
+            description: >-
+              Share of each behaviour category in a batch (renormalised over the non-empty
+              ones).
+            properties:
+              straight: {type: number, minimum: 0, default: 0.25, description: straight driving}
+              turn: {type: number, minimum: 0, default: 0.25, description: turning}
+              collision: {type: number, minimum: 0, default: 0.2, description: around a collision}
+              pre_collision: {type: number, minimum: 0, default: 0.2, description: just before a collision}
+              start: {type: number, minimum: 0, default: 0.1, description: the first steps of an episode}
+          camera_dropout:
+            type: array
+            items: {type: number, minimum: 0, maximum: 1}
+            minItems: 3
+            maxItems: 3
+            default: [0.2, 0.2, 0.2]
+            description: >-
+              Per-chunk probability of (left eye off, right eye off, both off); the connectome
+              models never see dropout.
