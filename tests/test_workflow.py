@@ -19,7 +19,11 @@ FLY = ("neurons.parquet", "weights.npz", "ports.parquet", "stats.json")
 CONNECTOME_TARGET = "results/connectome/smallworld/stats.json"
 
 
-def snakemake(workdir, *args, timeout=900):
+def snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
+    """Run the DAG on the tiny preset (plus ``configs``, which win) in ``workdir``.
+
+    Targets come before --configfile: that option takes several values and would swallow them.
+    """
     command = [
         sys.executable,
         "-m",
@@ -30,15 +34,17 @@ def snakemake(workdir, *args, timeout=900):
         str(workdir),
         "--cores",
         "2",
+        *flags,
+        *targets,
         "--configfile",
         str(REPO / "config/tiny.yaml"),
-        *args,
+        *map(str, configs),
     ]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
 def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
-    done = snakemake(tmp_path, CONNECTOME_TARGET)
+    done = snakemake(tmp_path, targets=[CONNECTOME_TARGET])
     assert done.returncode == 0, done.stderr[-3000:]
     fly = tmp_path / "results/connectome/fly"
     stats = json.loads((fly / "stats.json").read_text())
@@ -56,14 +62,14 @@ def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
     log = (tmp_path / "results/logs/prepare_connectome.log").read_text()
     assert "pairs with >= 5 synapses" in log and "spectral radius" in log
     assert (tmp_path / "results/benchmarks/prepare_connectome.tsv").is_file()
-    again = snakemake(tmp_path, CONNECTOME_TARGET)
+    again = snakemake(tmp_path, targets=[CONNECTOME_TARGET])
     assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
 
 
 def test_a_bad_config_key_fails_before_any_job(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({"connectome": {"synthetic": {"n_neuron": 900}}}))
-    done = snakemake(tmp_path, "--configfile", str(bad), CONNECTOME_TARGET)
+    done = snakemake(tmp_path, targets=[CONNECTOME_TARGET], configs=[bad])
     assert done.returncode != 0
     assert "config key 'connectome.synthetic.n_neuron': unknown key" in done.stderr
     assert not (tmp_path / "results").exists()
@@ -76,7 +82,7 @@ def test_flywire_offline_fails_at_once_with_a_hint(tmp_path, closed_port_url):
             {"connectome": {"source": "flywire", "flywire": {"base_url": closed_port_url}}}
         )
     )
-    done = snakemake(tmp_path, "--configfile", str(override), CONNECTOME_TARGET, timeout=120)
+    done = snakemake(tmp_path, targets=[CONNECTOME_TARGET], configs=[override], timeout=120)
     assert done.returncode != 0
     assert "connectome.source: synthetic" in done.stderr
     # Snakemake stops at the first failed download; whichever ran logged the reason.
@@ -104,7 +110,7 @@ def test_flywire_source_downloads_verifies_and_prepares(tmp_path, http_server):
         )
     )
     work = tmp_path / "work"
-    done = snakemake(work, "--configfile", str(override), CONNECTOME_TARGET)
+    done = snakemake(work, targets=[CONNECTOME_TARGET], configs=[override])
     assert done.returncode == 0, done.stderr[-3000:]
     raw = work / "results/raw/flywire"
     for name in synthetic.FILE_NAMES:
@@ -131,8 +137,7 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     override.write_text(
         yaml.safe_dump({"dagger": {"models": ["flynn", "mobilenet"], "train_steps": 2}})
     )
-    args = ("--configfile", str(override))
-    done = snakemake(tmp_path, *args)
+    done = snakemake(tmp_path, configs=[override])
     assert done.returncode == 0, done.stderr[-3000:]
     models = tmp_path / "results/models"
     for model in ("flynn", "mobilenet"):
@@ -149,14 +154,14 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
 
     # A train job killed mid-way leaves no output (Snakemake removes it): only that job reruns.
     (models / "flynn/iter2/checkpoint.pt").unlink()
-    plan = snakemake(tmp_path, *args, "-n", "--quiet", "rules")
+    plan = snakemake(tmp_path, "-n", "--quiet", "rules", configs=[override])
     assert "train_dagger" in plan.stdout and "collect_dagger" not in plan.stdout, plan.stdout
-    assert snakemake(tmp_path, *args).returncode == 0
+    assert snakemake(tmp_path, configs=[override]).returncode == 0
     assert _hashes(models / "flynn" / "iter1") == flynn_iter1
 
     # Retraining FLYNN alone (the README's command) leaves the other models untouched.
     shutil.rmtree(models / "flynn")
-    assert snakemake(tmp_path, *args).returncode == 0
+    assert snakemake(tmp_path, configs=[override]).returncode == 0
     assert (models / "flynn/iter2/checkpoint.pt").is_file()
     assert _hashes(models / "mobilenet") == mobilenet
 
@@ -173,5 +178,5 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
             }
         )
     )
-    plan = snakemake(tmp_path, "--configfile", str(changed), "-n")
+    plan = snakemake(tmp_path, "-n", configs=[changed])
     assert "model=flynn" in plan.stdout and "model=mobilenet" not in plan.stdout

@@ -1,4 +1,5 @@
 import dataclasses
+import json
 
 import numpy as np
 import pandas as pd
@@ -110,6 +111,8 @@ def test_two_iterations_collect_train_and_the_loss_falls(tiny, wirings_root, tmp
         )
         logs.append(pd.read_parquet(tmp_path / f"log{iteration}.parquet"))
         assert result["iteration"] == iteration
+        assert result["success_after"] is None  # no validation layouts asked for
+        json.dumps(result, allow_nan=False)  # what validation.json gets
     episodes = read_episodes(shards)
     assert len(episodes) == 4 and episodes[0].compact.shape[1] == policy.encoded_size
     assert episodes[0].compact.dtype == np.float16

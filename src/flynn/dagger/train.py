@@ -58,13 +58,17 @@ def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
 
 def success_rate(
     policy: Policy, seeds: Sequence[int], log: Callable[[str], None]
-) -> tuple[float, list[bool]]:
-    """Fraction of checker layouts where ``policy`` alone reaches the goal."""
+) -> tuple[float | None, list[bool]]:
+    """Fraction of checker layouts where ``policy`` alone reaches the goal (None: no layouts)."""
     if not seeds:
-        return float("nan"), []
+        return None, []
     outcomes = run_policy_episodes(policy, seeds, log=log)
     flags = [o.success for o in outcomes]
     return float(np.mean(flags)), flags
+
+
+def _rate(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
 
 
 def train_iteration(
@@ -90,7 +94,7 @@ def train_iteration(
         summary["success_before"], _ = success_rate(policy, validation, log)
         log(
             f"{settings.model}: untrained success on {len(validation)} held-out layouts: "
-            f"{summary['success_before']:.2f}"
+            f"{_rate(summary['success_before'])}"
         )
 
     pool = ChunkPool(read_episodes(shards), train, settings.buffer_capacity)
@@ -158,6 +162,6 @@ def train_iteration(
     )
     log(
         f"{settings.model} iter {iteration}: loss {rows[0]['loss']:.4f} -> "
-        f"{rows[-1]['loss']:.4f}; held-out success {summary['success_after']:.2f}"
+        f"{rows[-1]['loss']:.4f}; held-out success {_rate(summary['success_after'])}"
     )
     return summary
