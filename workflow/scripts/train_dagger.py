@@ -1,18 +1,15 @@
 """Adapter: rule train_dagger -> flynn.dagger.train.train_iteration."""
 
 from flynn.dagger.settings import dagger_settings
-from flynn.dagger.train import load_checkpoint, train_iteration
+from flynn.dagger.train import policy_for_iteration, train_iteration
 from flynn.io import write_json
-from flynn.models.registry import build_policy
 from flynn.rulekit import run_rule
 
 
 def body(job):
     model, iteration = job.wildcards["model"], int(job.wildcards["iteration"])
     settings = dagger_settings(job.config, model)
-    policy = build_policy(model, job.config)
-    if job.input.checkpoint:
-        load_checkpoint(policy, job.input.checkpoint)
+    policy = policy_for_iteration(model, job.config, job.input.checkpoint)
     summary = train_iteration(
         policy,
         settings,

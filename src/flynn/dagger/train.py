@@ -20,6 +20,7 @@ from flynn.dagger.settings import DaggerSettings
 from flynn.evaluate.rollout import run_policy_episodes
 from flynn.io import atomic_path, sha256_file, write_parquet
 from flynn.models.policy import Policy
+from flynn.models.registry import build_policy
 
 # Parameters trained at 0.1 x the learning rate (the authors: every name containing "alpha").
 SLOW_PARAMETERS = ("leak_logit", "retina.rate")
@@ -54,6 +55,16 @@ def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
     checkpoint = torch.load(path, map_location=policy.device, weights_only=True)
     policy.load_state_dict(checkpoint["state_dict"])
     return checkpoint
+
+
+def policy_for_iteration(
+    model: str, config: dict[str, Any], checkpoint: str | Path | None
+) -> Policy:
+    """The model as it enters an iteration: freshly initialised, or iteration i - 1's weights."""
+    policy = build_policy(model, config)
+    if checkpoint:
+        load_checkpoint(policy, checkpoint)
+    return policy
 
 
 def success_rate(
