@@ -11,3 +11,9 @@ dagger:
   train_steps: 3
   batch_chunks: 4
   validation_episodes: 0
+  # config.yaml sets per-family counts for the laptop budget; keep them tiny here too.
+  connectome:
+    train_steps: 3
+  vision:
+    train_steps: 3
+    batch_chunks: 4
