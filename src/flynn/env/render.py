@@ -50,12 +50,6 @@ class MultiCameraRenderer:
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
 
-    def camera_id(self, name: str) -> int:
-        camera = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, name)
-        if camera < 0:
-            raise KeyError(f"no camera named {name!r}")
-        return camera
-
     def render(self, data: mujoco.MjData, cameras: Sequence[int]) -> list[np.ndarray]:
         """RGB views (size, size, 3) uint8 of the camera ids, in order."""
         if not cameras:
