@@ -106,6 +106,15 @@ def configure_logging(log_path: str | Path | None) -> logging.Logger:
     return logging.getLogger("flynn")
 
 
+def _limit_threads(threads: int) -> None:
+    """Keep torch inside the job's thread budget: by default it takes every core, so two
+    parallel one-thread jobs on two cores would oversubscribe them. Adapters import their
+    torch-using modules before calling run_rule, so checking sys.modules is enough."""
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(max(1, threads))
+
+
 def run_rule(
     smk: Any,
     body: Callable[[Job], Mapping[str, Any] | None],
@@ -119,6 +128,7 @@ def run_rule(
     """
     job = job or job_from_snakemake(smk)
     job.logger = configure_logging(job.log[0] if job.log else None)
+    _limit_threads(job.threads)
     provenance.remove_stale_sidecars(job.output_paths)
     started = time.monotonic()
     job.logger.info("rule %s %s started", job.rule, dict(job.wildcards) or "")
