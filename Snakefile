@@ -10,6 +10,7 @@ configfile: "config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/connectome.smk"
 include: "workflow/rules/dagger.smk"
+include: "workflow/rules/evaluate.smk"
 
 
 rule all:
@@ -21,4 +22,16 @@ rule all:
             "results/models/{model}/iter{iteration}/checkpoint.pt",
             model=config["dagger"]["models"],
             iteration=config["dagger"]["iterations"],
+        ),
+        "results/table1.tex",
+        expand(
+            "results/figures/{name}.{ext}",
+            name=[
+                "performance",
+                "trajectories_flynn",
+                "trajectories_realistic",
+                "trajectories_vision_loss",
+                "arena",
+            ],
+            ext=["pdf", "png"],
         ),

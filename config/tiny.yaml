@@ -17,3 +17,8 @@ dagger:
   vision:
     train_steps: 3
     batch_chunks: 4
+evaluation:
+  episodes: 2
+  max_steps: 150
+  bootstrap_samples: 200
+  example_episodes: 2

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from flynn.env.robot_env import NavigationEnv
+from flynn.evaluate.metrics import collision_count
 from flynn.expert.policy import ExpertPolicy
 from flynn.io import atomic_path
 
@@ -25,14 +26,6 @@ class EpisodeResult:
     collisions: int
     path_length: float
     trajectory: pd.DataFrame
-
-
-def collision_count(steps: pd.DataFrame, merge_gap: int = 10) -> int:
-    """Contacts closer than ``merge_gap`` steps apart count as one collision."""
-    hit = np.flatnonzero((steps["collision_left"] | steps["collision_right"]).to_numpy())
-    if hit.size == 0:
-        return 0
-    return int(1 + (np.diff(hit) >= merge_gap).sum())
 
 
 def _frame(top: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:

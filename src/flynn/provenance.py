@@ -186,3 +186,31 @@ def remove_stale_sidecars(outputs: Iterable[str | Path]) -> None:
     """Delete sidecars of outputs about to be rebuilt, so a failed job leaves none behind."""
     for output in outputs:
         sidecar_path(output).unlink(missing_ok=True)
+
+
+def run_stamp(config: Mapping[str, Any], repo: str | Path | None = None) -> dict[str, str]:
+    """What a figure or table carries about the run that made it: commit, config hash,
+    preset and connectome source."""
+    from flynn.config import config_sha256  # flynn.config stays free of provenance imports
+
+    state = git_state(Path(repo) if repo is not None else code_root())
+    commit = state["commit"] or "unknown"
+    if state["dirty"]:
+        commit += "-dirty"
+    return {
+        "commit": commit,
+        "config_sha256": config_sha256(config),
+        "preset": str(config.get("preset", "")),
+        "connectome_source": str(config.get("connectome", {}).get("source", "")),
+    }
+
+
+def figure_metadata(stamp: Mapping[str, str], title: str) -> dict[str, dict[str, Any]]:
+    """Metadata for :func:`flynn.analysis.figures.save_figure`, per file format: the PDF info
+    dictionary allows only its standard keys; PNG text chunks take any."""
+    keywords = "; ".join(f"{k}={v}" for k, v in stamp.items())
+    return {
+        # No CreationDate: the same inputs then give the same PDF bytes.
+        "pdf": {"Title": title, "Creator": "flynn", "Keywords": keywords, "CreationDate": None},
+        "png": {"Title": title, "Software": "flynn", **{f"flynn_{k}": v for k, v in stamp.items()}},
+    }

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from flynn.env import arena
-from flynn.episode import collision_count, run_expert_episode
+from flynn.episode import run_expert_episode
+from flynn.evaluate.metrics import collision_count
 from flynn.expert.follower import HeadingFollower, wheels
 from flynn.expert.optimal_path import shortest_path_length
 from flynn.expert.recovery import CollisionRecovery, RecoveryConfig

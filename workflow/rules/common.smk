@@ -32,6 +32,7 @@ wildcard_constraints:
     wiring="fly|smallworld",
     model="flynn|smallworld|efficientnet|mobilenet",
     iteration=r"\d+",
+    condition="checker|realistic|left_eye|right_eye|blind",
     shard=r"\d+",
     fafb_file="|".join(re.escape(name) for name in FLYWIRE_FILES),
 

@@ -449,3 +449,72 @@ properties:
             description: >-
               Per-chunk probability of (left eye off, right eye off, both off); the connectome
               models never see dropout.
+  evaluation:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: The fixed evaluation episodes behind Table 1 and Figs. 4-7 (paper "Results").
+    properties:
+      episodes:
+        type: integer
+        minimum: 1
+        default: 300
+        description: >-
+          Episodes per model and condition; layout seeds 1..episodes, shared by every model and
+          condition and disjoint from the DAgger seeds (>= 10^9).
+      shards:
+        type: integer
+        minimum: 1
+        default: 1
+        description: Jobs per (model, condition); the episodes are split evenly between them.
+      conditions:
+        type: array
+        items: {type: string, enum: [checker, realistic, left_eye, right_eye, blind]}
+        minItems: 1
+        uniqueItems: true
+        default: [checker, realistic, left_eye, right_eye, blind]
+        description: >-
+          Evaluation conditions: checker and realistic arenas with full vision; left eye
+          only, right eye only and blind in the checker arena.
+      max_steps:
+        type: integer
+        minimum: 1
+        default: 600
+        description: Episode limit (600 steps = 12 s); success = goal reached within it.
+      collision_merge_steps:
+        type: integer
+        minimum: 1
+        default: 10
+        description: Contacts closer than this many steps apart count as one collision.
+      bootstrap_samples:
+        type: integer
+        minimum: 100
+        default: 2000
+        description: Resamples of episodes for the bootstrap intervals of the means.
+      confidence:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.95
+        description: Level of the Wilson and bootstrap intervals.
+      significance:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.05
+        description: >-
+          McNemar p-value below which a model's success differs from FLYNN's (marked in the
+          table).
+      dagger_near_zero_success:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.05
+        description: >-
+          Success rate at or below which a model's low collision counts are marked with a
+          dagger instead of bolded (the paper's footnote).
+      example_episodes:
+        type: integer
+        minimum: 1
+        default: 3
+        description: Layouts drawn in each example-trajectory figure (Figs. 4, 5, 7).

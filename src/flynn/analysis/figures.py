@@ -1,9 +1,11 @@
-"""Figures: top views of the arena with trajectories (paper Figs. 4, 5, 7)."""
+"""Figures: the arena (Fig. 3), example trajectories (Figs. 4, 5, 7) and the performance bars
+(Fig. 6)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -53,19 +55,40 @@ def draw_trajectory(
     )
 
 
-def save_figure(fig: plt.Figure, path: str | Path, metadata: dict[str, str] | None = None) -> Path:
-    """Save atomically (the format follows the suffix) and close the figure."""
+def save_figure(
+    fig: plt.Figure,
+    path: str | Path,
+    metadata: Mapping[str, Any] | None = None,
+    *,
+    close: bool = True,
+) -> Path:
+    """Save atomically (the format follows the suffix) and close the figure unless asked not
+    to. ``metadata`` is either one dict or one per format ({"pdf": {...}, "png": {...}})."""
     path = Path(path)
+    fmt = path.suffix.lstrip(".") or "png"
+    if metadata and fmt in metadata and isinstance(metadata[fmt], Mapping):
+        metadata = metadata[fmt]
+    elif metadata and any(isinstance(v, Mapping) for v in metadata.values()):
+        metadata = None
     with atomic_path(path) as temp:
         fig.savefig(
             temp,
-            format=path.suffix.lstrip(".") or "png",
+            format=fmt,
             dpi=150,
             bbox_inches="tight",
-            metadata=metadata,
+            metadata=dict(metadata) if metadata else None,
         )
-    plt.close(fig)
+    if close:
+        plt.close(fig)
     return path
+
+
+def save_pdf_png(
+    fig: plt.Figure, pdf: str | Path, png: str | Path, metadata: Mapping[str, Any] | None = None
+) -> None:
+    """Write the figure as PDF and PNG (same drawing), then close it."""
+    save_figure(fig, pdf, metadata, close=False)
+    save_figure(fig, png, metadata)
 
 
 def trajectory_figure(
@@ -79,4 +102,136 @@ def trajectory_figure(
         draw_trajectory(ax, steps, colours[(k + 2) % len(colours)], label)
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     ax.set_title(title, fontsize=9)
+    return fig
+
+
+# Colours of the paper's Fig. 6 (green full vision, blue left, orange right, red blind); the
+# realistic arena, not in that figure, gets purple.
+CONDITION_COLOURS = {
+    "checker": "tab:green",
+    "realistic": "tab:purple",
+    "left_eye": "tab:blue",
+    "right_eye": "tab:orange",
+    "blind": "tab:red",
+}
+PERFORMANCE_PANELS = (
+    # (letter, title, mean column, low, high, scale)
+    ("a", "Success rate (%)", "success_rate", "success_low", "success_high", 100.0),
+    ("b", "Episode duration (s)", "duration_mean", "duration_low", "duration_high", 1.0),
+    ("c", "SPL", "spl_mean", "spl_low", "spl_high", 1.0),
+    ("d", "SPL of successful episodes", "spl_succ_mean", "spl_succ_low", "spl_succ_high", 1.0),
+    ("e", "Collisions per episode", "collisions_mean", "collisions_low", "collisions_high", 1.0),
+)
+
+
+def performance_figure(
+    summary: pd.DataFrame,
+    model_labels: Mapping[str, str],
+    condition_labels: Mapping[str, str],
+) -> plt.Figure:
+    """Fig. 6: one panel per metric, bars per model grouped by condition, 95 % intervals as
+    error bars (Wilson for success, bootstrap for means); in (e) the hatched part of each bar
+    is the share of collisions that happened in failed episodes.
+
+    summary: rows of :func:`flynn.analysis.table.summarise`."""
+    models = [m for m in model_labels if m in set(summary["model"])]
+    conditions = [c for c in condition_labels if c in set(summary["condition"])]
+    fig, axes = plt.subplots(len(PERFORMANCE_PANELS), 1, figsize=(6.5, 12), sharex=True)
+    width = 0.8 / max(len(conditions), 1)
+    indexed = summary.set_index(["model", "condition"])
+    for ax, (letter, title, mean, low, high, scale) in zip(axes, PERFORMANCE_PANELS, strict=True):
+        for k, condition in enumerate(conditions):
+            x = np.arange(len(models)) + (k - (len(conditions) - 1) / 2) * width
+            rows = [
+                indexed.loc[(m, condition)] if (m, condition) in indexed.index else None
+                for m in models
+            ]
+            values = np.array([np.nan if r is None else r[mean] * scale for r in rows])
+            lows = np.array([np.nan if r is None else r[low] * scale for r in rows])
+            highs = np.array([np.nan if r is None else r[high] * scale for r in rows])
+            shown = np.nan_to_num(values)
+            errors = np.vstack(
+                [
+                    np.clip(shown - np.nan_to_num(lows, nan=0.0), 0, None),
+                    np.clip(np.nan_to_num(highs, nan=0.0) - shown, 0, None),
+                ]
+            )
+            colour = CONDITION_COLOURS.get(condition, "0.5")
+            ax.bar(
+                x,
+                shown,
+                width,
+                color=colour,
+                label=condition_labels[condition],
+                yerr=errors,
+                capsize=2,
+                error_kw={"lw": 0.8},
+            )
+            if mean == "collisions_mean":
+                failed = np.array(
+                    [0.0 if r is None else r["collisions_failed_share"] for r in rows]
+                )
+                ax.bar(x, shown * failed, width, color="none", edgecolor="0.15", hatch="///", lw=0)
+        ax.set_ylabel(title, fontsize=8)
+        ax.set_title(f"({letter})", loc="left", fontsize=9)
+        ax.grid(axis="y", lw=0.3, alpha=0.6)
+    axes[-1].set_xticks(np.arange(len(models)), [model_labels[m] for m in models])
+    handles, labels = axes[0].get_legend_handles_labels()
+    handles.append(plt.Rectangle((0, 0), 1, 1, fc="white", ec="0.15", hatch="///"))
+    labels.append("collisions in failed episodes")
+    fig.legend(handles, labels, loc="upper center", ncol=3, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    return fig
+
+
+def _steps_of(trajectories: pd.DataFrame, **match: Any) -> pd.DataFrame:
+    mask = np.ones(len(trajectories), dtype=bool)
+    for column, value in match.items():
+        mask &= (trajectories[column] == value).to_numpy()
+    return trajectories[mask].sort_values("step")
+
+
+def trajectory_grid(
+    trajectories: pd.DataFrame,
+    panels: Sequence[tuple[int, str, Sequence[tuple[str, dict[str, Any], str]]]],
+    columns: int,
+) -> plt.Figure:
+    """Top views in a grid. Each panel: (layout seed, title, [(label, match, colour)]), where
+    ``match`` selects a trajectory by column values (e.g. model, condition, seed).
+
+    trajectories: per-step rows (model, condition, seed, step, x, y, collision_left/right)."""
+    rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, 3.6 * rows), squeeze=False)
+    for ax in axes.flat[len(panels) :]:
+        ax.axis("off")
+    for ax, (seed, title, runs) in zip(list(axes.flat)[: len(panels)], panels, strict=True):
+        draw_arena(ax, arena.sample_layout(seed))
+        for label, match, colour in runs:
+            steps = _steps_of(trajectories, seed=seed, **match)
+            if not steps.empty:
+                draw_trajectory(ax, steps, colour, label)
+        ax.set_title(title, fontsize=8)
+        ax.tick_params(labelsize=6)
+        ax.xaxis.label.set_size(7)
+        ax.yaxis.label.set_size(7)
+        ax.legend(loc="best", fontsize=5, framealpha=0.7)
+    fig.tight_layout()
+    return fig
+
+
+def arena_figure(
+    views: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]],
+) -> plt.Figure:
+    """Fig. 3: per texture set a top view beside the left and right eye images.
+
+    views: (label, top view (H, W, 3) uint8, left eye (h, w) uint8, right eye (h, w) uint8)."""
+    fig, axes = plt.subplots(len(views), 3, figsize=(9, 3.1 * len(views)), squeeze=False)
+    for row, (label, top, left, right) in zip(axes, views, strict=True):
+        for ax, image, title in zip(
+            row, (top, left, right), (f"{label}: top view", "left eye", "right eye"), strict=True
+        ):
+            ax.imshow(image, cmap=None if image.ndim == 3 else "gray", vmin=0, vmax=255)
+            ax.set_title(title, fontsize=9)
+            ax.axis("off")
+    fig.tight_layout()
     return fig

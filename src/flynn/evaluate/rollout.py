@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from flynn.env.robot_env import NavigationEnv
-from flynn.episode import collision_count
+from flynn.evaluate.metrics import collision_count
 from flynn.models.policy import Policy, observation_batch
 
 
@@ -34,9 +34,12 @@ def run_policy_episodes(
     texture: str = "checker",
     vision: str = "full",
     max_steps: int = 600,
+    merge_gap: int = 10,
     log: Callable[[str], None] | None = None,
+    label: str = "rollout",
 ) -> list[EpisodeOutcome]:
-    """Run ``policy`` alone on every layout seed, all episodes in lockstep."""
+    """Run ``policy`` alone on every layout seed, all episodes in lockstep (contacts closer than
+    ``merge_gap`` steps are one collision)."""
     envs = [NavigationEnv(texture, vision, max_steps=max_steps) for _ in seeds]
     observations = [env.reset(seed=int(seed))[0] for env, seed in zip(envs, seeds, strict=True)]
     active = list(range(len(envs)))
@@ -58,7 +61,7 @@ def run_policy_episodes(
                     int(seeds[index]),
                     bool(done),
                     env.steps,
-                    collision_count(steps),
+                    collision_count(steps, merge_gap),
                     env.trajectory.path_length(),
                     steps,
                 )
@@ -68,8 +71,14 @@ def run_policy_episodes(
         if len(still) < len(active):
             policy.keep(np.asarray(still))
             active = [active[row] for row in still]
-        if log and time.monotonic() - last_log > 10:
-            last_log = time.monotonic()
-            rate = steps_done / (last_log - started)
-            log(f"rollout: {len(outcomes)}/{len(envs)} episodes done, {rate:.0f} steps/s")
+        now = time.monotonic()
+        if log and (now - last_log > 10 or not active):
+            last_log = now
+            rate = steps_done / max(now - started, 1e-9)
+            # Upper bound: every running episode may go on to max_steps.
+            left = sum(max_steps - envs[i].steps for i in active)
+            log(
+                f"{label}: {len(outcomes)}/{len(envs)} episodes done, {steps_done} steps, "
+                f"{rate:.0f} steps/s, ETA <= {left / max(rate, 1e-9):.0f} s"
+            )
     return [outcomes[i] for i in range(len(envs))]

@@ -1,0 +1,212 @@
+"""From evaluation files to Table 1 and the figures (what the workflow's last rules call)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from flynn.analysis import figures
+from flynn.analysis.table import (
+    MODEL_LABELS,
+    PLAIN_CONDITION_LABELS,
+    REFERENCE_MODEL,
+    ordered,
+    render_latex,
+    summarise,
+)
+from flynn.errors import FlynnError
+from flynn.evaluate.settings import EvaluationSettings
+from flynn.io import atomic_path, write_text
+from flynn.provenance import figure_metadata
+
+VISION_CONDITIONS = ("checker", "left_eye", "right_eye", "blind")
+SOURCE_LABELS = {
+    "synthetic": "synthetic FAFB-format connectome (not biological data)",
+    "flywire": "FlyWire FAFB v783 connectome",
+}
+
+
+def read_frames(paths: Sequence[str | Path]) -> pd.DataFrame:
+    """Concatenate parquet files (episodes or trajectories); a one-line error names a bad one."""
+    frames = []
+    for path in paths:
+        try:
+            frames.append(pd.read_parquet(path))
+        except (OSError, ValueError) as error:
+            raise FlynnError(f"{path}: not a readable parquet file ({error})") from None
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def table_caption(stamp: Mapping[str, str], episodes_per_condition: int) -> str:
+    """The caption: what was compared, and which preset, connectome and commit made it."""
+    source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
+    return (
+        "Model performance comparisons across environment textures and vision conditions "
+        f"(number of episodes $n={episodes_per_condition}$ per condition; best values in bold). "
+        "The full-vision rows use the checkerboard (training) and realistic-texture (OOD) "
+        "environments; the partial- and total-vision-loss conditions use the checkerboard "
+        "environment with the indicated camera(s) disabled. Mean$\\pm$std. "
+        f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
+        f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}."
+    )
+
+
+def build_table1(
+    episode_files: Sequence[str | Path],
+    settings: EvaluationSettings,
+    stamp: Mapping[str, str],
+    out_tex: str | Path,
+    out_csv: str | Path,
+) -> pd.DataFrame:
+    """Summaries of every (condition, model) to CSV, and the LaTeX table; returns the summary."""
+    episodes = read_frames(episode_files)
+    if episodes.empty:
+        raise FlynnError("table1: no evaluation episodes among the inputs")
+    summary = summarise(
+        episodes,
+        seed=settings.seed,
+        bootstrap_samples=settings.bootstrap_samples,
+        confidence=settings.confidence,
+        significance=settings.significance,
+    )
+    counts = summary["episodes"].unique()
+    caption = table_caption(stamp, int(counts.max()))
+    comment = (
+        f"flynn Table 1; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"
+        f"; preset {stamp.get('preset')}; connectome {stamp.get('connectome_source')}"
+    )
+    latex = render_latex(
+        summary,
+        caption=caption,
+        near_zero_success=settings.near_zero_success,
+        significance=settings.significance,
+        header_comment=comment,
+    )
+    with atomic_path(out_csv) as temp:
+        summary.to_csv(temp, index=False, float_format="%.6g")
+    write_text(out_tex, latex)
+    return summary
+
+
+def build_performance_figure(
+    table_csv: str | Path, stamp: Mapping[str, str], out_pdf: str | Path, out_png: str | Path
+) -> None:
+    """Fig. 6 from table1.csv (so the bars and the table cannot disagree)."""
+    summary = pd.read_csv(table_csv)
+    fig = figures.performance_figure(summary, MODEL_LABELS, PLAIN_CONDITION_LABELS)
+    figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN Fig. 6"))
+
+
+def _first_seeds(episodes: pd.DataFrame, count: int, prefer: pd.Series | None = None) -> list[int]:
+    """``count`` layout seeds in ascending order, those where ``prefer`` holds first."""
+    seeds = sorted(episodes["seed"].unique())
+    if prefer is not None:
+        good = set(episodes.loc[prefer, "seed"])
+        seeds = [s for s in seeds if s in good] + [s for s in seeds if s not in good]
+    return [int(s) for s in seeds[:count]]
+
+
+def _choose(episodes: pd.DataFrame, model: str, condition: str, count: int) -> list[int]:
+    """Layouts for an example figure: where ``model`` succeeded under ``condition`` first."""
+    mine = episodes[(episodes["model"] == model) & (episodes["condition"] == condition)]
+    if mine.empty:  # the model or condition is not part of this run
+        return _first_seeds(episodes, count)
+    return _first_seeds(mine, count, mine["success"].astype(bool))
+
+
+def build_trajectory_figures(
+    episode_files: Sequence[str | Path],
+    trajectory_files: Sequence[str | Path],
+    settings: EvaluationSettings,
+    stamp: Mapping[str, str],
+    outputs: Mapping[str, tuple[str | Path, str | Path]],
+) -> dict[str, list[int]]:
+    """Figs. 4, 5 and 7 (keys ``flynn``, ``realistic``, ``vision_loss`` of ``outputs``: (pdf,
+    png)). Layouts: the lowest seeds where FLYNN succeeded under the figure's condition
+    (checker; realistic; blind), then the lowest others. Returns the seeds drawn."""
+    episodes = read_frames(episode_files)
+    paths = read_frames(trajectory_files)
+    models = ordered(episodes["model"], MODEL_LABELS)
+    colours = figures.CONDITION_COLOURS
+    chosen: dict[str, list[int]] = {}
+
+    seeds = _choose(episodes, REFERENCE_MODEL, "checker", settings.example_episodes)
+    chosen["flynn"] = seeds
+    panels = [
+        (
+            s,
+            f"FLYNN, checkerboard, layout {s}",
+            [("FLYNN", {"model": "flynn", "condition": "checker"}, colours["checker"])],
+        )
+        for s in seeds
+    ]
+    _save_grid(paths, panels, min(len(panels), 3), outputs["flynn"], stamp, "FLYNN Fig. 4")
+
+    seeds = _choose(episodes, REFERENCE_MODEL, "realistic", 1)
+    chosen["realistic"] = seeds
+    panels = [
+        (
+            s,
+            f"{MODEL_LABELS.get(m, m)}, realistic textures, layout {s}",
+            [
+                (
+                    MODEL_LABELS.get(m, m),
+                    {"model": m, "condition": "realistic"},
+                    colours["realistic"],
+                )
+            ],
+        )
+        for s in seeds
+        for m in models
+    ]
+    _save_grid(paths, panels, min(len(panels), 4), outputs["realistic"], stamp, "FLYNN Fig. 5")
+
+    seeds = _choose(episodes, REFERENCE_MODEL, "blind", 1)
+    chosen["vision_loss"] = seeds
+    present = set(episodes["condition"])
+    panels = [
+        (
+            s,
+            f"{MODEL_LABELS.get(m, m)}, vision conditions, layout {s}",
+            [
+                (PLAIN_CONDITION_LABELS[c], {"model": m, "condition": c}, colours[c])
+                for c in VISION_CONDITIONS
+                if c in present
+            ],
+        )
+        for s in seeds
+        for m in models
+    ]
+    _save_grid(paths, panels, min(len(panels), 4), outputs["vision_loss"], stamp, "FLYNN Fig. 7")
+    return chosen
+
+
+def _save_grid(
+    paths: pd.DataFrame,
+    panels: list,
+    columns: int,
+    output: tuple[str | Path, str | Path],
+    stamp: Mapping[str, str],
+    title: str,
+) -> None:
+    fig = figures.trajectory_grid(paths, panels, max(columns, 1))
+    figures.save_pdf_png(fig, output[0], output[1], figure_metadata(stamp, title))
+
+
+def build_arena_figure(
+    seed: int, stamp: Mapping[str, str], out_pdf: str | Path, out_png: str | Path
+) -> None:
+    """Fig. 3: layout ``seed`` in the checker and realistic arenas, top view and both eyes at
+    the start pose."""
+    from flynn.env.robot_env import NavigationEnv
+
+    views = []
+    for texture, label in (("checker", "Checkerboard"), ("realistic", "Realistic textures")):
+        env = NavigationEnv(texture, "full", render_mode="rgb_array")
+        observation, _ = env.reset(seed=seed)
+        views.append((label, env.render(), observation["left"], observation["right"]))
+        env.close()
+    fig = figures.arena_figure(views)
+    figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN Fig. 3"))

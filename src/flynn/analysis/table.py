@@ -1,0 +1,271 @@
+"""Table 1: per (condition, model) summaries with intervals and paired tests, and its LaTeX.
+
+The LaTeX follows the paper's layout (rows grouped by condition, then model; Success %, SPL,
+SPL|Succ., Episode Dur. (s), Avg. Coll., Avg. Coll.|Succ.), best value per condition in bold,
+and the paper's dagger rule: a collision count of a model with near-zero success is not bolded
+(stalling is not good driving) but marked when it would have been the best."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from flynn import seeding
+from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
+
+MODEL_LABELS = {
+    "flynn": "FLYNN",
+    "efficientnet": "EfficientNet",
+    "mobilenet": "MobileNet",
+    "smallworld": "SmallWorldNet",
+}
+CONDITION_LABELS = {
+    "checker": r"Checkerboard,\\ full vision",
+    "realistic": r"Realistic image\\ (OOD), full vision",
+    "left_eye": "Left eye only",
+    "right_eye": "Right eye only",
+    "blind": "Total blindness",
+}
+PLAIN_CONDITION_LABELS = {
+    "checker": "Checkerboard, full vision",
+    "realistic": "Realistic image (OOD), full vision",
+    "left_eye": "Left eye only",
+    "right_eye": "Right eye only",
+    "blind": "Total blindness",
+}
+REFERENCE_MODEL = "flynn"
+
+
+@dataclass(frozen=True)
+class Column:
+    """One numeric column of the table: which summary it shows and what "best" means."""
+
+    header: str
+    mean: str
+    std: str | None
+    digits: int
+    higher_is_better: bool
+    collision: bool = False
+    scale: float = 1.0
+
+
+COLUMNS = (
+    Column(r"Success \%", "success_rate", None, 1, True, scale=100.0),
+    Column("SPL", "spl_mean", None, 2, True),
+    Column(r"SPL$\vert$Succ.", "spl_succ_mean", "spl_succ_std", 2, True),
+    Column("Episode Dur. (s)", "duration_mean", "duration_std", 1, False),
+    Column("Avg. Coll.", "collisions_mean", "collisions_std", 2, False, collision=True),
+    Column(
+        r"Avg. Coll.$\vert$Succ.",
+        "collisions_succ_mean",
+        "collisions_succ_std",
+        2,
+        False,
+        collision=True,
+    ),
+)
+# (summary prefix, per-episode column, successes only)
+MEANS = (
+    ("spl", "spl", False),
+    ("spl_succ", "spl", True),
+    ("duration", "duration_s", False),
+    ("collisions", "collisions", False),
+    ("collisions_succ", "collisions", True),
+)
+
+
+def ordered(values: Sequence[str], order: Mapping[str, str]) -> list[str]:
+    """``values`` in the paper's order (the keys of ``order``), unknown ones last."""
+    rank = {name: k for k, name in enumerate(order)}
+    return sorted(set(values), key=lambda v: (rank.get(v, len(rank)), v))
+
+
+def _std(values: np.ndarray) -> float:
+    return float(values.std(ddof=1)) if values.size > 1 else (0.0 if values.size else math.nan)
+
+
+def summarise(
+    episodes: pd.DataFrame,
+    *,
+    seed: int,
+    bootstrap_samples: int = 2000,
+    confidence: float = 0.95,
+    significance: float = 0.05,
+) -> pd.DataFrame:
+    """One row per (condition, model) from per-episode rows (columns model, condition, seed,
+    success, spl, duration_s, collisions): means, stds, intervals, McNemar against FLYNN."""
+    rows = []
+    conditions = ordered(episodes["condition"], CONDITION_LABELS)
+    models = ordered(episodes["model"], MODEL_LABELS)
+    for ci, condition in enumerate(conditions):
+        in_condition = episodes[episodes["condition"] == condition]
+        reference = in_condition[in_condition["model"] == REFERENCE_MODEL].set_index("seed")
+        for mi, model in enumerate(models):
+            group = in_condition[in_condition["model"] == model].sort_values("seed")
+            if group.empty:
+                continue
+            success = group["success"].to_numpy(dtype=bool)
+            n, solved = len(group), int(success.sum())
+            low, high = wilson_interval(solved, n, confidence)
+            row = {
+                "condition": condition,
+                "model": model,
+                "episodes": n,
+                "successes": solved,
+                "success_rate": solved / n,
+                "success_low": low,
+                "success_high": high,
+            }
+            rng = seeding.rng(seed, "table1_bootstrap", ci, mi)
+            for prefix, column, successes_only in MEANS:
+                values = group[column].to_numpy(dtype=np.float64)
+                if successes_only:
+                    values = values[success]
+                row[f"{prefix}_mean"] = float(values.mean()) if values.size else math.nan
+                row[f"{prefix}_std"] = _std(values)
+                row[f"{prefix}_low"], row[f"{prefix}_high"] = bootstrap_mean_interval(
+                    values, rng, bootstrap_samples, confidence
+                )
+            collisions = group["collisions"].to_numpy(dtype=np.float64)
+            total = collisions.sum()
+            row["collisions_failed_share"] = (
+                float(collisions[~success].sum() / total) if total > 0 else 0.0
+            )
+            row.update(_paired_test(reference, group, model, significance))
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _paired_test(
+    reference: pd.DataFrame, group: pd.DataFrame, model: str, significance: float
+) -> dict[str, float | int | bool | None]:
+    """McNemar of ``model`` against FLYNN on the episodes both ran (None: not applicable)."""
+    empty = {"mcnemar_p": None, "only_flynn": None, "only_model": None, "differs": False}
+    if model == REFERENCE_MODEL or reference.empty:
+        return empty
+    shared = group["seed"][group["seed"].isin(reference.index)]
+    if shared.empty:
+        return empty
+    ours = group.set_index("seed").loc[shared, "success"].to_numpy(dtype=bool)
+    theirs = reference.loc[shared, "success"].to_numpy(dtype=bool)
+    p, only_flynn, only_model = mcnemar_exact(theirs, ours)
+    return {
+        "mcnemar_p": p,
+        "only_flynn": only_flynn,
+        "only_model": only_model,
+        "differs": bool(p < significance),
+    }
+
+
+def _rounded(value: float, column: Column) -> float:
+    return round(value * column.scale, column.digits)
+
+
+def cell_marks(summary: pd.DataFrame, near_zero_success: float) -> dict[tuple[int, str], str]:
+    """{(row index, column mean key): "bold" | "dagger"} under the paper's rules.
+
+    Best = highest or lowest displayed value per condition (ties all bold). In collision
+    columns models with success <= ``near_zero_success`` are not eligible; such a value is
+    marked with a dagger when it beats the best eligible one (or, when no model is eligible,
+    when it is the lowest)."""
+    marks: dict[tuple[int, str], str] = {}
+    for _, group in summary.groupby("condition", sort=False):
+        for column in COLUMNS:
+            values = {
+                index: _rounded(value, column)
+                for index, value in group[column.mean].items()
+                if not math.isnan(value)
+            }
+            if not values:
+                continue
+            eligible = {
+                index: value
+                for index, value in values.items()
+                if not column.collision or group.at[index, "success_rate"] > near_zero_success
+            }
+            pick = max if column.higher_is_better else min
+            best = pick(eligible.values()) if eligible else None
+            # With no eligible model the dagger goes to the would-be best values only.
+            excluded_best = pick(values.values()) if best is None else None
+            for index, value in values.items():
+                if index in eligible and value == best:
+                    marks[(index, column.mean)] = "bold"
+                elif index not in eligible and (
+                    value == excluded_best
+                    or (
+                        best is not None
+                        and (value > best if column.higher_is_better else value < best)
+                    )
+                ):
+                    marks[(index, column.mean)] = "dagger"
+    return marks
+
+
+def _cell(row: pd.Series, column: Column, mark: str | None) -> str:
+    mean = row[column.mean]
+    if math.isnan(mean):
+        return "N.A."
+    text = f"{mean * column.scale:.{column.digits}f}"
+    if column.std is not None:
+        text += rf"$\pm${row[column.std] * column.scale:.{column.digits}f}"
+    if column.mean == "success_rate" and row.get("differs"):
+        text += r"$^{*}$"
+    if mark == "bold":
+        return rf"\textbf{{{text}}}"
+    if mark == "dagger":
+        return text + r"$^{\dagger}$"
+    return text
+
+
+def render_latex(
+    summary: pd.DataFrame,
+    *,
+    caption: str,
+    near_zero_success: float,
+    significance: float,
+    header_comment: str = "",
+) -> str:
+    """The table as a ``table*`` fragment (needs booktabs and multirow) for ``\\input``."""
+    marks = cell_marks(summary, near_zero_success)
+    headers = " & ".join(rf"\textbf{{{c.header}}}" for c in COLUMNS)
+    lines = []
+    if header_comment:
+        lines += [f"% {line}" for line in header_comment.splitlines()]
+    lines += [
+        "% Needs \\usepackage{booktabs} and \\usepackage{multirow}.",
+        r"\begin{table*}[t]",
+        r"\centering",
+        rf"\caption{{{caption}}}",
+        r"\label{tab:performance}",
+        r"\small",
+        r"\begin{tabular}{ll" + " c" * len(COLUMNS) + "}",
+        r"\toprule",
+        rf"\textbf{{Condition}} & \textbf{{Model}} & {headers} \\",
+    ]
+    for condition, group in summary.groupby("condition", sort=False):
+        lines.append(r"\midrule")
+        label = CONDITION_LABELS.get(condition, condition.replace("_", r"\_"))
+        if r"\\" in label:
+            label = rf"\shortstack[l]{{{label}}}"
+        for k, (index, row) in enumerate(group.iterrows()):
+            first = rf"\multirow{{{len(group)}}}{{*}}{{{label}}}" if k == 0 else ""
+            cells = [_cell(row, column, marks.get((index, column.mean))) for column in COLUMNS]
+            name = MODEL_LABELS.get(row["model"], row["model"])
+            lines.append(f"{first} & {name} & " + " & ".join(cells) + r" \\")
+    lines += [
+        r"\bottomrule",
+        r"\end{tabular}",
+        r"\\[2pt]",
+        r"{\footnotesize $^{\dagger}$Low collision counts for models with near-zero success "
+        r"rates (at most "
+        rf"{near_zero_success * 100:.0f}\,\%) reflect stalling rather than effective navigation, "
+        r"and are therefore not highlighted in bold. "
+        rf"$^{{*}}$Success differs from FLYNN's on the same episodes (exact McNemar test, "
+        rf"$p<{significance:g}$). 95\,\% intervals of every value are in table1.csv.}}",
+        r"\end{table*}",
+    ]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,75 @@
+"""Per-episode metrics of the paper's Table 1: success, SPL, duration, collision events."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from flynn.env import arena
+from flynn.expert.optimal_path import shortest_path_length
+
+EPISODE_COLUMNS = (
+    "seed",
+    "success",
+    "steps",
+    "duration_s",
+    "path_length",
+    "optimal_length",
+    "spl",
+    "collisions",
+    "first_collision_step",
+)
+
+
+def collision_events(touch: np.ndarray, merge_gap: int = 10) -> np.ndarray:
+    """First step of each collision event: steps with a touch flag set, where contacts fewer
+    than ``merge_gap`` steps after the previous contact belong to the same event.
+
+    touch: (T,) or (T, 2) booleans (left, right bristles)."""
+    touch = np.asarray(touch, dtype=bool)
+    hit = np.flatnonzero(touch.any(axis=1) if touch.ndim == 2 else touch)
+    if hit.size == 0:
+        return hit
+    starts = np.concatenate([[True], np.diff(hit) >= merge_gap])
+    return hit[starts]
+
+
+def collision_count(steps: pd.DataFrame, merge_gap: int = 10) -> int:
+    """Collision events in a trajectory frame (columns collision_left, collision_right)."""
+    touch = steps[["collision_left", "collision_right"]].to_numpy(dtype=bool)
+    return int(collision_events(touch, merge_gap).size)
+
+
+def spl(success: bool, optimal_length: float, path_length: float) -> float:
+    """Success weighted by path length (Anderson et al. 2018): S * L / max(L, P), in [0, 1].
+
+    An unreachable goal (L = inf) or a start inside the goal region (L = 0) gives 0 and 1 for
+    a success respectively, never NaN."""
+    if not success:
+        return 0.0
+    if not np.isfinite(optimal_length):
+        return 0.0
+    if optimal_length <= 0.0:
+        return 1.0
+    return float(optimal_length / max(optimal_length, path_length))
+
+
+def episode_metrics(
+    seed: int, success: bool, steps: pd.DataFrame, path_length: float, merge_gap: int = 10
+) -> dict[str, float | int | bool]:
+    """One Table 1 row for an episode on layout ``seed`` (trajectory frame ``steps``)."""
+    layout = arena.sample_layout(seed)
+    optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
+    touch = steps[["collision_left", "collision_right"]].to_numpy(dtype=bool)
+    events = collision_events(touch, merge_gap)
+    return {
+        "seed": int(seed),
+        "success": bool(success),
+        "steps": len(steps),
+        "duration_s": len(steps) * arena.CONTROL_DT,
+        "path_length": float(path_length),
+        "optimal_length": float(optimal),
+        "spl": spl(success, optimal, path_length),
+        "collisions": int(events.size),
+        "first_collision_step": int(events[0]) if events.size else -1,
+    }

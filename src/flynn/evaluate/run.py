@@ -1,0 +1,65 @@
+"""One evaluation job: a trained policy on a shard of the fixed episodes under one condition."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from flynn.evaluate.metrics import EPISODE_COLUMNS, episode_metrics
+from flynn.evaluate.rollout import run_policy_episodes
+from flynn.evaluate.settings import EvaluationSettings
+from flynn.models.policy import Policy
+
+
+def evaluate_episodes(
+    policy: Policy,
+    model: str,
+    condition: str,
+    seeds: Sequence[int],
+    settings: EvaluationSettings,
+    log: Callable[[str], None] = print,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Run the episodes and return (episodes, trajectories).
+
+    episodes: one row per seed (model, condition, EPISODE_COLUMNS).
+    trajectories: one row per step (model, condition, seed, step, x, y, yaw, commands, touch)."""
+    spec = settings.condition(condition)
+    outcomes = run_policy_episodes(
+        policy,
+        seeds,
+        texture=spec.texture,
+        vision=spec.vision,
+        max_steps=settings.max_steps,
+        merge_gap=settings.collision_merge_steps,
+        log=log,
+        label=f"evaluate {model} {condition}",
+    )
+    rows, paths = [], []
+    for outcome in outcomes:
+        rows.append(
+            episode_metrics(
+                outcome.seed,
+                outcome.success,
+                outcome.trajectory,
+                outcome.path_length,
+                settings.collision_merge_steps,
+            )
+        )
+        paths.append(outcome.trajectory.assign(seed=outcome.seed))
+    episodes = pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
+    episodes.insert(0, "condition", condition)
+    episodes.insert(0, "model", model)
+    trajectories = pd.concat(paths, ignore_index=True) if paths else pd.DataFrame()
+    trajectories.insert(0, "condition", condition)
+    trajectories.insert(0, "model", model)
+    trajectories = trajectories.astype(
+        {"x": np.float32, "y": np.float32, "yaw": np.float32, "step": np.int32}
+    )
+    solved = int(episodes["success"].sum())
+    log(
+        f"evaluate {model} {condition}: {solved}/{len(episodes)} successes, mean SPL "
+        f"{episodes['spl'].mean():.3f}, {episodes['collisions'].mean():.2f} collisions per episode"
+    )
+    return episodes, trajectories

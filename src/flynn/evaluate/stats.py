@@ -1,0 +1,59 @@
+"""Intervals and paired tests for the evaluation: Wilson intervals for success rates,
+percentile-bootstrap intervals for means, exact McNemar tests on shared episodes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+
+def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion; (nan, nan) for no trials."""
+    if trials <= 0:
+        return math.nan, math.nan
+    z = float(stats.norm.ppf(0.5 + confidence / 2))
+    p = successes / trials
+    denominator = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    # At p = 0 or 1 the interval touches the bound exactly; do not leave rounding there.
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return low, high
+
+
+def bootstrap_mean_interval(
+    values: np.ndarray, rng: np.random.Generator, samples: int = 2000, confidence: float = 0.95
+) -> tuple[float, float]:
+    """Percentile-bootstrap interval of the mean of ``values`` (resampling episodes);
+    (nan, nan) when empty."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.size == 0:
+        return math.nan, math.nan
+    draws = rng.integers(0, values.size, size=(samples, values.size))
+    means = values[draws].mean(axis=1)
+    tail = (1 - confidence) / 2
+    low, high = np.quantile(means, [tail, 1 - tail])
+    return float(low), float(high)
+
+
+def mcnemar_exact(reference: np.ndarray, other: np.ndarray) -> tuple[float, int, int]:
+    """Two-sided exact McNemar test on paired successes.
+
+    Returns (p-value, episodes only ``reference`` solved, episodes only ``other`` solved); the
+    p-value is 1 when the two never disagree."""
+    reference = np.asarray(reference, dtype=bool)
+    other = np.asarray(other, dtype=bool)
+    if reference.shape != other.shape:
+        raise ValueError(
+            f"McNemar needs paired episodes: {reference.shape} vs {other.shape} outcomes"
+        )
+    only_reference = int((reference & ~other).sum())
+    only_other = int((~reference & other).sum())
+    discordant = only_reference + only_other
+    if discordant == 0:
+        return 1.0, 0, 0
+    p = stats.binomtest(min(only_reference, only_other), discordant, 0.5).pvalue
+    return float(min(1.0, p)), only_reference, only_other

@@ -1,0 +1,165 @@
+# Evaluation: every model's last checkpoint on the fixed episodes of each condition, then
+# Table 1 and the performance and trajectory figures (paper "Results", Table I, Figs. 3-7).
+
+EVALUATION = config["evaluation"]
+FINAL_ITERATION = DAGGER["iterations"]
+FIGURES = f"{RESULTS}/figures"
+
+
+def evaluation_params(wildcards):
+    """What an evaluation job's numbers depend on (not the table's statistics settings)."""
+    family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
+    keys = ("episodes", "shards", "max_steps", "collision_merge_steps")
+    return {
+        "evaluation": {k: EVALUATION[k] for k in keys},
+        "model": config["models"][family],
+        "seed": config["seed"],
+    }
+
+
+def merged_evaluations(kind):
+    """Merged per-(model, condition) files of every evaluated model ("" or ".trajectories")."""
+    return expand(
+        f"{RESULTS}/eval/{{model}}/{{condition}}{kind}.parquet",
+        model=DAGGER["models"],
+        condition=EVALUATION["conditions"],
+    )
+
+
+def figure_pair(name):
+    return multiext(f"{FIGURES}/{name}", ".pdf", ".png")
+
+
+rule evaluate:
+    input:
+        checkpoint=f"{RESULTS}/models/{{model}}/iter{FINAL_ITERATION}/checkpoint.pt",
+        wiring=wiring_files,
+    output:
+        episodes=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.parquet",
+        trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.trajectories.parquet",
+    log:
+        log_path("evaluate", "{model}", "{condition}", "shard{shard}"),
+    benchmark:
+        benchmark_path("evaluate", "{model}", "{condition}", "shard{shard}")
+    conda:
+        ENV
+    resources:
+        mem_mb=4000,
+    params:
+        settings=evaluation_params,
+    script:
+        "../scripts/evaluate.py"
+
+
+rule merge_evaluation:
+    input:
+        episodes=expand(
+            f"{RESULTS}/eval/{{{{model}}}}/{{{{condition}}}}/shard{{shard}}.parquet",
+            shard=range(EVALUATION["shards"]),
+        ),
+        trajectories=expand(
+            f"{RESULTS}/eval/{{{{model}}}}/{{{{condition}}}}/shard{{shard}}.trajectories.parquet",
+            shard=range(EVALUATION["shards"]),
+        ),
+    output:
+        episodes=f"{RESULTS}/eval/{{model}}/{{condition}}.parquet",
+        trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}.trajectories.parquet",
+    log:
+        log_path("merge_evaluation", "{model}", "{condition}"),
+    conda:
+        ENV
+    script:
+        "../scripts/merge_evaluation.py"
+
+
+rule make_table1:
+    input:
+        merged_evaluations(""),
+    output:
+        tex=report(
+            f"{RESULTS}/table1.tex",
+            caption="../report/table1.rst",
+            category="Table 1",
+        ),
+        csv=report(
+            f"{RESULTS}/table1.csv",
+            caption="../report/table1_csv.rst",
+            category="Table 1",
+        ),
+    log:
+        log_path("make_table1"),
+    conda:
+        ENV
+    params:
+        evaluation=EVALUATION,
+    script:
+        "../scripts/make_table1.py"
+
+
+rule figure_performance:
+    input:
+        f"{RESULTS}/table1.csv",
+    output:
+        report(
+            figure_pair("performance"),
+            caption="../report/performance.rst",
+            category="Figures",
+            subcategory="Fig. 6 performance",
+        ),
+    log:
+        log_path("figure_performance"),
+    conda:
+        ENV
+    script:
+        "../scripts/figure_performance.py"
+
+
+rule figure_trajectories:
+    input:
+        episodes=merged_evaluations(""),
+        trajectories=merged_evaluations(".trajectories"),
+    output:
+        flynn=report(
+            figure_pair("trajectories_flynn"),
+            caption="../report/trajectories_flynn.rst",
+            category="Figures",
+            subcategory="Fig. 4 FLYNN trajectories",
+        ),
+        realistic=report(
+            figure_pair("trajectories_realistic"),
+            caption="../report/trajectories_realistic.rst",
+            category="Figures",
+            subcategory="Fig. 5 realistic arena",
+        ),
+        vision_loss=report(
+            figure_pair("trajectories_vision_loss"),
+            caption="../report/trajectories_vision_loss.rst",
+            category="Figures",
+            subcategory="Fig. 7 vision loss",
+        ),
+    log:
+        log_path("figure_trajectories"),
+    conda:
+        ENV
+    params:
+        example_episodes=EVALUATION["example_episodes"],
+    script:
+        "../scripts/figure_trajectories.py"
+
+
+rule figure_arena:
+    output:
+        report(
+            figure_pair("arena"),
+            caption="../report/arena.rst",
+            category="Figures",
+            subcategory="Fig. 3 arena",
+        ),
+    log:
+        log_path("figure_arena"),
+    conda:
+        ENV
+    params:
+        layout_seed=1,
+    script:
+        "../scripts/figure_arena.py"

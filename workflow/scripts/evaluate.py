@@ -1,0 +1,23 @@
+"""Adapter: rule evaluate -> flynn.evaluate.run.evaluate_episodes."""
+
+from flynn.dagger.train import policy_for_iteration
+from flynn.evaluate.run import evaluate_episodes
+from flynn.evaluate.settings import evaluation_settings
+from flynn.io import write_parquet
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    model, condition = job.wildcards["model"], job.wildcards["condition"]
+    settings = evaluation_settings(job.config)
+    seeds = settings.shard_seeds(int(job.wildcards["shard"]))
+    policy = policy_for_iteration(model, job.config, job.input.checkpoint)
+    episodes, trajectories = evaluate_episodes(
+        policy, model, condition, seeds, settings, job.logger.info
+    )
+    write_parquet(job.output.trajectories, trajectories)
+    write_parquet(job.output.episodes, episodes)
+    return {"episode_seeds": [seeds[0], seeds[-1]]}
+
+
+run_rule(snakemake, body)

@@ -1,0 +1,15 @@
+"""Adapter: rule figure_arena -> flynn.analysis.results.build_arena_figure."""
+
+from flynn.analysis.results import build_arena_figure
+from flynn.provenance import run_stamp
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    pdf, png = job.output
+    seed = int(job.params.layout_seed)
+    build_arena_figure(seed, run_stamp(job.config), pdf, png)
+    return {"layout_seed": seed}
+
+
+run_rule(snakemake, body)
