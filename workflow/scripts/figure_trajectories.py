@@ -7,7 +7,9 @@ from flynn.rulekit import run_rule
 
 
 def body(job):
-    outputs = {name: tuple(getattr(job.output, name)) for name in ("flynn", "realistic", "vision_loss")}
+    outputs = {
+        name: tuple(getattr(job.output, name)) for name in ("flynn", "realistic", "vision_loss")
+    }
     chosen = build_trajectory_figures(
         list(job.input.episodes),
         list(job.input.trajectories),
