@@ -18,11 +18,21 @@ dagger:
   train_steps: 40
   batch_chunks: 16
   validation_episodes: 8
+  # A second torch thread speeds a training step up only 1.25x (FLYNN, 4,000 neurons) to 1.6x
+  # (EfficientNet): two models training side by side on one thread each finish sooner.
+  train_threads: 1
   connectome:
     # 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from 0/8 to 7/8 held-out successes by
     # iteration 3; 40 steps at the paper's 3e-4 stayed at 0-1/8.
     train_steps: 120
     learning_rate: 0.001
   vision:
-    train_steps: 20
+    # 40 steps at lr 1e-3 took MobileNet from 0/8 to 5/8 held-out successes in iteration 1
+    # (7/8 by iteration 3); at the paper's 1e-4 such short training learns little.
+    train_steps: 40
     batch_chunks: 8
+    learning_rate: 0.001
+evaluation:
+  # The paper evaluates 300 episodes per condition (config/paper.yaml); 30 keep the whole
+  # default DAG within the hour on two cores. Intervals in table1.csv show what 30 buys.
+  episodes: 30

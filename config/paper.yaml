@@ -16,3 +16,7 @@ dagger:
   accumulation: 2
   validation_episodes: 50
   train_gpus: 1
+  train_threads: 4
+evaluation:
+  episodes: 300
+  shards: 10

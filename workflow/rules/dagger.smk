@@ -36,7 +36,7 @@ rule train_dagger:
         benchmark_path("train_dagger", "{model}", "iter{iteration}")
     conda:
         ENV
-    threads: 2
+    threads: DAGGER["train_threads"]
     resources:
         mem_mb=8000,
         gpu=DAGGER["train_gpus"],

@@ -1,0 +1,183 @@
+"""Table 1 rules (bold, dagger, N.A., McNemar mark) on synthetic numbers; figure functions."""
+
+import shutil
+import subprocess
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from flynn.analysis import figures
+from flynn.analysis.results import build_table1, table_caption
+from flynn.analysis.table import (
+    MODEL_LABELS,
+    PLAIN_CONDITION_LABELS,
+    cell_marks,
+    render_latex,
+    summarise,
+)
+from flynn.evaluate.settings import evaluation_settings
+
+
+def _episodes(plan, n=20):
+    """plan: {(condition, model): (successes, collisions per episode)} -> per-episode rows."""
+    rows = []
+    for (condition, model), (solved, collisions) in plan.items():
+        for seed in range(1, n + 1):
+            success = seed <= solved
+            rows.append(
+                {
+                    "model": model,
+                    "condition": condition,
+                    "seed": seed,
+                    "success": success,
+                    "spl": 0.5 + 0.02 * seed if success else 0.0,
+                    "duration_s": 6.0 + 0.1 * seed if success else 12.0,
+                    "collisions": collisions,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+PLAN = {
+    ("checker", "flynn"): (18, 1),
+    ("checker", "efficientnet"): (10, 2),
+    ("checker", "mobilenet"): (1, 0),  # 5 % success, no collisions: stalling, not skill
+    ("checker", "smallworld"): (0, 3),
+}
+
+
+def test_summary_values_intervals_and_paired_test():
+    summary = summarise(_episodes(PLAN), seed=0, bootstrap_samples=300)
+    assert list(summary["model"]) == ["flynn", "efficientnet", "mobilenet", "smallworld"]
+    row = summary.set_index("model").loc["efficientnet"]
+    assert row["success_rate"] == 0.5 and row["successes"] == 10 and row["episodes"] == 20
+    assert row["success_low"] < 0.5 < row["success_high"]
+    durations = [6 + 0.1 * s for s in range(1, 11)] + [12.0] * 10
+    assert row["duration_mean"] == pytest.approx(np.mean(durations))
+    assert row["collisions_failed_share"] == pytest.approx(0.5)
+    # FLYNN solved 8 episodes EfficientNet did not and never the reverse.
+    assert (row["only_flynn"], row["only_model"]) == (8, 0) and row["differs"]
+    flynn = summary.set_index("model").loc["flynn"]
+    assert flynn["mcnemar_p"] is None or np.isnan(flynn["mcnemar_p"])
+    assert np.isnan(summary.set_index("model").loc["smallworld", "spl_succ_mean"])
+
+
+def test_bold_and_dagger_rules():
+    summary = summarise(_episodes(PLAN), seed=0, bootstrap_samples=100)
+    marks = cell_marks(summary, near_zero_success=0.05)
+    index = {m: i for i, m in summary["model"].items()}
+    assert marks[(index["flynn"], "success_rate")] == "bold"
+    assert (index["efficientnet"], "success_rate") not in marks
+    # MobileNet's 0 collisions beat FLYNN's 1 but come from stalling: dagger, FLYNN bold.
+    assert marks[(index["mobilenet"], "collisions_mean")] == "dagger"
+    assert marks[(index["flynn"], "collisions_mean")] == "bold"
+    # SmallWorldNet is also near zero, but its 3 collisions are not better than FLYNN's.
+    assert (index["smallworld"], "collisions_mean") not in marks
+    # Lower is better for duration.
+    assert marks[(index["flynn"], "duration_mean")] == "bold"
+
+
+def test_ties_are_all_bold_and_no_eligible_model_daggers_the_lowest():
+    plan = {("blind", m): (0, c) for m, c in zip(MODEL_LABELS, (2, 1, 1, 3), strict=True)}
+    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=100)
+    marks = cell_marks(summary, near_zero_success=0.05)
+    index = {m: i for i, m in summary["model"].items()}
+    assert all(marks[(i, "success_rate")] == "bold" for i in index.values())
+    daggered = {m for m, i in index.items() if marks.get((i, "collisions_mean")) == "dagger"}
+    assert daggered == {"efficientnet", "mobilenet"}
+
+
+def test_latex_layout(tmp_path):
+    plan = {**PLAN, **{("blind", m): v for (_, m), v in PLAN.items()}}
+    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=100)
+    latex = render_latex(
+        summary, caption="cap", near_zero_success=0.05, significance=0.05, header_comment="c"
+    )
+    assert latex.startswith("% c\n") and r"\begin{tabular}{ll c c c c c c}" in latex
+    assert latex.count(r"\multirow{4}{*}") == 2 and latex.count(r"\midrule") == 2
+    assert r"\shortstack[l]{Checkerboard,\\ full vision}" in latex
+    assert r"Total blindness" in latex
+    flynn_row = next(line for line in latex.splitlines() if "& FLYNN &" in line)
+    assert r"\textbf{90.0}" in flynn_row and r"\textbf{1.00$\pm$0.00}" in flynn_row
+    mobilenet_row = next(line for line in latex.splitlines() if "& MobileNet &" in line)
+    assert r"0.00$\pm$0.00$^{\dagger}$" in mobilenet_row
+    smallworld_row = next(line for line in latex.splitlines() if "& SmallWorldNet &" in line)
+    assert "N.A." in smallworld_row and r"0.0$^{*}$" in smallworld_row
+    if shutil.which("pdflatex") is None:
+        pytest.skip("no TeX engine here; the layout was checked textually")
+    document = (
+        "\\documentclass{article}\\usepackage{booktabs}\\usepackage{multirow}"
+        "\\begin{document}\\input{table1.tex}\\end{document}\n"
+    )
+    (tmp_path / "table1.tex").write_text(latex)
+    (tmp_path / "main.tex").write_text(document)
+    done = subprocess.run(
+        ["pdflatex", "-interaction=nonstopmode", "main.tex"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stdout[-2000:]
+
+
+def test_build_table1_writes_csv_and_tex_with_caption(tmp_path, default_config):
+    episodes = tmp_path / "episodes.parquet"
+    _episodes(PLAN).to_parquet(episodes)
+    stamp = {
+        "commit": "0123456789abcdef",
+        "config_sha256": "f" * 64,
+        "preset": "default",
+        "connectome_source": "synthetic",
+    }
+    settings = evaluation_settings(default_config)
+    build_table1([episodes], settings, stamp, tmp_path / "t.tex", tmp_path / "t.csv")
+    text = (tmp_path / "t.tex").read_text()
+    assert "commit 0123456789abcdef; config sha256 " + "f" * 64 in text.splitlines()[0]
+    assert r"$n=20$" in text and "synthetic FAFB-format" in text and r"\texttt{default}" in text
+    table = pd.read_csv(tmp_path / "t.csv")
+    assert len(table) == 4 and {"success_low", "mcnemar_p", "spl_succ_high"} <= set(table)
+    assert "FlyWire FAFB v783" in table_caption({**stamp, "connectome_source": "flywire"}, 300)
+
+
+def test_figure_functions_return_figures(tmp_path):
+    summary = summarise(
+        _episodes({**PLAN, **{("blind", m): (2, 4) for (_, m) in PLAN}}),
+        seed=0,
+        bootstrap_samples=100,
+    )
+    fig = figures.performance_figure(summary, MODEL_LABELS, PLAIN_CONDITION_LABELS)
+    assert len(fig.axes) == 5
+    assert [ax.get_title(loc="left") for ax in fig.axes] == ["(a)", "(b)", "(c)", "(d)", "(e)"]
+    # 2 conditions x 4 models of bars per panel, plus the hatched failed share in (e).
+    assert len(fig.axes[0].patches) == 8 and len(fig.axes[4].patches) == 16
+    paths = tmp_path / "f.pdf", tmp_path / "f.png"
+    figures.save_pdf_png(fig, *paths, {"pdf": {"Keywords": "commit=abc"}, "png": {"k": "v"}})
+    assert paths[0].read_bytes().startswith(b"%PDF") and b"commit=abc" in paths[0].read_bytes()
+    assert paths[1].read_bytes()[:4] == b"\x89PNG"
+
+    steps = pd.DataFrame(
+        {
+            "model": "flynn",
+            "condition": "checker",
+            "seed": 1,
+            "step": np.arange(5),
+            "x": np.linspace(0, 1, 5),
+            "y": np.zeros(5),
+            "collision_left": [False, True, True, False, False],
+            "collision_right": False,
+        }
+    )
+    grid = figures.trajectory_grid(
+        steps, [(1, "a", [("FLYNN", {"model": "flynn"}, "g")]), (2, "b", [])], columns=3
+    )
+    line = grid.axes[0].lines[-2]  # the path, then the collision onsets
+    np.testing.assert_allclose(line.get_xdata(), np.linspace(0, 1, 5))
+    assert len(grid.axes[0].lines[-1].get_xdata()) == 1  # one contact onset
+    assert not grid.axes[2].axison  # the unused third panel is blank
+    image = np.zeros((8, 8), dtype=np.uint8)
+    arena_fig = figures.arena_figure([("checker", np.zeros((8, 8, 3), np.uint8), image, image)])
+    assert len(arena_fig.axes) == 3
+    plt.close("all")

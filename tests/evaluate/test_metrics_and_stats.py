@@ -1,0 +1,116 @@
+"""Episode metrics on hand-made trajectories; intervals and the paired test."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from flynn.env import arena
+from flynn.evaluate.metrics import collision_count, collision_events, episode_metrics, spl
+from flynn.evaluate.settings import evaluation_settings
+from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
+from flynn.expert.optimal_path import shortest_path_length
+
+
+def _steps(touch_steps, length=60):
+    touch = np.zeros((length, 2), dtype=bool)
+    for step, side in touch_steps:
+        touch[step, side] = True
+    return pd.DataFrame(
+        {
+            "step": np.arange(length),
+            "x": np.linspace(0, 1, length),
+            "y": np.zeros(length),
+            "yaw": np.zeros(length),
+            "collision_left": touch[:, 0],
+            "collision_right": touch[:, 1],
+        }
+    )
+
+
+def test_contacts_closer_than_the_gap_are_one_collision():
+    # 3, 4 and 12 are within 10 steps of the previous contact; 22 is exactly 10 after 12.
+    touch = [(3, 0), (4, 1), (12, 0), (22, 1), (40, 0), (41, 0)]
+    assert collision_events(_steps(touch)[["collision_left", "collision_right"]]).tolist() == [
+        3,
+        22,
+        40,
+    ]
+    assert collision_count(_steps(touch)) == 3
+    assert collision_count(_steps(touch), merge_gap=1) == 6
+    assert collision_count(_steps([])) == 0
+
+
+def test_spl_is_success_weighted_and_bounded():
+    assert spl(False, 5.0, 5.0) == 0.0
+    assert spl(True, 5.0, 10.0) == 0.5
+    # A path shorter than the optimum (the goal region is reached early) is capped at 1.
+    assert spl(True, 5.0, 4.0) == 1.0
+    assert spl(True, math.inf, 4.0) == 0.0
+    assert spl(True, 0.0, 3.0) == 1.0
+    rng = np.random.default_rng(0)
+    for optimal, path in rng.uniform(0.1, 20, (200, 2)):
+        assert 0.0 <= spl(True, optimal, path) <= 1.0
+
+
+def test_episode_metrics_of_a_hand_made_episode():
+    steps = _steps([(5, 0), (6, 0), (30, 1)], length=250)
+    row = episode_metrics(7, True, steps, path_length=20.0)
+    layout = arena.sample_layout(7)
+    optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
+    assert row["optimal_length"] == pytest.approx(optimal)
+    assert row["spl"] == pytest.approx(optimal / max(optimal, 20.0))
+    assert row["duration_s"] == pytest.approx(250 * arena.CONTROL_DT) == pytest.approx(5.0)
+    assert (row["collisions"], row["first_collision_step"]) == (2, 5)
+    failed = episode_metrics(7, False, _steps([], length=600), path_length=3.0)
+    assert failed["spl"] == 0.0 and failed["duration_s"] == pytest.approx(12.0)
+    assert failed["first_collision_step"] == -1
+
+
+def test_wilson_interval_matches_the_closed_form():
+    low, high = wilson_interval(5, 10)
+    assert (low, high) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+    assert wilson_interval(0, 20)[0] == 0.0 and wilson_interval(20, 20)[1] == 1.0
+    assert wilson_interval(0, 20)[1] == pytest.approx(0.1611, abs=1e-4)
+    narrow, wide = wilson_interval(50, 100, 0.9), wilson_interval(50, 100, 0.99)
+    assert wide[0] < narrow[0] < 0.5 < narrow[1] < wide[1]
+    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+
+
+def test_bootstrap_interval_covers_the_mean_and_is_reproducible():
+    values = np.random.default_rng(1).normal(3.0, 1.0, 200)
+    low, high = bootstrap_mean_interval(values, np.random.default_rng(2), 2000)
+    assert low < values.mean() < high and high - low < 0.5
+    assert (low, high) == bootstrap_mean_interval(values, np.random.default_rng(2), 2000)
+    assert bootstrap_mean_interval(np.full(10, 4.0), np.random.default_rng(0)) == (4.0, 4.0)
+    assert all(math.isnan(v) for v in bootstrap_mean_interval(np.array([]), None))
+
+
+def test_mcnemar_exact_on_paired_outcomes():
+    flynn = np.array([True] * 12 + [False] * 8)
+    other = np.array([False] * 10 + [True] * 2 + [False] * 8)
+    p, only_flynn, only_other = mcnemar_exact(flynn, other)
+    assert (only_flynn, only_other) == (10, 0)
+    assert p == pytest.approx(2 * 0.5**10)  # two-sided exact binomial on 10 discordant pairs
+    assert mcnemar_exact(flynn, flynn) == (1.0, 0, 0)
+    swapped = mcnemar_exact(other, flynn)
+    assert swapped[0] == pytest.approx(p) and swapped[1:] == (0, 10)
+    with pytest.raises(ValueError, match="paired episodes"):
+        mcnemar_exact(flynn, other[:5])
+
+
+def test_evaluation_seeds_are_fixed_shared_and_split_into_shards(default_config):
+    config = {**default_config, "evaluation": {**default_config["evaluation"], "episodes": 10}}
+    config["evaluation"]["shards"] = 3
+    settings = evaluation_settings(config)
+    shards = [settings.shard_seeds(k) for k in range(3)]
+    assert [s for shard in shards for s in shard] == list(range(1, 11)) == settings.seeds()
+    assert [len(s) for s in shards] == [4, 4, 2]
+    assert max(settings.seeds()) < 1_000_000_000  # never a DAgger seed
+    with pytest.raises(ValueError, match="shard 3 out of range"):
+        settings.shard_seeds(3)
+    assert settings.condition("blind").vision == "blind"
+    config["evaluation"]["shards"] = 11
+    with pytest.raises(ValueError, match=r"evaluation\.shards"):
+        evaluation_settings(config)

@@ -1,0 +1,63 @@
+"""Lockstep evaluation: same episodes as one at a time; one row per episode, one per step."""
+
+import numpy as np
+import torch
+
+from flynn.evaluate.rollout import run_policy_episodes
+from flynn.evaluate.run import evaluate_episodes
+from flynn.evaluate.settings import evaluation_settings
+from flynn.models.policy import Policy
+
+
+class WindFollower(Policy):
+    """Steers towards the goal bearing; its state counts steps so that ``keep`` matters."""
+
+    name = "wind"
+    encoded_size = 4
+
+    def __init__(self):
+        super().__init__()
+        self.gain = torch.nn.Parameter(torch.tensor(0.8))
+
+    def encode(self, observation):
+        return np.concatenate([observation["wind"], observation["collision"]], axis=1).astype(
+            np.float32
+        )
+
+    def initial_state(self, batch_size):
+        return {"t": torch.zeros(batch_size, 1)}
+
+    def step(self, compact, state):
+        turn = self.gain * compact[:, 1:2]  # sin of the bearing
+        slow = torch.clamp(state["t"] / 20.0, max=1.0) * 0.6  # speeds up over 20 steps
+        command = torch.cat([slow - turn, slow + turn], dim=1).clamp(-1, 1)
+        return command, {"t": state["t"] + 1}
+
+
+def test_lockstep_gives_the_same_episodes_as_one_at_a_time():
+    seeds = [3, 4, 5]
+    together = run_policy_episodes(WindFollower(), seeds, vision="blind", max_steps=80)
+    policy = WindFollower()
+    alone = [run_policy_episodes(policy, [s], vision="blind", max_steps=80)[0] for s in seeds]
+    for a, b in zip(together, alone, strict=True):
+        assert a.seed == b.seed and a.steps == b.steps and a.success == b.success
+        np.testing.assert_allclose(
+            a.trajectory[["x", "y", "yaw"]].to_numpy(), b.trajectory[["x", "y", "yaw"]].to_numpy()
+        )
+
+
+def test_evaluate_episodes_tables(default_config):
+    config = {**default_config, "evaluation": {**default_config["evaluation"], "max_steps": 40}}
+    settings = evaluation_settings(config)
+    messages = []
+    episodes, steps = evaluate_episodes(
+        WindFollower(), "flynn", "left_eye", [1, 2], settings, messages.append
+    )
+    assert list(episodes["seed"]) == [1, 2]
+    assert set(episodes["condition"]) == {"left_eye"} and set(episodes["model"]) == {"flynn"}
+    assert (episodes["steps"] <= 40).all()
+    assert episodes.loc[~episodes["success"], "spl"].eq(0).all()
+    for seed, count in zip(episodes["seed"], episodes["steps"], strict=True):
+        assert (steps["seed"] == seed).sum() == count
+    assert "successes" in messages[-1]
+    assert any("steps/s" in m and "ETA" in m for m in messages)
