@@ -11,6 +11,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/connectome.smk"
 include: "workflow/rules/dagger.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/analysis.smk"
 
 
 rule all:
@@ -32,6 +33,8 @@ rule all:
                 "trajectories_realistic",
                 "trajectories_vision_loss",
                 "arena",
+                "pca_kde",
             ],
             ext=["pdf", "png"],
         ),
+        "results/analysis/pca_summary.tex",

@@ -22,3 +22,5 @@ evaluation:
   max_steps: 150
   bootstrap_samples: 200
   example_episodes: 2
+analysis:
+  bootstrap_samples: 20

@@ -79,6 +79,12 @@ def write_parquet(target: str | Path, frame: pd.DataFrame) -> None:
         pq.write_table(table, temp)
 
 
+def write_npy(target: str | Path, array: np.ndarray) -> None:
+    """Write one array as .npy atomically (memory-mappable on reading)."""
+    with atomic_path(target) as temp, open(temp, "wb") as stream:
+        np.save(stream, np.ascontiguousarray(array), allow_pickle=False)
+
+
 def sha256_file(path: str | Path, chunk_bytes: int = 1 << 20) -> str:
     """Hex sha256 of a file's bytes."""
     digest = hashlib.sha256()

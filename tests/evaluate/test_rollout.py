@@ -25,13 +25,13 @@ class WindFollower(Policy):
         )
 
     def initial_state(self, batch_size):
-        return {"t": torch.zeros(batch_size, 1)}
+        return {"h": torch.zeros(batch_size, 1)}
 
     def step(self, compact, state):
         turn = self.gain * compact[:, 1:2]  # sin of the bearing
-        slow = torch.clamp(state["t"] / 20.0, max=1.0) * 0.6  # speeds up over 20 steps
+        slow = torch.clamp(state["h"] / 20.0, max=1.0) * 0.6  # speeds up over 20 steps
         command = torch.cat([slow - turn, slow + turn], dim=1).clamp(-1, 1)
-        return command, {"t": state["t"] + 1}
+        return command, {"h": state["h"] + 1}
 
 
 def test_lockstep_gives_the_same_episodes_as_one_at_a_time():
@@ -50,7 +50,7 @@ def test_evaluate_episodes_tables(default_config):
     config = {**default_config, "evaluation": {**default_config["evaluation"], "max_steps": 40}}
     settings = evaluation_settings(config)
     messages = []
-    episodes, steps = evaluate_episodes(
+    episodes, steps, _ = evaluate_episodes(
         WindFollower(), "flynn", "left_eye", [1, 2], settings, messages.append
     )
     assert list(episodes["seed"]) == [1, 2]
@@ -61,3 +61,20 @@ def test_evaluate_episodes_tables(default_config):
         assert (steps["seed"] == seed).sum() == count
     assert "successes" in messages[-1]
     assert any("steps/s" in m and "ETA" in m for m in messages)
+
+
+def test_hidden_states_are_kept_every_stride_steps(default_config):
+    evaluation = {**default_config["evaluation"], "max_steps": 23, "state_stride": 5}
+    settings = evaluation_settings({**default_config, "evaluation": evaluation})
+    _, steps, states = evaluate_episodes(
+        WindFollower(), "flynn", "blind", [1, 2], settings, lambda _: None
+    )
+    assert states.dtype == np.float16 and states.shape == (2 * 5, 1)  # steps 0, 5, ..., 20
+    kept = steps[steps["state_row"] >= 0]
+    assert kept["step"].tolist() == [0, 5, 10, 15, 20] * 2
+    # The state after step t's update counts t + 1 steps (WindFollower's state is a counter).
+    np.testing.assert_array_equal(states[kept["state_row"], 0], kept["step"] + 1)
+    _, _, none = evaluate_episodes(
+        WindFollower(), "flynn", "realistic", [1], settings, lambda _: None
+    )
+    assert none.shape == (0, 1)  # realistic is not among the state conditions

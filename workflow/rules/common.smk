@@ -81,7 +81,7 @@ def model_settings(wildcards):
     """Only the config a model's jobs depend on, so that editing another model's section
     (a params change) does not rerun this model."""
     family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
-    others = ("connectome", "vision", "models", "train_gpus")
+    others = ("connectome", "vision", "models", "train_gpus", "train_threads")
     shared = {k: v for k, v in DAGGER.items() if k not in others}
     return {
         "dagger": {**shared, family: DAGGER[family]},

@@ -10,8 +10,13 @@ def evaluation_params(wildcards):
     """What an evaluation job's numbers depend on (not the table's statistics settings)."""
     family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
     keys = ("episodes", "shards", "max_steps", "collision_merge_steps")
+    stride = (
+        EVALUATION["state_stride"]
+        if wildcards.condition in EVALUATION["state_conditions"]
+        else 0
+    )
     return {
-        "evaluation": {k: EVALUATION[k] for k in keys},
+        "evaluation": {**{k: EVALUATION[k] for k in keys}, "state_stride": stride},
         "model": config["models"][family],
         "seed": config["seed"],
     }
@@ -37,6 +42,7 @@ rule evaluate:
     output:
         episodes=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.parquet",
         trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.trajectories.parquet",
+        states=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.states.npy",
     log:
         log_path("evaluate", "{model}", "{condition}", "shard{shard}"),
     benchmark:

@@ -526,3 +526,47 @@ properties:
         minimum: 1
         default: 3
         description: Layouts drawn in each example-trajectory figure (Figs. 4, 5, 7).
+      state_stride:
+        type: integer
+        minimum: 0
+        default: 5
+        description: >-
+          Keep the hidden state (every neuron of a connectome RNN, the GRU state of a CNN)
+          at every state_stride-th step for the PCA stage, as float16 (0 = keep none). At full
+          size one kept step of FLYNN is 139,255 x 2 bytes.
+      state_conditions:
+        type: array
+        items: {type: string, enum: [checker, realistic, left_eye, right_eye, blind]}
+        uniqueItems: true
+        default: [checker, left_eye, right_eye, blind]
+        description: Conditions whose hidden states are kept (the PCA uses the four vision conditions).
+  analysis:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Internal-state analysis (paper Fig. 8, PCA / KDE / BF = BL + BR).
+    properties:
+      models:
+        type: array
+        items: {type: string, enum: [flynn, smallworld, efficientnet, mobilenet]}
+        uniqueItems: true
+        default: [flynn, smallworld]
+        description: >-
+          Models whose hidden states are analysed (the paper: the two connectome models; the
+          CNNs' GRU states work too).
+      components:
+        type: integer
+        minimum: 2
+        default: 10
+        description: Principal components of the vector test (the paper uses 10).
+      bootstrap_samples:
+        type: integer
+        minimum: 0
+        default: 200
+        description: Episode resamples for the intervals of |BF|, |BL+BR| and the cosine (0 = none).
+      confidence:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.95
+        description: Level of those intervals.

@@ -3,7 +3,7 @@
 from flynn.dagger.train import policy_for_iteration
 from flynn.evaluate.run import evaluate_episodes
 from flynn.evaluate.settings import evaluation_settings
-from flynn.io import write_parquet
+from flynn.io import write_npy, write_parquet
 from flynn.rulekit import run_rule
 
 
@@ -12,9 +12,10 @@ def body(job):
     settings = evaluation_settings(job.config)
     seeds = settings.shard_seeds(int(job.wildcards["shard"]))
     policy = policy_for_iteration(model, job.config, job.input.checkpoint)
-    episodes, trajectories = evaluate_episodes(
+    episodes, trajectories, states = evaluate_episodes(
         policy, model, condition, seeds, settings, job.logger.info
     )
+    write_npy(job.output.states, states)
     write_parquet(job.output.trajectories, trajectories)
     write_parquet(job.output.episodes, episodes)
     return {"episode_seeds": [seeds[0], seeds[-1]]}

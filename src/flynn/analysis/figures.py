@@ -235,3 +235,42 @@ def arena_figure(
             ax.axis("off")
     fig.tight_layout()
     return fig
+
+
+def pca_figure(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]]) -> plt.Figure:
+    """Fig. 8: per model, KDE contours of PC1-PC2 per vision condition (6 levels) with the
+    arrows from the blind peak B to the left-only, right-only and full-vision peaks.
+
+    panels: (title, arrays of :func:`flynn.analysis.pca.analyse`)."""
+    conditions = ("checker", "left_eye", "right_eye", "blind")
+    labels = {
+        "checker": "F (full)",
+        "left_eye": "L (left only)",
+        "right_eye": "R (right only)",
+        "blind": "B (blind)",
+    }
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.6), squeeze=False)
+    for ax, (title, arrays) in zip(axes[0], panels, strict=True):
+        xs, ys = arrays["grid_x"], arrays["grid_y"]
+        for condition in conditions:
+            colour = CONDITION_COLOURS[condition]
+            ax.contour(
+                xs, ys, arrays[f"{condition}_density"], levels=6, colors=colour, linewidths=0.9
+            )
+            ax.plot([], [], color=colour, label=labels[condition])
+        blind = arrays["blind_peak"]
+        for condition in ("left_eye", "right_eye", "checker"):
+            target = arrays[f"{condition}_peak"]
+            ax.annotate(
+                "",
+                xy=target,
+                xytext=blind,
+                arrowprops={"arrowstyle": "-|>", "color": CONDITION_COLOURS[condition], "lw": 1.6},
+            )
+        variance = 100 * arrays["explained_variance_ratio"]
+        ax.set_xlabel(f"PC1 ({variance[0]:.1f} % variance)")
+        ax.set_ylabel(f"PC2 ({variance[1]:.1f} % variance)" if len(variance) > 1 else "PC2")
+        ax.set_title(title, fontsize=10)
+        ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig

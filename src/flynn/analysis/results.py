@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pandas as pd
 
-from flynn.analysis import figures
+from flynn import seeding
+from flynn.analysis import figures, pca
 from flynn.analysis.table import (
     MODEL_LABELS,
     PLAIN_CONDITION_LABELS,
@@ -18,7 +21,7 @@ from flynn.analysis.table import (
 )
 from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings
-from flynn.io import atomic_path, write_text
+from flynn.io import atomic_path, read_json, write_json, write_text
 from flynn.provenance import figure_metadata
 
 VISION_CONDITIONS = ("checker", "left_eye", "right_eye", "blind")
@@ -210,3 +213,59 @@ def build_arena_figure(
         env.close()
     fig = figures.arena_figure(views)
     figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN Fig. 3"))
+
+
+def build_pca(
+    model: str,
+    states_files: Sequence[str | Path],
+    trajectory_files: Sequence[str | Path],
+    analysis: Mapping[str, Any],
+    seed: int,
+    out_json: str | Path,
+    out_npz: str | Path,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """pca_<model>.json (numbers) and pca/<model>.npz (the KDE grids for the figure)."""
+    sources = pca.open_sources(states_files, trajectory_files)
+    summary, arrays = pca.analyse(
+        model,
+        sources,
+        n_components=int(analysis["components"]),
+        bootstrap_samples=int(analysis["bootstrap_samples"]),
+        confidence=float(analysis["confidence"]),
+        rng=seeding.rng(seed, f"pca_bootstrap/{model}"),
+        log=log,
+    )
+    with atomic_path(out_npz) as temp, open(temp, "wb") as stream:
+        np.savez(stream, **arrays)
+    write_json(out_json, summary)
+    return summary
+
+
+def build_pca_figure(
+    npz_files: Sequence[str | Path],
+    models: Sequence[str],
+    stamp: Mapping[str, str],
+    out_pdf: str | Path,
+    out_png: str | Path,
+) -> None:
+    """Fig. 8 for the analysed models side by side."""
+    panels = []
+    for model, path in zip(models, npz_files, strict=True):
+        with np.load(path, allow_pickle=False) as arrays:
+            panels.append((MODEL_LABELS.get(model, model), dict(arrays)))
+    fig = figures.pca_figure(panels)
+    figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN Fig. 8"))
+
+
+def build_pca_summary(
+    json_files: Sequence[str | Path], stamp: Mapping[str, str], out_tex: str | Path
+) -> None:
+    """results/analysis/pca_summary.tex from the pca_<model>.json files."""
+    summaries = [read_json(path) for path in json_files]
+    comment = (
+        f"flynn PCA summary; commit {stamp.get('commit')}; config sha256 "
+        f"{stamp.get('config_sha256')}; preset {stamp.get('preset')}; connectome "
+        f"{stamp.get('connectome_source')}"
+    )
+    write_text(out_tex, pca.summary_latex(summaries, comment))

@@ -25,6 +25,9 @@ class EpisodeOutcome:
     collisions: int
     path_length: float
     trajectory: pd.DataFrame
+    # Hidden states (S, H) float16 at the steps ``state_steps`` (S,), when recorded.
+    states: np.ndarray | None = None
+    state_steps: np.ndarray | None = None
 
 
 def run_policy_episodes(
@@ -35,20 +38,28 @@ def run_policy_episodes(
     vision: str = "full",
     max_steps: int = 600,
     merge_gap: int = 10,
+    state_stride: int = 0,
     log: Callable[[str], None] | None = None,
     label: str = "rollout",
 ) -> list[EpisodeOutcome]:
     """Run ``policy`` alone on every layout seed, all episodes in lockstep (contacts closer than
-    ``merge_gap`` steps are one collision)."""
+    ``merge_gap`` steps are one collision). With ``state_stride`` > 0 the policy's hidden state
+    after every ``state_stride``-th step's update (steps 0, k, 2k, ...) is kept, as float16."""
     envs = [NavigationEnv(texture, vision, max_steps=max_steps) for _ in seeds]
     observations = [env.reset(seed=int(seed))[0] for env, seed in zip(envs, seeds, strict=True)]
     active = list(range(len(envs)))
     policy.eval()
     policy.reset(len(active))
     outcomes: dict[int, EpisodeOutcome] = {}
+    states: list[list[np.ndarray]] = [[] for _ in envs]
     started, steps_done, last_log = time.monotonic(), 0, time.monotonic()
     while active:
         commands = policy.act(observation_batch([observations[i] for i in active]))
+        if state_stride > 0 and envs[active[0]].steps % state_stride == 0:
+            # Lockstep: every running episode is at the same step.
+            hidden = policy.hidden_state().astype(np.float16)
+            for row, index in enumerate(active):
+                states[index].append(hidden[row])
         still = []
         for row, index in enumerate(active):
             obs, _, done, cut, _ = envs[index].step(commands[row])
@@ -64,7 +75,10 @@ def run_policy_episodes(
                     collision_count(steps, merge_gap),
                     env.trajectory.path_length(),
                     steps,
+                    np.stack(states[index]) if states[index] else None,
+                    np.arange(len(states[index])) * state_stride if states[index] else None,
                 )
+                states[index] = []
                 env.close()
             else:
                 still.append(row)

@@ -23,7 +23,13 @@ class EvaluationSettings:
     significance: float
     near_zero_success: float
     example_episodes: int
+    state_stride: int
+    state_conditions: tuple[str, ...]
     seed: int
+
+    def state_stride_for(self, condition: str) -> int:
+        """Hidden-state stride of ``condition`` (0: its states are not kept)."""
+        return self.state_stride if condition in self.state_conditions else 0
 
     def seeds(self) -> list[int]:
         """Layout seeds 1..episodes, as the authors' episode index (never a DAgger seed)."""
@@ -65,5 +71,7 @@ def evaluation_settings(config: Mapping[str, Any]) -> EvaluationSettings:
         significance=float(section["significance"]),
         near_zero_success=float(section["dagger_near_zero_success"]),
         example_episodes=int(section["example_episodes"]),
+        state_stride=int(section["state_stride"]),
+        state_conditions=tuple(section["state_conditions"]),
         seed=int(config["seed"]),
     )

@@ -269,6 +269,12 @@ class ConnectomeRNN(Policy):
         h = self._advance(state["h"], drive)
         return self.command(h), {"h": h, "retina": retina}
 
+    def hidden_state(self) -> np.ndarray:
+        """(B, n) neuron states: the stored state is neuron-major (n, B)."""
+        if self._state is None:
+            raise RuntimeError("call reset(batch_size) before hidden_state()")
+        return self._state["h"].detach().t().float().cpu().numpy()
+
     def keep(self, rows: np.ndarray) -> None:
         index = torch.as_tensor(np.asarray(rows, dtype=np.int64), device=self.bias.device)
         retina = self._state["retina"]

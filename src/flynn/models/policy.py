@@ -74,6 +74,13 @@ class Policy(nn.Module):
         command, self._state = self.step(torch.as_tensor(compact, device=self.device), self._state)
         return command.float().cpu().numpy()
 
+    def hidden_state(self) -> np.ndarray:
+        """The running episodes' recurrent state (B, H) float32, as the analysis stage reads
+        it (all neurons for the connectome RNNs, the GRU state for the CNN baselines)."""
+        if self._state is None:
+            raise RuntimeError("call reset(batch_size) before hidden_state()")
+        return self._state["h"].detach().float().cpu().numpy()
+
     def keep(self, rows: np.ndarray) -> None:
         """Keep only the episodes at ``rows`` (finished episodes drop out of the batch)."""
         index = torch.as_tensor(np.asarray(rows, dtype=np.int64), device=self.device)

@@ -1,0 +1,353 @@
+"""Internal-state analysis (paper Fig. 8): PCA of the hidden states over the evaluation
+episodes of the four vision conditions, KDE of the first two components, and the linear
+superposition test BF = BL + BR between the density peaks of blind (B), left-only (L),
+right-only (R) and full (F) vision.
+
+The states never sit in memory whole: the PCA is fitted by ``IncrementalPCA`` on batches read
+from memory-mapped float16 .npy files (the evaluation keeps every ``state_stride``-th step), so
+peak memory is one batch plus the model (about 3 x batch x neurons x 4 bytes).
+
+Peaks. The 2-D peak (for the figure) is the maximum of the Gaussian KDE on a grid. The vector
+test works in the first 10 components, so its peaks are the modes of the 10-D Gaussian KDE,
+found by mean shift from the densest sample. Both KDEs use Scott's rule, scipy's default and
+what seaborn's kdeplot (the authors' figure) uses. Intervals come from resampling episodes (the
+same resampled episodes in every condition: they share layouts), with the PCA basis fixed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+from sklearn.decomposition import IncrementalPCA
+
+from flynn.errors import FlynnError
+
+BLIND, LEFT, RIGHT, FULL = "blind", "left_eye", "right_eye", "checker"
+VISION_CONDITIONS = (FULL, LEFT, RIGHT, BLIND)
+BATCH_BYTES = 512 * 2**20  # float32 bytes of one IncrementalPCA batch
+
+
+@dataclass
+class StateSource:
+    """The kept hidden states of one (model, condition, shard) evaluation job."""
+
+    condition: str
+    states: np.ndarray  # (S, H) float16, memory-mapped
+    seeds: np.ndarray  # (S,) episode seed of each row
+    steps: np.ndarray  # (S,) step of each row
+
+
+def open_sources(
+    states_files: Sequence[str | Path], trajectory_files: Sequence[str | Path]
+) -> list[StateSource]:
+    """Pair each shard's states.npy with its trajectories (``state_row`` says which step a row
+    is); states are memory-mapped, nothing is loaded."""
+    if len(states_files) != len(trajectory_files):
+        raise FlynnError(
+            f"PCA inputs: {len(states_files)} states files but {len(trajectory_files)} "
+            "trajectory files (expected one of each per shard)"
+        )
+    sources = []
+    for states_path, steps_path in zip(states_files, trajectory_files, strict=True):
+        states = np.load(states_path, mmap_mode="r", allow_pickle=False)
+        steps = pd.read_parquet(steps_path, columns=["condition", "seed", "step", "state_row"])
+        kept = steps[steps["state_row"] >= 0].sort_values("state_row")
+        if len(kept) != len(states) or (
+            len(kept) and not np.array_equal(kept["state_row"], np.arange(len(states)))
+        ):
+            raise FlynnError(
+                f"{states_path}: {len(states)} state rows but {steps_path} points at "
+                f"{len(kept)} (expected the rows 0..{len(states) - 1} once each)"
+            )
+        if len(states) == 0:
+            continue
+        sources.append(
+            StateSource(
+                str(kept["condition"].iloc[0]),
+                states,
+                kept["seed"].to_numpy(dtype=np.int64),
+                kept["step"].to_numpy(dtype=np.int64),
+            )
+        )
+    return sources
+
+
+def _batches(sources: Sequence[StateSource], rows: int) -> Iterator[np.ndarray]:
+    for source in sources:
+        for start in range(0, len(source.states), rows):
+            yield np.asarray(source.states[start : start + rows], dtype=np.float32)
+
+
+def fit_pca(
+    sources: Sequence[StateSource], n_components: int = 10, batch_rows: int | None = None
+) -> IncrementalPCA:
+    """IncrementalPCA over every kept row, streamed in batches (see the module docstring)."""
+    width = sources[0].states.shape[1]
+    total = sum(len(s.states) for s in sources)
+    n_components = min(n_components, width, total)
+    rows = batch_rows or max(4 * n_components, BATCH_BYTES // (4 * width))
+    pca = IncrementalPCA(n_components=n_components)
+    pending = None
+    for batch in _batches(sources, rows):
+        # IncrementalPCA needs >= n_components rows per call: carry short tails over.
+        pending = batch if pending is None else np.concatenate([pending, batch])
+        if len(pending) >= max(n_components, rows // 2):
+            pca.partial_fit(pending)
+            pending = None
+    # A tail shorter than n_components after a fitted batch is left out of the fit (it is
+    # still projected) rather than fitted alone.
+    if pending is not None and (len(pending) >= n_components or pca.n_samples_seen_ == 0):
+        pca.partial_fit(pending)
+    return pca
+
+
+def project(pca: IncrementalPCA, sources: Sequence[StateSource], rows: int = 4096) -> pd.DataFrame:
+    """Scores of every kept row: columns condition, seed, step, pc1..pcK."""
+    frames = []
+    names = [f"pc{k + 1}" for k in range(pca.n_components_)]
+    for source in sources:
+        scores = np.concatenate([pca.transform(batch) for batch in _batches([source], rows)])
+        frame = pd.DataFrame(scores, columns=names)
+        frame.insert(0, "step", source.steps)
+        frame.insert(0, "seed", source.seeds)
+        frame.insert(0, "condition", source.condition)
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)
+
+
+def kde_mode(points: np.ndarray, max_starts: int = 500, iterations: int = 300) -> np.ndarray:
+    """Mode of the Gaussian KDE (Scott's rule, full covariance) of ``points`` (N, D): mean shift
+    from the densest of up to ``max_starts`` samples."""
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) == 1:
+        return points[0].copy()
+    kde = stats.gaussian_kde(points.T)
+    starts = points[np.linspace(0, len(points) - 1, min(max_starts, len(points))).astype(int)]
+    x = starts[np.argmax(kde(starts.T))]
+    precision = np.linalg.pinv(kde.covariance)
+    scale = np.sqrt(np.trace(kde.covariance))
+    for _ in range(iterations):
+        delta = points - x
+        weights = np.exp(-0.5 * np.einsum("nd,de,ne->n", delta, precision, delta))
+        if weights.sum() <= 0:
+            break
+        moved = weights @ points / weights.sum()
+        if np.linalg.norm(moved - x) < 1e-9 * max(scale, 1e-12):
+            x = moved
+            break
+        x = moved
+    return x
+
+
+def kde_grid(
+    points: np.ndarray, bounds: tuple[float, float, float, float], size: int = 200
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """2-D Gaussian KDE (Scott's rule) on a size x size grid: (xs, ys, density (size, size),
+    peak (2,))."""
+    xs = np.linspace(bounds[0], bounds[1], size)
+    ys = np.linspace(bounds[2], bounds[3], size)
+    grid_x, grid_y = np.meshgrid(xs, ys)
+    kde = stats.gaussian_kde(np.asarray(points, dtype=np.float64).T)
+    density = kde(np.vstack([grid_x.ravel(), grid_y.ravel()])).reshape(size, size)
+    row, column = np.unravel_index(np.argmax(density), density.shape)
+    return xs, ys, density, np.array([xs[column], ys[row]])
+
+
+def superposition(peaks: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """|BF|, |BL + BR|, their ratio and cosine, from the peaks of B, L, R and F."""
+    b = np.asarray(peaks[BLIND])
+    bf = np.asarray(peaks[FULL]) - b
+    bl = np.asarray(peaks[LEFT]) - b
+    br = np.asarray(peaks[RIGHT]) - b
+    total = bl + br
+    norm_bf, norm_total = float(np.linalg.norm(bf)), float(np.linalg.norm(total))
+    cosine = (
+        float(bf @ total / (norm_bf * norm_total)) if norm_bf * norm_total > 0 else float("nan")
+    )
+    return {
+        "BF_norm": norm_bf,
+        "BL_plus_BR_norm": norm_total,
+        "BL_norm": float(np.linalg.norm(bl)),
+        "BR_norm": float(np.linalg.norm(br)),
+        "norm_ratio": norm_total / norm_bf if norm_bf > 0 else float("nan"),
+        "cosine": cosine,
+    }
+
+
+def _peaks(scores: pd.DataFrame, columns: list[str]) -> dict[str, np.ndarray]:
+    return {
+        condition: kde_mode(group[columns].to_numpy())
+        for condition, group in scores.groupby("condition")
+    }
+
+
+def bootstrap_superposition(
+    scores: pd.DataFrame,
+    columns: list[str],
+    rng: np.random.Generator,
+    samples: int,
+    confidence: float,
+) -> dict[str, list[float]]:
+    """Percentile intervals of :func:`superposition` over episodes resampled with replacement
+    (the same resampled episodes in all four conditions)."""
+    seeds = np.array(
+        sorted(set.intersection(*(set(g["seed"]) for _, g in scores.groupby("condition"))))
+    )
+    by_condition = {
+        condition: {seed: rows[columns].to_numpy() for seed, rows in group.groupby("seed")}
+        for condition, group in scores.groupby("condition")
+    }
+    draws = []
+    for _ in range(samples):
+        chosen = rng.choice(seeds, size=len(seeds), replace=True)
+        peaks = {
+            condition: kde_mode(np.concatenate([rows[s] for s in chosen]))
+            for condition, rows in by_condition.items()
+        }
+        draws.append(superposition(peaks))
+    tail = (1 - confidence) / 2
+    return {
+        key: [
+            float(np.quantile([d[key] for d in draws], tail)),
+            float(np.quantile([d[key] for d in draws], 1 - tail)),
+        ]
+        for key in draws[0]
+    }
+
+
+def analyse(
+    model: str,
+    sources: Sequence[StateSource],
+    *,
+    n_components: int = 10,
+    bootstrap_samples: int = 200,
+    confidence: float = 0.95,
+    rng: np.random.Generator,
+    batch_rows: int | None = None,
+    log: Callable[[str], None] = print,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The whole analysis of one model: (summary for pca_<model>.json, arrays for the figure)."""
+    present = {s.condition for s in sources}
+    missing = [c for c in VISION_CONDITIONS if c not in present]
+    if missing:
+        raise FlynnError(
+            f"PCA of {model}: no kept hidden states for {', '.join(missing)} (expected the four "
+            "vision conditions; check evaluation.state_stride and evaluation.state_conditions)"
+        )
+    rows = sum(len(s.states) for s in sources)
+    log(
+        f"pca {model}: fitting {n_components} components on {rows} states of "
+        f"{sources[0].states.shape[1]} units"
+    )
+    pca = fit_pca(sources, n_components, batch_rows)
+    scores = project(pca, sources)
+    columns = [f"pc{k + 1}" for k in range(pca.n_components_)]
+    peaks = _peaks(scores, columns)
+    result = superposition(peaks)
+    log(
+        f"pca {model}: |BF| {result['BF_norm']:.3f}, |BL+BR| {result['BL_plus_BR_norm']:.3f}, "
+        f"cosine {result['cosine']:.4f}; bootstrap x{bootstrap_samples}"
+    )
+    intervals = (
+        bootstrap_superposition(scores, columns, rng, bootstrap_samples, confidence)
+        if bootstrap_samples
+        else {}
+    )
+
+    xy = scores[["pc1", "pc2"]].to_numpy()
+    span = xy.max(axis=0) - xy.min(axis=0)
+    low, high = xy.min(axis=0) - 0.1 * span, xy.max(axis=0) + 0.1 * span
+    bounds = (low[0], high[0], low[1], high[1])
+    arrays: dict[str, np.ndarray] = {
+        "explained_variance_ratio": pca.explained_variance_ratio_,
+    }
+    peaks_2d, factors = {}, {}
+    for condition, group in scores.groupby("condition"):
+        xs, ys, density, peak = kde_grid(group[["pc1", "pc2"]].to_numpy(), bounds)
+        arrays[f"{condition}_density"] = density
+        arrays[f"{condition}_peak"] = peak
+        arrays["grid_x"], arrays["grid_y"] = xs, ys
+        peaks_2d[condition] = peak.tolist()
+        factors[condition] = float(stats.gaussian_kde(group[["pc1", "pc2"]].to_numpy().T).factor)
+    summary = {
+        "model": model,
+        "units": int(sources[0].states.shape[1]),
+        "states": int(rows),
+        "states_per_condition": {c: int(n) for c, n in scores["condition"].value_counts().items()},
+        "episodes_per_condition": {
+            c: int(g["seed"].nunique()) for c, g in scores.groupby("condition")
+        },
+        "pca": {
+            "components": int(pca.n_components_),
+            "explained_variance_ratio": pca.explained_variance_ratio_.tolist(),
+            "explained_variance_total": float(pca.explained_variance_ratio_.sum()),
+            "method": "sklearn IncrementalPCA on memory-mapped float16 states",
+        },
+        "kde": {
+            "bandwidth": "Scott's rule (scipy.stats.gaussian_kde default; seaborn kdeplot's too)",
+            "factor_2d": factors,
+            "peaks_2d": peaks_2d,
+            "grid": [len(arrays["grid_x"]), len(arrays["grid_y"])],
+        },
+        "peaks": {c: p.tolist() for c, p in peaks.items()},
+        "superposition": result,
+        "superposition_2d": superposition({c: np.asarray(p) for c, p in peaks_2d.items()}),
+        "bootstrap": {
+            "samples": bootstrap_samples,
+            "confidence": confidence,
+            "intervals": intervals,
+        },
+    }
+    return summary, arrays
+
+
+def _interval(intervals: Mapping[str, Sequence[float]], key: str, digits: int) -> str:
+    if key not in intervals:
+        return ""
+    low, high = intervals[key]
+    return f" [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+MACRO_NAMES = {"flynn": "FLYNN", "smallworld": "SmallWorldNet"}
+
+
+def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> str:
+    """The numbers the paper quotes, as macros (\\pcaFLYNNBF, \\pcaFLYNNBLBR, \\pcaFLYNNCosine,
+    \\pcaFLYNNVariance, likewise for SmallWorldNet) and a small tabular, ready to \\input."""
+    lines = [f"% {line}" for line in comment.splitlines()] if comment else []
+    rows = []
+    for summary in summaries:
+        name = MACRO_NAMES.get(summary["model"], summary["model"])
+        result = summary["superposition"]
+        intervals = summary.get("bootstrap", {}).get("intervals", {})
+        variance = 100 * summary["pca"]["explained_variance_total"]
+        values = {
+            "BF": f"{result['BF_norm']:.2f}",
+            "BLBR": f"{result['BL_plus_BR_norm']:.2f}",
+            "Cosine": f"{result['cosine']:.4f}",
+            "Variance": f"{variance:.1f}",
+        }
+        for key, value in values.items():
+            lines.append(rf"\providecommand{{\pca{name}{key}}}{{{value}}}")
+        rows.append(
+            f"{name} & {values['BF']}{_interval(intervals, 'BF_norm', 2)} & "
+            f"{values['BLBR']}{_interval(intervals, 'BL_plus_BR_norm', 2)} & "
+            f"{values['Cosine']}{_interval(intervals, 'cosine', 4)} & {values['Variance']} \\\\"
+        )
+    lines += [
+        r"\begin{tabular}{l c c c c}",
+        r"\toprule",
+        r"Model & $\vert\vec{BF}\vert$ & $\vert\vec{BL}+\vec{BR}\vert$ & cosine & "
+        r"variance of 10 PCs (\%) \\",
+        r"\midrule",
+        *rows,
+        r"\bottomrule",
+        r"\end{tabular}",
+    ]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,135 @@
+"""PCA / KDE / superposition on synthetic states where BF = BL + BR holds, and where not."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from flynn.analysis import pca
+from flynn.analysis.results import build_pca, build_pca_figure, build_pca_summary
+from flynn.errors import FlynnError
+
+UNITS = 40
+
+
+def _write_states(folder, centres, episodes=12, steps=30, noise=0.05, seed=0):
+    """One shard per condition: states = centre + noise (+ a per-episode offset shared by all
+    conditions, as a layout would), with the trajectory rows that point at them."""
+    rng = np.random.default_rng(seed)
+    layout = rng.normal(0, 0.03, (episodes, UNITS))
+    states_files, trajectory_files = [], []
+    for condition, centre in centres.items():
+        rows = []
+        for e in range(episodes):
+            rows.append(centre + layout[e] + rng.normal(0, noise, (steps, UNITS)))
+        states = np.concatenate(rows).astype(np.float16)
+        kept_steps = np.tile(np.arange(steps) * 5, episodes)
+        frame = pd.DataFrame(
+            {
+                "condition": condition,
+                "seed": np.repeat(np.arange(1, episodes + 1), steps),
+                "step": kept_steps,
+                "state_row": np.arange(len(states)),
+            }
+        )
+        # An unkept step between kept ones, as the evaluation writes them.
+        frame = pd.concat([frame, frame.head(1).assign(step=1, state_row=-1)], ignore_index=True)
+        states_path = folder / f"{condition}.states.npy"
+        np.save(states_path, states)
+        frame.to_parquet(folder / f"{condition}.trajectories.parquet")
+        states_files.append(states_path)
+        trajectory_files.append(folder / f"{condition}.trajectories.parquet")
+    return states_files, trajectory_files
+
+
+def _centres(additive, seed=3):
+    rng = np.random.default_rng(seed)
+    blind, left, right = (rng.normal(0, 1, UNITS) for _ in range(3))
+    full = left + right - blind
+    if not additive:
+        full = full + 2.5 * rng.normal(0, 1, UNITS)  # F pushed away from L + R - B
+    return {"blind": blind, "left_eye": left, "right_eye": right, "checker": full}
+
+
+def _analyse(tmp_path, additive, bootstrap=0):
+    states, steps = _write_states(tmp_path, _centres(additive))
+    sources = pca.open_sources(states, steps)
+    return pca.analyse(
+        "flynn",
+        sources,
+        n_components=10,
+        bootstrap_samples=bootstrap,
+        rng=np.random.default_rng(0),
+        batch_rows=64,  # several IncrementalPCA batches, and a short tail
+        log=lambda _: None,
+    )
+
+
+def test_exact_superposition_gives_cosine_one_and_equal_magnitudes(tmp_path):
+    summary, arrays = _analyse(tmp_path, additive=True, bootstrap=20)
+    result = summary["superposition"]
+    assert result["cosine"] == pytest.approx(1.0, abs=2e-3)
+    assert result["BL_plus_BR_norm"] == pytest.approx(result["BF_norm"], rel=0.03)
+    assert summary["pca"]["components"] == 10
+    assert 0.9 < summary["pca"]["explained_variance_total"] <= 1.0 + 1e-9
+    low, high = summary["bootstrap"]["intervals"]["cosine"]
+    assert low <= result["cosine"] + 1e-9 and high <= 1.0 + 1e-9 and low > 0.99
+    assert arrays["checker_density"].shape == (200, 200)
+    assert set(summary["peaks"]) == {"blind", "left_eye", "right_eye", "checker"}
+    assert summary["states_per_condition"]["blind"] == 12 * 30
+
+
+def test_broken_superposition_is_detected(tmp_path):
+    result = _analyse(tmp_path, additive=False)[0]["superposition"]
+    assert result["cosine"] < 0.9 or abs(result["norm_ratio"] - 1) > 0.2
+
+
+def test_incremental_pca_matches_the_full_decomposition(tmp_path):
+    states, steps = _write_states(tmp_path, _centres(True), episodes=4)
+    sources = pca.open_sources(states, steps)
+    streamed = pca.fit_pca(sources, 5, batch_rows=50)
+    everything = np.concatenate([np.asarray(s.states, dtype=np.float64) for s in sources])
+    centred = everything - everything.mean(axis=0)
+    singular = np.linalg.svd(centred, compute_uv=False)
+    exact = singular[:5] ** 2 / (singular**2).sum()
+    # The leading components match; the noise floor is only approximated by a streamed fit.
+    np.testing.assert_allclose(streamed.explained_variance_ratio_, exact, rtol=0.02, atol=2e-5)
+
+
+def test_kde_mode_finds_the_densest_cluster():
+    rng = np.random.default_rng(0)
+    points = np.concatenate([rng.normal(3.0, 0.2, (400, 3)), rng.normal(-2.0, 0.2, (100, 3))])
+    np.testing.assert_allclose(pca.kde_mode(points), [3.0, 3.0, 3.0], atol=0.1)
+
+
+def test_mismatched_state_rows_and_missing_conditions_fail_clearly(tmp_path):
+    states, steps = _write_states(tmp_path, _centres(True), episodes=2)
+    np.save(states[0], np.zeros((3, UNITS), dtype=np.float16))
+    with pytest.raises(FlynnError, match=r"blind\.states\.npy: 3 state rows but .* points at 60"):
+        pca.open_sources(states[:1] + states[1:], steps)
+    sources = pca.open_sources(states[1:], steps[1:])
+    with pytest.raises(FlynnError, match="no kept hidden states for blind"):
+        pca.analyse("flynn", sources, rng=np.random.default_rng(0), log=lambda _: None)
+
+
+def test_outputs_json_npz_figure_and_latex(tmp_path):
+    states, steps = _write_states(tmp_path, _centres(True), episodes=4)
+    analysis = {"components": 10, "bootstrap_samples": 5, "confidence": 0.9}
+    outputs = {}
+    for model in ("flynn", "smallworld"):
+        outputs[model] = (tmp_path / f"pca_{model}.json", tmp_path / f"{model}.npz")
+        build_pca(model, states, steps, analysis, 0, *outputs[model], log=lambda _: None)
+    summary = json.loads(outputs["flynn"][0].read_text())
+    assert summary["bootstrap"]["samples"] == 5 and "Scott" in summary["kde"]["bandwidth"]
+    stamp = {"commit": "abc", "config_sha256": "123", "preset": "tiny", "connectome_source": "x"}
+    npz = [outputs[m][1] for m in ("flynn", "smallworld")]
+    build_pca_figure(npz, ["flynn", "smallworld"], stamp, tmp_path / "f.pdf", tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 10_000
+    tex = tmp_path / "pca_summary.tex"
+    build_pca_summary([outputs[m][0] for m in ("flynn", "smallworld")], stamp, tex)
+    text = tex.read_text()
+    cosine = summary["superposition"]["cosine"]
+    assert rf"\providecommand{{\pcaFLYNNCosine}}{{{cosine:.4f}}}" in text
+    assert r"\pcaSmallWorldNetBF" in text and r"\begin{tabular}" in text
+    assert text.startswith("% flynn PCA summary; commit abc")

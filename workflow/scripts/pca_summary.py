@@ -1,0 +1,12 @@
+"""Adapter: rule pca_summary -> flynn.analysis.results.build_pca_summary."""
+
+from flynn.analysis.results import build_pca_summary
+from flynn.provenance import run_stamp
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    build_pca_summary(list(job.input), run_stamp(job.config), job.output[0])
+
+
+run_rule(snakemake, body)
