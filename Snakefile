@@ -12,6 +12,7 @@ include: "workflow/rules/connectome.smk"
 include: "workflow/rules/dagger.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/analysis.smk"
+include: "workflow/rules/provenance.smk"
 
 
 rule all:
@@ -24,17 +25,7 @@ rule all:
             model=config["dagger"]["models"],
             iteration=config["dagger"]["iterations"],
         ),
-        "results/table1.tex",
-        expand(
-            "results/figures/{name}.{ext}",
-            name=[
-                "performance",
-                "trajectories_flynn",
-                "trajectories_realistic",
-                "trajectories_vision_loss",
-                "arena",
-                "pca_kde",
-            ],
-            ext=["pdf", "png"],
-        ),
-        "results/analysis/pca_summary.tex",
+        f"{RESULTS}/table1.tex",
+        EVALUATION_FIGURES,
+        PCA_TARGETS,
+        f"{RESULTS}/provenance/manifest.json",

@@ -8,6 +8,7 @@ import sys
 import pytest
 import yaml
 
+from flynn.audit import audit, describe_break
 from flynn.io import sha256_file
 from flynn.provenance import sidecar_path
 
@@ -152,6 +153,24 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     mobilenet = _hashes(models / "mobilenet")
     flynn_iter1 = _hashes(models / "flynn" / "iter1")
 
+    # The audit walks Table 1 back to the raw connectome files; a tampered intermediate is
+    # named, and restoring it makes the audit pass again.
+    report = audit("results/table1.tex", tmp_path)
+    assert report.ok, describe_break(report)
+    assert "results/raw/synthetic/connections.csv.gz" in report.order
+    assert "results/models/mobilenet/iter1/data/shard0.parquet" in report.order
+    manifest = json.loads((tmp_path / "results/provenance/manifest.json").read_text())
+    assert "results/table1.tex" in manifest["files"]
+    assert "results/figures/pca_kde.pdf" in manifest["files"]
+    tampered = tmp_path / "results/eval/mobilenet/checker.parquet"
+    original = tampered.read_bytes()
+    tampered.write_bytes(original + b"tampered")
+    report = audit("results/table1.tex", tmp_path)
+    assert not report.ok
+    assert describe_break(report).startswith("results/eval/mobilenet/checker.parquet: changed")
+    tampered.write_bytes(original)
+    assert audit("results/table1.tex", tmp_path).ok
+
     # A train job killed mid-way leaves no output (Snakemake removes it): only that job reruns.
     (models / "flynn/iter2/checkpoint.pt").unlink()
     plan = snakemake(tmp_path, "-n", "--quiet", "rules", configs=[override])
@@ -159,11 +178,20 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     assert snakemake(tmp_path, configs=[override]).returncode == 0
     assert _hashes(models / "flynn" / "iter1") == flynn_iter1
 
-    # Retraining FLYNN alone (the README's command) leaves the other models untouched.
+    # Retraining and re-evaluating FLYNN alone (the README's command) leaves the other
+    # models' training and evaluation files untouched.
+    evaluation = tmp_path / "results/eval"
+    mobilenet_eval = _hashes(evaluation / "mobilenet")
+    table = (tmp_path / "results/table1.tex").stat().st_mtime_ns
     shutil.rmtree(models / "flynn")
-    assert snakemake(tmp_path, configs=[override]).returncode == 0
+    shutil.rmtree(evaluation / "flynn")
+    done = snakemake(tmp_path, targets=["results/table1.tex"], configs=[override])
+    assert done.returncode == 0, done.stderr[-3000:]
     assert (models / "flynn/iter2/checkpoint.pt").is_file()
+    assert (evaluation / "flynn/blind.parquet").is_file()
     assert _hashes(models / "mobilenet") == mobilenet
+    assert _hashes(evaluation / "mobilenet") == mobilenet_eval
+    assert (tmp_path / "results/table1.tex").stat().st_mtime_ns > table
 
     # A change in the connectome models' training section plans connectome jobs only.
     changed = tmp_path / "changed.yaml"

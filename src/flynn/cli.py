@@ -83,6 +83,24 @@ def cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_audit(args: argparse.Namespace) -> int:
+    from flynn.audit import audit, describe_break, render_tree
+
+    report = audit(args.file, args.root)
+    if args.json:
+        print(json.dumps(report.to_json(), indent=2))
+    else:
+        render_tree(report)
+        files = len(report.order)
+        if report.ok:
+            print(f"audit: {files} files, every hash matches")
+        else:
+            print(f"audit: BROKEN: {describe_break(report)}")
+    if not report.ok:
+        print(f"flynn audit: {describe_break(report)}", file=sys.stderr)
+    return 0 if report.ok else 1
+
+
 def cmd_prov(args: argparse.Namespace) -> int:
     from flynn.provenance import read_sidecar
 
@@ -235,6 +253,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("file", type=Path)
     sub.add_argument("--json", action="store_true")
     sub.set_defaults(run=cmd_prov)
+
+    sub = commands.add_parser(
+        "audit",
+        help="walk a result's provenance back to the raw files and check every hash",
+        description="Exit 0 when every file of the lineage matches its recorded hashes; 1 and "
+        "the first broken link otherwise.",
+    )
+    sub.add_argument("file", help="a result file, e.g. results/table1.tex")
+    sub.add_argument(
+        "--root", type=Path, default=Path("."), help="where Snakemake ran (default: here)"
+    )
+    sub.add_argument("--json", action="store_true", help="machine-readable report")
+    sub.set_defaults(run=cmd_audit)
     return parser
 
 

@@ -214,3 +214,24 @@ def figure_metadata(stamp: Mapping[str, str], title: str) -> dict[str, dict[str,
         "pdf": {"Title": title, "Creator": "flynn", "Keywords": keywords, "CreationDate": None},
         "png": {"Title": title, "Software": "flynn", **{f"flynn_{k}": v for k, v in stamp.items()}},
     }
+
+
+def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> dict[str, Any]:
+    """Every sidecar under ``results`` whose file still exists, keyed by the file's path."""
+    results = Path(results)
+    skipped = {str(Path(p)) for p in exclude}
+    files = {}
+    for sidecar in sorted(results.rglob(f"*{SIDECAR_SUFFIX}")):
+        data = Path(str(sidecar)[: -len(SIDECAR_SUFFIX)])
+        if str(data) in skipped or not data.is_file():
+            continue
+        files[str(data)] = read_json(sidecar)
+    rules: dict[str, int] = {}
+    for record in files.values():
+        rules[record.get("rule", "?")] = rules.get(record.get("rule", "?"), 0) + 1
+    return {
+        "manifest_version": 1,
+        "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "files_per_rule": dict(sorted(rules.items())),
+        "files": files,
+    }

@@ -115,6 +115,18 @@ def _limit_threads(threads: int) -> None:
         torch.set_num_threads(max(1, threads))
 
 
+def _job_device(job: Job) -> str:
+    """The torch device the job's models ran on ("cpu" for jobs without torch)."""
+    if "torch" not in sys.modules or not job.config:
+        return "cpu"
+    from flynn.devices import resolve_device
+
+    try:
+        return str(resolve_device(job.config.get("device", "cpu")))
+    except FlynnError:
+        return "cpu"
+
+
 def run_rule(
     smk: Any,
     body: Callable[[Job], Mapping[str, Any] | None],
@@ -145,6 +157,7 @@ def run_rule(
             seeds=seeds,
             config_sha256=config_sha256(job.config) if job.config else None,
             preset=job.config.get("preset") if job.config else None,
+            device=_job_device(job),
         )
         provenance.write_sidecars(job.output_paths, record)
     except FlynnError as error:

@@ -3,6 +3,13 @@
 
 ANALYSIS = config["analysis"]
 PCA_CONDITIONS = ["checker", "left_eye", "right_eye", "blind"]
+# Only models this run trains are analysed (asking for others would train them too).
+PCA_MODELS = [m for m in ANALYSIS["models"] if m in DAGGER["models"]]
+PCA_TARGETS = (
+    [f"{RESULTS}/analysis/pca_summary.tex", *figure_pair("pca_kde")]
+    if PCA_MODELS
+    else []
+)
 
 
 def state_shards(suffix):
@@ -41,7 +48,7 @@ rule analyse_pca:
 
 rule figure_pca:
     input:
-        expand(f"{RESULTS}/analysis/pca/{{model}}.npz", model=ANALYSIS["models"]),
+        expand(f"{RESULTS}/analysis/pca/{{model}}.npz", model=PCA_MODELS),
     output:
         report(
             figure_pair("pca_kde"),
@@ -54,14 +61,14 @@ rule figure_pca:
     conda:
         ENV
     params:
-        models=ANALYSIS["models"],
+        models=PCA_MODELS,
     script:
         "../scripts/figure_pca.py"
 
 
 rule pca_summary:
     input:
-        expand(f"{RESULTS}/analysis/pca_{{model}}.json", model=ANALYSIS["models"]),
+        expand(f"{RESULTS}/analysis/pca_{{model}}.json", model=PCA_MODELS),
     output:
         report(
             f"{RESULTS}/analysis/pca_summary.tex",

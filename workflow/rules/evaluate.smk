@@ -32,7 +32,21 @@ def merged_evaluations(kind):
 
 
 def figure_pair(name):
+    """PDF and PNG of one figure."""
     return multiext(f"{FIGURES}/{name}", ".pdf", ".png")
+
+
+EVALUATION_FIGURES = [
+    f"{FIGURES}/{name}.{ext}"
+    for name in (
+        "performance",
+        "trajectories_flynn",
+        "trajectories_realistic",
+        "trajectories_vision_loss",
+        "arena",
+    )
+    for ext in ("pdf", "png")
+]
 
 
 rule evaluate:

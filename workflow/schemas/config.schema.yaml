@@ -16,6 +16,13 @@ properties:
     minimum: 0
     default: 0
     description: Base seed; every random stream of the run is derived from it (flynn.seeding).
+  device:
+    type: string
+    enum: [auto, cpu, cuda]
+    default: auto
+    description: >-
+      Torch device of training, collection and evaluation jobs: auto = CUDA when torch sees a
+      GPU, else CPU; cuda fails when none is visible. Rendering uses MuJoCo's EGL backend.
   connectome:
     type: object
     additionalProperties: false

@@ -17,6 +17,7 @@ import torch
 from flynn import seeding
 from flynn.dagger.data import ChunkPool, read_episodes
 from flynn.dagger.settings import DaggerSettings
+from flynn.devices import resolve_device
 from flynn.evaluate.rollout import run_policy_episodes
 from flynn.io import atomic_path, sha256_file, write_parquet
 from flynn.models.policy import Policy
@@ -60,8 +61,9 @@ def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
 def policy_for_iteration(
     model: str, config: dict[str, Any], checkpoint: str | Path | None
 ) -> Policy:
-    """The model as it enters an iteration: freshly initialised, or iteration i - 1's weights."""
-    policy = build_policy(model, config)
+    """The model as it enters an iteration: freshly initialised (on the CPU, so the weights do
+    not depend on the device), or iteration i - 1's weights; then moved to ``config['device']``."""
+    policy = build_policy(model, config).to(resolve_device(config.get("device", "cpu")))
     if checkpoint:
         load_checkpoint(policy, checkpoint)
     return policy
@@ -156,7 +158,8 @@ def train_iteration(
         "version": CHECKPOINT_VERSION,
         "model": settings.model,
         "iteration": iteration,
-        "state_dict": policy.state_dict(),
+        # CPU tensors: a checkpoint made on a GPU loads anywhere, and hashes alike.
+        "state_dict": {k: v.detach().cpu() for k, v in policy.state_dict().items()},
         "model_config": model_config,
         "train_config": {**asdict(settings), "train": asdict(train)},
         "seed": settings.seed,

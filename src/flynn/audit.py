@@ -1,0 +1,195 @@
+"""Walk provenance sidecars from a result back to the raw files and check every hash.
+
+Each output has ``<file>.prov.json`` (flynn.provenance) with its own sha256 and the sha256 of
+every input at the time it was made. The audit checks, for every file in the lineage, that
+the file exists, that its content still has the hash its sidecar recorded, and that each of
+its inputs still has the hash recorded when it was consumed; then it recurses into the inputs.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from flynn.io import sha256_file
+from flynn.provenance import sidecar_path
+
+OK = "ok"
+
+
+@dataclass
+class Node:
+    """One file of the lineage and what the audit found."""
+
+    path: str
+    status: str = OK  # ok | missing | changed | no sidecar | unreadable sidecar
+    detail: str = ""
+    rule: str | None = None
+    wildcards: dict[str, Any] = field(default_factory=dict)
+    params: dict[str, Any] = field(default_factory=dict)
+    commit: str | None = None
+    dirty: bool | None = None
+    created_utc: str | None = None
+    inputs: list[str] = field(default_factory=list)
+    # Inputs whose current hash differs from the one recorded when this file was made.
+    stale_inputs: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == OK and not self.stale_inputs
+
+
+@dataclass
+class AuditReport:
+    """The lineage of ``target`` in depth-first order, and the first broken link."""
+
+    target: str
+    nodes: dict[str, Node]
+    order: list[str]
+    first_broken: str | None
+
+    @property
+    def ok(self) -> bool:
+        return self.first_broken is None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "target": self.target,
+            "ok": self.ok,
+            "first_broken": self.first_broken,
+            "files": [
+                {
+                    "path": n.path,
+                    "status": n.status,
+                    "detail": n.detail,
+                    "rule": n.rule,
+                    "wildcards": n.wildcards,
+                    "params": n.params,
+                    "commit": n.commit,
+                    "dirty": n.dirty,
+                    "created_utc": n.created_utc,
+                    "inputs": n.inputs,
+                    "stale_inputs": n.stale_inputs,
+                }
+                for n in (self.nodes[p] for p in self.order)
+            ],
+        }
+
+
+def _resolve(path: str, root: Path) -> Path:
+    candidate = Path(path)
+    return candidate if candidate.is_absolute() else root / candidate
+
+
+def audit(target: str | Path, root: str | Path = ".") -> AuditReport:
+    """Audit the lineage of ``target``; paths in sidecars are relative to ``root`` (the
+    directory Snakemake ran in)."""
+    root = Path(root)
+    target = str(target)
+    hashes: dict[str, str | None] = {}
+
+    def current_hash(path: str) -> str | None:
+        if path not in hashes:
+            file = _resolve(path, root)
+            hashes[path] = sha256_file(file) if file.is_file() else None
+        return hashes[path]
+
+    nodes: dict[str, Node] = {}
+    order: list[str] = []
+    first_broken: list[str] = []
+
+    def visit(path: str) -> None:
+        if path in nodes:
+            return
+        node = Node(path)
+        nodes[path] = node
+        order.append(path)
+        digest = current_hash(path)
+        sidecar = sidecar_path(_resolve(path, root))
+        if digest is None:
+            node.status, node.detail = "missing", "file not found"
+        elif not sidecar.is_file():
+            node.status, node.detail = "no sidecar", f"{sidecar.name} not found"
+        else:
+            try:
+                record = json.loads(sidecar.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as error:
+                node.status, node.detail = "unreadable sidecar", str(error).splitlines()[0]
+                record = None
+            if record is not None:
+                _fill(node, record)
+                if record.get("output_sha256") != digest:
+                    node.status = "changed"
+                    node.detail = "content differs from the hash its sidecar recorded"
+                for name, recorded in record.get("inputs", {}).items():
+                    now = current_hash(name)
+                    if now != recorded:
+                        node.stale_inputs[name] = "missing" if now is None else "changed"
+        if not node.ok and not first_broken:
+            first_broken.append(path)
+        for name in node.inputs:
+            visit(name)
+
+    visit(target)
+    return AuditReport(target, nodes, order, first_broken[0] if first_broken else None)
+
+
+def _fill(node: Node, record: Mapping[str, Any]) -> None:
+    node.rule = record.get("rule")
+    node.wildcards = dict(record.get("wildcards") or {})
+    node.params = dict(record.get("params") or {})
+    git = record.get("git") or {}
+    node.commit, node.dirty = git.get("commit"), git.get("dirty")
+    node.created_utc = record.get("created_utc")
+    node.inputs = list(record.get("inputs", {}))
+
+
+def describe_break(report: AuditReport) -> str:
+    """One line naming the first broken link (empty when the lineage is intact)."""
+    if report.ok:
+        return ""
+    node = report.nodes[report.first_broken]
+    if node.status != OK:
+        return f"{node.path}: {node.status} ({node.detail})"
+    name, how = next(iter(node.stale_inputs.items()))
+    return f"{name}: {how} since {node.path} was made from it (recorded by {node.path}.prov.json)"
+
+
+def _short(params: Mapping[str, Any], limit: int = 90) -> str:
+    text = json.dumps(params, sort_keys=True, separators=(",", ":"))
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def render_tree(report: AuditReport, write: Callable[[str], None] = print) -> None:
+    """The lineage as an indented tree; a file reached twice is printed once, then referred to."""
+    shown: set[str] = set()
+
+    def line(path: str, depth: int) -> None:
+        node = report.nodes[path]
+        pad = "  " * depth
+        if path in shown:
+            write(f"{pad}{path} (see above)")
+            return
+        shown.add(path)
+        mark = "OK " if node.ok else "BAD"
+        commit = (node.commit or "no commit")[:10] + ("+dirty" if node.dirty else "")
+        where = " ".join(f"{k}={v}" for k, v in node.wildcards.items())
+        made = (
+            f"rule {node.rule}{' ' + where if where else ''}, {commit}"
+            if node.rule
+            else node.detail
+        )
+        write(f"{pad}[{mark}] {path}  <- {made}")
+        if node.status != OK:
+            write(f"{pad}      {node.status}: {node.detail}")
+        for name, how in node.stale_inputs.items():
+            write(f"{pad}      input {name} {how} since this file was made")
+        if node.params:
+            write(f"{pad}      params {_short(node.params)}")
+        for name in node.inputs:
+            line(name, depth + 1)
+
+    line(report.target, 0)

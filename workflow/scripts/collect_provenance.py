@@ -1,0 +1,17 @@
+"""Adapter: rule collect_provenance -> flynn.provenance.build_manifest."""
+
+from pathlib import Path
+
+from flynn.io import write_json
+from flynn.provenance import build_manifest
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    output = Path(job.output[0])
+    manifest = build_manifest(output.parents[1], exclude=[output])
+    write_json(output, manifest)
+    job.logger.info("manifest of %d files: %s", len(manifest["files"]), manifest["files_per_rule"])
+
+
+run_rule(snakemake, body)
