@@ -20,3 +20,5 @@ dagger:
 evaluation:
   episodes: 300
   shards: 10
+  connectome_gpus: 1
+  state_stride: 10

@@ -65,6 +65,9 @@ rule evaluate:
         ENV
     resources:
         mem_mb=4000,
+        gpu=lambda wildcards: (
+            EVALUATION["connectome_gpus"] if wildcards.model in MODEL_WIRING else 0
+        ),
     params:
         settings=evaluation_params,
     script:

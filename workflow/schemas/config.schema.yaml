@@ -533,6 +533,13 @@ properties:
         minimum: 1
         default: 3
         description: Layouts drawn in each example-trajectory figure (Figs. 4, 5, 7).
+      connectome_gpus:
+        type: integer
+        minimum: 0
+        default: 0
+        description: >-
+          GPUs requested by each evaluate job of FLYNN and SmallWorldNet (a resource for
+          cluster executors; the CNN evaluations stay on CPUs).
       state_stride:
         type: integer
         minimum: 0
