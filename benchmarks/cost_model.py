@@ -1,0 +1,141 @@
+"""Cost model of the paper preset, from per-step costs measured here.
+
+Measures, in this process (torch on --threads threads, full-size synthetic connectome):
+physics per control step, both eyes rendered, the VFH* expert, each policy's ``act`` per
+episode-step at the evaluation batch, and one training chunk (forward + backward) per model.
+Then multiplies by the counts of config/paper.yaml (episodes, iterations, training steps x
+chunks, evaluation episodes x conditions) to CPU-hours. GPU-hours are not estimated: they need
+a measurement on a GPU.
+
+    python benchmarks/cost_model.py [--neurons 139255] [--threads 2] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from _measure import full_size_fly
+
+# Mean episode length assumed for the counts (steps): the expert needs ~295 on average, a
+# failing student runs to 600; the default run's collection and evaluation logs give the
+# measured means for a given training state.
+MEAN_STEPS = 450
+
+
+def _per_step(function, steps: int) -> float:
+    function()  # warm-up
+    started = time.perf_counter()
+    for _ in range(steps):
+        function()
+    return (time.perf_counter() - started) / steps
+
+
+def measure(neurons: int, threads: int, batch: int) -> dict:
+    import numpy as np
+    import torch
+
+    from flynn import config
+    from flynn.env.robot_env import NavigationEnv
+    from flynn.expert.policy import ExpertPolicy
+    from flynn.models.policy import observation_batch
+    from flynn.models.registry import build_policy
+
+    torch.set_num_threads(threads)
+    costs: dict[str, float] = {}
+    command = np.array([0.3, 0.35])
+    for name, render in (("physics_s", False), ("physics_and_eyes_s", True)):
+        env = NavigationEnv("checker", "full", render_eyes=render, max_steps=10**9)
+        env.reset(seed=1)
+        costs[name] = _per_step(lambda env=env: env.step(command), 300)
+        env.close()
+    env = NavigationEnv("checker", "full", render_eyes=False, max_steps=10**9)
+    observation, info = env.reset(seed=1)
+    expert = ExpertPolicy()
+    costs["expert_s"] = _per_step(lambda: expert.act(info, observation["collision"]), 200)
+    env.close()
+    costs["eyes_s"] = costs["physics_and_eyes_s"] - costs["physics_s"]
+
+    resolved = config.resolve(config.load_yaml("config/paper.yaml"), config.load_schema())
+    env = NavigationEnv("checker", "full")
+    frame, _ = env.reset(seed=1)
+    env.close()
+    observations = observation_batch([frame] * batch)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        full_size_fly(root, neurons, 38.4 if neurons > 50_000 else 24.0)
+        for model in ("flynn", "efficientnet", "mobilenet"):
+            policy = build_policy(model, resolved, connectome_root=root)
+            policy.reset(batch)
+            act = _per_step(lambda policy=policy: policy.act(observations), 10)
+            costs[f"{model}_act_per_episode_step_s"] = act / batch
+            family = "connectome" if model == "flynn" else "vision"
+            section = resolved["dagger"][family]
+            chunk = section["burn_in"] + section["unroll"]
+            policy.train()
+            compact = torch.rand(2, chunk, policy.encoded_size)
+
+            def train_two(policy=policy, compact=compact):
+                policy.zero_grad(set_to_none=True)
+                policy.forward_sequence(compact).pow(2).mean().backward()
+
+            costs[f"{model}_train_chunk_s"] = _per_step(train_two, 2) / 2
+    return costs
+
+
+def paper_hours(costs: dict) -> dict:
+    from flynn import config
+
+    paper = config.resolve(config.load_yaml("config/paper.yaml"), config.load_schema())
+    dagger, evaluation = paper["dagger"], paper["evaluation"]
+    iterations = dagger["iterations"]
+    env_step = costs["physics_and_eyes_s"]
+    hours = {}
+    for model, act_key in (
+        ("flynn", "flynn_act_per_episode_step_s"),
+        ("smallworld", "flynn_act_per_episode_step_s"),  # same size and sparsity
+        ("efficientnet", "efficientnet_act_per_episode_step_s"),
+        ("mobilenet", "mobilenet_act_per_episode_step_s"),
+    ):
+        train_key = ("flynn" if model == "smallworld" else model) + "_train_chunk_s"
+        steps = iterations * dagger["episodes_per_iteration"] * MEAN_STEPS
+        collect = steps * (env_step + costs["expert_s"] + costs[act_key])
+        chunks = iterations * dagger["train_steps"] * dagger["batch_chunks"]
+        train = chunks * costs[train_key]
+        episodes = evaluation["episodes"] * len(evaluation["conditions"])
+        evaluate = episodes * MEAN_STEPS * (env_step + costs[act_key])
+        hours[model] = {
+            "collection_h": collect / 3600,
+            "training_h": train / 3600,
+            "evaluation_h": evaluate / 3600,
+        }
+    hours["total_h"] = sum(sum(v.values()) for v in hours.values() if isinstance(v, dict))
+    return hours
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--neurons", type=int, default=139_255)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--batch", type=int, default=30, help="episodes per act call")
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    costs = measure(args.neurons, args.threads, args.batch)
+    result = {
+        "neurons": args.neurons,
+        "torch_threads": args.threads,
+        "act_batch": args.batch,
+        "mean_steps_assumed": MEAN_STEPS,
+        "per_step_s": costs,
+        "paper_preset_hours_on_this_machine": paper_hours(costs),
+    }
+    print(json.dumps(result, indent=2))
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
