@@ -1,29 +1,6 @@
 # Internal-state analysis (paper Fig. 8): PCA / KDE of the hidden states over the evaluation
 # episodes of the four vision conditions, and the BF = BL + BR test.
 
-ANALYSIS = config["analysis"]
-PCA_CONDITIONS = ["checker", "left_eye", "right_eye", "blind"]
-# Only models this run trains are analysed (asking for others would train them too).
-PCA_MODELS = [m for m in ANALYSIS["models"] if m in DAGGER["models"]]
-PCA_TARGETS = (
-    [f"{RESULTS}/analysis/pca_summary.tex", *figure_pair("pca_kde")]
-    if PCA_MODELS
-    else []
-)
-
-
-def state_shards(suffix):
-    """Per-shard evaluation files of one model's four vision conditions."""
-
-    def files(wildcards):
-        return expand(
-            f"{RESULTS}/eval/{wildcards.model}/{{condition}}/shard{{shard}}{suffix}",
-            condition=PCA_CONDITIONS,
-            shard=range(EVALUATION["shards"]),
-        )
-
-    return files
-
 
 rule analyse_pca:
     input:

@@ -88,3 +88,76 @@ def model_settings(wildcards):
         "model": config["models"][family],
         "seed": config["seed"],
     }
+
+
+# Evaluation and analysis targets.
+EVALUATION = config["evaluation"]
+FINAL_ITERATION = DAGGER["iterations"]
+FIGURES = f"{RESULTS}/figures"
+
+
+def evaluation_params(wildcards):
+    """What an evaluation job's numbers depend on (not the table's statistics settings)."""
+    family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
+    keys = ("episodes", "shards", "max_steps", "collision_merge_steps")
+    stride = (
+        EVALUATION["state_stride"]
+        if wildcards.condition in EVALUATION["state_conditions"]
+        else 0
+    )
+    return {
+        "evaluation": {**{k: EVALUATION[k] for k in keys}, "state_stride": stride},
+        "model": config["models"][family],
+        "seed": config["seed"],
+    }
+
+
+def merged_evaluations(kind):
+    """Merged per-(model, condition) files of every evaluated model ("" or ".trajectories")."""
+    return expand(
+        f"{RESULTS}/eval/{{model}}/{{condition}}{kind}.parquet",
+        model=DAGGER["models"],
+        condition=EVALUATION["conditions"],
+    )
+
+
+def figure_pair(name):
+    """PDF and PNG of one figure."""
+    return multiext(f"{FIGURES}/{name}", ".pdf", ".png")
+
+
+EVALUATION_FIGURES = [
+    f"{FIGURES}/{name}.{ext}"
+    for name in (
+        "performance",
+        "trajectories_flynn",
+        "trajectories_realistic",
+        "trajectories_vision_loss",
+        "arena",
+    )
+    for ext in ("pdf", "png")
+]
+
+
+ANALYSIS = config["analysis"]
+PCA_CONDITIONS = ["checker", "left_eye", "right_eye", "blind"]
+# Only models this run trains are analysed (asking for others would train them too).
+PCA_MODELS = [m for m in ANALYSIS["models"] if m in DAGGER["models"]]
+PCA_TARGETS = (
+    [f"{RESULTS}/analysis/pca_summary.tex", *figure_pair("pca_kde")]
+    if PCA_MODELS
+    else []
+)
+
+
+def state_shards(suffix):
+    """Per-shard evaluation files of one model's four vision conditions."""
+
+    def files(wildcards):
+        return expand(
+            f"{RESULTS}/eval/{wildcards.model}/{{condition}}/shard{{shard}}{suffix}",
+            condition=PCA_CONDITIONS,
+            shard=range(EVALUATION["shards"]),
+        )
+
+    return files

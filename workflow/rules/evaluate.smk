@@ -1,53 +1,6 @@
 # Evaluation: every model's last checkpoint on the fixed episodes of each condition, then
 # Table 1 and the performance and trajectory figures (paper "Results", Table I, Figs. 3-7).
 
-EVALUATION = config["evaluation"]
-FINAL_ITERATION = DAGGER["iterations"]
-FIGURES = f"{RESULTS}/figures"
-
-
-def evaluation_params(wildcards):
-    """What an evaluation job's numbers depend on (not the table's statistics settings)."""
-    family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
-    keys = ("episodes", "shards", "max_steps", "collision_merge_steps")
-    stride = (
-        EVALUATION["state_stride"]
-        if wildcards.condition in EVALUATION["state_conditions"]
-        else 0
-    )
-    return {
-        "evaluation": {**{k: EVALUATION[k] for k in keys}, "state_stride": stride},
-        "model": config["models"][family],
-        "seed": config["seed"],
-    }
-
-
-def merged_evaluations(kind):
-    """Merged per-(model, condition) files of every evaluated model ("" or ".trajectories")."""
-    return expand(
-        f"{RESULTS}/eval/{{model}}/{{condition}}{kind}.parquet",
-        model=DAGGER["models"],
-        condition=EVALUATION["conditions"],
-    )
-
-
-def figure_pair(name):
-    """PDF and PNG of one figure."""
-    return multiext(f"{FIGURES}/{name}", ".pdf", ".png")
-
-
-EVALUATION_FIGURES = [
-    f"{FIGURES}/{name}.{ext}"
-    for name in (
-        "performance",
-        "trajectories_flynn",
-        "trajectories_realistic",
-        "trajectories_vision_loss",
-        "arena",
-    )
-    for ext in ("pdf", "png")
-]
-
 
 rule evaluate:
     input:
