@@ -70,7 +70,7 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
         for model in ("flynn", "efficientnet", "mobilenet"):
             policy = build_policy(model, resolved, connectome_root=root)
             policy.reset(batch)
-            act = _per_step(lambda policy=policy: policy.act(observations), 10)
+            act = _per_step(lambda policy=policy: policy.act(observations), 20)
             costs[f"{model}_act_per_episode_step_s"] = act / batch
             family = "connectome" if model == "flynn" else "vision"
             section = resolved["dagger"][family]
@@ -82,7 +82,7 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
                 policy.zero_grad(set_to_none=True)
                 policy.forward_sequence(compact).pow(2).mean().backward()
 
-            costs[f"{model}_train_chunk_s"] = _per_step(train_two, 2) / 2
+            costs[f"{model}_train_chunk_s"] = _per_step(train_two, 3) / 2
     return costs
 
 
