@@ -24,6 +24,7 @@ from _measure import full_size_fly
 # failing student runs to 600; the default run's collection and evaluation logs give the
 # measured means for a given training state.
 MEAN_STEPS = 450
+TRAIN_BATCH = 16
 
 
 def _per_step(function, steps: int) -> float:
@@ -76,13 +77,15 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
             section = resolved["dagger"][family]
             chunk = section["burn_in"] + section["unroll"]
             policy.train()
-            compact = torch.rand(2, chunk, policy.encoded_size)
+            # A micro-batch of 16 chunks: per-chunk cost falls with the batch, and the paper's
+            # 128-chunk steps run in micro-batches at least this large.
+            compact = torch.rand(TRAIN_BATCH, chunk, policy.encoded_size)
 
-            def train_two(policy=policy, compact=compact):
+            def train_batch(policy=policy, compact=compact):
                 policy.zero_grad(set_to_none=True)
                 policy.forward_sequence(compact).pow(2).mean().backward()
 
-            costs[f"{model}_train_chunk_s"] = _per_step(train_two, 3) / 2
+            costs[f"{model}_train_chunk_s"] = _per_step(train_batch, 1) / TRAIN_BATCH
     return costs
 
 
@@ -129,6 +132,7 @@ def main() -> None:
         "torch_threads": args.threads,
         "act_batch": args.batch,
         "mean_steps_assumed": MEAN_STEPS,
+        "train_micro_batch": TRAIN_BATCH,
         "per_step_s": costs,
         "paper_preset_hours_on_this_machine": paper_hours(costs),
     }
