@@ -5,7 +5,7 @@ right-only (R) and full (F) vision.
 
 The states never sit in memory whole: the PCA is fitted by ``IncrementalPCA`` on batches read
 from memory-mapped float16 .npy files (the evaluation keeps every ``state_stride``-th step), so
-peak memory is one batch plus the model (about 3 x batch x neurons x 4 bytes).
+peak memory is a few batches plus the model (batches of ~64 MB, components 10 x units).
 
 Peaks. The 2-D peak (for the figure) is the maximum of the Gaussian KDE on a grid. The vector
 test works in the first 10 components, so its peaks are the modes of the 10-D Gaussian KDE,
@@ -30,7 +30,10 @@ from flynn.errors import FlynnError
 
 BLIND, LEFT, RIGHT, FULL = "blind", "left_eye", "right_eye", "checker"
 VISION_CONDITIONS = (FULL, LEFT, RIGHT, BLIND)
-BATCH_BYTES = 512 * 2**20  # float32 bytes of one IncrementalPCA batch
+# float32 bytes of one IncrementalPCA batch. Each partial_fit costs O(units x (batch + k)^2),
+# so the whole fit costs O(rows x units x (batch + k)): small batches are cheaper, down to the
+# point where Python overhead shows (120 rows at 139,255 units, 4,000 rows at 4,000 units).
+BATCH_BYTES = 64 * 2**20
 
 
 @dataclass
