@@ -1,7 +1,6 @@
 """End to end: the Snakemake DAG on the tiny preset, config errors, FlyWire offline/online."""
 
 import json
-import shutil
 import subprocess
 import sys
 
@@ -183,12 +182,15 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     evaluation = tmp_path / "results/eval"
     mobilenet_eval = _hashes(evaluation / "mobilenet")
     table = (tmp_path / "results/table1.tex").stat().st_mtime_ns
-    shutil.rmtree(models / "flynn")
-    shutil.rmtree(evaluation / "flynn")
-    done = snakemake(tmp_path, targets=["results/table1.tex"], configs=[override])
+    flynn_checkpoint = (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns
+    flynn_eval = (evaluation / "flynn/blind.parquet").stat().st_mtime_ns
+    start = "results/models/flynn/iter1/data/shard0.parquet"  # where FLYNN's branch starts
+    done = snakemake(
+        tmp_path, f"--forcerun={start}", targets=["results/table1.tex"], configs=[override]
+    )
     assert done.returncode == 0, done.stderr[-3000:]
-    assert (models / "flynn/iter2/checkpoint.pt").is_file()
-    assert (evaluation / "flynn/blind.parquet").is_file()
+    assert (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns > flynn_checkpoint
+    assert (evaluation / "flynn/blind.parquet").stat().st_mtime_ns > flynn_eval
     assert _hashes(models / "mobilenet") == mobilenet
     assert _hashes(evaluation / "mobilenet") == mobilenet_eval
     assert (tmp_path / "results/table1.tex").stat().st_mtime_ns > table
