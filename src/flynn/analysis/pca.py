@@ -110,8 +110,12 @@ def fit_pca(
     return pca
 
 
-def project(pca: IncrementalPCA, sources: Sequence[StateSource], rows: int = 4096) -> pd.DataFrame:
-    """Scores of every kept row: columns condition, seed, step, pc1..pcK."""
+def project(
+    pca: IncrementalPCA, sources: Sequence[StateSource], rows: int | None = None
+) -> pd.DataFrame:
+    """Scores of every kept row: columns condition, seed, step, pc1..pcK (batches of the fit's
+    size: sklearn works in float64 internally, so large batches would set the peak)."""
+    rows = rows or max(1, BATCH_BYTES // (4 * sources[0].states.shape[1]))
     frames = []
     names = [f"pc{k + 1}" for k in range(pca.n_components_)]
     for source in sources:
