@@ -2,30 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from flynn.env.robot_env import NavigationEnv
-from flynn.evaluate.metrics import collision_count
+from flynn.evaluate.metrics import EpisodeOutcome, collision_count
 from flynn.expert.policy import ExpertPolicy
 from flynn.io import atomic_path
 
 EYE_SCALE = 2  # 128 px eyes drawn at 256 px, the height of the top view
-
-
-@dataclass
-class EpisodeResult:
-    """Outcome of one episode."""
-
-    seed: int
-    success: bool
-    steps: int
-    collisions: int
-    path_length: float
-    trajectory: pd.DataFrame
 
 
 def _frame(top: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
@@ -39,7 +25,7 @@ def run_expert_episode(
     texture: str = "checker",
     vision: str = "full",
     video: str | Path | None = None,
-) -> EpisodeResult:
+) -> EpisodeOutcome:
     """Drive the expert for one episode; write an mp4 (top view | left eye | right eye)."""
     import cv2
 
@@ -69,6 +55,6 @@ def run_expert_episode(
             Path(str(temp) + ".mp4").replace(temp)
     env.close()
     steps = env.trajectory.frame()
-    return EpisodeResult(
+    return EpisodeOutcome(
         seed, bool(done), env.steps, collision_count(steps), env.trajectory.path_length(), steps
     )

@@ -2,11 +2,29 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
 from flynn.env import arena
 from flynn.expert.optimal_path import shortest_path_length
+
+
+@dataclass
+class EpisodeOutcome:
+    """What one episode did (a policy's in evaluation, the expert's in ``flynn episode``)."""
+
+    seed: int
+    success: bool
+    steps: int
+    collisions: int
+    path_length: float
+    trajectory: pd.DataFrame
+    # Hidden states (S, H) float16 at the steps ``state_steps`` (S,), when recorded.
+    states: np.ndarray | None = None
+    state_steps: np.ndarray | None = None
+
 
 EPISODE_COLUMNS = (
     "seed",

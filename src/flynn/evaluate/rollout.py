@@ -5,29 +5,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from flynn.env.robot_env import NavigationEnv
-from flynn.evaluate.metrics import collision_count
+from flynn.evaluate.metrics import EpisodeOutcome, collision_count
 from flynn.models.policy import Policy, observation_batch
-
-
-@dataclass
-class EpisodeOutcome:
-    """What one policy episode did."""
-
-    seed: int
-    success: bool
-    steps: int
-    collisions: int
-    path_length: float
-    trajectory: pd.DataFrame
-    # Hidden states (S, H) float16 at the steps ``state_steps`` (S,), when recorded.
-    states: np.ndarray | None = None
-    state_steps: np.ndarray | None = None
 
 
 def run_policy_episodes(
