@@ -5,6 +5,8 @@ from pathlib import Path
 
 import flynn.config
 from flynn.connectome.flywire import required_files
+from flynn.env.conditions import VISION_STUDY
+from flynn.evaluate.settings import evaluation_settings
 from flynn.io import CONNECTOME_FILES
 from flynn.models.registry import WIRING as MODEL_WIRING
 
@@ -92,6 +94,10 @@ def model_settings(wildcards):
 
 # Evaluation and analysis targets.
 EVALUATION = config["evaluation"]
+try:
+    EVALUATION_SETTINGS = evaluation_settings(config)
+except ValueError as error:
+    raise WorkflowError(f"invalid configuration: {error}") from None
 FINAL_ITERATION = DAGGER["iterations"]
 FIGURES = f"{RESULTS}/figures"
 
@@ -100,11 +106,7 @@ def evaluation_params(wildcards):
     """What an evaluation job's numbers depend on (not the table's statistics settings)."""
     family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
     keys = ("episodes", "shards", "max_steps", "collision_merge_steps")
-    stride = (
-        EVALUATION["state_stride"]
-        if wildcards.condition in EVALUATION["state_conditions"]
-        else 0
-    )
+    stride = EVALUATION_SETTINGS.state_stride_for(wildcards.condition)
     return {
         "evaluation": {**{k: EVALUATION[k] for k in keys}, "state_stride": stride},
         "model": config["models"][family],
@@ -140,7 +142,7 @@ EVALUATION_FIGURES = [
 
 
 ANALYSIS = config["analysis"]
-PCA_CONDITIONS = ["checker", "left_eye", "right_eye", "blind"]
+PCA_CONDITIONS = list(VISION_STUDY)
 # Only models this run trains are analysed (asking for others would train them too).
 PCA_MODELS = [m for m in ANALYSIS["models"] if m in DAGGER["models"]]
 PCA_TARGETS = (

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from flynn.env import arena
+from flynn.env.conditions import VISION_STUDY
 from flynn.io import atomic_path
 
 
@@ -58,25 +59,23 @@ def draw_trajectory(
 def save_figure(
     fig: plt.Figure,
     path: str | Path,
-    metadata: Mapping[str, Any] | None = None,
+    metadata: Mapping[str, Mapping[str, Any]] | None = None,
     *,
     close: bool = True,
 ) -> Path:
     """Save atomically (the format follows the suffix) and close the figure unless asked not
-    to. ``metadata`` is either one dict or one per format ({"pdf": {...}, "png": {...}})."""
+    to. ``metadata`` holds one dict per format ({"pdf": {...}, "png": {...}}): the PDF info
+    dictionary takes only its standard keys, PNG text chunks any."""
     path = Path(path)
     fmt = path.suffix.lstrip(".") or "png"
-    if metadata and fmt in metadata and isinstance(metadata[fmt], Mapping):
-        metadata = metadata[fmt]
-    elif metadata and any(isinstance(v, Mapping) for v in metadata.values()):
-        metadata = None
+    chosen = (metadata or {}).get(fmt)
     with atomic_path(path) as temp:
         fig.savefig(
             temp,
             format=fmt,
             dpi=150,
             bbox_inches="tight",
-            metadata=dict(metadata) if metadata else None,
+            metadata=dict(chosen) if chosen else None,
         )
     if close:
         plt.close(fig)
@@ -84,7 +83,10 @@ def save_figure(
 
 
 def save_pdf_png(
-    fig: plt.Figure, pdf: str | Path, png: str | Path, metadata: Mapping[str, Any] | None = None
+    fig: plt.Figure,
+    pdf: str | Path,
+    png: str | Path,
+    metadata: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> None:
     """Write the figure as PDF and PNG (same drawing), then close it."""
     save_figure(fig, pdf, metadata, close=False)
@@ -242,7 +244,6 @@ def pca_figure(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]]) -> plt.Fi
     arrows from the blind peak B to the left-only, right-only and full-vision peaks.
 
     panels: (title, arrays of :func:`flynn.analysis.pca.analyse`)."""
-    conditions = ("checker", "left_eye", "right_eye", "blind")
     labels = {
         "checker": "F (full)",
         "left_eye": "L (left only)",
@@ -252,7 +253,7 @@ def pca_figure(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]]) -> plt.Fi
     fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.6), squeeze=False)
     for ax, (title, arrays) in zip(axes[0], panels, strict=True):
         xs, ys = arrays["grid_x"], arrays["grid_y"]
-        for condition in conditions:
+        for condition in VISION_STUDY:
             colour = CONDITION_COLOURS[condition]
             ax.contour(
                 xs, ys, arrays[f"{condition}_density"], levels=6, colors=colour, linewidths=0.9

@@ -26,10 +26,10 @@ import pandas as pd
 from scipy import stats
 from sklearn.decomposition import IncrementalPCA
 
+from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
 
-BLIND, LEFT, RIGHT, FULL = "blind", "left_eye", "right_eye", "checker"
-VISION_CONDITIONS = (FULL, LEFT, RIGHT, BLIND)
+FULL, LEFT, RIGHT, BLIND = VISION_STUDY
 # float32 bytes of one IncrementalPCA batch. Each partial_fit costs O(units x (batch + k)^2),
 # so the whole fit costs O(rows x units x (batch + k)): small batches are cheaper, down to the
 # point where Python overhead shows (120 rows at 139,255 units, 4,000 rows at 4,000 units).
@@ -154,16 +154,16 @@ def kde_mode(points: np.ndarray, max_starts: int = 500, iterations: int = 300) -
 
 def kde_grid(
     points: np.ndarray, bounds: tuple[float, float, float, float], size: int = 200
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """2-D Gaussian KDE (Scott's rule) on a size x size grid: (xs, ys, density (size, size),
-    peak (2,))."""
+    peak (2,), bandwidth factor)."""
     xs = np.linspace(bounds[0], bounds[1], size)
     ys = np.linspace(bounds[2], bounds[3], size)
     grid_x, grid_y = np.meshgrid(xs, ys)
     kde = stats.gaussian_kde(np.asarray(points, dtype=np.float64).T)
     density = kde(np.vstack([grid_x.ravel(), grid_y.ravel()])).reshape(size, size)
     row, column = np.unravel_index(np.argmax(density), density.shape)
-    return xs, ys, density, np.array([xs[column], ys[row]])
+    return xs, ys, density, np.array([xs[column], ys[row]]), float(kde.factor)
 
 
 def superposition(peaks: Mapping[str, np.ndarray]) -> dict[str, float]:
@@ -241,7 +241,7 @@ def analyse(
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The whole analysis of one model: (summary for pca_<model>.json, arrays for the figure)."""
     present = {s.condition for s in sources}
-    missing = [c for c in VISION_CONDITIONS if c not in present]
+    missing = [c for c in VISION_STUDY if c not in present]
     if missing:
         raise FlynnError(
             f"PCA of {model}: no kept hidden states for {', '.join(missing)} (expected the four "
@@ -276,12 +276,12 @@ def analyse(
     }
     peaks_2d, factors = {}, {}
     for condition, group in scores.groupby("condition"):
-        xs, ys, density, peak = kde_grid(group[["pc1", "pc2"]].to_numpy(), bounds)
+        xs, ys, density, peak, factor = kde_grid(group[["pc1", "pc2"]].to_numpy(), bounds)
         arrays[f"{condition}_density"] = density
         arrays[f"{condition}_peak"] = peak
         arrays["grid_x"], arrays["grid_y"] = xs, ys
         peaks_2d[condition] = peak.tolist()
-        factors[condition] = float(stats.gaussian_kde(group[["pc1", "pc2"]].to_numpy().T).factor)
+        factors[condition] = factor
     summary = {
         "model": model,
         "units": int(sources[0].states.shape[1]),

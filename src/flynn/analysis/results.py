@@ -19,12 +19,12 @@ from flynn.analysis.table import (
     render_latex,
     summarise,
 )
+from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings
 from flynn.io import atomic_path, read_json, write_json, write_text
 from flynn.provenance import figure_metadata
 
-VISION_CONDITIONS = ("checker", "left_eye", "right_eye", "blind")
 SOURCE_LABELS = {
     "synthetic": "synthetic FAFB-format connectome (not biological data)",
     "flywire": "FlyWire FAFB v783 connectome",
@@ -175,7 +175,7 @@ def build_trajectory_figures(
             f"{MODEL_LABELS.get(m, m)}, vision conditions, layout {s}",
             [
                 (PLAIN_CONDITION_LABELS[c], {"model": m, "condition": c}, colours[c])
-                for c in VISION_CONDITIONS
+                for c in VISION_STUDY
                 if c in present
             ],
         )

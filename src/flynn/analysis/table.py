@@ -30,13 +30,8 @@ CONDITION_LABELS = {
     "right_eye": "Right eye only",
     "blind": "Total blindness",
 }
-PLAIN_CONDITION_LABELS = {
-    "checker": "Checkerboard, full vision",
-    "realistic": "Realistic image (OOD), full vision",
-    "left_eye": "Left eye only",
-    "right_eye": "Right eye only",
-    "blind": "Total blindness",
-}
+# The same labels on one line (figure legends).
+PLAIN_CONDITION_LABELS = {k: v.replace("\\\\ ", " ") for k, v in CONDITION_LABELS.items()}
 REFERENCE_MODEL = "flynn"
 
 

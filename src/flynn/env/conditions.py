@@ -35,6 +35,10 @@ EVAL_CONDITIONS = {
 }
 
 
+# The vision-loss study (Fig. 7, Fig. 8): the four vision conditions in the checker arena.
+VISION_STUDY = ("checker", "left_eye", "right_eye", "blind")
+
+
 def camera_mask(vision: str) -> tuple[bool, bool]:
     """Which cameras (left, right) are on under a vision condition."""
     try:
