@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import yaml
 
 from flynn import cli
@@ -65,6 +66,8 @@ def test_episode_writes_a_video_and_a_trajectory_png(tmp_path, capsys):
     assert cli.main(["episode", "--seed", "21", "--condition", "left_eye", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "reached the goal" in text
+    clearance = float(text.split("min clearance ")[1].split(" m")[0])
+    assert 0.0 < clearance < 2.0  # the expert keeps clear of everything
     video = cv2.VideoCapture(str(out))
     frames = int(video.get(cv2.CAP_PROP_FRAME_COUNT))
     ok, frame = video.read()
@@ -82,3 +85,27 @@ def test_expert_eval_reports_success(tmp_path, capsys):
     summary = json.loads(out.read_text())
     assert summary["episodes"] == 2 and summary["success_rate"] == 1.0
     assert 0.5 < summary["mean_spl"] <= 1.0
+
+
+def test_episode_through_a_ghost_obstacle_is_a_one_line_error(tmp_path, capsys, monkeypatch):
+    from flynn import episode
+    from flynn.env.robot_env import NavigationEnv
+
+    class GhostArena(NavigationEnv):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.model.geom_contype[self._obstacle_geoms] = 0
+            self.model.geom_conaffinity[self._obstacle_geoms] = 0
+
+    class FullAhead:
+        def act(self, info, touch):
+            return np.array([1.0, 1.0])
+
+    monkeypatch.setattr(episode, "NavigationEnv", GhostArena)
+    monkeypatch.setattr(episode, "ExpertPolicy", FullAhead)
+    # Layout 17 has an obstacle 4.3 m straight ahead of the start pose.
+    code = cli.main(["episode", "--seed", "17", "--out", str(tmp_path / "ep.png")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "inside obstacle" in err and "episode 17" in err
+    assert not (tmp_path / "ep.png").exists()

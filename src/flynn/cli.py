@@ -128,7 +128,8 @@ def cmd_episode(args: argparse.Namespace) -> int:
     outcome = "reached the goal" if result.success else "did not reach the goal"
     title = (
         f"expert, seed {args.seed}, {args.texture}, {args.condition}: {outcome} in "
-        f"{result.steps} steps, {result.collisions} collisions, path {result.path_length:.2f} m"
+        f"{result.steps} steps, {result.collisions} collisions, path {result.path_length:.2f} m, "
+        f"min clearance {result.trajectory['clearance'].min():.3f} m"
     )
     png = args.out.with_suffix(".png")
     figure = trajectory_figure(sample_layout(args.seed), [("expert", result.trajectory)], title)

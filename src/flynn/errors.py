@@ -16,3 +16,7 @@ class InputError(FlynnError):
 
 class DownloadError(FlynnError):
     """A download failed: unreachable server, HTTP error, or checksum mismatch."""
+
+
+class PenetrationError(FlynnError):
+    """The robot went into an obstacle or a wall: the simulation, not the policy, is wrong."""

@@ -1,6 +1,5 @@
 import math
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -9,22 +8,14 @@ from flynn.env.conditions import EVAL_CONDITIONS, camera_mask
 from flynn.env.robot_env import NavigationEnv
 from flynn.expert.policy import ExpertPolicy
 
+# Obstacle centres far outside the walls, 2 m apart.
+OUT_OF_THE_WAY = 50.0 + 2.0 * np.arange(40, dtype=float).reshape(20, 2)
+
 
 def clear_arena(env, pose=(0.0, 0.0, 0.0)):
-    """Obstacles out of the way, robot at ``pose``."""
-    env.model.geom_pos[env._obstacle_geoms, :2] = 50.0 + 2.0 * np.arange(20)[:, None]
-    mujoco.mj_resetData(env.model, env.data)
-    x, y, yaw = pose
-    env.data.qpos[:7] = [
-        x,
-        y,
-        arena.BASE_HEIGHT + 0.002,
-        math.cos(yaw / 2),
-        0,
-        0,
-        math.sin(yaw / 2),
-    ]
-    mujoco.mj_forward(env.model, env.data)
+    """Obstacles out of the way, robot at rest at ``pose``."""
+    env.place_obstacles(OUT_OF_THE_WAY)
+    env.place_robot(np.asarray(pose, dtype=float))
 
 
 def drive(env, seed, steps):
@@ -69,20 +60,20 @@ def test_full_speed_is_about_1_25_m_per_s_and_turns_follow_the_command():
     assert info["velocity"][2] == pytest.approx(expected, rel=0.1)
 
 
+@pytest.mark.parametrize("where", [(0.0, 0.0, 0.0), (4.5, -3.0, 2.0), (-5.0, 5.5, -1.0)])
 @pytest.mark.parametrize(
     ("bearing", "flags"),
     [(0.0, [1.0, 1.0]), (40.0, [1.0, 0.0]), (-40.0, [0.0, 1.0])],
 )
-def test_collision_side_comes_from_the_contact_bearing(bearing, flags):
+def test_collision_side_comes_from_the_contact_bearing(bearing, flags, where):
     env = NavigationEnv(render_eyes=False)
     env.reset(seed=1)
-    clear_arena(env)
-    angle = math.radians(bearing)
-    env.model.geom_pos[env._obstacle_geoms[0], :2] = [
-        0.75 * math.cos(angle),
-        0.75 * math.sin(angle),
-    ]
-    mujoco.mj_forward(env.model, env.data)
+    clear_arena(env, where)
+    x, y, yaw = where
+    angle = math.radians(bearing) + yaw
+    centres = OUT_OF_THE_WAY.copy()
+    centres[0] = [x + 0.75 * math.cos(angle), y + 0.75 * math.sin(angle)]
+    env.place_obstacles(centres)
     for _ in range(100):
         obs, *_, info = env.step(np.array([0.5, 0.5]))
         if obs["collision"].any():
@@ -153,10 +144,7 @@ def test_obstacle_colours_show_in_the_images():
     # Face the nearest obstacle so that it fills part of the view.
     nearest = env.layout.obstacles[np.argmin(np.hypot(*(env.layout.obstacles - goal).T))]
     yaw = math.atan2(nearest[1] - goal[1], nearest[0] - goal[0])
-    clear = env.model.geom_pos[env._obstacle_geoms, :2].copy()
-    clear_arena(env, (goal[0], goal[1], yaw))
-    env.model.geom_pos[env._obstacle_geoms, :2] = clear
-    mujoco.mj_forward(env.model, env.data)
+    env.place_robot(np.array([goal[0], goal[1], yaw]))
     env.model.geom_rgba[env._obstacle_geoms, :3] = 0.2
     dark = env._eyes_gray()
     env.model.geom_rgba[env._obstacle_geoms, :3] = 1.0

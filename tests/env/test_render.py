@@ -2,7 +2,6 @@
 
 import math
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -23,13 +22,10 @@ def env():
 
 def seen(env, bearing_deg):
     """(left, right): does the marker at ``bearing_deg`` change each eye's image?"""
-    goal = env._goal_geom
     angle = math.radians(bearing_deg)
-    env.model.geom_pos[goal] = [0.0, 0.0, -5.0]  # under the floor
-    mujoco.mj_forward(env.model, env.data)
+    env.place_goal(np.zeros(2), height=-5.0)  # under the floor
     empty = env._eyes_gray()
-    env.model.geom_pos[goal] = [DISTANCE * math.cos(angle), DISTANCE * math.sin(angle), 0.25]
-    mujoco.mj_forward(env.model, env.data)
+    env.place_goal(np.array([DISTANCE * math.cos(angle), DISTANCE * math.sin(angle)]))
     marked = env._eyes_gray()
     return tuple(
         bool(np.abs(m.astype(int) - e.astype(int)).max() > 30)

@@ -25,6 +25,8 @@ def _steps(touch_steps, length=60):
             "yaw": np.zeros(length),
             "collision_left": touch[:, 0],
             "collision_right": touch[:, 1],
+            # Closing in on something, touching it (-2 mm) at the last step.
+            "clearance": np.linspace(1.0, -0.002, length, dtype=np.float32),
         }
     )
 
@@ -63,6 +65,7 @@ def test_episode_metrics_of_a_hand_made_episode():
     assert row["spl"] == pytest.approx(optimal / max(optimal, 20.0))
     assert row["duration_s"] == pytest.approx(250 * arena.CONTROL_DT) == pytest.approx(5.0)
     assert (row["collisions"], row["first_collision_step"]) == (2, 5)
+    assert row["min_clearance"] == pytest.approx(-0.002)
     failed = episode_metrics(7, False, _steps([], length=600), path_length=3.0)
     assert failed["spl"] == 0.0 and failed["duration_s"] == pytest.approx(12.0)
     assert failed["first_collision_step"] == -1

@@ -1,8 +1,13 @@
 """Lockstep evaluation: same episodes as one at a time; one row per episode, one per step."""
 
 import numpy as np
+import pytest
 import torch
 
+from flynn.env import arena
+from flynn.env.robot_env import NavigationEnv
+from flynn.errors import PenetrationError
+from flynn.evaluate import rollout
 from flynn.evaluate.rollout import run_policy_episodes
 from flynn.evaluate.run import evaluate_episodes
 from flynn.evaluate.settings import evaluation_settings
@@ -78,3 +83,39 @@ def test_hidden_states_are_kept_every_stride_steps(default_config):
         WindFollower(), "flynn", "realistic", [1], settings, lambda _: None
     )
     assert none.shape == (0, 1)  # realistic is not among the state conditions
+
+
+class GhostObstacleEnv(NavigationEnv):
+    """The arena with obstacles that collide with nothing: what the env must refuse."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.model.geom_contype[self._obstacle_geoms] = 0
+        self.model.geom_conaffinity[self._obstacle_geoms] = 0
+
+
+def _blocked_layout_seed() -> int:
+    """A layout whose straight line from start to goal runs through an obstacle."""
+    for seed in range(1, 200):
+        layout = arena.sample_layout(seed)
+        start, goal = layout.start[:2], layout.goal
+        t = np.clip((layout.obstacles - start) @ (goal - start) / np.sum((goal - start) ** 2), 0, 1)
+        closest = start + t[:, None] * (goal - start)
+        if np.hypot(*(layout.obstacles - closest).T).min() < 0.2:
+            return seed
+    raise AssertionError("no blocked layout among seeds 1..199")
+
+
+def test_evaluation_fails_loudly_when_the_robot_goes_through_an_obstacle(
+    default_config, monkeypatch
+):
+    settings = evaluation_settings(default_config)
+    seed = _blocked_layout_seed()
+    episodes, _, _ = evaluate_episodes(
+        WindFollower(), "flynn", "blind", [seed], settings, lambda _: None
+    )
+    # Solid obstacles: the episode keeps its distance (touching at most).
+    assert episodes["min_clearance"].iloc[0] >= -arena.MAX_PENETRATION
+    monkeypatch.setattr(rollout, "NavigationEnv", GhostObstacleEnv)
+    with pytest.raises(PenetrationError, match=rf"episode {seed}, step \d+: .* inside obstacle"):
+        evaluate_episodes(WindFollower(), "flynn", "blind", [seed], settings, lambda _: None)

@@ -41,6 +41,9 @@ GOAL_RADIUS = 0.8  # success: robot centre within this of the goal centre
 GOAL_SPHERE_RADIUS = 0.25
 
 ROBOT_RADIUS = 0.2
+# How far the robot's disc may sink into an obstacle or a wall (soft contacts give a few mm);
+# more means the obstacles are not solid, and the env raises.
+MAX_PENETRATION = 0.02
 ROBOT_HALF_HEIGHT = 0.09
 WHEEL_RADIUS = 0.06
 WHEEL_HALF_WIDTH = 0.02
@@ -175,9 +178,15 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
         '<quality offsamples="0" numslices="20" numstacks="2" numquads="1"/>' if fast_render else ""
     )
     wall = f'size="{ARENA_HALF} {WALL_HALF_THICKNESS} {WALL_HALF_HEIGHT}"'
+    # Each obstacle (and the goal marker) is a mocap body, moved per episode through
+    # ``data.mocap_pos``. A world geom moved by writing ``model.geom_pos`` is drawn where it
+    # was moved, but the collision broad/mid phase keeps the world body's compile-time
+    # bounding volumes, so the robot drives through it.
     obstacles = "\n".join(
-        f'    <geom name="obstacle{i}" type="cylinder" size="{OBSTACLE_RADIUS} {OBSTACLE_HALF_HEIGHT}"'
-        f' pos="0 0 {OBSTACLE_HALF_HEIGHT}" material="obstacle_mat" rgba="0.85 0.2 0.2 1"/>'
+        f'    <body name="obstacle{i}" mocap="true" pos="0 0 {OBSTACLE_HALF_HEIGHT}">\n'
+        f'      <geom name="obstacle{i}" type="cylinder" size="{OBSTACLE_RADIUS} {OBSTACLE_HALF_HEIGHT}"'
+        f' material="obstacle_mat" rgba="0.85 0.2 0.2 1"/>\n'
+        "    </body>"
         for i in range(N_OBSTACLES)
     )
     wx, wy, wz = WHEEL_OFFSET
@@ -206,8 +215,10 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
     <geom name="wall_east" type="box" {wall} pos="{ARENA_HALF} 0 {WALL_HALF_HEIGHT}" euler="0 0 90" material="wall_mat"/>
     <geom name="wall_west" type="box" {wall} pos="{-ARENA_HALF} 0 {WALL_HALF_HEIGHT}" euler="0 0 90" material="wall_mat"/>
 {obstacles}
-    <geom name="goal" type="sphere" size="{GOAL_SPHERE_RADIUS}" pos="0 0 {GOAL_SPHERE_RADIUS}"
-          rgba="1 1 1 1" contype="0" conaffinity="0"/>
+    <body name="goal" mocap="true" pos="0 0 {GOAL_SPHERE_RADIUS}">
+      <geom name="goal" type="sphere" size="{GOAL_SPHERE_RADIUS}" rgba="1 1 1 1" contype="0"
+            conaffinity="0"/>
+    </body>
     <body name="robot" pos="0 0 {BASE_HEIGHT}">
       <freejoint name="robot_root"/>
       <geom name="base" type="cylinder" size="{ROBOT_RADIUS} {ROBOT_HALF_HEIGHT}" density="100"

@@ -19,21 +19,27 @@ import pandas as pd
 
 from flynn.env import arena, sensors
 from flynn.env.conditions import camera_mask, check_texture
+from flynn.errors import PenetrationError
 
 
 @dataclass
 class Trajectory:
-    """Per-step record of an episode: poses (T + 1, 3), commands (T, 2), touch flags (T, 2)."""
+    """Per-step record of an episode: poses (T + 1, 3), commands (T, 2), touch flags (T, 2),
+    clearances (T,): the robot's distance to the nearest obstacle or wall after each step (m,
+    negative = penetrating)."""
 
     poses: list[np.ndarray] = field(default_factory=list)
     commands: list[np.ndarray] = field(default_factory=list)
     collisions: list[np.ndarray] = field(default_factory=list)
+    clearances: list[float] = field(default_factory=list)
 
     def frame(self) -> pd.DataFrame:
-        """One row per step: pose before the step, the command, touch flags after it."""
+        """One row per step: pose before the step, the command, touch flags and clearance
+        after it."""
         poses = np.asarray(self.poses[: len(self.commands)]).reshape(-1, 3)
         commands = np.asarray(self.commands).reshape(-1, 2)
         touch = np.asarray(self.collisions).reshape(-1, 2)
+        clearance = np.asarray(self.clearances, dtype=np.float32).reshape(-1)
         return pd.DataFrame(
             {
                 "step": np.arange(len(commands)),
@@ -44,8 +50,13 @@ class Trajectory:
                 "command_right": commands[:, 1],
                 "collision_left": touch[:, 0].astype(bool),
                 "collision_right": touch[:, 1].astype(bool),
+                "clearance": clearance,
             }
         )
+
+    def min_clearance(self) -> float:
+        """The smallest clearance of the episode (m); inf before the first step."""
+        return float(min(self.clearances)) if self.clearances else math.inf
 
     def path_length(self) -> float:
         """Distance travelled by the robot centre (m)."""
@@ -71,6 +82,7 @@ class NavigationEnv(gym.Env):
         max_steps: int = arena.MAX_STEPS,
         render_mode: str | None = None,
         fast_render: bool = True,
+        max_penetration: float = arena.MAX_PENETRATION,
     ) -> None:
         self.texture = check_texture(texture)
         self.vision = vision
@@ -87,6 +99,10 @@ class NavigationEnv(gym.Env):
             [name(mujoco.mjtObj.mjOBJ_GEOM, f"obstacle{i}") for i in range(arena.N_OBSTACLES)]
         )
         self._goal_geom = name(mujoco.mjtObj.mjOBJ_GEOM, "goal")
+        mocap = lambda body: int(self.model.body_mocapid[name(mujoco.mjtObj.mjOBJ_BODY, body)])  # noqa: E731
+        self._obstacle_mocap = np.array([mocap(f"obstacle{i}") for i in range(arena.N_OBSTACLES)])
+        self._goal_mocap = mocap("goal")
+        self.max_penetration = max_penetration
         self._robot_body = name(mujoco.mjtObj.mjOBJ_BODY, "robot")
         robot_geoms = [
             name(mujoco.mjtObj.mjOBJ_GEOM, g)
@@ -130,6 +146,49 @@ class NavigationEnv(gym.Env):
         yaw = math.atan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
         return np.array([x, y, yaw])
 
+    def obstacle_positions(self) -> np.ndarray:
+        """(20, 2) obstacle centres as the physics has them (m)."""
+        return self.data.mocap_pos[self._obstacle_mocap, :2].copy()
+
+    def clearance(self) -> tuple[float, str]:
+        """Distance from the robot's disc to the nearest obstacle or wall surface (m, negative
+        = penetrating) and what that is (``obstacle<i>`` or ``wall``)."""
+        xy = self.pose()[:2]
+        gaps = np.hypot(*(self.obstacle_positions() - xy).T) - arena.OBSTACLE_RADIUS
+        nearest = int(np.argmin(gaps))
+        wall = arena.WALL_INNER - float(np.abs(xy).max())
+        if wall <= gaps[nearest]:
+            return wall - arena.ROBOT_RADIUS, "wall"
+        return float(gaps[nearest]) - arena.ROBOT_RADIUS, f"obstacle{nearest}"
+
+    def place_obstacles(self, centres: np.ndarray, colours: np.ndarray | None = None) -> None:
+        """Move the obstacles to ``centres`` (20, 2) m (and recolour them, (20, 3) rgb)."""
+        self.data.mocap_pos[self._obstacle_mocap, :2] = centres
+        if colours is not None:
+            self.model.geom_rgba[self._obstacle_geoms, :3] = colours
+        mujoco.mj_forward(self.model, self.data)
+
+    def place_goal(self, centre: np.ndarray, height: float = arena.GOAL_SPHERE_RADIUS) -> None:
+        """Move the goal marker to ``centre`` (2,) m at ``height``. The marker is only drawn:
+        success and the metrics use the layout's goal."""
+        self.data.mocap_pos[self._goal_mocap] = [centre[0], centre[1], height]
+        mujoco.mj_forward(self.model, self.data)
+
+    def place_robot(self, pose: np.ndarray) -> None:
+        """Put the robot at rest at ``pose`` (x, y, yaw)."""
+        x, y, yaw = pose
+        self.data.qpos[:7] = [
+            x,
+            y,
+            arena.BASE_HEIGHT + 0.002,
+            math.cos(yaw / 2),
+            0,
+            0,
+            math.sin(yaw / 2),
+        ]
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
     def distance_to_goal(self) -> float:
         """Centre-to-centre distance from the robot to the goal (m)."""
         return float(np.hypot(*(self.pose()[:2] - self.layout.goal)))
@@ -157,7 +216,7 @@ class NavigationEnv(gym.Env):
             "pose": self.pose(),
             "velocity": np.array([velocity[0], velocity[1], velocity[5]]),
             "goal": self.layout.goal.copy(),
-            "obstacles": self.layout.obstacles.copy(),
+            "obstacles": self.obstacle_positions(),
             "obstacle_radius": arena.OBSTACLE_RADIUS,
             "distance_to_goal": self.distance_to_goal(),
             "collision_bearing": self._touch_bearing,
@@ -195,22 +254,13 @@ class NavigationEnv(gym.Env):
         super().reset(seed=seed)
         episode = seed if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         self.layout = arena.sample_layout(episode)
-        model, data = self.model, self.data
-        model.geom_pos[self._obstacle_geoms, :2] = self.layout.obstacles
-        model.geom_rgba[self._obstacle_geoms, :3] = self.layout.colours
-        model.geom_pos[self._goal_geom, :2] = self.layout.goal
-        mujoco.mj_resetData(model, data)
-        x, y, yaw = self.layout.start
-        data.qpos[:7] = [
-            x,
-            y,
-            arena.BASE_HEIGHT + 0.002,
-            math.cos(yaw / 2),
-            0,
-            0,
-            math.sin(yaw / 2),
-        ]
-        mujoco.mj_forward(model, data)
+        mujoco.mj_resetData(self.model, self.data)
+        # Obstacles and the goal marker are mocap bodies: their positions live in data (reset
+        # above to the compiled ones), so they are set after the reset; colours live in model.
+        self.data.mocap_pos[self._obstacle_mocap, :2] = self.layout.obstacles
+        self.model.geom_rgba[self._obstacle_geoms, :3] = self.layout.colours
+        self.data.mocap_pos[self._goal_mocap, :2] = self.layout.goal
+        self.place_robot(self.layout.start)
         self.steps = 0
         self._touch = np.zeros(2, dtype=np.float32)
         self._touch_bearing = float("nan")
@@ -233,14 +283,24 @@ class NavigationEnv(gym.Env):
             touch = np.maximum(touch, flags)
         self._touch, self._touch_bearing = touch, bearing
         self.steps += 1
+        clearance, nearest = self.clearance()
         self.trajectory.commands.append(command)
         self.trajectory.collisions.append(touch.copy())
+        self.trajectory.clearances.append(clearance)
         self.trajectory.poses.append(self.pose())
+        if clearance < -self.max_penetration:
+            x, y, _ = self.pose()
+            raise PenetrationError(
+                f"episode {self.layout.seed}, step {self.steps}: the robot at ({x:.3f}, {y:.3f}) "
+                f"is {-clearance:.3f} m inside {nearest} (tolerance {self.max_penetration} m): "
+                "the obstacles are not solid"
+            )
         distance = self.distance_to_goal()
         terminated = distance < arena.GOAL_RADIUS
         truncated = not terminated and self.steps >= self.max_steps
         info = self.privileged()
         info["success"] = terminated
+        info["clearance"] = clearance
         return self._observation(), -distance * 0.0, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:

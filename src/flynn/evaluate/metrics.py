@@ -36,6 +36,7 @@ EPISODE_COLUMNS = (
     "spl",
     "collisions",
     "first_collision_step",
+    "min_clearance",
 )
 
 
@@ -90,4 +91,6 @@ def episode_metrics(
         "spl": spl(success, optimal, path_length),
         "collisions": int(events.size),
         "first_collision_step": int(events[0]) if events.size else -1,
+        # The env raises past arena.MAX_PENETRATION; this keeps the margin on record.
+        "min_clearance": float(steps["clearance"].min()) if len(steps) else float("inf"),
     }

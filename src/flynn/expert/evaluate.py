@@ -22,7 +22,8 @@ def evaluate_expert(seeds: Iterable[int], log: Callable[[str], None] = print) ->
         layout = sample_layout(seed)
         optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
         spl = float(result.success) * optimal / max(optimal, result.path_length)
-        rows.append((seed, result.success, result.collisions, result.steps, spl))
+        clearance = float(result.trajectory["clearance"].min())
+        rows.append((seed, result.success, result.collisions, result.steps, spl, clearance))
         if k % 20 == 0 or k == len(seeds):
             elapsed = time.monotonic() - started
             eta = elapsed / k * (len(seeds) - k)
@@ -42,5 +43,7 @@ def evaluate_expert(seeds: Iterable[int], log: Callable[[str], None] = print) ->
         "episodes_with_collision": int((collisions > 0).sum()),
         "mean_steps": float(np.mean([r[3] for r in rows])),
         "mean_spl": float(np.mean([r[4] for r in rows])),
+        # Closest the robot's disc came to an obstacle or wall surface (m; < 0 = contact).
+        "min_clearance": float(min(r[5] for r in rows)),
         "failed_seeds": [r[0] for r in rows if not r[1]],
     }

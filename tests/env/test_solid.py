@@ -1,0 +1,115 @@
+"""Obstacles and walls are solid wherever a layout puts them (not only where they were compiled),
+and the env refuses to go on when the robot is inside one."""
+
+import math
+
+import numpy as np
+import pytest
+
+from flynn.env import arena
+from flynn.env.robot_env import NavigationEnv
+from flynn.errors import PenetrationError
+
+from .test_env import OUT_OF_THE_WAY, clear_arena
+
+CONTACT_DISTANCE = arena.OBSTACLE_RADIUS + arena.ROBOT_RADIUS  # centre to centre, 0.6 m
+TOLERANCE = 0.01  # soft contacts: measured 2 mm at full speed
+
+
+def clear_side(centre: np.ndarray, others: np.ndarray) -> float:
+    """Approach direction (rad, from ``centre``) whose 1 m run-up keeps farthest from the other
+    obstacles and the walls."""
+    best, best_margin = 0.0, -np.inf
+    for angle in np.linspace(-math.pi, math.pi, 72, endpoint=False):
+        run_up = centre + np.outer(np.linspace(0.6, 1.0, 5), [math.cos(angle), math.sin(angle)])
+        to_others = np.hypot(*(others[None] - run_up[:, None]).transpose(2, 0, 1)).min()
+        margin = min(to_others - CONTACT_DISTANCE, arena.WALL_INNER - np.abs(run_up).max() - 0.2)
+        if margin > best_margin:
+            best, best_margin = angle, margin
+    return best
+
+
+def drive_straight(env: NavigationEnv, pose: np.ndarray, target: np.ndarray, steps: int):
+    """Full speed ahead from ``pose``; (closest centre distance to ``target``, every step's
+    touch flags, speed at the end)."""
+    env.place_robot(pose)
+    closest, touches = np.inf, []
+    for _ in range(steps):
+        obs, *_, info = env.step(np.array([1.0, 1.0]))
+        closest = min(closest, float(np.hypot(*(env.pose()[:2] - target))))
+        touches.append(obs["collision"].copy())
+    return closest, np.array(touches), float(np.hypot(*info["velocity"][:2]))
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_every_obstacle_of_a_layout_stops_the_robot(seed):
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=seed)
+    obstacles = env.layout.obstacles
+    np.testing.assert_array_equal(env.obstacle_positions(), obstacles)
+    for i, centre in enumerate(obstacles):
+        angle = clear_side(centre, np.delete(obstacles, i, axis=0))
+        start = centre + 1.0 * np.array([math.cos(angle), math.sin(angle)])
+        pose = np.array([*start, angle + math.pi])  # facing the obstacle
+        closest, touches, speed = drive_straight(env, pose, centre, steps=60)
+        assert closest >= CONTACT_DISTANCE - TOLERANCE, f"seed {seed}: obstacle {i} at {centre}"
+        assert touches[-1].tolist() == [1.0, 1.0], f"seed {seed}: obstacle {i}, head-on contact"
+        assert speed < 0.05  # pushing against it, not sliding past
+
+
+@pytest.mark.parametrize(
+    "pose",
+    [(5.0, 0.0, 0.0), (-5.0, 1.0, math.pi), (2.0, 5.0, math.pi / 2), (-3.0, -5.0, -math.pi / 2)],
+)
+def test_walls_stop_the_robot(pose):
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=1)
+    clear_arena(env)
+    pose = np.array(pose)
+    heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
+    target = pose[:2] + heading * 10.0
+    drive_straight(env, pose, target, steps=150)
+    reached = float(np.abs(env.pose()[:2] @ np.abs(heading)))
+    assert reached == pytest.approx(arena.WALL_INNER - arena.ROBOT_RADIUS, abs=TOLERANCE)
+    assert env.trajectory.collisions[-1].tolist() == [1.0, 1.0]
+
+
+def test_a_second_layout_moves_the_solid_obstacles_too():
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=4)
+    env.reset(seed=9)  # the layout the physics has must be the latest one
+    np.testing.assert_array_equal(env.obstacle_positions(), env.layout.obstacles)
+    centre = env.layout.obstacles[0]
+    angle = clear_side(centre, env.layout.obstacles[1:])
+    start = centre + np.array([math.cos(angle), math.sin(angle)])
+    closest, _, _ = drive_straight(env, np.array([*start, angle + math.pi]), centre, steps=60)
+    assert closest >= CONTACT_DISTANCE - TOLERANCE
+
+
+def test_driving_into_a_ghost_obstacle_raises_naming_it():
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=1)
+    clear_arena(env)
+    centres = OUT_OF_THE_WAY.copy()
+    centres[7] = [3.0, 3.0]
+    env.place_obstacles(centres)
+    env.model.geom_contype[env._obstacle_geoms[7]] = 0  # what a non-solid obstacle does
+    env.model.geom_conaffinity[env._obstacle_geoms[7]] = 0
+    with pytest.raises(PenetrationError, match=r"episode 1, step \d+: .* inside obstacle7"):
+        drive_straight(env, np.array([2.0, 3.0, 0.0]), np.array([3.0, 3.0]), steps=60)
+
+
+def test_clearance_is_recorded_every_step():
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=1)
+    clear_arena(env)
+    centres = OUT_OF_THE_WAY.copy()
+    centres[0] = [-2.0, 4.0]
+    env.place_obstacles(centres)
+    drive_straight(env, np.array([-3.0, 4.0, 0.0]), centres[0], steps=40)
+    clearance = env.trajectory.frame()["clearance"].to_numpy()
+    after_each_step = np.asarray(env.trajectory.poses[1:])[:, :2]
+    expected = np.hypot(*(after_each_step - centres[0]).T) - CONTACT_DISTANCE
+    np.testing.assert_allclose(clearance, expected, atol=1e-5)
+    assert clearance[0] > 0.35  # starts 0.4 m clear
+    assert -TOLERANCE <= env.trajectory.min_clearance() <= 0.0  # in contact, not inside
