@@ -113,3 +113,30 @@ def test_clearance_is_recorded_every_step():
     np.testing.assert_allclose(clearance, expected, atol=1e-5)
     assert clearance[0] > 0.35  # starts 0.4 m clear
     assert -TOLERANCE <= env.trajectory.min_clearance() <= 0.0  # in contact, not inside
+
+
+def test_resets_leave_the_compiled_geometry_alone():
+    """Collision detection caches bounding volumes of the compiled geometry, so a layout may
+    only move mocap bodies (data) and recolour geoms; any later change that writes geometry
+    into the model fails here."""
+    import mujoco
+
+    env = NavigationEnv(render_eyes=False)
+    fresh = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker"))
+    for seed in (3, 8, 21):
+        env.reset(seed=seed)
+        env.step(np.array([0.5, 0.5]))
+    for field in (
+        "geom_pos",
+        "geom_quat",
+        "geom_size",
+        "geom_aabb",
+        "geom_rbound",
+        "geom_contype",
+        "geom_conaffinity",
+        "body_pos",
+        "body_quat",
+        "body_mocapid",
+    ):
+        np.testing.assert_array_equal(getattr(env.model, field), getattr(fresh, field), field)
+    assert not np.array_equal(env.model.geom_rgba, fresh.geom_rgba)  # colours are per episode
