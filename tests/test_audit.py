@@ -45,13 +45,16 @@ def test_a_changed_intermediate_is_named_and_restoring_it_passes(tmp_path, capsy
     middle = tmp_path / "results/mid/b.json"
     middle.write_text('{"tampered": true}\n')
     report = audit("results/t.tex", tmp_path)
-    assert not report.ok and report.first_broken == "results/t.tex"
+    assert not report.ok and report.first_broken == "results/mid/b.json"
+    assert report.broken_since == "results/t.tex"
     assert report.nodes["results/t.tex"].stale_inputs == {"results/mid/b.json": "changed"}
     assert report.nodes["results/mid/b.json"].status == "changed"
     assert describe_break(report).startswith("results/mid/b.json: changed since results/t.tex")
     assert main(["audit", "results/t.tex", "--root", str(tmp_path), "--json"]) == 1
     data = json.loads(capsys.readouterr().out)
-    assert data["ok"] is False and data["first_broken"] == "results/t.tex"
+    # The JSON names the same file as the text: the one that changed.
+    assert data["ok"] is False and data["first_broken"] == "results/mid/b.json"
+    assert data["broken_since"] == "results/t.tex"
     assert {f["path"]: f["status"] for f in data["files"]}["results/mid/b.json"] == "changed"
     middle.write_text("{}\n")
     assert audit("results/t.tex", tmp_path).ok
@@ -63,11 +66,14 @@ def test_missing_files_and_sidecars_break_the_lineage(tmp_path):
     report = audit("results/t.tex", tmp_path)
     assert report.nodes["results/raw/a.csv"].status == "missing"
     assert "results/raw/a.csv: missing since" in describe_break(report)
+    assert report.first_broken == "results/raw/a.csv"
+    assert "results/raw/a.csv" in report.nodes[report.broken_since].stale_inputs
     _lineage(tmp_path)
     provenance.sidecar_path(tmp_path / "results/t.tex").unlink()
     report = audit("results/t.tex", tmp_path)
     assert (
         report.first_broken == "results/t.tex"
+        and report.broken_since is None
         and report.nodes["results/t.tex"].status == "no sidecar"
     )
     assert audit("results/nothing.tex", tmp_path).nodes["results/nothing.tex"].status == "missing"

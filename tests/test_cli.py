@@ -109,3 +109,21 @@ def test_episode_through_a_ghost_obstacle_is_a_one_line_error(tmp_path, capsys, 
     assert code == 2 and err.count("\n") == 1
     assert "inside obstacle" in err and "episode 17" in err
     assert not (tmp_path / "ep.png").exists()
+
+
+def test_episode_writes_a_looping_gif(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "ep.gif"
+    assert cli.main(["episode", "--seed", "21", "--condition", "blind", "--out", str(out)]) == 0
+    with Image.open(out) as gif:
+        assert gif.format == "GIF" and gif.size == (768, 256) and gif.n_frames > 50
+    assert (tmp_path / "ep.png").is_file()
+
+
+def test_episode_with_an_unknown_extension_is_a_one_line_error(tmp_path, capsys):
+    out = tmp_path / "ep.avi"
+    assert cli.main(["episode", "--seed", "21", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'.avi'" in err and ".mp4, .gif, .png" in err
+    assert list(tmp_path.iterdir()) == []

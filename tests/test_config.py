@@ -133,3 +133,76 @@ def test_typed_views(default_config):
     assert prepare.ports.jo_type_prefixes == ("JO-C", "JO-E")
     flywire = cfg.flywire_config(default_config)
     assert flywire.retries == 5
+
+
+def test_strings_from_the_command_line_are_read_by_the_schema_type(schema):
+    # What Snakemake hands over for --config 'dagger={iterations: 1, beta: [0.5, 0.2]}'.
+    resolved = cfg.resolve(
+        {
+            "dagger": {
+                "iterations": "1",
+                "beta": ["0.5", "0.2"],
+                "vision": {"train_steps": "null"},
+            },
+            "evaluation": {
+                "confidence": "0.9",
+                "conditions": "[checker, left_eye, right_eye, blind]",
+            },
+            # A string key stays a string, even when it looks like a number.
+            "connectome": {"flywire": {"sha256": {"x.csv.gz": "1" * 64}}},
+        },
+        schema,
+    )
+    assert resolved["dagger"]["iterations"] == 1
+    assert resolved["dagger"]["beta"] == [0.5, 0.2]
+    assert resolved["dagger"]["vision"]["train_steps"] is None
+    assert resolved["evaluation"]["confidence"] == 0.9
+    assert resolved["evaluation"]["conditions"] == ["checker", "left_eye", "right_eye", "blind"]
+    assert resolved["connectome"]["flywire"]["sha256"]["x.csv.gz"] == "1" * 64
+    with pytest.raises(
+        ConfigError, match=r"config key 'dagger.iterations': expected integer, got \"one\""
+    ):
+        cfg.resolve({"dagger": {"iterations": "one"}}, schema)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            {"dagger": {"shards": 30, "episodes_per_iteration": 24}},
+            r"'dagger.shards' and 'dagger.episodes_per_iteration': 30 shards of 24 .* at most 24",
+        ),
+        (
+            {"dagger": {"shards": 6, "episodes_per_iteration": 10}},
+            r"'dagger.shards' and 'dagger.episodes_per_iteration': 6 shards of 10 .* at most 5",
+        ),
+        (
+            {"evaluation": {"shards": 4, "episodes": 3}},
+            r"'evaluation.shards' and 'evaluation.episodes'",
+        ),
+        (
+            {"evaluation": {"episodes": 2, "example_episodes": 3}},
+            r"'evaluation.example_episodes' and 'evaluation.episodes'",
+        ),
+        (
+            {"evaluation": {"conditions": ["checker"], "state_conditions": ["checker", "blind"]}},
+            r"'evaluation.state_conditions' and 'evaluation.conditions': blind not evaluated",
+        ),
+        (
+            {"dagger": {"noise_hold_steps": 70, "noise_period_steps": 60}},
+            r"'dagger.noise_hold_steps' and 'dagger.noise_period_steps'",
+        ),
+        (
+            {"dagger": {"accumulation": 3, "batch_chunks": 16}},
+            r"'dagger.accumulation' and 'dagger.batch_chunks': 16 chunks",
+        ),
+        (
+            {"dagger": {"accumulation": 2, "vision": {"batch_chunks": 9}}},
+            r"'dagger.accumulation' and 'dagger.vision.batch_chunks': 9 chunks",
+        ),
+    ],
+)
+def test_keys_that_must_agree_fail_at_config_time_naming_both(schema, override, message):
+    with pytest.raises(ConfigError, match=message) as caught:
+        cfg.resolve(override, schema)
+    assert "\n" not in str(caught.value)

@@ -43,6 +43,26 @@ def snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
+def flynn_rerun(workdir, model, *flags, configs=(), timeout=900):
+    """`flynn rerun MODEL` on the tiny preset (plus ``configs``) in ``workdir``."""
+    command = [
+        sys.executable,
+        "-m",
+        "flynn.cli",
+        "rerun",
+        model,
+        "-s",
+        str(REPO / "Snakefile"),
+        "-d",
+        str(workdir),
+        *flags,
+        "--configfile",
+        str(REPO / "config/tiny.yaml"),
+        *map(str, configs),
+    ]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+
 def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
     done = snakemake(tmp_path, targets=[CONNECTOME_TARGET])
     assert done.returncode == 0, done.stderr[-3000:]
@@ -177,19 +197,25 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     assert snakemake(tmp_path, configs=[override]).returncode == 0
     assert _hashes(models / "flynn" / "iter1") == flynn_iter1
 
-    # Retraining and re-evaluating FLYNN alone (the README's command) leaves the other
-    # models' training and evaluation files untouched.
+    # Retraining and re-evaluating FLYNN alone (the README's `flynn rerun`) leaves the other
+    # models' training and evaluation files untouched; interrupted, it goes on where it stopped.
     evaluation = tmp_path / "results/eval"
     mobilenet_eval = _hashes(evaluation / "mobilenet")
     table = (tmp_path / "results/table1.tex").stat().st_mtime_ns
     flynn_checkpoint = (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns
     flynn_eval = (evaluation / "flynn/blind.parquet").stat().st_mtime_ns
-    start = "results/models/flynn/iter1/data/shard0.parquet"  # where FLYNN's branch starts
-    done = snakemake(
-        tmp_path, f"--forcerun={start}", targets=["results/table1.tex"], configs=[override]
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns > flynn_checkpoint
+    marker = tmp_path / "results/.rerun/flynn.started"
+    # Stopped after training (as a kill during evaluation would): not done, says so.
+    stopped = flynn_rerun(tmp_path, "flynn", "--until", "train_dagger", configs=[override])
+    assert stopped.returncode == 1, stopped.stderr[-3000:]
+    assert "run flynn rerun flynn again" in stopped.stdout and marker.is_file()
+    retrained = (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns
+    assert retrained > flynn_checkpoint
+    assert (evaluation / "flynn/blind.parquet").stat().st_mtime_ns == flynn_eval
+    done = flynn_rerun(tmp_path, "flynn", configs=[override])
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "audits clean" in done.stdout and not marker.exists()
+    assert (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns == retrained  # not redone
     assert (evaluation / "flynn/blind.parquet").stat().st_mtime_ns > flynn_eval
     assert _hashes(models / "mobilenet") == mobilenet
     assert _hashes(evaluation / "mobilenet") == mobilenet_eval

@@ -44,12 +44,16 @@ class Node:
 
 @dataclass
 class AuditReport:
-    """The lineage of ``target`` in depth-first order, and the first broken link."""
+    """The lineage of ``target`` in depth-first order, and the first broken link:
+    ``first_broken`` is the file that changed or went missing, ``broken_since`` the file
+    whose sidecar recorded the hash it no longer has (None when the file's own record
+    is what failed: it changed since it was made, or has no readable sidecar)."""
 
     target: str
     nodes: dict[str, Node]
     order: list[str]
     first_broken: str | None
+    broken_since: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -60,6 +64,7 @@ class AuditReport:
             "target": self.target,
             "ok": self.ok,
             "first_broken": self.first_broken,
+            "broken_since": self.broken_since,
             "files": [
                 {
                     "path": n.path,
@@ -99,7 +104,7 @@ def audit(target: str | Path, root: str | Path = ".") -> AuditReport:
 
     nodes: dict[str, Node] = {}
     order: list[str] = []
-    first_broken: list[str] = []
+    broken: list[tuple[str, str | None]] = []  # (the file, the file that recorded it)
 
     def visit(path: str) -> None:
         if path in nodes:
@@ -128,13 +133,17 @@ def audit(target: str | Path, root: str | Path = ".") -> AuditReport:
                     now = current_hash(name)
                     if now != recorded:
                         node.stale_inputs[name] = "missing" if now is None else "changed"
-        if not node.ok and not first_broken:
-            first_broken.append(path)
+        if not node.ok and not broken:
+            if node.status != OK:
+                broken.append((path, None))
+            else:
+                broken.append((next(iter(node.stale_inputs)), path))
         for name in node.inputs:
             visit(name)
 
     visit(target)
-    return AuditReport(target, nodes, order, first_broken[0] if first_broken else None)
+    file, since = broken[0] if broken else (None, None)
+    return AuditReport(target, nodes, order, file, since)
 
 
 def _fill(node: Node, record: Mapping[str, Any]) -> None:
@@ -151,11 +160,15 @@ def describe_break(report: AuditReport) -> str:
     """One line naming the first broken link (empty when the lineage is intact)."""
     if report.ok:
         return ""
-    node = report.nodes[report.first_broken]
-    if node.status != OK:
+    if report.broken_since is None:
+        node = report.nodes[report.first_broken]
         return f"{node.path}: {node.status} ({node.detail})"
-    name, how = next(iter(node.stale_inputs.items()))
-    return f"{name}: {how} since {node.path} was made from it (recorded by {node.path}.prov.json)"
+    parent = report.nodes[report.broken_since]
+    how = parent.stale_inputs[report.first_broken]
+    return (
+        f"{report.first_broken}: {how} since {parent.path} was made from it "
+        f"(recorded by {parent.path}.prov.json)"
+    )
 
 
 def _short(params: Mapping[str, Any], limit: int = 90) -> str:

@@ -121,9 +121,10 @@ def cmd_prov(args: argparse.Namespace) -> int:
 def cmd_episode(args: argparse.Namespace) -> int:
     from flynn.analysis.figures import save_figure, trajectory_figure
     from flynn.env.arena import sample_layout
-    from flynn.episode import run_expert_episode
+    from flynn.episode import VIDEO_SUFFIXES, check_output_path, run_expert_episode
 
-    video = args.out if args.out.suffix == ".mp4" else None
+    out = check_output_path(args.out)
+    video = out if out.suffix.lower() in VIDEO_SUFFIXES else None
     result = run_expert_episode(args.seed, args.texture, args.condition, video=video)
     outcome = "reached the goal" if result.success else "did not reach the goal"
     title = (
@@ -149,6 +150,12 @@ def cmd_expert_eval(args: argparse.Namespace) -> int:
 
         write_json(args.json, summary)
     return 0
+
+
+def cmd_rerun(args: argparse.Namespace) -> int:
+    from flynn.rerun import rerun
+
+    return rerun(args.model, args.snakemake_args)
 
 
 def cmd_models_summary(args: argparse.Namespace) -> int:
@@ -223,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         default=Path("episode.mp4"),
-        help="video path (.mp4); the trajectory PNG goes beside it",
+        help="output: .mp4 or .gif (video and the trajectory PNG beside it) or .png (only the PNG)",
     )
     sub.set_defaults(run=cmd_episode)
 
@@ -267,6 +274,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub.add_argument("--json", action="store_true", help="machine-readable report")
     sub.set_defaults(run=cmd_audit)
+
+    sub = commands.add_parser(
+        "rerun",
+        help="retrain and re-evaluate one model, rebuild Table 1, audit its lineage",
+        description="Forces MODEL's branch (DAgger and evaluation), runs Snakemake on "
+        "results/table1.tex, then audits it; exit 1 when the branch is unfinished or the "
+        "audit fails. After an interruption, run it again: it goes on from where it stopped. "
+        "Arguments after MODEL go to Snakemake (e.g. --configfile config/tiny.yaml).",
+    )
+    sub.add_argument("model", choices=["flynn", "smallworld", "efficientnet", "mobilenet"])
+    sub.add_argument("snakemake_args", nargs=argparse.REMAINDER, help="passed to Snakemake")
+    sub.set_defaults(run=cmd_rerun)
     return parser
 
 

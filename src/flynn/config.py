@@ -73,6 +73,111 @@ def _fill_defaults(value: Any, schema: Mapping[str, Any]) -> Any:
     return filled
 
 
+def _schema_types(schema: Mapping[str, Any]) -> set[str]:
+    types = schema.get("type", [])
+    return {types} if isinstance(types, str) else set(types)
+
+
+def _parse_scalar(text: str, types: set[str]) -> Any:
+    """``text`` as the first of ``types`` it spells, else ``text`` unchanged (the validator
+    then names the key)."""
+    stripped = text.strip()
+    lowered = stripped.lower()
+    if "null" in types and lowered in {"null", "none", "~", ""}:
+        return None
+    if "boolean" in types and lowered in {"true", "false"}:
+        return lowered == "true"
+    if "integer" in types:
+        try:
+            return int(stripped)
+        except ValueError:
+            pass
+    if "number" in types:
+        try:
+            return float(stripped)
+        except ValueError:
+            pass
+    if types & {"array", "object"}:
+        try:
+            parsed = yaml.safe_load(stripped)
+        except yaml.YAMLError:
+            return text
+        if isinstance(parsed, list if "array" in types else dict):
+            return parsed
+    return text
+
+
+def coerce_strings(value: Any, schema: Mapping[str, Any]) -> Any:
+    """Copy of ``value`` where a string stands for a number, boolean, null, list or mapping
+    that the schema asks for, as Snakemake's ``--config key={nested: 1}`` hands them over
+    ("1"). Strings where the schema allows a string are left alone."""
+    types = _schema_types(schema)
+    if isinstance(value, str) and types and "string" not in types:
+        value = _parse_scalar(value, types)
+    if isinstance(value, dict) and "properties" in schema:
+        properties = schema["properties"]
+        return {
+            key: coerce_strings(item, properties[key]) if key in properties else item
+            for key, item in value.items()
+        }
+    if isinstance(value, list) and isinstance(schema.get("items"), Mapping):
+        return [coerce_strings(item, schema["items"]) for item in value]
+    return value
+
+
+def _empty_shard(episodes: int, shards: int) -> bool:
+    """Episodes are dealt ceil(episodes / shards) per shard: would the last shard be empty?"""
+    return (shards - 1) * -(-episodes // shards) >= episodes
+
+
+def check_cross_keys(config: Mapping[str, Any]) -> None:
+    """Constraints between keys that the schema cannot state; one line naming both keys."""
+    problems: list[str] = []
+    dagger, evaluation = config["dagger"], config["evaluation"]
+    for section, episodes_key, shards_key in (
+        ("dagger", "episodes_per_iteration", "shards"),
+        ("evaluation", "episodes", "shards"),
+    ):
+        episodes, shards = config[section][episodes_key], config[section][shards_key]
+        if _empty_shard(episodes, shards):
+            fits = max(k for k in range(1, shards) if not _empty_shard(episodes, k))
+            problems.append(
+                f"config keys '{section}.{shards_key}' and '{section}.{episodes_key}': "
+                f"{shards} shards of {episodes} episodes leave a shard with none (each holds "
+                f"ceil(episodes / shards); expected at most {fits} shards)"
+            )
+    if evaluation["example_episodes"] > evaluation["episodes"]:
+        problems.append(
+            "config keys 'evaluation.example_episodes' and 'evaluation.episodes': "
+            f"{evaluation['example_episodes']} example layouts drawn from {evaluation['episodes']} "
+            "episodes (expected at most as many as there are episodes)"
+        )
+    extra = [c for c in evaluation["state_conditions"] if c not in evaluation["conditions"]]
+    if extra:
+        problems.append(
+            "config keys 'evaluation.state_conditions' and 'evaluation.conditions': "
+            f"{', '.join(extra)} not evaluated (expected a subset of evaluation.conditions)"
+        )
+    if dagger["noise_hold_steps"] > dagger["noise_period_steps"]:
+        problems.append(
+            "config keys 'dagger.noise_hold_steps' and 'dagger.noise_period_steps': a noise "
+            f"draw held {dagger['noise_hold_steps']} steps in a {dagger['noise_period_steps']}"
+            "-step period (expected hold <= period)"
+        )
+    for family in ("connectome", "vision"):
+        override = dagger[family].get("batch_chunks")
+        chunks = override or dagger["batch_chunks"]
+        key = f"dagger.{family}.batch_chunks" if override else "dagger.batch_chunks"
+        if chunks % dagger["accumulation"]:
+            problems.append(
+                f"config keys 'dagger.accumulation' and '{key}': {chunks} chunks per step do "
+                f"not split into {dagger['accumulation']} equal micro-batches (expected a "
+                "divisor)"
+            )
+    if problems:
+        raise ConfigError(problems[0])
+
+
 def _key_path(path: Any) -> str:
     return ".".join(str(part) for part in path) or "<top level>"
 
@@ -107,18 +212,23 @@ def _describe(error: jsonschema.ValidationError) -> str:
 def resolve(config: Mapping[str, Any], schema: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Validate ``config`` against the schema and return a copy with all defaults filled in.
 
-    Raises ConfigError (one line, naming the key) on the first problem found.
+    Strings standing for the numbers, booleans and lists the schema asks for are read as such
+    first (Snakemake's ``--config`` hands nested values over as strings); keys that must agree
+    with each other are checked after the schema. Raises ConfigError (one line, naming the
+    key or keys) on the first problem found.
     """
     schema = schema if schema is not None else load_schema()
     if not isinstance(config, Mapping):
         raise ConfigError(
             f"config: expected a mapping at the top level, got {type(config).__name__}"
         )
-    filled = _fill_defaults(json.loads(json.dumps(config)), schema)
+    coerced = coerce_strings(json.loads(json.dumps(config)), schema)
+    filled = _fill_defaults(coerced, schema)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(filled), key=lambda e: (len(e.absolute_path), e.path))
     if errors:
         raise ConfigError(_describe(errors[0]))
+    check_cross_keys(filled)
     return filled
 
 

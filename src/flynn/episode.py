@@ -7,11 +7,26 @@ from pathlib import Path
 import numpy as np
 
 from flynn.env.robot_env import NavigationEnv
+from flynn.errors import InputError
 from flynn.evaluate.metrics import EpisodeOutcome, collision_count
 from flynn.expert.policy import ExpertPolicy
 from flynn.io import atomic_path
 
 EYE_SCALE = 2  # 128 px eyes drawn at 256 px, the height of the top view
+VIDEO_SUFFIXES = (".mp4", ".gif")
+OUTPUT_SUFFIXES = (*VIDEO_SUFFIXES, ".png")  # .png: the trajectory picture alone
+
+
+def check_output_path(path: str | Path) -> Path:
+    """``path`` if its extension names a format ``flynn episode`` writes, else a one-line
+    error listing them."""
+    path = Path(path)
+    if path.suffix.lower() not in OUTPUT_SUFFIXES:
+        raise InputError(
+            f"{path}: cannot write {path.suffix or 'a file without an extension'!r} (expected "
+            f"one of {', '.join(OUTPUT_SUFFIXES)})"
+        )
+    return path
 
 
 def _frame(top: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
@@ -26,9 +41,10 @@ def run_expert_episode(
     vision: str = "full",
     video: str | Path | None = None,
 ) -> EpisodeOutcome:
-    """Drive the expert for one episode; write an mp4 (top view | left eye | right eye)."""
-    import cv2
-
+    """Drive the expert for one episode; write a video (top view | left eye | right eye) as
+    the suffix of ``video`` says (.mp4 or .gif)."""
+    if video is not None and Path(video).suffix.lower() not in VIDEO_SUFFIXES:
+        raise InputError(f"{video}: not a video format (expected {', '.join(VIDEO_SUFFIXES)})")
     env = NavigationEnv(texture, vision, render_mode="rgb_array", render_eyes=video is not None)
     expert = ExpertPolicy()
     obs, info = env.reset(seed=seed)
@@ -40,21 +56,38 @@ def run_expert_episode(
         obs, _, done, cut, info = env.step(expert.act(info, obs["collision"]))
     if video is not None:
         frames.append(_frame(env.render(), obs["left"], obs["right"]))
-        video = Path(video)
-        with atomic_path(video) as temp:
-            height, width = frames[0].shape[:2]
-            writer = cv2.VideoWriter(
-                str(temp) + ".mp4",
-                cv2.VideoWriter_fourcc(*"mp4v"),
-                env.metadata["render_fps"],
-                (width, height),
-            )
-            for frame in frames:
-                writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
-            writer.release()
-            Path(str(temp) + ".mp4").replace(temp)
+        write_video(Path(video), frames, env.metadata["render_fps"])
     env.close()
     steps = env.trajectory.frame()
     return EpisodeOutcome(
         seed, bool(done), env.steps, collision_count(steps), env.trajectory.path_length(), steps
     )
+
+
+def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """RGB frames (H, W, 3) uint8 to ``path``, .mp4 (mp4v) or .gif (looping), atomically."""
+    with atomic_path(path) as temp:
+        if path.suffix.lower() == ".gif":
+            from PIL import Image
+
+            images = [Image.fromarray(frame) for frame in frames]
+            images[0].save(
+                temp,
+                format="GIF",
+                save_all=True,
+                append_images=images[1:],
+                duration=round(1000 / fps),
+                loop=0,
+            )
+            return
+        import cv2
+
+        height, width = frames[0].shape[:2]
+        staging = Path(str(temp) + ".mp4")  # OpenCV picks the container by the extension
+        writer = cv2.VideoWriter(
+            str(staging), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height)
+        )
+        for frame in frames:
+            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+        writer.release()
+        staging.replace(temp)

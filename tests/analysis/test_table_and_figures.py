@@ -1,5 +1,6 @@
 """Table 1 rules (bold, dagger, N.A., McNemar mark) on synthetic numbers; figure functions."""
 
+import os
 import shutil
 import subprocess
 
@@ -106,6 +107,8 @@ def test_latex_layout(tmp_path):
     smallworld_row = next(line for line in latex.splitlines() if "& SmallWorldNet &" in line)
     assert "N.A." in smallworld_row and r"0.0$^{*}$" in smallworld_row
     if shutil.which("pdflatex") is None:
+        if os.environ.get("FLYNN_REQUIRE_TEX"):  # CI installs TeX and sets this
+            pytest.fail("FLYNN_REQUIRE_TEX is set but pdflatex is not on PATH")
         pytest.skip("no TeX engine here; the layout was checked textually")
     document = (
         "\\documentclass{article}\\usepackage{booktabs}\\usepackage{multirow}"

@@ -1,3 +1,4 @@
+import gzip
 import hashlib
 import time
 
@@ -98,18 +99,57 @@ def test_no_server_fails_at_once_and_suggests_synthetic(closed_port_url, tmp_pat
     assert "connectome.source: synthetic" in message and "\n" not in message
 
 
+def _column_table(rows: int = 3000) -> bytes:
+    """A column_assignment.csv.gz in the Codex format (large enough to span read chunks)."""
+    lines = ["root_id,hemisphere,type,column_id,x,y,p,q"]
+    lines += [f"{720575940600000000 + k},right,L1,{k},{k % 30},{k // 30},0,0" for k in range(rows)]
+    return gzip.compress(("\n".join(lines) + "\n").encode(), mtime=0)
+
+
+COLUMNS = "column_assignment.csv.gz"
+
+
 def test_unpinned_file_records_then_enforces_its_first_hash(http_server, tmp_path):
     base, state = http_server
-    state.files["column_assignment.csv.gz"] = PAYLOAD
-    dest = tmp_path / "column_assignment.csv.gz"
-    result = flywire.fetch_codex_file("column_assignment.csv.gz", dest, base_url=base, backoff_s=0)
+    table = _column_table()
+    state.files[COLUMNS] = table
+    dest = tmp_path / COLUMNS
+    result = flywire.fetch_codex_file(COLUMNS, dest, base_url=base, backoff_s=0)
     assert result["recorded"] and not result["pinned"]
-    assert flywire.record_path(dest).read_text() == f"{sha(PAYLOAD)}  column_assignment.csv.gz\n"
+    assert flywire.record_path(dest).read_text() == f"{sha(table)}  {COLUMNS}\n"
     dest.unlink()
-    state.files["column_assignment.csv.gz"] = PAYLOAD[::-1]  # the server's file changed
-    with pytest.raises(DownloadError, match="sha256 mismatch"):
-        flywire.fetch_codex_file("column_assignment.csv.gz", dest, base_url=base, backoff_s=0)
+    state.files[COLUMNS] = _column_table(2999)  # the server's file changed
+    with pytest.raises(DownloadError, match="sha256 mismatch") as error:
+        flywire.fetch_codex_file(COLUMNS, dest, base_url=base, backoff_s=0)
+    message = str(error.value)
+    assert f"delete {flywire.record_path(dest)}" in message and "\n" not in message
     assert not dest.exists()
+
+
+@pytest.mark.parametrize(
+    ("payload", "problem"),
+    [
+        (lambda table: table[: len(table) // 2], "not a whole gzip file"),
+        (lambda table: table[:-4], "not a whole gzip file"),  # the length trailer cut off
+        (lambda _: b"<html>quota exceeded</html>", "not a whole gzip file"),
+        (lambda _: gzip.compress(b"root_id,primary_type\n1,L1\n"), "header 'root_id,primary_type'"),
+        (lambda _: gzip.compress(b"root_id,hemisphere,type,column_id,x,y,p,q\n"), "no rows"),
+    ],
+)
+def test_a_bad_unpinned_download_is_deleted_and_no_hash_recorded(
+    http_server, tmp_path, payload, problem
+):
+    base, state = http_server
+    good = _column_table()
+    state.files[COLUMNS] = payload(good)
+    dest = tmp_path / COLUMNS
+    with pytest.raises(DownloadError, match=problem) as error:
+        flywire.fetch_codex_file(COLUMNS, dest, base_url=base, backoff_s=0)
+    assert "no hash recorded" in str(error.value) and "\n" not in str(error.value)
+    assert not dest.exists() and not flywire.record_path(dest).exists()
+    assert not dest.with_name(dest.name + ".part").exists()
+    state.files[COLUMNS] = good  # the correct file is accepted afterwards
+    assert flywire.fetch_codex_file(COLUMNS, dest, base_url=base, backoff_s=0)["recorded"]
 
 
 def test_package_pins_and_config_overrides(tmp_path):

@@ -32,6 +32,9 @@ def test_pairs_are_summed_over_neuropils_before_the_threshold(tiny_fafb, tmp_pat
     assert (
         stats["pairs_before_threshold"] == 12 and stats["connections"] == 10 == wiring.syn_count.nnz
     )
+    # The self-loop 14 -> 14 (5 synapses) is kept in the weights and counted.
+    assert stats["self_loops"] == {"connections": 1, "synapses": 5}
+    assert wiring.weight[14, 14] > 0
 
 
 def test_every_classified_neuron_is_indexed_in_root_id_order(tiny_fafb, tmp_path):

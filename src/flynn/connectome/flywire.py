@@ -2,7 +2,8 @@
 
 A file is fetched to ``<name>.part`` (resumed with an HTTP Range request after an
 interruption), hashed, and renamed to its final name only when its sha256 matches the pin.
-Files with no pin get the hash of their first download recorded in ``<name>.sha256`` (the
+Files with no pin are first checked to be whole tables of their kind (the gzip stream, the
+Codex header, at least one row); only then is their hash recorded in ``<name>.sha256`` (the
 ``sha256sum`` format) beside them, and later downloads must match it.
 """
 
@@ -19,6 +20,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from flynn.connectome.codex import table_problem
 from flynn.errors import DownloadError
 from flynn.io import atomic_path, sha256_file
 
@@ -119,12 +121,14 @@ def download(
     backoff_s: float = 1.0,
     chunk_bytes: int = 1 << 20,
     log: Callable[[str], None] = LOGGER.info,
+    mismatch_hint: str = "check the URL or update connectome.flywire.sha256",
 ) -> str:
     """Fetch ``url`` to ``dest``; returns the sha256 of the final file.
 
     Resumes a ``.part`` file left by an earlier attempt, retries interrupted transfers up to
     ``retries`` times, fails at once when the host cannot be reached at all, and renames onto
-    ``dest`` only when the hash equals ``sha256`` (if given). On a mismatch nothing is kept.
+    ``dest`` only when the hash equals ``sha256`` (if given). On a mismatch nothing is kept
+    and the error ends with ``mismatch_hint`` (what to do about it).
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -170,7 +174,7 @@ def download(
         part.unlink(missing_ok=True)
         raise DownloadError(
             f"{url}: sha256 mismatch (expected {sha256.lower()}, got {digest}); "
-            "the download was deleted; check the URL or update connectome.flywire.sha256"
+            f"the download was deleted; {mismatch_hint}"
         )
     os.replace(part, dest)
     return digest
@@ -233,15 +237,41 @@ def fetch_codex_file(
     backoff_s: float = 1.0,
     log: Callable[[str], None] = LOGGER.info,
 ) -> dict[str, str | bool | None]:
-    """Download one Codex file with its pin (or record the first hash). Returns what happened."""
+    """Download one Codex file with its pin, or, with none, check that it is a whole table of
+    its kind and record its hash. Returns what happened."""
     dest = Path(dest)
-    pin = expected_sha256(name, dest, sha256_overrides or {})
+    overrides = sha256_overrides or {}
+    pin = expected_sha256(name, dest, overrides)
     url = base_url + name
+    record = record_path(dest)
+    from_record = pin is not None and name not in overrides and name not in PINNED_SHA256
+    hint = (
+        f"the expected hash is the one recorded in {record} at the first download; if that "
+        f"download was bad, delete {record} and rerun"
+        if from_record
+        else "check the URL or update connectome.flywire.sha256"
+    )
     digest = download(
-        url, dest, sha256=pin, retries=retries, timeout_s=timeout_s, backoff_s=backoff_s, log=log
+        url,
+        dest,
+        sha256=pin,
+        retries=retries,
+        timeout_s=timeout_s,
+        backoff_s=backoff_s,
+        log=log,
+        mismatch_hint=hint,
     )
     recorded = False
     if pin is None:
+        # Nothing vouches for this file yet: check it is a whole table before its hash is
+        # trusted for every later download.
+        problem = table_problem(dest, name)
+        if problem is not None:
+            dest.unlink(missing_ok=True)
+            raise DownloadError(
+                f"{url}: {problem}; the download was deleted and no hash recorded (rerun to "
+                "fetch it again)"
+            )
         with atomic_path(record_path(dest)) as temp:
             temp.write_text(f"{digest}  {name}\n", encoding="ascii")
         recorded = True

@@ -417,6 +417,11 @@ def wiring_stats(
         "sparsity_percent": round(100.0 * (1.0 - syn.nnz / float(n) ** 2), 6),
         "synapses": int(syn.data.sum()),
         "isolated_neurons": int(((in_degree + out_degree) == 0).sum()),
+        # A neuron's synapses onto itself (autapses) stay in the weights: h_i feeds h_i.
+        "self_loops": {
+            "connections": int(np.count_nonzero(syn.diagonal())),
+            "synapses": int(syn.diagonal().sum()),
+        },
         "degree": {
             "in": _summary(in_degree),
             "out": _summary(out_degree),

@@ -31,6 +31,12 @@ import pyarrow as pa
 
 from flynn import seeding
 from flynn.config import SyntheticConfig
+from flynn.connectome.codex import (
+    CELL_TYPES_HEADER,
+    CLASSIFICATION_HEADER,
+    COLUMN_HEADER,
+    CONNECTIONS_HEADER,
+)
 from flynn.io import write_csv_gz, write_json
 
 LOGGER = logging.getLogger("flynn.synthetic")
@@ -59,19 +65,6 @@ COLUMN_TYPES = (
 V783_COLUMNS_PER_EYE = 800
 COLUMNAR_SHARE_OF_OPTIC = 45_528 / 77_505
 
-CONNECTIONS_HEADER = ("pre_root_id", "post_root_id", "neuropil", "syn_count", "nt_type")
-CLASSIFICATION_HEADER = (
-    "root_id",
-    "flow",
-    "super_class",
-    "class",
-    "sub_class",
-    "hemilineage",
-    "side",
-    "nerve",
-)
-CELL_TYPES_HEADER = ("root_id", "primary_type", "additional_type(s)")
-COLUMN_HEADER = ("root_id", "hemisphere", "type", "column_id", "x", "y", "p", "q")
 FILE_NAMES = (
     "connections.csv.gz",
     "classification.csv.gz",

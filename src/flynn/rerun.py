@@ -1,0 +1,162 @@
+"""Retrain and re-evaluate one model: force its branch of the DAG, finish it after an
+interruption, and prove the result with an audit of Table 1's lineage.
+
+A branch is a model's DAgger files (``results/models/<model>/``) and its evaluation files
+(``results/eval/<model>/``). ``flynn rerun MODEL`` leaves a marker when it starts; a branch
+output older than the marker was not remade by this rerun and is stale. Each call forces the
+earliest stale stage (on the first call: the iteration-1 collection shards), so everything
+after it reruns; after a kill, the next call goes on from where the branch stopped instead of
+starting over. The marker goes when no stale output is left and the audit passes.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from flynn.audit import audit, describe_break
+from flynn.errors import FlynnError
+
+TABLE = "results/table1.tex"
+MARKERS = Path("results/.rerun")
+
+# (pattern, stage within an iteration); evaluation comes after every iteration.
+_STAGES = (
+    (re.compile(r"results/models/[^/]+/iter(\d+)/data/shard\d+\.parquet$"), 0),
+    (
+        re.compile(
+            r"results/models/[^/]+/iter(\d+)/(checkpoint\.pt|train_log\.parquet|validation\.json)$"
+        ),
+        1,
+    ),
+    (
+        re.compile(
+            r"results/eval/[^/]+/[^/]+/shard\d+\.(parquet|trajectories\.parquet|states\.npy)$"
+        ),
+        2,
+    ),
+    (re.compile(r"results/eval/[^/]+/[^/]+\.(parquet|trajectories\.parquet)$"), 3),
+)
+
+
+@dataclass(frozen=True)
+class BranchFile:
+    """One output of a model's branch and where it sits in the branch's order."""
+
+    path: str  # relative to the workflow directory, as Snakemake names it
+    order: tuple[float, int]
+    mtime: float
+
+
+def branch_files(root: Path, model: str) -> list[BranchFile]:
+    """Outputs of ``model``'s branch under ``root``, in DAG order (collection of iteration 1
+    first, merged evaluation last). Provenance sidecars are not outputs and are left out."""
+    found = []
+    for folder in (root / "results/models" / model, root / "results/eval" / model):
+        for file in folder.rglob("*") if folder.is_dir() else ():
+            relative = file.relative_to(root).as_posix()
+            for pattern, stage in _STAGES:
+                match = pattern.search(relative)
+                if match:
+                    iteration = float(match.group(1)) if stage < 2 else math.inf
+                    found.append(BranchFile(relative, (iteration, stage), file.stat().st_mtime))
+                    break
+    return sorted(found, key=lambda f: (f.order, f.path))
+
+
+def stale_files(root: Path, model: str, since: float) -> list[BranchFile]:
+    """Branch outputs older than ``since`` (not remade since the rerun started)."""
+    return [f for f in branch_files(root, model) if f.mtime < since]
+
+
+def files_to_force(root: Path, model: str, since: float) -> list[str]:
+    """The earliest stale stage of the branch: forcing it reruns everything after it."""
+    stale = stale_files(root, model, since)
+    if not stale:
+        return []
+    first = stale[0].order
+    return [f.path for f in stale if f.order == first]
+
+
+def _option(args: Sequence[str], names: tuple[str, ...]) -> str | None:
+    """The value of the first of the options ``names`` in ``args`` (``-d DIR`` or ``--d=DIR``)."""
+    for k, arg in enumerate(args):
+        if arg in names and k + 1 < len(args):
+            return args[k + 1]
+        for name in names:
+            if arg.startswith(name + "="):
+                return arg.split("=", 1)[1]
+    return None
+
+
+def _has_cores(args: Sequence[str]) -> bool:
+    return any(
+        a in {"-c", "-j", "--cores", "--jobs"} or a.startswith(("--cores=", "--jobs="))
+        for a in args
+    )
+
+
+def snakemake_command(forced: Sequence[str], extra: Sequence[str]) -> list[str]:
+    """The Snakemake call: Table 1 as the target (before any --configfile, which would swallow
+    it), the forced files, incomplete outputs of a killed run remade, the user's arguments."""
+    command = [sys.executable, "-m", "snakemake", TABLE, "--rerun-incomplete"]
+    if forced:
+        command += ["--forcerun", *forced]
+    if not _has_cores(extra):
+        command += ["--cores", "2"]
+    return [*command, *extra]
+
+
+def rerun(
+    model: str,
+    extra: Sequence[str] = (),
+    root: str | Path | None = None,
+    run: Callable[[list[str]], int] = lambda command: subprocess.call(command),
+    log: Callable[[str], None] = print,
+) -> int:
+    """Rerun ``model``'s branch and Table 1; 0 when the branch is complete and Table 1's
+    lineage audits clean, 1 otherwise (run it again to go on). ``root`` is where Snakemake
+    runs: Snakemake's ``-d/--directory`` in ``extra``, else the current folder."""
+    root = Path(root or _option(extra, ("-d", "--directory")) or ".")
+    has_snakefile = _option(extra, ("-s", "--snakefile")) is not None
+    if not has_snakefile and not (root / "Snakefile").is_file():
+        raise FlynnError(f"{root.resolve()}: no Snakefile here (run flynn rerun from the checkout)")
+    locks = root / ".snakemake/locks"
+    if locks.is_dir() and any(locks.iterdir()):
+        raise FlynnError(
+            f"{locks}: Snakemake's lock is held: another run is going in this folder, or one was "
+            "killed; if none is running, release it with: snakemake --unlock"
+        )
+    marker = root / MARKERS / f"{model}.started"
+    if marker.is_file():
+        log(f"rerun {model}: going on with the rerun begun at {time.ctime(marker.stat().st_mtime)}")
+    else:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.write_text(f"flynn rerun {model} started {time.strftime('%Y-%m-%dT%H:%M:%S')}\n")
+    since = marker.stat().st_mtime
+    forced = files_to_force(root, model, since)
+    log(f"rerun {model}: forcing {len(forced)} file(s) of its branch: {' '.join(forced) or '-'}")
+    code = run(snakemake_command(forced, extra))
+    if code != 0:
+        log(f"rerun {model}: snakemake exited with {code}; run flynn rerun {model} again to go on")
+        return 1
+    left = stale_files(root, model, since)
+    if left:
+        log(
+            f"rerun {model}: {len(left)} output(s) of the branch were not remade (first: "
+            f"{left[0].path}); run flynn rerun {model} again to go on"
+        )
+        return 1
+    report = audit(TABLE, root)
+    if not report.ok:
+        log(f"rerun {model}: {TABLE} does not audit clean: {describe_break(report)}")
+        return 1
+    marker.unlink()
+    log(f"rerun {model}: branch remade and {TABLE} audits clean ({len(report.order)} files)")
+    return 0

@@ -1,0 +1,109 @@
+"""flynn rerun: which files of a model's branch it forces, and when it calls the branch done."""
+
+import os
+import time
+
+import pytest
+
+from flynn import rerun as rerun_module
+from flynn.errors import FlynnError
+from flynn.rerun import branch_files, files_to_force, rerun, snakemake_command
+
+BRANCH = [
+    "results/models/flynn/iter1/data/shard0.parquet",
+    "results/models/flynn/iter1/data/shard1.parquet",
+    "results/models/flynn/iter1/checkpoint.pt",
+    "results/models/flynn/iter1/validation.json",
+    "results/models/flynn/iter2/data/shard0.parquet",
+    "results/models/flynn/iter2/checkpoint.pt",
+    "results/eval/flynn/blind/shard0.parquet",
+    "results/eval/flynn/blind/shard0.states.npy",
+    "results/eval/flynn/blind.parquet",
+]
+
+
+def _make(root, paths, mtime):
+    for path in paths:
+        file = root / path
+        file.parent.mkdir(parents=True, exist_ok=True)
+        file.write_text("x")
+        os.utime(file, (mtime, mtime))
+
+
+def test_branch_files_come_in_dag_order_without_sidecars(tmp_path):
+    _make(tmp_path, BRANCH[::-1], 1000.0)
+    _make(tmp_path, ["results/models/flynn/iter1/checkpoint.pt.prov.json"], 1000.0)
+    _make(tmp_path, ["results/models/mobilenet/iter1/checkpoint.pt"], 1000.0)
+    order = [f.path for f in branch_files(tmp_path, "flynn")]
+    assert sorted(order) == sorted(BRANCH)
+    assert order.index(BRANCH[0]) < order.index(BRANCH[2]) < order.index(BRANCH[4])
+    assert order.index(BRANCH[5]) < order.index(BRANCH[6]) < order.index(BRANCH[8])
+    assert all("mobilenet" not in p and not p.endswith(".prov.json") for p in order)
+
+
+def test_first_call_forces_the_first_collection_shards(tmp_path):
+    _make(tmp_path, BRANCH, 1000.0)
+    assert files_to_force(tmp_path, "flynn", since=2000.0) == BRANCH[:2]
+
+
+def test_after_an_interruption_it_forces_where_the_branch_stopped(tmp_path):
+    _make(tmp_path, BRANCH, 1000.0)
+    _make(tmp_path, BRANCH[:3], 3000.0)  # iteration 1 was remade before the kill
+    assert files_to_force(tmp_path, "flynn", since=2000.0) == [BRANCH[3]]  # validation.json
+    _make(tmp_path, BRANCH[:6], 3000.0)  # training finished, evaluation was killed
+    assert files_to_force(tmp_path, "flynn", since=2000.0) == BRANCH[6:8]
+    _make(tmp_path, BRANCH, 3000.0)
+    assert files_to_force(tmp_path, "flynn", since=2000.0) == []
+
+
+def test_the_target_comes_before_the_users_configfile():
+    command = snakemake_command(["a.parquet"], ["--configfile", "config/tiny.yaml"])
+    assert command.index("results/table1.tex") < command.index("--configfile")
+    assert command[command.index("--forcerun") + 1] == "a.parquet"
+    assert "--rerun-incomplete" in command and command[command.index("--cores") + 1] == "2"
+    assert "--cores" not in snakemake_command([], ["-c", "4"])
+
+
+def test_rerun_keeps_its_marker_until_the_branch_is_done(tmp_path, monkeypatch):
+    (tmp_path / "Snakefile").write_text("")
+    _make(tmp_path, BRANCH, time.time() - 100)
+    calls = []
+
+    def killed(command):  # snakemake remade iteration 1 and was killed
+        calls.append(command)
+        _make(tmp_path, BRANCH[:3], time.time() + 1)
+        return 137
+
+    assert rerun("flynn", root=tmp_path, run=killed, log=lambda _: None) == 1
+    assert calls[0][calls[0].index("--forcerun") + 1 :][:2] == BRANCH[:2]
+    marker = tmp_path / "results/.rerun/flynn.started"
+    assert marker.is_file()
+
+    class Clean:
+        ok = True
+        order = ("results/table1.tex",)
+
+    monkeypatch.setattr(rerun_module, "audit", lambda *a: Clean())
+
+    def finishes(command):
+        calls.append(command)
+        _make(tmp_path, BRANCH, time.time() + 2)
+        return 0
+
+    assert rerun("flynn", root=tmp_path, run=finishes, log=lambda _: None) == 0
+    assert calls[1][calls[1].index("--forcerun") + 1] == BRANCH[3]  # went on, not over
+    assert not marker.exists()
+
+
+def test_a_held_lock_is_a_one_line_error_naming_unlock(tmp_path):
+    (tmp_path / "Snakefile").write_text("")
+    (tmp_path / ".snakemake/locks").mkdir(parents=True)
+    (tmp_path / ".snakemake/locks/0.input.lock").write_text("")
+    with pytest.raises(FlynnError, match="snakemake --unlock"):
+        rerun("flynn", root=tmp_path, run=lambda c: 0)
+
+
+def test_the_workflow_folder_comes_from_snakemakes_directory_option(tmp_path):
+    with pytest.raises(FlynnError, match="no Snakefile"):
+        rerun("flynn", ["-d", str(tmp_path)], run=lambda c: 0)
+    assert rerun_module._option(["--directory=/x", "-s", "S"], ("-d", "--directory")) == "/x"
