@@ -23,12 +23,12 @@ dagger:
   train_threads: 1
   connectome:
     # 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from 0/8 to 7/8 held-out successes by
-    # iteration 3; 40 steps at the paper's 3e-4 stayed at 0-1/8.
+    # iteration 3; 40 steps at the authors' 3e-4 (the paper states no rate) stayed at 0-1/8.
     train_steps: 120
     learning_rate: 0.001
   vision:
     # 40 steps at lr 1e-3 took MobileNet from 0/8 to 5/8 held-out successes in iteration 1
-    # (7/8 by iteration 3); at the paper's 1e-4 such short training learns little.
+    # (7/8 by iteration 3); at the authors' 1e-4 such short training learns little.
     train_steps: 40
     batch_chunks: 8
     learning_rate: 0.001

@@ -17,6 +17,17 @@ dagger:
   validation_episodes: 50
   train_gpus: 1
   train_threads: 4
+  # config.yaml's per-family laptop values would win over train_steps / batch_chunks above
+  # (they are more specific): null hands both back to them, and the learning rates are the
+  # authors' (the paper states none). `flynn protocol --configfile config/paper.yaml` checks it.
+  connectome:
+    train_steps: null
+    batch_chunks: null
+    learning_rate: 0.0003
+  vision:
+    train_steps: null
+    batch_chunks: null
+    learning_rate: 0.0001
 evaluation:
   episodes: 300
   shards: 10

@@ -152,6 +152,28 @@ def cmd_expert_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_protocol(args: argparse.Namespace) -> int:
+    from flynn import protocol
+
+    resolved = _config(args)
+    rows = protocol.compare(resolved)
+    print(protocol.render(rows))
+    deviating = [row for row in rows if not row.same]
+    preset = resolved.get("preset")
+    print(
+        f"# preset {preset}: {len(rows) - len(deviating)} of {len(rows)} protocol values "
+        f"as the paper, {len(deviating)} deviate"
+    )
+    if deviating and protocol.claims_paper(resolved):
+        print(
+            f"flynn protocol: preset 'paper' deviates from the paper's protocol in "
+            f"{len(deviating)} value(s), first {deviating[0].key}",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
 def cmd_rerun(args: argparse.Namespace) -> int:
     from flynn.rerun import rerun
 
@@ -274,6 +296,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub.add_argument("--json", action="store_true", help="machine-readable report")
     sub.set_defaults(run=cmd_audit)
+
+    sub = with_config(
+        commands.add_parser(
+            "protocol",
+            help="compare the resolved configuration with the paper's protocol",
+            description="Resolves config.yaml plus the --configfile overlays as Snakemake does "
+            "and prints, for every value the paper (or the authors' code) fixes, the paper's "
+            "value, this configuration's and whether they agree. Exit 1 when a preset named "
+            "'paper' deviates.",
+        )
+    )
+    sub.set_defaults(run=cmd_protocol)
 
     sub = commands.add_parser(
         "rerun",

@@ -98,6 +98,9 @@ def test_two_iterations_collect_train_and_the_loss_falls(tiny, wirings_root, tmp
         shard = tmp_path / f"iter{iteration}.parquet"
         summary = collect_shard(settings, iteration, 0, policy, shard, log=lambda _: None)
         assert summary["beta"] == settings.beta_at(iteration)
+        amplitude = settings.noise_at(iteration)
+        assert summary["noisy_steps"] > 0
+        assert 0 < summary["mean_abs_noise_steering"] <= 2 * amplitude
         shards.append(shard)
         result = train_iteration(
             policy,

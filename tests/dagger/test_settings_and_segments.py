@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flynn import config as C
-from flynn.dagger.collect import steering_noise
+from flynn.dagger.collect import add_steering, steering_noise
 from flynn.dagger.segment import collision_points, segment_chunks, straight_mask
 from flynn.dagger.settings import TRAIN_SEED_BASE, dagger_settings
 
@@ -55,8 +55,23 @@ def test_noise_is_held_for_50_steps_every_60():
     trace = np.array(trace)
     assert (trace[50:60] == 0).all() and (trace[110:120] == 0).all()
     assert len(set(trace[:50])) == 1 and trace[0] != 0 and trace[60] != trace[0]
-    assert np.abs(trace).max() <= 0.5
+    assert np.abs(trace).max() <= 1.0
     assert steering_noise(rng, 3, 0.0, 50, 60, 0.2) == 0.0
+
+
+def test_noise_has_the_papers_average_amplitude():
+    rng = np.random.default_rng(1)
+    draws = np.array([steering_noise(rng, 0, 0.5, 50, 60, 0.0) for _ in range(20000)])
+    assert np.abs(draws).mean() == pytest.approx(0.5, abs=0.01)  # "average amplitude 0.5"
+
+
+@pytest.mark.parametrize("steering", [-1.0, -0.6, -0.2, 0.3, 0.8])
+def test_steering_keeps_its_size_within_the_wheel_limits(steering):
+    teacher = np.array([0.7, 0.75])
+    executed = add_steering(teacher, steering)
+    assert np.abs(executed).max() <= 1.0
+    turn = ((executed[1] - executed[0]) - (teacher[1] - teacher[0])) / 2
+    assert turn == pytest.approx(steering)  # shifted, not clipped
 
 
 def line(steps, heading=0.0, speed=0.02):

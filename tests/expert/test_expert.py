@@ -53,7 +53,35 @@ def test_recovery_backs_up_then_turns_away_from_the_contact():
     backing, turning = commands[:3], commands[3:]
     assert all(c.sum() < 0 for c in backing)  # reversing
     assert all(c[0] > 0 > c[1] for c in turning)  # left wheel forward: nose turns right
+    assert all(c[1] < c[0] for c in backing)  # right wheel reverses faster: nose turns right too
     assert recovery.update(np.array([0.0, 0.0]), 0.0) is None  # done: planner again
+
+
+@pytest.mark.parametrize(("touch", "away"), [((1.0, 0.0), -1.0), ((0.0, 1.0), 1.0)])
+def test_recovery_turns_the_nose_away_from_the_contact_in_both_phases(touch, away):
+    """Drive the recovery's own commands in the arena: after a left contact the heading must
+    turn right (negative) while backing up and again while turning, and the mirror image."""
+    from flynn.env.robot_env import NavigationEnv
+
+    from ..env.test_env import clear_arena
+
+    cfg = RecoveryConfig()
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=1)
+    clear_arena(env, (0.0, 0.0, 0.0))
+    recovery = CollisionRecovery(cfg)
+    yaws = [env.pose()[2]]
+    command = recovery.update(np.array(touch), 0.0)
+    while command is not None:
+        env.step(command)
+        yaws.append(env.pose()[2])
+        command = recovery.update(np.zeros(2), 0.0)
+    yaws = np.unwrap(yaws)
+    assert len(yaws) == cfg.back_steps + cfg.turn_steps + 1
+    backing = yaws[cfg.back_steps] - yaws[0]
+    turning = yaws[-1] - yaws[cfg.back_steps]
+    assert away * backing > math.radians(10), math.degrees(backing)
+    assert away * turning > math.radians(10), math.degrees(turning)
 
 
 def test_collision_count_merges_contacts_within_10_steps():

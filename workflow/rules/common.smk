@@ -4,6 +4,7 @@ import re
 from pathlib import Path
 
 import flynn.config
+import flynn.protocol
 from flynn.connectome.flywire import required_files
 from flynn.env.conditions import VISION_STUDY
 from flynn.evaluate.settings import evaluation_settings
@@ -22,6 +23,17 @@ except flynn.config.ConfigError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
 config.clear()
 config.update(_resolved)
+
+# The keys of the paper's protocol this configuration does not follow (Table 1's caption).
+PROTOCOL_DEVIATIONS = [
+    row.key
+    for row in flynn.protocol.deviations(
+        config,
+        flynn.protocol.load_protocol(
+            Path(workflow.main_snakefile).parent / flynn.protocol.PROTOCOL_RELATIVE_PATH
+        ),
+    )
+]
 
 RESULTS = "results"
 CONNECTOME = config["connectome"]

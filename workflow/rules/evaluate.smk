@@ -68,6 +68,7 @@ rule make_table1:
         ENV
     params:
         evaluation=EVALUATION,
+        protocol_deviations=PROTOCOL_DEVIATIONS,
     script:
         "../scripts/make_table1.py"
 

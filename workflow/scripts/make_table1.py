@@ -8,9 +8,8 @@ from flynn.rulekit import run_rule
 
 def body(job):
     settings = evaluation_settings(job.config)
-    summary = build_table1(
-        list(job.input), settings, run_stamp(job.config), job.output.tex, job.output.csv
-    )
+    stamp = {**run_stamp(job.config), "protocol_deviations": job.params.protocol_deviations}
+    summary = build_table1(list(job.input), settings, stamp, job.output.tex, job.output.csv)
     for row in summary.itertuples():
         job.logger.info(
             "%s / %s: success %.1f %% (%d/%d), SPL %.2f",

@@ -52,7 +52,20 @@ def table_caption(stamp: Mapping[str, str], episodes_per_condition: int) -> str:
         "environments; the partial- and total-vision-loss conditions use the checkerboard "
         "environment with the indicated camera(s) disabled. Mean$\\pm$std. "
         f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
-        f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}."
+        f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
+        + protocol_sentence(stamp.get("protocol_deviations"))
+    )
+
+
+def protocol_sentence(deviations: Sequence[str] | None) -> str:
+    """What the caption says about the paper's protocol (``flynn protocol`` lists it)."""
+    if deviations is None:
+        return ""
+    if not deviations:
+        return "Every value of the paper's protocol is followed (\\texttt{flynn protocol})."
+    return (
+        f"{len(deviations)} value{'s' if len(deviations) != 1 else ''} of the paper's protocol "
+        "differ in this preset; \\texttt{flynn protocol} lists them."
     )
 
 

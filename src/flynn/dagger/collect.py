@@ -14,7 +14,6 @@ from flynn import seeding
 from flynn.dagger.data import write_shard
 from flynn.dagger.settings import DaggerSettings
 from flynn.env.robot_env import NavigationEnv
-from flynn.expert.follower import wheels
 from flynn.expert.policy import ExpertPolicy
 from flynn.models.policy import Policy, observation_batch
 
@@ -22,12 +21,23 @@ from flynn.models.policy import Policy, observation_batch
 def steering_noise(
     rng: np.random.Generator, step: int, amplitude: float, hold: int, period: int, current: float
 ) -> float:
-    """Held steering perturbation: a new uniform(-a, a) draw at the start of each period, on
-    for ``hold`` steps, off for the rest of the period."""
+    """Held steering perturbation: a new draw at the start of each period, on for ``hold``
+    steps, off for the rest of the period. The paper gives the *average* amplitude (0.5 x max
+    wheel speed in iteration 1), so draws are uniform in (-2a, 2a): mean |noise| = a (the
+    authors' code drew uniform(-a, a), mean a / 2)."""
     phase = step % period
     if amplitude <= 0 or phase >= hold:
         return 0.0
-    return float(rng.uniform(-amplitude, amplitude)) if phase == 0 else current
+    return float(rng.uniform(-2.0 * amplitude, 2.0 * amplitude)) if phase == 0 else current
+
+
+def add_steering(command: np.ndarray, steering: float) -> np.ndarray:
+    """``command`` (left, right) with ``steering`` added to the turn (right - left = 2 x
+    steering more), keeping both wheels within [-1, 1] by shifting them together rather than
+    clipping one, so the perturbation keeps its size; only a difference beyond 2 is cut."""
+    left, right = float(command[0]) - steering, float(command[1]) + steering
+    shift = max(0.0, max(left, right) - 1.0) - max(0.0, -1.0 - min(left, right))
+    return np.clip(np.array([left - shift, right - shift]), -1.0, 1.0)
 
 
 def collect_shard(
@@ -58,6 +68,9 @@ def collect_shard(
     policy.eval()
     policy.reset(len(active))
     rows, compacts = [], []
+    # What the noise did on the steps that carried it (at beta = 1: executed - teacher).
+    noisy_wheels: list[float] = []  # mean over the two wheels of |change|
+    noisy_steering: list[float] = []  # |change of (right - left) / 2|
     started, steps_done, last_log = time.monotonic(), 0, time.monotonic()
     while active:
         batch = observation_batch([observations[i] for i in active])
@@ -80,7 +93,11 @@ def collect_shard(
                     noise[index],
                 )
                 if noise[index]:
-                    executed = executed + wheels(0.0, noise[index])
+                    before = np.clip(executed, -1.0, 1.0)
+                    executed = add_steering(before, noise[index])
+                    change = executed - before
+                    noisy_wheels.append(float(np.abs(change).mean()))
+                    noisy_steering.append(float(abs(change[1] - change[0]) / 2))
             executed = np.clip(executed, -1.0, 1.0)
             pose = infos[index]["pose"]
             touch = observations[index]["collision"]
@@ -138,10 +155,20 @@ def collect_shard(
         {"step": np.int32, "x": np.float32, "y": np.float32, "yaw": np.float32}
     )
     write_shard(out_path, steps, np.stack(compacts))
+    if noisy_steering:
+        log(
+            f"collect {settings.model} iter {iteration} shard {shard}: noise {amplitude} x max "
+            f"wheel speed; measured over {len(noisy_steering)} noisy steps: mean |steering "
+            f"change| {np.mean(noisy_steering):.3f}, mean |wheel change| {np.mean(noisy_wheels):.3f}"
+        )
     return {
         "episodes": len(seeds),
         "steps": len(rows),
         "beta": beta,
         "noise": amplitude,
+        # Measured over the steps that carried noise: the paper's "average amplitude".
+        "noisy_steps": len(noisy_steering),
+        "mean_abs_noise_steering": float(np.mean(noisy_steering)) if noisy_steering else 0.0,
+        "mean_abs_noise_per_wheel": float(np.mean(noisy_wheels)) if noisy_wheels else 0.0,
         "seeds": [int(s) for s in seeds],
     }

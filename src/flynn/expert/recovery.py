@@ -55,7 +55,9 @@ class CollisionRecovery:
         if not self.active:
             return None
         self._step -= 1
+        # The yaw rate follows right - left whichever way the robot rolls, so the same sign of
+        # turn rotates the nose the same way while reversing and on the spot: away from the
+        # contact in both phases.
         if self._step >= cfg.turn_steps:
-            # Reversing with right > left wheel speed turns the nose left (+), and vice versa.
-            return wheels(-cfg.back_speed, 0.3 * cfg.turn_speed * -self._direction)
+            return wheels(-cfg.back_speed, 0.3 * cfg.turn_speed * self._direction)
         return wheels(0.0, cfg.turn_speed * self._direction)

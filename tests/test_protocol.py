@@ -1,0 +1,93 @@
+"""The paper preset is the paper's protocol, resolved as a user runs it (config.yaml, then the
+overlay), and the default preset's deviations are exactly the listed ones."""
+
+import copy
+
+import pytest
+import yaml
+
+from flynn import cli, protocol
+from flynn import config as cfg
+from flynn.errors import ConfigError
+
+from .conftest import REPO
+
+# What the laptop preset changes, on purpose (config.yaml's comments say why).
+DEFAULT_DEVIATIONS = {
+    "connectome.source",
+    "dagger.episodes_per_iteration",
+    "dagger.accumulation",
+    *(f"dagger.{m}.{k}" for m in protocol.MODELS for k in ("train_steps", "batch_chunks")),
+    *(f"dagger.{m}.learning_rate" for m in protocol.MODELS),
+    "evaluation.episodes",
+}
+
+
+def _resolved(*overlays):
+    return cfg.load(REPO / "config.yaml", *(REPO / o for o in overlays))
+
+
+def test_every_entry_has_a_source_and_names_a_value():
+    entries = protocol.load_protocol(REPO / protocol.PROTOCOL_RELATIVE_PATH)
+    assert len(entries) > 40 and all(e.source.strip() for e in entries)
+    assert len({e.key for e in entries}) == len(entries)
+    rows = protocol.compare(_resolved(), entries)  # every key resolves
+    assert len(rows) == len(entries)
+
+
+def test_the_paper_preset_follows_every_value():
+    assert protocol.deviations(_resolved("config/paper.yaml")) == []
+    assert cli.main(["protocol", "--configfile", str(REPO / "config/paper.yaml")]) == 0
+
+
+def test_the_default_preset_deviates_exactly_where_it_says():
+    assert {row.key for row in protocol.deviations(_resolved())} == DEFAULT_DEVIATIONS
+
+
+def test_per_family_laptop_values_would_have_won_over_the_paper_preset():
+    # config/paper.yaml before the fix: no per-family sections, so config.yaml's laptop values
+    # (dagger.vision.train_steps: 40 ...) won over dagger.train_steps: 300.
+    paper = yaml.safe_load((REPO / "config/paper.yaml").read_text())
+    broken = copy.deepcopy(paper)
+    del broken["dagger"]["connectome"], broken["dagger"]["vision"]
+    merged = cfg.merge(yaml.safe_load((REPO / "config.yaml").read_text()), broken)
+    keys = {row.key for row in protocol.deviations(cfg.resolve(merged))}
+    assert {"dagger.efficientnet.train_steps", "dagger.flynn.learning_rate"} <= keys
+
+
+def test_a_paper_preset_that_deviates_exits_1_naming_the_key(tmp_path, capsys):
+    overlay = tmp_path / "cheap.yaml"
+    overlay.write_text(yaml.safe_dump({"dagger": {"vision": {"train_steps": 40}}}))
+    code = cli.main(
+        ["protocol", "--configfile", str(REPO / "config/paper.yaml"), "--configfile", str(overlay)]
+    )
+    captured = capsys.readouterr()
+    assert code == 1
+    assert (
+        "dagger.efficientnet.train_steps" in captured.err and "2 value(s)" in captured.err
+    )  # both CNNs
+    row = next(line for line in captured.out.splitlines() if "efficientnet.train_steps" in line)
+    assert "300" in row and "40" in row and "DEVIATES" in row
+
+
+def test_a_non_paper_preset_lists_its_deviations_and_exits_0(capsys):
+    assert cli.main(["protocol"]) == 0
+    out = capsys.readouterr().out
+    assert f"{len(DEFAULT_DEVIATIONS)} deviate" in out
+
+
+def test_values_compare_by_kind():
+    assert protocol._same(0.0003, 3e-4) and protocol._same(128, 128.0)
+    assert not protocol._same([1.0, 0.5], [1.0, 0.5, 0.0])
+    assert protocol._same({"a": 1}, {"a": 1.0}) and not protocol._same({"a": 1}, {"b": 1})
+    assert not protocol._same(True, 1)
+
+
+def test_a_bad_protocol_file_is_a_one_line_error(tmp_path):
+    bad = tmp_path / "protocol.yaml"
+    bad.write_text("protocol:\n  - {key: dagger.iterations, paper: 4}\n")
+    with pytest.raises(ConfigError, match="entry 0: expected exactly key, paper, source"):
+        protocol.load_protocol(bad)
+    unknown = [protocol.Entry("dagger.iteration", 4, "x")]
+    with pytest.raises(ConfigError, match=r"'dagger\.iteration': not a configuration value"):
+        protocol.compare(_resolved(), unknown)
