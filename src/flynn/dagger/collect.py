@@ -159,7 +159,8 @@ def collect_shard(
         log(
             f"collect {settings.model} iter {iteration} shard {shard}: noise {amplitude} x max "
             f"wheel speed; measured over {len(noisy_steering)} noisy steps: mean |steering "
-            f"change| {np.mean(noisy_steering):.3f}, mean |wheel change| {np.mean(noisy_wheels):.3f}"
+            f"change| {np.mean(noisy_steering):.3f}, "
+            f"mean |wheel change| {np.mean(noisy_wheels):.3f}"
         )
     return {
         "episodes": len(seeds),
