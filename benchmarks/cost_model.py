@@ -3,9 +3,10 @@
 Measures, in this process (torch on --threads threads, full-size synthetic connectome):
 physics per control step, both eyes rendered, the VFH* expert, each policy's ``act`` per
 episode-step at the evaluation batch, and one training chunk (forward + backward) per model.
-Then multiplies by the counts of config/paper.yaml (episodes, iterations, training steps x
-chunks, evaluation episodes x conditions) to CPU-hours. GPU-hours are not estimated: they need
-a measurement on a GPU.
+Then multiplies by the counts of the paper preset, resolved as Snakemake resolves it
+(config.yaml, then config/paper.yaml; per model after the per-family sections): episodes,
+iterations, training steps x chunks, evaluation episodes x conditions, to CPU-hours.
+GPU-hours are not estimated: they need a measurement on a GPU.
 
     python benchmarks/cost_model.py [--neurons 139255] [--threads 2] [--json OUT]
 """
@@ -39,7 +40,6 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     import numpy as np
     import torch
 
-    from flynn import config
     from flynn.env.robot_env import NavigationEnv
     from flynn.expert.policy import ExpertPolicy
     from flynn.models.policy import observation_batch
@@ -60,7 +60,7 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     env.close()
     costs["eyes_s"] = costs["physics_and_eyes_s"] - costs["physics_s"]
 
-    resolved = config.resolve(config.load_yaml("config/paper.yaml"), config.load_schema())
+    resolved = paper_config()
     env = NavigationEnv("checker", "full")
     frame, _ = env.reset(seed=1)
     env.close()
@@ -89,10 +89,18 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     return costs
 
 
-def paper_hours(costs: dict) -> dict:
+def paper_config() -> dict:
+    """The paper preset resolved as Snakemake resolves it: config.yaml, then the overlay."""
     from flynn import config
 
-    paper = config.resolve(config.load_yaml("config/paper.yaml"), config.load_schema())
+    root = config.find_repo_root()
+    return config.load(root / "config.yaml", root / "config/paper.yaml")
+
+
+def paper_hours(costs: dict) -> dict:
+    from flynn.dagger.settings import dagger_settings
+
+    paper = paper_config()
     dagger, evaluation = paper["dagger"], paper["evaluation"]
     iterations = dagger["iterations"]
     env_step = costs["physics_and_eyes_s"]
@@ -106,7 +114,9 @@ def paper_hours(costs: dict) -> dict:
         train_key = ("flynn" if model == "smallworld" else model) + "_train_chunk_s"
         steps = iterations * dagger["episodes_per_iteration"] * MEAN_STEPS
         collect = steps * (env_step + costs["expert_s"] + costs[act_key])
-        chunks = iterations * dagger["train_steps"] * dagger["batch_chunks"]
+        # Per model, after the per-family sections: what the train jobs would run.
+        settings = dagger_settings(paper, model)
+        chunks = iterations * settings.train_steps * settings.batch_chunks
         train = chunks * costs[train_key]
         episodes = evaluation["episodes"] * len(evaluation["conditions"])
         evaluate = episodes * MEAN_STEPS * (env_step + costs[act_key])

@@ -91,3 +91,30 @@ def test_a_bad_protocol_file_is_a_one_line_error(tmp_path):
     unknown = [protocol.Entry("dagger.iteration", 4, "x")]
     with pytest.raises(ConfigError, match=r"'dagger\.iteration': not a configuration value"):
         protocol.compare(_resolved(), unknown)
+
+
+def test_the_cost_model_prices_the_protocol_it_checks(monkeypatch):
+    import importlib.util
+
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))  # its helper module _measure
+
+    spec = importlib.util.spec_from_file_location("cost_model", REPO / "benchmarks/cost_model.py")
+    cost_model = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cost_model)
+    assert cost_model.paper_config() == _resolved("config/paper.yaml")
+    costs = dict.fromkeys(
+        (
+            "physics_and_eyes_s",
+            "expert_s",
+            "flynn_act_per_episode_step_s",
+            "efficientnet_act_per_episode_step_s",
+            "mobilenet_act_per_episode_step_s",
+        ),
+        0.0,
+    )
+    costs.update(
+        flynn_train_chunk_s=1.0, efficientnet_train_chunk_s=1.0, mobilenet_train_chunk_s=1.0
+    )
+    hours = cost_model.paper_hours(costs)
+    for model in protocol.MODELS:  # 4 iterations x 300 steps x 128 chunks at 1 s each
+        assert hours[model]["training_h"] == pytest.approx(4 * 300 * 128 / 3600)
