@@ -29,6 +29,7 @@ class Entry:
     key: str
     paper: Any
     source: str
+    here: Any = None  # open.* entries: what the pipeline does instead
 
 
 @dataclass(frozen=True)
@@ -53,9 +54,16 @@ def load_protocol(path: str | Path | None = None) -> list[Entry]:
         raise ConfigError(f"{path}: expected a mapping with a 'protocol' list")
     entries = []
     for k, item in enumerate(data["protocol"]):
-        if not isinstance(item, Mapping) or set(item) != {"key", "paper", "source"}:
-            raise ConfigError(f"{path}: protocol entry {k}: expected exactly key, paper, source")
-        entries.append(Entry(str(item["key"]), item["paper"], str(item["source"])))
+        keys = set(item) if isinstance(item, Mapping) else set()
+        is_open = str(item.get("key", "")).startswith("open.") if keys else False
+        expected = {"key", "paper", "source", "here"} if is_open else {"key", "paper", "source"}
+        if keys != expected:
+            raise ConfigError(
+                f"{path}: protocol entry {k}: expected exactly {', '.join(sorted(expected))}"
+            )
+        entries.append(
+            Entry(str(item["key"]), item["paper"], str(item["source"]), item.get("here"))
+        )
     return entries
 
 
@@ -121,7 +129,9 @@ def compare(config: Mapping[str, Any], entries: Sequence[Entry] | None = None) -
     values = effective_values(config)
     rows = []
     for entry in entries:
-        if entry.key.startswith("code."):
+        if entry.key.startswith("open."):
+            ours = entry.here
+        elif entry.key.startswith("code."):
             ours = _code_value(entry.key)
         elif entry.key in values:
             ours = values[entry.key]

@@ -7,6 +7,8 @@
 #   dagger.<model>.<field>      the DAgger setting that model trains with, after the per-family
 #                               sections (dagger.connectome / dagger.vision) are applied
 #   code.<module>.<NAME>        a constant of the code (not configurable)
+#   open.<name>                 a part of the protocol the pipeline does not implement yet;
+#                               `here` says what it does instead (always a deviation)
 # Values: a number matches within 1e-9 relative; lists element-wise.
 protocol:
   # Wiring (paper "Connectome", data-sources.md)
@@ -73,3 +75,20 @@ protocol:
   - {key: code.flynn.env.arena.IMAGE_SIZE, paper: 128, source: "paper: cameras of 128 x 128 pixels"}
   - {key: code.flynn.env.arena.CAMERA_FOV_DEG, paper: 120.0, source: "paper: two 120-degree cameras"}
   - {key: code.flynn.env.arena.CONTROL_DT, paper: 0.02, source: "facts 4: 50 Hz control"}
+  # Not implemented yet (issue 15): listed so that no preset follows the paper silently.
+  - key: open.cnn_imagenet_init
+    paper: torchvision ImageNet-1K weights, 1-channel stem re-initialised
+    here: random initialisation (models.vision.pretrained_weights takes a local state dict)
+    source: "facts 8: the authors' CNNs start from ImageNet weights"
+  - key: open.anterior_head_bristles
+    paper: anterior head bristles only (the authors' lists 37 left / 40 right)
+    here: every neuron of sub_class 'head bristle' (about 305 in v783)
+    source: "paper: bristles on the anterior portion of the head; facts 2"
+  - key: open.smallworld_louvain
+    paper: sensory populations from Louvain communities matched on 15 path lengths
+    here: contiguous ring-lattice arcs matched on the same 15 path lengths
+    source: "facts 7: python-louvain best_partition"
+  - key: open.jo_population
+    paper: JO-C and JO-E neurons (222)
+    here: wind_gravity neurons of types JO-C* / JO-E* plus untyped ones
+    source: "facts 2: n_JO = 222"
