@@ -22,14 +22,16 @@ dagger:
   # (EfficientNet): two models training side by side on one thread each finish sooner.
   train_threads: 1
   connectome:
-    # 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from 0/8 to 7/8 held-out successes by
-    # iteration 3; 40 steps at the authors' 3e-4 (the paper states no rate) stayed at 0-1/8.
-    train_steps: 120
+    # In the arena with ghost obstacles 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from
+    # 0/8 to 7/8 held-out successes; 40 steps at the authors' 3e-4 (the paper states no rate)
+    # stayed at 0-1/8. Solid obstacles ask for avoidance and recovery too: 160 steps.
+    train_steps: 160
     learning_rate: 0.001
   vision:
-    # 40 steps at lr 1e-3 took MobileNet from 0/8 to 5/8 held-out successes in iteration 1
-    # (7/8 by iteration 3); at the authors' 1e-4 such short training learns little.
-    train_steps: 40
+    # With solid obstacles 40 steps at lr 1e-3 left the CNNs at 0-2/8 held-out successes
+    # (EfficientNet 0, 1, 0; MobileNet 2, 2, 2, 1 after iterations 1-4); 80 steps cost what
+    # 40 did before channels_last. At the authors' 1e-4 such short training learns little.
+    train_steps: 80
     batch_chunks: 8
     learning_rate: 0.001
 evaluation:

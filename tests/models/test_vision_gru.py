@@ -4,7 +4,13 @@ import torch
 
 from flynn.errors import InputError
 from flynn.models.registry import build_policy, summary
-from flynn.models.vision_gru import VisionGRU, VisionModelConfig, downsample_eyes
+from flynn.models.vision_gru import (
+    IMAGE_MEAN,
+    IMAGE_STD,
+    VisionGRU,
+    VisionModelConfig,
+    downsample_eyes,
+)
 
 
 def test_downsampling_keeps_eyes_apart_and_averages():
@@ -69,3 +75,36 @@ def test_summary_lists_all_four(wirings, base_config):
     assert list(rows) == ["flynn", "smallworld", "efficientnet", "mobilenet"]
     assert rows["flynn"]["neurons"] == 1200 and rows["flynn"]["edges"] > 10_000
     assert "edges" not in rows["mobilenet"] and rows["mobilenet"]["encoded_input"] == 30 * 60 + 4
+
+
+@pytest.mark.parametrize("backbone", ["efficientnet", "mobilenet"])
+def test_channels_last_gives_the_same_outputs_and_gradients(backbone):
+    torch.manual_seed(0)
+    fast = VisionGRU(backbone)
+    plain = VisionGRU(backbone)
+    plain.load_state_dict(fast.state_dict())
+    plain.features.to(memory_format=torch.contiguous_format)
+    plain._embed = (
+        lambda compact, m=plain: torch.cat(  # the same maths in NCHW
+            [
+                m.pool(
+                    m.features(
+                        (compact[:, : m.pixels].reshape(-1, 1, 30, 60) / 255.0 - IMAGE_MEAN)
+                        / IMAGE_STD
+                    )
+                ).flatten(1),
+                compact[:, m.pixels :],
+            ],
+            dim=1,
+        )
+    )
+    assert fast.features[0][0].weight.is_contiguous(memory_format=torch.channels_last)
+    compact = torch.rand(2, 5, fast.encoded_size) * 255
+    # eval: EfficientNet's stochastic depth would draw differently in the two models
+    outputs = [model.eval().forward_sequence(compact) for model in (fast, plain)]
+    torch.testing.assert_close(outputs[0], outputs[1], atol=1e-5, rtol=1e-4)
+    for out in outputs:
+        out.pow(2).sum().backward()
+    torch.testing.assert_close(
+        fast.features[0][0].weight.grad, plain.features[0][0].weight.grad, atol=1e-4, rtol=1e-3
+    )
