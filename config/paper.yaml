@@ -7,6 +7,9 @@ connectome:
   flywire:
     base_url: https://storage.googleapis.com/flywire-data/codex/data/fafb/783/
     connections_file: connections.csv.gz
+models:
+  vision:
+    pretrained: imagenet  # the authors' torchvision DEFAULT weights (stem re-initialised)
 dagger:
   iterations: 4
   episodes_per_iteration: 500

@@ -20,11 +20,11 @@ DEFAULT_DEVIATIONS = {
     *(f"dagger.{m}.{k}" for m in protocol.MODELS for k in ("train_steps", "batch_chunks")),
     *(f"dagger.{m}.learning_rate" for m in protocol.MODELS),
     "evaluation.episodes",
+    "models.vision.pretrained",
 }
 # Parts of the protocol not implemented yet (issue 15): deviations of every preset, the
 # paper's included, until they are.
 OPEN = {
-    "open.cnn_imagenet_init",
     "open.anterior_head_bristles",
     "open.smallworld_louvain",
     "open.jo_population",

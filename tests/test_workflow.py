@@ -236,3 +236,30 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     )
     plan = snakemake(tmp_path, "-n", configs=[changed])
     assert "model=flynn" in plan.stdout and "model=mobilenet" not in plan.stdout
+
+
+def test_imagenet_weights_are_fetched_before_the_cnns_start_and_checked(tmp_path, http_server):
+    base, state = http_server
+    overlay = tmp_path / "imagenet.yaml"
+    overlay.write_text(
+        yaml.safe_dump(
+            {
+                "models": {"vision": {"pretrained": "imagenet", "imagenet_base_url": base}},
+                "dagger": {"models": ["flynn", "mobilenet"]},
+            }
+        )
+    )
+    plan = snakemake(tmp_path, "-n", "--quiet", "rules", configs=[overlay])
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    assert "download_imagenet_weights" in plan.stdout
+    target = "results/raw/imagenet/mobilenet_v3_large-5c1a4163.pth"
+    assert target in snakemake(tmp_path, "-n", configs=[overlay]).stdout
+    # The server's file is not torchvision's: the job fails, keeping nothing, recording nothing.
+    state.files["mobilenet_v3_large-5c1a4163.pth"] = b"not a state dict"
+    done = snakemake(tmp_path, targets=[target], configs=[overlay])
+    assert done.returncode != 0, done.stderr[-3000:]
+    assert "does not start with 5c1a4163" in done.stderr, done.stderr[-1500:]
+    log = tmp_path / "results/logs/download_imagenet_weights/mobilenet_v3_large-5c1a4163.log"
+    assert "does not start with 5c1a4163" in log.read_text()
+    assert not (tmp_path / target).exists()
+    assert not (tmp_path / (target + ".sha256")).exists()

@@ -46,7 +46,7 @@ def test_sequence_equals_stepping_and_act(base_config):
 
 
 def test_missing_pretrained_weights_is_a_clear_error(tmp_path):
-    with pytest.raises(InputError, match=r"nowhere.pt: pretrained backbone weights not found"):
+    with pytest.raises(InputError, match=r"nowhere.pt: ImageNet backbone weights not found"):
         VisionGRU(
             "efficientnet", VisionModelConfig(pretrained_weights=str(tmp_path / "nowhere.pt"))
         )

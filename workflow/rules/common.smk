@@ -4,6 +4,7 @@ import re
 from pathlib import Path
 
 import flynn.config
+import flynn.models.imagenet
 import flynn.protocol
 from flynn.connectome.flywire import required_files
 from flynn.env.conditions import VISION_STUDY
@@ -49,6 +50,9 @@ wildcard_constraints:
     condition="checker|realistic|left_eye|right_eye|blind",
     shard=r"\d+",
     fafb_file="|".join(re.escape(name) for name in FLYWIRE_FILES),
+    backbone="|".join(
+        re.escape(Path(name).stem) for name in flynn.models.imagenet.FILES.values()
+    ),
 
 
 def raw_fafb(name):
@@ -72,6 +76,25 @@ def wiring_files(wildcards):
     if wiring is None:
         return []
     return expand(f"{RESULTS}/connectome/{wiring}/{{name}}", name=CONNECTOME_FILES)
+
+
+IMAGENET_URL = config["models"]["vision"]["imagenet_base_url"]
+
+
+def backbone_weights(wildcards):
+    """torchvision's ImageNet weights a CNN starts from (none with random initialisation)."""
+    if (
+        wildcards.model in MODEL_WIRING
+        or config["models"]["vision"]["pretrained"] != "imagenet"
+    ):
+        return []
+    return [
+        str(
+            flynn.models.imagenet.weights_path(
+                wildcards.model, f"{RESULTS}/raw/imagenet"
+            )
+        )
+    ]
 
 
 def previous_checkpoint(wildcards):

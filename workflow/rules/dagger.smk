@@ -1,10 +1,24 @@
 # DAgger: collect_dagger(model, iteration, shard) -> train_dagger(model, iteration), per model.
 
 
+rule download_imagenet_weights:
+    output:
+        f"{RESULTS}/raw/imagenet/{{backbone}}.pth",
+    log:
+        log_path("download_imagenet_weights", "{backbone}"),
+    conda:
+        ENV
+    params:
+        base_url=IMAGENET_URL,
+    script:
+        "../scripts/download_imagenet_weights.py"
+
+
 rule collect_dagger:
     input:
         checkpoint=previous_checkpoint,
         wiring=wiring_files,
+        weights=backbone_weights,
     output:
         f"{RESULTS}/models/{{model}}/iter{{iteration}}/data/shard{{shard}}.parquet",
     log:
@@ -26,6 +40,7 @@ rule train_dagger:
         shards=cumulative_shards,
         checkpoint=previous_checkpoint,
         wiring=wiring_files,
+        weights=backbone_weights,
     output:
         checkpoint=f"{RESULTS}/models/{{model}}/iter{{iteration}}/checkpoint.pt",
         train_log=f"{RESULTS}/models/{{model}}/iter{{iteration}}/train_log.parquet",

@@ -6,6 +6,7 @@ rule evaluate:
     input:
         checkpoint=f"{RESULTS}/models/{{model}}/iter{FINAL_ITERATION}/checkpoint.pt",
         wiring=wiring_files,
+        weights=backbone_weights,
     output:
         episodes=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.parquet",
         trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.trajectories.parquet",

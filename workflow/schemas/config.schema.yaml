@@ -242,12 +242,21 @@ properties:
             minimum: 1
             default: 128
             description: Hidden width of the MLP after the GRU.
-          pretrained_weights:
+          pretrained:
             type: string
-            default: ""
+            enum: [random, imagenet]
+            default: random
             description: >-
-              Local torchvision ImageNet state dict for the backbone ("" = random
-              initialisation; nothing is ever downloaded).
+              Backbone initialisation: random, or torchvision's ImageNet weights (the
+              authors'; downloaded by rule download_imagenet_weights, checked by sha256; the
+              1-channel stem is re-initialised either way).
+          imagenet_base_url:
+            type: string
+            pattern: "^(https?|file)://.+/$"
+            default: https://download.pytorch.org/models/
+            description: >-
+              Folder URL of torchvision's weight files (must end with '/'); offline, a
+              file:///folder/ holding a copy.
   dagger:
     type: object
     additionalProperties: false

@@ -24,6 +24,7 @@ protocol:
   # CNN baselines (paper "Baselines"; facts 6)
   - {key: models.vision.image_side, paper: 30, source: "paper: images down-sampled to 30 x 30 pixels"}
   - {key: models.vision.gru_hidden, paper: 256, source: "facts 6: GRU(256)"}
+  - {key: models.vision.pretrained, paper: imagenet, source: "facts 8: torchvision DEFAULT (ImageNet) weights, stem re-initialised"}
   # DAgger (paper "Model Training"; facts 5 and 6)
   - {key: dagger.iterations, paper: 4, source: "paper: four training iterations"}
   - {key: dagger.episodes_per_iteration, paper: 500, source: "paper: 500 new episodes per iteration"}
@@ -76,10 +77,6 @@ protocol:
   - {key: code.flynn.env.arena.CAMERA_FOV_DEG, paper: 120.0, source: "paper: two 120-degree cameras"}
   - {key: code.flynn.env.arena.CONTROL_DT, paper: 0.02, source: "facts 4: 50 Hz control"}
   # Not implemented yet (issue 15): listed so that no preset follows the paper silently.
-  - key: open.cnn_imagenet_init
-    paper: torchvision ImageNet-1K weights, 1-channel stem re-initialised
-    here: random initialisation (models.vision.pretrained_weights takes a local state dict)
-    source: "facts 8: the authors' CNNs start from ImageNet weights"
   - key: open.anterior_head_bristles
     paper: anterior head bristles only (the authors' lists 37 left / 40 right)
     here: every neuron of sub_class 'head bristle' (about 305 in v783)

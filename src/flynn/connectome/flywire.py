@@ -98,11 +98,11 @@ class _Progress:
             self.log(f"{self.url}: {done / 1e6:.1f} MB, {rate / 1e6:.2f} MB/s")
 
 
-def _offline_error(url: str, reason: object) -> DownloadError:
-    return DownloadError(
-        f"cannot reach {url} ({reason}); offline? set connectome.source: synthetic "
-        "to run without FlyWire data"
-    )
+OFFLINE_HINT = "set connectome.source: synthetic to run without FlyWire data"
+
+
+def _offline_error(url: str, reason: object, hint: str) -> DownloadError:
+    return DownloadError(f"cannot reach {url} ({reason}); offline? {hint}")
 
 
 def _is_unreachable(reason: object) -> bool:
@@ -122,13 +122,15 @@ def download(
     chunk_bytes: int = 1 << 20,
     log: Callable[[str], None] = LOGGER.info,
     mismatch_hint: str = "check the URL or update connectome.flywire.sha256",
+    offline_hint: str = OFFLINE_HINT,
 ) -> str:
     """Fetch ``url`` to ``dest``; returns the sha256 of the final file.
 
     Resumes a ``.part`` file left by an earlier attempt, retries interrupted transfers up to
     ``retries`` times, fails at once when the host cannot be reached at all, and renames onto
     ``dest`` only when the hash equals ``sha256`` (if given). On a mismatch nothing is kept
-    and the error ends with ``mismatch_hint`` (what to do about it).
+    and the error ends with ``mismatch_hint`` (what to do about it); an unreachable host
+    fails at once with ``offline_hint``.
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -152,7 +154,7 @@ def download(
             ever_connected = True
         except urllib.error.URLError as error:
             if not ever_connected and _is_unreachable(error.reason):
-                raise _offline_error(url, error.reason) from error
+                raise _offline_error(url, error.reason, offline_hint) from error
             reason = error.reason
         except (http.client.HTTPException, ConnectionError, TimeoutError, OSError) as error:
             ever_connected = True

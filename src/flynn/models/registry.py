@@ -10,6 +10,7 @@ import torch
 
 from flynn import seeding
 from flynn.io import read_connectome
+from flynn.models import imagenet
 from flynn.models.connectome_rnn import ConnectomeModelConfig, ConnectomeRNN
 from flynn.models.policy import Policy
 from flynn.models.vision_gru import VisionGRU, VisionModelConfig
@@ -38,14 +39,22 @@ def connectome_model_config(config: Mapping[str, Any]) -> ConnectomeModelConfig:
     )
 
 
-def vision_model_config(config: Mapping[str, Any]) -> VisionModelConfig:
-    """Typed view of ``models.vision``."""
+def vision_model_config(
+    config: Mapping[str, Any], backbone: str, weights_root: str | Path = imagenet.DEFAULT_ROOT
+) -> VisionModelConfig:
+    """Typed view of ``models.vision`` for ``backbone``; with ``pretrained: imagenet`` the
+    weights are the file rule download_imagenet_weights puts under ``weights_root``."""
     section = config["models"]["vision"]
+    weights = (
+        str(imagenet.weights_path(backbone, weights_root))
+        if section["pretrained"] == "imagenet"
+        else ""
+    )
     return VisionModelConfig(
         image_side=int(section["image_side"]),
         gru_hidden=int(section["gru_hidden"]),
         head_hidden=int(section["head_hidden"]),
-        pretrained_weights=str(section["pretrained_weights"]),
+        pretrained_weights=weights,
     )
 
 
@@ -62,7 +71,7 @@ def build_policy(
         if name in WIRING:
             wiring = read_connectome(Path(connectome_root) / WIRING[name])
             return ConnectomeRNN(wiring, connectome_model_config(config), name=name)
-        return VisionGRU(name, vision_model_config(config))
+        return VisionGRU(name, vision_model_config(config, name))
 
 
 def summary(

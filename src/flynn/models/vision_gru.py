@@ -39,7 +39,7 @@ class VisionModelConfig:
     image_side: int = IMAGE_SIDE
     gru_hidden: int = 256
     head_hidden: int = 128
-    pretrained_weights: str = ""  # path to a local torchvision state dict, "" = random init
+    pretrained_weights: str = ""  # a torchvision ImageNet state dict file, "" = random init
 
 
 def downsample_eyes(left: np.ndarray, right: np.ndarray, side: int = IMAGE_SIDE) -> np.ndarray:
@@ -95,7 +95,8 @@ class VisionGRU(Policy):
         afterwards, so its pretrained weights are discarded as in the authors' code."""
         if not path.is_file():
             raise InputError(
-                f"{path}: pretrained backbone weights not found (models.vision.pretrained_weights)"
+                f"{path}: ImageNet backbone weights not found (models.vision.pretrained: "
+                "imagenet; rule download_imagenet_weights fetches them)"
             )
         state = torch.load(path, map_location="cpu", weights_only=True)
         missing, unexpected = network.load_state_dict(state, strict=False)

@@ -1,0 +1,15 @@
+"""Adapter: rule download_imagenet_weights -> flynn.models.imagenet.fetch."""
+
+from flynn.models import imagenet
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    stem = job.wildcards["backbone"]
+    backbone = next(b for b, name in imagenet.FILES.items() if name == f"{stem}.pth")
+    result = imagenet.fetch(backbone, job.output[0], job.params.base_url, log=job.logger.info)
+    job.logger.info("download result: %s", result)
+    return {}
+
+
+run_rule(snakemake, body)
