@@ -27,7 +27,6 @@ DEFAULT_DEVIATIONS = {
 OPEN = {
     "open.anterior_head_bristles",
     "open.smallworld_louvain",
-    "open.jo_population",
 }
 
 

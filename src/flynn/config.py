@@ -290,6 +290,7 @@ class PortsConfig:
     jo_type_prefixes: tuple[str, ...]
     bristle_sub_class: str
     descending_super_class: str
+    jo_include_untyped: bool = False
 
 
 @dataclass(frozen=True)
@@ -363,6 +364,7 @@ def ports_config(ports: Mapping[str, Any]) -> PortsConfig:
         eye_types=tuple(ports["eye_types"]),
         jo_sub_class=str(ports["jo_sub_class"]),
         jo_type_prefixes=tuple(ports["jo_type_prefixes"]),
+        jo_include_untyped=bool(ports["jo_include_untyped"]),
         bristle_sub_class=str(ports["bristle_sub_class"]),
         descending_super_class=str(ports["descending_super_class"]),
     )

@@ -1,3 +1,4 @@
+import dataclasses
 import gzip
 
 import numpy as np
@@ -242,3 +243,27 @@ def test_full_synthetic_prepares_with_all_ports(tmp_path):
     assert (
         stats["neurons"] == 1500 and stats["degree"]["in"]["max"] > stats["degree"]["in"]["median"]
     )
+
+
+def test_jo_keeps_typed_wind_neurons_only_unless_asked(tiny_fafb, tmp_path):
+    tiny_fafb.neurons.append((16, "sensory", "mechanosensory", "wind_gravity", "right", ""))
+    tiny_fafb.write()
+    run(tiny_fafb.folder, tmp_path / "typed")
+    typed = read_connectome(tmp_path / "typed").ports
+    assert typed.loc[typed["population"] == "jo", "idx"].tolist() == [9]
+    with_untyped = PrepareConfig(
+        "synthetic",
+        5,
+        0.9,
+        dataclasses.replace(PORTS, jo_include_untyped=True),
+        "connections.csv.gz",
+    )
+    run(tiny_fafb.folder, tmp_path / "all", with_untyped)
+    ports = read_connectome(tmp_path / "all").ports
+    assert ports.loc[ports["population"] == "jo", "idx"].tolist() == [9, 16]
+
+
+def test_flywire_stats_put_the_populations_beside_the_authors(tiny_fafb, tmp_path):
+    stats = run(tiny_fafb.folder, tmp_path / "out", dataclasses.replace(CFG, source="flywire"))
+    assert stats["authors_populations"]["jo"] == {"pipeline": 1, "authors": 222}
+    assert stats["authors_populations"]["bristle_left"] == {"pipeline": 1, "authors": 37}

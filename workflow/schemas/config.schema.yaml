@@ -162,8 +162,14 @@ properties:
             items: {type: string}
             default: [JO-C, JO-E]
             description: >-
-              Keep JO neurons whose primary_type starts with one of these (untyped neurons of
-              the sub_class are kept too); empty = the whole sub_class.
+              Keep JO neurons whose primary_type starts with one of these; empty = the whole
+              sub_class.
+          jo_include_untyped:
+            type: boolean
+            default: false
+            description: >-
+              Also keep the sub_class's neurons without a primary_type (the authors' list is
+              JO-C and JO-E neurons only, 222).
           bristle_sub_class:
             type: string
             default: head bristle

@@ -15,6 +15,8 @@ protocol:
   - {key: connectome.source, paper: flywire, source: "paper: FlyWire FAFB v783 connectome"}
   - {key: connectome.min_synapses, paper: 5, source: "paper: connections of >= 5 synapses (Codex v783 threshold)"}
   - {key: connectome.spectral_radius, paper: 0.9, source: "facts 1: W rescaled to spectral radius 0.9"}
+  - {key: connectome.ports.jo_type_prefixes, paper: [JO-C, JO-E], source: "facts 2: JO-C_and_JO-E.csv"}
+  - {key: connectome.ports.jo_include_untyped, paper: false, source: "facts 2: JO-C and JO-E neurons only (222; stats.json authors_populations compares)"}
   # RNN (paper eq. 1; facts 1 and 3)
   - {key: models.connectome.alpha_init, paper: 0.792, source: "facts 1: leak logits log(0.2/0.8), update rate 0.208"}
   - {key: models.connectome.alpha_min, paper: 0.01, source: "facts 1: alpha = 0.01 + 0.98 sigmoid(logit)"}
@@ -85,7 +87,3 @@ protocol:
     paper: sensory populations from Louvain communities matched on 15 path lengths
     here: contiguous ring-lattice arcs matched on the same 15 path lengths
     source: "facts 7: python-louvain best_partition"
-  - key: open.jo_population
-    paper: JO-C and JO-E neurons (222)
-    here: wind_gravity neurons of types JO-C* / JO-E* plus untyped ones
-    source: "facts 2: n_JO = 222"

@@ -47,6 +47,8 @@ PAPER_V783 = {
     "sparsity_percent": 99.9725,
     "descending": 1_303,
 }
+# The authors' port populations (their CSV row counts, reference facts 1).
+AUTHORS_POPULATIONS = {"jo": 222, "bristle_left": 37, "bristle_right": 40, "descending": 1_303}
 UNKNOWN_CLASS = "unknown"
 INT_ID = "integer root ids"
 
@@ -343,7 +345,7 @@ def build_ports(
     if cfg.jo_type_prefixes:
         typed = neurons["cell_type"] != ""
         prefix = neurons["cell_type"].str.startswith(tuple(cfg.jo_type_prefixes))
-        jo &= prefix | ~typed
+        jo &= (prefix | ~typed) if cfg.jo_include_untyped else prefix
     bristle = sub_class == normalise_label(cfg.bristle_sub_class)
     descending = neurons["super_class"].map(normalise_label) == normalise_label(
         cfg.descending_super_class
@@ -544,6 +546,11 @@ def prepare(
         stats["paper_comparison"] = {
             key: {"pipeline": ours[key], "paper": value, "match": ours[key] == value}
             for key, value in PAPER_V783.items()
+        }
+        # The authors' port lists (reference facts 1), beside this selection's counts.
+        stats["authors_populations"] = {
+            key: {"pipeline": stats["populations"].get(key, 0), "authors": value}
+            for key, value in AUTHORS_POPULATIONS.items()
         }
     return PreparedConnectome(neurons, syn, scale, rho, ports, stats)
 
