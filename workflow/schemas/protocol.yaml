@@ -15,6 +15,8 @@ protocol:
   - {key: connectome.source, paper: flywire, source: "paper: FlyWire FAFB v783 connectome"}
   - {key: connectome.min_synapses, paper: 5, source: "paper: connections of >= 5 synapses (Codex v783 threshold)"}
   - {key: connectome.spectral_radius, paper: 0.9, source: "facts 1: W rescaled to spectral radius 0.9"}
+  - {key: connectome.ports.jo_type_prefixes, paper: [JO-C, JO-E], source: "facts 2: JO-C_and_JO-E.csv"}
+  - {key: connectome.ports.jo_include_untyped, paper: false, source: "facts 2: JO-C and JO-E neurons only (222; stats.json authors_populations compares)"}
   # RNN (paper eq. 1; facts 1 and 3)
   - {key: models.connectome.alpha_init, paper: 0.792, source: "facts 1: leak logits log(0.2/0.8), update rate 0.208"}
   - {key: models.connectome.alpha_min, paper: 0.01, source: "facts 1: alpha = 0.01 + 0.98 sigmoid(logit)"}
@@ -24,6 +26,7 @@ protocol:
   # CNN baselines (paper "Baselines"; facts 6)
   - {key: models.vision.image_side, paper: 30, source: "paper: images down-sampled to 30 x 30 pixels"}
   - {key: models.vision.gru_hidden, paper: 256, source: "facts 6: GRU(256)"}
+  - {key: models.vision.pretrained, paper: imagenet, source: "facts 8: torchvision DEFAULT (ImageNet) weights, stem re-initialised"}
   # DAgger (paper "Model Training"; facts 5 and 6)
   - {key: dagger.iterations, paper: 4, source: "paper: four training iterations"}
   - {key: dagger.episodes_per_iteration, paper: 500, source: "paper: 500 new episodes per iteration"}
@@ -76,10 +79,6 @@ protocol:
   - {key: code.flynn.env.arena.CAMERA_FOV_DEG, paper: 120.0, source: "paper: two 120-degree cameras"}
   - {key: code.flynn.env.arena.CONTROL_DT, paper: 0.02, source: "facts 4: 50 Hz control"}
   # Not implemented yet (issue 15): listed so that no preset follows the paper silently.
-  - key: open.cnn_imagenet_init
-    paper: torchvision ImageNet-1K weights, 1-channel stem re-initialised
-    here: random initialisation (models.vision.pretrained_weights takes a local state dict)
-    source: "facts 8: the authors' CNNs start from ImageNet weights"
   - key: open.anterior_head_bristles
     paper: anterior head bristles only (the authors' lists 37 left / 40 right)
     here: every neuron of sub_class 'head bristle' (about 305 in v783)
@@ -88,7 +87,3 @@ protocol:
     paper: sensory populations from Louvain communities matched on 15 path lengths
     here: contiguous ring-lattice arcs matched on the same 15 path lengths
     source: "facts 7: python-louvain best_partition"
-  - key: open.jo_population
-    paper: JO-C and JO-E neurons (222)
-    here: wind_gravity neurons of types JO-C* / JO-E* plus untyped ones
-    source: "facts 2: n_JO = 222"
