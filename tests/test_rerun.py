@@ -56,9 +56,10 @@ def test_after_an_interruption_it_forces_where_the_branch_stopped(tmp_path):
     assert files_to_force(tmp_path, "flynn", since=2000.0) == []
 
 
-def test_the_target_comes_before_the_users_configfile():
+def test_the_command_builds_the_default_target_with_the_forced_files():
     command = snakemake_command(["a.parquet"], ["--configfile", "config/tiny.yaml"])
-    assert command.index("results/table1.tex") < command.index("--configfile")
+    assert command[-2:] == ["--configfile", "config/tiny.yaml"]
+    assert not [a for a in command[3:] if a.endswith((".tex", ".pdf"))]  # rule all
     assert command[command.index("--forcerun") + 1] == "a.parquet"
     assert "--rerun-incomplete" in command and command[command.index("--cores") + 1] == "2"
     assert "--cores" not in snakemake_command([], ["-c", "4"])

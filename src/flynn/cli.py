@@ -311,10 +311,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub = commands.add_parser(
         "rerun",
-        help="retrain and re-evaluate one model, rebuild Table 1, audit its lineage",
-        description="Forces MODEL's branch (DAgger and evaluation), runs Snakemake on "
-        "results/table1.tex, then audits it; exit 1 when the branch is unfinished or the "
-        "audit fails. After an interruption, run it again: it goes on from where it stopped. "
+        help="retrain and re-evaluate one model, rebuild what gathers all models, audit Table 1",
+        description="Forces MODEL's branch (DAgger and evaluation), runs Snakemake on its "
+        "default target (Table 1, the figures, the analysis), then audits results/table1.tex; "
+        "exit 1 when the branch is unfinished or the audit fails. After an interruption, "
+        "run it again: it goes on from where it stopped. "
         "Arguments after MODEL go to Snakemake (e.g. --configfile config/tiny.yaml).",
     )
     sub.add_argument("model", choices=["flynn", "smallworld", "efficientnet", "mobilenet"])

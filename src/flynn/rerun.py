@@ -103,9 +103,10 @@ def _has_cores(args: Sequence[str]) -> bool:
 
 
 def snakemake_command(forced: Sequence[str], extra: Sequence[str]) -> list[str]:
-    """The Snakemake call: Table 1 as the target (before any --configfile, which would swallow
-    it), the forced files, incomplete outputs of a killed run remade, the user's arguments."""
-    command = [sys.executable, "-m", "snakemake", TABLE, "--rerun-incomplete"]
+    """The Snakemake call: the default target (Table 1, the figures and the analysis, so
+    nothing that gathers all models is left stale), the forced files, incomplete outputs of a
+    killed run remade, then the user's arguments."""
+    command = [sys.executable, "-m", "snakemake", "--rerun-incomplete"]
     if forced:
         command += ["--forcerun", *forced]
     if not _has_cores(extra):
