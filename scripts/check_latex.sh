@@ -21,11 +21,14 @@ cat > "$work/main.tex" <<TEX
 \pcaFLYNNBF{} \pcaFLYNNBLBR{} \pcaFLYNNCosine{} \pcaFLYNNVariance{}
 \end{document}
 TEX
-if ! (cd "$work" && pdflatex -interaction=nonstopmode -halt-on-error main.tex > build.log 2>&1); then
-  tail -30 "$work/build.log" >&2
-  echo "check_latex: pdflatex failed on table1.tex / pca_summary.tex" >&2
-  exit 1
-fi
+# Twice, as a paper is built: the first pass writes the label of Table 1 to main.aux.
+for pass in 1 2; do
+  if ! (cd "$work" && pdflatex -interaction=nonstopmode -halt-on-error main.tex > build.log 2>&1); then
+    tail -30 "$work/build.log" >&2
+    echo "check_latex: pdflatex failed on table1.tex / pca_summary.tex (pass $pass)" >&2
+    exit 1
+  fi
+done
 if grep -E '^(LaTeX|Package) .*(Warning|Error)' "$work/main.log" | grep -v 'Font'; then
   echo "check_latex: LaTeX warnings above" >&2
   exit 1
