@@ -12,7 +12,7 @@ import torchvision
 
 from flynn.errors import DownloadError
 from flynn.models import imagenet
-from flynn.models.vision_gru import VisionGRU, VisionModelConfig
+from flynn.models.vision_gru import BACKBONES, VisionGRU, VisionModelConfig
 
 
 def _state_dict_bytes(factory: str, seed: int) -> bytes:
@@ -25,11 +25,15 @@ def _state_dict_bytes(factory: str, seed: int) -> bytes:
 def _served_as(monkeypatch, state, backbone: str, data: bytes, pinned: bool) -> str:
     """Serve ``data`` under a torchvision-style name carrying its own hash prefix."""
     digest = hashlib.sha256(data).hexdigest()
-    name = f"{imagenet.TORCHVISION_FACTORIES[backbone]}_test-{digest[:8]}.pth"
+    name = f"{BACKBONES[backbone][0]}_test-{digest[:8]}.pth"
     monkeypatch.setitem(imagenet.FILES, backbone, name)
     monkeypatch.setattr(imagenet, "PINNED_SHA256", {name: digest} if pinned else {})
     state.files[name] = data
     return name
+
+
+def _fetch(backbone: str, dest, base: str) -> dict:
+    return imagenet.fetch(backbone, dest, base, backoff_s=0, log=lambda _: None)
 
 
 def test_the_files_are_torchvisions_default_weights_with_the_published_pin():
@@ -44,7 +48,7 @@ def test_a_pinned_file_is_verified_and_loads_with_a_fresh_stem(http_server, tmp_
     data = _state_dict_bytes("efficientnet_b0", 1)
     name = _served_as(monkeypatch, state, "efficientnet", data, pinned=True)
     dest = tmp_path / name
-    result = imagenet.fetch("efficientnet", dest, base, backoff_s=0, log=lambda _: None)
+    result = _fetch("efficientnet", dest, base)
     assert result["pinned"] and not result["recorded"] and dest.read_bytes() == data
     reference = torch.load(dest, weights_only=True)
     policy = VisionGRU("efficientnet", VisionModelConfig(pretrained_weights=str(dest)))
@@ -61,7 +65,7 @@ def test_a_file_that_differs_from_the_pin_is_deleted(http_server, tmp_path, monk
     )
     state.files[name] = _state_dict_bytes("efficientnet_b0", 2)  # not what was published
     with pytest.raises(DownloadError, match=r"sha256 mismatch .* not torchvision's"):
-        imagenet.fetch("efficientnet", tmp_path / name, base, backoff_s=0, log=lambda _: None)
+        _fetch("efficientnet", tmp_path / name, base)
     assert not (tmp_path / name).exists()
 
 
@@ -70,7 +74,7 @@ def test_an_unpinned_file_is_checked_then_recorded_and_enforced(http_server, tmp
     data = _state_dict_bytes("mobilenet_v3_large", 1)
     name = _served_as(monkeypatch, state, "mobilenet", data, pinned=False)
     dest = tmp_path / name
-    result = imagenet.fetch("mobilenet", dest, base, backoff_s=0, log=lambda _: None)
+    result = _fetch("mobilenet", dest, base)
     assert result["recorded"] and not result["pinned"]
     record = dest.with_name(dest.name + ".sha256")
     assert record.read_text().split()[0] == hashlib.sha256(data).hexdigest()
@@ -78,7 +82,7 @@ def test_an_unpinned_file_is_checked_then_recorded_and_enforced(http_server, tmp
     state.files[name] = _state_dict_bytes("mobilenet_v3_large", 2)
     hint = re.escape(f"if {record} came from a bad download, delete it")
     with pytest.raises(DownloadError, match=hint):
-        imagenet.fetch("mobilenet", dest, base, backoff_s=0, log=lambda _: None)
+        _fetch("mobilenet", dest, base)
 
 
 @pytest.mark.parametrize(
@@ -95,7 +99,7 @@ def test_an_unpinned_file_that_is_no_state_dict_is_refused(
     name = _served_as(monkeypatch, state, "mobilenet", data, pinned=False)
     dest = tmp_path / name
     with pytest.raises(DownloadError, match=problem) as error:
-        imagenet.fetch("mobilenet", dest, base, backoff_s=0, log=lambda _: None)
+        _fetch("mobilenet", dest, base)
     assert "no hash recorded" in str(error.value)
     assert not dest.exists() and not dest.with_name(dest.name + ".sha256").exists()
 
@@ -106,7 +110,7 @@ def test_a_name_whose_prefix_does_not_match_is_refused(http_server, tmp_path, mo
     monkeypatch.setattr(imagenet, "PINNED_SHA256", {})
     state.files["mobilenet_v3_large-00000000.pth"] = _state_dict_bytes("mobilenet_v3_large", 1)
     with pytest.raises(DownloadError, match="does not start with 00000000"):
-        imagenet.fetch("mobilenet", tmp_path / "w.pth", base, backoff_s=0, log=lambda _: None)
+        _fetch("mobilenet", tmp_path / "w.pth", base)
 
 
 def test_offline_is_one_line_naming_the_local_copy_option(closed_port_url, tmp_path):

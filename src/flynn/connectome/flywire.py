@@ -57,6 +57,14 @@ def record_path(dest: str | Path) -> Path:
     return dest.with_name(dest.name + ".sha256")
 
 
+def write_record(dest: str | Path, digest: str) -> Path:
+    """Record ``digest`` as the hash later downloads of ``dest`` must match (sha256sum format)."""
+    record = record_path(dest)
+    with atomic_path(record) as temp:
+        temp.write_text(f"{digest}  {Path(dest).name}\n", encoding="ascii")
+    return record
+
+
 def expected_sha256(name: str, dest: str | Path, overrides: Mapping[str, str]) -> str | None:
     """Pin for ``name``: config override, else the package's pin, else the recorded hash."""
     if name in overrides:
@@ -274,8 +282,7 @@ def fetch_codex_file(
                 f"{url}: {problem}; the download was deleted and no hash recorded (rerun to "
                 "fetch it again)"
             )
-        with atomic_path(record_path(dest)) as temp:
-            temp.write_text(f"{digest}  {name}\n", encoding="ascii")
+        write_record(dest, digest)
         recorded = True
         log(
             f"{name}: no pinned sha256; recorded {digest} in {record_path(dest).name}, "

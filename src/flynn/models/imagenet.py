@@ -16,9 +16,12 @@ import pickle
 from collections.abc import Callable
 from pathlib import Path
 
-from flynn.connectome.flywire import download, record_path
+import torch
+import torchvision
+
+from flynn.connectome.flywire import download, expected_sha256, record_path, write_record
 from flynn.errors import DownloadError
-from flynn.io import atomic_path
+from flynn.models.vision_gru import BACKBONES
 
 LOGGER = logging.getLogger("flynn.imagenet")
 
@@ -33,7 +36,6 @@ PINNED_SHA256 = {
         "7f5810bc96def8f7552d5b7e68d53c4786f81167d28291b21c0d90e1fca14934"
     ),
 }
-TORCHVISION_FACTORIES = {"efficientnet": "efficientnet_b0", "mobilenet": "mobilenet_v3_large"}
 DEFAULT_ROOT = Path("results/raw/imagenet")
 
 
@@ -51,15 +53,12 @@ def name_prefix(name: str) -> str:
 
 def state_dict_problem(path: Path, backbone: str) -> str | None:
     """Why ``path`` is not ``backbone``'s torchvision state dict, or None when it loads."""
-    import torch
-    import torchvision
-
+    factory = BACKBONES[backbone][0]
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
-        network = getattr(torchvision.models, TORCHVISION_FACTORIES[backbone])(weights=None)
-        network.load_state_dict(state, strict=True)
+        getattr(torchvision.models, factory)(weights=None).load_state_dict(state, strict=True)
     except (RuntimeError, OSError, EOFError, ValueError, KeyError, pickle.UnpicklingError) as error:
-        return f"not a {TORCHVISION_FACTORIES[backbone]} state dict ({type(error).__name__})"
+        return f"not a {factory} state dict ({type(error).__name__})"
     return None
 
 
@@ -77,9 +76,7 @@ def fetch(
     name = FILES[backbone]
     url = base_url + name
     record = record_path(dest)
-    pin = PINNED_SHA256.get(name)
-    if pin is None and record.is_file():
-        pin = record.read_text(encoding="ascii").split()[0]
+    pin = expected_sha256(name, dest, PINNED_SHA256)  # the published hash, else the record
     digest = download(
         url,
         dest,
@@ -107,8 +104,7 @@ def fetch(
         raise DownloadError(f"{url}: {problem}; the download was deleted and no hash recorded")
     recorded = False
     if pin is None:
-        with atomic_path(record) as temp:
-            temp.write_text(f"{digest}  {name}\n", encoding="ascii")
+        write_record(dest, digest)
         recorded = True
         log(f"{name}: no published sha256; recorded {digest} in {record.name}")
     else:
