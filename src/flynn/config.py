@@ -164,15 +164,18 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
             f"draw held {dagger['noise_hold_steps']} steps in a {dagger['noise_period_steps']}"
             "-step period (expected hold <= period)"
         )
-    for family in ("connectome", "vision"):
-        override = dagger[family].get("batch_chunks")
-        chunks = override or dagger["batch_chunks"]
-        key = f"dagger.{family}.batch_chunks" if override else "dagger.batch_chunks"
-        if chunks % dagger["accumulation"]:
+    from flynn.dagger.settings import CONNECTOME_MODELS, dagger_settings
+
+    for model in ("flynn", "efficientnet"):  # one model per family section
+        settings = dagger_settings(config, model)  # the per-family resolution training uses
+        if settings.batch_chunks % settings.accumulation:
+            family = "connectome" if model in CONNECTOME_MODELS else "vision"
+            key = f"dagger.{family}.batch_chunks"
+            key = key if dagger[family].get("batch_chunks") else "dagger.batch_chunks"
             problems.append(
-                f"config keys 'dagger.accumulation' and '{key}': {chunks} chunks per step do "
-                f"not split into {dagger['accumulation']} equal micro-batches (expected a "
-                "divisor)"
+                f"config keys 'dagger.accumulation' and '{key}': {settings.batch_chunks} chunks "
+                f"per step do not split into {settings.accumulation} equal micro-batches "
+                "(expected a divisor)"
             )
     if problems:
         raise ConfigError(problems[0])

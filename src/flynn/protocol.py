@@ -17,9 +17,9 @@ from typing import Any
 
 from flynn import config as config_module
 from flynn.errors import ConfigError
+from flynn.models.registry import MODELS
 
 PROTOCOL_RELATIVE_PATH = Path("workflow/schemas/protocol.yaml")
-MODELS = ("flynn", "smallworld", "efficientnet", "mobilenet")
 
 
 @dataclass(frozen=True)

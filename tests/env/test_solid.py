@@ -112,7 +112,7 @@ def test_clearance_is_recorded_every_step():
     expected = np.hypot(*(after_each_step - centres[0]).T) - CONTACT_DISTANCE
     np.testing.assert_allclose(clearance, expected, atol=1e-5)
     assert clearance[0] > 0.35  # starts 0.4 m clear
-    assert -TOLERANCE <= env.trajectory.min_clearance() <= 0.0  # in contact, not inside
+    assert -TOLERANCE <= min(env.trajectory.clearances) <= 0.0  # in contact, not inside
 
 
 def test_resets_leave_the_compiled_geometry_alone():

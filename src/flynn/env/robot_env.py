@@ -54,10 +54,6 @@ class Trajectory:
             }
         )
 
-    def min_clearance(self) -> float:
-        """The smallest clearance of the episode (m); inf before the first step."""
-        return float(min(self.clearances)) if self.clearances else math.inf
-
     def path_length(self) -> float:
         """Distance travelled by the robot centre (m)."""
         xy = np.asarray(self.poses)[:, :2]
@@ -300,7 +296,6 @@ class NavigationEnv(gym.Env):
         truncated = not terminated and self.steps >= self.max_steps
         info = self.privileged()
         info["success"] = terminated
-        info["clearance"] = clearance
         return self._observation(), -distance * 0.0, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
