@@ -29,7 +29,7 @@ dagger:
     learning_rate: 0.001
   vision:
     # With solid obstacles 40 steps at lr 1e-3 left the CNNs at 0-2/8 held-out successes
-    # (EfficientNet 0, 1, 0; MobileNet 2, 2, 2, 1 after iterations 1-4); 80 steps cost what
+    # (EfficientNet 0, 1, 0; MobileNet 2, 2, 2, 1 after iterations 1-4); 80 steps cost about what
     # 40 did before channels_last. At the authors' 1e-4 such short training learns little.
     train_steps: 80
     batch_chunks: 8
