@@ -2,8 +2,10 @@
 
 Builds the full-size synthetic fly wiring, then measures in fresh processes:
 
-* the whole ``smallworld.build`` (WS graph, counts, BFS matching, cell types, graph figures)
-  at full size, against the issue's targets (<= 600 s, <= 8 GB);
+* the whole ``smallworld.build`` (WS graph, counts, Louvain communities, BFS matching, cell
+  types, graph figures) at full size, against the issue's targets (<= 600 s, <= 8 GB), with
+  the 15 matched distances (fly, SmallWorldNet, a random choice, the range the candidate
+  communities reach);
 * the vectorised Watts-Strogatz generator against ``networkx.watts_strogatz_graph`` (the
   usual tool) on the same reduced graph (default 20,000 nodes, k = 78), as a speed ratio.
 
@@ -40,6 +42,9 @@ def child(mode: str, fly: Path | None, nodes: int, k: int) -> None:
         extra = {
             "edges": int(wiring.syn_count.nnz),
             "squared_error": wiring.stats["matching_squared_error"],
+            "communities": wiring.stats["communities"],
+            "matched_distances": wiring.stats["matched_distances"],
+            "matching_summary": wiring.stats["matching_summary"],
         }
     elif mode == "ws_flynn":
         u, _ = smallworld.watts_strogatz(nodes, k, 0.1, np.random.default_rng(0))
@@ -84,6 +89,16 @@ def main() -> None:
         f"full-size make_smallworld: {build['seconds']:.1f} s, {build['peak_gb']:.2f} GB peak, "
         f"{build['edges']} edges, squared error {build['squared_error']}"
     )
+    print(f"{'distance':28} {'fly':>6} {'ours':>6} {'random':>6} {'rel.err':>7}  reachable")
+    for name, row in build["matched_distances"].items():
+        low, high = row["reachable"]
+        flag = "ok" if row["within_10_percent"] else "-"
+        if not row["matchable_within_10_percent"]:
+            flag = "not matchable on this graph"
+        print(
+            f"{name:28} {row['fly']:6.3f} {row['smallworld']:6.3f} {row['random_baseline']:6.3f} "
+            f"{row['relative_error']:7.1%}  [{low:.3f}, {high:.3f}] {flag}"
+        )
     print(
         f"WS generator at {args.baseline_nodes} nodes, k={args.k}: flynn {ours['seconds']:.2f} s, "
         f"networkx {networkx['seconds']:.2f} s -> {result['ws_speedup_vs_networkx']:.1f}x faster, "

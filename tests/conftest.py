@@ -50,8 +50,8 @@ TINY_NEURONS = [
     (8, "optic", "", "", "right", "L3"),
     (9, "sensory", "mechanosensory", "wind_gravity", "left", "JO-CA"),
     (10, "sensory", "mechanosensory", "auditory", "left", "JO-A"),
-    (11, "sensory", "mechanosensory", "head_bristle", "left", "BM_InOm"),
-    (12, "sensory", "mechanosensory", "Head Bristle", "right", "BM_InOm"),
+    (11, "sensory", "mechanosensory", "head_bristle", "left", "BM_Vib"),
+    (12, "sensory", "mechanosensory", "Head Bristle", "right", "BM_Ant"),
     (13, "descending", "", "", "left", "DNa01"),
     (14, "central", "", "", "center", "CB1"),
     (15, "central", "", "", "center", ""),  # untyped and isolated

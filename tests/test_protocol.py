@@ -22,12 +22,6 @@ DEFAULT_DEVIATIONS = {
     "evaluation.episodes",
     "models.vision.pretrained",
 }
-# Parts of the protocol not implemented yet (issue 15): deviations of every preset, the
-# paper's included, until they are.
-OPEN = {
-    "open.anterior_head_bristles",
-    "open.smallworld_louvain",
-}
 
 
 def _resolved(*overlays):
@@ -43,15 +37,14 @@ def test_every_entry_has_a_source_and_names_a_value():
 
 
 def test_the_paper_preset_follows_every_implemented_value(capsys):
-    keys = {row.key for row in protocol.deviations(_resolved("config/paper.yaml"))}
-    assert keys == OPEN
-    # What is not implemented yet is not hidden: the paper preset does not pass.
-    assert cli.main(["protocol", "--configfile", str(REPO / "config/paper.yaml")]) == 1
-    assert f"in {len(OPEN)} value(s), first open." in capsys.readouterr().err
+    assert protocol.deviations(_resolved("config/paper.yaml")) == []
+    assert cli.main(["protocol", "--configfile", str(REPO / "config/paper.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "0 deviate" in out and "DEVIATES" not in out
 
 
 def test_the_default_preset_deviates_exactly_where_it_says():
-    assert {row.key for row in protocol.deviations(_resolved())} == DEFAULT_DEVIATIONS | OPEN
+    assert {row.key for row in protocol.deviations(_resolved())} == DEFAULT_DEVIATIONS
 
 
 def test_per_family_laptop_values_would_have_won_over_the_paper_preset():
@@ -73,8 +66,8 @@ def test_a_paper_preset_that_deviates_exits_1_naming_the_key(tmp_path, capsys):
     )
     captured = capsys.readouterr()
     assert code == 1
-    # Both CNNs train with dagger.vision, on top of the open items.
-    assert f"in {2 + len(OPEN)} value(s)" in captured.err
+    # Both CNNs train with dagger.vision.
+    assert "in 2 value(s)" in captured.err
     assert "first dagger.efficientnet.train_steps" in captured.err
     row = next(line for line in captured.out.splitlines() if "efficientnet.train_steps" in line)
     assert "300" in row and "40" in row and "DEVIATES" in row
@@ -83,7 +76,7 @@ def test_a_paper_preset_that_deviates_exits_1_naming_the_key(tmp_path, capsys):
 def test_a_non_paper_preset_lists_its_deviations_and_exits_0(capsys):
     assert cli.main(["protocol"]) == 0
     out = capsys.readouterr().out
-    assert f"{len(DEFAULT_DEVIATIONS | OPEN)} deviate" in out
+    assert f"{len(DEFAULT_DEVIATIONS)} deviate" in out
 
 
 def test_values_compare_by_kind():

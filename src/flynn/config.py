@@ -294,6 +294,7 @@ class PortsConfig:
     bristle_sub_class: str
     descending_super_class: str
     jo_include_untyped: bool = False
+    bristle_types: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -315,7 +316,7 @@ class SmallWorldConfig:
     """Settings of the Watts-Strogatz control wiring (SmallWorldNet)."""
 
     rewire_p: float = 0.1
-    community_size: int = 0
+    louvain_resolution: float = 1.0
     restarts: int = 200
     seed: int = 0
     spectral_radius: float = 0.9
@@ -329,7 +330,7 @@ def smallworld_config(config: Mapping[str, Any]) -> SmallWorldConfig:
     small = section["smallworld"]
     return SmallWorldConfig(
         rewire_p=float(small["rewire_p"]),
-        community_size=int(small["community_size"]),
+        louvain_resolution=float(small["louvain_resolution"]),
         restarts=int(small["restarts"]),
         seed=int(config["seed"]),
         spectral_radius=float(section["spectral_radius"]),
@@ -369,6 +370,7 @@ def ports_config(ports: Mapping[str, Any]) -> PortsConfig:
         jo_type_prefixes=tuple(ports["jo_type_prefixes"]),
         jo_include_untyped=bool(ports["jo_include_untyped"]),
         bristle_sub_class=str(ports["bristle_sub_class"]),
+        bristle_types=tuple(ports["bristle_types"]),
         descending_super_class=str(ports["descending_super_class"]),
     )
 

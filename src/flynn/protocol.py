@@ -148,6 +148,9 @@ def deviations(
     return [row for row in compare(config, entries) if not row.same]
 
 
+CELL_WIDTH = 56
+
+
 def claims_paper(config: Mapping[str, Any]) -> bool:
     """Does this configuration present itself as the paper's protocol?"""
     return config.get("preset") == "paper"
@@ -163,12 +166,24 @@ def _show(value: Any) -> str:
 
 def render(rows: Sequence[Comparison]) -> str:
     """A plain-text table: key | paper | this configuration | same/deviates | source."""
+
+    def cell(value: Any, same: bool) -> str:
+        # A long value that matches is abridged; a deviating one is shown whole.
+        text = _show(value)
+        return text if not same or len(text) <= CELL_WIDTH else text[: CELL_WIDTH - 3] + "..."
+
     table = [("key", "paper", "this configuration", "", "source")]
     table += [
-        (r.key, _show(r.paper), _show(r.ours), "same" if r.same else "DEVIATES", r.source)
+        (
+            r.key,
+            cell(r.paper, r.same),
+            cell(r.ours, r.same),
+            "same" if r.same else "DEVIATES",
+            r.source,
+        )
         for r in rows
     ]
-    widths = [max(len(row[i]) for row in table) for i in range(4)]
+    widths = [min(CELL_WIDTH, max(len(row[i]) for row in table)) for i in range(4)]
     lines = [
         "  ".join(cell.ljust(width) for cell, width in zip(row[:4], widths, strict=True))
         + "  "

@@ -267,3 +267,64 @@ def test_flywire_stats_put_the_populations_beside_the_authors(tiny_fafb, tmp_pat
     stats = run(tiny_fafb.folder, tmp_path / "out", dataclasses.replace(CFG, source="flywire"))
     assert stats["authors_populations"]["jo"] == {"pipeline": 1, "authors": 222}
     assert stats["authors_populations"]["bristle_left"] == {"pipeline": 1, "authors": 37}
+
+
+ANTERIOR = ("BM_Ant", "BM_Fr", "BM_FrOr", "BM_Or", "BM_Vib")
+
+
+def test_touch_ports_keep_the_anterior_head_bristles_only(tiny_fafb, tmp_path):
+    extra = [
+        (16, "left", "BM_Taste"),  # proboscis: dropped
+        (17, "left", "BM_Vt_PoOc"),  # posterior head: dropped
+        (18, "right", "BM_Fr_2"),  # a numbered anterior type: kept
+        (19, "right", "BM_FrOr"),  # its own anterior type, not a 'BM_Fr' suffix: kept
+        (20, "left", "BM_Frons"),  # shares the prefix only: dropped
+    ]
+    tiny_fafb.neurons += [
+        (i, "sensory", "mechanosensory", "head bristle", s, t) for i, s, t in extra
+    ]
+    tiny_fafb.write()
+    cfg = dataclasses.replace(CFG, ports=dataclasses.replace(PORTS, bristle_types=ANTERIOR))
+    stats = run(tiny_fafb.folder, tmp_path / "out", cfg)
+    ports = read_connectome(tmp_path / "out").ports
+    members = ports.groupby("population")["idx"].apply(list).to_dict()
+    assert members["bristle_left"] == [11]
+    assert members["bristle_right"] == [12, 18, 19]
+    selection = stats["bristle_selection"]
+    assert selection["head_bristle_neurons"] == 7
+    assert selection["kept"] == {"left": 1, "right": 3}
+    assert selection["per_type"]["BM_Taste"] == {"left": 1, "right": 0, "touch_port": False}
+    assert selection["per_type"]["BM_FrOr"]["touch_port"] is True
+    # With no types listed the whole sub_class is used, as before.
+    everything = run(tiny_fafb.folder, tmp_path / "all")
+    assert everything["populations"]["bristle_left"] == 4
+    assert everything["bristle_selection"]["types_kept"] == "all"
+
+
+def test_no_anterior_bristle_on_a_side_is_an_error_naming_the_types(tiny_fafb, tmp_path):
+    tiny_fafb.neurons = [
+        n if n[0] != 12 else (12, "sensory", "mechanosensory", "head bristle", "right", "BM_Taste")
+        for n in tiny_fafb.neurons
+    ]
+    tiny_fafb.write()
+    cfg = dataclasses.replace(CFG, ports=dataclasses.replace(PORTS, bristle_types=ANTERIOR))
+    with pytest.raises(
+        InputError,
+        match=r"classification.csv.gz: port population 'bristle_right' is empty \(no neuron "
+        r"with sub_class 'head bristle' \(types BM_Ant, BM_Fr, BM_FrOr, BM_Or, BM_Vib\) and "
+        r"side 'right'\)",
+    ):
+        run(tiny_fafb.folder, tmp_path / "out", cfg)
+
+
+def test_synthetic_brain_keeps_the_authors_anterior_share(tmp_path):
+    cfg = SyntheticConfig(n_neurons=20_000, mean_out_degree=8.0, min_synapses=5, seed=0)
+    synthetic.generate(cfg, tmp_path / "raw", log=lambda _: None)
+    ports_cfg = dataclasses.replace(PORTS, bristle_types=ANTERIOR)
+    stats = run(tmp_path / "raw", tmp_path / "out", dataclasses.replace(CFG, ports=ports_cfg))
+    selection = stats["bristle_selection"]
+    kept = selection["kept"]["left"] + selection["kept"]["right"]
+    assert kept == pytest.approx(selection["head_bristle_neurons"] * 77 / 305, abs=2)
+    assert "BM_InOm" not in selection["per_type"]  # interommatidial = eye bristle
+    for name, row in selection["per_type"].items():
+        assert row["touch_port"] is (name in ANTERIOR), name

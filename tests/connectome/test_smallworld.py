@@ -107,14 +107,40 @@ def test_resampled_counts_keep_the_fly_total_and_floor():
         assert counts.min() >= fly_counts.min()
 
 
-def test_ring_partition_is_modular():
+def test_louvain_partition_is_modular_seeded_and_numbered_by_smallest_node():
     n, k = 3000, 20
     adjacency = graph.undirected(ws_matrix(n, k, 0.1)[2])
-    arcs = smallworld.ring_communities(n, 300)
-    assert arcs.max() == 9
-    assert smallworld.modularity(adjacency, arcs) > 0.7
-    shuffled = np.random.default_rng(0).permutation(arcs)
+    labels = smallworld.louvain_labels(adjacency, 1.0, seed=7)
+    assert labels.shape == (n,) and labels.min() == 0
+    first = [int(np.flatnonzero(labels == c)[0]) for c in range(labels.max() + 1)]
+    assert first == sorted(first)
+    network = nx.from_scipy_sparse_array(adjacency)
+    communities = [set(np.flatnonzero(labels == c).tolist()) for c in range(labels.max() + 1)]
+    ours = smallworld.modularity(adjacency, labels)
+    assert ours == pytest.approx(nx.community.modularity(network, communities), abs=1e-9)
+    assert ours > 0.7
+    shuffled = np.random.default_rng(0).permutation(labels)
     assert abs(smallworld.modularity(adjacency, shuffled)) < 0.02
+    np.testing.assert_array_equal(smallworld.louvain_labels(adjacency, 1.0, seed=7), labels)
+    coarse = smallworld.louvain_labels(adjacency, 0.2, seed=7)
+    assert coarse.max() < labels.max()  # a lower resolution gives fewer communities
+
+
+def test_community_sample_fills_from_the_nearest_rings():
+    # Path 0-1-...-9, community {4, 5}; node 3 is excluded (say, a descending neuron).
+    n = 10
+    matrix = sp.csr_matrix((np.ones(n - 1), (np.arange(n - 1), np.arange(1, n))), shape=(n, n))
+    members = np.array([4, 5])
+    ring = graph.bfs_distances(graph.undirected(matrix), [members])[:, 0]
+    excluded = np.zeros(n, dtype=bool)
+    excluded[3] = True
+    rng = np.random.default_rng(0)
+    assert smallworld.community_sample(members, ring, 1, excluded, rng).tolist() in ([4], [5])
+    assert smallworld.community_sample(members, ring, 3, excluded, rng).tolist() == [4, 5, 6]
+    # Ring 1 holds only 6 (3 is excluded); ring 2 holds 2 and 7: both before ring 3.
+    assert smallworld.community_sample(members, ring, 5, excluded, rng).tolist() == [2, 4, 5, 6, 7]
+    excluded[4] = True
+    assert smallworld.community_sample(members, ring, 2, excluded, rng).tolist() == [5, 6]
 
 
 def test_matched_distances_on_a_path_graph():
@@ -181,7 +207,16 @@ def test_matching_beats_random_populations(built):
     error = wiring.stats["matching_squared_error"]
     assert error["smallworld"] < 0.7 * error["random_baseline"]
     assert set(wiring.stats["matched_distances"]) == set(smallworld.DISTANCE_NAMES)
-    assert wiring.stats["watts_strogatz"]["community_modularity"] > 0.5
+    communities = wiring.stats["communities"]
+    assert communities["method"] == "louvain" and communities["modularity"] > 0.5
+    chosen = communities["chosen"]
+    assert len({row["community"] for row in chosen.values()}) == len(smallworld.MODALITIES)
+    for row in chosen.values():
+        assert row["from_community"] == min(row["community_nodes"], row["population"])
+    for name, row in wiring.stats["matched_distances"].items():
+        low, high = row["reachable"]
+        assert low <= high, name
+        assert row["within_10_percent"] == (abs(row["smallworld"] - row["fly"]) <= 0.1 * row["fly"])
 
 
 def test_deterministic_for_a_seed(fly, built):

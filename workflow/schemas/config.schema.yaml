@@ -128,14 +128,14 @@ properties:
             maximum: 1
             default: 0.1
             description: Watts-Strogatz rewiring probability of each lattice edge.
-          community_size:
-            type: integer
-            minimum: 0
-            default: 0
+          louvain_resolution:
+            type: number
+            exclusiveMinimum: 0
+            default: 1.0
             description: >-
-              Nodes per community (contiguous arc of the ring lattice) from which sensory
-              populations are sampled; 0 = 1.25 x the largest population (1.05 x when the
-              graph is too small for at least 8 communities).
+              Resolution of the Louvain communities the sensory populations are drawn from
+              (1.0, python-louvain's default, as the authors ran it; lower gives fewer, larger
+              communities).
           restarts:
             type: integer
             minimum: 1
@@ -174,6 +174,15 @@ properties:
             type: string
             default: head bristle
             description: classification sub_class of the head-bristle (touch) neurons.
+          bristle_types:
+            type: array
+            items: {type: string}
+            default: [BM_Ant, BM_Fr, BM_FrOr, BM_Or, BM_Vib]
+            description: >-
+              Keep head-bristle neurons whose primary_type is one of these (or one of these
+              followed by '_'): the bristle mechanosensory types of the anterior head (antenna,
+              frons, fronto-orbital, orbital, vibrissae; Eichler et al. 2024, Fig. 1A). Empty =
+              the whole sub_class.
           descending_super_class:
             type: string
             default: descending

@@ -7,7 +7,7 @@
 #   dagger.<model>.<field>      the DAgger setting that model trains with, after the per-family
 #                               sections (dagger.connectome / dagger.vision) are applied
 #   code.<module>.<NAME>        a constant of the code (not configurable)
-#   open.<name>                 a part of the protocol the pipeline does not implement yet;
+#   open.<name>                 a part of the protocol the pipeline does not implement;
 #                               `here` says what it does instead (always a deviation)
 # Values: a number matches within 1e-9 relative; lists element-wise.
 protocol:
@@ -17,6 +17,13 @@ protocol:
   - {key: connectome.spectral_radius, paper: 0.9, source: "facts 1: W rescaled to spectral radius 0.9"}
   - {key: connectome.ports.jo_type_prefixes, paper: [JO-C, JO-E], source: "facts 2: JO-C_and_JO-E.csv"}
   - {key: connectome.ports.jo_include_untyped, paper: false, source: "facts 2: JO-C and JO-E neurons only (222; stats.json authors_populations compares)"}
+  - {key: connectome.ports.bristle_sub_class, paper: head bristle, source: "paper: head bristle neurons signal collisions"}
+  - {key: connectome.ports.bristle_types, paper: [BM_Ant, BM_Fr, BM_FrOr, BM_Or, BM_Vib], source: "paper: bristles on the anterior portion of the head; types of the anterior head after Eichler et al. 2024 Fig. 1A (the authors' lists, 37 left / 40 right, record no types: facts 2; stats.json bristle_selection compares)"}
+  # SmallWorldNet (paper "Small-World Model"; facts 7)
+  - {key: connectome.smallworld.rewire_p, paper: 0.1, source: "facts 7: rewiring p = 0.1"}
+  - {key: connectome.smallworld.louvain_resolution, paper: 1.0, source: "facts 7: python-louvain best_partition, default resolution"}
+  - {key: code.flynn.connectome.smallworld.COMMUNITY_METHOD, paper: louvain, source: "facts 7: sensory populations from Louvain communities"}
+  - {key: code.flynn.connectome.smallworld.DISTANCE_NAMES, paper: [eye_left->descending, eye_right->descending, jo->descending, bristle_left->descending, bristle_right->descending, eye_left->eye_right, eye_left->jo, eye_left->bristle_left, eye_left->bristle_right, eye_right->jo, eye_right->bristle_left, eye_right->bristle_right, jo->bristle_left, jo->bristle_right, bristle_left->bristle_right], source: "facts 7: 5 sensory -> DN means and the 10 inter-modality means, squared errors summed"}
   # RNN (paper eq. 1; facts 1 and 3)
   - {key: models.connectome.alpha_init, paper: 0.792, source: "facts 1: leak logits log(0.2/0.8), update rate 0.208"}
   - {key: models.connectome.alpha_min, paper: 0.01, source: "facts 1: alpha = 0.01 + 0.98 sigmoid(logit)"}
@@ -78,12 +85,3 @@ protocol:
   - {key: code.flynn.env.arena.IMAGE_SIZE, paper: 128, source: "paper: cameras of 128 x 128 pixels"}
   - {key: code.flynn.env.arena.CAMERA_FOV_DEG, paper: 120.0, source: "paper: two 120-degree cameras"}
   - {key: code.flynn.env.arena.CONTROL_DT, paper: 0.02, source: "facts 4: 50 Hz control"}
-  # Not implemented yet (issue 15): listed so that no preset follows the paper silently.
-  - key: open.anterior_head_bristles
-    paper: anterior head bristles only (the authors' lists 37 left / 40 right)
-    here: every neuron of sub_class 'head bristle' (about 305 in v783)
-    source: "paper: bristles on the anterior portion of the head; facts 2"
-  - key: open.smallworld_louvain
-    paper: sensory populations from Louvain communities matched on 15 path lengths
-    here: contiguous ring-lattice arcs matched on the same 15 path lengths
-    source: "facts 7: python-louvain best_partition"

@@ -13,7 +13,7 @@ The same code serves the FlyWire v783 files and the synthetic ones. Steps:
    untyped neurons class 0 ("unknown");
 5. ports: L1/L2/L3 per eye from ``column_assignment`` (eye from the ``hemisphere`` label, never
    from coordinates; positions normalised per eye and axis to [-1, 1]), Johnston's-organ wind
-   neurons, left/right head bristles, descending neurons.
+   neurons, left/right anterior head bristles (``bristle_types``), descending neurons.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -346,7 +346,12 @@ def build_ports(
         typed = neurons["cell_type"] != ""
         prefix = neurons["cell_type"].str.startswith(tuple(cfg.jo_type_prefixes))
         jo &= (prefix | ~typed) if cfg.jo_include_untyped else prefix
-    bristle = sub_class == normalise_label(cfg.bristle_sub_class)
+    bristle = (sub_class == normalise_label(cfg.bristle_sub_class)) & type_is_one_of(
+        neurons["cell_type"], cfg.bristle_types
+    )
+    bristle_rule = f"sub_class {cfg.bristle_sub_class!r}" + (
+        f" (types {', '.join(cfg.bristle_types)})" if cfg.bristle_types else ""
+    )
     descending = neurons["super_class"].map(normalise_label) == normalise_label(
         cfg.descending_super_class
     )
@@ -355,14 +360,8 @@ def build_ports(
             jo,
             f"sub_class {cfg.jo_sub_class!r} (types {', '.join(cfg.jo_type_prefixes) or 'any'})",
         ),
-        "bristle_left": (
-            bristle & (side == "left"),
-            f"sub_class {cfg.bristle_sub_class!r} and side 'left'",
-        ),
-        "bristle_right": (
-            bristle & (side == "right"),
-            f"sub_class {cfg.bristle_sub_class!r} and side 'right'",
-        ),
+        "bristle_left": (bristle & (side == "left"), f"{bristle_rule} and side 'left'"),
+        "bristle_right": (bristle & (side == "right"), f"{bristle_rule} and side 'right'"),
         "descending": (descending, f"super_class {cfg.descending_super_class!r}"),
     }
     for name, (mask, rule) in selections.items():
@@ -374,6 +373,50 @@ def build_ports(
             )
         rows.append(_port_rows(name, idx, ids))
     return pd.concat(rows, ignore_index=True)
+
+
+def type_is_one_of(cell_type: pd.Series, names: Sequence[str]) -> pd.Series:
+    """True where the type is one of ``names`` or one of them plus a '_' suffix.
+
+    Compared normalised, so 'BM_Fr' matches 'BM_Fr' and 'bm_fr_2' but not 'BM_FrOr'. An empty
+    ``names`` keeps everything.
+    """
+    if not names:
+        return pd.Series(True, index=cell_type.index)
+    wanted = tuple(normalise_label(name) for name in names)
+    normalised = cell_type.map(normalise_label)
+    return normalised.isin(wanted) | normalised.str.startswith(tuple(f"{w}_" for w in wanted))
+
+
+def bristle_composition(neurons: pd.DataFrame, cfg: PortsConfig) -> dict[str, Any]:
+    """Head-bristle neurons per type and side, and whether the touch ports use the type.
+
+    Written to stats.json so that the anterior-head rule can be read against the FlyWire
+    types it keeps and drops (the authors' lists: 37 left, 40 right).
+    """
+    head = neurons[
+        neurons["sub_class"].map(normalise_label) == normalise_label(cfg.bristle_sub_class)
+    ]
+    side = head["side"].map(normalise_label)
+    cell_type = head["cell_type"].replace("", UNKNOWN_CLASS)
+    used = type_is_one_of(head["cell_type"], cfg.bristle_types)
+    per_type = {}
+    for name in sorted(set(cell_type)):
+        rows = cell_type == name
+        per_type[name] = {
+            "left": int((rows & (side == "left")).sum()),
+            "right": int((rows & (side == "right")).sum()),
+            "touch_port": bool(used[rows].all()),
+        }
+    return {
+        "types_kept": list(cfg.bristle_types) or "all",
+        "head_bristle_neurons": len(head),
+        "kept": {
+            "left": int((used & (side == "left")).sum()),
+            "right": int((used & (side == "right")).sum()),
+        },
+        "per_type": per_type,
+    }
 
 
 def _port_rows(name: str, idx: np.ndarray, ids: np.ndarray, x=None, y=None) -> pd.DataFrame:
@@ -529,6 +572,7 @@ def prepare(
         "min_synapses": cfg.min_synapses,
         **wiring_stats(syn, neurons, ports, rho, cfg.spectral_radius),
     }
+    stats["bristle_selection"] = bristle_composition(neurons, cfg.ports)
     stats["graph"] = graph.graph_summary(
         syn,
         seeding.rng(cfg.seed, "graph_metrics", 0),

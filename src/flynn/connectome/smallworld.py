@@ -10,10 +10,16 @@ modalities (left eye, right eye, JO, left and right head bristles) are sampled f
 communities of the WS graph chosen so that the 15 mean shortest-path distances (each modality
 to the descending set, and the 10 modality pairs) match the fly's in the least-squares sense.
 
-Communities are contiguous arcs of the ring lattice. The authors ran Louvain; on a WS graph
-with p = 0.1 the modular structure *is* the ring (rewired edges are the only long-range
-ones), arcs are what Louvain recovers, and arcs cost nothing to compute at 139k nodes. The
-partition's modularity is reported in stats.json.
+Communities are Louvain communities of the undirected WS graph (networkx
+``louvain_communities``, the seed from the config; the authors ran python-louvain's
+``best_partition``, the same method). A community is a candidate for a modality when it has at
+least the smallest modality's count of non-descending nodes (the authors' rule). A modality
+takes a uniform sample of its count from the community; when the community is smaller than the
+modality (the eyes, about 2,300 neurons each, outgrow most communities of a 139k-node graph),
+it takes all of the community and the rest from the nearest nodes outside it (BFS rings, each
+ring drawn in random order). stats.json reports each distance beside the fly's, its relative
+error, and the range the candidates could reach, so a distance that no community choice can
+match says so.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import networkx as nx
 import numpy as np
 import pandas as pd
 import scipy.sparse as sp
@@ -51,6 +58,9 @@ DISTANCE_NAMES = tuple(f"{m}->descending" for m in MODALITIES) + tuple(
     f"{a}->{b}" for a, b in PAIRS
 )
 BRUTE_FORCE_MAX_ASSIGNMENTS = 200_000
+COMMUNITY_METHOD = "louvain"
+# A matched distance within this relative error of the fly's counts as matched (issue 15).
+MATCH_TOLERANCE = 0.10
 GRAPH_COMPARISON_KEYS = (
     "neurons",
     "undirected_edges",
@@ -158,10 +168,44 @@ def objective(distances: dict[str, float], target: dict[str, float]) -> float:
     return float(sum((distances[name] - target[name]) ** 2 for name in DISTANCE_NAMES))
 
 
-def ring_communities(n: int, size: int) -> np.ndarray:
-    """Community per node: consecutive arcs of ``size`` nodes (the remainder joins the last)."""
-    count = max(1, n // size)
-    return np.minimum(np.arange(n) // size, count - 1)
+def louvain_labels(adjacency: sp.csr_matrix, resolution: float, seed: int) -> np.ndarray:
+    """Louvain community per node of an undirected 0/1 graph: (n,) int64 labels.
+
+    Communities are numbered by their smallest node, so the labels depend on the partition
+    only, not on the order networkx returns it in.
+    """
+    n = adjacency.shape[0]
+    upper = sp.triu(adjacency, k=1).tocoo()
+    network = nx.Graph()
+    network.add_nodes_from(range(n))
+    network.add_edges_from(zip(upper.row.tolist(), upper.col.tolist(), strict=True))
+    communities = nx.community.louvain_communities(network, resolution=resolution, seed=seed)
+    labels = np.empty(n, dtype=np.int64)
+    for label, members in enumerate(sorted(communities, key=min)):
+        labels[np.fromiter(members, dtype=np.int64)] = label
+    return labels
+
+
+def community_sample(
+    members: np.ndarray,
+    ring: np.ndarray,
+    count: int,
+    excluded: np.ndarray,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """``count`` nodes for a modality seeded in one community, sorted.
+
+    members: the community's nodes; ring: (n,) hop distance of every node to the community;
+    excluded: (n,) bool, nodes no modality may take (descending, already taken). A uniform
+    sample when the community has ``count`` free members, else all of them plus the nearest
+    free nodes outside it, ring by ring, each ring in random order.
+    """
+    free = members[~excluded[members]]
+    if free.size >= count:
+        return np.sort(rng.choice(free, size=count, replace=False))
+    outside = np.flatnonzero((ring > 0) & ~excluded)
+    order = np.lexsort((rng.random(outside.size), ring[outside]))
+    return np.sort(np.concatenate([free, outside[order[: count - free.size]]]))
 
 
 def modularity(adjacency: sp.csr_matrix, labels: np.ndarray) -> float:
@@ -174,13 +218,6 @@ def modularity(adjacency: sp.csr_matrix, labels: np.ndarray) -> float:
     degree = np.asarray(adjacency.sum(axis=1)).ravel()
     total = np.bincount(labels, weights=degree, minlength=labels.max() + 1)
     return float((inside / two_m - (total / two_m) ** 2).sum())
-
-
-def _community_size(cfg: SmallWorldConfig, n: int, largest: int) -> int:
-    if cfg.community_size:
-        return cfg.community_size
-    size = math.ceil(1.25 * largest)
-    return size if n // size >= 8 else math.ceil(1.05 * largest)
 
 
 def _search(
@@ -288,23 +325,32 @@ def build(
 
     ws_dn = np.sort(rng.choice(n, size=fly_dn.size, replace=False))
     sizes = {m: nodes.size for m, nodes in fly_sets.items()}
-    size = _community_size(cfg, n, max(sizes.values()))
-    labels = ring_communities(n, size)
+    labels = louvain_labels(
+        ws_adj, cfg.louvain_resolution, seeding.derived_seed(cfg.seed, "louvain")
+    )
     n_com = int(labels.max()) + 1
-    if n_com < len(MODALITIES):
-        raise ValueError(
-            f"smallworld: only {n_com} communities of {size} nodes; the graph is too small"
-        )
     is_dn = np.zeros(n, dtype=bool)
     is_dn[ws_dn] = True
+    members = [np.flatnonzero(labels == c) for c in range(n_com)]
+    free_size = np.array([int((~is_dn[m]).sum()) for m in members])
+    candidates = np.flatnonzero(free_size >= min(sizes.values()))
+    if candidates.size < len(MODALITIES):
+        raise ValueError(
+            f"smallworld: Louvain (resolution {cfg.louvain_resolution}) gave {candidates.size} "
+            f"communities of at least {min(sizes.values())} nodes; {len(MODALITIES)} needed"
+        )
+    rings = graph.bfs_distances(ws_adj, [members[c] for c in candidates])
+    ring_of = {int(c): rings[:, i] for i, c in enumerate(candidates)}
+    log(
+        f"smallworld: {n_com} Louvain communities of {free_size.min()}-{free_size.max()} nodes, "
+        f"{candidates.size} candidates ({time.monotonic() - started:.1f} s)"
+    )
 
     # One sample per (modality, community): the population that community would supply.
     samples: dict[tuple[int, int], np.ndarray] = {}
     for m, modality in enumerate(MODALITIES):
-        for c in range(n_com):
-            members = np.flatnonzero((labels == c) & ~is_dn)
-            if members.size >= sizes[modality]:
-                samples[m, c] = np.sort(rng.choice(members, size=sizes[modality], replace=False))
+        for c in map(int, candidates):
+            samples[m, c] = community_sample(members[c], ring_of[c], sizes[modality], is_dn, rng)
     keys = list(samples)
     distances = graph.bfs_distances(ws_adj, [ws_dn, *(samples[key] for key in keys)])
     column = {key: i + 1 for i, key in enumerate(keys)}
@@ -325,10 +371,21 @@ def build(
     target_dn = np.array([target[f"{m}->descending"] for m in MODALITIES])
     target_pair = np.array([target[f"{a}->{b}"] for a, b in PAIRS])
     assign, best = _search(to_dn, pair, target_dn, target_pair, cfg.restarts, rng)
-    chosen = {modality: samples[m, int(assign[m])] for m, modality in enumerate(MODALITIES)}
+    # The final populations: disjoint, none in another chosen community.
+    used = is_dn.copy()
+    reserved = np.zeros(n, dtype=bool)
+    for c in assign:
+        reserved[members[int(c)]] = True
+    chosen = {}
+    for m, modality in enumerate(MODALITIES):
+        c = int(assign[m])
+        excluded = used | reserved
+        excluded[members[c]] = used[members[c]]
+        chosen[modality] = community_sample(members[c], ring_of[c], sizes[modality], excluded, rng)
+        used[chosen[modality]] = True
     log(
-        f"smallworld: {n_com} communities of {size}; chosen {assign.tolist()} with squared "
-        f"error {best:.4f} ({time.monotonic() - started:.1f} s)"
+        f"smallworld: chosen communities {assign.tolist()} with squared error {best:.4f} "
+        f"({time.monotonic() - started:.1f} s)"
     )
 
     # Random baseline: the same sizes drawn uniformly from all non-descending nodes.
@@ -356,24 +413,48 @@ def build(
             "k": k,
             "rewire_p": cfg.rewire_p,
             "undirected_edges": int(u.size),
-            "communities": n_com,
-            "community_size": size,
-            "community_modularity": round(modularity(ws_adj, labels), 4),
-            "chosen_communities": dict(zip(MODALITIES, map(int, assign), strict=True)),
         },
-        "matched_distances": {
-            name: {
-                "fly": round(target[name], 4),
-                "smallworld": round(chosen_distances[name], 4),
-                "random_baseline": round(random_distances[name], 4),
-            }
-            for name in DISTANCE_NAMES
+        "communities": {
+            "method": COMMUNITY_METHOD,
+            "resolution": cfg.louvain_resolution,
+            "count": n_com,
+            "candidates": int(candidates.size),
+            "size": {
+                "min": int(free_size.min()),
+                "median": float(np.median(free_size)),
+                "max": int(free_size.max()),
+            },
+            "modularity": round(modularity(ws_adj, labels), 4),
+            "chosen": {
+                modality: {
+                    "community": int(assign[m]),
+                    "community_nodes": int(free_size[int(assign[m])]),
+                    "from_community": int(np.isin(chosen[modality], members[int(assign[m])]).sum()),
+                    "population": int(chosen[modality].size),
+                }
+                for m, modality in enumerate(MODALITIES)
+            },
         },
+        "matched_distances": _distance_report(
+            target, chosen_distances, random_distances, to_dn, pair, big
+        ),
         "matching_squared_error": {
             "smallworld": round(objective(chosen_distances, target), 5),
             "random_baseline": round(objective(random_distances, target), 5),
         },
     }
+    report = stats["matched_distances"]
+    stats["matching_summary"] = {
+        "within_10_percent": sorted(k for k, v in report.items() if v["within_10_percent"]),
+        "matchable_within_10_percent": sorted(
+            k for k, v in report.items() if v["matchable_within_10_percent"]
+        ),
+    }
+    log(
+        f"smallworld: {len(stats['matching_summary']['within_10_percent'])} of "
+        f"{len(DISTANCE_NAMES)} distances within 10 % of the fly's; "
+        f"{len(stats['matching_summary']['matchable_within_10_percent'])} could be on this graph"
+    )
     metric_rng = seeding.rng(cfg.seed, "graph_metrics", 0)
     fly_graph = fly.stats.get("graph") or graph.graph_summary(
         fly.syn_count,
@@ -396,6 +477,44 @@ def build(
         f"{stats['matching_squared_error']}"
     )
     return PreparedConnectome(neurons, syn, cfg.spectral_radius / rho, rho, ports, stats)
+
+
+def _distance_report(
+    target: dict[str, float],
+    chosen: dict[str, float],
+    random: dict[str, float],
+    to_dn: np.ndarray,
+    pair: np.ndarray,
+    missing: float,
+) -> dict[str, dict[str, Any]]:
+    """Each matched distance: fly, small-world, random choice, and what the candidates reach.
+
+    ``reachable`` is the [min, max] of that distance over every candidate community (to_dn:
+    (M, C), pair: (P, C, C), ``missing`` where a community cannot supply the modality); where it
+    misses the fly's value +-10 % no choice of communities on this graph matches that distance.
+    """
+    ranges = {}
+    for m, modality in enumerate(MODALITIES):
+        ranges[f"{modality}->descending"] = to_dn[m][to_dn[m] < missing]
+    for p, (a, b) in enumerate(PAIRS):
+        ranges[f"{a}->{b}"] = pair[p][pair[p] < missing]
+    report = {}
+    for name in DISTANCE_NAMES:
+        fly, ours = target[name], chosen[name]
+        low, high = float(np.nanmin(ranges[name])), float(np.nanmax(ranges[name]))
+        error = abs(ours - fly) / fly if fly else float("inf")
+        report[name] = {
+            "fly": round(fly, 4),
+            "smallworld": round(ours, 4),
+            "random_baseline": round(random[name], 4),
+            "relative_error": round(error, 4),
+            "within_10_percent": bool(error <= MATCH_TOLERANCE),
+            "reachable": [round(low, 4), round(high, 4)],
+            "matchable_within_10_percent": bool(
+                low <= (1 + MATCH_TOLERANCE) * fly and high >= (1 - MATCH_TOLERANCE) * fly
+            ),
+        }
+    return report
 
 
 def _neurons_and_ports(

@@ -74,7 +74,17 @@ FILE_NAMES = (
 NT_TYPES = ("ACH", "GABA", "GLUT", "DA", "SER", "OCT")
 NT_PROBABILITIES = (0.55, 0.2, 0.17, 0.04, 0.02, 0.02)
 JO_WIND_TYPES = ("JO-CA", "JO-CL", "JO-CM", "JO-EDC", "JO-EDM", "JO-EDP", "JO-EV")
-HEAD_BRISTLE_TYPES = ("BM_InOm", "BM_Vib", "BM_Ant", "BM_Fr", "BM_Oc")
+# FlyWire's head bristle mechanosensory types (Eichler et al. 2024): those of the anterior head,
+# which the touch ports keep (connectome.ports.bristle_types), and the dorsal, posterior and
+# mouthpart ones. Interommatidial bristles (BM_InOm) are the 'eye bristle' sub_class.
+ANTERIOR_BRISTLE_TYPES = ("BM_Ant", "BM_Fr", "BM_FrOr", "BM_Or", "BM_Vib")
+OTHER_HEAD_BRISTLE_TYPES = (
+    "BM_Oc", "BM_InOc", "BM_Vt_PoOc", "BM_dOcci", "BM_dPoOr", "BM_vOcci_vPoOr",
+    "BM_Taste", "BM_Hau", "BM_MaPa",
+)  # fmt: skip
+# The authors' anterior lists hold 77 of v783's ~305 head bristles; the synthetic brain keeps
+# that share (its per-type split is uniform, not FlyWire's).
+ANTERIOR_BRISTLE_SHARE = 77 / 305
 
 # Neuropils a pair's synapses may be split over, by the region of the post-synaptic neuron.
 REGION_NEUROPILS = {
@@ -206,7 +216,7 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
 
     sensory = counts["sensory"]
     scale = n_neurons / V783_NEURONS
-    n_bristle = max(8, round(305 * scale))
+    n_bristle = max(16, round(305 * scale))
     n_jo = max(8, round(484 * scale))
     n_auditory = max(2, round(359 * scale))
     n_eye_bristle = max(2, round(1112 * scale))
@@ -216,6 +226,14 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
     bristle_sides = np.array(["left", "right"] * (n_bristle // 2) + ["left"] * (n_bristle % 2))
     for side in ("left", "right"):
         k = int((bristle_sides == side).sum())
+        # At least 4 anterior and 1 other neuron per side, so small brains keep both kinds.
+        anterior = min(k - 1, max(4, round(k * ANTERIOR_BRISTLE_SHARE)))
+        types = np.concatenate(
+            [
+                rng.choice(ANTERIOR_BRISTLE_TYPES, size=anterior),
+                rng.choice(OTHER_HEAD_BRISTLE_TYPES, size=k - anterior),
+            ]
+        )
         add(
             k,
             "sensory",
@@ -223,7 +241,7 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
             side,
             cls="mechanosensory",
             sub="head bristle",
-            types=rng.choice(HEAD_BRISTLE_TYPES, size=k),
+            types=rng.permutation(types),
         )
     add(
         n_jo,
@@ -250,7 +268,7 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
         sides(n_eye_bristle),
         cls="mechanosensory",
         sub="eye bristle",
-        types=["EBr"] * n_eye_bristle,
+        types=["BM_InOm"] * n_eye_bristle,
     )
     n_photo = rest * 6 // 10
     for side, k in (("left", n_photo // 2), ("right", n_photo - n_photo // 2)):
