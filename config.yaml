@@ -18,9 +18,6 @@ dagger:
   train_steps: 40
   batch_chunks: 16
   validation_episodes: 8
-  # A second torch thread speeds a training step up only 1.25x (FLYNN, 4,000 neurons) to 1.6x
-  # (EfficientNet): two models training side by side on one thread each finish sooner.
-  train_threads: 1
   connectome:
     # In the arena with ghost obstacles 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from
     # 0/8 to 7/8 held-out successes; 40 steps at the authors' 3e-4 (the paper states no rate)

@@ -31,14 +31,16 @@ def child(mode: str, fly: Path | None, nodes: int, k: int) -> None:
     import networkx as nx
     import numpy as np
 
-    from flynn.config import SmallWorldConfig
+    from flynn.config import schema_defaults, smallworld_config
     from flynn.connectome import smallworld
     from flynn.io import read_connectome
 
     # Imports happen before the clock starts: only the work itself is timed.
     started = time.perf_counter()
     if mode == "build":
-        wiring = smallworld.build(read_connectome(fly), SmallWorldConfig(), log=lambda _: None)
+        wiring = smallworld.build(
+            read_connectome(fly), smallworld_config(schema_defaults()), log=lambda _: None
+        )
         extra = {
             "edges": int(wiring.syn_count.nnz),
             "squared_error": wiring.stats["matching_squared_error"],

@@ -18,8 +18,6 @@ dagger:
   batch_chunks: 128
   accumulation: 2
   validation_episodes: 50
-  train_gpus: 1
-  train_threads: 4
   # config.yaml's per-family laptop values would win over train_steps / batch_chunks above
   # (they are more specific): null hands both back to them, and the learning rates are the
   # authors' (the paper states none). `flynn protocol --configfile config/paper.yaml` checks it.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import http.server
 import socket
@@ -198,3 +199,23 @@ def closed_port_url() -> str:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
     return f"http://127.0.0.1:{port}/"
+
+
+# Typed settings at the schema's defaults (the one place defaults live), changed per test.
+SCHEMA_DEFAULTS = config_module.schema_defaults()
+
+
+def prepare_cfg(**changes):
+    """PrepareConfig at the schema defaults, with ``changes``."""
+    return dataclasses.replace(config_module.prepare_config(SCHEMA_DEFAULTS), **changes)
+
+
+def ports_cfg(**changes):
+    """PortsConfig at the schema defaults, with ``changes``."""
+    ports = config_module.ports_config(SCHEMA_DEFAULTS["connectome"]["ports"])
+    return dataclasses.replace(ports, **changes)
+
+
+def smallworld_cfg(**changes):
+    """SmallWorldConfig at the schema defaults, with ``changes``."""
+    return dataclasses.replace(config_module.smallworld_config(SCHEMA_DEFAULTS), **changes)

@@ -88,8 +88,8 @@ def test_expert_eval_reports_success(tmp_path, capsys):
 
 
 def test_episode_through_a_ghost_obstacle_is_a_one_line_error(tmp_path, capsys, monkeypatch):
-    from flynn import episode
     from flynn.env.robot_env import NavigationEnv
+    from flynn.evaluate import expert_episode
 
     class GhostArena(NavigationEnv):
         def __init__(self, *args, **kwargs):
@@ -101,8 +101,8 @@ def test_episode_through_a_ghost_obstacle_is_a_one_line_error(tmp_path, capsys, 
         def act(self, info, touch):
             return np.array([1.0, 1.0])
 
-    monkeypatch.setattr(episode, "NavigationEnv", GhostArena)
-    monkeypatch.setattr(episode, "ExpertPolicy", FullAhead)
+    monkeypatch.setattr(expert_episode, "NavigationEnv", GhostArena)
+    monkeypatch.setattr(expert_episode, "ExpertPolicy", FullAhead)
     # Layout 17 has an obstacle 4.3 m straight ahead of the start pose.
     code = cli.main(["episode", "--seed", "17", "--out", str(tmp_path / "ep.png")])
     err = capsys.readouterr().err

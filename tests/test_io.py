@@ -1,4 +1,7 @@
 import gzip
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -27,7 +30,27 @@ def test_atomic_path_keeps_old_file_until_success(tmp_path):
     assert target.read_text() == "old"
     io.write_text(target, "new")
     assert target.read_text() == "new"
-    assert oct(target.stat().st_mode & 0o777) != oct(0o600)
+    # The mode open() would give under the umask, not mkstemp's 0600.
+    assert oct(target.stat().st_mode & 0o777) == oct(0o666 & ~_process_umask())
+
+
+def _process_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027], ids=oct)
+def test_final_files_follow_the_umask_not_mkstemp(tmp_path, umask):
+    # A fresh interpreter with a known umask, set before flynn.io reads it at import (as in a
+    # job): the expectation never depends on the umask the tests run under, and neither value
+    # gives mkstemp's 0600.
+    target = tmp_path / "out.txt"
+    script = (
+        f"import os; os.umask({umask}); from flynn import io; io.write_text({str(target)!r}, '')"
+    )
+    subprocess.run([sys.executable, "-c", script], check=True)
+    assert oct(target.stat().st_mode & 0o777) == oct(0o666 & ~umask)
 
 
 def test_csv_gz_is_unquoted_and_byte_reproducible(tmp_path):

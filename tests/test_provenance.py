@@ -48,9 +48,14 @@ def test_tree_hash_changes_with_content_and_names(tmp_path):
     second = provenance.tree_sha256(tmp_path)
     assert second != first
     (tmp_path / "a.py").rename(tmp_path / "b.py")
-    assert provenance.tree_sha256(tmp_path) != second
+    third = provenance.tree_sha256(tmp_path)
+    assert third != second
+    # Only the code counts: other files and __pycache__ leave the hash as it was.
     (tmp_path / "notes.txt").write_text("ignored")
-    assert provenance.tree_sha256(tmp_path) == provenance.tree_sha256(tmp_path)
+    assert provenance.tree_sha256(tmp_path) == third
+    (tmp_path / "__pycache__").mkdir()
+    (tmp_path / "__pycache__" / "b.py").write_text("x = 3\n")
+    assert provenance.tree_sha256(tmp_path) == third
 
 
 def test_git_state_reports_commit_and_dirty_flag(tmp_path):

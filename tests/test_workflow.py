@@ -206,7 +206,7 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     flynn_eval = (evaluation / "flynn/blind.parquet").stat().st_mtime_ns
     marker = tmp_path / "results/.rerun/flynn.started"
     # Stopped before evaluation (as a kill during evaluation would): not done, says so.
-    stopped = flynn_rerun(tmp_path, "flynn", "--omit-from", "evaluate", configs=[override])
+    stopped = flynn_rerun(tmp_path, "flynn", "--omit-from", "evaluate_policy", configs=[override])
     assert stopped.returncode == 1, stopped.stdout[-3000:] + stopped.stderr[-3000:]
     assert "were not remade" in stopped.stdout and "run flynn rerun flynn again" in stopped.stdout
     assert marker.is_file()

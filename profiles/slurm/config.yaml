@@ -29,15 +29,16 @@ set-resources:
   collect_dagger:
     runtime: 120
     mem_mb: 8000
-  # 300 steps x 128 chunks per iteration on one GPU (train_gpus in config/paper.yaml).
+  # 300 steps x 128 chunks per iteration on one GPU.
   train_dagger:
+    gpu: 1
     slurm_partition: gpu
     runtime: 720
     mem_mb: 64000
     cpus_per_task: 8
   # Connectome-model evaluations ask for a GPU (evaluation.connectome_gpus); the CNNs' run on
   # CPUs. Hidden states at full size: ~20 GB per model on disk, streamed by analyse_pca.
-  evaluate:
+  evaluate_policy:
     runtime: 240
     mem_mb: 16000
   analyse_pca:

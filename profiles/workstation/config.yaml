@@ -10,3 +10,6 @@ rerun-incomplete: true
 printshellcmds: true
 set-threads:
   train_dagger: 8
+set-resources:
+  train_dagger:
+    gpu: 1

@@ -121,7 +121,8 @@ def cmd_prov(args: argparse.Namespace) -> int:
 def cmd_episode(args: argparse.Namespace) -> int:
     from flynn.analysis.figures import save_figure, trajectory_figure
     from flynn.env.arena import sample_layout
-    from flynn.episode import VIDEO_SUFFIXES, check_output_path, run_expert_episode
+    from flynn.env.video import VIDEO_SUFFIXES
+    from flynn.evaluate.expert_episode import check_output_path, run_expert_episode
 
     out = check_output_path(args.out)
     video = out if out.suffix.lower() in VIDEO_SUFFIXES else None
@@ -141,7 +142,7 @@ def cmd_episode(args: argparse.Namespace) -> int:
 
 
 def cmd_expert_eval(args: argparse.Namespace) -> int:
-    from flynn.expert.evaluate import evaluate_expert
+    from flynn.evaluate.expert_assessment import evaluate_expert
 
     summary = evaluate_expert(range(args.first_seed, args.first_seed + args.episodes), log=print)
     print(json.dumps(summary, indent=2))

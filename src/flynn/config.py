@@ -8,12 +8,14 @@ run before any job starts, with a message naming the key.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import jsonschema
 import yaml
@@ -21,6 +23,7 @@ import yaml
 from flynn.errors import ConfigError
 
 SCHEMA_RELATIVE_PATH = Path("workflow/schemas/config.schema.yaml")
+T = TypeVar("T")
 
 
 def find_repo_root(start: Path | None = None) -> Path:
@@ -125,6 +128,17 @@ def coerce_strings(value: Any, schema: Mapping[str, Any]) -> Any:
     return value
 
 
+# The model families: each has its sections dagger.<family> and models.<family>.
+FAMILIES = ("connectome", "vision")
+
+
+def family_value(dagger: Mapping[str, Any], family: str, key: str) -> Any:
+    """A DAgger value as a family trains with it: ``dagger.<family>.<key>`` when set (not null),
+    else the shared ``dagger.<key>``. The one resolution of the per-family overrides."""
+    value = dagger[family].get(key)
+    return value if value is not None else dagger[key]
+
+
 def _empty_shard(episodes: int, shards: int) -> bool:
     """Episodes are dealt ceil(episodes / shards) per shard: would the last shard be empty?"""
     return (shards - 1) * -(-episodes // shards) >= episodes
@@ -164,17 +178,14 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
             f"draw held {dagger['noise_hold_steps']} steps in a {dagger['noise_period_steps']}"
             "-step period (expected hold <= period)"
         )
-    from flynn.dagger.settings import CONNECTOME_MODELS, dagger_settings
-
-    for model in ("flynn", "efficientnet"):  # one model per family section
-        settings = dagger_settings(config, model)  # the per-family resolution training uses
-        if settings.batch_chunks % settings.accumulation:
-            family = "connectome" if model in CONNECTOME_MODELS else "vision"
+    for family in FAMILIES:
+        batch_chunks = family_value(dagger, family, "batch_chunks")  # as training resolves it
+        if batch_chunks % dagger["accumulation"]:
             key = f"dagger.{family}.batch_chunks"
             key = key if dagger[family].get("batch_chunks") else "dagger.batch_chunks"
             problems.append(
-                f"config keys 'dagger.accumulation' and '{key}': {settings.batch_chunks} chunks "
-                f"per step do not split into {settings.accumulation} equal micro-batches "
+                f"config keys 'dagger.accumulation' and '{key}': {batch_chunks} chunks "
+                f"per step do not split into {dagger['accumulation']} equal micro-batches "
                 "(expected a divisor)"
             )
     if problems:
@@ -263,6 +274,42 @@ def config_sha256(config: Mapping[str, Any]) -> str:
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
 
+def _convert(value: Any, kind: Any, where: str) -> Any:
+    """``value`` as the annotated type ``kind`` (scalars, tuples, dicts, nested dataclasses)."""
+    origin = typing.get_origin(kind)
+    if dataclasses.is_dataclass(kind):
+        return value if isinstance(value, kind) else typed(kind, value, where)
+    if origin is tuple:
+        item = typing.get_args(kind)[0]
+        return tuple(_convert(v, item, where) for v in value)
+    if origin is dict:
+        _, item = typing.get_args(kind)
+        return {str(k): _convert(v, item, where) for k, v in value.items()}
+    if kind in (int, float, str, bool):
+        return kind(value)
+    raise TypeError(f"{where}: no conversion to {kind!r}")
+
+
+def typed(cls: type[T], values: Mapping[str, Any], where: str = "config") -> T:
+    """The dataclass ``cls`` from a validated config mapping: one field per key of the same
+    name (a field's ``metadata["key"]`` names another key), each converted to its annotated
+    type. Keys the dataclass has no field for are ignored; a missing key is a KeyError naming
+    it. Defaults live in the schema only, so the dataclasses declare none."""
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for item in dataclasses.fields(cls):
+        key = item.metadata.get("key", item.name)
+        if key not in values:
+            raise KeyError(f"{where}.{key} is not set")
+        kwargs[item.name] = _convert(values[key], hints[item.name], f"{where}.{key}")
+    return cls(**kwargs)
+
+
+def schema_defaults(schema_path: str | Path | None = None) -> dict[str, Any]:
+    """The configuration with every key at its schema default (the one place defaults live)."""
+    return resolve({}, load_schema(schema_path))
+
+
 @dataclass(frozen=True)
 class SyntheticConfig:
     """Size of the synthetic FAFB-format connectome."""
@@ -286,15 +333,15 @@ class FlywireConfig:
 
 @dataclass(frozen=True)
 class PortsConfig:
-    """Labels that select the port populations."""
+    """Labels that select the port populations (``connectome.ports``)."""
 
     eye_types: tuple[str, ...]
     jo_sub_class: str
     jo_type_prefixes: tuple[str, ...]
+    jo_include_untyped: bool
     bristle_sub_class: str
+    bristle_types: tuple[str, ...]
     descending_super_class: str
-    jo_include_untyped: bool = False
-    bristle_types: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -306,89 +353,67 @@ class PrepareConfig:
     spectral_radius: float
     ports: PortsConfig
     connections_file: str
-    seed: int = 0
-    clustering_nodes: int = 2000
-    path_sources: int = 32
+    seed: int
+    clustering_nodes: int
+    path_sources: int
 
 
 @dataclass(frozen=True)
 class SmallWorldConfig:
     """Settings of the Watts-Strogatz control wiring (SmallWorldNet)."""
 
-    rewire_p: float = 0.1
-    louvain_resolution: float = 1.0
-    restarts: int = 200
-    seed: int = 0
-    spectral_radius: float = 0.9
-    clustering_nodes: int = 2000
-    path_sources: int = 32
+    rewire_p: float
+    louvain_resolution: float
+    restarts: int
+    seed: int
+    spectral_radius: float
+    clustering_nodes: int
+    path_sources: int
 
 
 def smallworld_config(config: Mapping[str, Any]) -> SmallWorldConfig:
     """Typed view of ``connectome.smallworld`` (plus the seed and shared scaling/metrics)."""
     section = config["connectome"]
-    small = section["smallworld"]
-    return SmallWorldConfig(
-        rewire_p=float(small["rewire_p"]),
-        louvain_resolution=float(small["louvain_resolution"]),
-        restarts=int(small["restarts"]),
-        seed=int(config["seed"]),
-        spectral_radius=float(section["spectral_radius"]),
-        clustering_nodes=int(section["graph_metrics"]["clustering_nodes"]),
-        path_sources=int(section["graph_metrics"]["path_sources"]),
-    )
+    values = {
+        **section["smallworld"],
+        **section["graph_metrics"],
+        "spectral_radius": section["spectral_radius"],
+        "seed": config["seed"],
+    }
+    return typed(SmallWorldConfig, values, "connectome.smallworld")
 
 
 def synthetic_config(config: Mapping[str, Any]) -> SyntheticConfig:
     """Typed view of ``connectome.synthetic`` (plus the thresholds and seed it needs)."""
     section = config["connectome"]
-    return SyntheticConfig(
-        n_neurons=int(section["synthetic"]["n_neurons"]),
-        mean_out_degree=float(section["synthetic"]["mean_out_degree"]),
-        min_synapses=int(section["min_synapses"]),
-        seed=int(config["seed"]),
-    )
+    values = {
+        **section["synthetic"],
+        "min_synapses": section["min_synapses"],
+        "seed": config["seed"],
+    }
+    return typed(SyntheticConfig, values, "connectome.synthetic")
 
 
 def flywire_config(config: Mapping[str, Any]) -> FlywireConfig:
     """Typed view of ``connectome.flywire``."""
-    section = config["connectome"]["flywire"]
-    return FlywireConfig(
-        base_url=str(section["base_url"]),
-        connections_file=str(section["connections_file"]),
-        sha256=dict(section["sha256"]),
-        retries=int(section["retries"]),
-        timeout_s=float(section["timeout_s"]),
-    )
+    return typed(FlywireConfig, config["connectome"]["flywire"], "connectome.flywire")
 
 
 def ports_config(ports: Mapping[str, Any]) -> PortsConfig:
     """Typed view of ``connectome.ports``."""
-    return PortsConfig(
-        eye_types=tuple(ports["eye_types"]),
-        jo_sub_class=str(ports["jo_sub_class"]),
-        jo_type_prefixes=tuple(ports["jo_type_prefixes"]),
-        jo_include_untyped=bool(ports["jo_include_untyped"]),
-        bristle_sub_class=str(ports["bristle_sub_class"]),
-        bristle_types=tuple(ports["bristle_types"]),
-        descending_super_class=str(ports["descending_super_class"]),
-    )
+    return typed(PortsConfig, ports, "connectome.ports")
 
 
 def prepare_config(config: Mapping[str, Any]) -> PrepareConfig:
     """Typed view of what ``prepare_connectome`` needs."""
     section = config["connectome"]
-    source = str(section["source"])
-    connections_file = (
-        section["flywire"]["connections_file"] if source == "flywire" else "connections.csv.gz"
-    )
-    return PrepareConfig(
-        source=source,
-        min_synapses=int(section["min_synapses"]),
-        spectral_radius=float(section["spectral_radius"]),
-        ports=ports_config(section["ports"]),
-        connections_file=str(connections_file),
-        seed=int(config["seed"]),
-        clustering_nodes=int(section["graph_metrics"]["clustering_nodes"]),
-        path_sources=int(section["graph_metrics"]["path_sources"]),
-    )
+    flywire = section["source"] == "flywire"
+    values = {
+        **section,
+        **section["graph_metrics"],
+        "connections_file": (
+            section["flywire"]["connections_file"] if flywire else "connections.csv.gz"
+        ),
+        "seed": config["seed"],
+    }
+    return typed(PrepareConfig, values, "connectome")

@@ -189,8 +189,8 @@ def remove_stale_sidecars(outputs: Iterable[str | Path]) -> None:
 
 
 def run_stamp(config: Mapping[str, Any], repo: str | Path | None = None) -> dict[str, str]:
-    """What a figure or table carries about the run that made it: commit, config hash,
-    preset and connectome source."""
+    """What a figure or table carries about the run that made it: commit, the hash of the
+    configuration its job read (``config``, its params' subset), preset and connectome source."""
     from flynn.config import config_sha256  # flynn.config stays free of provenance imports
 
     state = git_state(Path(repo) if repo is not None else code_root())

@@ -40,6 +40,8 @@ class Job:
     wildcards: Mapping[str, Any]
     log: list[str]
     threads: int
+    # The configuration this job reads: its params' ``config`` entry (flynn.jobs.job_config),
+    # never Snakemake's whole config, so that what the job reads is what reruns it.
     config: Mapping[str, Any]
     logger: logging.Logger = field(default_factory=lambda: logging.getLogger("flynn"))
 
@@ -84,7 +86,7 @@ def job_from_snakemake(smk: Any) -> Job:
         wildcards=dict(smk.wildcards.items()) if hasattr(smk.wildcards, "items") else {},
         log=list(_flat(smk.log)),
         threads=int(getattr(smk, "threads", 1)),
-        config=dict(smk.config),
+        config=dict(_params_dict(smk.params).get("config") or {}),
     )
 
 

@@ -82,7 +82,19 @@ def test_exact_superposition_gives_cosine_one_and_equal_magnitudes(tmp_path):
 
 def test_broken_superposition_is_detected(tmp_path):
     result = _analyse(tmp_path, additive=False)[0]["superposition"]
-    assert result["cosine"] < 0.9 or abs(result["norm_ratio"] - 1) > 0.2
+    # The peaks sit at the planted centres (noise and layout offsets average out), so the test
+    # recovers the planted geometry, not merely "something is off": cosine 0.749, ratio 0.734.
+    centres = _centres(additive=False)
+    bf = centres["checker"] - centres["blind"]
+    total = centres["left_eye"] + centres["right_eye"] - 2 * centres["blind"]
+    cosine = bf @ total / (np.linalg.norm(bf) * np.linalg.norm(total))
+    assert result["cosine"] == pytest.approx(cosine, abs=0.005)
+    assert result["BF_norm"] == pytest.approx(np.linalg.norm(bf), rel=0.02)
+    assert result["BL_plus_BR_norm"] == pytest.approx(np.linalg.norm(total), rel=0.02)
+    assert result["norm_ratio"] == pytest.approx(
+        np.linalg.norm(total) / np.linalg.norm(bf), rel=0.01
+    )
+    assert result["cosine"] < 0.9 and result["norm_ratio"] < 0.8
 
 
 def test_incremental_pca_matches_the_full_decomposition(tmp_path):
@@ -105,12 +117,21 @@ def test_kde_mode_finds_the_densest_cluster():
 
 def test_mismatched_state_rows_and_missing_conditions_fail_clearly(tmp_path):
     states, steps = _write_states(tmp_path, _centres(True), episodes=2)
-    np.save(states[0], np.zeros((3, UNITS), dtype=np.float16))
-    with pytest.raises(FlynnError, match=r"blind\.states\.npy: 3 state rows but .* points at 60"):
-        pca.open_sources(states[:1] + states[1:], steps)
+    with pytest.raises(FlynnError, match="3 states files but 4 trajectory files"):
+        pca.open_sources(states[:1] + states[2:], steps)
     sources = pca.open_sources(states[1:], steps[1:])
     with pytest.raises(FlynnError, match="no kept hidden states for blind"):
         pca.analyse("flynn", sources, rng=np.random.default_rng(0), log=lambda _: None)
+    # Every shard is checked, not only the first: here the last has too few rows.
+    np.save(states[-1], np.zeros((3, UNITS), dtype=np.float16))
+    with pytest.raises(FlynnError, match=r"checker\.states\.npy: 3 state rows but .* points at 60"):
+        pca.open_sources(states, steps)
+    # The right number of rows, pointed at wrongly (row 1 never, row 0 twice), is caught too.
+    frame = pd.read_parquet(steps[0])
+    frame.loc[frame["state_row"] == 1, "state_row"] = 0
+    frame.to_parquet(steps[0])
+    with pytest.raises(FlynnError, match=r"60 state rows but .* \(expected the rows 0\.\.59 once"):
+        pca.open_sources(states[:1], steps[:1])
 
 
 def test_outputs_json_npz_figure_and_latex(tmp_path):

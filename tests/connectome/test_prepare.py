@@ -4,17 +4,16 @@ import gzip
 import numpy as np
 import pytest
 
-from flynn.config import PortsConfig, PrepareConfig, SyntheticConfig
+from flynn.config import SyntheticConfig
 from flynn.connectome import prepare, synthetic
 from flynn.errors import InputError
 from flynn.io import read_connectome
 
-from ..conftest import BASE_ID, write_csv_gz
+from ..conftest import BASE_ID, ports_cfg, prepare_cfg, write_csv_gz
 
-PORTS = PortsConfig(
-    ("L1", "L2", "L3"), "wind_gravity", ("JO-C", "JO-E"), "head bristle", "descending"
-)
-CFG = PrepareConfig("synthetic", 5, 0.9, PORTS, "connections.csv.gz")
+# The whole head-bristle sub_class: the tests of other ports do not depend on the type rule.
+PORTS = ports_cfg(bristle_types=())
+CFG = prepare_cfg(ports=PORTS)
 
 
 def run(folder, out, cfg=CFG):
@@ -94,7 +93,7 @@ def test_ports_come_from_labels_and_positions_are_normalised(tiny_fafb, tmp_path
 
 
 def test_flywire_stats_compare_with_the_paper(tiny_fafb, tmp_path):
-    cfg = PrepareConfig("flywire", 5, 0.9, PORTS, "connections.csv.gz")
+    cfg = dataclasses.replace(CFG, source="flywire")
     stats = run(tiny_fafb.folder, tmp_path / "out", cfg)
     comparison = stats["paper_comparison"]
     assert comparison["neurons"] == {"pipeline": 16, "paper": 139255, "match": False}
@@ -201,8 +200,7 @@ def test_empty_port_population_is_an_error(tiny_fafb, tmp_path, drop, population
 
 
 def test_missing_eye_type_is_an_error(tiny_fafb, tmp_path):
-    ports = PortsConfig(("L1", "L2", "L4"), "wind_gravity", (), "head bristle", "descending")
-    cfg = PrepareConfig("synthetic", 5, 0.9, ports, "connections.csv.gz")
+    cfg = prepare_cfg(ports=ports_cfg(eye_types=("L1", "L2", "L4"), jo_type_prefixes=()))
     with pytest.raises(
         InputError, match=r"column_assignment.csv.gz: port population 'L4_left' is empty"
     ):
@@ -251,13 +249,7 @@ def test_jo_keeps_typed_wind_neurons_only_unless_asked(tiny_fafb, tmp_path):
     run(tiny_fafb.folder, tmp_path / "typed")
     typed = read_connectome(tmp_path / "typed").ports
     assert typed.loc[typed["population"] == "jo", "idx"].tolist() == [9]
-    with_untyped = PrepareConfig(
-        "synthetic",
-        5,
-        0.9,
-        dataclasses.replace(PORTS, jo_include_untyped=True),
-        "connections.csv.gz",
-    )
+    with_untyped = prepare_cfg(ports=dataclasses.replace(PORTS, jo_include_untyped=True))
     run(tiny_fafb.folder, tmp_path / "all", with_untyped)
     ports = read_connectome(tmp_path / "all").ports
     assert ports.loc[ports["population"] == "jo", "idx"].tolist() == [9, 16]

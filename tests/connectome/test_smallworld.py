@@ -3,9 +3,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from flynn.config import PortsConfig, PrepareConfig, SmallWorldConfig, SyntheticConfig
+from flynn.config import SyntheticConfig
 from flynn.connectome import graph, prepare, smallworld, synthetic
 from flynn.io import read_connectome
+
+from ..conftest import prepare_cfg, smallworld_cfg
 
 
 def ws_matrix(n, k, p, seed=0):
@@ -17,10 +19,7 @@ def ws_matrix(n, k, p, seed=0):
 def fly(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fly")
     synthetic.generate(SyntheticConfig(1500, 16.0, 5, 0), folder / "raw", log=lambda _: None)
-    ports = PortsConfig(
-        ("L1", "L2", "L3"), "wind_gravity", ("JO-C", "JO-E"), "head bristle", "descending"
-    )
-    cfg = PrepareConfig("synthetic", 5, 0.9, ports, "connections.csv.gz", clustering_nodes=300)
+    cfg = prepare_cfg(clustering_nodes=300)
     prepare.run(
         prepare.FafbPaths.in_folder(folder / "raw"), folder / "fly", cfg, log=lambda _: None
     )
@@ -29,7 +28,7 @@ def fly(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def built(fly, tmp_path_factory):
-    cfg = SmallWorldConfig(seed=0, clustering_nodes=300, restarts=20)
+    cfg = smallworld_cfg(seed=0, clustering_nodes=300, restarts=20)
     wiring = smallworld.build(fly, cfg, log=lambda _: None)
     out = tmp_path_factory.mktemp("smallworld")
     prepare.write_prepared(wiring, out, cfg.spectral_radius)
@@ -222,12 +221,12 @@ def test_matching_beats_random_populations(built):
 def test_deterministic_for_a_seed(fly, built):
     wiring, _ = built
     again = smallworld.build(
-        fly, SmallWorldConfig(seed=0, clustering_nodes=300, restarts=20), log=lambda _: None
+        fly, smallworld_cfg(seed=0, clustering_nodes=300, restarts=20), log=lambda _: None
     )
     assert (again.syn_count != wiring.syn_count).nnz == 0
     assert again.ports.equals(wiring.ports) and again.neurons.equals(wiring.neurons)
     other = smallworld.build(
-        fly, SmallWorldConfig(seed=1, clustering_nodes=300, restarts=20), log=lambda _: None
+        fly, smallworld_cfg(seed=1, clustering_nodes=300, restarts=20), log=lambda _: None
     )
     assert (other.syn_count != wiring.syn_count).nnz > 0
 

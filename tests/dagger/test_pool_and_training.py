@@ -10,7 +10,8 @@ from flynn import config as C
 from flynn.dagger.collect import collect_shard
 from flynn.dagger.data import ChunkPool, Episode, read_episodes
 from flynn.dagger.settings import TrainSettings, dagger_settings
-from flynn.dagger.train import apply_camera_dropout, dropout_masks, load_checkpoint, train_iteration
+from flynn.dagger.train import apply_camera_dropout, dropout_masks, train_iteration
+from flynn.models.checkpoint import load_checkpoint
 from flynn.models.registry import build_policy
 
 from ..conftest import REPO

@@ -96,9 +96,11 @@ def test_a_turn_starts_80_steps_before_it():
     arc = straight[-1] + 0.02 * np.cumsum(np.stack([np.cos(angles), np.sin(angles)], 1), axis=0)
     xy = np.concatenate([straight, arc, arc[-1] + line(200, math.pi / 2)[1:]])
     chunks = segment_chunks(xy, np.zeros(len(xy), bool), chunk=130, stride=50)
-    assert (chunks["turn"] and min(chunks["turn"]) == 296 - 80 - 1) or min(chunks["turn"]) in range(
-        210, 225
-    )
+    # The heading first changes between displacements 299 and 300; the 5-step lookahead sees
+    # that from step 295 on, so the turn begins there and its one chunk (the turn is shorter
+    # than a chunk) starts 80 steps earlier. The end, where the lookahead runs out, would give
+    # a second turn chunk at 523 - 80 = 443, which does not fit in the 529 steps.
+    assert chunks["turn"] == [295 - 80]
 
 
 def test_collision_chunks_cover_100_before_to_130_after():

@@ -5,12 +5,13 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from flynn.env import arena
+from flynn.env.optimal_path import shortest_path_length
 from flynn.evaluate.metrics import collision_count, collision_events, episode_metrics, spl
 from flynn.evaluate.settings import evaluation_settings
 from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
-from flynn.expert.optimal_path import shortest_path_length
 
 
 def _steps(touch_steps, length=60):
@@ -88,6 +89,104 @@ def test_bootstrap_interval_covers_the_mean_and_is_reproducible():
     assert (low, high) == bootstrap_mean_interval(values, np.random.default_rng(2), 2000)
     assert bootstrap_mean_interval(np.full(10, 4.0), np.random.default_rng(0)) == (4.0, 4.0)
     assert all(math.isnan(v) for v in bootstrap_mean_interval(np.array([]), None))
+
+
+# Frozen copies of the hand-written implementations that scipy replaced (kept verbatim so the
+# published numbers can be checked to stay bit-identical).
+def _reference_wilson(successes, trials, confidence=0.95):
+    if trials <= 0:
+        return math.nan, math.nan
+    z = float(stats.norm.ppf(0.5 + confidence / 2))
+    p = successes / trials
+    denominator = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return low, high
+
+
+def _reference_bootstrap_mean_interval(values, rng, samples=2000, confidence=0.95):
+    values = np.asarray(values, dtype=np.float64)
+    if values.size == 0:
+        return math.nan, math.nan
+    draws = rng.integers(0, values.size, size=(samples, values.size))
+    means = values[draws].mean(axis=1)
+    tail = (1 - confidence) / 2
+    low, high = np.quantile(means, [tail, 1 - tail])
+    return float(low), float(high)
+
+
+def _same(a, b):
+    """Bit-identical pairs of floats (nan equal to nan)."""
+    return all(x == y or (math.isnan(x) and math.isnan(y)) for x, y in zip(a, b, strict=True))
+
+
+@pytest.mark.parametrize("confidence", [0.9, 0.95])
+def test_wilson_interval_matches_the_hand_written_one_at_table_precision(confidence):
+    # scipy's algebra rounds differently from the formula this replaced (up to ~6e-15
+    # relative); table1.csv writes 6 significant digits, where the two are the same.
+    rng = np.random.default_rng(7)
+    for trials in range(0, 301):
+        if trials <= 40:
+            cases = range(trials + 1)
+        else:
+            drawn = rng.integers(0, trials + 1, 12).tolist()
+            cases = sorted({0, 1, trials // 2, trials - 1, trials, *drawn})
+        for successes in cases:
+            expected = _reference_wilson(successes, trials, confidence)
+            got = wilson_interval(successes, trials, confidence)
+            assert all(type(v) is float for v in got)
+            if trials == 0:
+                assert _same(got, expected)
+                continue
+            np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-15)
+            assert [f"{v:.6g}" for v in got] == [f"{v:.6g}" for v in expected]
+            if successes == 0:  # the bound itself, not a rounding of it
+                assert got[0] == 0.0
+            if successes == trials:
+                assert got[1] == 1.0
+
+
+def _bootstrap_cases():
+    for seed in range(3):
+        for size in (1, 2, 3, 10, 57, 300):
+            for confidence in (0.9, 0.95):
+                yield seed, size, confidence
+
+
+@pytest.mark.parametrize(("seed", "size", "confidence"), list(_bootstrap_cases()))
+def test_bootstrap_interval_is_bit_identical_to_the_reference(seed, size, confidence):
+    values = np.random.default_rng(seed).normal(3.0, 1.0, size)
+    for samples in (100, 2000):
+        ours, theirs = np.random.default_rng(seed + 10), np.random.default_rng(seed + 10)
+        got = bootstrap_mean_interval(values, ours, samples, confidence)
+        expected = _reference_bootstrap_mean_interval(values, theirs, samples, confidence)
+        assert _same(got, expected), (got, expected)
+        assert all(type(v) is float for v in got)
+        # table.py draws several columns from one generator: it must be left where it was.
+        assert ours.bit_generator.state == theirs.bit_generator.state
+        assert ours.random() == theirs.random()
+
+
+@pytest.mark.parametrize(
+    "values",
+    [
+        np.full(10, 4.0),
+        np.full(7, 0.1),
+        [2.5],
+        [0, 1, 0, 0, 1],  # integers, as collisions are counted
+        np.array([1.0, np.nan, 2.0]),
+        np.array([np.inf]),
+        np.array([1.0, np.inf]),
+        np.array([1e300, -1e300, 5.0]),
+    ],
+)
+def test_bootstrap_edge_cases_match_the_reference(values, recwarn):
+    got = bootstrap_mean_interval(values, np.random.default_rng(3), 500, 0.95)
+    expected = _reference_bootstrap_mean_interval(values, np.random.default_rng(3), 500, 0.95)
+    assert _same(got, expected), (got, expected)
+    assert not [w for w in recwarn if issubclass(w.category, stats.DegenerateDataWarning)]
 
 
 def test_mcnemar_exact_on_paired_outcomes():

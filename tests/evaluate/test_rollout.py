@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import torch
 
+from flynn import rollout
 from flynn.env import arena
 from flynn.env.robot_env import NavigationEnv
 from flynn.errors import PenetrationError
-from flynn.evaluate import rollout
 from flynn.evaluate.rollout import run_policy_episodes
 from flynn.evaluate.run import evaluate_episodes
 from flynn.evaluate.settings import evaluation_settings

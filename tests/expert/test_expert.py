@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from flynn.env import arena
-from flynn.episode import run_expert_episode
+from flynn.env.optimal_path import shortest_path_length
+from flynn.evaluate.expert_episode import run_expert_episode
 from flynn.evaluate.metrics import collision_count
 from flynn.expert.follower import HeadingFollower, wheels
-from flynn.expert.optimal_path import shortest_path_length
 from flynn.expert.recovery import CollisionRecovery, RecoveryConfig
 from flynn.expert.vfh_star import VFHStar
 

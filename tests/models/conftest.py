@@ -1,10 +1,10 @@
 import pytest
 
 from flynn import config as config_module
-from flynn.config import PortsConfig, PrepareConfig, SmallWorldConfig, SyntheticConfig
+from flynn.config import SyntheticConfig
 from flynn.connectome import prepare, smallworld, synthetic
 
-from ..conftest import REPO
+from ..conftest import REPO, prepare_cfg, smallworld_cfg
 
 
 @pytest.fixture(scope="session")
@@ -12,16 +12,13 @@ def wirings(tmp_path_factory):
     """results/connectome-like folder with small fly and smallworld wirings."""
     root = tmp_path_factory.mktemp("connectome")
     synthetic.generate(SyntheticConfig(1200, 14.0, 5, 0), root / "raw", log=lambda _: None)
-    ports = PortsConfig(
-        ("L1", "L2", "L3"), "wind_gravity", ("JO-C", "JO-E"), "head bristle", "descending"
-    )
-    cfg = PrepareConfig("synthetic", 5, 0.9, ports, "connections.csv.gz", clustering_nodes=100)
+    cfg = prepare_cfg(clustering_nodes=100)
     prepare.run(prepare.FafbPaths.in_folder(root / "raw"), root / "fly", cfg, log=lambda _: None)
     from flynn.io import read_connectome
 
     wiring = smallworld.build(
         read_connectome(root / "fly"),
-        SmallWorldConfig(clustering_nodes=100, restarts=5),
+        smallworld_cfg(clustering_nodes=100, restarts=5),
         log=lambda _: None,
     )
     prepare.write_prepared(wiring, root / "smallworld", 0.9)

@@ -18,12 +18,12 @@ rule analyse_pca:
     resources:
         mem_mb=8000,
     params:
-        analysis=ANALYSIS,
+        config=job_config("analyse_pca"),
     script:
         "../scripts/analyse_pca.py"
 
 
-rule figure_pca:
+rule plot_pca:
     input:
         expand(f"{RESULTS}/analysis/pca/{{model}}.npz", model=PCA_MODELS),
     output:
@@ -34,16 +34,17 @@ rule figure_pca:
             subcategory="Fig. 8 internal states",
         ),
     log:
-        log_path("figure_pca"),
+        log_path("plot_pca"),
     conda:
         ENV
     params:
+        config=job_config("plot_pca"),
         models=PCA_MODELS,
     script:
-        "../scripts/figure_pca.py"
+        "../scripts/plot_pca.py"
 
 
-rule pca_summary:
+rule summarise_pca:
     input:
         expand(f"{RESULTS}/analysis/pca_{{model}}.json", model=PCA_MODELS),
     output:
@@ -53,8 +54,10 @@ rule pca_summary:
             category="Internal states",
         ),
     log:
-        log_path("pca_summary"),
+        log_path("summarise_pca"),
     conda:
         ENV
+    params:
+        config=job_config("summarise_pca"),
     script:
-        "../scripts/pca_summary.py"
+        "../scripts/summarise_pca.py"

@@ -4,12 +4,15 @@ import re
 from pathlib import Path
 
 import flynn.config
+import flynn.jobs
 import flynn.models.imagenet
 import flynn.protocol
 from flynn.connectome.flywire import required_files
 from flynn.env.conditions import VISION_STUDY
 from flynn.evaluate.settings import evaluation_settings
 from flynn.io import CONNECTOME_FILES
+from flynn.env.conditions import EVAL_CONDITIONS
+from flynn.models.registry import MODELS
 from flynn.models.registry import WIRING as MODEL_WIRING
 
 # Fails before any job runs, with one line naming the bad key.
@@ -44,10 +47,10 @@ FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
 
 wildcard_constraints:
-    wiring="fly|smallworld",
-    model="flynn|smallworld|efficientnet|mobilenet",
+    wiring="|".join(sorted(set(MODEL_WIRING.values()))),
+    model="|".join(MODELS),
     iteration=r"\d+",
-    condition="checker|realistic|left_eye|right_eye|blind",
+    condition="|".join(EVAL_CONDITIONS),
     shard=r"\d+",
     fafb_file="|".join(re.escape(name) for name in FLYWIRE_FILES),
     backbone="|".join(
@@ -76,9 +79,6 @@ def wiring_files(wildcards):
     if wiring is None:
         return []
     return expand(f"{RESULTS}/connectome/{wiring}/{{name}}", name=CONNECTOME_FILES)
-
-
-IMAGENET_URL = config["models"]["vision"]["imagenet_base_url"]
 
 
 def backbone_weights(wildcards):
@@ -114,39 +114,49 @@ def cumulative_shards(wildcards):
     ]
 
 
-def model_settings(wildcards):
-    """Only the config a model's jobs depend on, so that editing another model's section
-    (a params change) does not rerun this model."""
-    family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
-    others = ("connectome", "vision", "models", "train_gpus", "train_threads")
-    shared = {k: v for k, v in DAGGER.items() if k not in others}
-    return {
-        "dagger": {**shared, family: DAGGER[family]},
-        "model": config["models"][family],
-        "seed": config["seed"],
-    }
+def job_config(rule):
+    """The configuration a job of ``rule`` reads (flynn.jobs.job_config): its params entry
+    ``config``, the only configuration its script sees, so what reruns a job is what it reads.
+    """
+
+    def of(wildcards):
+        return flynn.jobs.job_config(config, rule, wildcards)
+
+    return of
 
 
 # Evaluation and analysis targets.
 EVALUATION = config["evaluation"]
 try:
-    EVALUATION_SETTINGS = evaluation_settings(config)
+    evaluation_settings(config)  # the checks the schema cannot state
 except ValueError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
 FINAL_ITERATION = DAGGER["iterations"]
 FIGURES = f"{RESULTS}/figures"
 
 
-def evaluation_params(wildcards):
-    """What an evaluation job's numbers depend on (not the table's statistics settings)."""
-    family = "connectome" if wildcards.model in MODEL_WIRING else "vision"
-    keys = ("episodes", "shards", "max_steps", "collision_merge_steps")
-    stride = EVALUATION_SETTINGS.state_stride_for(wildcards.condition)
-    return {
-        "evaluation": {**{k: EVALUATION[k] for k in keys}, "state_stride": stride},
-        "model": config["models"][family],
-        "seed": config["seed"],
-    }
+def condition_state_stride(wildcards):
+    """Hidden-state stride of the job's condition: passed derived, so that editing which
+    conditions keep states reruns only the conditions that change."""
+    return flynn.jobs.state_stride(config, wildcards.condition)
+
+
+def evaluation_gpus(wildcards):
+    """GPUs an evaluation job asks for (the CNNs evaluate on the CPU)."""
+    return EVALUATION["connectome_gpus"] if wildcards.model in MODEL_WIRING else 0
+
+
+def evaluation_shards(suffix):
+    """The shard files of the job's model and condition that merge_evaluation gathers."""
+
+    def files(wildcards):
+        folder = os.path.join(RESULTS, "eval", wildcards.model, wildcards.condition)
+        return [
+            os.path.join(folder, f"shard{shard}{suffix}")
+            for shard in range(EVALUATION["shards"])
+        ]
+
+    return files
 
 
 def merged_evaluations(kind):

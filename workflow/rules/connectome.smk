@@ -14,9 +14,7 @@ rule make_synthetic:
     conda:
         ENV
     params:
-        synthetic=CONNECTOME["synthetic"],
-        min_synapses=CONNECTOME["min_synapses"],
-        seed=config["seed"],
+        config=job_config("make_synthetic"),
     script:
         "../scripts/make_synthetic.py"
 
@@ -31,8 +29,7 @@ rule download_flywire:
     conda:
         ENV
     params:
-        url=lambda wildcards: CONNECTOME["flywire"]["base_url"] + wildcards.fafb_file,
-        flywire=CONNECTOME["flywire"],
+        config=job_config("download_flywire"),
     script:
         "../scripts/download_flywire.py"
 
@@ -62,10 +59,7 @@ rule prepare_connectome:
     resources:
         mem_mb=8000,
     params:
-        source=CONNECTOME["source"],
-        min_synapses=CONNECTOME["min_synapses"],
-        spectral_radius=CONNECTOME["spectral_radius"],
-        ports=CONNECTOME["ports"],
+        config=job_config("prepare_connectome"),
     script:
         "../scripts/prepare_connectome.py"
 
@@ -88,9 +82,6 @@ rule make_smallworld:
     resources:
         mem_mb=8000,
     params:
-        smallworld=CONNECTOME["smallworld"],
-        graph_metrics=CONNECTOME["graph_metrics"],
-        spectral_radius=CONNECTOME["spectral_radius"],
-        seed=config["seed"],
+        config=job_config("make_smallworld"),
     script:
         "../scripts/make_smallworld.py"

@@ -9,7 +9,7 @@ rule download_imagenet_weights:
     conda:
         ENV
     params:
-        base_url=IMAGENET_URL,
+        config=job_config("download_imagenet_weights"),
     script:
         "../scripts/download_imagenet_weights.py"
 
@@ -30,7 +30,7 @@ rule collect_dagger:
     resources:
         mem_mb=4000,
     params:
-        settings=model_settings,
+        config=job_config("collect_dagger"),
     script:
         "../scripts/collect_dagger.py"
 
@@ -51,11 +51,14 @@ rule train_dagger:
         benchmark_path("train_dagger", "{model}", "iter{iteration}")
     conda:
         ENV
-    threads: DAGGER["train_threads"]
+    # One thread: a second speeds a training step up only 1.25x (FLYNN, 4,000 neurons) to
+    # 1.6x (EfficientNet), so two models side by side on one thread each finish sooner.
+    # Threads and GPUs are the profile's (profiles/*: set-threads, set-resources).
+    threads: 1
     resources:
         mem_mb=8000,
-        gpu=DAGGER["train_gpus"],
+        gpu=0,
     params:
-        settings=model_settings,
+        config=job_config("train_dagger"),
     script:
         "../scripts/train_dagger.py"

@@ -2,7 +2,7 @@
 # Table 1 and the performance and trajectory figures (paper "Results", Table I, Figs. 3-7).
 
 
-rule evaluate:
+rule evaluate_policy:
     input:
         checkpoint=f"{RESULTS}/models/{{model}}/iter{FINAL_ITERATION}/checkpoint.pt",
         wiring=wiring_files,
@@ -12,32 +12,25 @@ rule evaluate:
         trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.trajectories.parquet",
         states=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.states.npy",
     log:
-        log_path("evaluate", "{model}", "{condition}", "shard{shard}"),
+        log_path("evaluate_policy", "{model}", "{condition}", "shard{shard}"),
     benchmark:
-        benchmark_path("evaluate", "{model}", "{condition}", "shard{shard}")
+        benchmark_path("evaluate_policy", "{model}", "{condition}", "shard{shard}")
     conda:
         ENV
     resources:
         mem_mb=4000,
-        gpu=lambda wildcards: (
-            EVALUATION["connectome_gpus"] if wildcards.model in MODEL_WIRING else 0
-        ),
+        gpu=evaluation_gpus,
     params:
-        settings=evaluation_params,
+        config=job_config("evaluate_policy"),
+        state_stride=condition_state_stride,
     script:
-        "../scripts/evaluate.py"
+        "../scripts/evaluate_policy.py"
 
 
 rule merge_evaluation:
     input:
-        episodes=expand(
-            f"{RESULTS}/eval/{{{{model}}}}/{{{{condition}}}}/shard{{shard}}.parquet",
-            shard=range(EVALUATION["shards"]),
-        ),
-        trajectories=expand(
-            f"{RESULTS}/eval/{{{{model}}}}/{{{{condition}}}}/shard{{shard}}.trajectories.parquet",
-            shard=range(EVALUATION["shards"]),
-        ),
+        episodes=evaluation_shards(".parquet"),
+        trajectories=evaluation_shards(".trajectories.parquet"),
     output:
         episodes=f"{RESULTS}/eval/{{model}}/{{condition}}.parquet",
         trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}.trajectories.parquet",
@@ -45,6 +38,8 @@ rule merge_evaluation:
         log_path("merge_evaluation", "{model}", "{condition}"),
     conda:
         ENV
+    params:
+        config=job_config("merge_evaluation"),
     script:
         "../scripts/merge_evaluation.py"
 
@@ -68,13 +63,13 @@ rule make_table1:
     conda:
         ENV
     params:
-        evaluation=EVALUATION,
+        config=job_config("make_table1"),
         protocol_deviations=PROTOCOL_DEVIATIONS,
     script:
         "../scripts/make_table1.py"
 
 
-rule figure_performance:
+rule plot_performance:
     input:
         f"{RESULTS}/table1.csv",
     output:
@@ -85,14 +80,16 @@ rule figure_performance:
             subcategory="Fig. 6 performance",
         ),
     log:
-        log_path("figure_performance"),
+        log_path("plot_performance"),
     conda:
         ENV
+    params:
+        config=job_config("plot_performance"),
     script:
-        "../scripts/figure_performance.py"
+        "../scripts/plot_performance.py"
 
 
-rule figure_trajectories:
+rule plot_trajectories:
     input:
         episodes=merged_evaluations(""),
         trajectories=merged_evaluations(".trajectories"),
@@ -116,16 +113,16 @@ rule figure_trajectories:
             subcategory="Fig. 7 vision loss",
         ),
     log:
-        log_path("figure_trajectories"),
+        log_path("plot_trajectories"),
     conda:
         ENV
     params:
-        example_episodes=EVALUATION["example_episodes"],
+        config=job_config("plot_trajectories"),
     script:
-        "../scripts/figure_trajectories.py"
+        "../scripts/plot_trajectories.py"
 
 
-rule figure_arena:
+rule plot_arena:
     output:
         report(
             figure_pair("arena"),
@@ -134,10 +131,11 @@ rule figure_arena:
             subcategory="Fig. 3 arena",
         ),
     log:
-        log_path("figure_arena"),
+        log_path("plot_arena"),
     conda:
         ENV
     params:
+        config=job_config("plot_arena"),
         layout_seed=1,
     script:
-        "../scripts/figure_arena.py"
+        "../scripts/plot_arena.py"

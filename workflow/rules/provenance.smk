@@ -12,5 +12,7 @@ rule collect_provenance:
         log_path("collect_provenance"),
     conda:
         ENV
+    params:
+        config=job_config("collect_provenance"),
     script:
         "../scripts/collect_provenance.py"

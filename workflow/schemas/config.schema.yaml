@@ -344,19 +344,6 @@ properties:
         minimum: 1
         default: 10000
         description: FIFO capacity of each behaviour category, in chunks.
-      train_gpus:
-        type: integer
-        minimum: 0
-        default: 0
-        description: GPUs requested per train_dagger job (a resource for cluster executors).
-      train_threads:
-        type: integer
-        minimum: 1
-        default: 2
-        description: >-
-          CPU threads per train_dagger job. On small CPU models two one-thread jobs of
-          different models in parallel beat one two-thread job (torch gains only 1.25-1.6x
-          from a second thread there).
       validation_episodes:
         type: integer
         minimum: 0

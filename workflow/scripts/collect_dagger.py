@@ -2,7 +2,7 @@
 
 from flynn.dagger.collect import collect_shard
 from flynn.dagger.settings import dagger_settings
-from flynn.dagger.train import policy_for_iteration
+from flynn.models.checkpoint import policy_for_iteration
 from flynn.rulekit import run_rule
 
 

@@ -7,7 +7,12 @@ from flynn.rulekit import run_rule
 def body(job):
     stem = job.wildcards["backbone"]
     backbone = next(b for b, name in imagenet.FILES.items() if name == f"{stem}.pth")
-    result = imagenet.fetch(backbone, job.output[0], job.params.base_url, log=job.logger.info)
+    result = imagenet.fetch(
+        backbone,
+        job.output[0],
+        job.config["models"]["vision"]["imagenet_base_url"],
+        log=job.logger.info,
+    )
     job.logger.info("download result: %s", result)
     return {}
 

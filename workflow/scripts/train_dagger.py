@@ -1,8 +1,9 @@
 """Adapter: rule train_dagger -> flynn.dagger.train.train_iteration."""
 
 from flynn.dagger.settings import dagger_settings
-from flynn.dagger.train import policy_for_iteration, train_iteration
+from flynn.dagger.train import train_iteration
 from flynn.io import write_json
+from flynn.models.checkpoint import policy_for_iteration
 from flynn.rulekit import run_rule
 
 

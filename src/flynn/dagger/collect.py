@@ -1,9 +1,8 @@
 """DAgger collection: the teacher labels every step; the executed command mixes teacher and
-student (beta) and carries held steering noise; episodes run in lockstep."""
+student (beta) and carries held steering noise; episodes run in lockstep (``flynn.rollout``)."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -15,7 +14,8 @@ from flynn.dagger.data import write_shard
 from flynn.dagger.settings import DaggerSettings
 from flynn.env.robot_env import NavigationEnv
 from flynn.expert.policy import ExpertPolicy
-from flynn.models.policy import Policy, observation_batch
+from flynn.models.policy import Policy
+from flynn.rollout import LockstepBatch, run_lockstep
 
 
 def steering_noise(
@@ -59,34 +59,26 @@ def collect_shard(
         for s in seeds
     ]
     noise = [0.0] * len(seeds)
-    observations, infos = [], []
-    for env, seed in zip(envs, seeds, strict=True):
-        obs, info = env.reset(seed=int(seed))
-        observations.append(obs)
-        infos.append(info)
-    active = list(range(len(envs)))
-    policy.eval()
-    policy.reset(len(active))
     rows, compacts = [], []
     # What the noise did on the steps that carried it (at beta = 1: executed - teacher).
     noisy_wheels: list[float] = []  # mean over the two wheels of |change|
     noisy_steering: list[float] = []  # |change of (right - left) / 2|
-    started, steps_done, last_log = time.monotonic(), 0, time.monotonic()
-    while active:
-        batch = observation_batch([observations[i] for i in active])
-        compact = policy.encode(batch)
-        student = policy.act_encoded(compact) if beta < 1.0 else None
-        still = []
-        for row, index in enumerate(active):
-            env, expert = envs[index], experts[index]
-            teacher = expert.act(infos[index], observations[index]["collision"])
+
+    def choose(batch: LockstepBatch) -> np.ndarray:
+        """Label every row with the teacher, record it, and return the executed commands."""
+        student = policy.act_encoded(batch.compact) if beta < 1.0 else None
+        executed_rows = []
+        for row, index in enumerate(batch.episodes):
+            expert = experts[index]
+            touch = batch.observations[row]["collision"]
+            teacher = expert.act(batch.infos[row], touch)
             executed = teacher.copy()
             if not expert.recovering:  # recovery runs the pure teacher, as the authors did
                 if student is not None:
                     executed = beta * teacher + (1 - beta) * student[row]
                 noise[index] = steering_noise(
                     rngs[index],
-                    env.steps,
+                    batch.step,
                     amplitude,
                     settings.noise_hold,
                     settings.noise_period,
@@ -99,43 +91,31 @@ def collect_shard(
                     noisy_wheels.append(float(np.abs(change).mean()))
                     noisy_steering.append(float(abs(change[1] - change[0]) / 2))
             executed = np.clip(executed, -1.0, 1.0)
-            pose = infos[index]["pose"]
-            touch = observations[index]["collision"]
             rows.append(
                 (
                     int(seeds[index]),
-                    env.steps,
+                    batch.step,
                     *teacher,
                     *executed,
                     bool(touch[0]),
                     bool(touch[1]),
-                    *pose,
+                    *batch.infos[row]["pose"],
                     beta,
                     noise[index],
                 )
             )
-            compacts.append(compact[row])
-            obs, _, done, cut, info = env.step(executed)
-            observations[index], infos[index] = obs, info
-            steps_done += 1
-            if done or cut:
-                env.close()
-            else:
-                still.append(row)
-        if len(still) < len(active):
-            policy.keep(np.asarray(still))
-            active = [active[row] for row in still]
-        now = time.monotonic()
-        if now - last_log > 10 or not active:
-            last_log = now
-            finished = len(envs) - len(active)
-            rate = steps_done / max(now - started, 1e-9)
-            # ETA from the expert's ~300 steps per episode; a rough figure by design.
-            eta = (len(active) * 300) / rate if active else 0.0
-            log(
-                f"collect {settings.model} iter {iteration} shard {shard}: {finished}/{len(envs)} "
-                f"episodes, {steps_done} steps, {rate:.0f} steps/s, ETA ~{eta:.0f} s"
-            )
+            compacts.append(batch.compact[row])
+            executed_rows.append(executed)
+        return np.stack(executed_rows)
+
+    run_lockstep(
+        policy,
+        envs,
+        seeds,
+        choose,
+        log=log,
+        label=f"collect {settings.model} iter {iteration} shard {shard}",
+    )
     columns = [
         "episode",
         "step",

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from flynn import seeding
+from flynn.config import family_value, typed
 
 CATEGORIES = ("start", "pre_collision", "collision", "straight", "turn")
 CONNECTOME_MODELS = ("flynn", "smallworld")
@@ -39,8 +40,8 @@ class DaggerSettings:
     iterations: int
     beta: tuple[float, ...]
     noise: tuple[float, ...]
-    noise_hold: int
-    noise_period: int
+    noise_hold: int = field(metadata={"key": "noise_hold_steps"})
+    noise_period: int = field(metadata={"key": "noise_period_steps"})
     episodes_per_iteration: int
     shards: int
     train_steps: int
@@ -81,34 +82,20 @@ class DaggerSettings:
 
 
 def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
-    """Typed view of ``dagger`` for ``model``."""
+    """Typed view of ``dagger`` for ``model``: the shared keys, then its family's section
+    (``dagger.connectome`` or ``dagger.vision``), whose train_steps / batch_chunks win when set."""
     section = config["dagger"]
-    family = section["connectome" if model in CONNECTOME_MODELS else "vision"]
-    train = TrainSettings(
-        burn_in=int(family["burn_in"]),
-        unroll=int(family["unroll"]),
-        stride=int(family["stride"]),
-        learning_rate=float(family["learning_rate"]),
-        grad_clip=float(family["grad_clip"]),
-        ratios={k: float(v) for k, v in family["ratios"].items()},
-        camera_dropout=tuple(float(v) for v in family["camera_dropout"])
-        if model not in CONNECTOME_MODELS
-        else (0.0, 0.0, 0.0),
-    )
-    return DaggerSettings(
-        model=model,
-        iterations=int(section["iterations"]),
-        beta=tuple(float(v) for v in section["beta"]),
-        noise=tuple(float(v) for v in section["noise"]),
-        noise_hold=int(section["noise_hold_steps"]),
-        noise_period=int(section["noise_period_steps"]),
-        episodes_per_iteration=int(section["episodes_per_iteration"]),
-        shards=int(section["shards"]),
-        train_steps=int(family.get("train_steps") or section["train_steps"]),
-        batch_chunks=int(family.get("batch_chunks") or section["batch_chunks"]),
-        accumulation=int(section["accumulation"]),
-        buffer_capacity=int(section["buffer_capacity"]),
-        validation_episodes=int(section["validation_episodes"]),
-        train=train,
-        seed=int(config["seed"]),
-    )
+    name = "connectome" if model in CONNECTOME_MODELS else "vision"
+    family = section[name]
+    # Only the CNNs train with camera dropout (paper); the connectome models never see it.
+    dropout = family["camera_dropout"] if model not in CONNECTOME_MODELS else (0.0, 0.0, 0.0)
+    train = typed(TrainSettings, {**family, "camera_dropout": dropout}, f"dagger.{name}")
+    values = {
+        **section,
+        "model": model,
+        "train_steps": family_value(section, name, "train_steps"),
+        "batch_chunks": family_value(section, name, "batch_chunks"),
+        "train": train,
+        "seed": config["seed"],
+    }
+    return typed(DaggerSettings, values, "dagger")

@@ -17,11 +17,10 @@ import torch
 from flynn import seeding
 from flynn.dagger.data import ChunkPool, read_episodes
 from flynn.dagger.settings import DaggerSettings
-from flynn.devices import resolve_device
-from flynn.evaluate.rollout import run_policy_episodes
 from flynn.io import atomic_path, sha256_file, write_parquet
 from flynn.models.policy import Policy
-from flynn.models.registry import build_policy
+from flynn.progress import Progress
+from flynn.rollout import run_policy_alone
 
 # Parameters trained at 0.1 x the learning rate (the authors: every name containing "alpha").
 SLOW_PARAMETERS = ("leak_logit", "retina.rate")
@@ -51,32 +50,13 @@ def apply_camera_dropout(compact: torch.Tensor, masks: np.ndarray, side: int) ->
     return torch.cat([image.reshape(batch, steps, -1), compact[..., side * side * 2 :]], dim=-1)
 
 
-def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
-    """Load weights saved by :func:`train_iteration` into ``policy``; returns the checkpoint."""
-    checkpoint = torch.load(path, map_location=policy.device, weights_only=True)
-    policy.load_state_dict(checkpoint["state_dict"])
-    return checkpoint
-
-
-def policy_for_iteration(
-    model: str, config: dict[str, Any], checkpoint: str | Path | None
-) -> Policy:
-    """The model as it enters an iteration: freshly initialised (on the CPU, so the weights do
-    not depend on the device), or iteration i - 1's weights; then moved to ``config['device']``."""
-    policy = build_policy(model, config).to(resolve_device(config.get("device", "cpu")))
-    if checkpoint:
-        load_checkpoint(policy, checkpoint)
-    return policy
-
-
 def success_rate(
     policy: Policy, seeds: Sequence[int], log: Callable[[str], None]
 ) -> tuple[float | None, list[bool]]:
     """Fraction of checker layouts where ``policy`` alone reaches the goal (None: no layouts)."""
     if not seeds:
         return None, []
-    outcomes = run_policy_episodes(policy, seeds, log=log)
-    flags = [o.success for o in outcomes]
+    _, flags, _ = run_policy_alone(policy, seeds, log=log, label="validate")
     return float(np.mean(flags)), flags
 
 
@@ -126,6 +106,7 @@ def train_iteration(
     rows = []
     policy.train()
     started = time.monotonic()
+    progress = Progress(log, f"train {settings.model} iter {iteration}", total=settings.train_steps)
     for step in range(settings.train_steps):
         optimizer.zero_grad(set_to_none=True)
         total = 0.0
@@ -147,12 +128,7 @@ def train_iteration(
         optimizer.step()
         elapsed = time.monotonic() - started
         rows.append({"step": step, "loss": total, "grad_norm": norm, "seconds": elapsed})
-        if step % 10 == 0 or step == settings.train_steps - 1:
-            eta = elapsed / (step + 1) * (settings.train_steps - step - 1)
-            log(
-                f"{settings.model} iter {iteration}: step {step + 1}/{settings.train_steps} "
-                f"loss {total:.4f} grad {norm:.3f} ({elapsed:.0f} s, ETA {eta:.0f} s)"
-            )
+        progress.update(step + 1, f"loss {total:.4f} grad {norm:.3f}")
     write_parquet(out_log, pd.DataFrame(rows))
     checkpoint = {
         "version": CHECKPOINT_VERSION,

@@ -296,7 +296,8 @@ class NavigationEnv(gym.Env):
         truncated = not terminated and self.steps >= self.max_steps
         info = self.privileged()
         info["success"] = terminated
-        return self._observation(), -distance * 0.0, terminated, truncated, info
+        # Always 0.0: the policies learn by imitating the expert (DAgger), no reward is used.
+        return self._observation(), 0.0, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """Top view of the arena (256 x 256 RGB) for videos."""

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from flynn.env import arena
-from flynn.expert.optimal_path import shortest_path_length
+from flynn.env.optimal_path import shortest_path_length
 
 
 @dataclass

@@ -4,6 +4,7 @@ percentile-bootstrap intervals for means, exact McNemar tests on shared episodes
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from scipy import stats
@@ -13,14 +14,10 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     """Wilson score interval of a binomial proportion; (nan, nan) for no trials."""
     if trials <= 0:
         return math.nan, math.nan
-    z = float(stats.norm.ppf(0.5 + confidence / 2))
-    p = successes / trials
-    denominator = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denominator
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    ci = stats.binomtest(successes, trials).proportion_ci(confidence, method="wilson")
     # At p = 0 or 1 the interval touches the bound exactly; do not leave rounding there.
-    low = 0.0 if successes == 0 else max(0.0, centre - half)
-    high = 1.0 if successes == trials else min(1.0, centre + half)
+    low = 0.0 if successes == 0 else max(0.0, float(ci.low))
+    high = 1.0 if successes == trials else min(1.0, float(ci.high))
     return low, high
 
 
@@ -32,8 +29,25 @@ def bootstrap_mean_interval(
     values = np.asarray(values, dtype=np.float64)
     if values.size == 0:
         return math.nan, math.nan
-    draws = rng.integers(0, values.size, size=(samples, values.size))
-    means = values[draws].mean(axis=1)
+    if values.size == 1:
+        # scipy refuses one observation; its only resample is itself, and drawing from [0, 1)
+        # takes nothing from rng, so the stream the next interval draws from is unchanged.
+        means = np.full(samples, values[0])
+    else:
+        with warnings.catch_warnings():
+            # nan among the values makes scipy's own interval nan and warn; ours is nan too.
+            warnings.simplefilter("ignore", stats.DegenerateDataWarning)
+            means = stats.bootstrap(
+                (values,),
+                np.mean,
+                n_resamples=samples,
+                method="percentile",
+                confidence_level=confidence,
+                rng=rng,
+            ).bootstrap_distribution
+    # The percentiles of the resampled means by np.quantile, not scipy's confidence_interval:
+    # scipy.stats.quantile interpolates with other rounding (last bits differ) and the
+    # table's published numbers are np.quantile's.
     tail = (1 - confidence) / 2
     low, high = np.quantile(means, [tail, 1 - tail])
     return float(low), float(high)

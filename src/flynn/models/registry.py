@@ -9,6 +9,7 @@ from typing import Any
 import torch
 
 from flynn import seeding
+from flynn.config import typed
 from flynn.io import read_connectome
 from flynn.models import imagenet
 from flynn.models.connectome_rnn import ConnectomeModelConfig, ConnectomeRNN
@@ -28,15 +29,7 @@ PAPER_PARAMETERS = {
 
 def connectome_model_config(config: Mapping[str, Any]) -> ConnectomeModelConfig:
     """Typed view of ``models.connectome``."""
-    section = config["models"]["connectome"]
-    return ConnectomeModelConfig(
-        alpha_init=float(section["alpha_init"]),
-        alpha_min=float(section["alpha_min"]),
-        alpha_max=float(section["alpha_max"]),
-        wind_hidden=int(section["wind_hidden"]),
-        readout_hidden=tuple(int(v) for v in section["readout_hidden"]),
-        checkpoint_segment=int(section["checkpoint_segment"]),
-    )
+    return typed(ConnectomeModelConfig, config["models"]["connectome"], "models.connectome")
 
 
 def vision_model_config(
@@ -50,12 +43,7 @@ def vision_model_config(
         if section["pretrained"] == "imagenet"
         else ""
     )
-    return VisionModelConfig(
-        image_side=int(section["image_side"]),
-        gru_hidden=int(section["gru_hidden"]),
-        head_hidden=int(section["head_hidden"]),
-        pretrained_weights=weights,
-    )
+    return typed(VisionModelConfig, {**section, "pretrained_weights": weights}, "models.vision")
 
 
 def build_policy(

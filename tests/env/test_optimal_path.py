@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flynn.env import arena
-from flynn.expert.optimal_path import shortest_path_length
+from flynn.env.optimal_path import shortest_path_length
 
 NONE = np.empty((0, 2))
 R = arena.OBSTACLE_RADIUS + arena.ROBOT_RADIUS  # 0.6: discs inflated by the robot radius

@@ -1,4 +1,4 @@
-"""Adapter: rule figure_arena -> flynn.analysis.results.build_arena_figure."""
+"""Adapter: rule plot_arena -> flynn.analysis.results.build_arena_figure."""
 
 from flynn.analysis.results import build_arena_figure
 from flynn.provenance import run_stamp

@@ -1,4 +1,4 @@
-"""Adapter: rule pca_summary -> flynn.analysis.results.build_pca_summary."""
+"""Adapter: rule summarise_pca -> flynn.analysis.results.build_pca_summary."""
 
 from flynn.analysis.results import build_pca_summary
 from flynn.provenance import run_stamp

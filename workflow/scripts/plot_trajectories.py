@@ -1,4 +1,4 @@
-"""Adapter: rule figure_trajectories -> flynn.analysis.results.build_trajectory_figures."""
+"""Adapter: rule plot_trajectories -> flynn.analysis.results.build_trajectory_figures."""
 
 from flynn.analysis.results import build_trajectory_figures
 from flynn.evaluate.settings import evaluation_settings

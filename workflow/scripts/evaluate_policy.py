@@ -1,15 +1,15 @@
-"""Adapter: rule evaluate -> flynn.evaluate.run.evaluate_episodes."""
+"""Adapter: rule evaluate_policy -> flynn.evaluate.run.evaluate_episodes."""
 
-from flynn.dagger.train import policy_for_iteration
 from flynn.evaluate.run import evaluate_episodes
-from flynn.evaluate.settings import evaluation_settings
+from flynn.evaluate.settings import shard_settings
 from flynn.io import write_npy, write_parquet
+from flynn.models.checkpoint import policy_for_iteration
 from flynn.rulekit import run_rule
 
 
 def body(job):
     model, condition = job.wildcards["model"], job.wildcards["condition"]
-    settings = evaluation_settings(job.config)
+    settings = shard_settings(job.config, condition, job.params.state_stride)
     seeds = settings.shard_seeds(int(job.wildcards["shard"]))
     policy = policy_for_iteration(model, job.config, job.input.checkpoint)
     episodes, trajectories, states = evaluate_episodes(

@@ -1,4 +1,4 @@
-"""Adapter: rule figure_performance -> flynn.analysis.results.build_performance_figure."""
+"""Adapter: rule plot_performance -> flynn.analysis.results.build_performance_figure."""
 
 from flynn.analysis.results import build_performance_figure
 from flynn.provenance import run_stamp

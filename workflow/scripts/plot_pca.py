@@ -1,4 +1,4 @@
-"""Adapter: rule figure_pca -> flynn.analysis.results.build_pca_figure."""
+"""Adapter: rule plot_pca -> flynn.analysis.results.build_pca_figure."""
 
 from flynn.analysis.results import build_pca_figure
 from flynn.provenance import run_stamp

@@ -1,4 +1,5 @@
-"""How good is the teacher: success, collisions and SPL of the expert over random layouts."""
+"""How good is the teacher (``flynn expert-eval``): success, collisions and SPL of the expert over
+random layouts."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ from collections.abc import Callable, Iterable
 import numpy as np
 
 from flynn.env.arena import sample_layout
-from flynn.episode import run_expert_episode
-from flynn.expert.optimal_path import shortest_path_length
+from flynn.env.optimal_path import shortest_path_length
+from flynn.evaluate.expert_episode import run_expert_episode
 
 
 def evaluate_expert(seeds: Iterable[int], log: Callable[[str], None] = print) -> dict:

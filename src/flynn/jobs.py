@@ -1,0 +1,157 @@
+"""The configuration each workflow job reads: its params, and nothing else.
+
+Snakemake reruns a job when its params change. A script that read the whole config could
+depend on keys its params leave out and go stale silently (``prepare_connectome`` once read
+``connectome.graph_metrics`` that way). So every rule passes one params entry, ``config``:
+:func:`job_config`, the subset of the resolved configuration that job reads, with the same
+nesting, and its adapter builds typed settings from that subset alone (``rulekit.Job.config``
+is the subset; the full config is not handed to scripts). What triggers a rerun is what the job
+reads, by construction, and a key the subset lacks is a KeyError in the job, not a stale file.
+
+Every subset carries ``preset`` (provenance records it). Model jobs get only their family's
+sections (``dagger.connectome`` or ``dagger.vision``, ``models.connectome`` or
+``models.vision``) and not the run's model list, so editing one family or adding a model does
+not rerun the others.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+# Models built on a wiring (the others are the CNN family); flynn.models.registry.WIRING's keys,
+# restated so that the Snakefile can import this module without torch.
+CONNECTOME_MODELS = ("flynn", "smallworld")
+
+# The evaluation protocol as the table and figures read it (evaluation.connectome_gpus, a
+# resource, is not part of it).
+_EVALUATION = tuple(
+    f"evaluation.{key}"
+    for key in (
+        "episodes",
+        "shards",
+        "conditions",
+        "max_steps",
+        "collision_merge_steps",
+        "bootstrap_samples",
+        "confidence",
+        "significance",
+        "dagger_near_zero_success",
+        "example_episodes",
+        "state_stride",
+        "state_conditions",
+    )
+)
+# Keys per rule whose jobs read the same subset whatever their wildcards.
+RULE_KEYS: dict[str, tuple[str, ...]] = {
+    "make_synthetic": ("seed", "connectome.synthetic", "connectome.min_synapses"),
+    "download_flywire": ("connectome.flywire",),
+    "prepare_connectome": (
+        "seed",
+        "connectome.source",
+        "connectome.min_synapses",
+        "connectome.spectral_radius",
+        "connectome.ports",
+        "connectome.flywire.connections_file",
+        "connectome.graph_metrics",
+    ),
+    "make_smallworld": (
+        "seed",
+        "connectome.smallworld",
+        "connectome.spectral_radius",
+        "connectome.graph_metrics",
+    ),
+    "download_imagenet_weights": ("models.vision.imagenet_base_url",),
+    "merge_evaluation": (),
+    "make_table1": ("seed", "connectome.source", *_EVALUATION),
+    "plot_performance": ("connectome.source",),
+    "plot_trajectories": ("seed", "connectome.source", *_EVALUATION),
+    "plot_arena": ("connectome.source",),
+    "analyse_pca": (
+        "seed",
+        "analysis.components",
+        "analysis.bootstrap_samples",
+        "analysis.confidence",
+    ),
+    "plot_pca": ("connectome.source",),
+    "summarise_pca": ("connectome.source",),
+    "collect_provenance": (),
+}
+# DAgger keys a model job does not read: the other family's sections and the run's model list.
+_DAGGER_NOT_READ = ("connectome", "vision", "models")
+# Evaluation keys one evaluation job reads (its condition's state stride is passed derived).
+_EVALUATE_KEYS = ("episodes", "shards", "max_steps", "collision_merge_steps")
+
+
+def family(model: str) -> str:
+    """The config family of a model: 'connectome' or 'vision'."""
+    return "connectome" if model in CONNECTOME_MODELS else "vision"
+
+
+def subset(config: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
+    """The entries of ``config`` named by dotted ``keys``, nested as in ``config`` (copies).
+
+    Raises KeyError naming the dotted key when one is not in ``config``.
+    """
+    result: dict[str, Any] = {}
+    for key in keys:
+        parts = key.split(".")
+        value: Any = config
+        for depth, part in enumerate(parts):
+            if not isinstance(value, Mapping) or part not in value:
+                raise KeyError(f"config key {'.'.join(parts[: depth + 1])!r} is not set")
+            value = value[part]
+        target = result
+        for part in parts[:-1]:
+            target = target.setdefault(part, {})
+        target[parts[-1]] = copy.deepcopy(value)
+    return result
+
+
+def model_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
+    """What a collection or training job of ``model`` reads."""
+    own = family(model)
+    dagger = config["dagger"]
+    return {
+        "preset": config["preset"],
+        "seed": config["seed"],
+        "device": config["device"],
+        "dagger": {
+            **{k: copy.deepcopy(v) for k, v in dagger.items() if k not in _DAGGER_NOT_READ},
+            own: copy.deepcopy(dagger[own]),
+        },
+        "models": {own: copy.deepcopy(config["models"][own])},
+    }
+
+
+def evaluate_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
+    """What an evaluation job of ``model`` reads (its condition's stride comes separately)."""
+    own = family(model)
+    return {
+        "preset": config["preset"],
+        "seed": config["seed"],
+        "device": config["device"],
+        "evaluation": {k: config["evaluation"][k] for k in _EVALUATE_KEYS},
+        "models": {own: copy.deepcopy(config["models"][own])},
+    }
+
+
+def state_stride(config: Mapping[str, Any], condition: str) -> int:
+    """Hidden-state stride of an evaluation condition (0: its states are not kept)."""
+    evaluation = config["evaluation"]
+    return int(evaluation["state_stride"]) if condition in evaluation["state_conditions"] else 0
+
+
+def job_config(
+    config: Mapping[str, Any], rule: str, wildcards: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """The configuration a job of ``rule`` with ``wildcards`` reads (see the module doc)."""
+    wildcards = wildcards or {}
+    if rule in ("collect_dagger", "train_dagger"):
+        return model_job_config(config, str(wildcards["model"]))
+    if rule == "evaluate_policy":
+        return evaluate_job_config(config, str(wildcards["model"]))
+    if rule not in RULE_KEYS:
+        raise KeyError(f"rule {rule!r} has no entry in flynn.jobs.RULE_KEYS")
+    return subset(config, ("preset", *RULE_KEYS[rule]))

@@ -1,0 +1,226 @@
+"""A job's params are its configuration: each rule's settings build from the subset its params
+carry (no full config in reach), and a config change reaches exactly the jobs that read it."""
+
+import copy
+import functools
+import re
+from types import SimpleNamespace
+
+import pytest
+import yaml
+
+from flynn import config as cfg
+from flynn import jobs, rulekit
+from flynn.dagger.settings import dagger_settings
+from flynn.evaluate.settings import evaluation_settings, shard_settings
+from flynn.models.registry import MODELS, connectome_model_config, vision_model_config
+from flynn.provenance import run_stamp
+
+from .conftest import REPO
+
+CONDITIONS = ("checker", "realistic", "left_eye", "right_eye", "blind")
+
+
+@functools.cache
+def _resolved_once(overlays):
+    return cfg.load(REPO / "config.yaml", *(REPO / o for o in overlays))
+
+
+def _resolved(*overlays):
+    return copy.deepcopy(_resolved_once(overlays))
+
+
+def _model_config(config, model):
+    if jobs.family(model) == "connectome":
+        return connectome_model_config(config)
+    return vision_model_config(config, model)
+
+
+# What each adapter under workflow/scripts builds from job.config.
+BUILDERS = {
+    "make_synthetic": lambda c, w: cfg.synthetic_config(c),
+    "download_flywire": lambda c, w: cfg.flywire_config(c),
+    "prepare_connectome": lambda c, w: cfg.prepare_config(c),
+    "make_smallworld": lambda c, w: cfg.smallworld_config(c),
+    "download_imagenet_weights": lambda c, w: c["models"]["vision"]["imagenet_base_url"],
+    "collect_dagger": lambda c, w: (
+        dagger_settings(c, w["model"]),
+        _model_config(c, w["model"]),
+        c["device"],
+    ),
+    "train_dagger": lambda c, w: (
+        dagger_settings(c, w["model"]),
+        _model_config(c, w["model"]),
+        c["models"],
+    ),
+    "evaluate_policy": lambda c, w: (
+        shard_settings(c, w["condition"], 10),  # the rule passes the stride derived
+        _model_config(c, w["model"]),
+    ),
+    "merge_evaluation": lambda c, w: None,
+    "make_table1": lambda c, w: (evaluation_settings(c), run_stamp(c)),
+    "plot_performance": lambda c, w: run_stamp(c),
+    "plot_trajectories": lambda c, w: (evaluation_settings(c), run_stamp(c)),
+    "plot_arena": lambda c, w: run_stamp(c),
+    # analysis.results.build_pca reads these three keys of the section it is given.
+    "analyse_pca": lambda c, w: (
+        [c["analysis"][k] for k in ("components", "bootstrap_samples", "confidence")],
+        int(c["seed"]),
+    ),
+    "plot_pca": lambda c, w: run_stamp(c),
+    "summarise_pca": lambda c, w: run_stamp(c),
+    "collect_provenance": lambda c, w: None,
+}
+MODEL_RULES = ("collect_dagger", "train_dagger")
+
+
+def _wildcards(rule):
+    if rule in MODEL_RULES:
+        return [{"model": m} for m in MODELS]
+    if rule == "evaluate_policy":
+        return [{"model": m, "condition": c} for m in MODELS for c in CONDITIONS]
+    return [{}]
+
+
+def _jobs(config):
+    """(rule, wildcards) -> the job's config, for one job per distinct params."""
+    rules = (*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy")
+    return {
+        (rule, tuple(sorted(w.items()))): jobs.job_config(config, rule, w)
+        for rule in rules
+        for w in _wildcards(rule)
+    }
+
+
+def test_every_rule_has_a_builder_and_the_snakefile_passes_each_one_its_config():
+    rules = {*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy"}
+    assert set(BUILDERS) == rules
+    text = "".join(p.read_text() for p in (REPO / "workflow/rules").glob("*.smk"))
+    for rule in rules:
+        block = text.split(f"rule {rule}:", 1)[1].split("\nrule ", 1)[0]
+        assert f'config=job_config("{rule}")' in block, rule
+
+
+@pytest.mark.parametrize("preset", [(), ("config/tiny.yaml",), ("config/paper.yaml",)])
+def test_settings_build_from_the_job_config_alone(preset):
+    config = _resolved(*preset)
+    for (rule, wildcards), subset in _jobs(config).items():
+        # A full config is never in reach: only the subset (a deep copy) goes in.
+        BUILDERS[rule](copy.deepcopy(subset), dict(wildcards))
+        assert subset["preset"] == config["preset"]
+
+
+def test_the_job_config_is_the_same_view_the_full_config_gives():
+    config = _resolved()
+    for (rule, wildcards), subset in _jobs(config).items():
+        if rule in ("merge_evaluation", "collect_provenance", "download_imagenet_weights"):
+            continue
+        if rule.startswith(("plot", "summarise_pca", "make_table1")):
+            continue  # the stamp hashes the configuration the job read: the subset
+        built_from_subset = BUILDERS[rule](subset, dict(wildcards))
+        built_from_full = BUILDERS[rule](config, dict(wildcards))
+        if rule == "train_dagger":  # the checkpoint records only the family's model section
+            built_from_subset, built_from_full = built_from_subset[:2], built_from_full[:2]
+        assert built_from_subset == built_from_full, rule
+
+
+def test_a_missing_key_is_a_key_error_naming_it():
+    config = _resolved()
+    del config["connectome"]["graph_metrics"]
+    with pytest.raises(KeyError, match=r"connectome\.graph_metrics"):
+        jobs.job_config(config, "prepare_connectome")
+    with pytest.raises(KeyError, match="no entry"):
+        jobs.job_config(config, "no_such_rule")
+
+
+def _changed_jobs(overlay):
+    before = _jobs(_resolved())
+    after = _jobs(cfg.resolve(cfg.merge(_resolved(), overlay)))
+    return {
+        (rule, dict(w).get("model"), dict(w).get("condition"))
+        for (rule, w), v in before.items()
+        if after[(rule, w)] != v
+    }
+
+
+def _rules(changed):
+    return {rule for rule, _, _ in changed}
+
+
+def test_graph_metrics_reruns_both_wirings_and_nothing_else():
+    changed = _changed_jobs({"connectome": {"graph_metrics": {"path_sources": 7}}})
+    assert _rules(changed) == {"prepare_connectome", "make_smallworld"}
+
+
+def test_a_family_key_reruns_that_familys_models_only():
+    connectome = _changed_jobs({"dagger": {"connectome": {"learning_rate": 0.002}}})
+    assert changed_models(connectome) == {"flynn", "smallworld"}
+    assert _rules(connectome) == {"collect_dagger", "train_dagger"}
+    vision = _changed_jobs({"models": {"vision": {"gru_hidden": 64}}})
+    assert changed_models(vision) == {"efficientnet", "mobilenet"}
+    assert _rules(vision) == {"collect_dagger", "train_dagger", "evaluate_policy"}
+
+
+def changed_models(changed):
+    return {model for _, model, _ in changed}
+
+
+def test_evaluation_keys_rerun_episodes_or_statistics_not_both():
+    episodes = _changed_jobs({"evaluation": {"max_steps": 500}})
+    assert _rules(episodes) == {"evaluate_policy", "make_table1", "plot_trajectories"}
+    statistics = _changed_jobs({"evaluation": {"bootstrap_samples": 999}})
+    assert _rules(statistics) == {"make_table1", "plot_trajectories"}
+    # Keeping the states of one more condition changes that condition's jobs only.
+    config = _resolved()
+    kept = [*config["evaluation"]["state_conditions"], "realistic"]
+    more = cfg.merge(config, {"evaluation": {"state_conditions": kept}})
+    strides = {c: (jobs.state_stride(config, c), jobs.state_stride(more, c)) for c in CONDITIONS}
+    assert [c for c, (a, b) in strides.items() if a != b] == ["realistic"]
+    assert _rules(_changed_jobs({"evaluation": {"connectome_gpus": 1}})) == set()
+
+
+def test_an_analysis_key_reruns_the_pca_only():
+    assert _rules(_changed_jobs({"analysis": {"components": 5}})) == {"analyse_pca"}
+    # Which models are analysed is the DAG's business (targets), not a job's configuration.
+    assert _rules(_changed_jobs({"analysis": {"models": ["flynn"]}})) == set()
+
+
+def test_the_seed_reaches_every_job_that_draws_random_numbers():
+    changed = _rules(_changed_jobs({"seed": 3}))
+    assert changed == {
+        "make_synthetic",
+        "prepare_connectome",
+        "make_smallworld",
+        "collect_dagger",
+        "train_dagger",
+        "evaluate_policy",
+        "make_table1",
+        "plot_trajectories",
+        "analyse_pca",
+    }
+
+
+def test_rulekit_hands_the_script_its_params_config_not_snakemakes():
+    full = _resolved()
+    subset = jobs.job_config(full, "make_smallworld")
+    smk = SimpleNamespace(
+        rule="make_smallworld",
+        input=[],
+        output=[],
+        params=SimpleNamespace(items=lambda: [("config", subset)]),
+        wildcards={},
+        log=[],
+        threads=1,
+        config=full,
+    )
+    job = rulekit.job_from_snakemake(smk)
+    assert job.config == subset and "dagger" not in job.config
+
+
+def test_profiles_name_rules_that_exist():
+    text = "".join(p.read_text() for p in (REPO / "workflow/rules").glob("*.smk"))
+    rules = set(re.findall(r"^rule (\w+):", text, flags=re.MULTILINE))
+    for profile in (REPO / "profiles").glob("*/config.yaml"):
+        settings = yaml.safe_load(profile.read_text())
+        named = {*settings.get("set-threads", {}), *settings.get("set-resources", {})}
+        assert named <= rules, (profile, named - rules)
