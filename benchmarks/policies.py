@@ -40,10 +40,12 @@ def _observations(batch: int) -> dict:
 
 
 def _connectome_model(wiring: Path, baseline: bool):
+    import dataclasses
+
     import torch
 
     from flynn.io import read_connectome
-    from flynn.models.connectome_rnn import ConnectomeModelConfig, ConnectomeRNN
+    from flynn.models.connectome_rnn import ConnectomeRNN, default_model_config
 
     class MessagePassingRNN(ConnectomeRNN):
         """The straightforward version: autograd through gather / index_add_."""
@@ -64,7 +66,9 @@ def _connectome_model(wiring: Path, baseline: bool):
             alpha = self.alpha().unsqueeze(1)
             return alpha * h + (1 - alpha) * torch.tanh(recurrent + x + self.bias.unsqueeze(1))
 
-    cfg = ConnectomeModelConfig(checkpoint_segment=1_000_000 if baseline else 10)
+    cfg = dataclasses.replace(
+        default_model_config(), checkpoint_segment=1_000_000 if baseline else 10
+    )
     cls = MessagePassingRNN if baseline else ConnectomeRNN
     torch.manual_seed(0)
     return cls(read_connectome(wiring), cfg)

@@ -1,3 +1,4 @@
+import re
 from pathlib import Path
 
 import pytest
@@ -206,3 +207,25 @@ def test_keys_that_must_agree_fail_at_config_time_naming_both(schema, override, 
     with pytest.raises(ConfigError, match=message) as caught:
         cfg.resolve(override, schema)
     assert "\n" not in str(caught.value)
+
+
+def test_the_configuration_reference_is_generated_from_the_schema():
+    # Regenerate with: .venv/bin/flynn config --markdown > docs/configuration.md
+    expected = cfg.schema_table(cfg.load_schema())
+    assert (REPO / "docs/configuration.md").read_text() == expected
+    assert "`connectome.smallworld.louvain_resolution` | number | `1.0`" in expected
+
+
+def test_the_readme_table_states_the_schema_defaults():
+    defaults = cfg.schema_defaults()
+    rows = re.findall(r"^\| `([a-z_.]+)` \| ([^|]+) \|", (REPO / "README.md").read_text(), re.M)
+    checked = 0
+    for key, stated in rows:
+        value = defaults
+        for part in key.split("."):
+            value = value[part]  # a key the schema does not have is a KeyError
+        stated = stated.strip().strip("`")
+        if isinstance(value, (int, float, str)) and not stated.startswith("Codex"):
+            assert stated == str(value), key
+            checked += 1
+    assert checked >= 8

@@ -27,6 +27,11 @@ def _config(args: argparse.Namespace) -> dict:
 
 
 def cmd_config(args: argparse.Namespace) -> int:
+    if args.markdown:
+        from flynn import config as config_module
+
+        print(config_module.schema_table(config_module.load_schema()), end="")
+        return 0
     resolved = _config(args)
     from flynn.config import config_sha256
 
@@ -218,6 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
         return sub
 
     sub = with_config(commands.add_parser("config", help="validate and print the resolved config"))
+    sub.add_argument(
+        "--markdown", action="store_true", help="print every key of the schema as a table"
+    )
     sub.set_defaults(run=cmd_config)
 
     connectome = commands.add_parser("connectome", help="connectome stage").add_subparsers(
@@ -225,10 +233,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = connectome.add_parser("synthetic", help="write a synthetic FAFB-format connectome")
     sub.add_argument("out", type=Path)
-    sub.add_argument("--neurons", type=int, default=4000)
-    sub.add_argument("--mean-out-degree", type=float, default=24.0)
-    sub.add_argument("--min-synapses", type=int, default=5)
-    sub.add_argument("--seed", type=int, default=0)
+    # The defaults are the schema's (connectome.synthetic, connectome.min_synapses, seed).
+    from flynn import config as config_module
+
+    synthetic = config_module.synthetic_config(config_module.schema_defaults())
+    sub.add_argument("--neurons", type=int, default=synthetic.n_neurons)
+    sub.add_argument("--mean-out-degree", type=float, default=synthetic.mean_out_degree)
+    sub.add_argument("--min-synapses", type=int, default=synthetic.min_synapses)
+    sub.add_argument("--seed", type=int, default=synthetic.seed)
     sub.set_defaults(run=cmd_synthetic)
     sub = with_config(connectome.add_parser("prepare", help="FAFB files -> prepared wiring"))
     sub.add_argument("raw", type=Path, help="folder with the FAFB-format files")

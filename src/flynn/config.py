@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import json
 import typing
@@ -307,7 +308,45 @@ def typed(cls: type[T], values: Mapping[str, Any], where: str = "config") -> T:
 
 def schema_defaults(schema_path: str | Path | None = None) -> dict[str, Any]:
     """The configuration with every key at its schema default (the one place defaults live)."""
+    return copy.deepcopy(_schema_defaults(str(schema_path) if schema_path else None))
+
+
+@functools.cache
+def _schema_defaults(schema_path: str | None) -> dict[str, Any]:
     return resolve({}, load_schema(schema_path))
+
+
+def _schema_rows(schema: Mapping[str, Any], prefix: str = "") -> list[tuple[str, str, str, str]]:
+    rows = []
+    for key, sub in schema.get("properties", {}).items():
+        name = f"{prefix}{key}"
+        if sub.get("type") == "object" and "properties" in sub:
+            rows.extend(_schema_rows(sub, f"{name}."))
+            continue
+        kind = sub.get("type", "")
+        kind = " or ".join(kind) if isinstance(kind, list) else kind
+        default = json.dumps(sub["default"]) if "default" in sub else ""
+        description = " ".join(str(sub.get("description", "")).split())
+        rows.append((name, kind, default, description))
+    return rows
+
+
+def schema_table(schema: Mapping[str, Any]) -> str:
+    """Every configuration key as a Markdown table (key, type, default, meaning), generated
+    from the schema so that the documentation cannot drift from it."""
+    lines = [
+        "# Configuration keys",
+        "",
+        "Generated from `workflow/schemas/config.schema.yaml` by",
+        "`.venv/bin/flynn config --markdown > docs/configuration.md`; a test checks it is current.",
+        "",
+        "| key | type | default | meaning |",
+        "|---|---|---|---|",
+    ]
+    for name, kind, default, description in _schema_rows(schema):
+        cells = [f"`{name}`", kind, f"`{default}`" if default else "", description]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)

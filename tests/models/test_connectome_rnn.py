@@ -80,12 +80,15 @@ def test_every_parameter_gets_a_gradient(model):
 
 
 def test_recomputed_segments_give_the_same_outputs_and_gradients(wirings):
+    import dataclasses
+
     from flynn.io import read_connectome
-    from flynn.models.connectome_rnn import ConnectomeModelConfig
+    from flynn.models.connectome_rnn import default_model_config
 
     torch.manual_seed(0)
     model = ConnectomeRNN(
-        read_connectome(wirings / "fly"), ConnectomeModelConfig(checkpoint_segment=3)
+        read_connectome(wirings / "fly"),
+        dataclasses.replace(default_model_config(), checkpoint_segment=3),
     )
     compact = random_compact(model, steps=7)
     model.zero_grad()

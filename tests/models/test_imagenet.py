@@ -12,7 +12,7 @@ import torchvision
 
 from flynn.errors import DownloadError
 from flynn.models import imagenet
-from flynn.models.vision_gru import BACKBONES, VisionGRU, VisionModelConfig
+from flynn.models.vision_gru import BACKBONES, VisionGRU, default_model_config
 
 
 def _state_dict_bytes(factory: str, seed: int) -> bytes:
@@ -51,7 +51,7 @@ def test_a_pinned_file_is_verified_and_loads_with_a_fresh_stem(http_server, tmp_
     result = _fetch("efficientnet", dest, base)
     assert result["pinned"] and not result["recorded"] and dest.read_bytes() == data
     reference = torch.load(dest, weights_only=True)
-    policy = VisionGRU("efficientnet", VisionModelConfig(pretrained_weights=str(dest)))
+    policy = VisionGRU("efficientnet", default_model_config(str(dest)))
     torch.testing.assert_close(
         policy.features[1][0].block[0][0].weight, reference["features.1.0.block.0.0.weight"]
     )

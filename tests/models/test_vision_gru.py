@@ -8,7 +8,7 @@ from flynn.models.vision_gru import (
     IMAGE_MEAN,
     IMAGE_STD,
     VisionGRU,
-    VisionModelConfig,
+    default_model_config,
     downsample_eyes,
 )
 
@@ -47,9 +47,7 @@ def test_sequence_equals_stepping_and_act(base_config):
 
 def test_missing_pretrained_weights_is_a_clear_error(tmp_path):
     with pytest.raises(InputError, match=r"nowhere.pt: ImageNet backbone weights not found"):
-        VisionGRU(
-            "efficientnet", VisionModelConfig(pretrained_weights=str(tmp_path / "nowhere.pt"))
-        )
+        VisionGRU("efficientnet", default_model_config(str(tmp_path / "nowhere.pt")))
 
 
 def test_pretrained_weights_load_from_a_local_file(tmp_path):
@@ -59,7 +57,7 @@ def test_pretrained_weights_load_from_a_local_file(tmp_path):
     reference = torchvision.models.mobilenet_v3_large(weights=None)
     path = tmp_path / "imagenet.pt"
     torch.save(reference.state_dict(), path)
-    policy = VisionGRU("mobilenet", VisionModelConfig(pretrained_weights=str(path)))
+    policy = VisionGRU("mobilenet", default_model_config(str(path)))
     torch.testing.assert_close(
         policy.features[1].block[0][0].weight, reference.features[1].block[0][0].weight
     )

@@ -159,19 +159,14 @@ def _hex_neighbours(lattice: np.ndarray) -> np.ndarray:
     return table
 
 
-def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, dict]:
-    counts = _scaled_counts(n_neurons)
-    n_optic_side = counts["optic"] // 2
-    n_columns = max(7, round(V783_COLUMNS_PER_EYE * np.sqrt(n_neurons / V783_NEURONS)))
-    n_types = int(
-        np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // n_columns, 3, len(COLUMN_TYPES))
-    )
-    n_columns = min(n_columns, n_optic_side // n_types)
-    kept_types = COLUMN_TYPES[:n_types]
+class _NeuronRows:
+    """Per-neuron labels collected population by population, in neuron-index order."""
 
-    labels: dict[str, list] = {k: [] for k in _Neurons.__dataclass_fields__}
+    def __init__(self) -> None:
+        self.labels: dict[str, list] = {k: [] for k in _Neurons.__dataclass_fields__}
 
     def add(
+        self,
         count: int,
         super_class: str,
         group: str,
@@ -184,6 +179,8 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
         column=None,
         column_type=None,
     ) -> None:
+        """Append ``count`` neurons; ``side``/``types``/``column*`` are one value or (count,)."""
+        labels = self.labels
         labels["super_class"] += [super_class] * count
         labels["cls"] += [cls] * count
         labels["sub_class"] += [sub] * count
@@ -194,14 +191,43 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
         labels["column"] += list(column) if column is not None else [-1] * count
         labels["column_type"] += list(column_type) if column_type is not None else [-1] * count
 
-    def sides(count: int, options=("left", "right")) -> np.ndarray:
-        return rng.choice(np.asarray(options), size=count)
+    def neurons(self) -> _Neurons:
+        """The collected labels as arrays."""
+        # Object dtype: numpy's fixed-width strings would silently truncate types assigned later.
+        return _Neurons(
+            **{
+                k: np.asarray(v, dtype=object if isinstance(v[0], str) else np.int64)
+                for k, v in self.labels.items()
+            }
+        )
 
+
+def _sides(rng: np.random.Generator, count: int, options=("left", "right")) -> np.ndarray:
+    """(count,) sides drawn uniformly from ``options``."""
+    return rng.choice(np.asarray(options), size=count)
+
+
+def _column_layout(n_neurons: int, n_optic_side: int) -> tuple[int, tuple[str, ...]]:
+    """Columns per eye and the column types kept (at least L1-L3) for one eye's optic lobe."""
+    n_columns = max(7, round(V783_COLUMNS_PER_EYE * np.sqrt(n_neurons / V783_NEURONS)))
+    n_types = int(
+        np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // n_columns, 3, len(COLUMN_TYPES))
+    )
+    n_columns = min(n_columns, n_optic_side // n_types)
+    return n_columns, COLUMN_TYPES[:n_types]
+
+
+def _add_optic(
+    rows: _NeuronRows, n_optic: int, n_columns: int, kept_types: tuple[str, ...]
+) -> None:
+    """Both eyes' columnar neurons (every kept type in every column), then the other optic ones."""
+    n_optic_side = n_optic // 2
+    n_types = len(kept_types)
     for eye, side in enumerate(("left", "right")):
         n_col = n_columns * n_types
         col_index = np.repeat(np.arange(n_columns), n_types)
         type_index = np.tile(np.arange(n_types), n_columns)
-        add(
+        rows.add(
             n_col,
             "optic",
             f"col_{side}",
@@ -211,18 +237,27 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
             column=col_index,
             column_type=type_index,
         )
-        add(n_optic_side - n_col, "optic", f"optic_{side}", side)
-    add(counts["optic"] - 2 * n_optic_side, "optic", "optic_left", "left")
+        rows.add(n_optic_side - n_col, "optic", f"optic_{side}", side)
+    rows.add(n_optic - 2 * n_optic_side, "optic", "optic_left", "left")
 
-    sensory = counts["sensory"]
+
+def _sensory_sizes(n_neurons: int, n_sensory: int) -> dict[str, int]:
+    """Head bristle, JO, auditory and eye-bristle counts (v783's, scaled) and the rest."""
     scale = n_neurons / V783_NEURONS
-    n_bristle = max(16, round(305 * scale))
-    n_jo = max(8, round(484 * scale))
-    n_auditory = max(2, round(359 * scale))
-    n_eye_bristle = max(2, round(1112 * scale))
-    rest = sensory - n_bristle - n_jo - n_auditory - n_eye_bristle
-    if rest < 4:
+    sizes = {
+        "bristle": max(16, round(305 * scale)),
+        "jo": max(8, round(484 * scale)),
+        "auditory": max(2, round(359 * scale)),
+        "eye_bristle": max(2, round(1112 * scale)),
+    }
+    sizes["rest"] = n_sensory - sum(sizes.values())
+    if sizes["rest"] < 4:
         raise ValueError(f"n_neurons={n_neurons} is too small for the sensory populations")
+    return sizes
+
+
+def _add_head_bristles(rows: _NeuronRows, n_bristle: int, rng: np.random.Generator) -> None:
+    """Left then right head-bristle neurons, anterior types (the touch ports') and others."""
     bristle_sides = np.array(["left", "right"] * (n_bristle // 2) + ["left"] * (n_bristle % 2))
     for side in ("left", "right"):
         k = int((bristle_sides == side).sum())
@@ -234,7 +269,7 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
                 rng.choice(OTHER_HEAD_BRISTLE_TYPES, size=k - anterior),
             ]
         )
-        add(
+        rows.add(
             k,
             "sensory",
             f"bristle_{side}",
@@ -243,36 +278,47 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
             sub="head bristle",
             types=rng.permutation(types),
         )
-    add(
-        n_jo,
+
+
+def _add_antennal_and_eye_bristle(
+    rows: _NeuronRows, sizes: dict[str, int], rng: np.random.Generator
+) -> None:
+    """JO wind/gravity neurons, auditory JO neurons and interommatidial (eye) bristles."""
+    # Arguments evaluate left to right: each population draws its sides before its types.
+    rows.add(
+        sizes["jo"],
         "sensory",
         "jo",
-        sides(n_jo),
+        _sides(rng, sizes["jo"]),
         cls="mechanosensory",
         sub="wind_gravity",
-        types=rng.choice(JO_WIND_TYPES, size=n_jo),
+        types=rng.choice(JO_WIND_TYPES, size=sizes["jo"]),
     )
-    add(
-        n_auditory,
+    rows.add(
+        sizes["auditory"],
         "sensory",
         "sensory_other",
-        sides(n_auditory),
+        _sides(rng, sizes["auditory"]),
         cls="mechanosensory",
         sub="auditory",
-        types=rng.choice(("JO-A", "JO-B"), size=n_auditory),
+        types=rng.choice(("JO-A", "JO-B"), size=sizes["auditory"]),
     )
-    add(
-        n_eye_bristle,
+    rows.add(
+        sizes["eye_bristle"],
         "sensory",
         "sensory_other",
-        sides(n_eye_bristle),
+        _sides(rng, sizes["eye_bristle"]),
         cls="mechanosensory",
         sub="eye bristle",
-        types=["BM_InOm"] * n_eye_bristle,
+        types=["BM_InOm"] * sizes["eye_bristle"],
     )
+
+
+def _add_other_sensory(rows: _NeuronRows, rest: int, rng: np.random.Generator) -> None:
+    """The remaining sensory neurons: photoreceptors (60 %), then olfactory and gustatory 2:1."""
     n_photo = rest * 6 // 10
     for side, k in (("left", n_photo // 2), ("right", n_photo - n_photo // 2)):
-        add(
+        rows.add(
             k,
             "sensory",
             f"photo_{side}",
@@ -282,42 +328,48 @@ def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, 
             types=rng.choice(("R1-6", "R7", "R8"), size=k, p=(0.75, 0.125, 0.125)),
         )
     n_olf = (rest - n_photo) * 2 // 3
-    add(n_olf, "sensory", "sensory_other", sides(n_olf), cls="olfactory", sub="ORN")
+    rows.add(n_olf, "sensory", "sensory_other", _sides(rng, n_olf), cls="olfactory", sub="ORN")
     n_gust = rest - n_photo - n_olf
-    add(n_gust, "sensory", "sensory_other", sides(n_gust), cls="gustatory", sub="GRN")
+    rows.add(n_gust, "sensory", "sensory_other", _sides(rng, n_gust), cls="gustatory", sub="GRN")
 
+
+def _add_central_to_motor(
+    rows: _NeuronRows, counts: dict[str, int], rng: np.random.Generator
+) -> None:
+    """Visual projection, central, centrifugal, ascending, descending, motor and endocrine."""
     for side in ("left", "right"):
         k = counts["visual_projection"] // 2 + (counts["visual_projection"] % 2) * (side == "left")
-        add(k, "visual_projection", f"vpn_{side}", side)
-    add(
-        counts["central"],
-        "central",
-        "central",
-        sides(counts["central"], ("left", "right", "center")),
-    )
-    add(
-        counts["visual_centrifugal"],
-        "visual_centrifugal",
-        "vcn",
-        sides(counts["visual_centrifugal"]),
-    )
-    add(counts["ascending"], "ascending", "ascending", sides(counts["ascending"]))
-    add(counts["descending"], "descending", "descending", sides(counts["descending"]))
-    add(counts["motor"], "motor", "motor", sides(counts["motor"]))
-    add(
-        counts["endocrine"],
-        "endocrine",
-        "endocrine",
-        sides(counts["endocrine"], ("left", "right", "center")),
-    )
+        rows.add(k, "visual_projection", f"vpn_{side}", side)
+    three_sides = ("left", "right", "center")
+    rows.add(counts["central"], "central", "central", _sides(rng, counts["central"], three_sides))
+    for super_class, group in (
+        ("visual_centrifugal", "vcn"),
+        ("ascending", "ascending"),
+        ("descending", "descending"),
+        ("motor", "motor"),
+    ):
+        rows.add(counts[super_class], super_class, group, _sides(rng, counts[super_class]))
+    n_endocrine = counts["endocrine"]
+    rows.add(n_endocrine, "endocrine", "endocrine", _sides(rng, n_endocrine, three_sides))
 
-    # Object dtype: numpy's fixed-width strings would silently truncate types assigned later.
-    neurons = _Neurons(
-        **{
-            k: np.asarray(v, dtype=object if isinstance(v[0], str) else np.int64)
-            for k, v in labels.items()
-        }
-    )
+
+def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, dict]:
+    """The synthetic brain's ``n_neurons`` labelled neurons and its eye layout.
+
+    Populations come optic first, then sensory, then central to motor; every draw from ``rng``
+    happens in that order, so a seed always gives the same brain. Raises ValueError when
+    ``n_neurons`` leaves no room for the sensory populations.
+    """
+    counts = _scaled_counts(n_neurons)
+    n_columns, kept_types = _column_layout(n_neurons, counts["optic"] // 2)
+    rows = _NeuronRows()
+    _add_optic(rows, counts["optic"], n_columns, kept_types)
+    sensory = _sensory_sizes(n_neurons, counts["sensory"])
+    _add_head_bristles(rows, sensory["bristle"], rng)
+    _add_antennal_and_eye_bristle(rows, sensory, rng)
+    _add_other_sensory(rows, sensory["rest"], rng)
+    _add_central_to_motor(rows, counts, rng)
+    neurons = rows.neurons()
     assert neurons.n == n_neurons, (neurons.n, n_neurons)
     _assign_group_types(neurons, rng)
     layout = {"n_columns_per_eye": int(n_columns), "column_types": list(kept_types)}

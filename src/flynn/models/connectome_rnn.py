@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from flynn.config import schema_defaults, typed
 from flynn.io import Connectome
 from flynn.models.policy import Policy, State
 from flynn.models.retina import RetinaFilters, sample_eye, sampling_matrix, unique_positions
@@ -71,14 +72,20 @@ GAINS = ("L1", "L2", "L3", "touch", "wind")
 
 @dataclass(frozen=True)
 class ConnectomeModelConfig:
-    """Constants of the connectome RNN (config.yaml: models.connectome)."""
+    """Constants of the connectome RNN (``models.connectome``; defaults in the schema only)."""
 
-    alpha_init: float = 0.792  # retention; the authors' update rate 0.208 = 1 - alpha
-    alpha_min: float = 0.01
-    alpha_max: float = 0.99
-    wind_hidden: int = 128
-    readout_hidden: tuple[int, int] = (128, 64)
-    checkpoint_segment: int = 10  # steps per recomputed segment in forward_sequence
+    alpha_init: float  # retention; the authors' update rate 0.208 = 1 - alpha
+    alpha_min: float
+    alpha_max: float
+    wind_hidden: int
+    readout_hidden: tuple[int, int]
+    checkpoint_segment: int  # steps per recomputed segment in forward_sequence
+
+
+def default_model_config() -> ConnectomeModelConfig:
+    """``models.connectome`` at its schema defaults."""
+    section = schema_defaults()["models"]["connectome"]
+    return typed(ConnectomeModelConfig, section, "models.connectome")
 
 
 class ConnectomeRNN(Policy):
@@ -88,7 +95,7 @@ class ConnectomeRNN(Policy):
         self, wiring: Connectome, cfg: ConnectomeModelConfig | None = None, name: str = "flynn"
     ) -> None:
         super().__init__()
-        cfg = cfg or ConnectomeModelConfig()
+        cfg = cfg or default_model_config()
         self.cfg = cfg
         self.name = name
         self.n_neurons = wiring.n_neurons

@@ -21,6 +21,7 @@ import torch
 import torchvision
 from torch import nn
 
+from flynn.config import schema_defaults, typed
 from flynn.errors import InputError
 from flynn.models.policy import Policy, State
 
@@ -34,12 +35,19 @@ BACKBONES = {
 
 @dataclass(frozen=True)
 class VisionModelConfig:
-    """Constants of the CNN + GRU baselines (config.yaml: models.vision)."""
+    """Constants of the CNN + GRU baselines (``models.vision``; defaults in the schema only)."""
 
-    image_side: int = IMAGE_SIDE
-    gru_hidden: int = 256
-    head_hidden: int = 128
-    pretrained_weights: str = ""  # a torchvision ImageNet state dict file, "" = random init
+    image_side: int
+    gru_hidden: int
+    head_hidden: int
+    pretrained_weights: str  # a torchvision ImageNet state dict file, "" = random init
+
+
+def default_model_config(pretrained_weights: str = "") -> VisionModelConfig:
+    """``models.vision`` at its schema defaults (random initialisation unless a weights file
+    is given)."""
+    section = {**schema_defaults()["models"]["vision"], "pretrained_weights": pretrained_weights}
+    return typed(VisionModelConfig, section, "models.vision")
 
 
 def downsample_eyes(left: np.ndarray, right: np.ndarray, side: int = IMAGE_SIDE) -> np.ndarray:
@@ -70,7 +78,7 @@ class VisionGRU(Policy):
             raise ValueError(
                 f"unknown backbone {backbone!r} (expected one of {', '.join(BACKBONES)})"
             )
-        cfg = cfg or VisionModelConfig()
+        cfg = cfg or default_model_config()
         self.cfg = cfg
         self.name = backbone
         factory, features = BACKBONES[backbone]

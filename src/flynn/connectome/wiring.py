@@ -1,0 +1,160 @@
+"""What the fly and SmallWorldNet wirings share: the prepared format and its figures.
+
+A prepared wiring is N neurons, the (N, N) synapse-count matrix S (rows = post, cols = pre),
+per-neuron labels and leak classes, and the port populations. Both wirings:
+
+* scale the counts to a target spectral radius: W = (rho_target / rho(S)) * S, with
+  rho(S) = max |lambda_i(S)| (ARPACK from a fixed start vector, so the same S gives the same
+  scale);
+* number leak classes from the cell types: the K sorted distinct non-empty types are classes
+  1..K, untyped neurons class 0 ("unknown"), so a type's class depends only on the set of types;
+* report the same stats.json figures (:func:`wiring_stats`) and write the same four files
+  (:func:`write_prepared`), so every later stage reads either wiring without knowing which.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from flynn.io import write_connectome
+
+UNKNOWN_CLASS = "unknown"
+# Below this size a dense eigensolve is cheaper and exact; ARPACK also needs ncv < n.
+DENSE_EIGEN_MAX = 64
+
+
+@dataclass(frozen=True)
+class PreparedConnectome:
+    """Everything ``results/connectome/{wiring}/`` holds, in memory."""
+
+    neurons: pd.DataFrame
+    syn_count: sp.csr_matrix  # (n, n) int64, rows = post, cols = pre
+    scale: float
+    spectral_radius_raw: float
+    ports: pd.DataFrame
+    stats: dict[str, Any]
+
+
+def spectral_radius(matrix: sp.spmatrix) -> float:
+    """Largest |eigenvalue| of an (n, n) sparse matrix (ARPACK; deterministic start vector)."""
+    n = matrix.shape[0]
+    if matrix.nnz == 0:
+        return 0.0
+    operator = sp.csr_matrix(matrix, dtype=np.float64)
+    if n < DENSE_EIGEN_MAX:
+        return float(np.abs(np.linalg.eigvals(operator.toarray())).max())
+    start = np.ones(n) / np.sqrt(n)
+    try:
+        values = spla.eigs(
+            operator,
+            k=1,
+            which="LM",
+            v0=start,
+            tol=1e-9,
+            maxiter=20 * n,
+            ncv=min(n - 1, 40),
+            return_eigenvectors=False,
+        )
+    except spla.ArpackNoConvergence as error:  # pragma: no cover - rare on these graphs
+        values = error.eigenvalues
+        if len(values) == 0:
+            raise
+    return float(np.abs(values).max())
+
+
+def leak_classes(cell_type: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Class id per neuron, (n,) int64: sorted distinct non-empty types -> 1..K, untyped -> 0.
+
+    Also returns the K + 1 class names, ``UNKNOWN_CLASS`` first.
+    """
+    cell_type = np.asarray(cell_type, dtype=object)
+    typed = cell_type != ""
+    names = sorted(set(cell_type[typed].tolist()))
+    code = np.zeros(cell_type.size, dtype=np.int64)
+    if names:
+        code[typed] = np.searchsorted(np.asarray(names, dtype=object), cell_type[typed]) + 1
+    return code, [UNKNOWN_CLASS, *names]
+
+
+def _summary(values: np.ndarray) -> dict[str, float]:
+    """Mean, median, std and max of a 1-d array (all 0 when it is empty)."""
+    values = np.asarray(values)
+    if values.size == 0:
+        return {"mean": 0.0, "median": 0.0, "std": 0.0, "max": 0.0}
+    return {
+        "mean": round(float(values.mean()), 4),
+        "median": float(np.median(values)),
+        "std": round(float(values.std()), 4),
+        "max": float(values.max()),
+    }
+
+
+def wiring_stats(
+    syn: sp.csr_matrix,
+    neurons: pd.DataFrame,
+    ports: pd.DataFrame,
+    spectral_radius_counts: float,
+    spectral_radius_target: float,
+) -> dict[str, Any]:
+    """The figures every wiring's stats.json reports (fly and small-world alike).
+
+    syn: (n, n) synapse counts, rows = post; neurons: n rows with leak_class and super_class;
+    ports: one row per (population, neuron).
+    """
+    n = syn.shape[0]
+    in_degree = np.diff(syn.indptr)
+    out_degree = np.bincount(syn.indices, minlength=n)
+    return {
+        "neurons": int(n),
+        "connections": int(syn.nnz),
+        "sparsity_percent": round(100.0 * (1.0 - syn.nnz / float(n) ** 2), 6),
+        "synapses": int(syn.data.sum()),
+        "isolated_neurons": int(((in_degree + out_degree) == 0).sum()),
+        # A neuron's synapses onto itself (autapses) stay in the weights: h_i feeds h_i.
+        "self_loops": {
+            "connections": int(np.count_nonzero(syn.diagonal())),
+            "synapses": int(syn.diagonal().sum()),
+        },
+        "degree": {
+            "in": _summary(in_degree),
+            "out": _summary(out_degree),
+            "mean_total": round(float(2 * syn.nnz / n), 4),
+        },
+        "syn_count_per_connection": _summary(syn.data),
+        "spectral_radius": {
+            "counts": spectral_radius_counts,
+            "target": spectral_radius_target,
+            "scale": spectral_radius_target / spectral_radius_counts,
+        },
+        "leak_classes": int(neurons["leak_class"].max()) + 1,
+        "untyped_neurons": int((neurons["leak_class"] == 0).sum()),
+        "populations": {
+            k: int(v) for k, v in ports.groupby("population", sort=False).size().items()
+        },
+        "super_class_counts": {
+            k: int(v) for k, v in neurons["super_class"].value_counts().sort_index().items()
+        },
+    }
+
+
+def write_prepared(prepared: PreparedConnectome, out_dir: str | Path, target: float) -> None:
+    """Write a prepared wiring's four files (the format every later stage reads)."""
+    write_connectome(
+        out_dir,
+        neurons=prepared.neurons,
+        syn_count=prepared.syn_count,
+        scale=prepared.scale,
+        ports=prepared.ports,
+        stats=prepared.stats,
+        weight_meta={
+            "spectral_radius_counts": prepared.spectral_radius_raw,
+            "spectral_radius_target": target,
+        },
+    )
