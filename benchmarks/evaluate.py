@@ -25,7 +25,8 @@ TARGET_SPEEDUP = 3.0
 def _wirings(folder: Path, neurons: int, models: list[str]) -> Path:
     """results/connectome-like root with the fly (and, if asked, smallworld) wiring."""
     from flynn import config
-    from flynn.connectome import prepare, smallworld
+    from flynn.connectome import smallworld
+    from flynn.connectome.wiring import write_prepared
     from flynn.io import read_connectome
 
     degree = 38.4 if neurons > 50_000 else 24.0
@@ -34,7 +35,7 @@ def _wirings(folder: Path, neurons: int, models: list[str]) -> Path:
         resolved = config.resolve({}, config.load_schema())
         cfg = config.smallworld_config(resolved)
         wiring = smallworld.build(read_connectome(fly), cfg, log=lambda _: None)
-        prepare.write_prepared(wiring, folder / "smallworld", cfg.spectral_radius)
+        write_prepared(wiring, folder / "smallworld", cfg.spectral_radius)
     return folder
 
 

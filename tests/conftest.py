@@ -10,10 +10,13 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pytest
+import torch
 
 import flynn.env  # noqa: F401  (chooses the headless GL backend before anything imports mujoco)
 from flynn import config as config_module
+from flynn.models.policy import Policy
 
 REPO = Path(__file__).resolve().parents[1]
 BASE_ID = 720_575_940_600_000_000  # adjacent ids differ by 1: beyond float64's resolution
@@ -219,3 +222,22 @@ def ports_cfg(**changes):
 def smallworld_cfg(**changes):
     """SmallWorldConfig at the schema defaults, with ``changes``."""
     return dataclasses.replace(config_module.smallworld_config(SCHEMA_DEFAULTS), **changes)
+
+
+class BearingPolicy(Policy):
+    """A scripted policy steering by the goal bearing, the stand-in of the rollout tests.
+    Encoding (B, 4) = [cos, sin of the bearing, left touch, right touch]; state h (B, 1);
+    subclasses write ``step``."""
+
+    encoded_size = 4
+
+    def __init__(self, gain: float):
+        super().__init__()
+        self.gain = torch.nn.Parameter(torch.tensor(gain))
+
+    def encode(self, observation):
+        wind, touch = observation["wind"], observation["collision"]
+        return np.concatenate([wind, touch], axis=1).astype(np.float32)
+
+    def initial_state(self, batch_size):
+        return {"h": torch.zeros(batch_size, 1)}

@@ -15,31 +15,22 @@ from flynn.env.robot_env import NavigationEnv
 from flynn.evaluate.run import evaluate_episodes
 from flynn.evaluate.settings import evaluation_settings
 from flynn.expert.policy import ExpertPolicy
-from flynn.models.policy import Policy
+
+from .conftest import BearingPolicy
 
 # Blind layouts where Homing reaches the goal at different steps (210, 244, 251) or not (1).
 SEEDS = [9, 13, 1, 19]
 MAX_STEPS = 260
 
 
-class Homing(Policy):
+class Homing(BearingPolicy):
     """Steers towards the goal bearing, backs off on contact. Its state sums the bearing's
     cosine, a different number in every episode: a row that ``keep`` misaligns shows."""
 
     name = "homing"
-    encoded_size = 4
 
     def __init__(self):
-        super().__init__()
-        self.gain = torch.nn.Parameter(torch.tensor(1.5))
-
-    def encode(self, observation):
-        return np.concatenate([observation["wind"], observation["collision"]], axis=1).astype(
-            np.float32
-        )
-
-    def initial_state(self, batch_size):
-        return {"h": torch.zeros(batch_size, 1)}
+        super().__init__(gain=1.5)
 
     def step(self, compact, state):
         turn = self.gain * compact[:, 1:2]

@@ -5,6 +5,7 @@ import scipy.sparse as sp
 
 from flynn.config import SyntheticConfig
 from flynn.connectome import graph, prepare, smallworld, synthetic
+from flynn.connectome.wiring import write_prepared
 from flynn.io import read_connectome
 
 from ..conftest import prepare_cfg, smallworld_cfg
@@ -31,7 +32,7 @@ def built(fly, tmp_path_factory):
     cfg = smallworld_cfg(seed=0, clustering_nodes=300, restarts=20)
     wiring = smallworld.build(fly, cfg, log=lambda _: None)
     out = tmp_path_factory.mktemp("smallworld")
-    prepare.write_prepared(wiring, out, cfg.spectral_radius)
+    write_prepared(wiring, out, cfg.spectral_radius)
     return wiring, read_connectome(out)
 
 

@@ -11,26 +11,17 @@ from flynn.errors import PenetrationError
 from flynn.evaluate.rollout import run_policy_episodes
 from flynn.evaluate.run import evaluate_episodes
 from flynn.evaluate.settings import evaluation_settings
-from flynn.models.policy import Policy
+
+from ..conftest import BearingPolicy
 
 
-class WindFollower(Policy):
+class WindFollower(BearingPolicy):
     """Steers towards the goal bearing; its state counts steps so that ``keep`` matters."""
 
     name = "wind"
-    encoded_size = 4
 
     def __init__(self):
-        super().__init__()
-        self.gain = torch.nn.Parameter(torch.tensor(0.8))
-
-    def encode(self, observation):
-        return np.concatenate([observation["wind"], observation["collision"]], axis=1).astype(
-            np.float32
-        )
-
-    def initial_state(self, batch_size):
-        return {"h": torch.zeros(batch_size, 1)}
+        super().__init__(gain=0.8)
 
     def step(self, compact, state):
         turn = self.gain * compact[:, 1:2]  # sin of the bearing

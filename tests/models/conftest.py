@@ -3,6 +3,7 @@ import pytest
 from flynn import config as config_module
 from flynn.config import SyntheticConfig
 from flynn.connectome import prepare, smallworld, synthetic
+from flynn.connectome.wiring import write_prepared
 
 from ..conftest import REPO, prepare_cfg, smallworld_cfg
 
@@ -21,7 +22,7 @@ def wirings(tmp_path_factory):
         smallworld_cfg(clustering_nodes=100, restarts=5),
         log=lambda _: None,
     )
-    prepare.write_prepared(wiring, root / "smallworld", 0.9)
+    write_prepared(wiring, root / "smallworld", 0.9)
     return root
 
 

@@ -3,7 +3,8 @@
 from pathlib import Path
 
 from flynn.config import smallworld_config
-from flynn.connectome import prepare, smallworld
+from flynn.connectome import smallworld
+from flynn.connectome.wiring import write_prepared
 from flynn.io import read_connectome
 from flynn.rulekit import run_rule
 
@@ -12,7 +13,7 @@ def body(job):
     cfg = smallworld_config(job.config)
     fly = read_connectome(Path(job.input.fly[0]).parent)
     wiring = smallworld.build(fly, cfg, log=job.logger.info)
-    prepare.write_prepared(wiring, Path(job.output.stats).parent, cfg.spectral_radius)
+    write_prepared(wiring, Path(job.output.stats).parent, cfg.spectral_radius)
     return {"seed": cfg.seed, "stream": "smallworld"}
 
 

@@ -14,6 +14,9 @@ The same code serves the FlyWire v783 files and the synthetic ones. Steps:
 5. ports: L1/L2/L3 per eye from ``column_assignment`` (eye from the ``hemisphere`` label, never
    from coordinates; positions normalised per eye and axis to [-1, 1]), Johnston's-organ wind
    neurons, left/right anterior head bristles (``bristle_types``), descending neurons.
+
+The scaling of step 3, the leak classes of step 4, the stats and the file format are shared with
+the SmallWorldNet wiring (``flynn.connectome.wiring``).
 """
 
 from __future__ import annotations
@@ -30,13 +33,20 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from flynn import seeding
 from flynn.config import PortsConfig, PrepareConfig
 from flynn.connectome import graph
+from flynn.connectome.wiring import (
+    UNKNOWN_CLASS,
+    PreparedConnectome,
+    leak_classes,
+    spectral_radius,
+    wiring_stats,
+    write_prepared,
+)
 from flynn.errors import InputError
-from flynn.io import read_csv_table, write_connectome
+from flynn.io import read_csv_table
 
 LOGGER = logging.getLogger("flynn.prepare")
 
@@ -49,7 +59,6 @@ PAPER_V783 = {
 }
 # The authors' port populations (their CSV row counts, reference facts 1).
 AUTHORS_POPULATIONS = {"jo": 222, "bristle_left": 37, "bristle_right": 40, "descending": 1_303}
-UNKNOWN_CLASS = "unknown"
 INT_ID = "integer root ids"
 
 
@@ -88,18 +97,6 @@ class FafbTables:
     columns: pd.DataFrame  # root_id, hemisphere, type, x, y
 
 
-@dataclass(frozen=True)
-class PreparedConnectome:
-    """Everything ``results/connectome/{wiring}/`` holds, in memory."""
-
-    neurons: pd.DataFrame
-    syn_count: sp.csr_matrix  # (n, n) int64, rows = post, cols = pre
-    scale: float
-    spectral_radius_raw: float
-    ports: pd.DataFrame
-    stats: dict[str, Any]
-
-
 def normalise_label(text: object) -> str:
     """Lower case, spaces/underscores/dashes folded to '_' ('eye bristle' == 'eye_bristle')."""
     if text is None or (isinstance(text, float) and np.isnan(text)):
@@ -132,43 +129,49 @@ def _check_unique(ids: np.ndarray, path: Path, column: str = "root_id") -> None:
         )
 
 
-def load_tables(paths: FafbPaths) -> FafbTables:
-    """Read and check the four Codex files; one-line errors name the file and column."""
-    meaning = {
-        "pre_root_id": INT_ID,
-        "post_root_id": INT_ID,
-        "root_id": INT_ID,
-        "syn_count": "integer synapse counts",
-        "x": "numbers",
-        "y": "numbers",
-    }
+# What each checked column must hold, for the one-line errors of read_csv_table.
+_MEANING = {
+    "pre_root_id": INT_ID,
+    "post_root_id": INT_ID,
+    "root_id": INT_ID,
+    "syn_count": "integer synapse counts",
+    "x": "numbers",
+    "y": "numbers",
+}
+
+
+def _read_connections(path: Path) -> tuple[pa.Table, np.ndarray]:
+    """The edge list and its (rows,) synapse counts, checked non-empty and >= 0."""
     edges = read_csv_table(
-        paths.connections,
+        path,
         required={"pre_root_id": pa.int64(), "post_root_id": pa.int64(), "syn_count": pa.int64()},
-        expected_meaning=meaning,
+        expected_meaning=_MEANING,
     )
     syn = edges.column("syn_count")
     if syn.null_count:
         raise InputError(
-            f"{paths.connections}: column syn_count: {syn.null_count} empty values, "
+            f"{path}: column syn_count: {syn.null_count} empty values, "
             "expected integer synapse counts"
         )
     syn_count = syn.to_numpy()
     if (syn_count < 0).any():
-        raise InputError(
-            f"{paths.connections}: column syn_count: negative values, expected counts >= 0"
-        )
+        raise InputError(f"{path}: column syn_count: negative values, expected counts >= 0")
+    return edges, syn_count
+
+
+def _read_annotations(paths: FafbPaths) -> tuple[pa.Table, pa.Table, pa.Table]:
+    """The classification, cell-type and column-assignment files, their columns typed."""
     text = pa.string()
     classes = read_csv_table(
         paths.classification,
         required={"root_id": pa.int64(), "super_class": text, "sub_class": text, "side": text},
         optional={"class": text, "flow": text},
-        expected_meaning=meaning,
+        expected_meaning=_MEANING,
     )
     types = read_csv_table(
         paths.cell_types,
         required={"root_id": pa.int64(), "primary_type": text},
-        expected_meaning=meaning,
+        expected_meaning=_MEANING,
     )
     columns = read_csv_table(
         paths.column_assignment,
@@ -179,35 +182,61 @@ def load_tables(paths: FafbPaths) -> FafbTables:
             "x": pa.float64(),
             "y": pa.float64(),
         },
-        expected_meaning=meaning,
+        expected_meaning=_MEANING,
     )
-    classification = pd.DataFrame(
+    return classes, types, columns
+
+
+def _classification_frame(classes: pa.Table, path: Path) -> pd.DataFrame:
+    """root_id and the label columns, one row per neuron (missing labels are '')."""
+    frame = pd.DataFrame(
         {
-            "root_id": _ids(classes, "root_id", paths.classification),
+            "root_id": _ids(classes, "root_id", path),
             **{
                 name: _strings(classes, name)
                 for name in ("super_class", "class", "sub_class", "side", "flow")
             },
         }
     )
-    _check_unique(classification["root_id"].to_numpy(), paths.classification)
-    cell_types = pd.DataFrame(
-        {
-            "root_id": _ids(types, "root_id", paths.cell_types),
-            "primary_type": _strings(types, "primary_type"),
-        }
+    _check_unique(frame["root_id"].to_numpy(), path)
+    return frame
+
+
+def _cell_type_frame(types: pa.Table, path: Path) -> pd.DataFrame:
+    """root_id and primary_type, one row per neuron."""
+    frame = pd.DataFrame(
+        {"root_id": _ids(types, "root_id", path), "primary_type": _strings(types, "primary_type")}
     )
-    _check_unique(cell_types["root_id"].to_numpy(), paths.cell_types)
-    column_frame = pd.DataFrame(
+    _check_unique(frame["root_id"].to_numpy(), path)
+    return frame
+
+
+def _column_frame(columns: pa.Table, path: Path) -> pd.DataFrame:
+    """root_id, hemisphere, type and the column's lattice position x, y; one row per neuron."""
+    frame = pd.DataFrame(
         {
-            "root_id": _ids(columns, "root_id", paths.column_assignment),
+            "root_id": _ids(columns, "root_id", path),
             "hemisphere": _strings(columns, "hemisphere"),
             "type": _strings(columns, "type"),
             "x": columns.column("x").to_numpy(zero_copy_only=False),
             "y": columns.column("y").to_numpy(zero_copy_only=False),
         }
     )
-    _check_unique(column_frame["root_id"].to_numpy(), paths.column_assignment)
+    _check_unique(frame["root_id"].to_numpy(), path)
+    return frame
+
+
+def load_tables(paths: FafbPaths) -> FafbTables:
+    """Read and check the four Codex files; one-line errors name the file and column.
+
+    All four files are read before any id is checked, so with several bad files the error
+    raised is the same as it always was.
+    """
+    edges, syn_count = _read_connections(paths.connections)
+    classes, types, columns = _read_annotations(paths)
+    classification = _classification_frame(classes, paths.classification)
+    cell_types = _cell_type_frame(types, paths.cell_types)
+    column_frame = _column_frame(columns, paths.column_assignment)
     return FafbTables(
         paths=paths,
         pre=_ids(edges, "pre_root_id", paths.connections),
@@ -247,44 +276,6 @@ def aggregate_pairs(
     return matrix, pairs_before
 
 
-def spectral_radius(matrix: sp.spmatrix) -> float:
-    """Largest |eigenvalue| of a sparse matrix (ARPACK; deterministic start vector)."""
-    n = matrix.shape[0]
-    if matrix.nnz == 0:
-        return 0.0
-    operator = sp.csr_matrix(matrix, dtype=np.float64)
-    if n < 64:
-        return float(np.abs(np.linalg.eigvals(operator.toarray())).max())
-    start = np.ones(n) / np.sqrt(n)
-    try:
-        values = spla.eigs(
-            operator,
-            k=1,
-            which="LM",
-            v0=start,
-            tol=1e-9,
-            maxiter=20 * n,
-            ncv=min(n - 1, 40),
-            return_eigenvectors=False,
-        )
-    except spla.ArpackNoConvergence as error:  # pragma: no cover - rare on these graphs
-        values = error.eigenvalues
-        if len(values) == 0:
-            raise
-    return float(np.abs(values).max())
-
-
-def leak_classes(cell_type: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Class id per neuron: sorted distinct non-empty types -> 1..K, untyped -> 0."""
-    cell_type = np.asarray(cell_type, dtype=object)
-    typed = cell_type != ""
-    names = sorted(set(cell_type[typed].tolist()))
-    code = np.zeros(cell_type.size, dtype=np.int64)
-    if names:
-        code[typed] = np.searchsorted(np.asarray(names, dtype=object), cell_type[typed]) + 1
-    return code, [UNKNOWN_CLASS, *names]
-
-
 def _normalise_to_unit(values: np.ndarray) -> np.ndarray:
     low, high = float(np.min(values)), float(np.max(values))
     if high - low < 1e-12:
@@ -297,19 +288,13 @@ def _eye_side(label: object) -> str:
     return {"l": "left", "left": "left", "r": "right", "right": "right"}.get(value, value)
 
 
-def build_ports(
-    neurons: pd.DataFrame,
-    columns: pd.DataFrame,
-    cfg: PortsConfig,
-    sources: FafbPaths,
-    log: Callable[[str], None] = LOGGER.info,
+def _eye_columns(
+    ids: np.ndarray, columns: pd.DataFrame, wanted: dict[str, str], log: Callable[[str], None]
 ) -> pd.DataFrame:
-    """Port populations (population, idx, root_id, x, y); x/y only for eye neurons.
+    """column_assignment rows of classified neurons whose normalised type is in ``wanted``.
 
-    Raises InputError naming the files and labels when a population comes out empty.
+    Adds each row's neuron index (idx) and its eye (side, from the hemisphere label).
     """
-    rows: list[pd.DataFrame] = []
-    ids = neurons["root_id"].to_numpy(dtype=np.int64)
     position, found = index_of(ids, columns["root_id"].to_numpy())
     if (~found).any():
         log(
@@ -319,8 +304,21 @@ def build_ports(
     eye_columns = columns.assign(idx=position, side=[_eye_side(h) for h in columns["hemisphere"]])[
         found
     ]
+    return eye_columns[eye_columns["type"].map(normalise_label).isin(wanted)]
+
+
+def _eye_ports(
+    neurons: pd.DataFrame,
+    columns: pd.DataFrame,
+    cfg: PortsConfig,
+    sources: FafbPaths,
+    log: Callable[[str], None],
+) -> list[pd.DataFrame]:
+    """Port rows per eye type and side ('L1_left', ...), x/y normalised per eye to [-1, 1]."""
+    ids = neurons["root_id"].to_numpy(dtype=np.int64)
     wanted = {normalise_label(t): t for t in cfg.eye_types}
-    eye_columns = eye_columns[eye_columns["type"].map(normalise_label).isin(wanted)]
+    eye_columns = _eye_columns(ids, columns, wanted, log)
+    rows = []
     for side in ("left", "right"):
         eye = eye_columns[eye_columns["side"] == side]
         # L1/L2/L3 of one column share one position: the eye's lattice stretched to [-1, 1].
@@ -338,7 +336,11 @@ def build_ports(
             rows.append(
                 _port_rows(name, members["idx"].to_numpy(), ids, members["x"], members["y"])
             )
+    return rows
 
+
+def _label_selections(neurons: pd.DataFrame, cfg: PortsConfig) -> dict[str, tuple[pd.Series, str]]:
+    """Population -> (neuron mask, the rule in words) for JO, head bristles and descending."""
     sub_class = neurons["sub_class"].map(normalise_label)
     side = neurons["side"].map(normalise_label)
     jo = sub_class == normalise_label(cfg.jo_sub_class)
@@ -355,7 +357,7 @@ def build_ports(
     descending = neurons["super_class"].map(normalise_label) == normalise_label(
         cfg.descending_super_class
     )
-    selections = {
+    return {
         "jo": (
             jo,
             f"sub_class {cfg.jo_sub_class!r} (types {', '.join(cfg.jo_type_prefixes) or 'any'})",
@@ -364,7 +366,15 @@ def build_ports(
         "bristle_right": (bristle & (side == "right"), f"{bristle_rule} and side 'right'"),
         "descending": (descending, f"super_class {cfg.descending_super_class!r}"),
     }
-    for name, (mask, rule) in selections.items():
+
+
+def _labelled_ports(
+    neurons: pd.DataFrame, cfg: PortsConfig, sources: FafbPaths
+) -> list[pd.DataFrame]:
+    """Port rows of the populations chosen by classification labels (JO, bristles, DNs)."""
+    ids = neurons["root_id"].to_numpy(dtype=np.int64)
+    rows = []
+    for name, (mask, rule) in _label_selections(neurons, cfg).items():
         idx = np.flatnonzero(mask.to_numpy())
         if idx.size == 0:
             raise InputError(
@@ -372,6 +382,21 @@ def build_ports(
                 f"(no neuron with {rule})"
             )
         rows.append(_port_rows(name, idx, ids))
+    return rows
+
+
+def build_ports(
+    neurons: pd.DataFrame,
+    columns: pd.DataFrame,
+    cfg: PortsConfig,
+    sources: FafbPaths,
+    log: Callable[[str], None] = LOGGER.info,
+) -> pd.DataFrame:
+    """Port populations (population, idx, root_id, x, y); x/y only for eye neurons.
+
+    Raises InputError naming the files and labels when a population comes out empty.
+    """
+    rows = _eye_ports(neurons, columns, cfg, sources, log) + _labelled_ports(neurons, cfg, sources)
     return pd.concat(rows, ignore_index=True)
 
 
@@ -433,87 +458,17 @@ def _port_rows(name: str, idx: np.ndarray, ids: np.ndarray, x=None, y=None) -> p
     )
 
 
-def _summary(values: np.ndarray) -> dict[str, float]:
-    values = np.asarray(values)
-    if values.size == 0:
-        return {"mean": 0.0, "median": 0.0, "std": 0.0, "max": 0.0}
-    return {
-        "mean": round(float(values.mean()), 4),
-        "median": float(np.median(values)),
-        "std": round(float(values.std()), 4),
-        "max": float(values.max()),
-    }
+def _synapse_matrix(
+    tables: FafbTables,
+    ids: np.ndarray,
+    min_synapses: int,
+    log: Callable[[str], None],
+    started: float,
+) -> tuple[sp.csr_matrix, int]:
+    """The (n, n) thresholded count matrix over the sorted ``ids`` and the pairs before the cut.
 
-
-def wiring_stats(
-    syn: sp.csr_matrix,
-    neurons: pd.DataFrame,
-    ports: pd.DataFrame,
-    spectral_radius_counts: float,
-    spectral_radius_target: float,
-) -> dict[str, Any]:
-    """The figures every wiring's stats.json reports (fly and small-world alike)."""
-    n = syn.shape[0]
-    in_degree = np.diff(syn.indptr)
-    out_degree = np.bincount(syn.indices, minlength=n)
-    return {
-        "neurons": int(n),
-        "connections": int(syn.nnz),
-        "sparsity_percent": round(100.0 * (1.0 - syn.nnz / float(n) ** 2), 6),
-        "synapses": int(syn.data.sum()),
-        "isolated_neurons": int(((in_degree + out_degree) == 0).sum()),
-        # A neuron's synapses onto itself (autapses) stay in the weights: h_i feeds h_i.
-        "self_loops": {
-            "connections": int(np.count_nonzero(syn.diagonal())),
-            "synapses": int(syn.diagonal().sum()),
-        },
-        "degree": {
-            "in": _summary(in_degree),
-            "out": _summary(out_degree),
-            "mean_total": round(float(2 * syn.nnz / n), 4),
-        },
-        "syn_count_per_connection": _summary(syn.data),
-        "spectral_radius": {
-            "counts": spectral_radius_counts,
-            "target": spectral_radius_target,
-            "scale": spectral_radius_target / spectral_radius_counts,
-        },
-        "leak_classes": int(neurons["leak_class"].max()) + 1,
-        "untyped_neurons": int((neurons["leak_class"] == 0).sum()),
-        "populations": {
-            k: int(v) for k, v in ports.groupby("population", sort=False).size().items()
-        },
-        "super_class_counts": {
-            k: int(v) for k, v in neurons["super_class"].value_counts().sort_index().items()
-        },
-    }
-
-
-def write_prepared(prepared: PreparedConnectome, out_dir: str | Path, target: float) -> None:
-    """Write a prepared wiring's four files (the format every later stage reads)."""
-    write_connectome(
-        out_dir,
-        neurons=prepared.neurons,
-        syn_count=prepared.syn_count,
-        scale=prepared.scale,
-        ports=prepared.ports,
-        stats=prepared.stats,
-        weight_meta={
-            "spectral_radius_counts": prepared.spectral_radius_raw,
-            "spectral_radius_target": target,
-        },
-    )
-
-
-def prepare(
-    tables: FafbTables, cfg: PrepareConfig, log: Callable[[str], None] = LOGGER.info
-) -> PreparedConnectome:
-    """Build the prepared wiring from checked tables (no file is written here)."""
-    started = time.monotonic()
-    classification = tables.classification.sort_values("root_id", kind="stable").reset_index(
-        drop=True
-    )
-    ids = classification["root_id"].to_numpy(dtype=np.int64)
+    Raises InputError when an edge names an unclassified neuron or no pair survives the cut.
+    """
     n = ids.size
     pre_idx, pre_found = index_of(ids, tables.pre)
     post_idx, post_found = index_of(ids, tables.post)
@@ -527,23 +482,29 @@ def prepare(
                 f"root ids missing from {tables.paths.classification.name} "
                 f"(first: {values[~found][0]})"
             )
-    syn, pairs_before = aggregate_pairs(pre_idx, post_idx, tables.syn_count, n, cfg.min_synapses)
+    syn, pairs_before = aggregate_pairs(pre_idx, post_idx, tables.syn_count, n, min_synapses)
     if syn.nnz == 0:
         raise InputError(
             f"{tables.paths.connections}: column syn_count: no (pre, post) pair reaches "
-            f"{cfg.min_synapses} synapses"
+            f"{min_synapses} synapses"
         )
     log(
         f"prepare: {tables.syn_count.size} rows -> {pairs_before} pairs -> {syn.nnz} pairs with "
-        f">= {cfg.min_synapses} synapses over {n} neurons ({time.monotonic() - started:.1f} s)"
+        f">= {min_synapses} synapses over {n} neurons ({time.monotonic() - started:.1f} s)"
     )
+    return syn, pairs_before
 
-    type_pos, type_found = index_of(ids, tables.cell_types["root_id"].to_numpy())
+
+def _neuron_table(classification: pd.DataFrame, cell_types: pd.DataFrame) -> pd.DataFrame:
+    """One row per neuron of ``classification`` (sorted by root id): labels and leak class."""
+    ids = classification["root_id"].to_numpy(dtype=np.int64)
+    n = ids.size
+    type_pos, type_found = index_of(ids, cell_types["root_id"].to_numpy())
     cell_type = np.full(n, "", dtype=object)
-    cell_type[type_pos[type_found]] = tables.cell_types["primary_type"].to_numpy()[type_found]
+    cell_type[type_pos[type_found]] = cell_types["primary_type"].to_numpy()[type_found]
     cell_type = np.asarray([str(t).strip() for t in cell_type], dtype=object)
     leak, _ = leak_classes(cell_type)
-    neurons = pd.DataFrame(
+    return pd.DataFrame(
         {
             "idx": np.arange(n, dtype=np.int64),
             "root_id": ids,
@@ -554,6 +515,52 @@ def prepare(
             "side": classification["side"].to_numpy(),
         }
     )
+
+
+def _flywire_comparison(stats: dict[str, Any]) -> dict[str, Any]:
+    """This run's counts beside the paper's v783 figures and the authors' port lists."""
+    ours = {
+        "neurons": stats["neurons"],
+        "connections": stats["connections"],
+        "sparsity_percent": round(stats["sparsity_percent"], 4),
+        "descending": stats["populations"]["descending"],
+    }
+    return {
+        "paper_comparison": {
+            key: {"pipeline": ours[key], "paper": value, "match": ours[key] == value}
+            for key, value in PAPER_V783.items()
+        },
+        # The authors' port lists (reference facts 1), beside this selection's counts.
+        "authors_populations": {
+            key: {"pipeline": stats["populations"].get(key, 0), "authors": value}
+            for key, value in AUTHORS_POPULATIONS.items()
+        },
+    }
+
+
+def _source_stats(tables: FafbTables, cfg: PrepareConfig, pairs_before: int) -> dict[str, Any]:
+    """Where the fly wiring came from and how its edge list was thresholded."""
+    return {
+        "source": cfg.source,
+        "synthetic": cfg.source == "synthetic",
+        "connections_file": tables.paths.connections.name,
+        "rows_read": int(tables.syn_count.size),
+        "pairs_before_threshold": pairs_before,
+        "min_synapses": cfg.min_synapses,
+    }
+
+
+def prepare(
+    tables: FafbTables, cfg: PrepareConfig, log: Callable[[str], None] = LOGGER.info
+) -> PreparedConnectome:
+    """Build the prepared wiring from checked tables (no file is written here)."""
+    started = time.monotonic()
+    classification = tables.classification.sort_values("root_id", kind="stable").reset_index(
+        drop=True
+    )
+    ids = classification["root_id"].to_numpy(dtype=np.int64)
+    syn, pairs_before = _synapse_matrix(tables, ids, cfg.min_synapses, log, started)
+    neurons = _neuron_table(classification, tables.cell_types)
     ports = build_ports(neurons, tables.columns, cfg.ports, tables.paths, log)
 
     rho = spectral_radius(syn)
@@ -562,40 +569,20 @@ def prepare(
         f"prepare: spectral radius of the counts {rho:.4f} -> scale {scale:.6g} "
         f"({time.monotonic() - started:.1f} s)"
     )
-
     stats: dict[str, Any] = {
-        "source": cfg.source,
-        "synthetic": cfg.source == "synthetic",
-        "connections_file": tables.paths.connections.name,
-        "rows_read": int(tables.syn_count.size),
-        "pairs_before_threshold": pairs_before,
-        "min_synapses": cfg.min_synapses,
+        **_source_stats(tables, cfg, pairs_before),
         **wiring_stats(syn, neurons, ports, rho, cfg.spectral_radius),
+        "bristle_selection": bristle_composition(neurons, cfg.ports),
+        "graph": graph.graph_summary(
+            syn,
+            seeding.rng(cfg.seed, "graph_metrics", 0),
+            clustering_nodes=cfg.clustering_nodes,
+            path_sources=cfg.path_sources,
+        ),
     }
-    stats["bristle_selection"] = bristle_composition(neurons, cfg.ports)
-    stats["graph"] = graph.graph_summary(
-        syn,
-        seeding.rng(cfg.seed, "graph_metrics", 0),
-        clustering_nodes=cfg.clustering_nodes,
-        path_sources=cfg.path_sources,
-    )
     log(f"prepare: graph figures {stats['graph']} ({time.monotonic() - started:.1f} s)")
     if cfg.source == "flywire":
-        ours = {
-            "neurons": stats["neurons"],
-            "connections": stats["connections"],
-            "sparsity_percent": round(stats["sparsity_percent"], 4),
-            "descending": stats["populations"]["descending"],
-        }
-        stats["paper_comparison"] = {
-            key: {"pipeline": ours[key], "paper": value, "match": ours[key] == value}
-            for key, value in PAPER_V783.items()
-        }
-        # The authors' port lists (reference facts 1), beside this selection's counts.
-        stats["authors_populations"] = {
-            key: {"pipeline": stats["populations"].get(key, 0), "authors": value}
-            for key, value in AUTHORS_POPULATIONS.items()
-        }
+        stats.update(_flywire_comparison(stats))
     return PreparedConnectome(neurons, syn, scale, rho, ports, stats)
 
 

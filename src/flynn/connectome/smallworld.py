@@ -29,6 +29,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import networkx as nx
@@ -39,7 +40,12 @@ import scipy.sparse as sp
 from flynn import seeding
 from flynn.config import SmallWorldConfig
 from flynn.connectome import graph
-from flynn.connectome.prepare import PreparedConnectome, leak_classes, spectral_radius, wiring_stats
+from flynn.connectome.wiring import (
+    PreparedConnectome,
+    leak_classes,
+    spectral_radius,
+    wiring_stats,
+)
 from flynn.io import Connectome
 
 LOGGER = logging.getLogger("flynn.smallworld")
@@ -58,6 +64,9 @@ DISTANCE_NAMES = tuple(f"{m}->descending" for m in MODALITIES) + tuple(
     f"{a}->{b}" for a, b in PAIRS
 )
 BRUTE_FORCE_MAX_ASSIGNMENTS = 200_000
+# Distance table entry for a modality a community cannot supply: far above any hop distance,
+# so that choice never wins.
+UNSUPPLIED = 1e3
 COMMUNITY_METHOD = "louvain"
 # A matched distance within this relative error of the fly's counts as matched (issue 15).
 MATCH_TOLERANCE = 0.10
@@ -296,69 +305,107 @@ def deal_cell_types(
     return types
 
 
-def build(
-    fly: Connectome, cfg: SmallWorldConfig, log: Callable[[str], None] = LOGGER.info
-) -> PreparedConnectome:
-    """The small-world wiring for ``fly``, in the prepared format (no file is written here)."""
-    started = time.monotonic()
-    rng = seeding.rng(cfg.seed, "smallworld")
-    n = fly.n_neurons
-    fly_pairs = int(fly.syn_count.nnz)
-    k = even_degree(fly_pairs, n)
-    u, v = watts_strogatz(n, k, cfg.rewire_p, rng)
+def ws_synapses(
+    fly_counts: np.ndarray, n: int, k: int, rewire_p: float, rng: np.random.Generator
+) -> tuple[sp.csr_matrix, int]:
+    """The directed WS synapse matrix (n, n), rows = post, and its number of undirected edges.
+
+    Each undirected edge gets one random direction and a count resampled from ``fly_counts``.
+    """
+    u, v = watts_strogatz(n, k, rewire_p, rng)
     flip = rng.random(u.size) < 0.5
     pre, post = np.where(flip, v, u), np.where(flip, u, v)
-    counts = resample_counts(fly.syn_count.data, u.size, rng)
+    counts = resample_counts(fly_counts, u.size, rng)
     syn = sp.csr_matrix((counts, (post, pre)), shape=(n, n))
     syn.sort_indices()
-    log(
-        f"smallworld: WS graph n={n} k={k} p={cfg.rewire_p}: {syn.nnz} directed edges, "
-        f"{int(syn.data.sum())} synapses ({time.monotonic() - started:.1f} s)"
-    )
+    return syn, int(u.size)
 
-    fly_adj = graph.undirected(fly.syn_count)
-    ws_adj = graph.undirected(syn)
-    fly_dn = fly.population("descending")
-    fly_sets = modality_nodes(fly.ports)
-    target = matched_distances(fly_adj, fly_sets, fly_dn)
-    log(f"smallworld: fly distances {', '.join(f'{k}={v:.3f}' for k, v in target.items())}")
 
-    ws_dn = np.sort(rng.choice(n, size=fly_dn.size, replace=False))
-    sizes = {m: nodes.size for m, nodes in fly_sets.items()}
+@dataclass(frozen=True)
+class _Communities:
+    """Louvain communities of the WS graph and the candidates a modality may be seeded in."""
+
+    labels: np.ndarray  # (n,) community per node
+    members: list[np.ndarray]  # nodes of each community
+    free_size: np.ndarray  # (C,) non-descending nodes per community
+    candidates: np.ndarray  # communities with room for the smallest modality
+    ring_of: dict[int, np.ndarray]  # candidate -> (n,) hop distance of every node to it
+
+    @property
+    def count(self) -> int:
+        """Number of communities, C."""
+        return len(self.members)
+
+
+@dataclass(frozen=True)
+class _Placement:
+    """Where the descending set and the five modalities sit on the WS graph, and why."""
+
+    ws_dn: np.ndarray  # sorted descending nodes
+    is_dn: np.ndarray  # (n,) bool
+    ws_to_dn: np.ndarray  # (n,) hop distance to the descending set
+    communities: _Communities
+    to_dn: np.ndarray  # (M, C) candidate sample -> DN distance, UNSUPPLIED elsewhere
+    pair: np.ndarray  # (P, C, C) distance between two candidate samples, UNSUPPLIED elsewhere
+    assign: np.ndarray  # (M,) community chosen per modality
+    squared_error: float
+    chosen: dict[str, np.ndarray]  # modality -> its sorted nodes
+
+
+def _louvain_candidates(
+    ws_adj: sp.csr_matrix, is_dn: np.ndarray, min_size: int, cfg: SmallWorldConfig
+) -> _Communities:
+    """Communities with at least ``min_size`` non-descending nodes, and their BFS rings."""
     labels = louvain_labels(
         ws_adj, cfg.louvain_resolution, seeding.derived_seed(cfg.seed, "louvain")
     )
     n_com = int(labels.max()) + 1
-    is_dn = np.zeros(n, dtype=bool)
-    is_dn[ws_dn] = True
     members = [np.flatnonzero(labels == c) for c in range(n_com)]
     free_size = np.array([int((~is_dn[m]).sum()) for m in members])
-    candidates = np.flatnonzero(free_size >= min(sizes.values()))
+    candidates = np.flatnonzero(free_size >= min_size)
     if candidates.size < len(MODALITIES):
         raise ValueError(
             f"smallworld: Louvain (resolution {cfg.louvain_resolution}) gave {candidates.size} "
-            f"communities of at least {min(sizes.values())} nodes; {len(MODALITIES)} needed"
+            f"communities of at least {min_size} nodes; {len(MODALITIES)} needed"
         )
     rings = graph.bfs_distances(ws_adj, [members[c] for c in candidates])
     ring_of = {int(c): rings[:, i] for i, c in enumerate(candidates)}
-    log(
-        f"smallworld: {n_com} Louvain communities of {free_size.min()}-{free_size.max()} nodes, "
-        f"{candidates.size} candidates ({time.monotonic() - started:.1f} s)"
-    )
+    return _Communities(labels, members, free_size, candidates, ring_of)
 
-    # One sample per (modality, community): the population that community would supply.
+
+def _candidate_samples(
+    communities: _Communities,
+    sizes: dict[str, int],
+    is_dn: np.ndarray,
+    rng: np.random.Generator,
+) -> dict[tuple[int, int], np.ndarray]:
+    """One sample per (modality, candidate): the population that community would supply."""
     samples: dict[tuple[int, int], np.ndarray] = {}
     for m, modality in enumerate(MODALITIES):
-        for c in map(int, candidates):
-            samples[m, c] = community_sample(members[c], ring_of[c], sizes[modality], is_dn, rng)
+        for c in map(int, communities.candidates):
+            samples[m, c] = community_sample(
+                communities.members[c], communities.ring_of[c], sizes[modality], is_dn, rng
+            )
+    return samples
+
+
+def _distance_tables(
+    ws_adj: sp.csr_matrix,
+    ws_dn: np.ndarray,
+    samples: dict[tuple[int, int], np.ndarray],
+    n_com: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n,) distance to the DNs, (M, C) sample -> DN and (P, C, C) sample pair distances.
+
+    Entries of modality-community combinations without a sample are ``UNSUPPLIED``.
+    """
     keys = list(samples)
     distances = graph.bfs_distances(ws_adj, [ws_dn, *(samples[key] for key in keys)])
     column = {key: i + 1 for i, key in enumerate(keys)}
-    big = 1e3  # a modality that a community cannot supply never wins
-    to_dn = np.full((len(MODALITIES), n_com), big)
+    to_dn = np.full((len(MODALITIES), n_com), UNSUPPLIED)
     for (m, c), nodes in samples.items():
         to_dn[m, c] = graph.mean_distance(distances[:, 0], nodes)
-    pair = np.full((len(PAIRS), n_com, n_com), big)
+    pair = np.full((len(PAIRS), n_com, n_com), UNSUPPLIED)
     for p, (a, b) in enumerate(PAIRS):
         ma, mb = MOD_INDEX[a], MOD_INDEX[b]
         for ca in range(n_com):
@@ -368,12 +415,20 @@ def build(
             for cb in range(n_com):
                 if (mb, cb) in samples and ca != cb:
                     pair[p, ca, cb] = graph.mean_distance(source, samples[mb, cb])
-    target_dn = np.array([target[f"{m}->descending"] for m in MODALITIES])
-    target_pair = np.array([target[f"{a}->{b}"] for a, b in PAIRS])
-    assign, best = _search(to_dn, pair, target_dn, target_pair, cfg.restarts, rng)
-    # The final populations: disjoint, none in another chosen community.
+    return distances[:, 0], to_dn, pair
+
+
+def _final_populations(
+    communities: _Communities,
+    assign: np.ndarray,
+    sizes: dict[str, int],
+    is_dn: np.ndarray,
+    rng: np.random.Generator,
+) -> dict[str, np.ndarray]:
+    """Each modality's nodes from its chosen community: disjoint, none in another chosen one."""
+    members = communities.members
     used = is_dn.copy()
-    reserved = np.zeros(n, dtype=bool)
+    reserved = np.zeros(is_dn.size, dtype=bool)
     for c in assign:
         reserved[members[int(c)]] = True
     chosen = {}
@@ -381,80 +436,135 @@ def build(
         c = int(assign[m])
         excluded = used | reserved
         excluded[members[c]] = used[members[c]]
-        chosen[modality] = community_sample(members[c], ring_of[c], sizes[modality], excluded, rng)
+        chosen[modality] = community_sample(
+            members[c], communities.ring_of[c], sizes[modality], excluded, rng
+        )
         used[chosen[modality]] = True
+    return chosen
+
+
+def _place_modalities(
+    ws_adj: sp.csr_matrix,
+    n_descending: int,
+    sizes: dict[str, int],
+    target: dict[str, float],
+    cfg: SmallWorldConfig,
+    rng: np.random.Generator,
+    log: Callable[[str], None],
+    started: float,
+) -> _Placement:
+    """Random descending set, then the communities whose samples best match ``target``."""
+    n = ws_adj.shape[0]
+    ws_dn = np.sort(rng.choice(n, size=n_descending, replace=False))
+    is_dn = np.zeros(n, dtype=bool)
+    is_dn[ws_dn] = True
+    communities = _louvain_candidates(ws_adj, is_dn, min(sizes.values()), cfg)
+    free_size = communities.free_size
+    log(
+        f"smallworld: {communities.count} Louvain communities of "
+        f"{free_size.min()}-{free_size.max()} nodes, "
+        f"{communities.candidates.size} candidates ({time.monotonic() - started:.1f} s)"
+    )
+    samples = _candidate_samples(communities, sizes, is_dn, rng)
+    ws_to_dn, to_dn, pair = _distance_tables(ws_adj, ws_dn, samples, communities.count)
+    target_dn = np.array([target[f"{m}->descending"] for m in MODALITIES])
+    target_pair = np.array([target[f"{a}->{b}"] for a, b in PAIRS])
+    assign, best = _search(to_dn, pair, target_dn, target_pair, cfg.restarts, rng)
+    chosen = _final_populations(communities, assign, sizes, is_dn, rng)
     log(
         f"smallworld: chosen communities {assign.tolist()} with squared error {best:.4f} "
         f"({time.monotonic() - started:.1f} s)"
     )
+    return _Placement(ws_dn, is_dn, ws_to_dn, communities, to_dn, pair, assign, best, chosen)
 
-    # Random baseline: the same sizes drawn uniformly from all non-descending nodes.
+
+def _random_baseline(
+    is_dn: np.ndarray, sizes: dict[str, int], rng: np.random.Generator
+) -> dict[str, np.ndarray]:
+    """The modalities' sizes drawn uniformly, disjoint, from all non-descending nodes."""
     pool = rng.permutation(np.flatnonzero(~is_dn))
     offsets = np.cumsum([0, *sizes.values()])
-    random_sets = {m: np.sort(pool[offsets[i] : offsets[i + 1]]) for i, m in enumerate(MODALITIES)}
-    chosen_distances = matched_distances(ws_adj, chosen, ws_dn)
-    random_distances = matched_distances(ws_adj, random_sets, ws_dn)
+    return {m: np.sort(pool[offsets[i] : offsets[i + 1]]) for i, m in enumerate(MODALITIES)}
 
+
+def _typed_tables(
+    fly: Connectome,
+    fly_adj: sp.csr_matrix,
+    fly_dn: np.ndarray,
+    placement: _Placement,
+    rng: np.random.Generator,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """WS neuron and port tables, cell types dealt by distance to the DNs (see deal_cell_types)."""
     fly_to_dn = graph.bfs_distances(fly_adj, [fly_dn])[:, 0]
-    ws_to_dn = distances[:, 0]
     cell_type = deal_cell_types(
-        fly.neurons["cell_type"].to_numpy(dtype=object), fly_to_dn, ws_to_dn, rng
+        fly.neurons["cell_type"].to_numpy(dtype=object), fly_to_dn, placement.ws_to_dn, rng
     )
     leak, _ = leak_classes(cell_type)
-    neurons, ports = _neurons_and_ports(fly, n, cell_type, leak, chosen, ws_dn)
+    return _neurons_and_ports(
+        fly, fly.n_neurons, cell_type, leak, placement.chosen, placement.ws_dn
+    )
 
-    rho = spectral_radius(syn)
-    stats: dict[str, Any] = {
-        "source": "smallworld",
-        "wiring": "smallworld",
-        "derived_from": {"source": fly.stats.get("source"), "neurons": n, "connections": fly_pairs},
-        **wiring_stats(syn, neurons, ports, rho, cfg.spectral_radius),
-        "watts_strogatz": {
-            "k": k,
-            "rewire_p": cfg.rewire_p,
-            "undirected_edges": int(u.size),
+
+def _community_stats(
+    placement: _Placement, ws_adj: sp.csr_matrix, resolution: float
+) -> dict[str, Any]:
+    """stats.json "communities": the partition, its candidates and each modality's choice."""
+    communities, assign, chosen = placement.communities, placement.assign, placement.chosen
+    free_size = communities.free_size
+    return {
+        "method": COMMUNITY_METHOD,
+        "resolution": resolution,
+        "count": communities.count,
+        "candidates": int(communities.candidates.size),
+        "size": {
+            "min": int(free_size.min()),
+            "median": float(np.median(free_size)),
+            "max": int(free_size.max()),
         },
-        "communities": {
-            "method": COMMUNITY_METHOD,
-            "resolution": cfg.louvain_resolution,
-            "count": n_com,
-            "candidates": int(candidates.size),
-            "size": {
-                "min": int(free_size.min()),
-                "median": float(np.median(free_size)),
-                "max": int(free_size.max()),
-            },
-            "modularity": round(modularity(ws_adj, labels), 4),
-            "chosen": {
-                modality: {
-                    "community": int(assign[m]),
-                    "community_nodes": int(free_size[int(assign[m])]),
-                    "from_community": int(np.isin(chosen[modality], members[int(assign[m])]).sum()),
-                    "population": int(chosen[modality].size),
-                }
-                for m, modality in enumerate(MODALITIES)
-            },
+        "modularity": round(modularity(ws_adj, communities.labels), 4),
+        "chosen": {
+            modality: {
+                "community": int(assign[m]),
+                "community_nodes": int(free_size[int(assign[m])]),
+                "from_community": int(
+                    np.isin(chosen[modality], communities.members[int(assign[m])]).sum()
+                ),
+                "population": int(chosen[modality].size),
+            }
+            for m, modality in enumerate(MODALITIES)
         },
-        "matched_distances": _distance_report(
-            target, chosen_distances, random_distances, to_dn, pair, big
-        ),
+    }
+
+
+def _matching_stats(
+    ws_adj: sp.csr_matrix,
+    target: dict[str, float],
+    placement: _Placement,
+    random_sets: dict[str, np.ndarray],
+) -> dict[str, Any]:
+    """stats.json's matched distances, squared errors and summary, beside a random choice."""
+    chosen_distances = matched_distances(ws_adj, placement.chosen, placement.ws_dn)
+    random_distances = matched_distances(ws_adj, random_sets, placement.ws_dn)
+    report = _distance_report(
+        target, chosen_distances, random_distances, placement.to_dn, placement.pair, UNSUPPLIED
+    )
+    return {
+        "matched_distances": report,
         "matching_squared_error": {
             "smallworld": round(objective(chosen_distances, target), 5),
             "random_baseline": round(objective(random_distances, target), 5),
         },
+        "matching_summary": {
+            "within_10_percent": sorted(k for k, v in report.items() if v["within_10_percent"]),
+            "matchable_within_10_percent": sorted(
+                k for k, v in report.items() if v["matchable_within_10_percent"]
+            ),
+        },
     }
-    report = stats["matched_distances"]
-    stats["matching_summary"] = {
-        "within_10_percent": sorted(k for k, v in report.items() if v["within_10_percent"]),
-        "matchable_within_10_percent": sorted(
-            k for k, v in report.items() if v["matchable_within_10_percent"]
-        ),
-    }
-    log(
-        f"smallworld: {len(stats['matching_summary']['within_10_percent'])} of "
-        f"{len(DISTANCE_NAMES)} distances within 10 % of the fly's; "
-        f"{len(stats['matching_summary']['matchable_within_10_percent'])} could be on this graph"
-    )
+
+
+def _graph_stats(fly: Connectome, syn: sp.csr_matrix, cfg: SmallWorldConfig) -> dict[str, Any]:
+    """The WS graph's figures and their comparison with the fly's (recomputed if absent)."""
     metric_rng = seeding.rng(cfg.seed, "graph_metrics", 0)
     fly_graph = fly.stats.get("graph") or graph.graph_summary(
         fly.syn_count,
@@ -468,10 +578,62 @@ def build(
         clustering_nodes=cfg.clustering_nodes,
         path_sources=cfg.path_sources,
     )
-    stats["graph"] = ws_graph
-    stats["graph_comparison"] = {
-        key: {"fly": fly_graph[key], "smallworld": ws_graph[key]} for key in GRAPH_COMPARISON_KEYS
+    return {
+        "graph": ws_graph,
+        "graph_comparison": {
+            key: {"fly": fly_graph[key], "smallworld": ws_graph[key]}
+            for key in GRAPH_COMPARISON_KEYS
+        },
     }
+
+
+def build(
+    fly: Connectome, cfg: SmallWorldConfig, log: Callable[[str], None] = LOGGER.info
+) -> PreparedConnectome:
+    """The small-world wiring for ``fly``, in the prepared format (no file is written here).
+
+    Every draw comes from one generator, in a fixed order: the WS graph and its counts, the
+    descending set, the candidate samples, the search, the final populations, the random
+    baseline, then the cell types.
+    """
+    started = time.monotonic()
+    rng = seeding.rng(cfg.seed, "smallworld")
+    n = fly.n_neurons
+    fly_pairs = int(fly.syn_count.nnz)
+    k = even_degree(fly_pairs, n)
+    syn, n_undirected = ws_synapses(fly.syn_count.data, n, k, cfg.rewire_p, rng)
+    log(
+        f"smallworld: WS graph n={n} k={k} p={cfg.rewire_p}: {syn.nnz} directed edges, "
+        f"{int(syn.data.sum())} synapses ({time.monotonic() - started:.1f} s)"
+    )
+    fly_adj, ws_adj = graph.undirected(fly.syn_count), graph.undirected(syn)
+    fly_dn = fly.population("descending")
+    fly_sets = modality_nodes(fly.ports)
+    target = matched_distances(fly_adj, fly_sets, fly_dn)
+    log(f"smallworld: fly distances {', '.join(f'{k}={v:.3f}' for k, v in target.items())}")
+
+    sizes = {m: nodes.size for m, nodes in fly_sets.items()}
+    placement = _place_modalities(ws_adj, fly_dn.size, sizes, target, cfg, rng, log, started)
+    random_sets = _random_baseline(placement.is_dn, sizes, rng)
+    neurons, ports = _typed_tables(fly, fly_adj, fly_dn, placement, rng)
+
+    rho = spectral_radius(syn)
+    stats: dict[str, Any] = {
+        "source": "smallworld",
+        "wiring": "smallworld",
+        "derived_from": {"source": fly.stats.get("source"), "neurons": n, "connections": fly_pairs},
+        **wiring_stats(syn, neurons, ports, rho, cfg.spectral_radius),
+        "watts_strogatz": {"k": k, "rewire_p": cfg.rewire_p, "undirected_edges": n_undirected},
+        "communities": _community_stats(placement, ws_adj, cfg.louvain_resolution),
+        **_matching_stats(ws_adj, target, placement, random_sets),
+    }
+    summary = stats["matching_summary"]
+    log(
+        f"smallworld: {len(summary['within_10_percent'])} of {len(DISTANCE_NAMES)} distances "
+        f"within 10 % of the fly's; {len(summary['matchable_within_10_percent'])} could be on "
+        "this graph"
+    )
+    stats.update(_graph_stats(fly, syn, cfg))
     log(
         f"smallworld: done ({time.monotonic() - started:.1f} s); squared error "
         f"{stats['matching_squared_error']}"
