@@ -1,6 +1,7 @@
 """End to end: the Snakemake DAG on the tiny preset, config errors, FlyWire offline/online."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -84,6 +85,29 @@ def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
     assert (tmp_path / "results/benchmarks/prepare_connectome.tsv").is_file()
     again = snakemake(tmp_path, targets=[CONNECTOME_TARGET])
     assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
+    # A job's params are its configuration: graph_metrics (read by both wirings, once missing
+    # from prepare_connectome's params) plans exactly those two jobs; an analysis key none.
+    for overlay, planned in (
+        (
+            {"connectome": {"graph_metrics": {"path_sources": 7}}},
+            {"prepare_connectome", "make_smallworld"},
+        ),
+        ({"analysis": {"components": 5}}, set()),
+    ):
+        path = tmp_path / "overlay.yaml"
+        path.write_text(yaml.safe_dump(overlay))
+        # --rerun-triggers takes several values: the next option ends them, not the target.
+        dry = snakemake(
+            tmp_path,
+            "--rerun-triggers",
+            "params",
+            "-n",
+            targets=[CONNECTOME_TARGET],
+            configs=[path],
+        )
+        assert dry.returncode == 0, dry.stderr[-3000:]
+        jobs = set(re.findall(r"^rule (\w+):", dry.stdout + dry.stderr, flags=re.MULTILINE))
+        assert jobs == planned, (overlay, jobs)
 
 
 def test_a_bad_config_key_fails_before_any_job(tmp_path):
