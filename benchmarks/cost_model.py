@@ -40,6 +40,7 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     import numpy as np
     import torch
 
+    from flynn.config import model_family
     from flynn.env.robot_env import NavigationEnv
     from flynn.expert.policy import ExpertPolicy
     from flynn.models.policy import observation_batch
@@ -73,7 +74,7 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
             policy.reset(batch)
             act = _per_step(lambda policy=policy: policy.act(observations), 20)
             costs[f"{model}_act_per_episode_step_s"] = act / batch
-            family = "connectome" if model == "flynn" else "vision"
+            family = model_family(model)
             section = resolved["dagger"][family]
             chunk = section["burn_in"] + section["unroll"]
             policy.train()

@@ -11,6 +11,7 @@ import yaml
 
 from flynn import config as cfg
 from flynn import jobs, rulekit
+from flynn.config import model_family
 from flynn.dagger.settings import dagger_settings
 from flynn.evaluate.settings import evaluation_settings, shard_settings
 from flynn.models.registry import MODELS, connectome_model_config, vision_model_config
@@ -31,7 +32,7 @@ def _resolved(*overlays):
 
 
 def _model_config(config, model):
-    if jobs.family(model) == "connectome":
+    if model_family(model) == "connectome":
         return connectome_model_config(config)
     return vision_model_config(config, model)
 

@@ -129,8 +129,15 @@ def coerce_strings(value: Any, schema: Mapping[str, Any]) -> Any:
     return value
 
 
-# The model families: each has its sections dagger.<family> and models.<family>.
+# The model families: each has its sections dagger.<family> and models.<family>. The models
+# built on a wiring are the connectome family; the others are the CNN (vision) family.
 FAMILIES = ("connectome", "vision")
+CONNECTOME_MODELS = ("flynn", "smallworld")
+
+
+def model_family(model: str) -> str:
+    """The config family of a model: 'connectome' or 'vision'."""
+    return "connectome" if model in CONNECTOME_MODELS else "vision"
 
 
 def family_value(dagger: Mapping[str, Any], family: str, key: str) -> Any:

@@ -20,9 +20,7 @@ import copy
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-# Models built on a wiring (the others are the CNN family); flynn.models.registry.WIRING's keys,
-# restated so that the Snakefile can import this module without torch.
-CONNECTOME_MODELS = ("flynn", "smallworld")
+from flynn.config import model_family
 
 # The evaluation protocol as the table and figures read it (evaluation.connectome_gpus, a
 # resource, is not part of it).
@@ -84,11 +82,6 @@ _DAGGER_NOT_READ = ("connectome", "vision", "models")
 _EVALUATE_KEYS = ("episodes", "shards", "max_steps", "collision_merge_steps")
 
 
-def family(model: str) -> str:
-    """The config family of a model: 'connectome' or 'vision'."""
-    return "connectome" if model in CONNECTOME_MODELS else "vision"
-
-
 def subset(config: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
     """The entries of ``config`` named by dotted ``keys``, nested as in ``config`` (copies).
 
@@ -111,7 +104,7 @@ def subset(config: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
 
 def model_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
     """What a collection or training job of ``model`` reads."""
-    own = family(model)
+    own = model_family(model)
     dagger = config["dagger"]
     return {
         "preset": config["preset"],
@@ -127,7 +120,7 @@ def model_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
 
 def evaluate_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
     """What an evaluation job of ``model`` reads (its condition's stride comes separately)."""
-    own = family(model)
+    own = model_family(model)
     return {
         "preset": config["preset"],
         "seed": config["seed"],

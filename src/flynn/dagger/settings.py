@@ -7,10 +7,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from flynn import seeding
-from flynn.config import family_value, typed
+from flynn.config import CONNECTOME_MODELS, family_value, model_family, typed
 
 CATEGORIES = ("start", "pre_collision", "collision", "straight", "turn")
-CONNECTOME_MODELS = ("flynn", "smallworld")
 # Training-episode seeds live in [10^9, 2 * 10^9); evaluation uses small seeds (1..10^6).
 TRAIN_SEED_BASE = 1_000_000_000
 
@@ -85,7 +84,7 @@ def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
     """Typed view of ``dagger`` for ``model``: the shared keys, then its family's section
     (``dagger.connectome`` or ``dagger.vision``), whose train_steps / batch_chunks win when set."""
     section = config["dagger"]
-    name = "connectome" if model in CONNECTOME_MODELS else "vision"
+    name = model_family(model)
     family = section[name]
     # Only the CNNs train with camera dropout (paper); the connectome models never see it.
     dropout = family["camera_dropout"] if model not in CONNECTOME_MODELS else (0.0, 0.0, 0.0)
