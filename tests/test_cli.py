@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import numpy as np
@@ -127,3 +128,19 @@ def test_episode_with_an_unknown_extension_is_a_one_line_error(tmp_path, capsys)
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'.avi'" in err and ".mp4, .gif, .png" in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_synthetic_options_left_out_take_the_schema_defaults(tmp_path, monkeypatch):
+    from flynn import config as config_module
+    from flynn.connectome import synthetic
+
+    seen = []
+
+    def fake_generate(cfg, out, log):
+        seen.append(cfg)
+        return {"n_neurons": cfg.n_neurons, "connected_pairs": 0}
+
+    monkeypatch.setattr(synthetic, "generate", fake_generate)
+    assert cli.main(["connectome", "synthetic", str(tmp_path), "--seed", "5"]) == 0
+    defaults = config_module.synthetic_config(config_module.schema_defaults())
+    assert seen == [dataclasses.replace(defaults, seed=5)]

@@ -41,10 +41,19 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 
 def cmd_synthetic(args: argparse.Namespace) -> int:
-    from flynn.config import SyntheticConfig
+    import dataclasses
+
+    from flynn import config as config_module
     from flynn.connectome import synthetic
 
-    cfg = SyntheticConfig(args.neurons, args.mean_out_degree, args.min_synapses, args.seed)
+    given = {
+        "n_neurons": args.neurons,
+        "mean_out_degree": args.mean_out_degree,
+        "min_synapses": args.min_synapses,
+        "seed": args.seed,
+    }
+    defaults = config_module.synthetic_config(config_module.schema_defaults())
+    cfg = dataclasses.replace(defaults, **{k: v for k, v in given.items() if v is not None})
     metadata = synthetic.generate(cfg, args.out, log=print)
     print(f"{metadata['n_neurons']} neurons, {metadata['connected_pairs']} pairs -> {args.out}")
     return 0
@@ -233,14 +242,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = connectome.add_parser("synthetic", help="write a synthetic FAFB-format connectome")
     sub.add_argument("out", type=Path)
-    # The defaults are the schema's (connectome.synthetic, connectome.min_synapses, seed).
-    from flynn import config as config_module
-
-    synthetic = config_module.synthetic_config(config_module.schema_defaults())
-    sub.add_argument("--neurons", type=int, default=synthetic.n_neurons)
-    sub.add_argument("--mean-out-degree", type=float, default=synthetic.mean_out_degree)
-    sub.add_argument("--min-synapses", type=int, default=synthetic.min_synapses)
-    sub.add_argument("--seed", type=int, default=synthetic.seed)
+    # Unset options take the schema's defaults, read only when this command runs: building
+    # the parser for every other command need not load and validate the schema.
+    schema = "default: the schema's"
+    sub.add_argument("--neurons", type=int, help=f"{schema} connectome.synthetic.n_neurons")
+    sub.add_argument(
+        "--mean-out-degree", type=float, help=f"{schema} connectome.synthetic.mean_out_degree"
+    )
+    sub.add_argument("--min-synapses", type=int, help=f"{schema} connectome.min_synapses")
+    sub.add_argument("--seed", type=int, help=f"{schema} seed")
     sub.set_defaults(run=cmd_synthetic)
     sub = with_config(connectome.add_parser("prepare", help="FAFB files -> prepared wiring"))
     sub.add_argument("raw", type=Path, help="folder with the FAFB-format files")
