@@ -120,14 +120,9 @@ def model_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
 
 def evaluate_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
     """What an evaluation job of ``model`` reads (its condition's stride comes separately)."""
-    own = model_family(model)
-    return {
-        "preset": config["preset"],
-        "seed": config["seed"],
-        "device": config["device"],
-        "evaluation": {k: config["evaluation"][k] for k in _EVALUATE_KEYS},
-        "models": {own: copy.deepcopy(config["models"][own])},
-    }
+    evaluation = (f"evaluation.{key}" for key in _EVALUATE_KEYS)
+    keys = ("preset", "seed", "device", *evaluation, f"models.{model_family(model)}")
+    return subset(config, keys)
 
 
 def state_stride(config: Mapping[str, Any], condition: str) -> int:
