@@ -175,7 +175,8 @@ def test_evaluation_keys_rerun_episodes_or_statistics_not_both():
     config = _resolved()
     kept = [*config["evaluation"]["state_conditions"], "realistic"]
     more = cfg.merge(config, {"evaluation": {"state_conditions": kept}})
-    strides = {c: (jobs.state_stride(config, c), jobs.state_stride(more, c)) for c in CONDITIONS}
+    before, after = evaluation_settings(config), evaluation_settings(more)
+    strides = {c: (before.state_stride_for(c), after.state_stride_for(c)) for c in CONDITIONS}
     assert [c for c, (a, b) in strides.items() if a != b] == ["realistic"]
     assert _rules(_changed_jobs({"evaluation": {"connectome_gpus": 1}})) == set()
 

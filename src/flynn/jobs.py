@@ -78,7 +78,8 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
 }
 # DAgger keys a model job does not read: the other family's sections and the run's model list.
 _DAGGER_NOT_READ = ("connectome", "vision", "models")
-# Evaluation keys one evaluation job reads (its condition's state stride is passed derived).
+# Evaluation keys one evaluation job reads; the rule passes its condition's state stride
+# derived (EvaluationSettings.state_stride_for).
 _EVALUATE_KEYS = ("episodes", "shards", "max_steps", "collision_merge_steps")
 
 
@@ -123,12 +124,6 @@ def evaluate_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]
     evaluation = (f"evaluation.{key}" for key in _EVALUATE_KEYS)
     keys = ("preset", "seed", "device", *evaluation, f"models.{model_family(model)}")
     return subset(config, keys)
-
-
-def state_stride(config: Mapping[str, Any], condition: str) -> int:
-    """Hidden-state stride of an evaluation condition (0: its states are not kept)."""
-    evaluation = config["evaluation"]
-    return int(evaluation["state_stride"]) if condition in evaluation["state_conditions"] else 0
 
 
 def job_config(

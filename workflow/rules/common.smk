@@ -128,7 +128,7 @@ def job_config(rule):
 # Evaluation and analysis targets.
 EVALUATION = config["evaluation"]
 try:
-    evaluation_settings(config)  # the checks the schema cannot state
+    EVALUATION_SETTINGS = evaluation_settings(config)
 except ValueError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
 FINAL_ITERATION = DAGGER["iterations"]
@@ -138,7 +138,7 @@ FIGURES = f"{RESULTS}/figures"
 def condition_state_stride(wildcards):
     """Hidden-state stride of the job's condition: passed derived, so that editing which
     conditions keep states reruns only the conditions that change."""
-    return flynn.jobs.state_stride(config, wildcards.condition)
+    return EVALUATION_SETTINGS.state_stride_for(wildcards.condition)
 
 
 def evaluation_gpus(wildcards):

@@ -96,7 +96,8 @@ def shard_seeds(episodes: int, shards: int, shard: int) -> list[int]:
 
 def shard_settings(config: Mapping[str, Any], condition: str, state_stride: int) -> ShardSettings:
     """Typed view of an evaluation job's config (flynn.jobs.evaluate_job_config) for
-    ``condition``, whose hidden-state stride the rule passes derived (flynn.jobs.state_stride)."""
+    ``condition``, whose hidden-state stride the rule passes derived
+    (:meth:`EvaluationSettings.state_stride_for`)."""
     section = config["evaluation"]
     if condition not in EVAL_CONDITIONS:
         raise ValueError(f"unknown evaluation condition {condition!r}")
