@@ -20,10 +20,15 @@ def peak_rss_gb() -> float:
     raise RuntimeError("no VmHWM in /proc/self/status (Linux only)")
 
 
-def in_fresh_process(script: str, *args: str) -> dict:
-    """Run ``script --child ...`` and return the JSON object it prints last."""
+def in_fresh_process(script: str, *args: str, env: dict[str, str] | None = None) -> dict:
+    """Run ``script --child ...`` (in ``env``, else this environment) and return the JSON
+    object it prints last."""
     done = subprocess.run(
-        [sys.executable, script, "--child", *args], capture_output=True, text=True, check=True
+        [sys.executable, script, "--child", *args],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=env,
     )
     return json.loads(done.stdout.strip().splitlines()[-1])
 

@@ -1,6 +1,7 @@
 """Benchmark: the four policies at full size (139,255 neurons, ~5.3 M edges).
 
-Each measurement runs in a fresh process (peak memory = that process's VmHWM):
+Each measurement runs in a fresh process (peak memory = that process's VmHWM; the allocator
+setting is per process):
 
 1. Training step of the connectome RNN: forward + backward of a chunk at batch 16, with the
    custom sparse autograd (CSR forward, transposed CSR, sampled dense-dense value gradient;
@@ -8,25 +9,45 @@ Each measurement runs in a fresh process (peak memory = that process's VmHWM):
    ``index_add_``: gather h[:, pre] * w, scatter into post). The baseline keeps B x nnz
    activations per step (~0.7 GB at batch 16), so both are compared on a short chunk
    (--compare-steps, default 8); ours is also measured on the full 130-step chunk.
-2. ``act`` for 64 episodes at once vs 64 separate batch-1 calls (per environment step).
-3. CNN + GRU baselines: ``act`` cost per step at batch 64.
+2. The full 130-step chunk against the micro-batch (16, 32, 64, 128 chunks): cost per
+   chunk-step and peak memory, against micro-batch 16 as it ran before issue 17 (glibc's
+   default mmap thresholds: ``FLYNN_KEEP_FREED_MEMORY=0``).
+3. ``act`` for 64 episodes at once vs 64 separate batch-1 calls (per environment step).
+4. CNN + GRU baselines: ``act`` cost per step at batch 64, and one DAgger training step (forward
+   + backward + Adam over micro-batch x 72 frames of 30 x 60, one torch thread as in the train
+   rule) at the default (8 chunks) and the paper (64) micro-batch, flynn's path vs the path
+   before issue 17 (NCHW convolutions, a Python GRUCell loop, glibc's default thresholds) and,
+   at the default micro-batch, vs channels_last alone (commit e5707e7); the losses of the
+   steps must agree.
 
-    python benchmarks/policies.py [--neurons 139255] [--json OUT]
+    python benchmarks/policies.py [--neurons 139255] [--wiring DIR] [--json OUT]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
 
 from _measure import full_size_fly, in_fresh_process, peak_rss_gb
 
-TARGET_SPEEDUP = 3.0
-TARGET_MEMORY_RATIO = 1 / 3
-TARGET_BATCHED_ACT = 4.0
+TARGET_SPEEDUP = 10.0
+TARGET_MEMORY_RATIO = 1 / 5
+TARGET_BATCHED_ACT = 6.0
+TARGET_CHUNK_STEP = 2.0  # micro-batch 16 before issue 17 / the chosen micro-batch
+TARGET_CNN_STEP = 1.7
+CHUNK_MEMORY_GB = 12.0  # at 64 chunks x 130 steps
+MICRO_BATCHES = (16, 32, 64, 128)
+CNN_MICRO_BATCHES = {"default": 8, "paper": 64}  # chunks: 8 x 1; 128 / accumulation 2
+CNN_CHUNK_STEPS, CNN_BURN_IN = 72, 32
+CNN_PATHS = {
+    "nchw_loop": "NCHW + GRUCell loop, glibc defaults (before issue 17)",
+    "channels_last_loop": "channels_last + GRUCell loop, glibc defaults (e5707e7)",
+}
 
 
 def _observations(batch: int) -> dict:
@@ -74,11 +95,78 @@ def _connectome_model(wiring: Path, baseline: bool):
     return cls(read_connectome(wiring), cfg)
 
 
+def _cnn_on_path(backbone: str, path: str):
+    """A CNN + GRU baseline computing as flynn does now, or as it did before issue 17."""
+    import torch
+
+    from flynn.models.vision_gru import IMAGE_MEAN, IMAGE_STD, VisionGRU
+
+    torch.manual_seed(0)
+    model = VisionGRU(backbone)
+    if path == "flynn":
+        return model
+
+    def cell_loop(compact: torch.Tensor) -> torch.Tensor:  # one GRUCell call per step
+        batch, steps, _ = compact.shape
+        embedded = model._embed(compact.reshape(batch * steps, -1)).reshape(batch, steps, -1)
+        h, outputs = model.initial_state(batch)["h"], []
+        for t in range(steps):
+            h = model.gru(embedded[:, t], h)
+            outputs.append(torch.tanh(model.head(h)))
+        return torch.stack(outputs, dim=1)
+
+    model.forward_sequence = cell_loop
+    if path == "nchw_loop":
+        model.features.to(memory_format=torch.contiguous_format)
+        side = model.cfg.image_side
+
+        def embed(compact: torch.Tensor) -> torch.Tensor:
+            image = compact[:, : model.pixels].reshape(-1, 1, side, 2 * side) / 255.0
+            features = model.pool(model.features((image - IMAGE_MEAN) / IMAGE_STD)).flatten(1)
+            return torch.cat([features, compact[:, model.pixels :]], dim=1)
+
+        model._embed = embed
+    return model
+
+
+def _cnn_training(backbone: str, path: str, chunks: int, repeats: int) -> dict:
+    """Seconds and losses of 1 + ``repeats`` training steps on fixed random chunks."""
+    import torch
+
+    model = _cnn_on_path(backbone, path).train()
+    generator = torch.Generator().manual_seed(1)
+    compact = torch.rand(chunks, CNN_CHUNK_STEPS, model.encoded_size, generator=generator) * 255
+    teacher = torch.rand(chunks, CNN_CHUNK_STEPS, 2, generator=generator) * 2 - 1
+    optimiser = torch.optim.Adam(model.parameters(), 1e-3)
+    seconds, losses = [], []
+    for _ in range(repeats + 1):  # the first step warms up (allocations, kernel choice)
+        started = time.perf_counter()
+        optimiser.zero_grad(set_to_none=True)
+        predicted = model.forward_sequence(compact)
+        loss = (predicted[:, CNN_BURN_IN:] - teacher[:, CNN_BURN_IN:]).pow(2).mean()
+        loss.backward()
+        optimiser.step()
+        seconds.append(time.perf_counter() - started)
+        losses.append(float(loss.detach()))
+    return {"seconds_per_step": statistics.median(seconds[1:]), "losses": losses}
+
+
 def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
     import torch
 
+    from flynn.allocator import keep_freed_memory
+
+    # FLYNN_KEEP_FREED_MEMORY=0 in the environment gives the path before issue 17.
+    kept = keep_freed_memory()
+    result: dict = {"mode": mode, "batch": batch, "steps": steps, "freed_memory_kept": kept}
+    if mode.startswith("cnn_train:"):
+        torch.set_num_threads(1)
+        _, backbone, path = mode.split(":")
+        result.update(_cnn_training(backbone, path, batch, steps))
+        result["peak_gb"] = peak_rss_gb()
+        print(json.dumps(result))
+        return
     torch.set_num_threads(2)
-    result: dict = {"mode": mode, "batch": batch, "steps": steps}
     if mode in ("train_ours", "train_baseline"):
         model = _connectome_model(wiring, baseline=mode == "train_baseline")
         compact = torch.rand(batch, steps, model.encoded_size)
@@ -86,6 +174,7 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
         started = time.perf_counter()
         model.forward_sequence(compact).pow(2).mean().backward()
         result["seconds_per_step"] = (time.perf_counter() - started) / steps
+        result["seconds_per_chunk_step"] = result["seconds_per_step"] / batch
     elif mode in ("act_batched", "act_single"):
         model = _connectome_model(wiring, baseline=False).eval()
         obs = _observations(batch)
@@ -115,12 +204,42 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
     print(json.dumps(result))
 
 
+def _cnn_comparison(run, repeats: int, micro_batches: dict[str, int]) -> dict:
+    """Training-step ratios of each CNN against the earlier paths, both measured here."""
+    results: dict = {}
+    for backbone in ("efficientnet", "mobilenet"):
+        for preset, chunks in micro_batches.items():
+            paths = ["flynn", "nchw_loop"] + (["channels_last_loop"] if preset == "default" else [])
+            timed = 1 if preset == "paper" else repeats  # a paper-size step takes ~20-60 s
+            records = {p: run(f"cnn_train:{backbone}:{p}", chunks, timed) for p in paths}
+            ours = records["flynn"]
+            entry: dict = {"chunks": chunks, "paths": records}
+            for path in paths[1:]:
+                entry[f"speedup_vs_{path}"] = (
+                    records[path]["seconds_per_step"] / ours["seconds_per_step"]
+                )
+                entry[f"memory_vs_{path}"] = ours["peak_gb"] / records[path]["peak_gb"]
+                entry[f"loss_difference_vs_{path}"] = max(
+                    abs(a - b) / abs(b)
+                    for a, b in zip(ours["losses"], records[path]["losses"], strict=True)
+                )
+            results[f"{backbone}/{preset}"] = entry
+    return results
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--neurons", type=int, default=139_255)
     parser.add_argument("--wiring", type=Path, help="existing prepared fly wiring folder")
     parser.add_argument("--compare-steps", type=int, default=8)
     parser.add_argument("--chunk", type=int, default=130)
+    parser.add_argument("--cnn-repeats", type=int, default=3)
+    parser.add_argument(
+        "--paper-cnn-chunks",
+        type=int,
+        default=64,
+        help="the paper micro-batch (fewer: a quick run)",
+    )
     parser.add_argument("--json", type=Path)
     parser.add_argument("--child", help=argparse.SUPPRESS)
     parser.add_argument("--batch", type=int, default=16, help=argparse.SUPPRESS)
@@ -132,19 +251,27 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="flynn-bench-") as scratch:
         wiring = args.wiring or full_size_fly(Path(scratch), args.neurons)
 
-        def run(mode: str, batch: int, steps: int = 1) -> dict:
+        def run(mode: str, batch: int, steps: int = 1, before: bool = False) -> dict:
             sizes = ("--batch", str(batch), "--steps", str(steps))
-            record = in_fresh_process(__file__, mode, "--wiring", str(wiring), *sizes)
+            earlier_cnn = mode.startswith("cnn_train:") and not mode.endswith(":flynn")
+            env = {**os.environ, "FLYNN_KEEP_FREED_MEMORY": "0"} if before or earlier_cnn else None
+            record = in_fresh_process(__file__, mode, "--wiring", str(wiring), *sizes, env=env)
             figures = {k: round(v, 4) for k, v in record.items() if isinstance(v, float)}
-            print(f"  {mode:<16} batch {batch:>2} steps {steps:>3}: {json.dumps(figures)}")
+            label = mode + (" (before)" if before else "")
+            print(f"  {label:<34} batch {batch:>3} steps {steps:>3}: {json.dumps(figures)}")
             return record
 
         ours = run("train_ours", 16, args.compare_steps)
         baseline = run("train_baseline", 16, args.compare_steps)
-        full_chunk = run("train_ours", 16, args.chunk)
+        before_chunk = run("train_ours", 16, args.chunk, before=True)
+        sweep = {b: run("train_ours", b, args.chunk) for b in MICRO_BATCHES}
         batched = run("act_batched", 64)
         single = run("act_single", 64)
-        cnn = {name: run(f"cnn_{name}", 64) for name in ("efficientnet", "mobilenet")}
+        cnn_act = {name: run(f"cnn_{name}", 64) for name in ("efficientnet", "mobilenet")}
+        micro = {**CNN_MICRO_BATCHES, "paper": args.paper_cnn_chunks}
+        cnn_train = _cnn_comparison(run, args.cnn_repeats, micro)
+    fitting = {b: r for b, r in sweep.items() if b < 64 or r["peak_gb"] <= CHUNK_MEMORY_GB}
+    chosen = min(fitting, key=lambda b: fitting[b]["seconds_per_chunk_step"])
     result = {
         "neurons": args.neurons,
         "train_compare_steps": args.compare_steps,
@@ -152,31 +279,61 @@ def main() -> None:
         "train_baseline": baseline,
         "train_speedup": baseline["seconds_per_step"] / ours["seconds_per_step"],
         "train_memory_ratio": ours["peak_gb"] / baseline["peak_gb"],
-        "train_full_chunk": full_chunk,
+        "chunk_before": before_chunk,
+        "micro_batch_sweep": {str(b): r for b, r in sweep.items()},
+        "chosen_micro_batch": chosen,
+        "chunk_step_gain": before_chunk["seconds_per_chunk_step"]
+        / sweep[chosen]["seconds_per_chunk_step"],
         "act_batched": batched,
         "act_single": single,
         "act_speedup": single["seconds_per_env_step"] / batched["seconds_per_env_step"],
-        "cnn_act_batch64": cnn,
+        "cnn_act_batch64": cnn_act,
+        "cnn_train": cnn_train,
     }
+    cnn_met = all(entry["speedup_vs_nchw_loop"] >= TARGET_CNN_STEP for entry in cnn_train.values())
     result["meets_targets"] = (
         result["train_speedup"] >= TARGET_SPEEDUP
         and result["train_memory_ratio"] <= TARGET_MEMORY_RATIO
+        and result["chunk_step_gain"] >= TARGET_CHUNK_STEP
+        and sweep[64]["peak_gb"] <= CHUNK_MEMORY_GB
         and result["act_speedup"] >= TARGET_BATCHED_ACT
+        and cnn_met
     )
     print(
         f"training step (batch 16, {args.compare_steps} steps): "
         f"{result['train_speedup']:.1f}x faster, {result['train_memory_ratio']:.2f}x the memory "
         f"of the index_add_ baseline (targets >= {TARGET_SPEEDUP}x, <= {TARGET_MEMORY_RATIO:.2f}x)"
     )
-    ms, gb = full_chunk["seconds_per_step"] * 1e3, full_chunk["peak_gb"]
-    print(f"{args.chunk}-step chunk at batch 16: {ms:.0f} ms/step, {gb:.2f} GB peak")
+    before_ms = before_chunk["seconds_per_chunk_step"] * 1e3
+    print(f"{args.chunk}-step chunk, micro-batch 16 before issue 17: {before_ms:.1f} ms/chunk-step")
+    for b, record in sweep.items():
+        ms, gb = record["seconds_per_chunk_step"] * 1e3, record["peak_gb"]
+        gain = before_chunk["seconds_per_chunk_step"] / record["seconds_per_chunk_step"]
+        print(f"  micro-batch {b:>3}: {ms:.1f} ms per chunk-step, {gb:.2f} GB peak, {gain:.2f}x")
+    print(
+        f"chosen micro-batch {chosen} (cheapest within {CHUNK_MEMORY_GB:.0f} GB): "
+        f"{result['chunk_step_gain']:.1f}x cheaper per chunk-step than micro-batch 16 before "
+        f"(target >= {TARGET_CHUNK_STEP}x)"
+    )
     ours_ms, theirs_ms = (r["seconds_per_env_step"] * 1e3 for r in (batched, single))
     print(
         f"act, 64 episodes: batched {ours_ms:.0f} ms vs 64 x batch-1 {theirs_ms:.0f} ms per env "
         f"step: {result['act_speedup']:.1f}x (target >= {TARGET_BATCHED_ACT}x)"
     )
-    for name, record in cnn.items():
-        print(f"{name} act at batch 64: {record['seconds_per_env_step'] * 1e3:.0f} ms per env step")
+    for name, record in cnn_act.items():
+        ms = record["seconds_per_env_step"] * 1e3
+        print(f"{name} act at batch 64: {ms:.0f} ms per env step")
+    for key, entry in cnn_train.items():
+        backbone, preset = key.split("/")
+        for path, description in CNN_PATHS.items():
+            if f"speedup_vs_{path}" not in entry:
+                continue
+            print(
+                f"{backbone} training step: {entry[f'speedup_vs_{path}']:.1f}x faster than "
+                f"{description} ({preset} micro-batch, {entry['chunks']} chunks; "
+                f"{entry[f'memory_vs_{path}']:.2f}x the peak memory; losses within "
+                f"{entry[f'loss_difference_vs_{path}']:.1e})"
+            )
     print(f"targets: {'met' if result['meets_targets'] else 'NOT met'}")
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")

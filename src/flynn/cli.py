@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from flynn import __version__
+from flynn import __version__, allocator
 from flynn.errors import FlynnError
 
 
@@ -351,6 +351,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flynn`` console script."""
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     args = build_parser().parse_args(argv)
+    allocator.keep_freed_memory()
     try:
         return int(args.run(args))
     except FlynnError as error:

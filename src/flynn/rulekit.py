@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from flynn import provenance
+from flynn import allocator, provenance
 from flynn.config import config_sha256
 from flynn.errors import FlynnError
 
@@ -143,6 +143,7 @@ def run_rule(
     job = job or job_from_snakemake(smk)
     job.logger = configure_logging(job.log[0] if job.log else None)
     _limit_threads(job.threads)
+    allocator.keep_freed_memory()
     provenance.remove_stale_sidecars(job.output_paths)
     started = time.monotonic()
     job.logger.info("rule %s %s started", job.rule, dict(job.wildcards) or "")

@@ -71,3 +71,27 @@ def test_rendering_then_torch_checkpointing_does_not_crash():
     )
     assert done.returncode == 0, done.stderr[-2000:]
     assert "ok 6.0" in done.stdout
+
+
+def test_envs_of_one_arena_share_a_render_context_and_see_their_own_layouts():
+    from flynn.env import render
+
+    envs = [NavigationEnv() for _ in range(3)]
+    for seed, one in enumerate(envs):
+        one.reset(seed=seed)
+    key = envs[0]._renderer._key
+    assert render._SHARED[key].users == 3
+    assert envs[1]._renderer._context is envs[0]._renderer._context
+    for one in envs:  # the same pixels as a renderer with contexts of its own
+        alone = render.MultiCameraRenderer(one.model, one.image_size)
+        expected = alone.render(one.data, one._eyes)
+        alone.close()
+        got = one._renderer.render(one.data, one._eyes)
+        assert all((a == b).all() for a, b in zip(got, expected, strict=True))
+    assert not (envs[0]._eyes_gray()[0] == envs[1]._eyes_gray()[0]).all()  # other layouts
+    envs[0].close()
+    assert render._SHARED[key].users == 2
+    envs[1].step(np.array([0.2, 0.2]))  # the survivors still render
+    for one in envs[1:]:
+        one.close()
+    assert key not in render._SHARED

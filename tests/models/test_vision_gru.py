@@ -106,3 +106,23 @@ def test_channels_last_gives_the_same_outputs_and_gradients(backbone):
     torch.testing.assert_close(
         fast.features[0][0].weight.grad, plain.features[0][0].weight.grad, atol=1e-4, rtol=1e-3
     )
+
+
+def test_fused_gru_sequence_matches_the_cell_loop_with_gradients():
+    from flynn.models.vision_gru import gru_sequence
+
+    torch.manual_seed(0)
+    cell = torch.nn.GRUCell(7, 5)
+    inputs = torch.randn(3, 6, 7, requires_grad=True)
+    h0 = torch.randn(3, 5)
+    fused = gru_sequence(cell, inputs, h0)
+    fused_grads = torch.autograd.grad(fused.pow(2).sum(), [inputs, *cell.parameters()])
+    h, states = h0, []
+    for t in range(6):
+        h = cell(inputs[:, t], h)
+        states.append(h)
+    looped = torch.stack(states, 1)
+    loop_grads = torch.autograd.grad(looped.pow(2).sum(), [inputs, *cell.parameters()])
+    torch.testing.assert_close(fused, looped, atol=1e-6, rtol=1e-5)
+    for a, b in zip(fused_grads, loop_grads, strict=True):
+        torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-4)

@@ -4,6 +4,11 @@ A plain ``mujoco.Renderer`` loop pays, per camera, a full scene update, a render
 framebuffer read. Here the scene is updated once per step; each further camera only moves the
 scene's viewpoint (``mjv_updateCamera``) and draws into its own viewport of one offscreen
 buffer; a single ``mjr_readPixels`` returns all views. Disabled cameras are skipped entirely.
+
+Renderers of models compiled from the same MJCF and assets (``share_key``) share one GL
+context and one ``MjrContext`` in a process: building the context (fonts, textures) costs
+~0.1-0.2 s, paid once per job instead of once per episode. Each renderer keeps its own scene,
+so per-episode layouts (mocap bodies, geom sizes) stay its own.
 """
 
 from __future__ import annotations
@@ -26,10 +31,34 @@ def _load_triton_first() -> None:
         importlib.import_module("triton")
 
 
-class MultiCameraRenderer:
-    """Renders named cameras of ``model`` side by side; views come back top-row first."""
+class _SharedContext:
+    """One GL context and MjrContext, reference-counted by the renderers using it."""
 
-    def __init__(self, model: mujoco.MjModel, size: int, max_views: int = 2) -> None:
+    def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
+        self.gl = mujoco.GLContext(width, height)
+        self.gl.make_current()
+        self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
+        self.users = 0
+
+    def free(self) -> None:
+        self.context.free()
+        self.gl.free()
+
+
+_SHARED: dict[tuple[str, int, int], _SharedContext] = {}
+
+
+class MultiCameraRenderer:
+    """Renders named cameras of ``model`` side by side; views come back top-row first.
+
+    ``share_key`` names the model's MJCF and assets (a digest of both): renderers with the same
+    key share one GL/MjrContext. None gives the renderer contexts of its own.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, size: int, max_views: int = 2, share_key: str | None = None
+    ) -> None:
         width, height = size * max_views, size
         if model.vis.global_.offwidth < width or model.vis.global_.offheight < height:
             raise ValueError(
@@ -40,10 +69,15 @@ class MultiCameraRenderer:
         self.model = model
         self.size = size
         self.max_views = max_views
-        self._gl = mujoco.GLContext(width, height)
-        self._gl.make_current()
-        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._key = None if share_key is None else (share_key, width, height)
+        shared = _SHARED.get(self._key) if self._key else None
+        if shared is None:
+            shared = _SharedContext(model, width, height)
+            if self._key:
+                _SHARED[self._key] = shared
+        shared.users += 1
+        self._shared: _SharedContext | None = shared
+        self._gl, self._context = shared.gl, shared.context
         self._scene = mujoco.MjvScene(model, maxgeom=500)
         self._option = mujoco.MjvOption()
         self._perturb = mujoco.MjvPerturb()
@@ -82,11 +116,17 @@ class MultiCameraRenderer:
         return [pixels[:, slot * size : (slot + 1) * size] for slot in range(len(cameras))]
 
     def close(self) -> None:
-        """Free the GL resources (also done when the object is garbage collected)."""
-        if getattr(self, "_gl", None) is not None:
-            self._context.free()
-            self._gl.free()
-            self._gl = None
+        """Release the GL resources (also done when the object is garbage collected); shared
+        ones are freed with their last user."""
+        shared = getattr(self, "_shared", None)
+        if shared is None:
+            return
+        self._shared = None
+        shared.users -= 1
+        if shared.users == 0:
+            if _SHARED.get(self._key) is shared:
+                del _SHARED[self._key]
+            shared.free()
 
     def __del__(self) -> None:  # pragma: no cover - interpreter shutdown order varies
         with contextlib.suppress(Exception):

@@ -8,6 +8,7 @@ when the vision condition disables that eye; ``wind`` (cos, sin) of the goal bea
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -20,6 +21,14 @@ import pandas as pd
 from flynn.env import arena, sensors
 from flynn.env.conditions import camera_mask, check_texture
 from flynn.errors import PenetrationError
+
+
+def _digest(mjcf: str, assets: dict[str, bytes]) -> str:
+    """sha256 of an MJCF and its assets: models compiled from equal digests render alike."""
+    digest = hashlib.sha256(mjcf.encode())
+    for name in sorted(assets):
+        digest.update(name.encode() + b"\0" + assets[name])
+    return digest.hexdigest()
 
 
 @dataclass
@@ -86,9 +95,9 @@ class NavigationEnv(gym.Env):
         self.image_size = image_size
         self.max_steps = max_steps
         self.render_mode = render_mode
-        self.model = mujoco.MjModel.from_xml_string(
-            arena.build_mjcf(texture, fast_render), arena.texture_assets(texture)
-        )
+        mjcf, assets = arena.build_mjcf(texture, fast_render), arena.texture_assets(texture)
+        self.model = mujoco.MjModel.from_xml_string(mjcf, assets)
+        self._render_key = _digest(mjcf, assets)
         self.data = mujoco.MjData(self.model)
         name = lambda kind, n: mujoco.mj_name2id(self.model, kind, n)  # noqa: E731
         self._obstacle_geoms = np.array(
@@ -229,7 +238,9 @@ class NavigationEnv(gym.Env):
         if self._renderer is None:
             from flynn.env.render import MultiCameraRenderer
 
-            self._renderer = MultiCameraRenderer(self.model, self.image_size, max_views=2)
+            self._renderer = MultiCameraRenderer(
+                self.model, self.image_size, max_views=2, share_key=self._render_key
+            )
         views = iter(sensors.to_gray(np.stack(self._renderer.render(self.data, wanted))))
         left = next(views) if self.eye_mask[0] else blank
         right = next(views) if self.eye_mask[1] else blank.copy()
@@ -306,7 +317,9 @@ class NavigationEnv(gym.Env):
         if self._top_renderer is None:
             from flynn.env.render import MultiCameraRenderer
 
-            self._top_renderer = MultiCameraRenderer(self.model, 256, max_views=1)
+            self._top_renderer = MultiCameraRenderer(
+                self.model, 256, max_views=1, share_key=self._render_key
+            )
         return self._top_renderer.render(self.data, [self._top])[0]
 
     def close(self) -> None:

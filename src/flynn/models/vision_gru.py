@@ -11,6 +11,7 @@ Compact input (B, 30 * 60 + 4): the 30 x 60 image as 0..255 values, wind, touch.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,10 @@ from torch import nn
 from flynn.config import schema_defaults, typed
 from flynn.errors import InputError
 from flynn.models.policy import Policy, State
+
+# cuDNN wants the GRU's four tensors in one flat buffer; gru_sequence hands it the cell's own,
+# which it copies per call (a cost only on CUDA) and would warn about every time.
+warnings.filterwarnings("ignore", message="RNN module weights are not part of single contiguous")
 
 IMAGE_SIDE = 30
 IMAGE_MEAN, IMAGE_STD = 0.449, 0.226
@@ -148,9 +153,22 @@ class VisionGRU(Policy):
         embedded = self._embed(compact.reshape(batch * steps, -1).to(torch.float32)).reshape(
             batch, steps, -1
         )
-        h = self.initial_state(batch)["h"]
-        outputs = []
-        for t in range(steps):
-            h = self.gru(embedded[:, t], h)
-            outputs.append(torch.tanh(self.head(h)))
-        return torch.stack(outputs, dim=1)
+        h0 = self.initial_state(batch)["h"]
+        hidden = gru_sequence(self.gru, embedded, h0)  # (B, T, hidden)
+        return torch.tanh(self.head(hidden))
+
+
+def gru_sequence(cell: nn.GRUCell, inputs: torch.Tensor, h0: torch.Tensor) -> torch.Tensor:
+    """Every hidden state of ``cell`` over (B, T, D) inputs from h0 (B, H): (B, T, H).
+
+    The same recurrence as T calls of the cell, run by the fused sequence kernel behind
+    ``nn.GRU`` with the cell's own weights: it projects all T inputs in one product and steps
+    in C++, 3x faster forward + backward than the Python loop at the default micro-batch
+    (benchmarks/policies.py); outputs agree to float rounding (~2e-7).
+    """
+    weights = [cell.weight_ih, cell.weight_hh, cell.bias_ih, cell.bias_hh]
+    # Arguments: has_biases, num_layers, dropout, train, bidirectional, batch_first.
+    hidden, _ = torch.gru(
+        inputs, h0.unsqueeze(0), weights, True, 1, 0.0, cell.training, False, True
+    )
+    return hidden
