@@ -25,7 +25,6 @@ from _measure import full_size_fly
 # failing student runs to 600; the default run's collection and evaluation logs give the
 # measured means for a given training state.
 MEAN_STEPS = 450
-TRAIN_BATCH = 16
 
 
 def _per_step(function, steps: int) -> float:
@@ -40,13 +39,16 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     import numpy as np
     import torch
 
+    from flynn.allocator import keep_freed_memory
     from flynn.config import model_family
+    from flynn.dagger.settings import dagger_settings
     from flynn.env.robot_env import NavigationEnv
     from flynn.expert.policy import ExpertPolicy
     from flynn.models.policy import observation_batch
     from flynn.models.registry import build_policy
 
     torch.set_num_threads(threads)
+    keep_freed_memory()  # as every job does (flynn.rulekit)
     costs: dict[str, float] = {}
     command = np.array([0.3, 0.35])
     for name, render in (("physics_s", False), ("physics_and_eyes_s", True)):
@@ -78,15 +80,18 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
             section = resolved["dagger"][family]
             chunk = section["burn_in"] + section["unroll"]
             policy.train()
-            # A micro-batch of 16 chunks: per-chunk cost falls with the batch, and the paper's
-            # 128-chunk steps run in micro-batches at least this large.
-            compact = torch.rand(TRAIN_BATCH, chunk, policy.encoded_size)
+            # The paper preset's own micro-batch (batch_chunks / accumulation): the cost per
+            # chunk falls with the micro-batch (benchmarks/policies.py).
+            settings = dagger_settings(resolved, model)
+            micro = settings.batch_chunks // settings.accumulation
+            costs[f"{model}_train_micro_batch"] = micro
+            compact = torch.rand(micro, chunk, policy.encoded_size)
 
             def train_batch(policy=policy, compact=compact):
                 policy.zero_grad(set_to_none=True)
                 policy.forward_sequence(compact).pow(2).mean().backward()
 
-            costs[f"{model}_train_chunk_s"] = _per_step(train_batch, 1) / TRAIN_BATCH
+            costs[f"{model}_train_chunk_s"] = _per_step(train_batch, 1) / micro
     return costs
 
 
@@ -143,7 +148,6 @@ def main() -> None:
         "torch_threads": args.threads,
         "act_batch": args.batch,
         "mean_steps_assumed": MEAN_STEPS,
-        "train_micro_batch": TRAIN_BATCH,
         "per_step_s": costs,
         "paper_preset_hours_on_this_machine": paper_hours(costs),
     }
