@@ -64,6 +64,12 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     costs["eyes_s"] = costs["physics_and_eyes_s"] - costs["physics_s"]
 
     resolved = paper_config()
+    # Costs do not depend on the weights' values; the ImageNet files need not be present.
+    models = resolved["models"]
+    with_random_weights = {
+        **resolved,
+        "models": {**models, "vision": {**models["vision"], "pretrained": "random"}},
+    }
     env = NavigationEnv("checker", "full")
     frame, _ = env.reset(seed=1)
     env.close()
@@ -72,7 +78,7 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
         root = Path(tmp)
         full_size_fly(root, neurons, 38.4 if neurons > 50_000 else 24.0)
         for model in ("flynn", "efficientnet", "mobilenet"):
-            policy = build_policy(model, resolved, connectome_root=root)
+            policy = build_policy(model, with_random_weights, connectome_root=root)
             policy.reset(batch)
             act = _per_step(lambda policy=policy: policy.act(observations), 20)
             costs[f"{model}_act_per_episode_step_s"] = act / batch

@@ -263,6 +263,9 @@ def main() -> None:
 
         ours = run("train_ours", 16, args.compare_steps)
         baseline = run("train_baseline", 16, args.compare_steps)
+        # The baseline as the earlier benchmark ran it: glibc's defaults cost it most (its B x
+        # nnz buffers are mapped and faulted in afresh every step).
+        baseline_before = run("train_baseline", 16, args.compare_steps, before=True)
         before_chunk = run("train_ours", 16, args.chunk, before=True)
         sweep = {b: run("train_ours", b, args.chunk) for b in MICRO_BATCHES}
         batched = run("act_batched", 64)
@@ -279,6 +282,9 @@ def main() -> None:
         "train_baseline": baseline,
         "train_speedup": baseline["seconds_per_step"] / ours["seconds_per_step"],
         "train_memory_ratio": ours["peak_gb"] / baseline["peak_gb"],
+        "train_baseline_before": baseline_before,
+        "train_speedup_vs_baseline_before": baseline_before["seconds_per_step"]
+        / ours["seconds_per_step"],
         "chunk_before": before_chunk,
         "micro_batch_sweep": {str(b): r for b, r in sweep.items()},
         "chosen_micro_batch": chosen,
@@ -303,6 +309,11 @@ def main() -> None:
         f"training step (batch 16, {args.compare_steps} steps): "
         f"{result['train_speedup']:.1f}x faster, {result['train_memory_ratio']:.2f}x the memory "
         f"of the index_add_ baseline (targets >= {TARGET_SPEEDUP}x, <= {TARGET_MEMORY_RATIO:.2f}x)"
+    )
+    print(
+        f"  against the baseline with glibc's defaults (as measured before issue 17): "
+        f"{result['train_speedup_vs_baseline_before']:.1f}x faster, "
+        f"{ours['peak_gb'] / baseline_before['peak_gb']:.2f}x the memory"
     )
     before_ms = before_chunk["seconds_per_chunk_step"] * 1e3
     print(f"{args.chunk}-step chunk, micro-batch 16 before issue 17: {before_ms:.1f} ms/chunk-step")
