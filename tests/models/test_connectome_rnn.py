@@ -207,3 +207,15 @@ def test_rollout_fast_path_equals_the_training_arithmetic(model):
         fast = model.forward_sequence(compact)
     slow = model.forward_sequence(compact)  # grad enabled: the out-of-place path
     torch.testing.assert_close(fast, slow.detach())
+
+
+def test_drives_over_a_chunk_equal_the_stepped_drives(model):
+    compact = random_compact(model, steps=5)
+    with torch.no_grad():
+        chunk = model.port_drive_sequence(compact)
+        state, stepped = None, []
+        for t in range(5):
+            drive, state = model.port_drive(compact[:, t], state)
+            stepped.append(drive)
+    assert chunk.shape == (3, 5, model.port_idx.numel())
+    torch.testing.assert_close(chunk, torch.stack(stepped, 1), atol=1e-6, rtol=1e-6)

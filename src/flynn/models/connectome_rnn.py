@@ -43,26 +43,26 @@ class _Recompute(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, run, h, retina, chunk, *parameters):
+    def forward(ctx, run, h, drives, *parameters):
         ctx.run = run
-        ctx.save_for_backward(h, retina, chunk)
+        ctx.save_for_backward(h, drives)
         with torch.no_grad():
-            return run(h, retina, chunk)
+            return run(h, drives)
 
     @staticmethod
-    def backward(ctx, grad_commands, grad_h, grad_retina):
-        h, retina, chunk = ctx.saved_tensors
+    def backward(ctx, grad_descending, grad_h):
+        h, drives = ctx.saved_tensors
         h = h.detach().requires_grad_(True)
-        retina = retina.detach().requires_grad_(True)
+        drives = drives.detach().requires_grad_(True)
         with torch.enable_grad():
-            outputs = ctx.run(h, retina, chunk)
+            outputs = ctx.run(h, drives)
         pairs = [
             (o, g)
-            for o, g in zip(outputs, (grad_commands, grad_h, grad_retina), strict=True)
+            for o, g in zip(outputs, (grad_descending, grad_h), strict=True)
             if g is not None and o.requires_grad
         ]
         torch.autograd.backward([o for o, _ in pairs], [g for _, g in pairs])
-        return (None, h.grad, retina.grad, None, *([None] * (len(ctx.needs_input_grad) - 4)))
+        return (None, h.grad, drives.grad, *([None] * (len(ctx.needs_input_grad) - 3)))
 
 
 # Retina channel per eye type: L1, L2 high-pass; L3 low-pass (RetinaFilters' outputs).
@@ -228,6 +228,27 @@ class ConnectomeRNN(Policy):
         )
         return values, retina_state
 
+    def port_drive_sequence(self, compact: torch.Tensor) -> torch.Tensor:
+        """``port_drive`` over whole chunks: compact (B, T, D) from a sequence start -> port
+        drives (B, T, M). The retina's filters step in time; the log stage, the gathers and
+        the wind MLP run once over all T steps instead of once per step."""
+        batch, steps, _ = compact.shape
+        intensity = compact[..., : self.n_positions]
+        wind = compact[..., self.n_positions : self.n_positions + 2]
+        touch = compact[..., self.n_positions + 2 : self.n_positions + 4]
+        channels = torch.stack(self.retina.forward_sequence(intensity), dim=2)  # (B, T, 3, P)
+        eye = channels[:, :, self.eye_channel, self.eye_pos] * self.gains[self.eye_channel]
+        n_left, n_right = self.bristle_left_idx.numel(), self.bristle_right_idx.numel()
+        return torch.cat(
+            [
+                eye,
+                self.gains[3] * touch[..., :1].expand(batch, steps, n_left),
+                self.gains[3] * touch[..., 1:].expand(batch, steps, n_right),
+                self.gains[4] * self.wind_mlp(wind),
+            ],
+            dim=2,
+        )
+
     def _sampler(self, side: str, size: tuple[int, int]) -> torch.Tensor:
         """The eye's sparse sampling matrix for images of ``size`` (built once per size)."""
         positions = getattr(self, f"positions_{side}")
@@ -252,10 +273,14 @@ class ConnectomeRNN(Policy):
             "retina": None,
         }
 
-    def _advance(self, h: torch.Tensor, drive: torch.Tensor) -> torch.Tensor:
+    def _advance(
+        self, h: torch.Tensor, drive: torch.Tensor, alpha: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """One network step on the neuron-major state h (n, B); ``drive`` (B, M) feeds the
-        port neurons. The input is added at the ports only: no dense (n, B) x is built."""
-        alpha = self.alpha().unsqueeze(1)
+        port neurons; ``alpha`` (n, 1) is ``alpha()`` when a caller steps many times. The
+        input is added at the ports only: no dense (n, B) x is built."""
+        if alpha is None:
+            alpha = self.alpha().unsqueeze(1)
         if torch.is_grad_enabled():
             recurrent = csr_matmul(self.weight_values, h, self.pattern)
             pre = recurrent.index_add(0, self.port_idx, drive.t()) + self.bias.unsqueeze(1)
@@ -290,32 +315,35 @@ class ConnectomeRNN(Policy):
             "retina": None if retina is None else retina.index_select(1, index),
         }
 
-    def _segment(self, h: torch.Tensor, retina: torch.Tensor, chunk: torch.Tensor):
-        """Steps over ``chunk`` (B, S, D); an empty ``retina`` means "start from the frame"."""
-        commands = []
-        state = retina if retina.numel() else None
-        for t in range(chunk.shape[1]):
-            drive, state = self.port_drive(chunk[:, t], state)
-            h = self._advance(h, drive)
-            commands.append(self.command(h))
-        return torch.stack(commands, dim=1), h, state
+    def _segment(
+        self, h: torch.Tensor, drives: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Steps of h (n, B) under port drives (B, S, M) -> the descending neurons' states
+        (B, S, n_descending) and the last h."""
+        alpha = self.alpha().unsqueeze(1)
+        descending = []
+        for t in range(drives.shape[1]):
+            h = self._advance(h, drives[:, t], alpha)
+            descending.append(h[self.descending_idx].t())
+        return torch.stack(descending, dim=1), h
 
     def forward_sequence(self, compact: torch.Tensor) -> torch.Tensor:
         """Commands (B, T, 2) for compact inputs (B, T, D). With grad enabled, segments of
         ``checkpoint_segment`` steps are recomputed in backward, so memory grows with
-        T / segment instead of T."""
+        T / segment instead of T. The inputs' side (retina, wind MLP) and the readout run
+        once over the whole chunk; only the recurrence steps."""
         compact = compact.to(torch.float32)
+        drives = self.port_drive_sequence(compact)
         h = self.initial_state(compact.shape[0])["h"]
-        retina = h.new_zeros(0)
-        outputs = []
+        descending = []
         segment = max(1, self.cfg.checkpoint_segment)
         recompute = torch.is_grad_enabled() and segment < compact.shape[1]
-        parameters = [p for p in self.parameters() if p.requires_grad]
+        parameters = [self.weight_values, self.bias, self.leak_logit]
         for start in range(0, compact.shape[1], segment):
-            chunk = compact[:, start : start + segment]
+            chunk = drives[:, start : start + segment]
             if recompute:
-                commands, h, retina = _Recompute.apply(self._segment, h, retina, chunk, *parameters)
+                states, h = _Recompute.apply(self._segment, h, chunk, *parameters)
             else:
-                commands, h, retina = self._segment(h, retina, chunk)
-            outputs.append(commands)
-        return torch.cat(outputs, dim=1)
+                states, h = self._segment(h, chunk)
+            descending.append(states)
+        return torch.tanh(self.readout(torch.cat(descending, dim=1)))

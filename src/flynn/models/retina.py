@@ -98,3 +98,18 @@ class RetinaFilters(nn.Module):
         rate = torch.sigmoid(self.rate).view(3, 1, 1)
         state = (1 - rate) * state + rate * value.unsqueeze(0)
         return value - state[0], value - state[1], state[2], state
+
+    def forward_sequence(
+        self, intensity: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``forward`` over whole sequences from their start: intensity (B, T, P) -> L1, L2,
+        L3 drives, each (B, T, P). The same arithmetic; only the running means step in time."""
+        value = self.log_scale * torch.log(intensity + F.softplus(self.log_bias))
+        rate = torch.sigmoid(self.rate).view(3, 1, 1)
+        state = value[:, 0].detach().unsqueeze(0).expand(3, -1, -1)
+        states = []
+        for t in range(value.shape[1]):
+            state = (1 - rate) * state + rate * value[:, t].unsqueeze(0)
+            states.append(state)
+        means = torch.stack(states, dim=2)  # (3, B, T, P)
+        return value - means[0], value - means[1], means[2]
