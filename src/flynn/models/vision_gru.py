@@ -91,8 +91,9 @@ class VisionGRU(Policy):
         if cfg.pretrained_weights:
             self._load_pretrained(network, Path(cfg.pretrained_weights))
         _one_channel_stem(network)
-        # NHWC convolutions: 1.8x (EfficientNet) / 1.5-1.8x (MobileNet) faster training steps
-        # on this CPU (benchmarks/cnn_memory_format.py), the same results to float tolerance.
+        # NHWC convolutions: 1.6x (EfficientNet) / 1.9x (MobileNet) faster training steps on
+        # this CPU (benchmarks/policies.py, NCHW vs channels_last with the GRUCell loop), the
+        # same results to float tolerance.
         self.features = network.features.to(memory_format=torch.channels_last)
         self.pool = nn.AdaptiveAvgPool2d(1)
         self.gru = nn.GRUCell(features + 4, cfg.gru_hidden)
