@@ -60,7 +60,7 @@ def _observations(batch: int) -> dict:
     return observation_batch([obs] * batch)
 
 
-def _connectome_model(wiring: Path, baseline: bool):
+def _connectome_model(wiring: Path, variant: str):
     import dataclasses
 
     import torch
@@ -80,17 +80,62 @@ def _connectome_model(wiring: Path, baseline: bool):
                 persistent=False,
             )
 
-        def _advance(self, h, drive):  # h (n, B), drive (B, M)
+        def _advance(self, h, drive, alpha=None):  # h (n, B), drive (B, M), alpha (n, 1)
             messages = h[self._pattern_col.long()] * self.weight_values.unsqueeze(1)
             recurrent = torch.zeros_like(h).index_add_(0, self._post, messages)
             x = torch.zeros_like(h).index_add_(0, self.port_idx, drive.t())
-            alpha = self.alpha().unsqueeze(1)
+            alpha = self.alpha().unsqueeze(1) if alpha is None else alpha
             return alpha * h + (1 - alpha) * torch.tanh(recurrent + x + self.bias.unsqueeze(1))
 
+    class SteppedInputsRNN(ConnectomeRNN):
+        """Training chunks as before issue 17: the retina, the wind MLP and the readout step
+        with the recurrence, inside the recomputed segments."""
+
+        def forward_sequence(self, compact):  # (B, T, D) -> (B, T, 2)
+            compact = compact.to(torch.float32)
+            h, retina, outputs = self.initial_state(compact.shape[0])["h"], None, []
+            parameters = [p for p in self.parameters() if p.requires_grad]
+            for start in range(0, compact.shape[1], self.cfg.checkpoint_segment):
+                chunk = compact[:, start : start + self.cfg.checkpoint_segment]
+                commands, h, retina = _SteppedSegment.apply(self, h, retina, chunk, *parameters)
+                outputs.append(commands)
+            return torch.cat(outputs, dim=1)
+
+        def stepped(self, h, retina, chunk):
+            commands = []
+            for t in range(chunk.shape[1]):
+                drive, retina = self.port_drive(chunk[:, t], retina)
+                h = self._advance(h, drive)
+                commands.append(self.command(h))
+            return torch.stack(commands, dim=1), h, retina
+
+    class _SteppedSegment(torch.autograd.Function):
+        @staticmethod
+        def forward(ctx, model, h, retina, chunk, *parameters):
+            ctx.model, ctx.first = model, retina is None
+            retina = h.new_zeros(0) if retina is None else retina
+            ctx.save_for_backward(h, retina, chunk)
+            with torch.no_grad():
+                return model.stepped(h, None if ctx.first else retina, chunk)
+
+        @staticmethod
+        def backward(ctx, *grads):
+            h, retina, chunk = (t.detach() for t in ctx.saved_tensors)
+            h.requires_grad_(True)
+            retina.requires_grad_(not ctx.first)
+            with torch.enable_grad():
+                outputs = ctx.model.stepped(h, None if ctx.first else retina, chunk)
+            pairs = [(o, g) for o, g in zip(outputs, grads, strict=True) if g is not None]
+            torch.autograd.backward([o for o, _ in pairs], [g for _, g in pairs])
+            retina_grad = None if ctx.first else retina.grad
+            return (None, h.grad, retina_grad, None, *([None] * (len(ctx.needs_input_grad) - 4)))
+
     cfg = dataclasses.replace(
-        default_model_config(), checkpoint_segment=1_000_000 if baseline else 10
+        default_model_config(), checkpoint_segment=1_000_000 if variant == "baseline" else 10
     )
-    cls = MessagePassingRNN if baseline else ConnectomeRNN
+    cls = {"ours": ConnectomeRNN, "baseline": MessagePassingRNN, "before": SteppedInputsRNN}[
+        variant
+    ]
     torch.manual_seed(0)
     return cls(read_connectome(wiring), cfg)
 
@@ -167,8 +212,8 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
         print(json.dumps(result))
         return
     torch.set_num_threads(2)
-    if mode in ("train_ours", "train_baseline"):
-        model = _connectome_model(wiring, baseline=mode == "train_baseline")
+    if mode in ("train_ours", "train_baseline", "train_before"):
+        model = _connectome_model(wiring, mode.removeprefix("train_"))
         compact = torch.rand(batch, steps, model.encoded_size)
         compact[..., -2:] = 0.0
         started = time.perf_counter()
@@ -176,7 +221,7 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
         result["seconds_per_step"] = (time.perf_counter() - started) / steps
         result["seconds_per_chunk_step"] = result["seconds_per_step"] / batch
     elif mode in ("act_batched", "act_single"):
-        model = _connectome_model(wiring, baseline=False).eval()
+        model = _connectome_model(wiring, "ours").eval()
         obs = _observations(batch)
         calls = [obs] if mode == "act_batched" else [{k: v[:1] for k, v in obs.items()}] * batch
         model.reset(len(calls[0]["wind"]))
@@ -233,7 +278,7 @@ def main() -> None:
     parser.add_argument("--wiring", type=Path, help="existing prepared fly wiring folder")
     parser.add_argument("--compare-steps", type=int, default=8)
     parser.add_argument("--chunk", type=int, default=130)
-    parser.add_argument("--cnn-repeats", type=int, default=3)
+    parser.add_argument("--cnn-repeats", type=int, default=3, help="0 skips the CNN steps")
     parser.add_argument(
         "--paper-cnn-chunks",
         type=int,
@@ -266,13 +311,13 @@ def main() -> None:
         # The baseline as the earlier benchmark ran it: glibc's defaults cost it most (its B x
         # nnz buffers are mapped and faulted in afresh every step).
         baseline_before = run("train_baseline", 16, args.compare_steps, before=True)
-        before_chunk = run("train_ours", 16, args.chunk, before=True)
+        before_chunk = run("train_before", 16, args.chunk, before=True)
         sweep = {b: run("train_ours", b, args.chunk) for b in MICRO_BATCHES}
         batched = run("act_batched", 64)
         single = run("act_single", 64)
         cnn_act = {name: run(f"cnn_{name}", 64) for name in ("efficientnet", "mobilenet")}
         micro = {**CNN_MICRO_BATCHES, "paper": args.paper_cnn_chunks}
-        cnn_train = _cnn_comparison(run, args.cnn_repeats, micro)
+        cnn_train = _cnn_comparison(run, args.cnn_repeats, micro) if args.cnn_repeats else {}
     fitting = {b: r for b, r in sweep.items() if b < 64 or r["peak_gb"] <= CHUNK_MEMORY_GB}
     chosen = min(fitting, key=lambda b: fitting[b]["seconds_per_chunk_step"])
     result = {
