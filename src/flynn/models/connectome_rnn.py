@@ -315,9 +315,7 @@ class ConnectomeRNN(Policy):
             "retina": None if retina is None else retina.index_select(1, index),
         }
 
-    def _segment(
-        self, h: torch.Tensor, drives: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
+    def _segment(self, h: torch.Tensor, drives: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Steps of h (n, B) under port drives (B, S, M) -> the descending neurons' states
         (B, S, n_descending) and the last h."""
         alpha = self.alpha().unsqueeze(1)
