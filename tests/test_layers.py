@@ -26,6 +26,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.seeding",
             "flynn.provenance",
             "flynn.devices",
+            "flynn.allocator",
             "flynn.progress",
             "flynn.audit",
             "flynn.rulekit",

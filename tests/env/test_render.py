@@ -77,10 +77,12 @@ def test_envs_of_one_arena_share_a_render_context_and_see_their_own_layouts():
     from flynn.env import render
 
     envs = [NavigationEnv() for _ in range(3)]
-    for seed, one in enumerate(envs):
-        one.reset(seed=seed)
+    envs[0].reset(seed=0)
     key = envs[0]._renderer._key
-    assert render._SHARED[key].users == 3
+    users = render._SHARED[key].users  # other envs of this arena (fixtures) may hold it too
+    for seed, one in enumerate(envs[1:], start=1):
+        one.reset(seed=seed)
+    assert render._SHARED[key].users == users + 2
     assert envs[1]._renderer._context is envs[0]._renderer._context
     for one in envs:  # the same pixels as a renderer with contexts of its own
         alone = render.MultiCameraRenderer(one.model, one.image_size)
@@ -90,8 +92,19 @@ def test_envs_of_one_arena_share_a_render_context_and_see_their_own_layouts():
         assert all((a == b).all() for a, b in zip(got, expected, strict=True))
     assert not (envs[0]._eyes_gray()[0] == envs[1]._eyes_gray()[0]).all()  # other layouts
     envs[0].close()
-    assert render._SHARED[key].users == 2
+    assert render._SHARED[key].users == users + 1
     envs[1].step(np.array([0.2, 0.2]))  # the survivors still render
     for one in envs[1:]:
         one.close()
+    assert render._SHARED[key].users == users - 1 if users > 1 else key not in render._SHARED
+
+
+def test_the_last_user_frees_a_shared_context():
+    from flynn.env import render
+
+    env = NavigationEnv(fast_render=False)  # an arena no other test renders
+    env.reset(seed=0)
+    key = env._renderer._key
+    assert render._SHARED[key].users == 1
+    env.close()
     assert key not in render._SHARED
