@@ -210,43 +210,36 @@ class ConnectomeRNN(Policy):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Input values (B, M) for the M port neurons (``port_idx``; repeats add up) and the
         new retina state."""
-        batch = compact.shape[0]
         intensity = compact[:, : self.n_positions]
-        wind = compact[:, self.n_positions : self.n_positions + 2]
-        touch = compact[:, self.n_positions + 2 : self.n_positions + 4]
         l1, l2, l3, retina_state = self.retina(intensity, retina_state)
-        channels = torch.stack([l1, l2, l3], dim=1)  # (B, 3, P)
-        eye = channels[:, self.eye_channel, self.eye_pos] * self.gains[self.eye_channel]
-        values = torch.cat(
-            [
-                eye,
-                self.gains[3] * touch[:, :1].expand(batch, self.bristle_left_idx.numel()),
-                self.gains[3] * touch[:, 1:].expand(batch, self.bristle_right_idx.numel()),
-                self.gains[4] * self.wind_mlp(wind),
-            ],
-            dim=1,
-        )
-        return values, retina_state
+        return self._assemble_drive(compact, (l1, l2, l3)), retina_state
 
     def port_drive_sequence(self, compact: torch.Tensor) -> torch.Tensor:
         """``port_drive`` over whole chunks: compact (B, T, D) from a sequence start -> port
         drives (B, T, M). The retina's filters step in time; the log stage, the gathers and
         the wind MLP run once over all T steps instead of once per step."""
-        batch, steps, _ = compact.shape
         intensity = compact[..., : self.n_positions]
+        return self._assemble_drive(compact, self.retina.forward_sequence(intensity))
+
+    def _assemble_drive(
+        self, compact: torch.Tensor, retina: tuple[torch.Tensor, torch.Tensor, torch.Tensor]
+    ) -> torch.Tensor:
+        """Port drives (..., M) from compact inputs (..., D) and the retina's L1, L2, L3
+        outputs (..., P): eye channels at their positions, touch, wind through its MLP."""
+        lead = compact.shape[:-1]
         wind = compact[..., self.n_positions : self.n_positions + 2]
         touch = compact[..., self.n_positions + 2 : self.n_positions + 4]
-        channels = torch.stack(self.retina.forward_sequence(intensity), dim=2)  # (B, T, 3, P)
-        eye = channels[:, :, self.eye_channel, self.eye_pos] * self.gains[self.eye_channel]
+        channels = torch.stack(retina, dim=-2)  # (..., 3, P)
+        eye = channels[..., self.eye_channel, self.eye_pos] * self.gains[self.eye_channel]
         n_left, n_right = self.bristle_left_idx.numel(), self.bristle_right_idx.numel()
         return torch.cat(
             [
                 eye,
-                self.gains[3] * touch[..., :1].expand(batch, steps, n_left),
-                self.gains[3] * touch[..., 1:].expand(batch, steps, n_right),
+                self.gains[3] * touch[..., :1].expand(*lead, n_left),
+                self.gains[3] * touch[..., 1:].expand(*lead, n_right),
                 self.gains[4] * self.wind_mlp(wind),
             ],
-            dim=2,
+            dim=-1,
         )
 
     def _sampler(self, side: str, size: tuple[int, int]) -> torch.Tensor:

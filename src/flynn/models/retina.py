@@ -85,6 +85,10 @@ class RetinaFilters(nn.Module):
         # Raw parameters; the EMA rates are their sigmoids (0.62, 0.62, 0.52 at init).
         self.rate = nn.Parameter(torch.tensor(rate_init))
 
+    def log_stage(self, intensity: torch.Tensor) -> torch.Tensor:
+        """I' = s * log(I + softplus(b)), elementwise on intensities of any shape."""
+        return self.log_scale * torch.log(intensity + F.softplus(self.log_bias))
+
     def forward(
         self, intensity: torch.Tensor, state: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -92,7 +96,7 @@ class RetinaFilters(nn.Module):
 
         Returns L1, L2, L3 drives, each (B, P), and the new state (3, B, P).
         """
-        value = self.log_scale * torch.log(intensity + F.softplus(self.log_bias))
+        value = self.log_stage(intensity)
         if state is None:
             state = value.detach().unsqueeze(0).expand(3, -1, -1)
         rate = torch.sigmoid(self.rate).view(3, 1, 1)
@@ -104,7 +108,7 @@ class RetinaFilters(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``forward`` over whole sequences from their start: intensity (B, T, P) -> L1, L2,
         L3 drives, each (B, T, P). The same arithmetic; only the running means step in time."""
-        value = self.log_scale * torch.log(intensity + F.softplus(self.log_bias))
+        value = self.log_stage(intensity)
         rate = torch.sigmoid(self.rate).view(3, 1, 1)
         state = value[:, 0].detach().unsqueeze(0).expand(3, -1, -1)
         states = []
