@@ -3,10 +3,10 @@
 glibc serves every allocation above its mmap threshold (at most 32 MB, adjusted on the fly)
 with a fresh ``mmap`` and unmaps it on free. A training step allocates and frees the same
 activation buffers every iteration, so each step pays the kernel to zero and map them again:
-at the paper's CNN micro-batch (64 chunks x 72 frames) 58 % of the step was system time in
-page faults. Raising the mmap and trim thresholds makes glibc keep those pages on its heap
+at the paper's CNN micro-batch (64 chunks x 72 frames) 57-65 % of the step was system time
+in page faults. Raising the mmap and trim thresholds makes glibc keep those pages on its heap
 and reuse them. Results are unchanged (only where the bytes live); the cost is a resident
-size that stays at the job's peak, a few percent above it through heap fragmentation
+size that stays at the job's peak, and a peak 1.1-1.4x higher through heap fragmentation
 (``benchmarks/policies.py`` reports both).
 
 Other allocators (jemalloc, tcmalloc, musl) are left alone: ``mallopt`` is glibc's.
