@@ -10,6 +10,9 @@ rerun-incomplete: true
 printshellcmds: true
 set-threads:
   train_dagger: 8
+  # one thread in the rules, so that they never wait for two free cores on a laptop
+  prepare_connectome: 4
+  make_smallworld: 4
 set-resources:
   train_dagger:
     gpu: 1

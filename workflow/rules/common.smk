@@ -114,6 +114,19 @@ def cumulative_shards(wildcards):
     ]
 
 
+# On a few cores the run is as long as its longest model chain (collect -> train per
+# iteration, then the evaluations) permits, so that chain's jobs go first and the other chains
+# fill the remaining cores around it. Measured on the default preset (job-seconds per chain):
+# EfficientNet ~1,700, MobileNet ~1,200, FLYNN and SmallWorldNet ~1,150 each. Below the
+# connectome stage's priority (connectome.smk), which every connectome chain waits on.
+LONGEST_MODEL_CHAIN = "efficientnet"
+
+
+def model_chain_priority(wildcards):
+    """Scheduling priority of a job of a model's chain: 1 for the longest chain, else 0."""
+    return int(wildcards.model == LONGEST_MODEL_CHAIN)
+
+
 def job_config(rule):
     """The configuration a job of ``rule`` reads (flynn.jobs.job_config): its params entry
     ``config``, the only configuration its script sees, so what reruns a job is what it reads.

@@ -1,6 +1,13 @@
 # Connectome stage: FAFB-format files (FlyWire download or synthetic) -> results/connectome/fly/,
 # and the Watts-Strogatz control built from it -> results/connectome/smallworld/.
+#
+# Every connectome-model chain waits on these jobs, so they go first (priority) and ask for
+# one thread: a two-thread job only starts when both cores are free at once, and on two cores
+# a stream of one-thread DAgger jobs kept it (and both connectome chains) waiting for 28 min
+# of a 50 min run. Clusters and workstations give them more threads (profiles/*: set-threads).
 from flynn.connectome.synthetic import FILE_NAMES as SYNTHETIC_FILES
+
+CONNECTOME_STAGE_PRIORITY = 50
 
 
 rule make_synthetic:
@@ -11,6 +18,7 @@ rule make_synthetic:
         log_path("make_synthetic"),
     benchmark:
         benchmark_path("make_synthetic")
+    priority: CONNECTOME_STAGE_PRIORITY
     conda:
         ENV
     params:
@@ -26,6 +34,7 @@ rule download_flywire:
         log_path("download_flywire", "{fafb_file}"),
     benchmark:
         benchmark_path("download_flywire", "{fafb_file}")
+    priority: CONNECTOME_STAGE_PRIORITY
     conda:
         ENV
     params:
@@ -53,9 +62,10 @@ rule prepare_connectome:
         log_path("prepare_connectome"),
     benchmark:
         benchmark_path("prepare_connectome")
+    priority: CONNECTOME_STAGE_PRIORITY
     conda:
         ENV
-    threads: 2
+    threads: 1
     resources:
         mem_mb=8000,
     params:
@@ -76,9 +86,10 @@ rule make_smallworld:
         log_path("make_smallworld"),
     benchmark:
         benchmark_path("make_smallworld")
+    priority: CONNECTOME_STAGE_PRIORITY
     conda:
         ENV
-    threads: 2
+    threads: 1
     resources:
         mem_mb=8000,
     params:

@@ -25,6 +25,7 @@ rule collect_dagger:
         log_path("collect_dagger", "{model}", "iter{iteration}", "shard{shard}"),
     benchmark:
         benchmark_path("collect_dagger", "{model}", "iter{iteration}", "shard{shard}")
+    priority: model_chain_priority
     conda:
         ENV
     resources:
@@ -49,6 +50,7 @@ rule train_dagger:
         log_path("train_dagger", "{model}", "iter{iteration}"),
     benchmark:
         benchmark_path("train_dagger", "{model}", "iter{iteration}")
+    priority: model_chain_priority
     conda:
         ENV
     # One thread: a second speeds a training step up only 1.25x (FLYNN, 4,000 neurons) to

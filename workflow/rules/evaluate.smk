@@ -15,6 +15,7 @@ rule evaluate_policy:
         log_path("evaluate_policy", "{model}", "{condition}", "shard{shard}"),
     benchmark:
         benchmark_path("evaluate_policy", "{model}", "{condition}", "shard{shard}")
+    priority: model_chain_priority
     conda:
         ENV
     resources:
