@@ -21,9 +21,9 @@ rule all:
         "results/connectome/fly/stats.json",
         "results/connectome/smallworld/stats.json",
         expand(
-            "results/models/{model}/iter{iteration}/checkpoint.pt",
-            model=config["dagger"]["models"],
-            iteration=config["dagger"]["iterations"],
+            f"{RESULTS}/models/{RUN}/iter{FINAL_ITERATION}/checkpoint.pt",
+            model=DAGGER["models"],
+            training_seed=TRAINING_SEEDS,
         ),
         f"{RESULTS}/table1.tex",
         EVALUATION_FIGURES,

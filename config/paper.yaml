@@ -11,6 +11,10 @@ models:
   vision:
     pretrained: imagenet  # the authors' torchvision DEFAULT weights (stem re-initialised)
 dagger:
+  # The paper trains every model once. Independent training runs (Henderson et al. 2018;
+  # Agarwal et al. 2021) put the spread over trainings into Table 1; five are the usual choice,
+  # at five times the training and evaluation cost: training_seeds: [0, 1, 2, 3, 4]
+  training_seeds: [0]
   iterations: 4
   episodes_per_iteration: 500
   shards: 50

@@ -5,6 +5,8 @@ connectome:
     n_neurons: 1500
     mean_out_degree: 16.0
 dagger:
+  # Two independent training runs, so that CI goes through Table 1's statistics over runs.
+  training_seeds: [0, 1]
   iterations: 2
   episodes_per_iteration: 2
   shards: 1

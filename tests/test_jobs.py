@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from flynn import config as cfg
-from flynn import jobs, rulekit
+from flynn import jobs, rulekit, seeding
 from flynn.config import model_family
-from flynn.dagger.settings import dagger_settings
+from flynn.dagger.settings import TRAIN_SEED_BASE, dagger_settings
 from flynn.evaluate.settings import evaluation_settings, shard_settings
 from flynn.models.registry import MODELS, connectome_model_config, vision_model_config
 from flynn.provenance import run_stamp
@@ -75,11 +75,19 @@ BUILDERS = {
 MODEL_RULES = ("collect_dagger", "train_dagger")
 
 
+TRAINING_SEEDS = (0, 1)
+
+
 def _wildcards(rule):
     if rule in MODEL_RULES:
-        return [{"model": m} for m in MODELS]
+        return [{"model": m, "training_seed": k} for m in MODELS for k in TRAINING_SEEDS]
     if rule == "evaluate_policy":
-        return [{"model": m, "condition": c} for m in MODELS for c in CONDITIONS]
+        return [
+            {"model": m, "training_seed": k, "condition": c}
+            for m in MODELS
+            for k in TRAINING_SEEDS
+            for c in CONDITIONS
+        ]
     return [{}]
 
 
@@ -119,7 +127,9 @@ def test_the_job_config_is_the_same_view_the_full_config_gives():
         if rule.startswith(("plot", "summarise_pca", "make_table1")):
             continue  # the stamp hashes the configuration the job read: the subset
         built_from_subset = BUILDERS[rule](subset, dict(wildcards))
-        built_from_full = BUILDERS[rule](config, dict(wildcards))
+        # The full configuration describes its first training run; a job names its own.
+        run = {"training_seed": dict(wildcards)["training_seed"]} if rule in MODEL_RULES else {}
+        built_from_full = BUILDERS[rule](config | run, dict(wildcards))
         if rule == "train_dagger":  # the checkpoint records only the family's model section
             built_from_subset, built_from_full = built_from_subset[:2], built_from_full[:2]
         assert built_from_subset == built_from_full, rule
@@ -200,6 +210,24 @@ def test_the_seed_reaches_every_job_that_draws_random_numbers():
         "plot_trajectories",
         "analyse_pca",
     }
+
+
+def test_a_new_training_run_reruns_no_existing_job_and_runs_differ():
+    # Adding run 2 to the list changes the configuration of no job of runs 0 and 1.
+    assert _changed_jobs({"dagger": {"training_seeds": [0, 1, 2]}}) == set()
+    config = _jobs(_resolved())
+    for rule in MODEL_RULES:
+        first, second = (
+            config[(rule, (("model", "flynn"), ("training_seed", k)))] for k in TRAINING_SEEDS
+        )
+        assert (first["training_seed"], second["training_seed"]) == (0, 1)
+        assert {**first, "training_seed": 1} == second
+        settings = [dagger_settings(c, "flynn") for c in (first, second)]
+        assert settings[0].shard_episodes(1, 0) != settings[1].shard_episodes(1, 0)
+        assert settings[0].validation_seeds() == settings[1].validation_seeds()
+    # Run 0's streams are the single run's of earlier versions (checkpoints stay valid).
+    old_stream = seeding.derived_seed(0, "dagger/flynn", 1, 0) % TRAIN_SEED_BASE
+    assert settings[0].shard_episodes(1, 0)[0] == TRAIN_SEED_BASE + old_stream
 
 
 def test_rulekit_hands_the_script_its_params_config_not_snakemakes():

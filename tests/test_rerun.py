@@ -7,18 +7,24 @@ import pytest
 
 from flynn import rerun as rerun_module
 from flynn.errors import FlynnError
-from flynn.rerun import branch_files, files_to_force, rerun, snakemake_command
+from flynn.rerun import (
+    branch_files,
+    files_to_force,
+    rerun,
+    snakemake_command,
+    take_training_seed,
+)
 
 BRANCH = [
-    "results/models/flynn/iter1/data/shard0.parquet",
-    "results/models/flynn/iter1/data/shard1.parquet",
-    "results/models/flynn/iter1/checkpoint.pt",
-    "results/models/flynn/iter1/validation.json",
-    "results/models/flynn/iter2/data/shard0.parquet",
-    "results/models/flynn/iter2/checkpoint.pt",
-    "results/eval/flynn/blind/shard0.parquet",
-    "results/eval/flynn/blind/shard0.states.npy",
-    "results/eval/flynn/blind.parquet",
+    "results/models/flynn/seed0/iter1/data/shard0.parquet",
+    "results/models/flynn/seed0/iter1/data/shard1.parquet",
+    "results/models/flynn/seed0/iter1/checkpoint.pt",
+    "results/models/flynn/seed0/iter1/validation.json",
+    "results/models/flynn/seed0/iter2/data/shard0.parquet",
+    "results/models/flynn/seed0/iter2/checkpoint.pt",
+    "results/eval/flynn/seed0/blind/shard0.parquet",
+    "results/eval/flynn/seed0/blind/shard0.states.npy",
+    "results/eval/flynn/seed0/blind.parquet",
 ]
 
 
@@ -32,8 +38,8 @@ def _make(root, paths, mtime):
 
 def test_branch_files_come_in_dag_order_without_sidecars(tmp_path):
     _make(tmp_path, BRANCH[::-1], 1000.0)
-    _make(tmp_path, ["results/models/flynn/iter1/checkpoint.pt.prov.json"], 1000.0)
-    _make(tmp_path, ["results/models/mobilenet/iter1/checkpoint.pt"], 1000.0)
+    _make(tmp_path, ["results/models/flynn/seed0/iter1/checkpoint.pt.prov.json"], 1000.0)
+    _make(tmp_path, ["results/models/mobilenet/seed0/iter1/checkpoint.pt"], 1000.0)
     order = [f.path for f in branch_files(tmp_path, "flynn")]
     assert sorted(order) == sorted(BRANCH)
     assert order.index(BRANCH[0]) < order.index(BRANCH[2]) < order.index(BRANCH[4])
@@ -54,6 +60,25 @@ def test_after_an_interruption_it_forces_where_the_branch_stopped(tmp_path):
     assert files_to_force(tmp_path, "flynn", since=2000.0) == BRANCH[6:8]
     _make(tmp_path, BRANCH, 3000.0)
     assert files_to_force(tmp_path, "flynn", since=2000.0) == []
+
+
+def test_one_training_run_is_a_branch_of_its_own(tmp_path):
+    second = [p.replace("/seed0/", "/seed1/") for p in BRANCH]
+    _make(tmp_path, BRANCH + second, 1000.0)
+    assert [f.path for f in branch_files(tmp_path, "flynn", 1)] == sorted(
+        second, key=[f.path for f in branch_files(tmp_path, "flynn")].index
+    )
+    # All runs: iteration 1's shards of both runs first; one run: only its own.
+    assert files_to_force(tmp_path, "flynn", since=2000.0) == sorted(BRANCH[:2] + second[:2])
+    assert files_to_force(tmp_path, "flynn", since=2000.0, training_seed=1) == second[:2]
+
+
+def test_the_training_seed_option_is_taken_from_the_snakemake_arguments():
+    assert take_training_seed(["--configfile", "c.yaml"]) == (None, ["--configfile", "c.yaml"])
+    assert take_training_seed(["-c", "2", "--training-seed", "3", "-n"]) == (3, ["-c", "2", "-n"])
+    assert take_training_seed(["--training-seed=2"]) == (2, [])
+    with pytest.raises(FlynnError, match="--training-seed: expected a non-negative integer"):
+        take_training_seed(["--training-seed", "x"])
 
 
 def test_the_command_builds_the_default_target_with_the_forced_files():
@@ -94,6 +119,11 @@ def test_rerun_keeps_its_marker_until_the_branch_is_done(tmp_path, monkeypatch):
     assert rerun("flynn", root=tmp_path, run=finishes, log=lambda _: None) == 0
     assert calls[1][calls[1].index("--forcerun") + 1] == BRANCH[3]  # went on, not over
     assert not marker.exists()
+    # A rerun of one training run keeps a marker of its own.
+    messages = []
+    assert rerun("flynn", root=tmp_path, run=killed, log=messages.append, training_seed=0) == 1
+    assert (tmp_path / "results/.rerun/flynn.seed0.started").is_file()
+    assert "flynn --training-seed 0" in messages[-1]
 
 
 def test_a_held_lock_is_a_one_line_error_naming_unlock(tmp_path):

@@ -32,3 +32,13 @@ def test_purpose_key_is_crc32_not_python_hash():
 def test_negative_seed_rejected():
     with pytest.raises(ValueError, match="non-negative"):
         seeding.rng(-1, "x")
+
+
+def test_training_runs_get_their_own_streams_and_run_zero_keeps_the_plain_one():
+    assert seeding.training_purpose("model_init", 0) == "model_init"
+    names = {seeding.training_purpose("model_init", k) for k in range(4)}
+    assert len(names) == 4
+    draws = [seeding.rng(0, seeding.training_purpose("x", k)).random(3) for k in range(3)]
+    assert not np.allclose(draws[0], draws[1]) and not np.allclose(draws[1], draws[2])
+    with pytest.raises(ValueError, match="non-negative"):
+        seeding.training_purpose("x", -1)

@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 
+import pandas as pd
 import pytest
 import yaml
 
@@ -191,60 +192,79 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
             "validation.json",
             "data/shard0.parquet",
         ):
-            assert (models / model / "iter2" / name).is_file()
-            assert sidecar_path(models / model / "iter2" / name).is_file()
+            assert (models / model / "seed0/iter2" / name).is_file()
+            assert sidecar_path(models / model / "seed0/iter2" / name).is_file()
     mobilenet = _hashes(models / "mobilenet")
-    flynn_iter1 = _hashes(models / "flynn" / "iter1")
+    flynn_iter1 = _hashes(models / "flynn/seed0/iter1")
+    # The tiny preset trains two independent runs of each model; Table 1 averages them.
+    assert (models / "flynn/seed1/iter2/checkpoint.pt").is_file()
+    per_run = pd.read_csv(tmp_path / "results/table1_seeds.csv")
+    assert sorted(per_run["training_seed"].unique()) == [0, 1]
+    table = pd.read_csv(tmp_path / "results/table1.csv")
+    assert set(table["runs"]) == {2} and len(per_run) == 2 * len(table)
+    assert "mcnemar_p_holm" in table
+    assert (tmp_path / "results/analysis/flynn/seed1/pca.json").is_file()
 
     # The audit walks Table 1 back to the raw connectome files; a tampered intermediate is
     # named, and restoring it makes the audit pass again.
     report = audit("results/table1.tex", tmp_path)
     assert report.ok, describe_break(report)
     assert "results/raw/synthetic/connections.csv.gz" in report.order
-    assert "results/models/mobilenet/iter1/data/shard0.parquet" in report.order
+    assert "results/models/mobilenet/seed0/iter1/data/shard0.parquet" in report.order
     manifest = json.loads((tmp_path / "results/provenance/manifest.json").read_text())
     assert "results/table1.tex" in manifest["files"]
     assert "results/figures/pca_kde.pdf" in manifest["files"]
-    tampered = tmp_path / "results/eval/mobilenet/checker.parquet"
+    tampered = tmp_path / "results/eval/mobilenet/seed0/checker.parquet"
     original = tampered.read_bytes()
     tampered.write_bytes(original + b"tampered")
     report = audit("results/table1.tex", tmp_path)
     assert not report.ok
-    assert describe_break(report).startswith("results/eval/mobilenet/checker.parquet: changed")
+    assert describe_break(report).startswith(
+        "results/eval/mobilenet/seed0/checker.parquet: changed"
+    )
     tampered.write_bytes(original)
     assert audit("results/table1.tex", tmp_path).ok
 
     # A train job killed mid-way leaves no output (Snakemake removes it): only that job reruns.
-    (models / "flynn/iter2/checkpoint.pt").unlink()
+    (models / "flynn/seed0/iter2/checkpoint.pt").unlink()
     plan = snakemake(tmp_path, "-n", "--quiet", "rules", configs=[override])
     assert "train_dagger" in plan.stdout and "collect_dagger" not in plan.stdout, plan.stdout
     assert snakemake(tmp_path, configs=[override]).returncode == 0
-    assert _hashes(models / "flynn" / "iter1") == flynn_iter1
+    assert _hashes(models / "flynn/seed0/iter1") == flynn_iter1
 
     # Retraining and re-evaluating FLYNN alone (the README's `flynn rerun`) leaves the other
     # models' training and evaluation files untouched; interrupted, it goes on where it stopped.
     evaluation = tmp_path / "results/eval"
     mobilenet_eval = _hashes(evaluation / "mobilenet")
     table = (tmp_path / "results/table1.tex").stat().st_mtime_ns
-    flynn_checkpoint = (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns
-    flynn_eval = (evaluation / "flynn/blind.parquet").stat().st_mtime_ns
+    flynn_checkpoint = (models / "flynn/seed0/iter2/checkpoint.pt").stat().st_mtime_ns
+    flynn_eval = (evaluation / "flynn/seed0/blind.parquet").stat().st_mtime_ns
     marker = tmp_path / "results/.rerun/flynn.started"
     # Stopped before evaluation (as a kill during evaluation would): not done, says so.
     stopped = flynn_rerun(tmp_path, "flynn", "--omit-from", "evaluate_policy", configs=[override])
     assert stopped.returncode == 1, stopped.stdout[-3000:] + stopped.stderr[-3000:]
     assert "were not remade" in stopped.stdout and "run flynn rerun flynn again" in stopped.stdout
     assert marker.is_file()
-    retrained = (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns
+    retrained = (models / "flynn/seed0/iter2/checkpoint.pt").stat().st_mtime_ns
     assert retrained > flynn_checkpoint
-    assert (evaluation / "flynn/blind.parquet").stat().st_mtime_ns == flynn_eval
+    assert (evaluation / "flynn/seed0/blind.parquet").stat().st_mtime_ns == flynn_eval
     done = flynn_rerun(tmp_path, "flynn", configs=[override])
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "audits clean" in done.stdout and not marker.exists()
-    assert (models / "flynn/iter2/checkpoint.pt").stat().st_mtime_ns == retrained  # not redone
-    assert (evaluation / "flynn/blind.parquet").stat().st_mtime_ns > flynn_eval
+    assert (
+        models / "flynn/seed0/iter2/checkpoint.pt"
+    ).stat().st_mtime_ns == retrained  # not redone
+    assert (evaluation / "flynn/seed0/blind.parquet").stat().st_mtime_ns > flynn_eval
     assert _hashes(models / "mobilenet") == mobilenet
     assert _hashes(evaluation / "mobilenet") == mobilenet_eval
     assert (tmp_path / "results/table1.tex").stat().st_mtime_ns > table
+
+    # One training run alone: `flynn rerun flynn --training-seed 1` leaves run 0 as it was.
+    run0 = _hashes(models / "flynn/seed0")
+    done = flynn_rerun(tmp_path, "flynn", "--training-seed", "1", configs=[override])
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert "rerun flynn --training-seed 1: branch remade" in done.stdout
+    assert _hashes(models / "flynn/seed0") == run0
 
     # A change in the connectome models' training section plans connectome jobs only.
     changed = tmp_path / "changed.yaml"

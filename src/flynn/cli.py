@@ -190,9 +190,12 @@ def cmd_protocol(args: argparse.Namespace) -> int:
 
 
 def cmd_rerun(args: argparse.Namespace) -> int:
-    from flynn.rerun import rerun
+    from flynn.rerun import rerun, take_training_seed
 
-    return rerun(args.model, args.snakemake_args)
+    training_seed, snakemake_args = take_training_seed(args.snakemake_args)
+    if args.training_seed is not None:
+        training_seed = args.training_seed
+    return rerun(args.model, snakemake_args, training_seed=training_seed)
 
 
 def cmd_models_summary(args: argparse.Namespace) -> int:
@@ -339,7 +342,15 @@ def build_parser() -> argparse.ArgumentParser:
         "default target (Table 1, the figures, the analysis), then audits results/table1.tex; "
         "exit 1 when the branch is unfinished or the audit fails. After an interruption, "
         "run it again: it goes on from where it stopped. "
-        "Arguments after MODEL go to Snakemake (e.g. --configfile config/tiny.yaml).",
+        "Arguments after MODEL go to Snakemake (e.g. --configfile config/tiny.yaml), except "
+        "--training-seed.",
+    )
+    sub.add_argument(
+        "--training-seed",
+        type=int,
+        default=None,
+        metavar="K",
+        help="rerun only the training run K of dagger.training_seeds (default: all runs)",
     )
     sub.add_argument("model", choices=["flynn", "smallworld", "efficientnet", "mobilenet"])
     sub.add_argument("snakemake_args", nargs=argparse.REMAINDER, help="passed to Snakemake")

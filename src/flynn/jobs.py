@@ -11,7 +11,8 @@ reads, by construction, and a key the subset lacks is a KeyError in the job, not
 Every subset carries ``preset`` (provenance records it). Model jobs get only their family's
 sections (``dagger.connectome`` or ``dagger.vision``, ``models.connectome`` or
 ``models.vision``) and not the run's model list, so editing one family or adding a model does
-not rerun the others.
+not rerun the others. Likewise they get their own ``training_seed`` (the wildcard) and not the
+list ``dagger.training_seeds``: adding a training run reruns no existing one.
 """
 
 from __future__ import annotations
@@ -76,8 +77,9 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     "summarise_pca": ("connectome.source",),
     "collect_provenance": (),
 }
-# DAgger keys a model job does not read: the other family's sections and the run's model list.
-_DAGGER_NOT_READ = ("connectome", "vision", "models")
+# DAgger keys a model job does not read: the other family's sections, the run's model list and
+# its list of training runs.
+_DAGGER_NOT_READ = ("connectome", "vision", "models", "training_seeds")
 # Evaluation keys one evaluation job reads; the rule passes its condition's state stride
 # derived (EvaluationSettings.state_stride_for).
 _EVALUATE_KEYS = ("episodes", "shards", "max_steps", "collision_merge_steps")
@@ -103,13 +105,14 @@ def subset(config: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
     return result
 
 
-def model_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
-    """What a collection or training job of ``model`` reads."""
+def model_job_config(config: Mapping[str, Any], model: str, training_seed: int) -> dict[str, Any]:
+    """What a collection or training job of ``model``'s training run ``training_seed`` reads."""
     own = model_family(model)
     dagger = config["dagger"]
     return {
         "preset": config["preset"],
         "seed": config["seed"],
+        "training_seed": training_seed,
         "device": config["device"],
         "dagger": {
             **{k: copy.deepcopy(v) for k, v in dagger.items() if k not in _DAGGER_NOT_READ},
@@ -119,11 +122,14 @@ def model_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
     }
 
 
-def evaluate_job_config(config: Mapping[str, Any], model: str) -> dict[str, Any]:
-    """What an evaluation job of ``model`` reads (its condition's stride comes separately)."""
+def evaluate_job_config(
+    config: Mapping[str, Any], model: str, training_seed: int
+) -> dict[str, Any]:
+    """What an evaluation job of ``model``'s training run ``training_seed`` reads (its
+    condition's stride comes separately). The episodes are the same for every run."""
     evaluation = (f"evaluation.{key}" for key in _EVALUATE_KEYS)
     keys = ("preset", "seed", "device", *evaluation, f"models.{model_family(model)}")
-    return subset(config, keys)
+    return {**subset(config, keys), "training_seed": training_seed}
 
 
 def job_config(
@@ -132,9 +138,9 @@ def job_config(
     """The configuration a job of ``rule`` with ``wildcards`` reads (see the module doc)."""
     wildcards = wildcards or {}
     if rule in ("collect_dagger", "train_dagger"):
-        return model_job_config(config, str(wildcards["model"]))
+        return model_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
     if rule == "evaluate_policy":
-        return evaluate_job_config(config, str(wildcards["model"]))
+        return evaluate_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
     if rule not in RULE_KEYS:
         raise KeyError(f"rule {rule!r} has no entry in flynn.jobs.RULE_KEYS")
     return subset(config, ("preset", *RULE_KEYS[rule]))

@@ -2,11 +2,13 @@
 interruption, and prove the result with an audit of Table 1's lineage.
 
 A branch is a model's DAgger files (``results/models/<model>/``) and its evaluation files
-(``results/eval/<model>/``). ``flynn rerun MODEL`` leaves a marker when it starts; a branch
-output older than the marker was not remade by this rerun and is stale. Each call forces the
-earliest stale stage (on the first call: the iteration-1 collection shards), so everything
-after it reruns; after a kill, the next call goes on from where the branch stopped instead of
-starting over. The marker goes when no stale output is left and the audit passes.
+(``results/eval/<model>/``), of all its training runs or of one (``--training-seed K``:
+``results/models/<model>/seed<K>/``, ``results/eval/<model>/seed<K>/``).
+``flynn rerun MODEL`` leaves a marker when it starts; a branch output older than the marker
+was not remade by this rerun and is stale. Each call forces the earliest stale stage (on the
+first call: the iteration-1 collection shards), so everything after it reruns; after a kill,
+the next call goes on from where the branch stopped instead of starting over. The marker goes
+when no stale output is left and the audit passes.
 """
 
 from __future__ import annotations
@@ -27,21 +29,23 @@ TABLE = "results/table1.tex"
 MARKERS = Path("results/.rerun")
 
 # (pattern, stage within an iteration); evaluation comes after every iteration.
+_RUN = r"[^/]+/seed\d+"
 _STAGES = (
-    (re.compile(r"results/models/[^/]+/iter(\d+)/data/shard\d+\.parquet$"), 0),
+    (re.compile(rf"results/models/{_RUN}/iter(\d+)/data/shard\d+\.parquet$"), 0),
     (
         re.compile(
-            r"results/models/[^/]+/iter(\d+)/(checkpoint\.pt|train_log\.parquet|validation\.json)$"
+            rf"results/models/{_RUN}/iter(\d+)/"
+            r"(checkpoint\.pt|train_log\.parquet|validation\.json)$"
         ),
         1,
     ),
     (
         re.compile(
-            r"results/eval/[^/]+/[^/]+/shard\d+\.(parquet|trajectories\.parquet|states\.npy)$"
+            rf"results/eval/{_RUN}/[^/]+/shard\d+\.(parquet|trajectories\.parquet|states\.npy)$"
         ),
         2,
     ),
-    (re.compile(r"results/eval/[^/]+/[^/]+\.(parquet|trajectories\.parquet)$"), 3),
+    (re.compile(rf"results/eval/{_RUN}/[^/]+\.(parquet|trajectories\.parquet)$"), 3),
 )
 
 
@@ -54,11 +58,17 @@ class BranchFile:
     mtime: float
 
 
-def branch_files(root: Path, model: str) -> list[BranchFile]:
-    """Outputs of ``model``'s branch under ``root``, in DAG order (collection of iteration 1
-    first, merged evaluation last). Provenance sidecars are not outputs and are left out."""
+def _run_part(model: str, training_seed: int | None) -> str:
+    return model if training_seed is None else f"{model}/seed{training_seed}"
+
+
+def branch_files(root: Path, model: str, training_seed: int | None = None) -> list[BranchFile]:
+    """Outputs of ``model``'s branch under ``root`` (every training run, or only
+    ``training_seed``'s), in DAG order (collection of iteration 1 first, merged evaluation
+    last). Provenance sidecars are not outputs and are left out."""
     found = []
-    for folder in (root / "results/models" / model, root / "results/eval" / model):
+    run = _run_part(model, training_seed)
+    for folder in (root / "results/models" / run, root / "results/eval" / run):
         for file in folder.rglob("*") if folder.is_dir() else ():
             relative = file.relative_to(root).as_posix()
             for pattern, stage in _STAGES:
@@ -70,14 +80,18 @@ def branch_files(root: Path, model: str) -> list[BranchFile]:
     return sorted(found, key=lambda f: (f.order, f.path))
 
 
-def stale_files(root: Path, model: str, since: float) -> list[BranchFile]:
+def stale_files(
+    root: Path, model: str, since: float, training_seed: int | None = None
+) -> list[BranchFile]:
     """Branch outputs older than ``since`` (not remade since the rerun started)."""
-    return [f for f in branch_files(root, model) if f.mtime < since]
+    return [f for f in branch_files(root, model, training_seed) if f.mtime < since]
 
 
-def files_to_force(root: Path, model: str, since: float) -> list[str]:
+def files_to_force(
+    root: Path, model: str, since: float, training_seed: int | None = None
+) -> list[str]:
     """The earliest stale stage of the branch: forcing it reruns everything after it."""
-    stale = stale_files(root, model, since)
+    stale = stale_files(root, model, since, training_seed)
     if not stale:
         return []
     first = stale[0].order
@@ -93,6 +107,28 @@ def _option(args: Sequence[str], names: tuple[str, ...]) -> str | None:
             if arg.startswith(name + "="):
                 return arg.split("=", 1)[1]
     return None
+
+
+def take_training_seed(args: Sequence[str]) -> tuple[int | None, list[str]]:
+    """(K, the other arguments) for ``--training-seed K`` (or ``--training-seed=K``) among
+    arguments otherwise meant for Snakemake; (None, args) without it."""
+    value = _option(args, ("--training-seed",))
+    if value is None:
+        return None, list(args)
+    if not value.isdigit():
+        raise FlynnError(f"--training-seed: expected a non-negative integer, got {value!r}")
+    rest, skip = [], False
+    for k, arg in enumerate(args):
+        if skip:
+            skip = False
+            continue
+        if arg == "--training-seed" and k + 1 < len(args):
+            skip = True
+            continue
+        if arg.startswith("--training-seed="):
+            continue
+        rest.append(arg)
+    return int(value), rest
 
 
 def _has_cores(args: Sequence[str]) -> bool:
@@ -120,10 +156,12 @@ def rerun(
     root: str | Path | None = None,
     run: Callable[[list[str]], int] = lambda command: subprocess.call(command),
     log: Callable[[str], None] = print,
+    training_seed: int | None = None,
 ) -> int:
-    """Rerun ``model``'s branch and Table 1; 0 when the branch is complete and Table 1's
-    lineage audits clean, 1 otherwise (run it again to go on). ``root`` is where Snakemake
-    runs: Snakemake's ``-d/--directory`` in ``extra``, else the current folder."""
+    """Rerun ``model``'s branch (all its training runs, or ``training_seed``'s alone) and
+    Table 1; 0 when the branch is complete and Table 1's lineage audits clean, 1 otherwise (run
+    it again to go on). ``root`` is where Snakemake runs: Snakemake's ``-d/--directory`` in
+    ``extra``, else the current folder."""
     root = Path(root or _option(extra, ("-d", "--directory")) or ".")
     has_snakefile = _option(extra, ("-s", "--snakefile")) is not None
     if not has_snakefile and not (root / "Snakefile").is_file():
@@ -134,30 +172,31 @@ def rerun(
             f"{locks}: Snakemake's lock is held: another run is going in this folder, or one was "
             "killed; if none is running, release it with: snakemake --unlock"
         )
-    marker = root / MARKERS / f"{model}.started"
+    name = model if training_seed is None else f"{model} --training-seed {training_seed}"
+    marker = root / MARKERS / f"{_run_part(model, training_seed).replace('/', '.')}.started"
     if marker.is_file():
-        log(f"rerun {model}: going on with the rerun begun at {time.ctime(marker.stat().st_mtime)}")
+        log(f"rerun {name}: going on with the rerun begun at {time.ctime(marker.stat().st_mtime)}")
     else:
         marker.parent.mkdir(parents=True, exist_ok=True)
-        marker.write_text(f"flynn rerun {model} started {time.strftime('%Y-%m-%dT%H:%M:%S')}\n")
+        marker.write_text(f"flynn rerun {name} started {time.strftime('%Y-%m-%dT%H:%M:%S')}\n")
     since = marker.stat().st_mtime
-    forced = files_to_force(root, model, since)
-    log(f"rerun {model}: forcing {len(forced)} file(s) of its branch: {' '.join(forced) or '-'}")
+    forced = files_to_force(root, model, since, training_seed)
+    log(f"rerun {name}: forcing {len(forced)} file(s) of its branch: {' '.join(forced) or '-'}")
     code = run(snakemake_command(forced, extra))
     if code != 0:
-        log(f"rerun {model}: snakemake exited with {code}; run flynn rerun {model} again to go on")
+        log(f"rerun {name}: snakemake exited with {code}; run flynn rerun {name} again to go on")
         return 1
-    left = stale_files(root, model, since)
+    left = stale_files(root, model, since, training_seed)
     if left:
         log(
-            f"rerun {model}: {len(left)} output(s) of the branch were not remade (first: "
-            f"{left[0].path}); run flynn rerun {model} again to go on"
+            f"rerun {name}: {len(left)} output(s) of the branch were not remade (first: "
+            f"{left[0].path}); run flynn rerun {name} again to go on"
         )
         return 1
     report = audit(TABLE, root)
     if not report.ok:
-        log(f"rerun {model}: {TABLE} does not audit clean: {describe_break(report)}")
+        log(f"rerun {name}: {TABLE} does not audit clean: {describe_break(report)}")
         return 1
     marker.unlink()
-    log(f"rerun {model}: branch remade and {TABLE} audits clean ({len(report.order)} files)")
+    log(f"rerun {name}: branch remade and {TABLE} audits clean ({len(report.order)} files)")
     return 0

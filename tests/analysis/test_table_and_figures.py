@@ -136,13 +136,19 @@ def test_build_table1_writes_csv_and_tex_with_caption(tmp_path, default_config):
         "connectome_source": "synthetic",
     }
     settings = evaluation_settings(default_config)
-    build_table1([episodes], settings, stamp, tmp_path / "t.tex", tmp_path / "t.csv")
+    build_table1(
+        [episodes], settings, stamp, tmp_path / "t.tex", tmp_path / "t.csv", tmp_path / "s.csv"
+    )
     text = (tmp_path / "t.tex").read_text()
     assert "commit 0123456789abcdef; config sha256 " + "f" * 64 in text.splitlines()[0]
     assert r"$n=20$" in text and "synthetic FAFB-format" in text and r"\texttt{default}" in text
     table = pd.read_csv(tmp_path / "t.csv")
     assert len(table) == 4 and {"success_low", "mcnemar_p", "spl_succ_high"} <= set(table)
     assert "FlyWire FAFB v783" in table_caption({**stamp, "connectome_source": "flywire"}, 300)
+    # Files from one training run: the per-run file is the table with the run's column.
+    per_run = pd.read_csv(tmp_path / "s.csv")
+    assert list(per_run["training_seed"]) == [0] * 4
+    pd.testing.assert_frame_equal(per_run.drop(columns="training_seed"), table)
 
 
 def test_figure_functions_return_figures(tmp_path):

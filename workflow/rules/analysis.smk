@@ -1,5 +1,6 @@
 # Internal-state analysis (paper Fig. 8): PCA / KDE of the hidden states over the evaluation
-# episodes of the four vision conditions, and the BF = BL + BR test.
+# episodes of the four vision conditions, and the BF = BL + BR test, per training run; the
+# figure shows the first run of each model, the summary all runs.
 
 
 rule analyse_pca:
@@ -7,12 +8,12 @@ rule analyse_pca:
         states=state_shards(".states.npy"),
         trajectories=state_shards(".trajectories.parquet"),
     output:
-        summary=f"{RESULTS}/analysis/pca_{{model}}.json",
-        arrays=f"{RESULTS}/analysis/pca/{{model}}.npz",
+        summary=f"{RESULTS}/analysis/{RUN}/pca.json",
+        arrays=f"{RESULTS}/analysis/{RUN}/pca.npz",
     log:
-        log_path("analyse_pca", "{model}"),
+        log_path("analyse_pca", RUN),
     benchmark:
-        benchmark_path("analyse_pca", "{model}")
+        benchmark_path("analyse_pca", RUN)
     conda:
         ENV
     resources:
@@ -25,7 +26,11 @@ rule analyse_pca:
 
 rule plot_pca:
     input:
-        expand(f"{RESULTS}/analysis/pca/{{model}}.npz", model=PCA_MODELS),
+        expand(
+            f"{RESULTS}/analysis/{RUN}/pca.npz",
+            model=PCA_MODELS,
+            training_seed=TRAINING_SEEDS[0],
+        ),
     output:
         report(
             figure_pair("pca_kde"),
@@ -46,7 +51,11 @@ rule plot_pca:
 
 rule summarise_pca:
     input:
-        expand(f"{RESULTS}/analysis/pca_{{model}}.json", model=PCA_MODELS),
+        expand(
+            f"{RESULTS}/analysis/{RUN}/pca.json",
+            model=PCA_MODELS,
+            training_seed=TRAINING_SEEDS,
+        ),
     output:
         report(
             f"{RESULTS}/analysis/pca_summary.tex",

@@ -43,6 +43,9 @@ RESULTS = "results"
 CONNECTOME = config["connectome"]
 ENV = "../envs/flynn.yaml"
 DAGGER = config["dagger"]
+# Independent training runs of every model: results/models/<model>/seed<k>/ and
+# results/eval/<model>/seed<k>/.
+TRAINING_SEEDS = DAGGER["training_seeds"]
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
 
@@ -50,6 +53,7 @@ wildcard_constraints:
     wiring="|".join(sorted(set(MODEL_WIRING.values()))),
     model="|".join(MODELS),
     iteration=r"\d+",
+    training_seed=r"\d+",
     condition="|".join(EVAL_CONDITIONS),
     shard=r"\d+",
     fafb_file="|".join(re.escape(name) for name in FLYWIRE_FILES),
@@ -97,18 +101,27 @@ def backbone_weights(wildcards):
     ]
 
 
+# One training run's folder (the rules' wildcards spelled out).
+RUN = "{model}/seed{training_seed}"
+
+
+def run_folder(kind, wildcards):
+    """results/<kind>/<model>/seed<k> of the job's training run (kind: models or eval)."""
+    return f"{RESULTS}/{kind}/{wildcards.model}/seed{wildcards.training_seed}"
+
+
 def previous_checkpoint(wildcards):
     """Iteration i collects and trains starting from iteration i - 1's weights."""
     iteration = int(wildcards.iteration)
     if iteration == 1:
         return []
-    return f"{RESULTS}/models/{wildcards.model}/iter{iteration - 1}/checkpoint.pt"
+    return f"{run_folder('models', wildcards)}/iter{iteration - 1}/checkpoint.pt"
 
 
 def cumulative_shards(wildcards):
-    """Every shard collected for the model up to this iteration (the DAgger pool)."""
+    """Every shard collected for the training run up to this iteration (the DAgger pool)."""
     return [
-        f"{RESULTS}/models/{wildcards.model}/iter{i}/data/shard{s}.parquet"
+        f"{run_folder('models', wildcards)}/iter{i}/data/shard{s}.parquet"
         for i in range(1, int(wildcards.iteration) + 1)
         for s in range(DAGGER["shards"])
     ]
@@ -163,7 +176,7 @@ def evaluation_shards(suffix):
     """The shard files of the job's model and condition that merge_evaluation gathers."""
 
     def files(wildcards):
-        folder = os.path.join(RESULTS, "eval", wildcards.model, wildcards.condition)
+        folder = os.path.join(run_folder("eval", wildcards), wildcards.condition)
         return [
             os.path.join(folder, f"shard{shard}{suffix}")
             for shard in range(EVALUATION["shards"])
@@ -172,11 +185,13 @@ def evaluation_shards(suffix):
     return files
 
 
-def merged_evaluations(kind):
-    """Merged per-(model, condition) files of every evaluated model ("" or ".trajectories")."""
+def merged_evaluations(kind, training_seeds=TRAINING_SEEDS):
+    """Merged per-(model, training run, condition) files of every evaluated model ("" or
+    ".trajectories")."""
     return expand(
-        f"{RESULTS}/eval/{{model}}/{{condition}}{kind}.parquet",
+        f"{RESULTS}/eval/{RUN}/{{condition}}{kind}.parquet",
         model=DAGGER["models"],
+        training_seed=training_seeds,
         condition=EVALUATION["conditions"],
     )
 
@@ -211,11 +226,11 @@ PCA_TARGETS = (
 
 
 def state_shards(suffix):
-    """Per-shard evaluation files of one model's four vision conditions."""
+    """Per-shard evaluation files of one training run's four vision conditions."""
 
     def files(wildcards):
         return expand(
-            f"{RESULTS}/eval/{wildcards.model}/{{condition}}/shard{{shard}}{suffix}",
+            f"{run_folder('eval', wildcards)}/{{condition}}/shard{{shard}}{suffix}",
             condition=PCA_CONDITIONS,
             shard=range(EVALUATION["shards"]),
         )

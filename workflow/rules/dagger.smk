@@ -1,4 +1,5 @@
-# DAgger: collect_dagger(model, iteration, shard) -> train_dagger(model, iteration), per model.
+# DAgger: collect_dagger(model, training_seed, iteration, shard) -> train_dagger(model,
+# training_seed, iteration), per model and independent training run.
 
 
 rule download_imagenet_weights:
@@ -20,11 +21,11 @@ rule collect_dagger:
         wiring=wiring_files,
         weights=backbone_weights,
     output:
-        f"{RESULTS}/models/{{model}}/iter{{iteration}}/data/shard{{shard}}.parquet",
+        f"{RESULTS}/models/{RUN}/iter{{iteration}}/data/shard{{shard}}.parquet",
     log:
-        log_path("collect_dagger", "{model}", "iter{iteration}", "shard{shard}"),
+        log_path("collect_dagger", RUN, "iter{iteration}", "shard{shard}"),
     benchmark:
-        benchmark_path("collect_dagger", "{model}", "iter{iteration}", "shard{shard}")
+        benchmark_path("collect_dagger", RUN, "iter{iteration}", "shard{shard}")
     priority: model_chain_priority
     conda:
         ENV
@@ -43,13 +44,13 @@ rule train_dagger:
         wiring=wiring_files,
         weights=backbone_weights,
     output:
-        checkpoint=f"{RESULTS}/models/{{model}}/iter{{iteration}}/checkpoint.pt",
-        train_log=f"{RESULTS}/models/{{model}}/iter{{iteration}}/train_log.parquet",
-        validation=f"{RESULTS}/models/{{model}}/iter{{iteration}}/validation.json",
+        checkpoint=f"{RESULTS}/models/{RUN}/iter{{iteration}}/checkpoint.pt",
+        train_log=f"{RESULTS}/models/{RUN}/iter{{iteration}}/train_log.parquet",
+        validation=f"{RESULTS}/models/{RUN}/iter{{iteration}}/validation.json",
     log:
-        log_path("train_dagger", "{model}", "iter{iteration}"),
+        log_path("train_dagger", RUN, "iter{iteration}"),
     benchmark:
-        benchmark_path("train_dagger", "{model}", "iter{iteration}")
+        benchmark_path("train_dagger", RUN, "iter{iteration}")
     priority: model_chain_priority
     conda:
         ENV

@@ -4,17 +4,17 @@
 
 rule evaluate_policy:
     input:
-        checkpoint=f"{RESULTS}/models/{{model}}/iter{FINAL_ITERATION}/checkpoint.pt",
+        checkpoint=f"{RESULTS}/models/{RUN}/iter{FINAL_ITERATION}/checkpoint.pt",
         wiring=wiring_files,
         weights=backbone_weights,
     output:
-        episodes=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.parquet",
-        trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.trajectories.parquet",
-        states=f"{RESULTS}/eval/{{model}}/{{condition}}/shard{{shard}}.states.npy",
+        episodes=f"{RESULTS}/eval/{RUN}/{{condition}}/shard{{shard}}.parquet",
+        trajectories=f"{RESULTS}/eval/{RUN}/{{condition}}/shard{{shard}}.trajectories.parquet",
+        states=f"{RESULTS}/eval/{RUN}/{{condition}}/shard{{shard}}.states.npy",
     log:
-        log_path("evaluate_policy", "{model}", "{condition}", "shard{shard}"),
+        log_path("evaluate_policy", RUN, "{condition}", "shard{shard}"),
     benchmark:
-        benchmark_path("evaluate_policy", "{model}", "{condition}", "shard{shard}")
+        benchmark_path("evaluate_policy", RUN, "{condition}", "shard{shard}")
     priority: model_chain_priority
     conda:
         ENV
@@ -33,10 +33,10 @@ rule merge_evaluation:
         episodes=evaluation_shards(".parquet"),
         trajectories=evaluation_shards(".trajectories.parquet"),
     output:
-        episodes=f"{RESULTS}/eval/{{model}}/{{condition}}.parquet",
-        trajectories=f"{RESULTS}/eval/{{model}}/{{condition}}.trajectories.parquet",
+        episodes=f"{RESULTS}/eval/{RUN}/{{condition}}.parquet",
+        trajectories=f"{RESULTS}/eval/{RUN}/{{condition}}.trajectories.parquet",
     log:
-        log_path("merge_evaluation", "{model}", "{condition}"),
+        log_path("merge_evaluation", RUN, "{condition}"),
     conda:
         ENV
     params:
@@ -57,6 +57,11 @@ rule make_table1:
         csv=report(
             f"{RESULTS}/table1.csv",
             caption="../report/table1_csv.rst",
+            category="Table 1",
+        ),
+        seeds_csv=report(
+            f"{RESULTS}/table1_seeds.csv",
+            caption="../report/table1_seeds.rst",
             category="Table 1",
         ),
     log:
@@ -90,10 +95,11 @@ rule plot_performance:
         "../scripts/plot_performance.py"
 
 
+# The trajectory figures show the first training run of each model (the same episodes).
 rule plot_trajectories:
     input:
-        episodes=merged_evaluations(""),
-        trajectories=merged_evaluations(".trajectories"),
+        episodes=merged_evaluations("", TRAINING_SEEDS[:1]),
+        trajectories=merged_evaluations(".trajectories", TRAINING_SEEDS[:1]),
     output:
         flynn=report(
             figure_pair("trajectories_flynn"),

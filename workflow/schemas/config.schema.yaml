@@ -8,7 +8,7 @@ additionalProperties: false
 properties:
   preset:
     type: string
-    enum: [default, tiny, paper]
+    enum: [default, tiny, paper, seeds]
     default: default
     description: Name of the preset this run follows; recorded in provenance and table captions.
   seed:
@@ -284,6 +284,17 @@ properties:
         minItems: 1
         default: [flynn, smallworld, efficientnet, mobilenet]
         description: Models trained (and later evaluated) by this run.
+      training_seeds:
+        type: array
+        items: {type: integer, minimum: 0}
+        minItems: 1
+        uniqueItems: true
+        default: [0]
+        description: >-
+          Independent training runs of every model (results/models/<model>/seed<k>/): each has
+          its own DAgger layouts, noise, sampling and initial weights; all are evaluated on the
+          same episodes. Seed 0 is the single run of earlier versions, number for number. With
+          several, Table 1 gives means over the runs (config/seeds.yaml).
       iterations:
         type: integer
         minimum: 1

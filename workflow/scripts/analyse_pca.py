@@ -2,10 +2,11 @@
 
 from flynn.analysis.results import build_pca
 from flynn.rulekit import run_rule
+from flynn.seeding import training_purpose
 
 
 def body(job):
-    model = job.wildcards["model"]
+    model, training_seed = job.wildcards["model"], int(job.wildcards["training_seed"])
     seed = int(job.config["seed"])
     build_pca(
         model,
@@ -16,8 +17,9 @@ def body(job):
         job.output.summary,
         job.output.arrays,
         job.logger.info,
+        training_seed,
     )
-    return {"seed": seed, "stream": f"pca_bootstrap/{model}"}
+    return {"seed": seed, "stream": training_purpose(f"pca_bootstrap/{model}", training_seed)}
 
 
 run_rule(snakemake, body)

@@ -13,7 +13,13 @@ def body(job):
     seeds = settings.shard_seeds(int(job.wildcards["shard"]))
     policy = policy_for_iteration(model, job.config, job.input.checkpoint)
     episodes, trajectories, states = evaluate_episodes(
-        policy, model, condition, seeds, settings, job.logger.info
+        policy,
+        model,
+        condition,
+        seeds,
+        settings,
+        job.logger.info,
+        training_seed=int(job.config["training_seed"]),
     )
     write_npy(job.output.states, states)
     write_parquet(job.output.trajectories, trajectories)

@@ -9,7 +9,9 @@ from flynn.rulekit import run_rule
 def body(job):
     settings = evaluation_settings(job.config)
     stamp = {**run_stamp(job.config), "protocol_deviations": job.params.protocol_deviations}
-    summary = build_table1(list(job.input), settings, stamp, job.output.tex, job.output.csv)
+    summary = build_table1(
+        list(job.input), settings, stamp, job.output.tex, job.output.csv, job.output.seeds_csv
+    )
     for row in summary.itertuples():
         job.logger.info(
             "%s / %s: success %.1f %% (%d/%d), SPL %.2f",

@@ -324,28 +324,63 @@ def _interval(intervals: Mapping[str, Sequence[float]], key: str, digits: int) -
 MACRO_NAMES = {"flynn": "FLYNN", "smallworld": "SmallWorldNet"}
 
 
+def _run_values(summary: Mapping[str, Any]) -> dict[str, float]:
+    """The four quoted numbers of one training run's analysis."""
+    result = summary["superposition"]
+    return {
+        "BF": result["BF_norm"],
+        "BLBR": result["BL_plus_BR_norm"],
+        "Cosine": result["cosine"],
+        "Variance": 100 * summary["pca"]["explained_variance_total"],
+    }
+
+
+DIGITS = {"BF": 2, "BLBR": 2, "Cosine": 4, "Variance": 1}
+INTERVAL_KEYS = {"BF": "BF_norm", "BLBR": "BL_plus_BR_norm", "Cosine": "cosine"}
+
+
+def _over_runs(summaries: Sequence[Mapping[str, Any]]) -> tuple[dict[str, float], dict]:
+    """(values, intervals) of one model: its run's, or with several training runs the mean
+    over the runs and, in place of the bootstrap interval, the range across runs."""
+    if len(summaries) == 1:
+        values = _run_values(summaries[0])
+        return values, summaries[0].get("bootstrap", {}).get("intervals", {})
+    per_run = [_run_values(s) for s in summaries]
+    values = {key: float(np.mean([v[key] for v in per_run])) for key in DIGITS}
+    ranges = {
+        INTERVAL_KEYS[key]: [min(v[key] for v in per_run), max(v[key] for v in per_run)]
+        for key in INTERVAL_KEYS
+    }
+    return values, ranges
+
+
 def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> str:
     """The numbers the paper quotes, as macros (\\pcaFLYNNBF, \\pcaFLYNNBLBR, \\pcaFLYNNCosine,
-    \\pcaFLYNNVariance, likewise for SmallWorldNet) and a small tabular, ready to \\input."""
+    \\pcaFLYNNVariance, likewise for SmallWorldNet) and a small tabular, ready to \\input.
+
+    One row per model. With one training run per model the intervals are that run's bootstrap
+    intervals; with several the values are means over the runs and the brackets their range
+    across runs (a comment line in the file says so)."""
     lines = [f"% {line}" for line in comment.splitlines()] if comment else []
     rows = []
+    by_model: dict[str, list[Mapping[str, Any]]] = {}
     for summary in summaries:
-        name = MACRO_NAMES.get(summary["model"], summary["model"])
-        result = summary["superposition"]
-        intervals = summary.get("bootstrap", {}).get("intervals", {})
-        variance = 100 * summary["pca"]["explained_variance_total"]
-        values = {
-            "BF": f"{result['BF_norm']:.2f}",
-            "BLBR": f"{result['BL_plus_BR_norm']:.2f}",
-            "Cosine": f"{result['cosine']:.4f}",
-            "Variance": f"{variance:.1f}",
-        }
+        by_model.setdefault(summary["model"], []).append(summary)
+    runs = max(len(group) for group in by_model.values()) if by_model else 1
+    for model, group in by_model.items():
+        name = MACRO_NAMES.get(model, model)
+        numbers, intervals = _over_runs(group)
+        values = {key: f"{numbers[key]:.{DIGITS[key]}f}" for key in DIGITS}
         for key, value in values.items():
             lines.append(rf"\providecommand{{\pca{name}{key}}}{{{value}}}")
         rows.append(
             f"{name} & {values['BF']}{_interval(intervals, 'BF_norm', 2)} & "
             f"{values['BLBR']}{_interval(intervals, 'BL_plus_BR_norm', 2)} & "
             f"{values['Cosine']}{_interval(intervals, 'cosine', 4)} & {values['Variance']} \\\\"
+        )
+    if runs > 1:
+        lines.append(
+            f"% means over {runs} training runs per model; brackets: the range across the runs"
         )
     lines += [
         r"\begin{tabular}{l c c c c}",

@@ -17,7 +17,8 @@ from flynn.analysis.table import (
     REFERENCE_MODEL,
     ordered,
     render_latex,
-    summarise,
+    summarise_runs,
+    training_seeds,
 )
 from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
@@ -42,16 +43,30 @@ def read_frames(paths: Sequence[str | Path]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
-def table_caption(stamp: Mapping[str, str], episodes_per_condition: int) -> str:
+def table_caption(
+    stamp: Mapping[str, str], episodes_per_condition: int, training_runs: int = 1
+) -> str:
     """The caption: what was compared, and which preset, connectome and commit made it."""
     source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
+    if training_runs == 1:
+        counts, spread = f"$n={episodes_per_condition}$ per condition", "Mean$\\pm$std. "
+    else:
+        counts = (
+            f"$n={episodes_per_condition}$ per condition for each of {training_runs} "
+            "independently trained runs of every model"
+        )
+        spread = (
+            "Mean over the training runs$\\pm$standard deviation across runs "
+            "(every run's rows in table1\\_seeds.csv). "
+        )
     return (
         "Model performance comparisons across environment textures and vision conditions "
-        f"(number of episodes $n={episodes_per_condition}$ per condition; best values in bold). "
+        f"(number of episodes {counts}; best values in bold). "
         "The full-vision rows use the checkerboard (training) and realistic-texture (OOD) "
         "environments; the partial- and total-vision-loss conditions use the checkerboard "
-        "environment with the indicated camera(s) disabled. Mean$\\pm$std. "
-        f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
+        "environment with the indicated camera(s) disabled. "
+        + spread
+        + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
         + protocol_sentence(stamp.get("protocol_deviations"))
     )
@@ -75,12 +90,14 @@ def build_table1(
     stamp: Mapping[str, str],
     out_tex: str | Path,
     out_csv: str | Path,
+    out_seeds_csv: str | Path,
 ) -> pd.DataFrame:
-    """Summaries of every (condition, model) to CSV, and the LaTeX table; returns the summary."""
+    """Summaries of every (condition, model) to CSV (over all training runs) and of every
+    training run alone (``out_seeds_csv``), and the LaTeX table; returns the summary."""
     episodes = read_frames(episode_files)
     if episodes.empty:
         raise FlynnError("table1: no evaluation episodes among the inputs")
-    summary = summarise(
+    summary, per_run = summarise_runs(
         episodes,
         seed=settings.seed,
         bootstrap_samples=settings.bootstrap_samples,
@@ -88,7 +105,7 @@ def build_table1(
         significance=settings.significance,
     )
     counts = summary["episodes"].unique()
-    caption = table_caption(stamp, int(counts.max()))
+    caption = table_caption(stamp, int(counts.max()), len(training_seeds(episodes)))
     comment = (
         f"flynn Table 1; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"
         f"; preset {stamp.get('preset')}; connectome {stamp.get('connectome_source')}"
@@ -102,6 +119,8 @@ def build_table1(
     )
     with atomic_path(out_csv) as temp:
         summary.to_csv(temp, index=False, float_format="%.6g")
+    with atomic_path(out_seeds_csv) as temp:
+        per_run.to_csv(temp, index=False, float_format="%.6g")
     write_text(out_tex, latex)
     return summary
 
@@ -237,8 +256,10 @@ def build_pca(
     out_json: str | Path,
     out_npz: str | Path,
     log: Callable[[str], None] = print,
+    training_seed: int = 0,
 ) -> dict[str, Any]:
-    """pca_<model>.json (numbers) and pca/<model>.npz (the KDE grids for the figure)."""
+    """analysis/<model>/seed<k>/pca.json (numbers) and pca.npz (the KDE grids for the figure)
+    of one training run."""
     sources = pca.open_sources(states_files, trajectory_files)
     summary, arrays = pca.analyse(
         model,
@@ -246,9 +267,10 @@ def build_pca(
         n_components=int(analysis["components"]),
         bootstrap_samples=int(analysis["bootstrap_samples"]),
         confidence=float(analysis["confidence"]),
-        rng=seeding.rng(seed, f"pca_bootstrap/{model}"),
+        rng=seeding.rng(seed, seeding.training_purpose(f"pca_bootstrap/{model}", training_seed)),
         log=log,
     )
+    summary = {"model": summary["model"], "training_seed": training_seed, **summary}
     with atomic_path(out_npz) as temp, open(temp, "wb") as stream:
         np.savez(stream, **arrays)
     write_json(out_json, summary)
@@ -274,7 +296,7 @@ def build_pca_figure(
 def build_pca_summary(
     json_files: Sequence[str | Path], stamp: Mapping[str, str], out_tex: str | Path
 ) -> None:
-    """results/analysis/pca_summary.tex from the pca_<model>.json files."""
+    """results/analysis/pca_summary.tex from every training run's pca.json."""
     summaries = [read_json(path) for path in json_files]
     comment = (
         f"flynn PCA summary; commit {stamp.get('commit')}; config sha256 "

@@ -15,6 +15,12 @@ import numpy as np
 import pandas as pd
 
 from flynn import seeding
+from flynn.evaluate.seed_stats import (
+    holm_adjust,
+    mean_of_seed_means,
+    pooled_mcnemar,
+    two_level_bootstrap_interval,
+)
 from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
 
 MODEL_LABELS = {
@@ -135,6 +141,144 @@ def summarise(
     return pd.DataFrame(rows)
 
 
+def training_seeds(episodes: pd.DataFrame) -> list[int]:
+    """The training runs in per-episode rows (files from before training runs: run 0)."""
+    if "training_seed" not in episodes:
+        return [0]
+    return sorted(int(s) for s in episodes["training_seed"].unique())
+
+
+def summarise_runs(
+    episodes: pd.DataFrame,
+    *,
+    seed: int,
+    bootstrap_samples: int = 2000,
+    confidence: float = 0.95,
+    significance: float = 0.05,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(table, per_run): Table 1's rows and every training run's own rows.
+
+    per_run: :func:`summarise` of each training run alone (its McNemar against FLYNN's run of
+    the same training seed), with a ``training_seed`` column.
+    table: with one training run, that run's rows (the single-run table). With several, one row
+    per (condition, model): each value the mean over the runs of the run's value, ``*_std`` the
+    standard deviation across runs, intervals from a two-level bootstrap (runs, then episodes
+    within each drawn run), and the McNemar test on the pooled (run, episode) pairs against
+    FLYNN with Holm's correction over all the table's tests (``mcnemar_p_holm``, which
+    ``differs`` then reads)."""
+    runs = training_seeds(episodes)
+    if "training_seed" not in episodes:
+        episodes = episodes.assign(training_seed=0)
+    options = dict(
+        seed=seed,
+        bootstrap_samples=bootstrap_samples,
+        confidence=confidence,
+        significance=significance,
+    )
+    per_run = pd.concat(
+        [
+            summarise(episodes[episodes["training_seed"] == run], **options).assign(
+                training_seed=run
+            )
+            for run in runs
+        ],
+        ignore_index=True,
+    )
+    per_run.insert(2, "training_seed", per_run.pop("training_seed"))
+    if len(runs) == 1:
+        return per_run.drop(columns="training_seed"), per_run
+    return _summarise_over_runs(episodes, runs, per_run, **options), per_run
+
+
+def _by_run(group: pd.DataFrame, runs: Sequence[int], column: str, successes_only: bool):
+    """Per training run, the values of ``column`` (episodes ordered by seed)."""
+    values = []
+    for run in runs:
+        rows = group[group["training_seed"] == run].sort_values("seed")
+        column_values = rows[column].to_numpy(dtype=np.float64)
+        values.append(
+            column_values[rows["success"].to_numpy(bool)] if successes_only else column_values
+        )
+    return values
+
+
+def _summarise_over_runs(
+    episodes: pd.DataFrame,
+    runs: Sequence[int],
+    per_run: pd.DataFrame,
+    *,
+    seed: int,
+    bootstrap_samples: int,
+    confidence: float,
+    significance: float,
+) -> pd.DataFrame:
+    rows = []
+    conditions = ordered(episodes["condition"], CONDITION_LABELS)
+    models = ordered(episodes["model"], MODEL_LABELS)
+    for ci, condition in enumerate(conditions):
+        in_condition = episodes[episodes["condition"] == condition]
+        reference = in_condition[in_condition["model"] == REFERENCE_MODEL]
+        for mi, model in enumerate(models):
+            group = in_condition[in_condition["model"] == model]
+            if group.empty:
+                continue
+            own = per_run[(per_run["condition"] == condition) & (per_run["model"] == model)]
+            rng = seeding.rng(seed, "table1_run_bootstrap", ci, mi)
+            success = _by_run(group, runs, "success", False)
+            low, high = two_level_bootstrap_interval(success, rng, bootstrap_samples, confidence)
+            row = {
+                "condition": condition,
+                "model": model,
+                "runs": len(own),
+                "episodes": int(own["episodes"].max()),
+                "successes": int(own["successes"].sum()),
+                "success_rate": mean_of_seed_means(success),
+                "success_std": _std(own["success_rate"].to_numpy(np.float64)),
+                "success_low": low,
+                "success_high": high,
+            }
+            for prefix, column, successes_only in MEANS:
+                values = _by_run(group, runs, column, successes_only)
+                run_means = own[f"{prefix}_mean"].to_numpy(np.float64)
+                row[f"{prefix}_mean"] = mean_of_seed_means(values)
+                row[f"{prefix}_std"] = _std(run_means[~np.isnan(run_means)])
+                row[f"{prefix}_low"], row[f"{prefix}_high"] = two_level_bootstrap_interval(
+                    values, rng, bootstrap_samples, confidence
+                )
+            collisions = group["collisions"].to_numpy(dtype=np.float64)
+            total = collisions.sum()
+            failed = ~group["success"].to_numpy(dtype=bool)
+            row["collisions_failed_share"] = (
+                float(collisions[failed].sum() / total) if total > 0 else 0.0
+            )
+            row.update(_pooled_test(reference, group, model, runs))
+            rows.append(row)
+    table = pd.DataFrame(rows)
+    table["mcnemar_p_holm"] = holm_adjust(table["mcnemar_p"].tolist())
+    table["differs"] = table["mcnemar_p_holm"] < significance
+    return table
+
+
+def _pooled_test(
+    reference: pd.DataFrame, group: pd.DataFrame, model: str, runs: Sequence[int]
+) -> dict[str, float | int | None]:
+    """McNemar of ``model`` against FLYNN on the (training run, episode) pairs both ran."""
+    empty = {"mcnemar_p": None, "only_flynn": None, "only_model": None}
+    if model == REFERENCE_MODEL or reference.empty:
+        return empty
+    ours, theirs = [], []
+    for run in runs:
+        mine = group[group["training_seed"] == run].set_index("seed")["success"]
+        flynn = reference[reference["training_seed"] == run].set_index("seed")["success"]
+        shared = mine.index.intersection(flynn.index).sort_values()
+        ours.append(mine.loc[shared].to_numpy(dtype=bool))
+        theirs.append(flynn.loc[shared].to_numpy(dtype=bool))
+    if not sum(len(o) for o in ours):
+        return empty
+    p, only_flynn, only_model = pooled_mcnemar(theirs, ours)
+    return {"mcnemar_p": p, "only_flynn": only_flynn, "only_model": only_model}
+
+
 def _paired_test(
     reference: pd.DataFrame, group: pd.DataFrame, model: str, significance: float
 ) -> dict[str, float | int | bool | None]:
@@ -216,6 +360,17 @@ def _cell(row: pd.Series, column: Column, mark: str | None) -> str:
     return text
 
 
+def _test_note(summary: pd.DataFrame) -> str:
+    """Which test the table's marks come from."""
+    if "mcnemar_p_holm" not in summary:
+        return "exact McNemar test"
+    tests = int(summary["mcnemar_p"].notna().sum())
+    return (
+        "exact McNemar test on the pooled (training run, episode) pairs, "
+        f"Holm-corrected over the table's {tests} tests"
+    )
+
+
 def render_latex(
     summary: pd.DataFrame,
     *,
@@ -259,7 +414,7 @@ def render_latex(
         r"rates (at most "
         rf"{near_zero_success * 100:.0f}\,\%) reflect stalling rather than effective navigation, "
         r"and are therefore not highlighted in bold. "
-        rf"$^{{*}}$Success differs from FLYNN's on the same episodes (exact McNemar test, "
+        rf"$^{{*}}$Success differs from FLYNN's on the same episodes ({_test_note(summary)}, "
         rf"$p<{significance:g}$). 95\,\% intervals of every value are in table1.csv.}}",
         r"\end{table*}",
     ]

@@ -55,7 +55,12 @@ def collect_shard(
     envs = [NavigationEnv("checker", "full") for _ in seeds]
     experts = [ExpertPolicy() for _ in seeds]
     rngs = [
-        seeding.rng(settings.seed, f"dagger_noise/{settings.model}", iteration, int(s) % 2**31)
+        seeding.rng(
+            settings.seed,
+            settings.stream(f"dagger_noise/{settings.model}"),
+            iteration,
+            int(s) % 2**31,
+        )
         for s in seeds
     ]
     noise = [0.0] * len(seeds)

@@ -50,6 +50,13 @@ class DaggerSettings:
     validation_episodes: int
     train: TrainSettings
     seed: int
+    # Which independent training run of the model this is (dagger.training_seeds): its own
+    # DAgger layouts, noise, sampling and initialisation; the validation layouts are shared.
+    training_seed: int
+
+    def stream(self, purpose: str) -> str:
+        """The random stream ``purpose`` of this training run (seeding.training_purpose)."""
+        return seeding.training_purpose(purpose, self.training_seed)
 
     def beta_at(self, iteration: int) -> float:
         """Teacher share in iteration (1-based); the last value repeats."""
@@ -66,13 +73,16 @@ class DaggerSettings:
         count = max(0, min(per_shard, self.episodes_per_iteration - first))
         return [
             TRAIN_SEED_BASE
-            + seeding.derived_seed(self.seed, f"dagger/{self.model}", iteration, first + k)
+            + seeding.derived_seed(
+                self.seed, self.stream(f"dagger/{self.model}"), iteration, first + k
+            )
             % TRAIN_SEED_BASE
             for k in range(count)
         ]
 
     def validation_seeds(self) -> list[int]:
-        """Held-out checker layouts for the progress check after each iteration."""
+        """Held-out checker layouts for the progress check after each iteration (the same for
+        every model and training run, so that their validation curves compare)."""
         return [
             TRAIN_SEED_BASE
             + seeding.derived_seed(self.seed, "dagger/validation", k) % TRAIN_SEED_BASE
@@ -80,9 +90,18 @@ class DaggerSettings:
         ]
 
 
+def training_seed_of(config: Mapping[str, Any]) -> int:
+    """The training run ``config`` describes: a model job's own ``training_seed``, or, for the
+    whole run's configuration, the first of ``dagger.training_seeds``."""
+    if "training_seed" in config:
+        return int(config["training_seed"])
+    return int(config["dagger"]["training_seeds"][0])
+
+
 def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
     """Typed view of ``dagger`` for ``model``: the shared keys, then its family's section
-    (``dagger.connectome`` or ``dagger.vision``), whose train_steps / batch_chunks win when set."""
+    (``dagger.connectome`` or ``dagger.vision``), whose train_steps / batch_chunks win when set.
+    The training run is :func:`training_seed_of` ``config``."""
     section = config["dagger"]
     name = model_family(model)
     family = section[name]
@@ -96,5 +115,6 @@ def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
         "batch_chunks": family_value(section, name, "batch_chunks"),
         "train": train,
         "seed": config["seed"],
+        "training_seed": training_seed_of(config),
     }
     return typed(DaggerSettings, values, "dagger")

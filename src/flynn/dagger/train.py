@@ -78,9 +78,11 @@ def train_iteration(
     checkpoint and the loss log; return the validation summary."""
     train = settings.train
     torch.manual_seed(
-        seeding.derived_seed(settings.seed, f"dagger_train/{settings.model}", iteration)
+        seeding.derived_seed(
+            settings.seed, settings.stream(f"dagger_train/{settings.model}"), iteration
+        )
     )
-    rng = seeding.rng(settings.seed, f"dagger_sampler/{settings.model}", iteration)
+    rng = seeding.rng(settings.seed, settings.stream(f"dagger_sampler/{settings.model}"), iteration)
     validation = settings.validation_seeds()
     summary: dict[str, Any] = {"model": settings.model, "iteration": iteration}
     if iteration == 1:
@@ -139,6 +141,7 @@ def train_iteration(
         "model_config": model_config,
         "train_config": {**asdict(settings), "train": asdict(train)},
         "seed": settings.seed,
+        "training_seed": settings.training_seed,
         "data_sha256": {str(Path(p)): sha256_file(p) for p in shards},
     }
     with atomic_path(out_checkpoint) as temp:

@@ -20,11 +20,14 @@ def evaluate_episodes(
     seeds: Sequence[int],
     settings: EvaluationSettings,
     log: Callable[[str], None] = print,
+    training_seed: int = 0,
 ) -> tuple[pd.DataFrame, pd.DataFrame, np.ndarray]:
     """Run the episodes and return (episodes, trajectories, states).
 
-    episodes: one row per seed (model, condition, EPISODE_COLUMNS).
-    trajectories: one row per step (model, condition, seed, step, x, y, yaw, commands, touch,
+    episodes: one row per seed (model, training_seed, condition, EPISODE_COLUMNS); seed is the
+    episode's layout seed, training_seed the model's training run.
+    trajectories: one row per step (model, training_seed, condition, seed, step, x, y, yaw,
+    commands, touch,
     state_row: the row of ``states`` holding that step's hidden state, -1 if not kept).
     states: (S, H) float16 hidden states of the kept steps (S = 0 when none are kept)."""
     spec = settings.condition(condition)
@@ -59,9 +62,11 @@ def evaluate_episodes(
         paths.append(outcome.trajectory.assign(seed=outcome.seed, state_row=state_row))
     episodes = pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
     episodes.insert(0, "condition", condition)
+    episodes.insert(0, "training_seed", training_seed)
     episodes.insert(0, "model", model)
     trajectories = pd.concat(paths, ignore_index=True) if paths else pd.DataFrame()
     trajectories.insert(0, "condition", condition)
+    trajectories.insert(0, "training_seed", training_seed)
     trajectories.insert(0, "model", model)
     trajectories = trajectories.astype(
         {"x": np.float32, "y": np.float32, "yaw": np.float32, "step": np.int32}
@@ -70,7 +75,8 @@ def evaluate_episodes(
     states = np.concatenate(kept) if kept else np.zeros((0, width), dtype=np.float16)
     solved = int(episodes["success"].sum())
     log(
-        f"evaluate {model} {condition}: {solved}/{len(episodes)} successes, mean SPL "
+        f"evaluate {model} (training seed {training_seed}) {condition}: "
+        f"{solved}/{len(episodes)} successes, mean SPL "
         f"{episodes['spl'].mean():.3f}, {episodes['collisions'].mean():.2f} collisions per episode"
     )
     return episodes, trajectories, states

@@ -24,9 +24,11 @@ def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
 def policy_for_iteration(
     model: str, config: dict[str, Any], checkpoint: str | Path | None
 ) -> Policy:
-    """The model as it enters an iteration: freshly initialised (on the CPU, so the weights do
-    not depend on the device), or iteration i - 1's weights; then moved to ``config['device']``."""
-    policy = build_policy(model, config).to(resolve_device(config.get("device", "cpu")))
+    """The model as it enters an iteration: freshly initialised for the job's training run
+    (on the CPU, so the weights do not depend on the device), or iteration i - 1's weights;
+    then moved to ``config['device']``. ``config`` is the job's (flynn.jobs)."""
+    initial = build_policy(model, config, training_seed=int(config.get("training_seed", 0)))
+    policy = initial.to(resolve_device(config.get("device", "cpu")))
     if checkpoint:
         load_checkpoint(policy, checkpoint)
     return policy

@@ -47,14 +47,22 @@ def vision_model_config(
 
 
 def build_policy(
-    name: str, config: Mapping[str, Any], connectome_root: str | Path = "results/connectome"
+    name: str,
+    config: Mapping[str, Any],
+    connectome_root: str | Path = "results/connectome",
+    training_seed: int = 0,
 ) -> Policy:
-    """A freshly initialised model; the initial weights follow from ``config['seed']`` alone."""
+    """A freshly initialised model; the initial weights follow from ``config['seed']`` and the
+    training run (``training_seed``: each independent run starts from its own weights)."""
     if name not in MODELS:
         raise ValueError(f"unknown model {name!r} (expected one of {', '.join(MODELS)})")
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(
-            seeding.derived_seed(int(config["seed"]), "model_init", MODELS.index(name))
+            seeding.derived_seed(
+                int(config["seed"]),
+                seeding.training_purpose("model_init", training_seed),
+                MODELS.index(name),
+            )
         )
         if name in WIRING:
             wiring = read_connectome(Path(connectome_root) / WIRING[name])

@@ -1,0 +1,120 @@
+"""Table 1 over several independent training runs: means over runs, two-level intervals,
+pooled McNemar with Holm's correction, and the single-run table unchanged."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from flynn.analysis.results import table_caption
+from flynn.analysis.table import render_latex, summarise, summarise_runs, training_seeds
+from flynn.evaluate.stats import mcnemar_exact
+
+EPISODES = 20
+# (condition, model) -> successes in each of three training runs (episodes 1..k succeed).
+RUNS = {
+    ("checker", "flynn"): (18, 16, 17),
+    ("checker", "mobilenet"): (4, 12, 8),
+    ("blind", "flynn"): (2, 3, 1),
+    ("blind", "mobilenet"): (2, 2, 3),
+}
+
+
+def _episodes(runs=RUNS, n=EPISODES):
+    rows = []
+    for (condition, model), per_run in runs.items():
+        for training_seed, solved in enumerate(per_run):
+            for seed in range(1, n + 1):
+                # Different episodes fail in different runs (shifted by the run).
+                success = (seed + 3 * training_seed) % n < solved
+                rows.append(
+                    {
+                        "model": model,
+                        "training_seed": training_seed,
+                        "condition": condition,
+                        "seed": seed,
+                        "success": success,
+                        "spl": 0.8 if success else 0.0,
+                        "duration_s": 5.0 + training_seed if success else 12.0,
+                        "collisions": training_seed,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def test_one_run_gives_the_single_run_table():
+    one = _episodes({k: v[:1] for k, v in RUNS.items()})
+    table, per_run = summarise_runs(one, seed=0, bootstrap_samples=200)
+    pd.testing.assert_frame_equal(table, summarise(one, seed=0, bootstrap_samples=200))
+    assert list(per_run["training_seed"]) == [0] * 4
+    # Files written before training runs existed have no training_seed column: run 0.
+    legacy = one.drop(columns="training_seed")
+    assert training_seeds(legacy) == [0]
+    pd.testing.assert_frame_equal(summarise_runs(legacy, seed=0, bootstrap_samples=200)[0], table)
+
+
+def test_several_runs_average_over_runs_with_run_level_spread():
+    table, per_run = summarise_runs(_episodes(), seed=0, bootstrap_samples=400)
+    assert len(per_run) == 12 and sorted(per_run["training_seed"].unique()) == [0, 1, 2]
+    row = table.set_index(["condition", "model"]).loc[("checker", "mobilenet")]
+    rates = np.array([4, 12, 8]) / EPISODES
+    assert row["runs"] == 3 and row["episodes"] == EPISODES and row["successes"] == 24
+    assert row["success_rate"] == pytest.approx(rates.mean())
+    assert row["success_std"] == pytest.approx(rates.std(ddof=1))
+    assert row["success_low"] < rates.mean() < row["success_high"]
+    # The run-to-run spread widens the interval beyond what 60 pooled episodes would give.
+    pooled = summarise(
+        _episodes().assign(seed=lambda f: f["seed"] + 100 * f["training_seed"]),
+        seed=0,
+        bootstrap_samples=400,
+    ).set_index(["condition", "model"])
+    width = row["success_high"] - row["success_low"]
+    pooled_row = pooled.loc[("checker", "mobilenet")]
+    assert width > 1.2 * (pooled_row["success_high"] - pooled_row["success_low"])
+    # Durations: per-run means of 5, 6, 7 s on successes (plus 12 s failures) averaged.
+    durations = [np.mean([5.0 + k] * s + [12.0] * (EPISODES - s)) for k, s in enumerate((4, 12, 8))]
+    assert row["duration_mean"] == pytest.approx(np.mean(durations))
+    assert row["duration_std"] == pytest.approx(np.std(durations, ddof=1))
+    assert row["collisions_mean"] == pytest.approx(1.0)
+    assert pooled.loc[("checker", "mobilenet"), "episodes"] == 3 * EPISODES
+
+
+def test_runs_are_compared_on_pooled_pairs_with_holm():
+    episodes = _episodes()
+    table, per_run = summarise_runs(episodes, seed=0, bootstrap_samples=100)
+    row = table.set_index(["condition", "model"]).loc[("checker", "mobilenet")]
+
+    def pick(model, run):
+        rows = episodes[
+            (episodes["model"] == model)
+            & (episodes["condition"] == "checker")
+            & (episodes["training_seed"] == run)
+        ]
+        return rows.sort_values("seed")["success"].to_numpy()
+
+    ours = [pick("mobilenet", run) for run in range(3)]
+    theirs = [pick("flynn", run) for run in range(3)]
+    p, only_flynn, only_model = mcnemar_exact(np.concatenate(theirs), np.concatenate(ours))
+    assert (row["mcnemar_p"], row["only_flynn"], row["only_model"]) == (p, only_flynn, only_model)
+    tests = table["mcnemar_p"].dropna()
+    assert len(tests) == 2  # FLYNN is not tested against itself
+    low, high = sorted(tests)
+    expected = {low: min(1.0, 2 * low), high: max(min(1.0, 2 * low), high)}
+    assert row["mcnemar_p_holm"] == pytest.approx(expected[p])
+    assert bool(row["differs"]) == (row["mcnemar_p_holm"] < 0.05)
+    assert pd.isna(table.set_index(["condition", "model"]).loc[("checker", "flynn"), "mcnemar_p"])
+    # The per-run rows keep their own, uncorrected test against FLYNN's run of the same seed.
+    assert "mcnemar_p_holm" not in per_run
+
+
+def test_latex_and_caption_say_what_several_runs_mean():
+    table, _ = summarise_runs(_episodes(), seed=0, bootstrap_samples=100)
+    latex = render_latex(table, caption="c", near_zero_success=0.05, significance=0.05)
+    assert "Holm-corrected over the table's 2 tests" in latex and "(training run, episode)" in latex
+    single, _ = summarise_runs(_episodes({k: v[:1] for k, v in RUNS.items()}), seed=0)
+    assert "Holm" not in render_latex(
+        single, caption="c", near_zero_success=0.05, significance=0.05
+    )
+    stamp = {"preset": "seeds", "connectome_source": "synthetic", "commit": "abc"}
+    assert "each of 3 independently trained runs" in table_caption(stamp, 20, 3)
+    assert "standard deviation across runs" in table_caption(stamp, 20, 3)
+    assert "Mean$\\pm$std." in table_caption(stamp, 20, 1)
