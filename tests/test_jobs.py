@@ -63,6 +63,8 @@ BUILDERS = {
     "plot_performance": lambda c, w: run_stamp(c),
     "plot_trajectories": lambda c, w: (evaluation_settings(c), run_stamp(c)),
     "plot_arena": lambda c, w: run_stamp(c),
+    "plot_aggregate": lambda c, w: (evaluation_settings(c), run_stamp(c)),
+    "plot_training": lambda c, w: run_stamp(c),
     # analysis.results.build_pca reads these three keys of the section it is given.
     "analyse_pca": lambda c, w: (
         [c["analysis"][k] for k in ("components", "bootstrap_samples", "confidence")],
@@ -178,9 +180,14 @@ def changed_models(changed):
 
 def test_evaluation_keys_rerun_episodes_or_statistics_not_both():
     episodes = _changed_jobs({"evaluation": {"max_steps": 500}})
-    assert _rules(episodes) == {"evaluate_policy", "make_table1", "plot_trajectories"}
+    assert _rules(episodes) == {
+        "evaluate_policy",
+        "make_table1",
+        "plot_trajectories",
+        "plot_aggregate",
+    }
     statistics = _changed_jobs({"evaluation": {"bootstrap_samples": 999}})
-    assert _rules(statistics) == {"make_table1", "plot_trajectories"}
+    assert _rules(statistics) == {"make_table1", "plot_trajectories", "plot_aggregate"}
     # Keeping the states of one more condition changes that condition's jobs only.
     config = _resolved()
     kept = [*config["evaluation"]["state_conditions"], "realistic"]
@@ -208,6 +215,7 @@ def test_the_seed_reaches_every_job_that_draws_random_numbers():
         "evaluate_policy",
         "make_table1",
         "plot_trajectories",
+        "plot_aggregate",
         "analyse_pca",
     }
 

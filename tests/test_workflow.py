@@ -8,6 +8,7 @@ import sys
 import pandas as pd
 import pytest
 import yaml
+from mlflow.tracking import MlflowClient
 
 from flynn.audit import audit, describe_break
 from flynn.io import sha256_file
@@ -204,6 +205,45 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     assert set(table["runs"]) == {2} and len(per_run) == 2 * len(table)
     assert "mcnemar_p_holm" in table
     assert (tmp_path / "results/analysis/flynn/seed1/pca.json").is_file()
+
+    # MLflow: one run per training and evaluation job, none lost with two jobs at a time.
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'results/mlflow.db'}")
+    (experiment,) = [e for e in client.search_experiments() if e.name.startswith("flynn/tiny/")]
+    runs = client.search_runs([experiment.experiment_id], max_results=5000)
+    trained = len(list(models.glob("*/seed*/iter*/checkpoint.pt")))
+    evaluated = len(list((tmp_path / "results/eval").glob("*/seed*/*/shard*.states.npy")))
+    assert len(runs) == trained + evaluated
+    by_rule = {}
+    for run in runs:
+        by_rule.setdefault(run.data.tags["flynn.rule"], []).append(run)
+    assert len(by_rule["train_dagger"]) == trained and trained == 8
+    first = by_rule["train_dagger"][0]
+    tags = first.data.tags
+    train_log = models / tags["flynn.model"] / f"seed{tags['flynn.training_seed']}"
+    steps = pd.read_parquet(train_log / f"iter{tags['flynn.iteration']}/train_log.parquet")
+    history = client.get_metric_history(first.info.run_id, "loss")
+    logged = sorted((m.step, m.value) for m in history)
+    assert [step for step, _ in logged] == list(steps["step"])
+    assert [value for _, value in logged] == pytest.approx(list(steps["loss"]))
+    assert first.data.tags["flynn.preset"] == "tiny" and "flynn.commit" in first.data.tags
+    assert {"success_rate", "spl_mean"} <= set(by_rule["evaluate_policy"][0].data.metrics)
+    manifest_tracking = json.loads((tmp_path / "results/provenance/manifest.json").read_text())[
+        "tracking"
+    ]
+    assert manifest_tracking == {"jobs": len(runs), "recorded": len(runs), "failures": 0}
+    # Tracking off: nothing to rerun, and a re-evaluated shard gives the same Table 1 bytes.
+    off = tmp_path / "tracking_off.yaml"
+    off.write_text(
+        yaml.safe_dump({**yaml.safe_load(override.read_text()), "tracking": {"enabled": False}})
+    )
+    plan = snakemake(tmp_path, "-n", configs=[off])
+    assert "Nothing to be done" in plan.stdout + plan.stderr, plan.stdout[-2000:]
+    table_bytes = (tmp_path / "results/table1.csv").read_bytes()
+    shard = "results/eval/flynn/seed0/checker/shard0.parquet"
+    again = snakemake(tmp_path, "--forcerun", shard, configs=[off])
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert (tmp_path / "results/table1.csv").read_bytes() == table_bytes
+    assert len(client.search_runs([experiment.experiment_id], max_results=5000)) == len(runs)
 
     # The audit walks Table 1 back to the raw connectome files; a tampered intermediate is
     # named, and restoring it makes the audit pass again.

@@ -67,6 +67,8 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     "plot_performance": ("connectome.source",),
     "plot_trajectories": ("seed", "connectome.source", *_EVALUATION),
     "plot_arena": ("connectome.source",),
+    "plot_aggregate": ("seed", "connectome.source", *_EVALUATION),
+    "plot_training": ("connectome.source",),
     "analyse_pca": (
         "seed",
         "analysis.components",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import datetime as dt
 import hashlib
 import importlib.metadata
+import json
 import platform
 import subprocess
 from collections.abc import Iterable, Mapping
@@ -227,11 +228,22 @@ def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> d
             continue
         files[str(data)] = read_json(sidecar)
     rules: dict[str, int] = {}
+    tracked: dict[tuple[str, str], Mapping[str, Any]] = {}
     for record in files.values():
         rules[record.get("rule", "?")] = rules.get(record.get("rule", "?"), 0) + 1
+        entry = (record.get("extra") or {}).get("tracking")
+        if entry is not None:  # one per job, however many outputs carry it
+            job = (record.get("rule", "?"), json.dumps(record.get("wildcards"), sort_keys=True))
+            tracked[job] = entry
     return {
         "manifest_version": 1,
         "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "files_per_rule": dict(sorted(rules.items())),
+        # MLflow runs of the jobs (flynn.tracking): how many were tracked, how many failed.
+        "tracking": {
+            "jobs": len(tracked),
+            "recorded": sum(1 for e in tracked.values() if e.get("run_id")),
+            "failures": sum(int(e.get("failures") or 0) for e in tracked.values()),
+        },
         "files": files,
     }

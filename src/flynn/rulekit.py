@@ -1,5 +1,6 @@
 """What every workflow/scripts adapter shares: logging to the rule's log, one-line errors,
-provenance sidecars for every output.
+provenance sidecars for every output, and the job's MLflow run (flynn.tracking) for rules that
+pass a tracking target in their resources.
 
 An adapter is ~20 lines::
 
@@ -14,6 +15,7 @@ An adapter is ~20 lines::
 
 from __future__ import annotations
 
+import json
 import logging
 import sys
 import time
@@ -22,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from flynn import allocator, provenance
+from flynn import allocator, provenance, tracking
 from flynn.config import config_sha256
 from flynn.errors import FlynnError
 
@@ -44,6 +46,12 @@ class Job:
     # never Snakemake's whole config, so that what the job reads is what reruns it.
     config: Mapping[str, Any]
     logger: logging.Logger = field(default_factory=lambda: logging.getLogger("flynn"))
+    # Where the job's MLflow run goes (off unless its rule passes tracking resources), and
+    # what the body logs to it.
+    tracking_target: tracking.TrackingTarget = field(
+        default_factory=lambda: tracking.TrackingTarget("", "")
+    )
+    recorder: tracking.RunRecorder = field(default_factory=tracking.RunRecorder)
 
     @property
     def input_paths(self) -> list[Path]:
@@ -87,6 +95,7 @@ def job_from_snakemake(smk: Any) -> Job:
         log=list(_flat(smk.log)),
         threads=int(getattr(smk, "threads", 1)),
         config=dict(_params_dict(smk.params).get("config") or {}),
+        tracking_target=tracking.target_from_resources(getattr(smk, "resources", {})),
     )
 
 
@@ -129,6 +138,29 @@ def _job_device(job: Job) -> str:
         return "cpu"
 
 
+def _track(job: Job) -> dict[str, Any]:
+    """Write the job's MLflow run (its config as params, the standard tags, what the body
+    logged); the sidecar's ``tracking`` entry. Never raises."""
+    target = job.tracking_target
+    identity = provenance.git_state(provenance.code_root())
+    outputs = job.output_paths
+    job.recorder.log_params(job.config)
+    job.recorder.set_tags(
+        {
+            "flynn.rule": job.rule,
+            "flynn.wildcards": json.dumps(dict(job.wildcards), sort_keys=True),
+            "flynn.commit": identity.get("commit") or "unknown",
+            "flynn.config_sha256": config_sha256(job.config) if job.config else "",
+            "flynn.preset": job.config.get("preset", ""),
+            "flynn.sidecar": str(provenance.sidecar_path(outputs[0])) if outputs else "",
+            **{f"flynn.{k}": v for k, v in job.wildcards.items()},
+        }
+    )
+    name = " ".join([job.rule, *(f"{k}={v}" for k, v in job.wildcards.items())])
+    outcome = tracking.flush(target, name, job.recorder, job.logger)
+    return outcome.record(target)
+
+
 def run_rule(
     smk: Any,
     body: Callable[[Job], Mapping[str, Any] | None],
@@ -152,6 +184,7 @@ def run_rule(
         missing = [str(p) for p in job.output_paths if not p.exists()]
         if missing:
             raise FlynnError(f"rule {job.rule}: outputs not written: {', '.join(missing)}")
+        extra = {"tracking": _track(job)} if job.tracking_target.enabled else None
         record = provenance.build_record(
             rule=job.rule,
             inputs=job.input_paths,
@@ -161,6 +194,7 @@ def run_rule(
             config_sha256=config_sha256(job.config) if job.config else None,
             preset=job.config.get("preset") if job.config else None,
             device=_job_device(job),
+            extra=extra,
         )
         provenance.write_sidecars(job.output_paths, record)
     except FlynnError as error:

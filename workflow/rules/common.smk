@@ -7,6 +7,7 @@ import flynn.config
 import flynn.jobs
 import flynn.models.imagenet
 import flynn.protocol
+import flynn.tracking
 from flynn.connectome.flywire import required_files
 from flynn.env.conditions import VISION_STUDY
 from flynn.evaluate.settings import evaluation_settings
@@ -40,6 +41,23 @@ PROTOCOL_DEVIATIONS = [
 ]
 
 RESULTS = "results"
+# MLflow (flynn.tracking): where the training and evaluation jobs log, passed as resources
+# (not params) so that where runs are logged never reruns a job. One experiment per
+# configuration, named by the hash of everything but the tracking section itself.
+TRACKING = config["tracking"]
+TRACKING_RESOURCES = {
+    "tracking_uri": (
+        (TRACKING["uri"] or f"sqlite:///{RESULTS}/mlflow.db")
+        if TRACKING["enabled"]
+        else ""
+    ),
+    "tracking_experiment": flynn.tracking.experiment_name(
+        config["preset"],
+        flynn.config.config_sha256(
+            {k: v for k, v in config.items() if k != "tracking"}
+        ),
+    ),
+}
 CONNECTOME = config["connectome"]
 ENV = "../envs/flynn.yaml"
 DAGGER = config["dagger"]
@@ -209,6 +227,8 @@ EVALUATION_FIGURES = [
         "trajectories_realistic",
         "trajectories_vision_loss",
         "arena",
+        "aggregate",
+        "training",
     )
     for ext in ("pdf", "png")
 ]

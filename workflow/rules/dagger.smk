@@ -59,9 +59,42 @@ rule train_dagger:
     # Threads and GPUs are the profile's (profiles/*: set-threads, set-resources).
     threads: 1
     resources:
+        **TRACKING_RESOURCES,
         mem_mb=8000,
         gpu=0,
     params:
         config=job_config("train_dagger"),
     script:
         "../scripts/train_dagger.py"
+
+
+rule plot_training:
+    input:
+        train_logs=expand(
+            f"{RESULTS}/models/{RUN}/iter{{iteration}}/train_log.parquet",
+            model=DAGGER["models"],
+            training_seed=TRAINING_SEEDS,
+            iteration=range(1, FINAL_ITERATION + 1),
+        ),
+        validations=expand(
+            f"{RESULTS}/models/{RUN}/iter{{iteration}}/validation.json",
+            model=DAGGER["models"],
+            training_seed=TRAINING_SEEDS,
+            iteration=range(1, FINAL_ITERATION + 1),
+        ),
+    output:
+        pdf=report(
+            f"{FIGURES}/training.pdf",
+            caption="../report/training.rst",
+            category="Figures",
+            subcategory="Training curves",
+        ),
+        png=f"{FIGURES}/training.png",
+    log:
+        log_path("plot_training"),
+    conda:
+        ENV
+    params:
+        config=job_config("plot_training"),
+    script:
+        "../scripts/plot_training.py"

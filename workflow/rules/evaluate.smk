@@ -19,6 +19,7 @@ rule evaluate_policy:
     conda:
         ENV
     resources:
+        **TRACKING_RESOURCES,
         mem_mb=4000,
         gpu=evaluation_gpus,
     params:
@@ -146,3 +147,26 @@ rule plot_arena:
         layout_seed=1,
     script:
         "../scripts/plot_arena.py"
+
+
+# Over training runs (rliable's metrics): IQM and P(model > FLYNN), with their numbers.
+rule plot_aggregate:
+    input:
+        merged_evaluations(""),
+    output:
+        pdf=report(
+            f"{FIGURES}/aggregate.pdf",
+            caption="../report/aggregate.rst",
+            category="Figures",
+            subcategory="Over training runs",
+        ),
+        png=f"{FIGURES}/aggregate.png",
+        csv=f"{RESULTS}/aggregate.csv",
+    log:
+        log_path("plot_aggregate"),
+    conda:
+        ENV
+    params:
+        config=job_config("plot_aggregate"),
+    script:
+        "../scripts/plot_aggregate.py"

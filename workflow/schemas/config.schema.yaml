@@ -606,3 +606,22 @@ properties:
         exclusiveMaximum: 1
         default: 0.95
         description: Level of those intervals.
+  tracking:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >-
+      Experiment tracking with MLflow: every training and evaluation job logs one run (its
+      configuration, losses, validation and per-condition metrics, tags). Never changes a
+      result, and changing it reruns no job.
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Log the training and evaluation jobs to MLflow.
+      uri:
+        type: [string, "null"]
+        default: null
+        description: >-
+          MLflow tracking URI (a team's server, e.g. http://mlflow.example.org:5000); null =
+          the embedded SQLite store sqlite:///results/mlflow.db, relative to the workflow folder.

@@ -12,6 +12,13 @@ def body(job):
     manifest = build_manifest(output.parents[1], exclude=[output])
     write_json(output, manifest)
     job.logger.info("manifest of %d files: %s", len(manifest["files"]), manifest["files_per_rule"])
+    tracked = manifest["tracking"]
+    job.logger.info(
+        "MLflow: %d jobs tracked, %d recorded, %d failures",
+        tracked["jobs"],
+        tracked["recorded"],
+        tracked["failures"],
+    )
 
 
 run_rule(snakemake, body)

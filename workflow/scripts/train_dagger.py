@@ -1,10 +1,13 @@
 """Adapter: rule train_dagger -> flynn.dagger.train.train_iteration."""
 
+import pandas as pd
+
 from flynn.dagger.settings import dagger_settings
 from flynn.dagger.train import train_iteration
 from flynn.io import write_json
 from flynn.models.checkpoint import policy_for_iteration
 from flynn.rulekit import run_rule
+from flynn.tracking import log_training
 
 
 def body(job):
@@ -22,6 +25,7 @@ def body(job):
         job.logger.info,
     )
     write_json(job.output.validation, summary)
+    log_training(job.recorder, pd.read_parquet(job.output.train_log), summary)
     return {"seed": settings.seed, "validation_seeds": summary["validation_seeds"]}
 
 

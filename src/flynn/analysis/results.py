@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from flynn import seeding
-from flynn.analysis import figures, pca
+from flynn.analysis import figures, pca, runs
 from flynn.analysis.table import (
     MODEL_LABELS,
     PLAIN_CONDITION_LABELS,
@@ -123,6 +123,46 @@ def build_table1(
         per_run.to_csv(temp, index=False, float_format="%.6g")
     write_text(out_tex, latex)
     return summary
+
+
+def build_aggregate(
+    episode_files: Sequence[str | Path],
+    settings: EvaluationSettings,
+    stamp: Mapping[str, str],
+    out_pdf: str | Path,
+    out_png: str | Path,
+    out_csv: str | Path,
+) -> pd.DataFrame:
+    """The aggregate comparison over training runs (flynn.analysis.runs): its numbers to CSV
+    and the figure; returns the numbers."""
+    episodes = read_frames(episode_files)
+    if episodes.empty:
+        raise FlynnError("aggregate: no evaluation episodes among the inputs")
+    metrics = runs.aggregate_metrics(
+        episodes,
+        seed=settings.seed,
+        bootstrap_samples=settings.bootstrap_samples,
+        confidence=settings.confidence,
+    )
+    with atomic_path(out_csv) as temp:
+        metrics.to_csv(temp, index=False, float_format="%.6g")
+    fig = runs.aggregate_figure(metrics)
+    figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN aggregate"))
+    return metrics
+
+
+def build_training_figure(
+    train_logs: Sequence[str | Path],
+    validations: Sequence[str | Path],
+    stamp: Mapping[str, str],
+    out_pdf: str | Path,
+    out_png: str | Path,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Training curves of every model and run; returns (losses, validation)."""
+    loss, validation = runs.read_training_curves(train_logs, validations)
+    fig = runs.training_figure(loss, validation)
+    figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN training"))
+    return loss, validation
 
 
 def build_performance_figure(

@@ -84,7 +84,11 @@ def train_iteration(
     )
     rng = seeding.rng(settings.seed, settings.stream(f"dagger_sampler/{settings.model}"), iteration)
     validation = settings.validation_seeds()
-    summary: dict[str, Any] = {"model": settings.model, "iteration": iteration}
+    summary: dict[str, Any] = {
+        "model": settings.model,
+        "training_seed": settings.training_seed,
+        "iteration": iteration,
+    }
     if iteration == 1:
         summary["success_before"], _ = success_rate(policy, validation, log)
         log(

@@ -1,0 +1,223 @@
+"""Experiment tracking with MLflow: every training and evaluation job becomes one MLflow run.
+
+By default the store is embedded, a SQLite file ``results/mlflow.db`` (no server); ``tracking.uri``
+points the jobs at a team's MLflow server instead. One MLflow experiment per configuration (the
+hash of the whole resolved configuration), so runs of one configuration sit together and two
+configurations never mix; tags carry the commit, preset, model, training run, rule, wildcards
+and the path of the job's provenance sidecar.
+
+Tracking never changes results: a job records what it logs in memory and writes it in one go
+after its outputs exist, and any failure (store locked past the retries, server down, MLflow
+missing) is one warning in the job's log and a count in its provenance sidecar (summed by the
+manifest), never a failed job. Several jobs share the SQLite file: each write holds an
+exclusive lock on ``<db>.lock`` (MLflow's first write creates the schema, which two processes
+must not do at once).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import logging
+import os
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+# MLflow's batch limits (REST API): metrics and params per log_batch call.
+_METRICS_PER_BATCH = 1000
+_PARAMS_PER_BATCH = 100
+_PARAM_VALUE_LIMIT = 6000
+ATTEMPTS = 4
+
+
+@dataclass(frozen=True)
+class TrackingTarget:
+    """Where a job logs: an MLflow tracking URI ("" when tracking is off) and the experiment."""
+
+    uri: str
+    experiment: str
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self.uri)
+
+    def sqlite_file(self) -> Path | None:
+        """The database file of a ``sqlite:///`` URI (relative to the working folder)."""
+        prefix = "sqlite:///"
+        return Path(self.uri[len(prefix) :]) if self.uri.startswith(prefix) else None
+
+
+def target_from_resources(resources: Any) -> TrackingTarget:
+    """The target a rule passes in its resources (``tracking_uri``, ``tracking_experiment``);
+    resources, not params, because where a job logs is not what it computes (changing the
+    store must not rerun anything)."""
+    get = resources.get if isinstance(resources, Mapping) else lambda k, d: getattr(resources, k, d)
+    uri = get("tracking_uri", "") or ""
+    return TrackingTarget(str(uri), str(get("tracking_experiment", "") or "flynn"))
+
+
+def experiment_name(preset: str, config_sha256: str) -> str:
+    """The MLflow experiment of one configuration."""
+    return f"flynn/{preset}/{config_sha256[:12]}"
+
+
+def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """Nested mapping -> {"dagger.train_steps": "40", ...}; lists as JSON."""
+    flat: dict[str, str] = {}
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, f"{name}."))
+        else:
+            text = value if isinstance(value, str) else json.dumps(value)
+            flat[name] = text[:_PARAM_VALUE_LIMIT]
+    return flat
+
+
+@dataclass
+class RunRecorder:
+    """What one job logs, held in memory until :func:`flush`."""
+
+    params: dict[str, str] = field(default_factory=dict)
+    metrics: list[tuple[str, float, int]] = field(default_factory=list)
+    tags: dict[str, str] = field(default_factory=dict)
+
+    def log_params(self, values: Mapping[str, Any]) -> None:
+        """Nested values, flattened to dotted keys."""
+        self.params.update(flatten(values))
+
+    def log_metric(self, key: str, value: float, step: int = 0) -> None:
+        self.metrics.append((key, float(value), int(step)))
+
+    def log_metrics(self, values: Mapping[str, float], step: int = 0) -> None:
+        for key, value in values.items():
+            self.log_metric(key, value, step)
+
+    def set_tags(self, values: Mapping[str, Any]) -> None:
+        self.tags.update({k: str(v) for k, v in values.items()})
+
+
+def log_training(recorder: RunRecorder, train_log: Any, summary: Mapping[str, Any]) -> None:
+    """A training job's metrics: loss and gradient norm per step (the rows of its
+    train_log.parquet) and the held-out validation success of the iteration."""
+    for row in train_log.itertuples():
+        recorder.log_metric("loss", row.loss, int(row.step))
+        recorder.log_metric("grad_norm", row.grad_norm, int(row.step))
+    iteration = int(summary["iteration"])
+    for key, name in (("success_before", "validation_success_before"), ("success_after", None)):
+        value = summary.get(key)
+        if value is not None:
+            recorder.log_metric(name or "validation_success", value, iteration)
+
+
+def log_evaluation(recorder: RunRecorder, episodes: Any) -> None:
+    """An evaluation job's metrics over its episodes (one condition, one shard)."""
+    solved = episodes["success"].astype(bool)
+    recorder.log_metrics(
+        {
+            "episodes": len(episodes),
+            "success_rate": float(solved.mean()) if len(episodes) else float("nan"),
+            "spl_mean": float(episodes["spl"].mean()),
+            "duration_mean_s": float(episodes["duration_s"].mean()),
+            "collisions_mean": float(episodes["collisions"].mean()),
+        }
+    )
+
+
+@dataclass(frozen=True)
+class TrackingOutcome:
+    """What became of a job's tracking: its MLflow run id, or the failure."""
+
+    run_id: str | None
+    failures: int
+    error: str | None = None
+
+    def record(self, target: TrackingTarget) -> dict[str, Any]:
+        """The entry for the job's provenance sidecar."""
+        return {
+            "uri": target.uri,
+            "experiment": target.experiment,
+            "run_id": self.run_id,
+            "failures": self.failures,
+            "error": self.error,
+        }
+
+
+@contextlib.contextmanager
+def _store_lock(target: TrackingTarget) -> Iterator[None]:
+    """An exclusive lock beside a SQLite store (no lock for a server)."""
+    database = target.sqlite_file()
+    if database is None:
+        yield
+        return
+    database.parent.mkdir(parents=True, exist_ok=True)
+    with open(f"{database}.lock", "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _write(target: TrackingTarget, run_name: str, recorder: RunRecorder) -> str:
+    # A server that is down must cost a job seconds, not MLflow's default minutes of retries;
+    # flush retries on its own.
+    os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
+    os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "20")
+    from mlflow.entities import Metric, Param, RunStatus
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=target.uri)
+    experiment = client.get_experiment_by_name(target.experiment)
+    experiment_id = (
+        experiment.experiment_id if experiment else client.create_experiment(target.experiment)
+    )
+    run = client.create_run(experiment_id, run_name=run_name, tags=recorder.tags)
+    run_id = run.info.run_id
+    now = int(time.time() * 1000)
+    params = [Param(k, v) for k, v in sorted(recorder.params.items())]
+    metrics = [Metric(k, v, now, step) for k, v, step in recorder.metrics]
+    for start in range(0, len(params), _PARAMS_PER_BATCH):
+        client.log_batch(run_id, params=params[start : start + _PARAMS_PER_BATCH])
+    for start in range(0, len(metrics), _METRICS_PER_BATCH):
+        client.log_batch(run_id, metrics=metrics[start : start + _METRICS_PER_BATCH])
+    client.set_terminated(run_id, RunStatus.to_string(RunStatus.FINISHED))
+    return run_id
+
+
+def flush(
+    target: TrackingTarget,
+    run_name: str,
+    recorder: RunRecorder,
+    log: logging.Logger,
+    *,
+    write: Callable[[TrackingTarget, str, RunRecorder], str] = _write,
+    attempts: int = ATTEMPTS,
+    backoff_s: float = 0.5,
+) -> TrackingOutcome:
+    """Write the recorded run to the store; never raises. Retries a failing write (a locked
+    store, a server restarting) ``attempts`` times with growing pauses."""
+    if not target.enabled:
+        return TrackingOutcome(None, 0)
+    error = None
+    for attempt in range(attempts):
+        try:
+            with _store_lock(target):
+                run_id = write(target, run_name, recorder)
+            log.info("tracking: MLflow run %s in %s (%s)", run_id, target.experiment, target.uri)
+            return TrackingOutcome(run_id, 0)
+        except Exception as exc:  # tracking must never fail the job, whatever went wrong
+            error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            if attempt + 1 < attempts:
+                time.sleep(backoff_s * 2**attempt)
+    log.warning(
+        "tracking: not recorded in %s after %d attempts (%s); results are unaffected",
+        target.uri,
+        attempts,
+        error,
+    )
+    return TrackingOutcome(None, 1, error)

@@ -1,0 +1,207 @@
+"""MLflow tracking: what a job writes to the store, concurrent writers, and failures that stay
+warnings (never a failed job, never a changed output)."""
+
+import json
+import logging
+import multiprocessing
+from types import SimpleNamespace
+
+import pandas as pd
+import pytest
+from mlflow.tracking import MlflowClient
+
+from flynn import rulekit, tracking
+from flynn.provenance import build_manifest, sidecar_path
+
+
+def _target(tmp_path, experiment="flynn/test/abc"):
+    return tracking.TrackingTarget(f"sqlite:///{tmp_path / 'mlflow.db'}", experiment)
+
+
+def _runs(target):
+    client = MlflowClient(tracking_uri=target.uri)
+    experiment = client.get_experiment_by_name(target.experiment)
+    return client, client.search_runs([experiment.experiment_id]) if experiment else []
+
+
+def test_a_flushed_run_has_its_params_metric_history_and_tags(tmp_path):
+    recorder = tracking.RunRecorder()
+    recorder.log_params({"dagger": {"train_steps": 3, "beta": [1.0, 0.5]}, "seed": 0})
+    train_log = pd.DataFrame({"step": [0, 1, 2], "loss": [0.9, 0.5, 0.4], "grad_norm": 1.0})
+    tracking.log_training(recorder, train_log, {"iteration": 1, "success_after": 0.25})
+    recorder.set_tags({"flynn.model": "flynn"})
+    target = _target(tmp_path)
+    outcome = tracking.flush(target, "train_dagger model=flynn", recorder, logging.getLogger())
+    assert outcome.failures == 0 and outcome.run_id
+    client, runs = _runs(target)
+    (run,) = runs
+    assert run.info.run_id == outcome.run_id and run.info.status == "FINISHED"
+    assert run.data.params["dagger.train_steps"] == "3"
+    assert json.loads(run.data.params["dagger.beta"]) == [1.0, 0.5]
+    history = client.get_metric_history(run.info.run_id, "loss")
+    assert [(m.step, m.value) for m in sorted(history, key=lambda m: m.step)] == [
+        (0, 0.9),
+        (1, 0.5),
+        (2, 0.4),
+    ]
+    assert run.data.metrics["validation_success"] == 0.25
+    assert run.data.tags["flynn.model"] == "flynn"
+    assert run.data.tags["mlflow.runName"] == "train_dagger model=flynn"
+
+
+def _flush_many(uri, experiment, worker, count):
+    target = tracking.TrackingTarget(uri, experiment)
+    for k in range(count):
+        recorder = tracking.RunRecorder()
+        recorder.log_metric("k", k)
+        recorder.set_tags({"worker": worker})
+        outcome = tracking.flush(target, f"{worker}-{k}", recorder, logging.getLogger())
+        assert outcome.failures == 0, outcome.error
+
+
+def test_concurrent_jobs_lose_no_runs_in_one_sqlite_store(tmp_path):
+    # Two processes start on a store that does not exist yet (both would create its schema).
+    target = _target(tmp_path)
+    context = multiprocessing.get_context("spawn")
+    workers = [
+        context.Process(target=_flush_many, args=(target.uri, target.experiment, f"w{w}", 4))
+        for w in range(2)
+    ]
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join(timeout=180)
+        assert worker.exitcode == 0
+    _, runs = _runs(target)
+    assert sorted(r.info.run_name for r in runs) == sorted(
+        f"w{w}-{k}" for w in range(2) for k in range(4)
+    )
+
+
+def test_a_failing_store_is_one_warning_and_a_count(tmp_path, caplog):
+    calls = []
+
+    def broken(target, name, recorder):
+        calls.append(name)
+        raise RuntimeError("database is locked\nsecond line")
+
+    target = _target(tmp_path)
+    with caplog.at_level(logging.WARNING):
+        outcome = tracking.flush(
+            target, "job", tracking.RunRecorder(), logging.getLogger("t"), write=broken, backoff_s=0
+        )
+    assert (outcome.run_id, outcome.failures) == (None, 1)
+    assert outcome.error == "RuntimeError: database is locked"
+    assert len(calls) == tracking.ATTEMPTS
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warnings) == 1 and "results are unaffected" in warnings[0].getMessage()
+    # Off: nothing is attempted.
+    off = tracking.flush(tracking.TrackingTarget("", "x"), "job", tracking.RunRecorder(), None)
+    assert (off.run_id, off.failures) == (None, 0)
+
+
+def _job(tmp_path, uri):
+    output = tmp_path / "out.txt"
+    smk = SimpleNamespace(
+        rule="evaluate_policy",
+        input=[],
+        output=[str(output)],
+        params=SimpleNamespace(items=lambda: [("config", {"preset": "tiny", "seed": 0})]),
+        wildcards={"model": "flynn", "training_seed": "1", "condition": "blind", "shard": "0"},
+        log=[str(tmp_path / "job.log")],
+        threads=1,
+        resources=SimpleNamespace(tracking_uri=uri, tracking_experiment="flynn/tiny/abc"),
+    )
+    return smk, output
+
+
+def _body(job):
+    job.output_paths[0].write_text("same bytes either way")
+    job.recorder.log_metric("success_rate", 0.5)
+
+
+def test_a_tracked_job_records_its_run_in_the_sidecar_and_the_manifest(tmp_path):
+    smk, output = _job(tmp_path, f"sqlite:///{tmp_path / 'mlflow.db'}")
+    rulekit.run_rule(smk, _body, exit_on_error=False)
+    entry = json.loads(sidecar_path(output).read_text())["extra"]["tracking"]
+    assert entry["failures"] == 0 and entry["experiment"] == "flynn/tiny/abc"
+    client = MlflowClient(tracking_uri=entry["uri"])
+    run = client.get_run(entry["run_id"])
+    assert run.data.metrics["success_rate"] == 0.5
+    assert run.data.params["preset"] == "tiny"
+    tags = run.data.tags
+    assert tags["flynn.rule"] == "evaluate_policy" and tags["flynn.training_seed"] == "1"
+    assert tags["flynn.sidecar"] == str(sidecar_path(output))
+    assert json.loads(tags["flynn.wildcards"])["condition"] == "blind"
+    assert build_manifest(tmp_path)["tracking"] == {"jobs": 1, "recorded": 1, "failures": 0}
+
+
+def test_a_store_that_cannot_be_written_leaves_the_job_and_its_output_alone(tmp_path):
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("")
+    # The database's folder is a file: every attempt fails.
+    smk, output = _job(tmp_path, f"sqlite:///{blocker / 'mlflow.db'}")
+    rulekit.run_rule(smk, _body, exit_on_error=False)
+    assert output.read_text() == "same bytes either way"
+    entry = json.loads(sidecar_path(output).read_text())["extra"]["tracking"]
+    assert entry["failures"] == 1 and entry["run_id"] is None
+    log = (tmp_path / "job.log").read_text()
+    assert log.count("tracking: not recorded") == 1
+    assert build_manifest(tmp_path)["tracking"]["failures"] == 1
+
+
+def test_the_target_comes_from_the_rule_resources():
+    target = tracking.target_from_resources({"tracking_uri": "http://x:5000"})
+    assert target.enabled and target.sqlite_file() is None and target.experiment == "flynn"
+    assert not tracking.target_from_resources(SimpleNamespace()).enabled
+    assert tracking.TrackingTarget("sqlite:///results/mlflow.db", "e").sqlite_file().as_posix() == (
+        "results/mlflow.db"
+    )
+    assert tracking.experiment_name("paper", "0123456789abcdef") == "flynn/paper/0123456789ab"
+
+
+@pytest.mark.slow
+def test_the_ui_server_serves_the_runs_over_its_rest_api(tmp_path):
+    import socket
+    import subprocess
+    import sys
+    import time
+    import urllib.request
+
+    target = _target(tmp_path)
+    _flush_many(target.uri, target.experiment, "w", 2)
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    command = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", target.uri]
+    server = subprocess.Popen(
+        [*command, "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        cwd=tmp_path,
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 90
+        while True:
+            try:
+                with urllib.request.urlopen(f"{base}/health", timeout=2) as answer:
+                    if answer.status == 200:
+                        break
+            except OSError:
+                pass
+            assert server.poll() is None, server.stderr.read().decode()[-2000:]
+            assert time.monotonic() < deadline, "mlflow ui did not answer within 90 s"
+            time.sleep(0.5)
+        experiment = _runs(target)[1][0].info.experiment_id
+        request = urllib.request.Request(
+            f"{base}/api/2.0/mlflow/runs/search",
+            data=json.dumps({"experiment_ids": [experiment]}).encode(),
+            headers={"Content-Type": "application/json"},
+        )
+        with urllib.request.urlopen(request, timeout=20) as answer:
+            runs = json.loads(answer.read())["runs"]
+        assert sorted(r["info"]["run_name"] for r in runs) == ["w-0", "w-1"]
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
