@@ -140,3 +140,34 @@ def test_resets_leave_the_compiled_geometry_alone():
     ):
         np.testing.assert_array_equal(getattr(env.model, field), getattr(fresh, field), field)
     assert not np.array_equal(env.model.geom_rgba, fresh.geom_rgba)  # colours are per episode
+
+
+def _tilt_degrees(env: NavigationEnv) -> float:
+    """Angle between the robot's up axis and the vertical."""
+    _, x, y, _ = env.data.xquat[env._robot_body]
+    return math.degrees(math.acos(min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+
+
+@pytest.mark.parametrize("offset", [0.61, 0.63])
+def test_a_wheel_grazing_an_obstacle_neither_grips_it_nor_tips_the_robot(offset):
+    # The base's disc (0.2 m) passes the obstacle; the wheel's floor sphere (reaching 0.24 m
+    # sideways) would meet it. Steering into the obstacle, a gripping wheel climbed it and
+    # rolled the robot onto its side (60 degrees in a validation episode).
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=1)
+    centres = OUT_OF_THE_WAY.copy()
+    centres[0] = (0.0, 0.0)
+    env.place_obstacles(centres)
+    env.place_robot(np.array([-1.2, offset, 0.0]))
+    floor = env.model.geom("floor").id
+    wheels = {env.model.geom(name).id for name in ("wheel_left", "wheel_right")}
+    worst_tilt, lowest_clearance = 0.0, np.inf
+    for step in range(300):
+        env.step(np.array([1.0, 1.0]) if step < 50 else np.array([1.0, 0.7]))
+        for contact in env.data.contact[: env.data.ncon]:
+            pair = {int(contact.geom1), int(contact.geom2)}
+            assert not (pair & wheels) or floor in pair, f"step {step}: a wheel touches {pair}"
+        worst_tilt = max(worst_tilt, _tilt_degrees(env))
+        lowest_clearance = min(lowest_clearance, env.clearance()[0])
+    assert worst_tilt < 5.0
+    assert lowest_clearance > -TOLERANCE

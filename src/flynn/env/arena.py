@@ -7,7 +7,11 @@ half-extent) apart.
 The robot is differential drive with velocity-controlled wheels (the paper's wheel command,
 not the authors' torque motors) and frictionless front and rear ball casters. Each wheel
 touches the floor through a sphere (one clean contact point; a cylinder-plane contact jitters
-under full torque) and is drawn as a tyre-shaped cylinder.
+under full torque) and is drawn as a tyre-shaped cylinder. The spheres touch only the floor
+(collision bit 2, which only the floor accepts): they reach 4 cm beyond the base's disc, and a
+spinning wheel with its grip pressed against an obstacle climbed it and rolled the robot onto
+its side (measured: 60 degrees of tilt in a validation episode). Obstacles and walls meet the
+base and the casters.
 """
 
 from __future__ import annotations
@@ -209,7 +213,7 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
     <light directional="true" pos="0 10 5" dir="0 -1 -0.5" diffuse="0.1 0.1 0.1" ambient="0.3 0.3 0.3" castshadow="false"/>
     <light directional="true" pos="0 -10 5" dir="0 1 -0.5" diffuse="0.1 0.1 0.1" ambient="0.3 0.3 0.3" castshadow="false"/>
     <camera name="top" pos="0 0 13" xyaxes="1 0 0 0 1 0" projection="orthographic" fovy="14.4"/>
-    <geom name="floor" type="plane" size="10 10 1" material="floor_mat"/>
+    <geom name="floor" type="plane" size="10 10 1" material="floor_mat" conaffinity="3"/>
     <geom name="wall_north" type="box" {wall} pos="0 {ARENA_HALF} {WALL_HALF_HEIGHT}" material="wall_mat"/>
     <geom name="wall_south" type="box" {wall} pos="0 {-ARENA_HALF} {WALL_HALF_HEIGHT}" material="wall_mat"/>
     <geom name="wall_east" type="box" {wall} pos="{ARENA_HALF} 0 {WALL_HALF_HEIGHT}" euler="0 0 90" material="wall_mat"/>
@@ -232,14 +236,14 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
       <body name="wheel_left" pos="{wx} {wy} {wz}">
         <joint name="wheel_left" type="hinge" axis="0 1 0" damping="0.002" armature="0.002"/>
         <geom name="wheel_left" type="sphere" size="{WHEEL_RADIUS}" density="60" group="3"
-              friction="1.5 0.005 0.0001"/>
+              friction="1.5 0.005 0.0001" contype="2" conaffinity="2"/>
         <geom name="tyre_left" type="cylinder" size="{WHEEL_RADIUS} {WHEEL_HALF_WIDTH}" euler="90 0 0"
               contype="0" conaffinity="0" mass="0" rgba="0.1 0.1 0.1 1"/>
       </body>
       <body name="wheel_right" pos="{wx} {-wy} {wz}">
         <joint name="wheel_right" type="hinge" axis="0 1 0" damping="0.002" armature="0.002"/>
         <geom name="wheel_right" type="sphere" size="{WHEEL_RADIUS}" density="60" group="3"
-              friction="1.5 0.005 0.0001"/>
+              friction="1.5 0.005 0.0001" contype="2" conaffinity="2"/>
         <geom name="tyre_right" type="cylinder" size="{WHEEL_RADIUS} {WHEEL_HALF_WIDTH}" euler="90 0 0"
               contype="0" conaffinity="0" mass="0" rgba="0.1 0.1 0.1 1"/>
       </body>
