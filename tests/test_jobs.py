@@ -233,6 +233,16 @@ def test_a_new_training_run_reruns_no_existing_job_and_runs_differ():
         settings = [dagger_settings(c, "flynn") for c in (first, second)]
         assert settings[0].shard_episodes(1, 0) != settings[1].shard_episodes(1, 0)
         assert settings[0].validation_seeds() == settings[1].validation_seeds()
+    # Every run is evaluated on the same episodes: only the label differs.
+    evaluate = [
+        config[
+            ("evaluate_policy", (("condition", "blind"), ("model", "flynn"), ("training_seed", k)))
+        ]
+        for k in TRAINING_SEEDS
+    ]
+    assert {**evaluate[0], "training_seed": 1} == evaluate[1]
+    shards = [shard_settings(c, "blind", 10).shard_seeds(0) for c in evaluate]
+    assert shards[0] == shards[1]
     # Run 0's streams are the single run's of earlier versions (checkpoints stay valid).
     old_stream = seeding.derived_seed(0, "dagger/flynn", 1, 0) % TRAIN_SEED_BASE
     assert settings[0].shard_episodes(1, 0)[0] == TRAIN_SEED_BASE + old_stream

@@ -73,12 +73,34 @@ def test_one_training_run_is_a_branch_of_its_own(tmp_path):
     assert files_to_force(tmp_path, "flynn", since=2000.0, training_seed=1) == second[:2]
 
 
+def test_runs_outside_the_configuration_are_not_part_of_the_branch(tmp_path):
+    (tmp_path / "Snakefile").write_text("")
+    (tmp_path / "config.yaml").write_text("{}\n")
+    (tmp_path / "seeds.yaml").write_text("dagger: {training_seeds: [0, 1]}\n")
+    second = [p.replace("/seed0/", "/seed1/") for p in BRANCH]
+    _make(tmp_path, BRANCH + second, 1000.0)
+    # config.yaml trains run 0 only: run 1's files (a config/seeds.yaml run) are left out.
+    configured = rerun_module.configured_training_seeds([], tmp_path)
+    assert configured == [0]
+    assert files_to_force(tmp_path, "flynn", 2000.0, configured=configured) == BRANCH[:2]
+    overlay = ["--configfile", str(tmp_path / "seeds.yaml"), "-n"]
+    assert rerun_module.configured_training_seeds(overlay, tmp_path) == [0, 1]
+    with pytest.raises(FlynnError, match=r"--training-seed 1: not a training run .*\[0\]"):
+        rerun("flynn", root=tmp_path, run=lambda c: 0, training_seed=1)
+    # Runs interrupted at different stages each go on from their own earliest stale stage.
+    _make(tmp_path, BRANCH[:3], 3000.0)
+    forced = files_to_force(tmp_path, "flynn", 2000.0, configured=[0, 1])
+    assert sorted(forced) == sorted([BRANCH[3], *second[:2]])
+
+
 def test_the_training_seed_option_is_taken_from_the_snakemake_arguments():
     assert take_training_seed(["--configfile", "c.yaml"]) == (None, ["--configfile", "c.yaml"])
     assert take_training_seed(["-c", "2", "--training-seed", "3", "-n"]) == (3, ["-c", "2", "-n"])
     assert take_training_seed(["--training-seed=2"]) == (2, [])
     with pytest.raises(FlynnError, match="--training-seed: expected a non-negative integer"):
         take_training_seed(["--training-seed", "x"])
+    with pytest.raises(FlynnError, match="--training-seed: expected a non-negative integer"):
+        take_training_seed(["-n", "--training-seed"])
 
 
 def test_the_command_builds_the_default_target_with_the_forced_files():
@@ -92,6 +114,7 @@ def test_the_command_builds_the_default_target_with_the_forced_files():
 
 def test_rerun_keeps_its_marker_until_the_branch_is_done(tmp_path, monkeypatch):
     (tmp_path / "Snakefile").write_text("")
+    (tmp_path / "config.yaml").write_text("{}\n")  # dagger.training_seeds: [0]
     _make(tmp_path, BRANCH, time.time() - 100)
     calls = []
 

@@ -81,7 +81,7 @@ def test_concurrent_jobs_lose_no_runs_in_one_sqlite_store(tmp_path):
 def test_a_failing_store_is_one_warning_and_a_count(tmp_path, caplog):
     calls = []
 
-    def broken(target, name, recorder):
+    def broken(target, name, recorder, progress):
         calls.append(name)
         raise RuntimeError("database is locked\nsecond line")
 
@@ -98,6 +98,42 @@ def test_a_failing_store_is_one_warning_and_a_count(tmp_path, caplog):
     # Off: nothing is attempted.
     off = tracking.flush(tracking.TrackingTarget("", "x"), "job", tracking.RunRecorder(), None)
     assert (off.run_id, off.failures) == (None, 0)
+
+
+def test_a_retry_goes_on_with_the_same_run_without_logging_twice(tmp_path):
+    target = _target(tmp_path)
+    recorder = tracking.RunRecorder()
+    for step in range(2500):  # three metric batches
+        recorder.log_metric("loss", 1.0 / (step + 1), step)
+    calls = []
+
+    def flaky(target, name, recorder, progress):
+        calls.append(dict(progress))
+        if len(calls) == 1:  # the run and its first batch exist, then the store goes away
+            tracking._write(
+                target, name, tracking.RunRecorder(metrics=recorder.metrics[:1000]), progress
+            )
+            raise OSError("disk I/O error")
+        return tracking._write(target, name, recorder, progress)
+
+    outcome = tracking.flush(target, "job", recorder, logging.getLogger(), write=flaky, backoff_s=0)
+    assert outcome.failures == 0 and len(calls) == 2 and calls[1]["metrics"] == 1000
+    client, runs = _runs(target)
+    assert len(runs) == 1 and runs[0].info.status == "FINISHED"
+    assert len(client.get_metric_history(outcome.run_id, "loss")) == 2500
+
+
+def test_a_held_lock_times_out_as_a_failure_not_a_hang(tmp_path):
+    import fcntl
+
+    target = _target(tmp_path)
+    with open(f"{target.sqlite_file()}.lock", "a") as holder:
+        fcntl.flock(holder, fcntl.LOCK_EX)
+        with (
+            pytest.raises(TimeoutError, match="held for more than"),
+            tracking._store_lock(target, wait_s=0.2),
+        ):
+            pass
 
 
 def _job(tmp_path, uri):
@@ -133,7 +169,12 @@ def test_a_tracked_job_records_its_run_in_the_sidecar_and_the_manifest(tmp_path)
     assert tags["flynn.rule"] == "evaluate_policy" and tags["flynn.training_seed"] == "1"
     assert tags["flynn.sidecar"] == str(sidecar_path(output))
     assert json.loads(tags["flynn.wildcards"])["condition"] == "blind"
-    assert build_manifest(tmp_path)["tracking"] == {"jobs": 1, "recorded": 1, "failures": 0}
+    assert build_manifest(tmp_path)["tracking"] == {
+        "jobs": 1,
+        "recorded": 1,
+        "failures": 0,
+        "experiments": ["flynn/tiny/abc"],
+    }
 
 
 def test_a_store_that_cannot_be_written_leaves_the_job_and_its_output_alone(tmp_path):
@@ -148,6 +189,19 @@ def test_a_store_that_cannot_be_written_leaves_the_job_and_its_output_alone(tmp_
     log = (tmp_path / "job.log").read_text()
     assert log.count("tracking: not recorded") == 1
     assert build_manifest(tmp_path)["tracking"]["failures"] == 1
+
+
+def test_an_error_while_recording_is_a_tracking_failure_not_the_jobs(tmp_path):
+    smk, output = _job(tmp_path, f"sqlite:///{tmp_path / 'mlflow.db'}")
+
+    def body(job):
+        _body(job)
+        job.track(lambda run: run.log_metric("bad", float("not a number")))
+
+    rulekit.run_rule(smk, body, exit_on_error=False)
+    entry = json.loads(sidecar_path(output).read_text())["extra"]["tracking"]
+    assert entry["failures"] == 1 and entry["run_id"] and "ValueError" in entry["error"]
+    assert "part of the run not recorded" in (tmp_path / "job.log").read_text()
 
 
 def test_the_target_comes_from_the_rule_resources():

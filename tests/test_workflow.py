@@ -230,7 +230,12 @@ def test_dagger_branches_resume_and_rerun_alone(tmp_path):
     manifest_tracking = json.loads((tmp_path / "results/provenance/manifest.json").read_text())[
         "tracking"
     ]
-    assert manifest_tracking == {"jobs": len(runs), "recorded": len(runs), "failures": 0}
+    assert manifest_tracking == {
+        "jobs": len(runs),
+        "recorded": len(runs),
+        "failures": 0,
+        "experiments": [experiment.name],
+    }
     # Tracking off: nothing to rerun, and a re-evaluated shard gives the same Table 1 bytes.
     off = tmp_path / "tracking_off.yaml"
     off.write_text(

@@ -244,6 +244,7 @@ def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> d
             "jobs": len(tracked),
             "recorded": sum(1 for e in tracked.values() if e.get("run_id")),
             "failures": sum(int(e.get("failures") or 0) for e in tracked.values()),
+            "experiments": sorted({str(e.get("experiment")) for e in tracked.values()}),
         },
         "files": files,
     }

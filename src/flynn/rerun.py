@@ -30,6 +30,7 @@ MARKERS = Path("results/.rerun")
 
 # (pattern, stage within an iteration); evaluation comes after every iteration.
 _RUN = r"[^/]+/seed\d+"
+_RUN_FOLDER = re.compile(r"results/(?:models|eval)/[^/]+/seed(\d+)/")
 _STAGES = (
     (re.compile(rf"results/models/{_RUN}/iter(\d+)/data/shard\d+\.parquet$"), 0),
     (
@@ -62,15 +63,23 @@ def _run_part(model: str, training_seed: int | None) -> str:
     return model if training_seed is None else f"{model}/seed{training_seed}"
 
 
-def branch_files(root: Path, model: str, training_seed: int | None = None) -> list[BranchFile]:
+def branch_files(
+    root: Path,
+    model: str,
+    training_seed: int | None = None,
+    configured: Sequence[int] | None = None,
+) -> list[BranchFile]:
     """Outputs of ``model``'s branch under ``root`` (every training run, or only
     ``training_seed``'s), in DAG order (collection of iteration 1 first, merged evaluation
-    last). Provenance sidecars are not outputs and are left out."""
+    last). ``configured``: the runs of the configuration (dagger.training_seeds); folders of
+    other runs are not part of the DAG and are left out. Provenance sidecars are not outputs."""
     found = []
     run = _run_part(model, training_seed)
     for folder in (root / "results/models" / run, root / "results/eval" / run):
         for file in folder.rglob("*") if folder.is_dir() else ():
             relative = file.relative_to(root).as_posix()
+            if configured is not None and _run_of(relative) not in configured:
+                continue
             for pattern, stage in _STAGES:
                 match = pattern.search(relative)
                 if match:
@@ -80,22 +89,69 @@ def branch_files(root: Path, model: str, training_seed: int | None = None) -> li
     return sorted(found, key=lambda f: (f.order, f.path))
 
 
+def _run_of(path: str) -> int | None:
+    match = _RUN_FOLDER.search(path)
+    return int(match.group(1)) if match else None
+
+
 def stale_files(
-    root: Path, model: str, since: float, training_seed: int | None = None
+    root: Path,
+    model: str,
+    since: float,
+    training_seed: int | None = None,
+    configured: Sequence[int] | None = None,
 ) -> list[BranchFile]:
     """Branch outputs older than ``since`` (not remade since the rerun started)."""
-    return [f for f in branch_files(root, model, training_seed) if f.mtime < since]
+    files = branch_files(root, model, training_seed, configured)
+    return [f for f in files if f.mtime < since]
 
 
 def files_to_force(
-    root: Path, model: str, since: float, training_seed: int | None = None
+    root: Path,
+    model: str,
+    since: float,
+    training_seed: int | None = None,
+    configured: Sequence[int] | None = None,
 ) -> list[str]:
-    """The earliest stale stage of the branch: forcing it reruns everything after it."""
-    stale = stale_files(root, model, since, training_seed)
-    if not stale:
-        return []
-    first = stale[0].order
-    return [f.path for f in stale if f.order == first]
+    """The earliest stale stage of each training run of the branch: forcing it reruns
+    everything after it (runs interrupted at different stages each go on from their own)."""
+    earliest: dict[int | None, tuple[float, int]] = {}
+    stale = stale_files(root, model, since, training_seed, configured)
+    for file in stale:
+        run = _run_of(file.path)
+        earliest[run] = min(earliest.get(run, file.order), file.order)
+    return [f.path for f in stale if f.order == earliest[_run_of(f.path)]]
+
+
+def configured_training_seeds(extra: Sequence[str], snakefile_dir: Path) -> list[int]:
+    """dagger.training_seeds of the configuration Snakemake will run: config.yaml beside the
+    Snakefile plus the ``--configfile`` overlays among ``extra`` (``--config`` values on the
+    command line are not read)."""
+    from flynn import config as config_module
+
+    files = [
+        snakefile_dir / "config.yaml",
+        *_option_values(extra, ("--configfile", "--configfiles")),
+    ]
+    try:
+        resolved = config_module.load(*files)
+    except (config_module.ConfigError, OSError) as error:
+        raise FlynnError(f"flynn rerun: cannot read the configuration: {error}") from None
+    return [int(seed) for seed in resolved["dagger"]["training_seeds"]]
+
+
+def _option_values(args: Sequence[str], names: tuple[str, ...]) -> list[str]:
+    """Every value of a Snakemake option that takes several (``--configfile a.yaml b.yaml``)."""
+    values: list[str] = []
+    for k, arg in enumerate(args):
+        if arg in names:
+            for value in args[k + 1 :]:
+                if value.startswith("-"):
+                    break
+                values.append(value)
+        else:
+            values.extend(arg.split("=", 1)[1] for n in names if arg.startswith(n + "="))
+    return values
 
 
 def _option(args: Sequence[str], names: tuple[str, ...]) -> str | None:
@@ -112,6 +168,8 @@ def _option(args: Sequence[str], names: tuple[str, ...]) -> str | None:
 def take_training_seed(args: Sequence[str]) -> tuple[int | None, list[str]]:
     """(K, the other arguments) for ``--training-seed K`` (or ``--training-seed=K``) among
     arguments otherwise meant for Snakemake; (None, args) without it."""
+    if args and args[-1] == "--training-seed":
+        raise FlynnError("--training-seed: expected a non-negative integer after it")
     value = _option(args, ("--training-seed",))
     if value is None:
         return None, list(args)
@@ -172,6 +230,13 @@ def rerun(
             f"{locks}: Snakemake's lock is held: another run is going in this folder, or one was "
             "killed; if none is running, release it with: snakemake --unlock"
         )
+    snakefile = _option(extra, ("-s", "--snakefile"))
+    configured = configured_training_seeds(extra, Path(snakefile).parent if snakefile else root)
+    if training_seed is not None and training_seed not in configured:
+        raise FlynnError(
+            f"--training-seed {training_seed}: not a training run of this configuration "
+            f"(dagger.training_seeds: {configured})"
+        )
     name = model if training_seed is None else f"{model} --training-seed {training_seed}"
     marker = root / MARKERS / f"{_run_part(model, training_seed).replace('/', '.')}.started"
     if marker.is_file():
@@ -180,13 +245,13 @@ def rerun(
         marker.parent.mkdir(parents=True, exist_ok=True)
         marker.write_text(f"flynn rerun {name} started {time.strftime('%Y-%m-%dT%H:%M:%S')}\n")
     since = marker.stat().st_mtime
-    forced = files_to_force(root, model, since, training_seed)
+    forced = files_to_force(root, model, since, training_seed, configured)
     log(f"rerun {name}: forcing {len(forced)} file(s) of its branch: {' '.join(forced) or '-'}")
     code = run(snakemake_command(forced, extra))
     if code != 0:
         log(f"rerun {name}: snakemake exited with {code}; run flynn rerun {name} again to go on")
         return 1
-    left = stale_files(root, model, since, training_seed)
+    left = stale_files(root, model, since, training_seed, configured)
     if left:
         log(
             f"rerun {name}: {len(left)} output(s) of the branch were not remade (first: "

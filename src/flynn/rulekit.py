@@ -52,6 +52,18 @@ class Job:
         default_factory=lambda: tracking.TrackingTarget("", "")
     )
     recorder: tracking.RunRecorder = field(default_factory=tracking.RunRecorder)
+    tracking_errors: list[str] = field(default_factory=list)
+
+    def track(self, record: Callable[[tracking.RunRecorder], None]) -> None:
+        """Let ``record`` log to the job's MLflow run, only when the job is tracked; an error
+        in it is a tracking failure (a warning and a count), never the job's."""
+        if not self.tracking_target.enabled:
+            return
+        try:
+            record(self.recorder)
+        except Exception as error:  # whatever it was, it must not fail the job
+            self.tracking_errors.append(f"{type(error).__name__}: {error}")
+            self.logger.warning("tracking: part of the run not recorded (%s)", error)
 
     @property
     def input_paths(self) -> list[Path]:
@@ -138,27 +150,33 @@ def _job_device(job: Job) -> str:
         return "cpu"
 
 
+def _standard_tags(job: Job) -> dict[str, str]:
+    """Tags every tracked run carries (what made it, and where its provenance is)."""
+    outputs = job.output_paths
+    return {
+        "flynn.rule": job.rule,
+        "flynn.wildcards": json.dumps(dict(job.wildcards), sort_keys=True),
+        "flynn.commit": provenance.git_state(provenance.code_root()).get("commit") or "unknown",
+        "flynn.config_sha256": config_sha256(job.config) if job.config else "",
+        "flynn.preset": str(job.config.get("preset", "")),
+        "flynn.sidecar": str(provenance.sidecar_path(outputs[0])) if outputs else "",
+        **{f"flynn.{k}": str(v) for k, v in job.wildcards.items()},
+    }
+
+
 def _track(job: Job) -> dict[str, Any]:
     """Write the job's MLflow run (its config as params, the standard tags, what the body
     logged); the sidecar's ``tracking`` entry. Never raises."""
     target = job.tracking_target
-    identity = provenance.git_state(provenance.code_root())
-    outputs = job.output_paths
-    job.recorder.log_params(job.config)
-    job.recorder.set_tags(
-        {
-            "flynn.rule": job.rule,
-            "flynn.wildcards": json.dumps(dict(job.wildcards), sort_keys=True),
-            "flynn.commit": identity.get("commit") or "unknown",
-            "flynn.config_sha256": config_sha256(job.config) if job.config else "",
-            "flynn.preset": job.config.get("preset", ""),
-            "flynn.sidecar": str(provenance.sidecar_path(outputs[0])) if outputs else "",
-            **{f"flynn.{k}": v for k, v in job.wildcards.items()},
-        }
-    )
+    job.track(lambda recorder: recorder.log_params(job.config))
+    job.track(lambda recorder: recorder.set_tags(_standard_tags(job)))
     name = " ".join([job.rule, *(f"{k}={v}" for k, v in job.wildcards.items())])
     outcome = tracking.flush(target, name, job.recorder, job.logger)
-    return outcome.record(target)
+    entry = outcome.record(target)
+    if job.tracking_errors:
+        entry["failures"] += len(job.tracking_errors)
+        entry["error"] = entry["error"] or job.tracking_errors[0]
+    return entry
 
 
 def run_rule(

@@ -32,6 +32,7 @@ _METRICS_PER_BATCH = 1000
 _PARAMS_PER_BATCH = 100
 _PARAM_VALUE_LIMIT = 6000
 ATTEMPTS = 4
+LOCK_WAIT_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -148,45 +149,81 @@ class TrackingOutcome:
 
 
 @contextlib.contextmanager
-def _store_lock(target: TrackingTarget) -> Iterator[None]:
-    """An exclusive lock beside a SQLite store (no lock for a server)."""
+def _store_lock(target: TrackingTarget, wait_s: float = LOCK_WAIT_S) -> Iterator[None]:
+    """An exclusive lock beside a SQLite store (no lock for a server); TimeoutError after
+    ``wait_s`` (a holder stuck on a slow file system must not stall every job)."""
     database = target.sqlite_file()
     if database is None:
         yield
         return
     database.parent.mkdir(parents=True, exist_ok=True)
     with open(f"{database}.lock", "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
+        deadline = time.monotonic() + wait_s
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"{database}.lock held for more than {wait_s:g} s") from None
+                time.sleep(0.05)
         try:
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _write(target: TrackingTarget, run_name: str, recorder: RunRecorder) -> str:
-    # A server that is down must cost a job seconds, not MLflow's default minutes of retries;
-    # flush retries on its own.
+def _quiet_mlflow() -> None:
+    """A server that is down must cost a job seconds, not MLflow's default minutes of HTTP
+    retries (flush retries on its own); and an offline pipeline does not send MLflow's usage
+    telemetry. Set only where the user has not chosen otherwise."""
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "20")
+    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+
+
+def _write(
+    target: TrackingTarget, run_name: str, recorder: RunRecorder, progress: dict[str, Any]
+) -> str:
+    """Write (the rest of) the run; ``progress`` remembers the run and what is already logged,
+    so that a retry neither creates a second run nor logs a metric twice."""
     from mlflow.entities import Metric, Param, RunStatus
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=target.uri)
-    experiment = client.get_experiment_by_name(target.experiment)
-    experiment_id = (
-        experiment.experiment_id if experiment else client.create_experiment(target.experiment)
-    )
-    run = client.create_run(experiment_id, run_name=run_name, tags=recorder.tags)
-    run_id = run.info.run_id
+    if "run_id" not in progress:
+        experiment = client.get_experiment_by_name(target.experiment)
+        experiment_id = (
+            experiment.experiment_id if experiment else client.create_experiment(target.experiment)
+        )
+        run = client.create_run(experiment_id, run_name=run_name, tags=recorder.tags)
+        progress.update(run_id=run.info.run_id, params=0, metrics=0)
+    run_id = progress["run_id"]
     now = int(time.time() * 1000)
     params = [Param(k, v) for k, v in sorted(recorder.params.items())]
     metrics = [Metric(k, v, now, step) for k, v, step in recorder.metrics]
-    for start in range(0, len(params), _PARAMS_PER_BATCH):
+    while progress["params"] < len(params):
+        start = progress["params"]
         client.log_batch(run_id, params=params[start : start + _PARAMS_PER_BATCH])
-    for start in range(0, len(metrics), _METRICS_PER_BATCH):
+        progress["params"] = start + _PARAMS_PER_BATCH
+    while progress["metrics"] < len(metrics):
+        start = progress["metrics"]
         client.log_batch(run_id, metrics=metrics[start : start + _METRICS_PER_BATCH])
+        progress["metrics"] = start + _METRICS_PER_BATCH
     client.set_terminated(run_id, RunStatus.to_string(RunStatus.FINISHED))
     return run_id
+
+
+def _mark_failed(target: TrackingTarget, run_id: str) -> None:
+    """Best effort: a run left half-written is marked FAILED, not left RUNNING."""
+    with contextlib.suppress(Exception):
+        from mlflow.entities import RunStatus
+        from mlflow.tracking import MlflowClient
+
+        with _store_lock(target):
+            MlflowClient(tracking_uri=target.uri).set_terminated(
+                run_id, RunStatus.to_string(RunStatus.FAILED)
+            )
 
 
 def flush(
@@ -195,25 +232,32 @@ def flush(
     recorder: RunRecorder,
     log: logging.Logger,
     *,
-    write: Callable[[TrackingTarget, str, RunRecorder], str] = _write,
+    write: Callable[[TrackingTarget, str, RunRecorder, dict[str, Any]], str] = _write,
     attempts: int = ATTEMPTS,
     backoff_s: float = 0.5,
 ) -> TrackingOutcome:
     """Write the recorded run to the store; never raises. Retries a failing write (a locked
-    store, a server restarting) ``attempts`` times with growing pauses."""
+    store, a server restarting) ``attempts`` times with growing pauses, going on with the same
+    run; a run that never completes is marked FAILED and counted."""
     if not target.enabled:
         return TrackingOutcome(None, 0)
     error = None
+    progress: dict[str, Any] = {}
     for attempt in range(attempts):
         try:
+            _quiet_mlflow()
+            import mlflow  # noqa: F401  (outside the lock: importing takes seconds)
+
             with _store_lock(target):
-                run_id = write(target, run_name, recorder)
+                run_id = write(target, run_name, recorder, progress)
             log.info("tracking: MLflow run %s in %s (%s)", run_id, target.experiment, target.uri)
             return TrackingOutcome(run_id, 0)
         except Exception as exc:  # tracking must never fail the job, whatever went wrong
             error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
             if attempt + 1 < attempts:
                 time.sleep(backoff_s * 2**attempt)
+    if "run_id" in progress:
+        _mark_failed(target, progress["run_id"])
     log.warning(
         "tracking: not recorded in %s after %d attempts (%s); results are unaffected",
         target.uri,

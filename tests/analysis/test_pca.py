@@ -154,3 +154,29 @@ def test_outputs_json_npz_figure_and_latex(tmp_path):
     assert rf"\providecommand{{\pcaFLYNNCosine}}{{{cosine:.4f}}}" in text
     assert r"\pcaSmallWorldNetBF" in text and r"\begin{tabular}" in text
     assert text.startswith("% flynn PCA summary; commit abc")
+
+
+def _summary(model, run, bf, blbr, cosine, variance):
+    return {
+        "model": model,
+        "training_seed": run,
+        "superposition": {"BF_norm": bf, "BL_plus_BR_norm": blbr, "cosine": cosine},
+        "pca": {"explained_variance_total": variance},
+        "bootstrap": {"intervals": {"BF_norm": [bf - 0.1, bf + 0.1]}},
+    }
+
+
+def test_the_summary_of_several_runs_averages_them_and_lists_each():
+    runs = [_summary("flynn", 0, 1.0, 0.8, 0.90, 0.5), _summary("flynn", 1, 2.0, 1.2, 0.70, 0.7)]
+    text = pca.summary_latex([*runs, _summary("smallworld", 0, 3.0, 1.0, 0.5, 0.4)])
+    assert r"\providecommand{\pcaFLYNNBF}{1.50}" in text
+    assert r"\providecommand{\pcaFLYNNCosine}{0.8000}" in text
+    assert r"\providecommand{\pcaFLYNNVariance}{60.0}" in text
+    # Brackets: the range across runs, not one run's bootstrap interval.
+    assert "FLYNN & 1.50 [1.00, 2.00] & 1.00 [0.80, 1.20]" in text
+    assert "% FLYNN training run 1: |BF| 2.000, |BL+BR| 1.200, ratio 0.600" in text
+    assert "means over 2 training runs per model" in text
+    # One run of SmallWorldNet: its own bootstrap interval, as with a single run.
+    assert "SmallWorldNet & 3.00 [2.90, 3.10]" in text
+    single = pca.summary_latex(runs[:1])
+    assert "training run" not in single and "FLYNN & 1.00 [0.90, 1.10]" in single

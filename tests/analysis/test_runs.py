@@ -91,3 +91,14 @@ def test_aggregate_figure_draws_one_point_per_model_and_panel():
     fig = runs.aggregate_figure(metrics)
     # (a) both models; (b) MobileNet only (FLYNN against itself is not drawn).
     assert len(fig.axes[0].containers) == 2 and len(fig.axes[1].containers) == 1
+
+
+def test_one_run_per_model_gives_points_without_intervals():
+    metrics = runs.aggregate_metrics(
+        _episodes({"flynn": FLYNN[:1], "mobilenet": WORSE[:1]}), seed=0, bootstrap_samples=50
+    ).set_index("model")
+    assert metrics.loc["flynn", "iqm"] == pytest.approx(stats.trim_mean(FLYNN[0], 0.25))
+    assert metrics.loc["mobilenet", "p_improvement"] == pytest.approx(0.0)
+    assert metrics[["iqm_low", "iqm_high", "p_improvement_low"]].isna().all().all()
+    fig = runs.aggregate_figure(metrics.reset_index())
+    assert len(fig.axes[0].containers) == 2

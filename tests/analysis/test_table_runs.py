@@ -4,6 +4,7 @@ pooled McNemar with Holm's correction, and the single-run table unchanged."""
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from flynn.analysis.results import table_caption
 from flynn.analysis.table import render_latex, summarise, summarise_runs, training_seeds
@@ -78,7 +79,7 @@ def test_several_runs_average_over_runs_with_run_level_spread():
     assert pooled.loc[("checker", "mobilenet"), "episodes"] == 3 * EPISODES
 
 
-def test_runs_are_compared_on_pooled_pairs_with_holm():
+def test_runs_are_compared_on_clustered_pairs_with_holm():
     episodes = _episodes()
     table, per_run = summarise_runs(episodes, seed=0, bootstrap_samples=100)
     row = table.set_index(["condition", "model"]).loc[("checker", "mobilenet")]
@@ -91,15 +92,21 @@ def test_runs_are_compared_on_pooled_pairs_with_holm():
         ]
         return rows.sort_values("seed")["success"].to_numpy()
 
-    ours = [pick("mobilenet", run) for run in range(3)]
-    theirs = [pick("flynn", run) for run in range(3)]
-    p, only_flynn, only_model = mcnemar_exact(np.concatenate(theirs), np.concatenate(ours))
-    assert (row["mcnemar_p"], row["only_flynn"], row["only_model"]) == (p, only_flynn, only_model)
+    ours = np.array([pick("mobilenet", run) for run in range(3)])
+    theirs = np.array([pick("flynn", run) for run in range(3)])
+    # Durkalski's clustered McNemar by hand: per episode, pairs only FLYNN / only MobileNet won.
+    b, c = (theirs & ~ours).sum(axis=0), (~theirs & ours).sum(axis=0)
+    statistic = (b - c).sum() ** 2 / ((b - c) ** 2).sum()
+    assert row["mcnemar_p"] == pytest.approx(stats.chi2.sf(statistic, 1))
+    assert (row["only_flynn"], row["only_model"]) == (b.sum(), c.sum())
+    # Clustering matters: the pooled exact test, which takes the 60 pairs as independent, is
+    # far more confident.
+    assert mcnemar_exact(theirs.ravel(), ours.ravel())[0] < row["mcnemar_p"] / 100
     tests = table["mcnemar_p"].dropna()
     assert len(tests) == 2  # FLYNN is not tested against itself
     low, high = sorted(tests)
     expected = {low: min(1.0, 2 * low), high: max(min(1.0, 2 * low), high)}
-    assert row["mcnemar_p_holm"] == pytest.approx(expected[p])
+    assert row["mcnemar_p_holm"] == pytest.approx(expected[row["mcnemar_p"]])
     assert bool(row["differs"]) == (row["mcnemar_p_holm"] < 0.05)
     assert pd.isna(table.set_index(["condition", "model"]).loc[("checker", "flynn"), "mcnemar_p"])
     # The per-run rows keep their own, uncorrected test against FLYNN's run of the same seed.
@@ -109,7 +116,7 @@ def test_runs_are_compared_on_pooled_pairs_with_holm():
 def test_latex_and_caption_say_what_several_runs_mean():
     table, _ = summarise_runs(_episodes(), seed=0, bootstrap_samples=100)
     latex = render_latex(table, caption="c", near_zero_success=0.05, significance=0.05)
-    assert "Holm-corrected over the table's 2 tests" in latex and "(training run, episode)" in latex
+    assert "Holm-corrected over the table's 2 tests" in latex and "episodes as clusters" in latex
     single, _ = summarise_runs(_episodes({k: v[:1] for k, v in RUNS.items()}), seed=0)
     assert "Holm" not in render_latex(
         single, caption="c", near_zero_success=0.05, significance=0.05

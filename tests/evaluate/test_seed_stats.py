@@ -12,13 +12,12 @@ from flynn.evaluate.seed_stats import (
     holm_adjust,
     interquartile_mean,
     mean_of_seed_means,
-    pooled_mcnemar,
     probability_of_improvement,
     probability_of_improvement_interval,
     stratified_bootstrap_interval,
     two_level_bootstrap_interval,
 )
-from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact
+from flynn.evaluate.stats import bootstrap_mean_interval
 
 
 def _is_nan_pair(interval):
@@ -157,36 +156,6 @@ def test_holm_matches_the_sequential_rejection_procedure():
 # --- pooled McNemar ------------------------------------------------------------------------
 
 
-def test_pooled_mcnemar_of_one_seed_is_mcnemar():
-    rng = np.random.default_rng(1)
-    reference, other = rng.random(40) < 0.6, rng.random(40) < 0.4
-    assert pooled_mcnemar([reference], [other]) == mcnemar_exact(reference, other)
-
-
-def test_pooled_mcnemar_pools_the_discordant_pairs():
-    reference = [np.array([1, 1, 0, 0], bool), np.array([1, 1, 1], bool)]
-    other = [np.array([0, 1, 1, 0], bool), np.array([0, 0, 1], bool)]
-    p, only_reference, only_other = pooled_mcnemar(reference, other)
-    # 1 + 2 pairs only the reference solved, 1 + 0 only the other: p = 2 (1 + 4) / 16.
-    assert (only_reference, only_other) == (3, 1)
-    assert p == pytest.approx(0.625)
-    assert (p, only_reference, only_other) == mcnemar_exact(
-        np.concatenate(reference), np.concatenate(other)
-    )
-    assert pooled_mcnemar([], []) == (1.0, 0, 0)
-
-
-def test_pooled_mcnemar_refuses_unpaired_inputs():
-    a = np.ones(5, bool)
-    with pytest.raises(ValueError, match="2 reference seeds vs 1"):
-        pooled_mcnemar([a, a], [a])
-    with pytest.raises(ValueError, match=r"seed 1 has \(5,\) reference outcomes vs \(4,\)"):
-        pooled_mcnemar([a, a], [a, a[:4]])
-
-
-# --- aggregate metrics ---------------------------------------------------------------------
-
-
 def test_interquartile_mean_of_known_matrices():
     # 8 scores: the lowest two and highest two go, leaving 0, 0, 1, 1.
     assert interquartile_mean(np.array([[0, 0, 0, 10], [1, 1, 1, 0]])) == 0.5
@@ -299,3 +268,49 @@ def test_probability_of_improvement_edge_cases():
             np.zeros((2, 0)), np.zeros((3, 0)), np.random.default_rng(0)
         )
     )
+
+
+def test_crossed_bootstrap_keeps_the_spread_of_shared_episodes():
+    # Four identical runs on 40 episodes of very different difficulty: resampling the episodes
+    # once for all runs keeps their spread; resampling them per run would shrink it ~1/sqrt(4).
+    episode = np.random.default_rng(0).uniform(0, 1, 40)
+    values = np.tile(episode, (4, 1))
+    included = np.ones_like(values, dtype=bool)
+    crossed = seed_stats.crossed_bootstrap_interval(
+        values, included, np.random.default_rng(1), 2000
+    )
+    nested = seed_stats.two_level_bootstrap_interval(list(values), np.random.default_rng(1), 2000)
+    one = bootstrap_mean_interval(episode, np.random.default_rng(1), 2000)
+    width = lambda interval: interval[1] - interval[0]  # noqa: E731
+    assert crossed[0] < episode.mean() < crossed[1]
+    assert width(crossed) == pytest.approx(width(one), rel=0.15)
+    assert width(crossed) > 1.5 * width(nested)
+    again = seed_stats.crossed_bootstrap_interval(values, included, np.random.default_rng(1), 2000)
+    assert again == crossed
+
+
+def test_crossed_bootstrap_counts_only_the_included_values():
+    values = np.array([[0.2, 0.4, 1e9], [0.3, 1e9, 0.5]])
+    included = values < 1.0
+    low, high = seed_stats.crossed_bootstrap_interval(values, included, np.random.default_rng(0))
+    assert 0.2 <= low <= high <= 0.5
+    assert seed_stats.crossed_bootstrap_interval(
+        values, np.zeros_like(included), np.random.default_rng(0)
+    ) == pytest.approx((np.nan, np.nan), nan_ok=True)
+    with pytest.raises(ValueError, match=r"expected one \(runs, episodes\) shape"):
+        seed_stats.crossed_bootstrap_interval(values, included[:, :2], np.random.default_rng(0))
+
+
+def test_clustered_mcnemar_by_hand_and_with_one_run():
+    reference = np.array([[1, 1, 1, 0, 1], [1, 1, 0, 0, 1]], dtype=bool)
+    other = np.array([[0, 1, 0, 0, 1], [0, 0, 0, 1, 1]], dtype=bool)
+    # Episode 0: b=2, c=0; 1: b=1; 2: b=1; 3: c=1; 4: none. d = (2, 1, 1, -1, 0).
+    p, only_reference, only_other = seed_stats.clustered_mcnemar(reference, other)
+    assert (only_reference, only_other) == (4, 1)
+    assert p == pytest.approx(stats.chi2.sf(3**2 / 7, 1))
+    # One run: each episode is its own pair, the statistic is McNemar's (b - c)^2 / (b + c).
+    p_one, b, c = seed_stats.clustered_mcnemar(reference[:1], other[:1])
+    assert (b, c) == (2, 0) and p_one == pytest.approx(stats.chi2.sf(4 / 2, 1))
+    assert seed_stats.clustered_mcnemar(reference, reference) == (1.0, 0, 0)
+    with pytest.raises(ValueError, match="expected one"):
+        seed_stats.clustered_mcnemar(reference, other[:1])

@@ -195,6 +195,15 @@ def test_same_seed_same_initial_weights(wirings, base_config):
     assert torch.equal(a["weight_values"], c["weight_values"])  # the wiring is data, not seed
 
 
+def test_each_training_run_starts_from_its_own_weights(wirings, base_config):
+    run0 = build_policy("flynn", base_config, wirings, training_seed=0).state_dict()
+    plain = build_policy("flynn", base_config, wirings).state_dict()
+    run1 = build_policy("flynn", base_config, wirings, training_seed=1).state_dict()
+    assert all(torch.equal(run0[k], plain[k]) for k in run0)  # run 0: the single run's weights
+    assert not torch.equal(run0["wind_mlp.0.weight"], run1["wind_mlp.0.weight"])
+    assert torch.equal(run0["weight_values"], run1["weight_values"])
+
+
 def test_smallworld_builds_from_its_own_wiring(wirings, base_config):
     model = build_policy("smallworld", base_config, wirings)
     assert isinstance(model, ConnectomeRNN) and model.name == "smallworld"

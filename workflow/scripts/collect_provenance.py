@@ -14,10 +14,11 @@ def body(job):
     job.logger.info("manifest of %d files: %s", len(manifest["files"]), manifest["files_per_rule"])
     tracked = manifest["tracking"]
     job.logger.info(
-        "MLflow: %d jobs tracked, %d recorded, %d failures",
+        "MLflow: %d jobs tracked, %d recorded, %d failures; experiment(s) %s",
         tracked["jobs"],
         tracked["recorded"],
         tracked["failures"],
+        ", ".join(tracked["experiments"]) or "-",
     )
 
 

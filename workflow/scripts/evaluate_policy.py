@@ -25,7 +25,7 @@ def body(job):
     write_npy(job.output.states, states)
     write_parquet(job.output.trajectories, trajectories)
     write_parquet(job.output.episodes, episodes)
-    log_evaluation(job.recorder, episodes)
+    job.track(lambda run: log_evaluation(run, episodes))
     return {"episode_seeds": [seeds[0], seeds[-1]]}
 
 

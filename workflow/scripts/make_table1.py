@@ -12,17 +12,20 @@ def body(job):
     summary = build_table1(
         list(job.input), settings, stamp, job.output.tex, job.output.csv, job.output.seeds_csv
     )
-    for row in summary.itertuples():
+    runs = int(summary["runs"].max()) if "runs" in summary else 1
+    for row in summary.to_dict("records"):
         job.logger.info(
-            "%s / %s: success %.1f %% (%d/%d), SPL %.2f",
-            row.condition,
-            row.model,
-            100 * row.success_rate,
-            row.successes,
-            row.episodes,
-            row.spl_mean,
+            "%s / %s: success %.1f %% (%d/%d over %d training run(s)), SPL %.2f",
+            row["condition"],
+            row["model"],
+            100 * row["success_rate"],
+            row["successes"],
+            row.get("episodes_total", row["episodes"]),
+            runs,
+            row["spl_mean"],
         )
-    return {"seed": settings.seed, "stream": "table1_bootstrap"}
+    streams = ["table1_bootstrap"] + (["table1_run_bootstrap"] if runs > 1 else [])
+    return {"seed": settings.seed, "stream": ", ".join(streams)}
 
 
 run_rule(snakemake, body)

@@ -25,7 +25,7 @@ def body(job):
         job.logger.info,
     )
     write_json(job.output.validation, summary)
-    log_training(job.recorder, pd.read_parquet(job.output.train_log), summary)
+    job.track(lambda run: log_training(run, pd.read_parquet(job.output.train_log), summary))
     return {"seed": settings.seed, "validation_seeds": summary["validation_seeds"]}
 
 

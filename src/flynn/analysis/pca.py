@@ -239,7 +239,8 @@ def analyse(
     batch_rows: int | None = None,
     log: Callable[[str], None] = print,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The whole analysis of one model: (summary for pca_<model>.json, arrays for the figure)."""
+    """The whole analysis of one training run of a model: (summary for its pca.json, arrays
+    for the figure)."""
     present = {s.condition for s in sources}
     missing = [c for c in VISION_STUDY if c not in present]
     if missing:
@@ -370,6 +371,14 @@ def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> 
     for model, group in by_model.items():
         name = MACRO_NAMES.get(model, model)
         numbers, intervals = _over_runs(group)
+        if len(group) > 1:  # every run's numbers, and the ratio the vector test is about
+            for summary in group:
+                run = _run_values(summary)
+                lines.append(
+                    f"% {name} training run {summary.get('training_seed', '?')}: "
+                    f"|BF| {run['BF']:.3f}, |BL+BR| {run['BLBR']:.3f}, "
+                    f"ratio {run['BLBR'] / run['BF']:.3f}, cosine {run['Cosine']:.4f}"
+                )
         values = {key: f"{numbers[key]:.{DIGITS[key]}f}" for key in DIGITS}
         for key, value in values.items():
             lines.append(rf"\providecommand{{\pca{name}{key}}}{{{value}}}")

@@ -5,8 +5,9 @@ Aggregate: each training run's success rate per evaluation condition is one scor
 conditions per model). The interquartile mean (IQM) of a model's scores with a stratified
 bootstrap interval (runs resampled within each condition), and the probability that a run of
 the model beats a run of FLYNN on a random condition, P(model > FLYNN), with its interval.
-With one run per model these still read (the IQM of the five condition scores), but the
-intervals then only cover the spread over conditions.
+With one run per model the points still read (the IQM of the five condition scores), but a
+stratified bootstrap has nothing to resample: the intervals are then NaN (not drawn) rather
+than a zero-width interval that would look certain.
 """
 
 from __future__ import annotations
@@ -67,12 +68,16 @@ def aggregate_metrics(
     rows = []
     for index, model in enumerate(models):
         own = scores[model]
-        low, high = stratified_bootstrap_interval(
-            own,
-            interquartile_mean,
-            seeding.rng(seed, "aggregate_iqm", index),
-            bootstrap_samples,
-            confidence,
+        low, high = (
+            stratified_bootstrap_interval(
+                own,
+                interquartile_mean,
+                seeding.rng(seed, "aggregate_iqm", index),
+                bootstrap_samples,
+                confidence,
+            )
+            if own.shape[0] > 1
+            else (np.nan, np.nan)
         )
         row = {
             "model": model,
@@ -87,6 +92,11 @@ def aggregate_metrics(
         }
         if reference is not None and model != REFERENCE_MODEL:
             row["p_improvement"] = probability_of_improvement(own, reference)
+        if (
+            reference is not None
+            and model != REFERENCE_MODEL
+            and min(own.shape[0], reference.shape[0]) > 1
+        ):
             row["p_improvement_low"], row["p_improvement_high"] = (
                 probability_of_improvement_interval(
                     own,
@@ -113,11 +123,13 @@ def aggregate_figure(metrics: pd.DataFrame) -> plt.Figure:
     ):
         shown = metrics[key].notna().to_numpy()
         values = metrics[key].to_numpy(np.float64)
-        errors = np.vstack(
-            [
-                values - metrics[f"{key}_low"].to_numpy(np.float64),
-                metrics[f"{key}_high"].to_numpy(np.float64) - values,
-            ]
+        errors = np.nan_to_num(  # no interval (one run): the point alone
+            np.vstack(
+                [
+                    values - metrics[f"{key}_low"].to_numpy(np.float64),
+                    metrics[f"{key}_high"].to_numpy(np.float64) - values,
+                ]
+            )
         )
         for k in np.flatnonzero(shown):
             ax.errorbar(

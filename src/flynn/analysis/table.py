@@ -16,10 +16,10 @@ import pandas as pd
 
 from flynn import seeding
 from flynn.evaluate.seed_stats import (
+    clustered_mcnemar,
+    crossed_bootstrap_interval,
     holm_adjust,
     mean_of_seed_means,
-    pooled_mcnemar,
-    two_level_bootstrap_interval,
 )
 from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
 
@@ -162,10 +162,12 @@ def summarise_runs(
     the same training seed), with a ``training_seed`` column.
     table: with one training run, that run's rows (the single-run table). With several, one row
     per (condition, model): each value the mean over the runs of the run's value, ``*_std`` the
-    standard deviation across runs, intervals from a two-level bootstrap (runs, then episodes
-    within each drawn run), and the McNemar test on the pooled (run, episode) pairs against
-    FLYNN with Holm's correction over all the table's tests (``mcnemar_p_holm``, which
-    ``differs`` then reads)."""
+    standard deviation across runs, intervals from a two-level bootstrap (runs, then episodes;
+    one draw of episodes for all drawn runs, since every run drove the same episodes),
+    ``episodes`` per run and ``episodes_total`` over the runs, and a McNemar test against FLYNN
+    over the (run, episode) pairs with the episodes as clusters (Durkalski et al. 2003), with
+    Holm's correction over all the table's tests (``mcnemar_p_holm``, which ``differs``
+    reads)."""
     runs = training_seeds(episodes)
     if "training_seed" not in episodes:
         episodes = episodes.assign(training_seed=0)
@@ -190,16 +192,12 @@ def summarise_runs(
     return _summarise_over_runs(episodes, runs, per_run, **options), per_run
 
 
-def _by_run(group: pd.DataFrame, runs: Sequence[int], column: str, successes_only: bool):
-    """Per training run, the values of ``column`` (episodes ordered by seed)."""
-    values = []
-    for run in runs:
-        rows = group[group["training_seed"] == run].sort_values("seed")
-        column_values = rows[column].to_numpy(dtype=np.float64)
-        values.append(
-            column_values[rows["success"].to_numpy(bool)] if successes_only else column_values
-        )
-    return values
+def _run_matrix(group: pd.DataFrame, runs: Sequence[int], column: str) -> np.ndarray:
+    """(runs, episodes) values of ``column``, column j the same episode (layout seed) in every
+    run; only the episodes every run has."""
+    table = group.pivot(index="training_seed", columns="seed", values=column)
+    table = table.reindex(list(runs)).dropna(axis=1)
+    return table.to_numpy(dtype=np.float64)
 
 
 def _summarise_over_runs(
@@ -224,26 +222,34 @@ def _summarise_over_runs(
                 continue
             own = per_run[(per_run["condition"] == condition) & (per_run["model"] == model)]
             rng = seeding.rng(seed, "table1_run_bootstrap", ci, mi)
-            success = _by_run(group, runs, "success", False)
-            low, high = two_level_bootstrap_interval(success, rng, bootstrap_samples, confidence)
+            success = _run_matrix(group, runs, "success") > 0.5
+            everywhere = np.ones_like(success)
+            rates = success.mean(axis=1)
+            low, high = crossed_bootstrap_interval(
+                success, everywhere, rng, bootstrap_samples, confidence
+            )
             row = {
                 "condition": condition,
                 "model": model,
                 "runs": len(own),
-                "episodes": int(own["episodes"].max()),
+                "episodes": int(success.shape[1]),
+                "episodes_total": int(own["episodes"].sum()),
                 "successes": int(own["successes"].sum()),
-                "success_rate": mean_of_seed_means(success),
-                "success_std": _std(own["success_rate"].to_numpy(np.float64)),
+                "success_rate": float(rates.mean()),
+                "success_std": _std(rates),
                 "success_low": low,
                 "success_high": high,
             }
             for prefix, column, successes_only in MEANS:
-                values = _by_run(group, runs, column, successes_only)
+                values = _run_matrix(group, runs, column)
+                included = success if successes_only else everywhere
                 run_means = own[f"{prefix}_mean"].to_numpy(np.float64)
-                row[f"{prefix}_mean"] = mean_of_seed_means(values)
+                row[f"{prefix}_mean"] = mean_of_seed_means(
+                    [v[m] for v, m in zip(values, included, strict=True)]
+                )
                 row[f"{prefix}_std"] = _std(run_means[~np.isnan(run_means)])
-                row[f"{prefix}_low"], row[f"{prefix}_high"] = two_level_bootstrap_interval(
-                    values, rng, bootstrap_samples, confidence
+                row[f"{prefix}_low"], row[f"{prefix}_high"] = crossed_bootstrap_interval(
+                    values, included, rng, bootstrap_samples, confidence
                 )
             collisions = group["collisions"].to_numpy(dtype=np.float64)
             total = collisions.sum()
@@ -251,7 +257,7 @@ def _summarise_over_runs(
             row["collisions_failed_share"] = (
                 float(collisions[failed].sum() / total) if total > 0 else 0.0
             )
-            row.update(_pooled_test(reference, group, model, runs))
+            row.update(_clustered_test(reference, group, model, runs))
             rows.append(row)
     table = pd.DataFrame(rows)
     table["mcnemar_p_holm"] = holm_adjust(table["mcnemar_p"].tolist())
@@ -259,23 +265,23 @@ def _summarise_over_runs(
     return table
 
 
-def _pooled_test(
+def _clustered_test(
     reference: pd.DataFrame, group: pd.DataFrame, model: str, runs: Sequence[int]
 ) -> dict[str, float | int | None]:
-    """McNemar of ``model`` against FLYNN on the (training run, episode) pairs both ran."""
+    """McNemar of ``model`` against FLYNN over the (training run, episode) pairs both ran,
+    episodes as clusters (seed_stats.clustered_mcnemar)."""
     empty = {"mcnemar_p": None, "only_flynn": None, "only_model": None}
     if model == REFERENCE_MODEL or reference.empty:
         return empty
-    ours, theirs = [], []
-    for run in runs:
-        mine = group[group["training_seed"] == run].set_index("seed")["success"]
-        flynn = reference[reference["training_seed"] == run].set_index("seed")["success"]
-        shared = mine.index.intersection(flynn.index).sort_values()
-        ours.append(mine.loc[shared].to_numpy(dtype=bool))
-        theirs.append(flynn.loc[shared].to_numpy(dtype=bool))
-    if not sum(len(o) for o in ours):
+    both = pd.concat([reference.assign(side=0), group.assign(side=1)])
+    table = both.pivot_table(
+        index=["side", "training_seed"], columns="seed", values="success", aggfunc="first"
+    )
+    table = table.reindex(pd.MultiIndex.from_product([[0, 1], list(runs)])).dropna(axis=1)
+    if table.shape[1] == 0:
         return empty
-    p, only_flynn, only_model = pooled_mcnemar(theirs, ours)
+    pairs = table.to_numpy(dtype=np.float64) > 0.5
+    p, only_flynn, only_model = clustered_mcnemar(pairs[: len(runs)], pairs[len(runs) :])
     return {"mcnemar_p": p, "only_flynn": only_flynn, "only_model": only_model}
 
 
@@ -366,7 +372,7 @@ def _test_note(summary: pd.DataFrame) -> str:
         return "exact McNemar test"
     tests = int(summary["mcnemar_p"].notna().sum())
     return (
-        "exact McNemar test on the pooled (training run, episode) pairs, "
+        "McNemar test on the (training run, episode) pairs with episodes as clusters, "
         f"Holm-corrected over the table's {tests} tests"
     )
 

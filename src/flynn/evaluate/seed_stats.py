@@ -1,6 +1,6 @@
 """Statistics over several independent training runs ("training seeds") of a policy, each
 evaluated on the same evaluation episodes: a two-level bootstrap of the mean over seeds, Holm
-adjusted p-values, a McNemar test pooled over seeds, and the aggregate metrics of Agarwal et al.
+adjusted p-values, a McNemar test clustered by episode, and the aggregate metrics of Agarwal et al.
 (2021, "Deep RL at the edge of the statistical precipice", the rliable library): interquartile
 mean, stratified bootstrap intervals and the probability of improvement.
 
@@ -16,8 +16,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy import stats
-
-from flynn.evaluate.stats import mcnemar_exact
 
 # Resampled values held at once by the two-level bootstrap (int64 indices plus float64 values,
 # so about 16 bytes each): bounds memory for seeds with many episodes.
@@ -89,6 +87,82 @@ def two_level_bootstrap_interval(
     return _percentile_interval(_two_level_bootstrap_means(seeds, rng, samples), confidence)
 
 
+def crossed_bootstrap_interval(
+    values: np.ndarray,
+    included: np.ndarray,
+    rng: np.random.Generator,
+    samples: int = 2000,
+    confidence: float = 0.95,
+    chunk: int = 256,
+) -> tuple[float, float]:
+    """Percentile interval of the mean over runs of each run's mean, when every run was
+    evaluated on the same episodes: runs and episodes are resampled independently, and one
+    draw of episodes serves every drawn run (the episodes are shared, so a hard layout is hard
+    for all runs alike; resampling them per run would shrink that part of the spread).
+
+    values: (runs, episodes), column j the same episode in every run. included: (runs,
+    episodes) bool, which values count (e.g. successful episodes for SPL|Succ.). A drawn run
+    with no included drawn episode is left out of that sample; (nan, nan) without any."""
+    values = np.asarray(values, dtype=np.float64)
+    included = np.asarray(included, dtype=bool)
+    if values.shape != included.shape or values.ndim != 2:
+        raise ValueError(
+            f"values {values.shape} and included {included.shape}: "
+            "expected one (runs, episodes) shape"
+        )
+    runs, episodes = values.shape
+    if runs == 0 or episodes == 0 or samples <= 0 or not included.any():
+        return (math.nan, math.nan)
+    weighted = np.where(included, values, 0.0)
+    statistics = []
+    for start in range(0, samples, chunk):
+        count = min(chunk, samples - start)
+        # Multiplicities of each episode and each run in a bootstrap sample.
+        episode_weights = rng.multinomial(episodes, np.full(episodes, 1.0 / episodes), size=count)
+        run_weights = rng.multinomial(runs, np.full(runs, 1.0 / runs), size=count)
+        sums = episode_weights @ weighted.T  # (count, runs)
+        counts = episode_weights @ included.T.astype(np.float64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            run_means = np.where(counts > 0, sums / np.where(counts > 0, counts, 1.0), 0.0)
+        used = run_weights * (counts > 0)
+        total = used.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            statistics.append(np.where(total > 0, (used * run_means).sum(axis=1) / total, np.nan))
+    distribution = np.concatenate(statistics)
+    distribution = distribution[~np.isnan(distribution)]
+    return (
+        _percentile_interval(distribution, confidence)
+        if distribution.size
+        else (math.nan, math.nan)
+    )
+
+
+def clustered_mcnemar(reference: np.ndarray, other: np.ndarray) -> tuple[float, int, int]:
+    """McNemar test of paired successes over (run, episode) pairs with the episodes as
+    clusters (Durkalski et al. 2003, Stat. Med. 22:2417): run k of one model is paired with
+    run k of the reference on the same episode, and the pairs of one episode across runs are
+    allowed to be correlated. X^2 = (sum_j (b_j - c_j))^2 / sum_j (b_j - c_j)^2, b_j / c_j the
+    pairs of episode j where only the reference / only the other succeeded; chi-square, 1 df.
+
+    reference, other: (runs, episodes) bool. Returns (p, only_reference, only_other) with the
+    discordant counts over all pairs; p = 1 without discordant pairs."""
+    reference = np.asarray(reference, dtype=bool)
+    other = np.asarray(other, dtype=bool)
+    if reference.shape != other.shape or reference.ndim != 2:
+        raise ValueError(
+            f"reference {reference.shape} vs other {other.shape}: "
+            "expected one (runs, episodes) shape"
+        )
+    only_reference = (reference & ~other).sum(axis=0)
+    only_other = (~reference & other).sum(axis=0)
+    difference = only_reference - only_other
+    denominator = float((difference**2).sum())
+    if denominator == 0.0:
+        return 1.0, int(only_reference.sum()), int(only_other.sum())
+    statistic = float(difference.sum()) ** 2 / denominator
+    return float(stats.chi2.sf(statistic, 1)), int(only_reference.sum()), int(only_other.sum())
+
+
 def holm_adjust(p_values: Sequence[float | None]) -> np.ndarray:
     """Holm-Bonferroni step-down adjusted p-values, (tests,) in the input order.
 
@@ -110,36 +184,6 @@ def holm_adjust(p_values: Sequence[float | None]) -> np.ndarray:
     step_down[order] = np.maximum.accumulate(scaled)
     adjusted[valid] = step_down
     return adjusted
-
-
-def pooled_mcnemar(
-    reference_by_seed: Sequence[np.ndarray], other_by_seed: Sequence[np.ndarray]
-) -> tuple[float, int, int]:
-    """Exact two-sided McNemar test over all (seed, episode) pairs.
-
-    Seed k of ``other`` is paired with seed k of the reference, and within it episode i with
-    episode i; each seed is an (episodes_k,) boolean success array. The discordant pairs of all
-    seeds are pooled. Returns (p-value, pairs only the reference solved, pairs only ``other``
-    solved), as :func:`flynn.evaluate.stats.mcnemar_exact`, which it equals for one seed."""
-    if len(reference_by_seed) != len(other_by_seed):
-        raise ValueError(
-            "pooled McNemar needs the same training seeds for both models: "
-            f"{len(reference_by_seed)} reference seeds vs {len(other_by_seed)}"
-        )
-    reference_parts, other_parts = [], []
-    for k, (reference, other) in enumerate(zip(reference_by_seed, other_by_seed, strict=True)):
-        reference = np.asarray(reference, dtype=bool)
-        other = np.asarray(other, dtype=bool)
-        if reference.shape != other.shape:
-            raise ValueError(
-                f"pooled McNemar needs paired episodes: seed {k} has {reference.shape} "
-                f"reference outcomes vs {other.shape}"
-            )
-        reference_parts.append(reference.ravel())
-        other_parts.append(other.ravel())
-    if not reference_parts:
-        return mcnemar_exact(np.zeros(0, dtype=bool), np.zeros(0, dtype=bool))
-    return mcnemar_exact(np.concatenate(reference_parts), np.concatenate(other_parts))
 
 
 def _check_scores(scores: np.ndarray, name: str = "scores") -> np.ndarray:
