@@ -145,17 +145,37 @@ def cumulative_shards(wildcards):
     ]
 
 
-# On a few cores the run is as long as its longest model chain (collect -> train per
-# iteration, then the evaluations) permits, so that chain's jobs go first and the other chains
-# fill the remaining cores around it. Measured on the default preset (job-seconds per chain):
-# EfficientNet ~1,700, MobileNet ~1,200, FLYNN and SmallWorldNet ~1,150 each. Below the
-# connectome stage's priority (connectome.smk), which every connectome chain waits on.
-LONGEST_MODEL_CHAIN = "efficientnet"
+# Scheduling on a few cores: each model is a chain (collect -> train per iteration, then its
+# evaluations and analysis), and the run ends when the chain with the most work left ends. So a
+# job's priority is the work of its chain still ahead of it, in seconds (critical-path
+# scheduling): the job-seconds per DAgger iteration and for the evaluations (with the PCA) of
+# each model, measured on the default preset with two cores (README, "Speed and memory,
+# measured"). Priorities order jobs only; results never depend on them. Below the connectome
+# stage's priority (connectome.smk), which every connectome chain waits on.
+SECONDS_PER_ITERATION = {
+    "efficientnet": 330,
+    "mobilenet": 215,
+    "flynn": 160,
+    "smallworld": 160,
+}
+SECONDS_OF_EVALUATION = {
+    "efficientnet": 375,
+    "mobilenet": 320,
+    "flynn": 330,
+    "smallworld": 330,
+}
 
 
 def model_chain_priority(wildcards):
-    """Scheduling priority of a job of a model's chain: 1 for the longest chain, else 0."""
-    return int(wildcards.model == LONGEST_MODEL_CHAIN)
+    """Seconds of its model's chain still ahead of the job (iterations left, then the
+    evaluations): the longest remaining chain goes first."""
+    model = wildcards.model
+    left = (
+        FINAL_ITERATION - int(wildcards.iteration) + 1
+        if "iteration" in wildcards.keys()
+        else 0
+    )
+    return SECONDS_PER_ITERATION[model] * left + SECONDS_OF_EVALUATION[model]
 
 
 def job_config(rule):

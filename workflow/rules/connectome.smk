@@ -7,7 +7,8 @@
 # of a 50 min run. Clusters and workstations give them more threads (profiles/*: set-threads).
 from flynn.connectome.synthetic import FILE_NAMES as SYNTHETIC_FILES
 
-CONNECTOME_STAGE_PRIORITY = 50
+# Above every model chain's priority (common.smk: seconds of work left, < 2,000).
+CONNECTOME_STAGE_PRIORITY = 10_000
 
 
 rule make_synthetic:
