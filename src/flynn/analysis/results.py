@@ -57,7 +57,8 @@ def table_caption(
         )
         spread = (
             "Mean over the training runs$\\pm$standard deviation across runs "
-            "(every run's rows in table1\\_seeds.csv). "
+            "(every run's rows in table1\\_seeds.csv); $^{*}$: McNemar test over the "
+            "(training run, episode) pairs with episodes as clusters, Holm-corrected. "
         )
     return (
         "Model performance comparisons across environment textures and vision conditions "

@@ -1,5 +1,6 @@
 """Comparisons over independent training runs: rliable-style aggregate metrics (Agarwal et al.
-2021) and the training curves of every model and run.
+2021; the rliable library itself does not import under the lock's pandas, see the README) and
+the training curves of every model and run.
 
 Aggregate: each training run's success rate per evaluation condition is one score (runs x
 conditions per model). The interquartile mean (IQM) of a model's scores with a stratified
