@@ -28,6 +28,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.devices",
             "flynn.allocator",
             "flynn.progress",
+            "flynn.tracking",
             "flynn.audit",
             "flynn.rulekit",
             "flynn.jobs",
