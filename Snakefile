@@ -15,6 +15,23 @@ include: "workflow/rules/analysis.smk"
 include: "workflow/rules/provenance.smk"
 
 
+# On a cluster these run on the submitting node: each reads a few small files (a SLURM job's
+# own Snakemake start costs more than the work), and the downloads need the internet, which
+# compute nodes often lack. Rollouts, training and PCA are cluster jobs.
+localrules:
+    all,
+    download_flywire,
+    download_imagenet_weights,
+    merge_evaluation,
+    make_table1,
+    plot_performance,
+    plot_aggregate,
+    plot_training,
+    plot_pca,
+    summarise_pca,
+    collect_provenance,
+
+
 rule all:
     default_target: True
     input:

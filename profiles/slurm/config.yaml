@@ -1,8 +1,13 @@
 # Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm, pinned in
-# environment.lock). The paper preset:
-#   .venv/bin/snakemake --profile profiles/slurm --configfile config/paper.yaml \
-#       --default-resources slurm_account=<account> slurm_partition=<cpu partition>
-# Set the GPU partition of your cluster below (or with --set-resources on the command line).
+# environment.lock), with requests sized for the default preset from what its jobs used
+# (Snakemake's benchmarks of a default run; benchmarks/slurm_requests.py checks them, ratios
+# in the README):
+#   .venv/bin/snakemake --profile profiles/slurm
+# The paper preset adds its own requests (GPUs for training, full-size memory):
+#   .venv/bin/snakemake --profile profiles/slurm --workflow-profile profiles/slurm-paper \
+#       --configfile config/paper.yaml
+# Your account and CPU partition go into default-resources below (slurm_account,
+# slurm_partition): --default-resources on the command line replaces this whole list.
 executor: slurm
 jobs: 200
 latency-wait: 60
@@ -10,37 +15,23 @@ retries: 1
 rerun-incomplete: true
 printshellcmds: true
 default-resources:
-  runtime: 60
-  mem_mb: 4000
+  runtime: 30
+  mem_mb: 2000
   cpus_per_task: 1
-set-threads:
-  train_dagger: 8
-  make_smallworld: 4
-  prepare_connectome: 4
 set-resources:
-  download_flywire:
-    runtime: 120
-  prepare_connectome:
-    mem_mb: 16000
-  make_smallworld:
-    mem_mb: 16000
-  # 10 episodes of up to 600 steps with the student in the loop; rendering is on the CPU (EGL
-  # on GPU nodes works too).
+  # Measured peaks on the default preset: 1.4-1.5 GB (rollouts, PCA), 4.5 GB (training,
+  # EfficientNet); the longest training job 4 min on one thread.
   collect_dagger:
-    runtime: 120
-    mem_mb: 8000
-  # 300 steps x 128 chunks per iteration on one GPU.
-  train_dagger:
-    gpu: 1
-    slurm_partition: gpu
-    runtime: 720
-    mem_mb: 64000
-    cpus_per_task: 8
-  # Connectome-model evaluations ask for a GPU (evaluation.connectome_gpus); the CNNs' run on
-  # CPUs. Hidden states at full size: ~20 GB per model on disk, streamed by analyse_pca.
+    mem_mb: 3000
   evaluate_policy:
-    runtime: 240
-    mem_mb: 16000
+    mem_mb: 3000
   analyse_pca:
-    runtime: 240
-    mem_mb: 12000
+    mem_mb: 3000
+  train_dagger:
+    mem_mb: 8000
+    runtime: 40
+  # The rules ask for 8 GB for a full-size wiring; the default preset's 4,000 neurons need 0.3.
+  prepare_connectome:
+    mem_mb: 2000
+  make_smallworld:
+    mem_mb: 2000

@@ -1,0 +1,69 @@
+"""benchmarks/slurm_requests.py: the profiles' requests as Snakemake would submit them, and
+the bounds they are held to against measured use."""
+
+import importlib.util
+
+import pytest
+
+from .conftest import REPO
+
+BENCHMARK_HEADER = (
+    "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
+)
+
+
+@pytest.fixture(scope="module")
+def slurm_requests():
+    spec = importlib.util.spec_from_file_location(
+        "slurm_requests", REPO / "benchmarks/slurm_requests.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def write_benchmark(path, seconds, rss_mb, cpu_seconds):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        BENCHMARK_HEADER + f"{seconds}\t0:00:00\t{rss_mb}\t0\t0\t0\t0\t0\t0\t{cpu_seconds}\n"
+    )
+
+
+def test_peaks_are_the_largest_over_a_rules_jobs(slurm_requests, tmp_path):
+    write_benchmark(tmp_path / "train_dagger/flynn/seed0/iter1.tsv", 100, 900, 90)
+    write_benchmark(tmp_path / "train_dagger/flynn/seed0/iter2.tsv", 240, 700, 120)
+    write_benchmark(tmp_path / "make_synthetic.tsv", 2, 200, 1)
+    peaks = slurm_requests.measured_peaks(tmp_path)
+    assert peaks["train_dagger"] == {"jobs": 2, "max_rss_mb": 900, "seconds": 240, "cores": 0.9}
+    assert peaks["make_synthetic"]["jobs"] == 1
+
+
+def test_requests_below_a_peak_or_far_above_it_are_problems(slurm_requests):
+    peaks = {"train_dagger": {"jobs": 4, "max_rss_mb": 4500, "seconds": 240, "cores": 0.9}}
+
+    def problems(**request):
+        entry = {"mem_mb": 8000, "runtime_min": 40, "cpus": 1, "gpu": 0, **request}
+        return slurm_requests.compare(peaks, {"train_dagger": entry})[0]["problems"]
+
+    assert problems() == []
+    assert problems(mem_mb=4000) == ["mem_mb 4000 below the peak 4500"]
+    assert problems(mem_mb=64000) == ["mem_mb 64000 above 18000"]
+    assert problems(runtime_min=3) == ["runtime 3 min below 240 s"]
+    assert problems(runtime_min=720) == ["runtime 720 min above 40"]
+    assert problems(cpus=8) == ["8 CPUs for 0.90 cores busy"]
+    missing = slurm_requests.compare(peaks, {})[0]
+    assert missing["problems"] == ["measured but not in the dry run's jobs"]
+
+
+def test_the_profiles_requests_are_read_as_snakemake_merges_them(slurm_requests):
+    default = slurm_requests.planned_requests(REPO / "profiles/slurm", [])
+    assert default["train_dagger"] == {"mem_mb": 8000, "runtime_min": 40, "cpus": 1, "gpu": 0}
+    # a rule the profile does not name gets its own request (8 GB) or the profile's defaults
+    assert default["make_synthetic"]["runtime_min"] == 30
+    assert default["make_smallworld"]["mem_mb"] == 2000
+    paper = slurm_requests.planned_requests(
+        REPO / "profiles/slurm",
+        [REPO / "config/paper.yaml"],
+        workflow_profile=REPO / "profiles/slurm-paper",
+    )
+    assert paper["train_dagger"] == {"mem_mb": 64000, "runtime_min": 720, "cpus": 8, "gpu": 1}
