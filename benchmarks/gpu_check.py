@@ -92,7 +92,8 @@ def check_sparse(device: torch.device) -> dict:
 
 
 def _observation_stream(steps: int, batch: int) -> list[dict]:
-    """``steps`` observation batches of ``batch`` episodes, the expert driving (fixed seeds)."""
+    """``steps`` observation batches of ``batch`` episodes under one fixed gentle turn
+    (layout seeds 1..batch)."""
     from flynn.env.robot_env import NavigationEnv
     from flynn.models.policy import observation_batch
 
@@ -128,7 +129,7 @@ def check_policies(device: torch.device, config: dict, connectome_root: Path) ->
         torch.manual_seed(0)
         cpu_policy = build_policy(name, config, connectome_root)
         device_policy = copy.deepcopy(cpu_policy).to(device)
-        commands: dict[str, list[np.ndarray]] = {"cpu": [], "device": []}
+        commands: dict[str, list[np.ndarray]] = {}
         for key, policy in (("cpu", cpu_policy), ("device", device_policy)):
             policy.eval()
             policy.reset(4)
@@ -278,7 +279,7 @@ def verdict(results: dict) -> bool:
     sparse = results.get("sparse", {}).get("relative_error", {})
     ok = all(e <= TOLERANCE["sparse"] for e in sparse.values())
     for name, entry in results.get("policies", {}).items():
-        if name == "tolerance" or not isinstance(entry, dict) or "act_relative_error" not in entry:
+        if not isinstance(entry, dict) or name == "tolerance":
             continue
         ok &= entry["act_relative_error"] <= TOLERANCE["act"]
         ok &= entry["loss_relative_error"] <= TOLERANCE["loss"]

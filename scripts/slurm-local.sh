@@ -103,8 +103,8 @@ up() {
   [ "$(id -u)" -eq 0 ] || { log "run as root"; exit 1; }
   mkdir -p "$state"
   install_packages
+  write_conf  # first: a slurm.conf that is not ours stops everything before a daemon starts
   start_munge
-  write_conf
   if ! running "$state/slurmctld.pid"; then
     slurmctld
     echo started > "$state/slurmctld.ours"
@@ -123,6 +123,11 @@ stop() {
   if running "$pid_file"; then
     kill "$(cat "$pid_file")"
     for _ in $(seq 50); do running "$pid_file" || break; sleep 0.1; done
+    if running "$pid_file"; then
+      # Its pid file stays, so that a second 'down' tries again.
+      log "$name (pid $(cat "$pid_file")) still running 5 s after SIGTERM"
+      return 0
+    fi
     log "$name stopped"
   fi
   rm -f "$pid_file" "$state/$name.ours"
@@ -139,7 +144,9 @@ case "${1:-}" in
   down) down ;;
   status)
     sinfo || true
-    for f in "$state"/*.pid; do [ -f "$f" ] && echo "$(basename "$f" .pid): $(cat "$f")"; done
+    for f in "$state"/*.pid; do
+      if [ -f "$f" ]; then echo "$(basename "$f" .pid): $(cat "$f")"; fi
+    done
     ;;
   *) echo "usage: $0 up|down|status" >&2; exit 2 ;;
 esac

@@ -150,26 +150,27 @@ def _job_device(job: Job) -> str:
         return "cpu"
 
 
-def _standard_tags(job: Job) -> dict[str, str]:
-    """Tags every tracked run carries (what made it, and where its provenance is)."""
+def _standard_tags(job: Job, record: Mapping[str, Any]) -> dict[str, str]:
+    """Tags every tracked run carries (what made it, and where its provenance is), from the
+    job's provenance ``record``."""
     outputs = job.output_paths
     return {
         "flynn.rule": job.rule,
         "flynn.wildcards": json.dumps(dict(job.wildcards), sort_keys=True),
-        "flynn.commit": provenance.git_state(provenance.code_root()).get("commit") or "unknown",
-        "flynn.config_sha256": config_sha256(job.config) if job.config else "",
-        "flynn.preset": str(job.config.get("preset", "")),
+        "flynn.commit": record["git"].get("commit") or "unknown",
+        "flynn.config_sha256": record["config_sha256"] or "",
+        "flynn.preset": str(record["preset"] or ""),
         "flynn.sidecar": str(provenance.sidecar_path(outputs[0])) if outputs else "",
         **{f"flynn.{k}": str(v) for k, v in job.wildcards.items()},
     }
 
 
-def _track(job: Job) -> dict[str, Any]:
+def _track(job: Job, record: Mapping[str, Any]) -> dict[str, Any]:
     """Write the job's MLflow run (its config as params, the standard tags, what the body
     logged); the sidecar's ``tracking`` entry. Never raises."""
     target = job.tracking_target
     job.track(lambda recorder: recorder.log_params(job.config))
-    job.track(lambda recorder: recorder.set_tags(_standard_tags(job)))
+    job.track(lambda recorder: recorder.set_tags(_standard_tags(job, record)))
     name = " ".join([job.rule, *(f"{k}={v}" for k, v in job.wildcards.items())])
     outcome = tracking.flush(target, name, job.recorder, job.logger)
     entry = outcome.record(target)
@@ -202,7 +203,6 @@ def run_rule(
         missing = [str(p) for p in job.output_paths if not p.exists()]
         if missing:
             raise FlynnError(f"rule {job.rule}: outputs not written: {', '.join(missing)}")
-        extra = {"tracking": _track(job)} if job.tracking_target.enabled else None
         record = provenance.build_record(
             rule=job.rule,
             inputs=job.input_paths,
@@ -212,8 +212,10 @@ def run_rule(
             config_sha256=config_sha256(job.config) if job.config else None,
             preset=job.config.get("preset") if job.config else None,
             device=_job_device(job),
-            extra=extra,
         )
+        if job.tracking_target.enabled:
+            # The run's tags come from the record (one git query and config hash per job).
+            record["extra"]["tracking"] = _track(job, record)
         provenance.write_sidecars(job.output_paths, record)
     except FlynnError as error:
         job.logger.error("%s", error)

@@ -234,6 +234,17 @@ def merged_evaluations(kind, training_seeds=TRAINING_SEEDS):
     )
 
 
+def training_run_files(name):
+    """``name`` (train_log.parquet, validation.json) of every iteration of every model's
+    training runs."""
+    return expand(
+        f"{RESULTS}/models/{RUN}/iter{{iteration}}/{name}",
+        model=DAGGER["models"],
+        training_seed=TRAINING_SEEDS,
+        iteration=range(1, FINAL_ITERATION + 1),
+    )
+
+
 def figure_pair(name):
     """PDF and PNG of one figure."""
     return multiext(f"{FIGURES}/{name}", ".pdf", ".png")

@@ -70,18 +70,8 @@ rule train_dagger:
 
 rule plot_training:
     input:
-        train_logs=expand(
-            f"{RESULTS}/models/{RUN}/iter{{iteration}}/train_log.parquet",
-            model=DAGGER["models"],
-            training_seed=TRAINING_SEEDS,
-            iteration=range(1, FINAL_ITERATION + 1),
-        ),
-        validations=expand(
-            f"{RESULTS}/models/{RUN}/iter{{iteration}}/validation.json",
-            model=DAGGER["models"],
-            training_seed=TRAINING_SEEDS,
-            iteration=range(1, FINAL_ITERATION + 1),
-        ),
+        train_logs=training_run_files("train_log.parquet"),
+        validations=training_run_files("validation.json"),
     output:
         pdf=report(
             f"{FIGURES}/training.pdf",

@@ -89,6 +89,14 @@ def _std(values: np.ndarray) -> float:
     return float(values.std(ddof=1)) if values.size > 1 else (0.0 if values.size else math.nan)
 
 
+def _collisions_failed_share(group: pd.DataFrame) -> float:
+    """The share of a cell's collisions that happened in failed episodes (0 without any)."""
+    collisions = group["collisions"].to_numpy(dtype=np.float64)
+    total = collisions.sum()
+    failed = ~group["success"].to_numpy(dtype=bool)
+    return float(collisions[failed].sum() / total) if total > 0 else 0.0
+
+
 def summarise(
     episodes: pd.DataFrame,
     *,
@@ -131,11 +139,7 @@ def summarise(
                 row[f"{prefix}_low"], row[f"{prefix}_high"] = bootstrap_mean_interval(
                     values, rng, bootstrap_samples, confidence
                 )
-            collisions = group["collisions"].to_numpy(dtype=np.float64)
-            total = collisions.sum()
-            row["collisions_failed_share"] = (
-                float(collisions[~success].sum() / total) if total > 0 else 0.0
-            )
+            row["collisions_failed_share"] = _collisions_failed_share(group)
             row.update(_paired_test(reference, group, model, significance))
             rows.append(row)
     return pd.DataFrame(rows)
@@ -251,12 +255,7 @@ def _summarise_over_runs(
                 row[f"{prefix}_low"], row[f"{prefix}_high"] = crossed_bootstrap_interval(
                     values, included, rng, bootstrap_samples, confidence
                 )
-            collisions = group["collisions"].to_numpy(dtype=np.float64)
-            total = collisions.sum()
-            failed = ~group["success"].to_numpy(dtype=bool)
-            row["collisions_failed_share"] = (
-                float(collisions[failed].sum() / total) if total > 0 else 0.0
-            )
+            row["collisions_failed_share"] = _collisions_failed_share(group)
             row.update(_clustered_test(reference, group, model, runs))
             rows.append(row)
     table = pd.DataFrame(rows)

@@ -17,15 +17,11 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy import stats
 
+from flynn.evaluate.stats import percentile_interval
+
 # Resampled values held at once by the two-level bootstrap (int64 indices plus float64 values,
 # so about 16 bytes each): bounds memory for seeds with many episodes.
 _MAX_DRAWS_PER_CHUNK = 1 << 21
-
-
-def _percentile_interval(distribution: np.ndarray, confidence: float) -> tuple[float, float]:
-    tail = (1 - confidence) / 2
-    low, high = np.quantile(distribution, [tail, 1 - tail])
-    return float(low), float(high)
 
 
 def _non_empty_seeds(values_by_seed: Sequence[np.ndarray]) -> list[np.ndarray]:
@@ -84,7 +80,7 @@ def two_level_bootstrap_interval(
     seeds = _non_empty_seeds(values_by_seed)
     if not seeds:
         return math.nan, math.nan
-    return _percentile_interval(_two_level_bootstrap_means(seeds, rng, samples), confidence)
+    return percentile_interval(_two_level_bootstrap_means(seeds, rng, samples), confidence)
 
 
 def crossed_bootstrap_interval(
@@ -131,9 +127,7 @@ def crossed_bootstrap_interval(
     distribution = np.concatenate(statistics)
     distribution = distribution[~np.isnan(distribution)]
     return (
-        _percentile_interval(distribution, confidence)
-        if distribution.size
-        else (math.nan, math.nan)
+        percentile_interval(distribution, confidence) if distribution.size else (math.nan, math.nan)
     )
 
 
@@ -237,7 +231,7 @@ def stratified_bootstrap_interval(
         distribution = _batched_interquartile_mean(resampled)
     else:
         distribution = np.array([statistic(matrix) for matrix in resampled], dtype=np.float64)
-    return _percentile_interval(distribution, confidence)
+    return percentile_interval(distribution, confidence)
 
 
 def _check_pair(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -289,4 +283,4 @@ def probability_of_improvement_interval(
         return math.nan, math.nan
     resampled_x = _stratified_resample(x, rng, samples)
     resampled_y = _stratified_resample(y, rng, samples)
-    return _percentile_interval(_improvement_probability(resampled_x, resampled_y), confidence)
+    return percentile_interval(_improvement_probability(resampled_x, resampled_y), confidence)

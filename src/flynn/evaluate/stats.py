@@ -45,11 +45,16 @@ def bootstrap_mean_interval(
                 confidence_level=confidence,
                 rng=rng,
             ).bootstrap_distribution
-    # The percentiles of the resampled means by np.quantile, not scipy's confidence_interval:
-    # scipy.stats.quantile interpolates with other rounding (last bits differ) and the
-    # table's published numbers are np.quantile's.
+    return percentile_interval(means, confidence)
+
+
+def percentile_interval(distribution: np.ndarray, confidence: float) -> tuple[float, float]:
+    """The central ``confidence`` interval of a bootstrap distribution (its percentiles).
+
+    np.quantile, not scipy's confidence_interval: scipy.stats.quantile interpolates with other
+    rounding (last bits differ) and the table's published numbers are np.quantile's."""
     tail = (1 - confidence) / 2
-    low, high = np.quantile(means, [tail, 1 - tail])
+    low, high = np.quantile(distribution, [tail, 1 - tail])
     return float(low), float(high)
 
 
