@@ -37,6 +37,7 @@ rule all:
     input:
         "results/connectome/fly/stats.json",
         "results/connectome/smallworld/stats.json",
+        "results/connectome/rewired/stats.json",
         expand(
             f"{RESULTS}/models/{RUN}/iter{FINAL_ITERATION}/checkpoint.pt",
             model=DAGGER["models"],

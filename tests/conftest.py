@@ -224,6 +224,11 @@ def smallworld_cfg(**changes):
     return dataclasses.replace(config_module.smallworld_config(SCHEMA_DEFAULTS), **changes)
 
 
+def rewired_cfg(**changes):
+    """RewiredConfig at the schema defaults, with ``changes``."""
+    return dataclasses.replace(config_module.rewired_config(SCHEMA_DEFAULTS), **changes)
+
+
 class BearingPolicy(Policy):
     """A scripted policy steering by the goal bearing, the stand-in of the rollout tests.
     Encoding (B, 4) = [cos, sin of the bearing, left touch, right touch]; state h (B, 1);

@@ -293,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--json", type=Path)
     sub.set_defaults(run=cmd_expert_eval)
 
-    models = commands.add_parser("models", help="the four policies").add_subparsers(
+    models = commands.add_parser("models", help="the policies").add_subparsers(
         dest="action", required=True
     )
     sub = with_config(models.add_parser("summary", help="parameters, neurons, edges, input size"))
@@ -301,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--connectome",
         type=Path,
         default=Path("results/connectome"),
-        help="folder holding the prepared fly/ and smallworld/ wirings",
+        help="folder holding the prepared fly/, smallworld/ and rewired/ wirings",
     )
     sub.set_defaults(run=cmd_models_summary)
 
@@ -352,7 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="rerun only the training run K of dagger.training_seeds (default: all runs)",
     )
-    sub.add_argument("model", choices=["flynn", "smallworld", "efficientnet", "mobilenet"])
+    sub.add_argument(
+        "model", choices=["flynn", "smallworld", "rewired", "efficientnet", "mobilenet"]
+    )
     sub.add_argument("snakemake_args", nargs=argparse.REMAINDER, help="passed to Snakemake")
     sub.set_defaults(run=cmd_rerun)
     return parser

@@ -132,7 +132,7 @@ def coerce_strings(value: Any, schema: Mapping[str, Any]) -> Any:
 # The model families: each has its sections dagger.<family> and models.<family>. The models
 # built on a wiring are the connectome family; the others are the CNN (vision) family.
 FAMILIES = ("connectome", "vision")
-CONNECTOME_MODELS = ("flynn", "smallworld")
+CONNECTOME_MODELS = ("flynn", "smallworld", "rewired")
 
 
 def model_family(model: str) -> str:
@@ -427,6 +427,29 @@ def smallworld_config(config: Mapping[str, Any]) -> SmallWorldConfig:
         "seed": config["seed"],
     }
     return typed(SmallWorldConfig, values, "connectome.smallworld")
+
+
+@dataclass(frozen=True)
+class RewiredConfig:
+    """Settings of the degree-preserving rewired fly wiring (the control model ``rewired``)."""
+
+    swaps_per_edge: float
+    seed: int
+    spectral_radius: float
+    clustering_nodes: int
+    path_sources: int
+
+
+def rewired_config(config: Mapping[str, Any]) -> RewiredConfig:
+    """Typed view of ``connectome.rewired`` (plus the seed and shared scaling/metrics)."""
+    section = config["connectome"]
+    values = {
+        **section["rewired"],
+        **section["graph_metrics"],
+        "spectral_radius": section["spectral_radius"],
+        "seed": config["seed"],
+    }
+    return typed(RewiredConfig, values, "connectome.rewired")
 
 
 def synthetic_config(config: Mapping[str, Any]) -> SyntheticConfig:

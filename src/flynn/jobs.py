@@ -61,6 +61,12 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
         "connectome.spectral_radius",
         "connectome.graph_metrics",
     ),
+    "make_rewired": (
+        "seed",
+        "connectome.rewired",
+        "connectome.spectral_radius",
+        "connectome.graph_metrics",
+    ),
     "download_imagenet_weights": ("models.vision.imagenet_base_url",),
     "merge_evaluation": (),
     "make_table1": ("seed", "connectome.source", *_EVALUATION),

@@ -157,12 +157,14 @@ SECONDS_PER_ITERATION = {
     "mobilenet": 215,
     "flynn": 160,
     "smallworld": 160,
+    "rewired": 160,
 }
 SECONDS_OF_EVALUATION = {
     "efficientnet": 375,
     "mobilenet": 320,
     "flynn": 330,
     "smallworld": 330,
+    "rewired": 330,
 }
 
 

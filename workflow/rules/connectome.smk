@@ -1,5 +1,6 @@
 # Connectome stage: FAFB-format files (FlyWire download or synthetic) -> results/connectome/fly/,
-# and the Watts-Strogatz control built from it -> results/connectome/smallworld/.
+# and the two controls built from it: the Watts-Strogatz wiring -> results/connectome/smallworld/
+# and the fly's own graph rewired with every degree kept -> results/connectome/rewired/.
 #
 # Every connectome-model chain waits on these jobs, so they go first (priority) and ask for
 # one thread: a two-thread job only starts when both cores are free at once, and on two cores
@@ -97,3 +98,27 @@ rule make_smallworld:
         config=job_config("make_smallworld"),
     script:
         "../scripts/make_smallworld.py"
+
+
+rule make_rewired:
+    input:
+        fly=expand(f"{RESULTS}/connectome/fly/{{name}}", name=CONNECTOME_FILES),
+    output:
+        neurons=f"{RESULTS}/connectome/rewired/neurons.parquet",
+        weights=f"{RESULTS}/connectome/rewired/weights.npz",
+        ports=f"{RESULTS}/connectome/rewired/ports.parquet",
+        stats=f"{RESULTS}/connectome/rewired/stats.json",
+    log:
+        log_path("make_rewired"),
+    benchmark:
+        benchmark_path("make_rewired")
+    priority: CONNECTOME_STAGE_PRIORITY
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=8000,
+    params:
+        config=job_config("make_rewired"),
+    script:
+        "../scripts/make_rewired.py"

@@ -141,6 +141,21 @@ properties:
             minimum: 1
             default: 200
             description: Random restarts of the community-assignment search (local search).
+      rewired:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: >-
+          The degree-preserving rewired fly wiring (model rewired, a control beyond the paper):
+          the fly's graph after directed double-edge swaps, every neuron's degrees kept.
+        properties:
+          swaps_per_edge:
+            type: number
+            minimum: 0
+            default: 10
+            description: >-
+              Accepted swaps per connection (10 x E by default; each swap moves two
+              connections, so about 20 moves per connection).
       ports:
         type: object
         additionalProperties: false
@@ -280,9 +295,9 @@ properties:
     properties:
       models:
         type: array
-        items: {type: string, enum: [flynn, smallworld, efficientnet, mobilenet]}
+        items: {type: string, enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
         minItems: 1
-        default: [flynn, smallworld, efficientnet, mobilenet]
+        default: [flynn, smallworld, rewired, efficientnet, mobilenet]
         description: Models trained (and later evaluated) by this run.
       training_seeds:
         type: array
@@ -584,9 +599,9 @@ properties:
     properties:
       models:
         type: array
-        items: {type: string, enum: [flynn, smallworld, efficientnet, mobilenet]}
+        items: {type: string, enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
         uniqueItems: true
-        default: [flynn, smallworld]
+        default: [flynn, smallworld, rewired]
         description: >-
           Models whose hidden states are analysed (the paper: the two connectome models; the
           CNNs' GRU states work too).

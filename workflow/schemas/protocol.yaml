@@ -58,6 +58,17 @@ protocol:
   - {key: dagger.smallworld.burn_in, paper: 50, source: "facts 3"}
   - {key: dagger.smallworld.unroll, paper: 80, source: "facts 3"}
   - {key: dagger.smallworld.camera_dropout, paper: [0.0, 0.0, 0.0], source: "paper: without camera dropout"}
+  # The rewired fly wiring is a control beyond the paper (issue 20): it must train exactly as FLYNN.
+  - {key: connectome.rewired.swaps_per_edge, paper: 10, source: "beyond the paper (issue 20): 10 x E degree-preserving swaps"}
+  - {key: dagger.rewired.train_steps, paper: 300, source: "beyond the paper: trained as FLYNN"}
+  - {key: dagger.rewired.batch_chunks, paper: 128, source: "beyond the paper: trained as FLYNN"}
+  - {key: dagger.rewired.learning_rate, paper: 0.0003, source: "beyond the paper: trained as FLYNN (facts 3)"}
+  - {key: dagger.rewired.burn_in, paper: 50, source: "beyond the paper: trained as FLYNN"}
+  - {key: dagger.rewired.unroll, paper: 80, source: "beyond the paper: trained as FLYNN"}
+  - {key: dagger.rewired.stride, paper: 50, source: "beyond the paper: trained as FLYNN"}
+  - {key: dagger.rewired.grad_clip, paper: 2.0, source: "beyond the paper: trained as FLYNN"}
+  - {key: dagger.rewired.ratios, paper: {straight: 0.2, turn: 0.25, collision: 0.2, pre_collision: 0.25, start: 0.1}, source: "beyond the paper: trained as FLYNN"}
+  - {key: dagger.rewired.camera_dropout, paper: [0.0, 0.0, 0.0], source: "beyond the paper: trained as FLYNN"}
   - {key: dagger.efficientnet.train_steps, paper: 300, source: "paper: same DAgger framework; facts 6: 4 x 500 x 300"}
   - {key: dagger.efficientnet.batch_chunks, paper: 128, source: "paper; facts 6: batch 64 x accumulation 2"}
   - {key: dagger.efficientnet.learning_rate, paper: 0.0001, source: "facts 6: LR 1e-4 (the paper states none)"}

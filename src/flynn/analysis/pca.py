@@ -322,7 +322,7 @@ def _interval(intervals: Mapping[str, Sequence[float]], key: str, digits: int) -
     return f" [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-MACRO_NAMES = {"flynn": "FLYNN", "smallworld": "SmallWorldNet"}
+MACRO_NAMES = {"flynn": "FLYNN", "smallworld": "SmallWorldNet", "rewired": "RewiredFly"}
 
 
 def _run_values(summary: Mapping[str, Any]) -> dict[str, float]:

@@ -40,6 +40,7 @@ MODEL_COLOURS = {
     "smallworld": "tab:purple",
     "efficientnet": "tab:blue",
     "mobilenet": "tab:orange",
+    "rewired": "tab:brown",
 }
 _RUN_FILE = re.compile(r"(?P<model>[^/]+)/seed(?P<run>\d+)/iter(?P<iteration>\d+)/[^/]+$")
 

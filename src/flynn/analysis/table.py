@@ -28,6 +28,7 @@ MODEL_LABELS = {
     "efficientnet": "EfficientNet",
     "mobilenet": "MobileNet",
     "smallworld": "SmallWorldNet",
+    "rewired": "Rewired fly",
 }
 CONDITION_LABELS = {
     "checker": r"Checkerboard,\\ full vision",

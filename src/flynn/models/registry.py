@@ -1,4 +1,4 @@
-"""The four models by name: how to build each one, and their sizes beside the paper's."""
+"""The models by name: how to build each one, and their sizes beside the paper's."""
 
 from __future__ import annotations
 
@@ -16,14 +16,16 @@ from flynn.models.connectome_rnn import ConnectomeModelConfig, ConnectomeRNN
 from flynn.models.policy import Policy
 from flynn.models.vision_gru import VisionGRU, VisionModelConfig
 
-MODELS = ("flynn", "smallworld", "efficientnet", "mobilenet")
-WIRING = {"flynn": "fly", "smallworld": "smallworld"}
+# New models go last: a model's position seeds its initial weights (build_policy).
+MODELS = ("flynn", "smallworld", "efficientnet", "mobilenet", "rewired")
+WIRING = {"flynn": "fly", "smallworld": "smallworld", "rewired": "rewired"}
 # Parameter counts: the paper says ~5 M for all; the authors' code gives these [reference facts].
 PAPER_PARAMETERS = {
     "flynn": "~5 M (paper); ~5.7 M in the authors' code",
     "smallworld": "~5 M (paper)",
     "efficientnet": "~5 M (paper); 5.22 M in the authors' code",
     "mobilenet": "~5 M (paper); 3.94 M in the authors' code",
+    "rewired": "as FLYNN (a control beyond the paper: the fly wiring, degree-preserving swaps)",
 }
 
 
