@@ -110,6 +110,8 @@ def paper_config() -> dict:
 
 
 def paper_hours(costs: dict) -> dict:
+    """Hours per model (collection, training, evaluation) of the paper preset's models."""
+    from flynn.config import model_family
     from flynn.dagger.settings import dagger_settings
 
     paper = paper_config()
@@ -117,13 +119,11 @@ def paper_hours(costs: dict) -> dict:
     iterations = dagger["iterations"]
     env_step = costs["physics_and_eyes_s"]
     hours = {}
-    for model, act_key in (
-        ("flynn", "flynn_act_per_episode_step_s"),
-        ("smallworld", "flynn_act_per_episode_step_s"),  # same size and sparsity
-        ("efficientnet", "efficientnet_act_per_episode_step_s"),
-        ("mobilenet", "mobilenet_act_per_episode_step_s"),
-    ):
-        train_key = ("flynn" if model == "smallworld" else model) + "_train_chunk_s"
+    for model in dagger["models"]:
+        # SmallWorldNet and the rewired wiring have FLYNN's size and sparsity: FLYNN's costs.
+        measured = "flynn" if model_family(model) == "connectome" else model
+        act_key = f"{measured}_act_per_episode_step_s"
+        train_key = f"{measured}_train_chunk_s"
         steps = iterations * dagger["episodes_per_iteration"] * MEAN_STEPS
         collect = steps * (env_step + costs["expert_s"] + costs[act_key])
         # Per model, after the per-family sections: what the train jobs would run.

@@ -43,6 +43,7 @@ BUILDERS = {
     "download_flywire": lambda c, w: cfg.flywire_config(c),
     "prepare_connectome": lambda c, w: cfg.prepare_config(c),
     "make_smallworld": lambda c, w: cfg.smallworld_config(c),
+    "make_rewired": lambda c, w: cfg.rewired_config(c),
     "download_imagenet_weights": lambda c, w: c["models"]["vision"]["imagenet_base_url"],
     "collect_dagger": lambda c, w: (
         dagger_settings(c, w["model"]),
@@ -160,14 +161,16 @@ def _rules(changed):
     return {rule for rule, _, _ in changed}
 
 
-def test_graph_metrics_reruns_both_wirings_and_nothing_else():
+def test_graph_metrics_reruns_the_three_wirings_and_nothing_else():
     changed = _changed_jobs({"connectome": {"graph_metrics": {"path_sources": 7}}})
-    assert _rules(changed) == {"prepare_connectome", "make_smallworld"}
+    assert _rules(changed) == {"prepare_connectome", "make_smallworld", "make_rewired"}
+    swaps = _changed_jobs({"connectome": {"rewired": {"swaps_per_edge": 2}}})
+    assert _rules(swaps) == {"make_rewired"}
 
 
 def test_a_family_key_reruns_that_familys_models_only():
     connectome = _changed_jobs({"dagger": {"connectome": {"learning_rate": 0.002}}})
-    assert changed_models(connectome) == {"flynn", "smallworld"}
+    assert changed_models(connectome) == {"flynn", "smallworld", "rewired"}
     assert _rules(connectome) == {"collect_dagger", "train_dagger"}
     vision = _changed_jobs({"models": {"vision": {"gru_hidden": 64}}})
     assert changed_models(vision) == {"efficientnet", "mobilenet"}
@@ -210,6 +213,7 @@ def test_the_seed_reaches_every_job_that_draws_random_numbers():
         "make_synthetic",
         "prepare_connectome",
         "make_smallworld",
+        "make_rewired",
         "collect_dagger",
         "train_dagger",
         "evaluate_policy",

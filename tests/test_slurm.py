@@ -61,7 +61,10 @@ def slurm_cluster():
 def tiny_one_run(workdir: Path) -> list[str]:
     """The tiny preset with one training run per model (CI's own tiny DAG runs both)."""
     overlay = workdir / "one-run.yaml"
-    overlay.write_text(yaml.safe_dump({"dagger": {"training_seeds": [0]}}))
+    # Two models, one training run each: the scheduler path is the same for every model.
+    overlay.write_text(
+        yaml.safe_dump({"dagger": {"training_seeds": [0], "models": ["flynn", "mobilenet"]}})
+    )
     return ["--configfile", str(REPO / "config/tiny.yaml"), str(overlay)]
 
 

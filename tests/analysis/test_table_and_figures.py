@@ -81,7 +81,8 @@ def test_bold_and_dagger_rules():
 
 
 def test_ties_are_all_bold_and_no_eligible_model_daggers_the_lowest():
-    plan = {("blind", m): (0, c) for m, c in zip(MODEL_LABELS, (2, 1, 1, 3), strict=True)}
+    models = ("flynn", "efficientnet", "mobilenet", "smallworld")
+    plan = {("blind", m): (0, c) for m, c in zip(models, (2, 1, 1, 3), strict=True)}
     summary = summarise(_episodes(plan), seed=0, bootstrap_samples=100)
     marks = cell_marks(summary, near_zero_success=0.05)
     index = {m: i for i, m in summary["model"].items()}

@@ -7,6 +7,7 @@ import scipy.sparse as sp
 
 from flynn.config import SyntheticConfig
 from flynn.connectome import graph, prepare, rewired, synthetic
+from flynn.connectome.smallworld import DISTANCE_NAMES
 from flynn.connectome.wiring import spectral_radius, write_prepared
 from flynn.io import read_connectome
 
@@ -232,10 +233,10 @@ def test_the_rewired_wiring_keeps_the_fly_but_its_pairings(fly, built):
     assert rewiring["surviving_connection_share"] == pytest.approx(share, abs=1e-6)
     assert share < 0.1
     assert stats["populations"] == fly.stats["populations"]
-    assert set(stats["sensory_distances"]) == set(
-        rewired.matched_distances.__globals__["DISTANCE_NAMES"]
-    )
-    assert stats["reciprocity"]["fly"] == pytest.approx(rewired.reciprocity(fly.syn_count), abs=1e-6)
+    assert set(stats["sensory_distances"]) == set(DISTANCE_NAMES)
+    fly_reciprocity = rewired.reciprocity(fly.syn_count)
+    assert stats["reciprocity"]["fly"] == pytest.approx(fly_reciprocity, abs=1e-6)
+    assert stats["reciprocity"]["rewired"] < fly_reciprocity
     assert stats["graph_comparison"]["undirected_edges"]["rewired"] == (
         graph.undirected(wiring.syn_count).nnz // 2
     )

@@ -6,7 +6,7 @@ def test_models_summary_prints_every_model(wirings, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split()[:5] == ["model", "parameters", "neurons", "edges", "input"]
     names = [line.split()[0] for line in lines[1:]]
-    assert names == ["flynn", "smallworld", "efficientnet", "mobilenet"]
+    assert names == ["flynn", "smallworld", "efficientnet", "mobilenet", "rewired"]
     assert "5,224,382" in lines[3] and "1,200" in lines[1]
 
 

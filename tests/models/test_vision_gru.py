@@ -68,9 +68,12 @@ def test_unknown_backbone():
         VisionGRU("resnet")
 
 
-def test_summary_lists_all_four(wirings, base_config):
+def test_summary_lists_every_model(wirings, base_config):
     rows = {row["model"]: row for row in summary(base_config, wirings)}
-    assert list(rows) == ["flynn", "smallworld", "efficientnet", "mobilenet"]
+    assert list(rows) == ["flynn", "smallworld", "efficientnet", "mobilenet", "rewired"]
+    # The rewired fly has FLYNN's neurons, connections and leak classes: the same parameters.
+    for key in ("neurons", "edges", "parameters", "encoded_input"):
+        assert rows["rewired"][key] == rows["flynn"][key]
     assert rows["flynn"]["neurons"] == 1200 and rows["flynn"]["edges"] > 10_000
     assert "edges" not in rows["mobilenet"] and rows["mobilenet"]["encoded_input"] == 30 * 60 + 4
 

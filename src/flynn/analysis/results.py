@@ -43,10 +43,25 @@ def read_frames(paths: Sequence[str | Path]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+# Models beyond the paper's comparison, and what the caption says about each.
+CONTROL_SENTENCES = {
+    "rewired": (
+        f"{MODEL_LABELS['rewired']} is a control beyond the paper: the fly wiring after "
+        "degree-preserving directed double-edge swaps (every neuron keeps its in- and "
+        "out-degree, its outgoing synapse counts and its port role; only which neurons are "
+        "paired changes), trained and evaluated as FLYNN. "
+    ),
+}
+
+
 def table_caption(
-    stamp: Mapping[str, str], episodes_per_condition: int, training_runs: int = 1
+    stamp: Mapping[str, str],
+    episodes_per_condition: int,
+    training_runs: int = 1,
+    models: Sequence[str] = (),
 ) -> str:
-    """The caption: what was compared, and which preset, connectome and commit made it."""
+    """The caption: what was compared (controls beyond the paper among ``models`` named), and
+    which preset, connectome and commit made it."""
     source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
     if training_runs == 1:
         counts, spread = f"$n={episodes_per_condition}$ per condition", "Mean$\\pm$std. "
@@ -66,6 +81,9 @@ def table_caption(
         "The full-vision rows use the checkerboard (training) and realistic-texture (OOD) "
         "environments; the partial- and total-vision-loss conditions use the checkerboard "
         "environment with the indicated camera(s) disabled. "
+        + "".join(
+            CONTROL_SENTENCES[m] for m in ordered(models, MODEL_LABELS) if m in CONTROL_SENTENCES
+        )
         + spread
         + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
@@ -106,7 +124,9 @@ def build_table1(
         significance=settings.significance,
     )
     counts = summary["episodes"].unique()
-    caption = table_caption(stamp, int(counts.max()), len(training_seeds(episodes)))
+    caption = table_caption(
+        stamp, int(counts.max()), len(training_seeds(episodes)), list(summary["model"].unique())
+    )
     comment = (
         f"flynn Table 1; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"
         f"; preset {stamp.get('preset')}; connectome {stamp.get('connectome_source')}"

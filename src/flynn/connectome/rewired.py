@@ -237,7 +237,7 @@ def build(
     rng = seeding.rng(cfg.seed, "rewired")
     n = fly.n_neurons
     pre, post, counts = _edges(fly.syn_count)
-    proposals = int(round(cfg.swaps_per_edge * pre.size))
+    proposals = round(cfg.swaps_per_edge * pre.size)
     log(
         f"rewired: {pre.size:,} connections of {n:,} neurons, {int((pre == post).sum())} "
         f"autapses kept; {proposals:,} swaps to propose"
