@@ -23,9 +23,10 @@ TARGET_SPEEDUP = 3.0
 
 
 def _wirings(folder: Path, neurons: int, models: list[str]) -> Path:
-    """results/connectome-like root with the fly (and, if asked, smallworld) wiring."""
+    """results/connectome-like root with the fly (and, if asked, smallworld and rewired)
+    wiring."""
     from flynn import config
-    from flynn.connectome import smallworld
+    from flynn.connectome import rewired, smallworld
     from flynn.connectome.wiring import write_prepared
     from flynn.io import read_connectome
 
@@ -36,6 +37,10 @@ def _wirings(folder: Path, neurons: int, models: list[str]) -> Path:
         cfg = config.smallworld_config(resolved)
         wiring = smallworld.build(read_connectome(fly), cfg, log=lambda _: None)
         write_prepared(wiring, folder / "smallworld", cfg.spectral_radius)
+    if "rewired" in models:
+        cfg = config.rewired_config(config.resolve({}, config.load_schema()))
+        wiring = rewired.build(read_connectome(fly), cfg, log=lambda _: None)
+        write_prepared(wiring, folder / "rewired", cfg.spectral_radius)
     return folder
 
 
@@ -59,7 +64,7 @@ def main() -> None:
         "--models",
         nargs="+",
         default=["flynn", "smallworld"],
-        choices=["flynn", "smallworld", "efficientnet", "mobilenet"],
+        choices=["flynn", "smallworld", "rewired", "efficientnet", "mobilenet"],
     )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
