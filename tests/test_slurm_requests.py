@@ -57,7 +57,7 @@ def test_requests_below_a_peak_or_far_above_it_are_problems(slurm_requests):
 
 def test_the_profiles_requests_are_read_as_snakemake_merges_them(slurm_requests):
     default = slurm_requests.planned_requests(REPO / "profiles/slurm", [])
-    assert default["train_dagger"] == {"mem_mb": 8000, "runtime_min": 40, "cpus": 1, "gpu": 0}
+    assert default["train_dagger"] == {"mem_mb": 8000, "runtime_min": 35, "cpus": 1, "gpu": 0}
     # a rule the profile does not name gets its own request (8 GB) or the profile's defaults
     assert default["make_synthetic"]["runtime_min"] == 30
     assert default["make_smallworld"]["mem_mb"] == 2000

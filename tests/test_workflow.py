@@ -20,6 +20,7 @@ pytestmark = pytest.mark.slow
 
 FLY = ("neurons.parquet", "weights.npz", "ports.parquet", "stats.json")
 CONNECTOME_TARGET = "results/connectome/smallworld/stats.json"
+REWIRED_TARGET = "results/connectome/rewired/stats.json"
 
 
 def snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
@@ -66,8 +67,8 @@ def flynn_rerun(workdir, model, *flags, configs=(), timeout=900):
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
-def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
-    done = snakemake(tmp_path, targets=[CONNECTOME_TARGET])
+def test_tiny_dag_builds_the_three_wirings_with_provenance(tmp_path):
+    done = snakemake(tmp_path, targets=[CONNECTOME_TARGET, REWIRED_TARGET])
     assert done.returncode == 0, done.stderr[-3000:]
     fly = tmp_path / "results/connectome/fly"
     stats = json.loads((fly / "stats.json").read_text())
@@ -85,15 +86,24 @@ def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
     log = (tmp_path / "results/logs/prepare_connectome.log").read_text()
     assert "pairs with >= 5 synapses" in log and "spectral radius" in log
     assert (tmp_path / "results/benchmarks/prepare_connectome.tsv").is_file()
-    again = snakemake(tmp_path, targets=[CONNECTOME_TARGET])
+    rewired = json.loads((tmp_path / REWIRED_TARGET).read_text())
+    assert rewired["rewiring"]["in_degree_identical"]
+    assert rewired["populations"] == stats["populations"]
+    assert json.loads(sidecar_path(tmp_path / REWIRED_TARGET).read_text())["rule"] == (
+        "make_rewired"
+    )
+    log = (tmp_path / "results/logs/make_rewired.log").read_text()
+    assert "swaps proposed (100 %)" in log and "ETA" in log
+    again = snakemake(tmp_path, targets=[CONNECTOME_TARGET, REWIRED_TARGET])
     assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
-    # A job's params are its configuration: graph_metrics (read by both wirings, once missing
-    # from prepare_connectome's params) plans exactly those two jobs; an analysis key none.
+    # A job's params are its configuration: graph_metrics (read by the three wirings, once
+    # missing from prepare_connectome's params) plans exactly those jobs; an analysis key none.
     for overlay, planned in (
         (
             {"connectome": {"graph_metrics": {"path_sources": 7}}},
-            {"prepare_connectome", "make_smallworld"},
+            {"prepare_connectome", "make_smallworld", "make_rewired"},
         ),
+        ({"connectome": {"rewired": {"swaps_per_edge": 2}}}, {"make_rewired"}),
         ({"analysis": {"components": 5}}, set()),
     ):
         path = tmp_path / "overlay.yaml"
@@ -104,7 +114,7 @@ def test_tiny_dag_builds_both_wirings_with_provenance(tmp_path):
             "--rerun-triggers",
             "params",
             "-n",
-            targets=[CONNECTOME_TARGET],
+            targets=[CONNECTOME_TARGET, REWIRED_TARGET],
             configs=[path],
         )
         assert dry.returncode == 0, dry.stderr[-3000:]

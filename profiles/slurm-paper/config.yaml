@@ -17,6 +17,9 @@ set-resources:
     mem_mb: 16000
   make_smallworld:
     mem_mb: 16000
+  # Measured at full size (benchmarks/rewired.py): 272 s, 0.95 GB peak for the build itself.
+  make_rewired:
+    mem_mb: 4000
   # 10 episodes of up to 600 steps with the student in the loop; rendering is on the CPU (EGL
   # on GPU nodes works too).
   collect_dagger:

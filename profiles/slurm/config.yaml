@@ -20,7 +20,8 @@ default-resources:
   cpus_per_task: 1
 set-resources:
   # Measured peaks on the default preset: 1.4-1.5 GB (rollouts, PCA), 4.5 GB (training,
-  # EfficientNet); the longest training job 4 min on one thread.
+  # EfficientNet); the longest training job 4 min on one thread
+  # (234-244 s over two default runs; 35 min is 9x, inside the check's 10x with room for noise).
   collect_dagger:
     mem_mb: 3000
   evaluate_policy:
@@ -29,9 +30,11 @@ set-resources:
     mem_mb: 3000
   train_dagger:
     mem_mb: 8000
-    runtime: 40
+    runtime: 35
   # The rules ask for 8 GB for a full-size wiring; the default preset's 4,000 neurons need 0.3.
   prepare_connectome:
     mem_mb: 2000
   make_smallworld:
+    mem_mb: 2000
+  make_rewired:
     mem_mb: 2000

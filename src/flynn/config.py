@@ -417,15 +417,21 @@ class SmallWorldConfig:
     path_sources: int
 
 
-def smallworld_config(config: Mapping[str, Any]) -> SmallWorldConfig:
-    """Typed view of ``connectome.smallworld`` (plus the seed and shared scaling/metrics)."""
+def _control_wiring_values(config: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """``connectome.<name>`` of a control wiring built from the fly's, with what every such
+    wiring shares: the seed, the spectral-radius target and the graph-figure sampling."""
     section = config["connectome"]
-    values = {
-        **section["smallworld"],
+    return {
+        **section[name],
         **section["graph_metrics"],
         "spectral_radius": section["spectral_radius"],
         "seed": config["seed"],
     }
+
+
+def smallworld_config(config: Mapping[str, Any]) -> SmallWorldConfig:
+    """Typed view of ``connectome.smallworld`` (plus the seed and shared scaling/metrics)."""
+    values = _control_wiring_values(config, "smallworld")
     return typed(SmallWorldConfig, values, "connectome.smallworld")
 
 
@@ -442,14 +448,7 @@ class RewiredConfig:
 
 def rewired_config(config: Mapping[str, Any]) -> RewiredConfig:
     """Typed view of ``connectome.rewired`` (plus the seed and shared scaling/metrics)."""
-    section = config["connectome"]
-    values = {
-        **section["rewired"],
-        **section["graph_metrics"],
-        "spectral_radius": section["spectral_radius"],
-        "seed": config["seed"],
-    }
-    return typed(RewiredConfig, values, "connectome.rewired")
+    return typed(RewiredConfig, _control_wiring_values(config, "rewired"), "connectome.rewired")
 
 
 def synthetic_config(config: Mapping[str, Any]) -> SyntheticConfig:

@@ -180,3 +180,9 @@ def test_the_summary_of_several_runs_averages_them_and_lists_each():
     assert "SmallWorldNet & 3.00 [2.90, 3.10]" in text
     single = pca.summary_latex(runs[:1])
     assert "training run" not in single and "FLYNN & 1.00 [0.90, 1.10]" in single
+
+
+def test_the_rewired_control_has_letter_only_macros_and_its_label_in_the_table():
+    text = pca.summary_latex([_summary("rewired", 0, 2.0, 1.9, 0.98, 0.9)])
+    assert r"\providecommand{\pcaRewiredFlyBF}{2.00}" in text
+    assert "Rewired fly & 2.00 [1.90, 2.10]" in text

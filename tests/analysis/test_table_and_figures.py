@@ -191,3 +191,19 @@ def test_figure_functions_return_figures(tmp_path):
     arena_fig = figures.arena_figure([("checker", np.zeros((8, 8, 3), np.uint8), image, image)])
     assert len(arena_fig.axes) == 3
     plt.close("all")
+
+
+def test_the_rewired_control_gets_its_own_rows_and_a_caption_sentence(tmp_path, default_config):
+    plan = {("checker", "flynn"): (4, 1), ("checker", "rewired"): (2, 3)}
+    episodes = tmp_path / "e.parquet"
+    _episodes(plan).to_parquet(episodes)
+    settings = evaluation_settings(default_config)
+    stamp = {"preset": "default", "connectome_source": "synthetic", "commit": "0" * 40}
+    summary = build_table1(
+        [episodes], settings, stamp, tmp_path / "t.tex", tmp_path / "t.csv", tmp_path / "s.csv"
+    )
+    assert list(summary["model"]) == ["flynn", "rewired"]
+    text = (tmp_path / "t.tex").read_text()
+    assert "& Rewired fly &" in text
+    assert "Rewired fly is a control beyond the paper" in text
+    assert "control beyond the paper" not in table_caption(stamp, 20, 1, ["flynn", "smallworld"])

@@ -26,6 +26,7 @@ import pandas as pd
 from scipy import stats
 from sklearn.decomposition import IncrementalPCA
 
+from flynn.analysis.table import MODEL_LABELS
 from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
 
@@ -322,6 +323,7 @@ def _interval(intervals: Mapping[str, Sequence[float]], key: str, digits: int) -
     return f" [{low:.{digits}f}, {high:.{digits}f}]"
 
 
+# LaTeX command names take letters only; the table rows use the models' labels.
 MACRO_NAMES = {"flynn": "FLYNN", "smallworld": "SmallWorldNet", "rewired": "RewiredFly"}
 
 
@@ -382,8 +384,9 @@ def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> 
         values = {key: f"{numbers[key]:.{DIGITS[key]}f}" for key in DIGITS}
         for key, value in values.items():
             lines.append(rf"\providecommand{{\pca{name}{key}}}{{{value}}}")
+        label = MODEL_LABELS.get(model, model)
         rows.append(
-            f"{name} & {values['BF']}{_interval(intervals, 'BF_norm', 2)} & "
+            f"{label} & {values['BF']}{_interval(intervals, 'BF_norm', 2)} & "
             f"{values['BLBR']}{_interval(intervals, 'BL_plus_BR_norm', 2)} & "
             f"{values['Cosine']}{_interval(intervals, 'cosine', 4)} & {values['Variance']} \\\\"
         )

@@ -28,9 +28,9 @@ fly (surviving connections, reciprocity, clustering, distances) so it can be jud
 
 The number of swaps is counted in proposals: ``swaps_per_edge`` times the number of
 connections, the last round proposing only what is left; stats.json reports how many were
-accepted. Counting accepted swaps instead (networkx's ``nswap``) stops the chain at a time that
-depends on its path and weights every graph by how easily it can be left, a bias that the
-uniformity test on a small graph detects.
+accepted. Counting accepted swaps instead (networkx's ``nswap``) stops the chain after a number
+of moves, i.e. samples the jump chain, whose stationary distribution weights every graph by how
+likely a proposal is to leave it.
 """
 
 from __future__ import annotations
@@ -48,7 +48,12 @@ from flynn import seeding
 from flynn.config import RewiredConfig
 from flynn.connectome import graph
 from flynn.connectome.smallworld import matched_distances, modality_nodes
-from flynn.connectome.wiring import PreparedConnectome, spectral_radius, wiring_stats
+from flynn.connectome.wiring import (
+    PreparedConnectome,
+    compared_graph_stats,
+    spectral_radius,
+    wiring_stats,
+)
 from flynn.io import Connectome
 
 LOGGER = logging.getLogger("flynn.rewired")
@@ -251,18 +256,6 @@ def build(
 
     rho = spectral_radius(syn)
     fly_adjacency, adjacency = graph.undirected(fly.syn_count), graph.undirected(syn)
-    fly_graph = fly.stats.get("graph") or graph.graph_summary(
-        fly.syn_count,
-        seeding.rng(cfg.seed, "graph_metrics", 0),
-        clustering_nodes=cfg.clustering_nodes,
-        path_sources=cfg.path_sources,
-    )
-    rewired_graph = graph.graph_summary(
-        syn,
-        seeding.rng(cfg.seed, "graph_metrics", 2),
-        clustering_nodes=cfg.clustering_nodes,
-        path_sources=cfg.path_sources,
-    )
     fly_distances = _distances(fly, fly_adjacency)
     distances = _distances(fly, adjacency)
     survived = surviving_share(fly.syn_count, syn)
@@ -290,11 +283,16 @@ def build(
             "fly": round(reciprocity(fly.syn_count), 6),
             "rewired": round(reciprocity(syn), 6),
         },
-        "graph": rewired_graph,
-        "graph_comparison": {
-            key: {"fly": fly_graph[key], "rewired": rewired_graph[key]}
-            for key in GRAPH_COMPARISON_KEYS
-        },
+        **compared_graph_stats(
+            fly,
+            syn,
+            "rewired",
+            GRAPH_COMPARISON_KEYS,
+            seed=cfg.seed,
+            stream=2,  # SmallWorldNet's graph figures draw stream 1
+            clustering_nodes=cfg.clustering_nodes,
+            path_sources=cfg.path_sources,
+        ),
         "sensory_distances": {
             name: {"fly": round(fly_distances[name], 4), "rewired": round(distances[name], 4)}
             for name in fly_distances

@@ -42,6 +42,7 @@ from flynn.config import SmallWorldConfig
 from flynn.connectome import graph
 from flynn.connectome.wiring import (
     PreparedConnectome,
+    compared_graph_stats,
     leak_classes,
     spectral_radius,
     wiring_stats,
@@ -563,30 +564,6 @@ def _matching_stats(
     }
 
 
-def _graph_stats(fly: Connectome, syn: sp.csr_matrix, cfg: SmallWorldConfig) -> dict[str, Any]:
-    """The WS graph's figures and their comparison with the fly's (recomputed if absent)."""
-    metric_rng = seeding.rng(cfg.seed, "graph_metrics", 0)
-    fly_graph = fly.stats.get("graph") or graph.graph_summary(
-        fly.syn_count,
-        metric_rng,
-        clustering_nodes=cfg.clustering_nodes,
-        path_sources=cfg.path_sources,
-    )
-    ws_graph = graph.graph_summary(
-        syn,
-        seeding.rng(cfg.seed, "graph_metrics", 1),
-        clustering_nodes=cfg.clustering_nodes,
-        path_sources=cfg.path_sources,
-    )
-    return {
-        "graph": ws_graph,
-        "graph_comparison": {
-            key: {"fly": fly_graph[key], "smallworld": ws_graph[key]}
-            for key in GRAPH_COMPARISON_KEYS
-        },
-    }
-
-
 def build(
     fly: Connectome, cfg: SmallWorldConfig, log: Callable[[str], None] = LOGGER.info
 ) -> PreparedConnectome:
@@ -633,7 +610,18 @@ def build(
         f"within 10 % of the fly's; {len(summary['matchable_within_10_percent'])} could be on "
         "this graph"
     )
-    stats.update(_graph_stats(fly, syn, cfg))
+    stats.update(
+        compared_graph_stats(
+            fly,
+            syn,
+            "smallworld",
+            GRAPH_COMPARISON_KEYS,
+            seed=cfg.seed,
+            stream=1,
+            clustering_nodes=cfg.clustering_nodes,
+            path_sources=cfg.path_sources,
+        )
+    )
     log(
         f"smallworld: done ({time.monotonic() - started:.1f} s); squared error "
         f"{stats['matching_squared_error']}"

@@ -23,7 +23,9 @@ import pandas as pd
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from flynn.io import write_connectome
+from flynn import seeding
+from flynn.connectome import graph
+from flynn.io import Connectome, write_connectome
 
 UNKNOWN_CLASS = "unknown"
 # Below this size a dense eigensolve is cheaper and exact; ARPACK also needs ncv < n.
@@ -158,3 +160,36 @@ def write_prepared(prepared: PreparedConnectome, out_dir: str | Path, target: fl
             "spectral_radius_target": target,
         },
     )
+
+
+def compared_graph_stats(
+    fly: Connectome,
+    syn: sp.csr_matrix,
+    name: str,
+    keys: tuple[str, ...],
+    *,
+    seed: int,
+    stream: int,
+    clustering_nodes: int,
+    path_sources: int,
+) -> dict[str, Any]:
+    """stats.json's "graph" of a control wiring ``name`` built from ``fly`` (synapse matrix
+    ``syn``), and "graph_comparison": each of ``keys`` for the fly and the control. The fly's
+    figures are its own stats.json's (recomputed from stream 0 if absent); the control's come
+    from its own ``stream`` of the graph-metric samples."""
+    fly_graph = fly.stats.get("graph") or graph.graph_summary(
+        fly.syn_count,
+        seeding.rng(seed, "graph_metrics", 0),
+        clustering_nodes=clustering_nodes,
+        path_sources=path_sources,
+    )
+    control = graph.graph_summary(
+        syn,
+        seeding.rng(seed, "graph_metrics", stream),
+        clustering_nodes=clustering_nodes,
+        path_sources=path_sources,
+    )
+    return {
+        "graph": control,
+        "graph_comparison": {key: {"fly": fly_graph[key], name: control[key]} for key in keys},
+    }
