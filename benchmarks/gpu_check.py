@@ -125,7 +125,7 @@ def check_policies(device: torch.device, config: dict, connectome_root: Path) ->
 
     observations = _observation_stream(steps=5, batch=4)
     results: dict = {}
-    for name in ("flynn", "smallworld", "efficientnet", "mobilenet"):
+    for name in ("flynn", "smallworld", "rewired", "efficientnet", "mobilenet"):
         torch.manual_seed(0)
         cpu_policy = build_policy(name, config, connectome_root)
         device_policy = copy.deepcopy(cpu_policy).to(device)
@@ -322,7 +322,7 @@ def main() -> None:
         root = Path(scratch)
         small = full_size_fly(root / "small", SMALL_WIRING_NEURONS)
         (root / "connectome").mkdir()
-        for wiring in ("fly", "smallworld"):  # the same small wiring stands in for both models
+        for wiring in ("fly", "smallworld", "rewired"):  # one small wiring stands in for all
             (root / "connectome" / wiring).symlink_to(small)
         config = config_module.resolve(
             {"models": {"vision": {"pretrained": "random"}}}, config_module.load_schema()

@@ -19,7 +19,7 @@ def random_digraph(n, edges, seed, autapses=0):
     rng = np.random.default_rng(seed)
     pre, post = rng.integers(0, n, 3 * edges), rng.integers(0, n, 3 * edges)
     keep = pre != post
-    keys = np.unique(pre[keep] * n + post[keep])[:edges]
+    keys = rng.permutation(np.unique(pre[keep] * n + post[keep]))[:edges]
     loops = rng.choice(n, size=autapses, replace=False)
     keys = np.concatenate([keys, loops * n + loops])
     return keys // n, keys % n
@@ -157,14 +157,10 @@ class _FixedMatching:
         return np.array([i for i, _ in self.pairs] + [j for _, j in self.pairs])
 
 
-@pytest.mark.parametrize("pairs", [4, 2])
-def test_one_round_moves_between_graphs_symmetrically(pairs):
-    """The exact one-round kernel on a small graph, over every matching the round can draw, is
-    symmetric (P(G -> H) = P(H -> G)), so the uniform distribution over the reachable graphs is
-    stationary. Without rule 4 (no proposal may create a connection another pair removes) it is
-    not, and a sampled chain visibly favours some graphs."""
+def _one_round_kernel(pairs):
+    """(G, G) probabilities that one round of ``pairs`` pairs takes each reachable graph of the
+    small digraph to each other, over every draw of the round."""
     states = _reachable_graphs(SMALL_PRE, SMALL_POST)
-    assert len(states) == 86
     index = {key: k for k, key in enumerate(states)}
     pool = np.arange(SMALL_PRE.size)
     # Every set of `pairs` disjoint pairs once: the round draws each equally often (the order
@@ -184,9 +180,34 @@ def test_one_round_moves_between_graphs_symmetrically(pairs):
             rewired._round(SMALL_PRE, targets, pool, 5, pairs, _FixedMatching(sorted(draw)))
             result = tuple(sorted(zip(SMALL_PRE.tolist(), targets.tolist(), strict=True)))
             kernel[index[key], index[result]] += 1 / len(draws)
+    return kernel
+
+
+@pytest.mark.parametrize("pairs", [4, 2])
+def test_one_round_moves_between_graphs_symmetrically(pairs):
+    """The exact one-round kernel on a small graph (86 digraphs reachable), over every matching
+    the round can draw, is symmetric (P(G -> H) = P(H -> G)), so the uniform distribution over
+    the reachable graphs is stationary."""
+    kernel = _one_round_kernel(pairs)
+    assert kernel.shape == (86, 86)
     assert np.allclose(kernel.sum(axis=1), 1.0)
     assert np.abs(kernel - kernel.T).max() < 1e-12
     assert (np.diag(kernel) < 1).all()  # every graph can be left in one round
+
+
+def test_without_rule_4_the_round_is_not_symmetric(monkeypatch):
+    """Rule 4 (no proposal may create a connection another pair removes) is what makes the
+    round undo itself; accepting such proposals breaks the symmetry."""
+    rejections = rewired._rejections
+
+    def without_rule_4(*args):
+        rules = rejections(*args)
+        rules[3] = False
+        return rules
+
+    monkeypatch.setattr(rewired, "_rejections", without_rule_4)
+    kernel = _one_round_kernel(4)
+    assert np.abs(kernel - kernel.T).max() > 1e-3
 
 
 def test_a_graph_without_a_possible_swap_is_an_error():
@@ -197,6 +218,19 @@ def test_a_graph_without_a_possible_swap_is_an_error():
         rewired.swap_connections(
             np.array([0, 1]), np.array([0, 2]), 3, 1, np.random.default_rng(0), log=lambda _: None
         )
+
+
+def test_the_degree_check_names_what_a_moved_connection_changed():
+    fly = sp.csr_matrix(([2, 3, 4], ([1, 2, 0], [0, 0, 1])), shape=(3, 3))  # 0->1, 0->2, 1->0
+    assert all(rewired.degree_check(fly, fly).values())
+    moved = sp.csr_matrix(([2, 3, 4], ([1, 2, 2], [0, 0, 1])), shape=(3, 3))  # 1->0 to 1->2
+    assert rewired.degree_check(fly, moved) == {
+        "in_degree_identical": False,
+        "out_degree_identical": True,
+        "out_strength_identical": True,
+    }
+    heavier = sp.csr_matrix(([2, 3, 5], ([1, 2, 0], [0, 0, 1])), shape=(3, 3))
+    assert not rewired.degree_check(fly, heavier)["out_strength_identical"]
 
 
 def test_reciprocity_counts_connections_whose_reverse_exists():

@@ -7,6 +7,7 @@ from flynn import config as C
 from flynn.dagger.collect import add_steering, steering_noise
 from flynn.dagger.segment import collision_points, segment_chunks, straight_mask
 from flynn.dagger.settings import TRAIN_SEED_BASE, dagger_settings
+from flynn.models.registry import MODELS
 
 from ..conftest import REPO
 
@@ -28,7 +29,7 @@ def test_schedules_follow_the_paper_and_repeat_their_last_value(resolved):
 
 def test_training_seeds_never_overlap_each_other_or_evaluation(resolved):
     seen = set()
-    for model in ("flynn", "smallworld", "efficientnet", "mobilenet"):
+    for model in MODELS:
         s = dagger_settings(
             {
                 **resolved,

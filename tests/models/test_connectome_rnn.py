@@ -210,6 +210,16 @@ def test_smallworld_builds_from_its_own_wiring(wirings, base_config):
     assert model.forward_sequence(torch.zeros(1, 2, model.encoded_size)).shape == (1, 2, 2)
 
 
+def test_rewired_builds_from_its_own_wiring_with_flynns_rows(wirings, base_config):
+    fly = build_policy("flynn", base_config, wirings)
+    model = build_policy("rewired", base_config, wirings)
+    assert isinstance(model, ConnectomeRNN) and model.name == "rewired"
+    # Same in-degrees (CSR rows = post) and connection count, other pre neurons (columns).
+    assert torch.equal(model._pattern_crow, fly._pattern_crow)
+    assert not torch.equal(model._pattern_col, fly._pattern_col)
+    assert model.forward_sequence(torch.zeros(1, 2, model.encoded_size)).shape == (1, 2, 2)
+
+
 def test_rollout_fast_path_equals_the_training_arithmetic(model):
     compact = random_compact(model, steps=4)
     with torch.no_grad():

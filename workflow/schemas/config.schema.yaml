@@ -151,11 +151,11 @@ properties:
         properties:
           swaps_per_edge:
             type: number
-            minimum: 0
+            exclusiveMinimum: 0
             default: 10
             description: >-
-              Accepted swaps per connection (10 x E by default; each swap moves two
-              connections, so about 20 moves per connection).
+              Proposed swaps per connection (10 x E by default; stats.json reports how many
+              were accepted).
       ports:
         type: object
         additionalProperties: false
@@ -206,13 +206,15 @@ properties:
     type: object
     additionalProperties: false
     default: {}
-    description: Architecture constants of the four policies.
+    description: Architecture constants of the policies.
     properties:
       connectome:
         type: object
         additionalProperties: false
         default: {}
-        description: FLYNN and SmallWorldNet (the connectome RNN on the fly / small-world wiring).
+        description: >-
+          FLYNN, SmallWorldNet and the rewired fly (the connectome RNN on the fly, small-world
+          or rewired wiring).
         properties:
           alpha_init:
             type: number
@@ -379,7 +381,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: Training constants of FLYNN and SmallWorldNet.
+        description: Training constants of FLYNN, SmallWorldNet and the rewired fly.
         properties:
           train_steps:
             type: [integer, "null"]
@@ -575,7 +577,7 @@ properties:
         minimum: 0
         default: 0
         description: >-
-          GPUs requested by each evaluate job of FLYNN and SmallWorldNet (a resource for
+          GPUs requested by each evaluate job of the connectome models (a resource for
           cluster executors; the CNN evaluations stay on CPUs).
       state_stride:
         type: integer

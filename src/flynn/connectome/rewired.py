@@ -89,6 +89,33 @@ def _contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
     return sorted_keys[position] == keys
 
 
+def _rejections(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, existing: np.ndarray, n: int
+) -> np.ndarray:
+    """(4, P) bool: which of the P proposed swaps a->b, c->d => a->d, c->b each acceptance rule
+    (module doc, rules 1-4 in rows 0-3) rejects. ``existing``: the sorted keys pre * n + post of
+    every connection of the graph before the round."""
+    pairs = a.size
+    created = np.concatenate([a * n + d, c * n + b])  # (2P,): pair p's at p and p + P
+    removed = np.concatenate([a * n + b, c * n + d])
+    order = np.argsort(created, kind="stable")
+    ordered = created[order]
+    repeated = np.zeros(created.size, dtype=bool)
+    same = ordered[1:] == ordered[:-1]
+    repeated[order[1:][same]] = True
+    repeated[order[:-1][same]] = True
+    return np.stack(
+        [
+            (a == d) | (c == b),
+            _contains(existing, created).reshape(2, pairs).any(axis=0),
+            repeated.reshape(2, pairs).any(axis=0),
+            # A pair's created connection equals one it removes only when a == c or b == d,
+            # which rule 2 rejects already, so matching against every pair's proposals is enough.
+            _contains(ordered, removed).reshape(2, pairs).any(axis=0),
+        ]
+    )
+
+
 def _round(
     pre: np.ndarray,
     post: np.ndarray,
@@ -104,26 +131,9 @@ def _round(
     """
     chosen = pool[rng.choice(pool.size, size=2 * pairs, replace=False)]
     first, second = chosen[:pairs], chosen[pairs:]
-    a, b = pre[first], post[first]
-    c, d = pre[second], post[second]
     existing = np.sort(pre * n + post)
-    created = np.concatenate([a * n + d, c * n + b])  # (2 pairs,): pair p's at p and p + pairs
-    removed = np.concatenate([a * n + b, c * n + d])
-
-    reject = (a == d) | (c == b)  # rule 1
-    reject |= _contains(existing, created).reshape(2, pairs).any(axis=0)  # rule 2
-    order = np.argsort(created, kind="stable")
-    ordered = created[order]
-    repeated = np.zeros(created.size, dtype=bool)
-    same = ordered[1:] == ordered[:-1]
-    repeated[order[1:][same]] = True
-    repeated[order[:-1][same]] = True
-    reject |= repeated.reshape(2, pairs).any(axis=0)  # rule 3
-    # Rule 4. A pair's created connection equals one it removes only when a == c or b == d,
-    # which rule 2 has rejected already, so matching against every pair's proposals is enough.
-    reject |= _contains(ordered, removed).reshape(2, pairs).any(axis=0)
-
-    accepted = ~reject
+    rejected = _rejections(pre[first], post[first], pre[second], post[second], existing, n)
+    accepted = ~rejected.any(axis=0)
     i, j = first[accepted], second[accepted]
     post[i], post[j] = post[j], post[i].copy()
     return int(accepted.sum())
