@@ -205,5 +205,15 @@ def test_the_rewired_control_gets_its_own_rows_and_a_caption_sentence(tmp_path, 
     assert list(summary["model"]) == ["flynn", "rewired"]
     text = (tmp_path / "t.tex").read_text()
     assert "& Rewired fly &" in text
-    assert "Rewired fly is a control beyond the paper" in text
+    assert "Rewired fly: a control beyond the paper" in text
+    assert r"\small" in text  # two rows: the paper's font size
     assert "control beyond the paper" not in table_caption(stamp, 20, 1, ["flynn", "smallworld"])
+
+
+def test_a_table_longer_than_the_papers_drops_to_a_smaller_font():
+    models = ("flynn", "efficientnet", "mobilenet", "smallworld", "rewired")
+    plan = {(c, m): (1, 1) for c in PLAIN_CONDITION_LABELS for m in models}
+    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=20)
+    assert len(summary) == 25
+    latex = render_latex(summary, caption="cap", near_zero_success=0.05, significance=0.05)
+    assert "\\footnotesize\n\\begin{tabular}" in latex

@@ -46,10 +46,9 @@ def read_frames(paths: Sequence[str | Path]) -> pd.DataFrame:
 # Models beyond the paper's comparison, and what the caption says about each.
 CONTROL_SENTENCES = {
     "rewired": (
-        f"{MODEL_LABELS['rewired']} is a control beyond the paper: the fly wiring after "
-        "degree-preserving directed double-edge swaps (every neuron keeps its in- and "
-        "out-degree, its outgoing synapse counts and its port role; only which neurons are "
-        "paired changes), trained and evaluated as FLYNN. "
+        f"{MODEL_LABELS['rewired']}: a control beyond the paper, the fly wiring with its "
+        "connections re-paired by degree-preserving swaps (every neuron keeps its in- and "
+        "out-degree and its role), trained as FLYNN. "
     ),
 }
 

@@ -40,6 +40,8 @@ CONDITION_LABELS = {
 # The same labels on one line (figure legends).
 PLAIN_CONDITION_LABELS = {k: v.replace("\\\\ ", " ") for k, v in CONDITION_LABELS.items()}
 REFERENCE_MODEL = "flynn"
+# Table 1 rows (condition x model) that still fit one page at \small.
+SMALL_FONT_MAX_ROWS = 20
 
 
 @dataclass(frozen=True)
@@ -397,7 +399,9 @@ def render_latex(
         r"\centering",
         rf"\caption{{{caption}}}",
         r"\label{tab:performance}",
-        r"\small",
+        # The paper's 20 rows fit a page at \small; with the rewired control's five more they
+        # (and a caption over several runs) outgrow it.
+        r"\small" if len(summary) <= SMALL_FONT_MAX_ROWS else r"\footnotesize",
         r"\begin{tabular}{ll" + " c" * len(COLUMNS) + "}",
         r"\toprule",
         rf"\textbf{{Condition}} & \textbf{{Model}} & {headers} \\",
