@@ -51,6 +51,7 @@ from flynn.connectome.smallworld import matched_distances, modality_nodes
 from flynn.connectome.wiring import (
     PreparedConnectome,
     compared_graph_stats,
+    degrees,
     spectral_radius,
     wiring_stats,
 )
@@ -204,12 +205,6 @@ def _edges(syn: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return coo.col.astype(np.int64), coo.row.astype(np.int64), coo.data
 
 
-def _degrees(syn: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray]:
-    """In- and out-degree of every neuron, (n,) each (rows = post)."""
-    csr = syn.tocsr()
-    return np.diff(csr.indptr), np.bincount(csr.indices, minlength=csr.shape[1])
-
-
 def surviving_share(fly: sp.csr_matrix, rewired: sp.csr_matrix) -> float:
     """Share of the fly's non-autapse connections (ordered pairs) that the rewired graph has."""
     fly_pairs = sp.csr_matrix(fly, copy=True)
@@ -223,8 +218,8 @@ def surviving_share(fly: sp.csr_matrix, rewired: sp.csr_matrix) -> float:
 
 def degree_check(fly: sp.csr_matrix, rewired: sp.csr_matrix) -> dict[str, bool]:
     """Whether in-degree, out-degree and out-strength (outgoing synapses) match per neuron."""
-    fly_in, fly_out = _degrees(fly)
-    new_in, new_out = _degrees(rewired)
+    fly_in, fly_out = degrees(fly)
+    new_in, new_out = degrees(rewired)
     fly_strength = np.asarray(fly.sum(axis=0)).ravel()
     new_strength = np.asarray(rewired.sum(axis=0)).ravel()
     return {
@@ -253,9 +248,10 @@ def build(
     n = fly.n_neurons
     pre, post, counts = _edges(fly.syn_count)
     proposals = round(cfg.swaps_per_edge * pre.size)
+    autapses = int((pre == post).sum())
     log(
-        f"rewired: {pre.size:,} connections of {n:,} neurons, {int((pre == post).sum())} "
-        f"autapses kept; {proposals:,} swaps to propose"
+        f"rewired: {pre.size:,} connections of {n:,} neurons, {autapses} autapses kept; "
+        f"{proposals:,} swaps to propose"
     )
     new_post, report = swap_connections(pre, post, n, proposals, rng, log)
     syn = sp.csr_matrix((counts, (new_post, pre)), shape=(n, n))
@@ -285,7 +281,7 @@ def build(
             "swaps": report.swaps,
             "rounds": report.rounds,
             "acceptance": round(report.acceptance, 4),
-            "autapses_kept": int((pre == post).sum()),
+            "autapses_kept": autapses,
             "surviving_connection_share": round(survived, 6),
             **check,
         },

@@ -98,6 +98,12 @@ def _summary(values: np.ndarray) -> dict[str, float]:
     }
 
 
+def degrees(syn: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
+    """In- and out-degree of every neuron, (n,) each, of a rows = post synapse matrix."""
+    csr = sp.csr_matrix(syn)
+    return np.diff(csr.indptr), np.bincount(csr.indices, minlength=csr.shape[1])
+
+
 def wiring_stats(
     syn: sp.csr_matrix,
     neurons: pd.DataFrame,
@@ -111,8 +117,7 @@ def wiring_stats(
     ports: one row per (population, neuron).
     """
     n = syn.shape[0]
-    in_degree = np.diff(syn.indptr)
-    out_degree = np.bincount(syn.indices, minlength=n)
+    in_degree, out_degree = degrees(syn)
     return {
         "neurons": int(n),
         "connections": int(syn.nnz),
