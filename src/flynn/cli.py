@@ -6,6 +6,7 @@ Errors of the user's input print one line (``flynn: error: ...``) and exit with 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import sys
@@ -113,6 +114,28 @@ def cmd_audit(args: argparse.Namespace) -> int:
     if not report.ok:
         print(f"flynn audit: {describe_break(report)}", file=sys.stderr)
     return 0 if report.ok else 1
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from flynn.compare import compare, load_run, render
+
+    comparison = compare(load_run(args.a), load_run(args.b), common_only=args.common)
+    if args.json:
+        print(json.dumps(dataclasses.asdict(comparison), indent=2))
+    else:
+        print("\n".join(render(comparison, limit=args.limit)))
+    return 0 if comparison.same else 1
+
+
+def cmd_manifest(args: argparse.Namespace) -> int:
+    from flynn.compare import write_reference
+
+    manifest = write_reference(args.results, args.out, note=args.note)
+    print(
+        f"{len(manifest['files'])} files, {len(manifest['numerics'])} numerical "
+        f"environment(s) -> {args.out}"
+    )
+    return 0
 
 
 def cmd_prov(args: argparse.Namespace) -> int:
@@ -322,6 +345,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub.add_argument("--json", action="store_true", help="machine-readable report")
     sub.set_defaults(run=cmd_audit)
+
+    sub = commands.add_parser(
+        "compare",
+        help="compare two runs: the outputs that differ, in DAG order, and why",
+        description="A and B are results folders (their sidecars are read) or manifests "
+        "(results/provenance/manifest.json, or a published one such as "
+        "docs/reference/default-manifest.json). Prints the outputs that differ in DAG order; "
+        "for each one whose inputs match, what else differs: code, job configuration, or "
+        "only the numerical environment (which field). Exit 0 when every output matches.",
+    )
+    sub.add_argument("a", type=Path, help="a results folder or manifest")
+    sub.add_argument("b", type=Path, help="a results folder or manifest")
+    sub.add_argument("--common", action="store_true", help="compare only the files both runs have")
+    sub.add_argument("--limit", type=int, default=40, help="differences printed at most")
+    sub.add_argument("--json", action="store_true", help="machine-readable comparison")
+    sub.set_defaults(run=cmd_compare)
+
+    sub = commands.add_parser(
+        "manifest",
+        help="write a publishable manifest of a run (output hashes, numerical environment)",
+    )
+    sub.add_argument("results", type=Path, help="the run's results folder")
+    sub.add_argument("out", type=Path, help="the manifest to write (JSON)")
+    sub.add_argument("--note", default="", help="what the run was (commit, machine)")
+    sub.set_defaults(run=cmd_manifest)
 
     sub = with_config(
         commands.add_parser(

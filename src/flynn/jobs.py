@@ -8,11 +8,13 @@ nesting, and its adapter builds typed settings from that subset alone (``rulekit
 is the subset; the full config is not handed to scripts). What triggers a rerun is what the job
 reads, by construction, and a key the subset lacks is a KeyError in the job, not a stale file.
 
-Every subset carries ``preset`` (provenance records it). Model jobs get only their family's
-sections (``dagger.connectome`` or ``dagger.vision``, ``models.connectome`` or
-``models.vision``) and not the run's model list, so editing one family or adding a model does
-not rerun the others. Likewise they get their own ``training_seed`` (the wildcard) and not the
-list ``dagger.training_seeds``: adding a training run reruns no existing one.
+Every subset carries ``preset`` (provenance records it) and ``reproducibility`` (which CPU
+kernels the job may use changes its numbers, so switching the mode reruns every job). Model
+jobs get only their family's sections (``dagger.connectome`` or ``dagger.vision``,
+``models.connectome`` or ``models.vision``) and not the run's model list, so editing one family
+or adding a model does not rerun the others. Likewise they get their own ``training_seed`` (the
+wildcard) and not the list ``dagger.training_seeds``: adding a training run reruns no existing
+one.
 """
 
 from __future__ import annotations
@@ -119,6 +121,7 @@ def model_job_config(config: Mapping[str, Any], model: str, training_seed: int) 
     dagger = config["dagger"]
     return {
         "preset": config["preset"],
+        "reproducibility": config["reproducibility"],
         "seed": config["seed"],
         "training_seed": training_seed,
         "device": config["device"],
@@ -136,7 +139,14 @@ def evaluate_job_config(
     """What an evaluation job of ``model``'s training run ``training_seed`` reads (its
     condition's stride comes separately). The episodes are the same for every run."""
     evaluation = (f"evaluation.{key}" for key in _EVALUATE_KEYS)
-    keys = ("preset", "seed", "device", *evaluation, f"models.{model_family(model)}")
+    keys = (
+        "preset",
+        "reproducibility",
+        "seed",
+        "device",
+        *evaluation,
+        f"models.{model_family(model)}",
+    )
     return {**subset(config, keys), "training_seed": training_seed}
 
 
@@ -151,4 +161,4 @@ def job_config(
         return evaluate_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
     if rule not in RULE_KEYS:
         raise KeyError(f"rule {rule!r} has no entry in flynn.jobs.RULE_KEYS")
-    return subset(config, ("preset", *RULE_KEYS[rule]))
+    return subset(config, ("preset", "reproducibility", *RULE_KEYS[rule]))

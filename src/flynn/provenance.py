@@ -19,9 +19,10 @@ from typing import Any
 
 import flynn
 from flynn.io import read_json, sha256_file, write_json
+from flynn.numerics import fingerprint_sha256
 
 SIDECAR_SUFFIX = ".prov.json"
-SIDECAR_VERSION = 1
+SIDECAR_VERSION = 2  # 2: the numerical environment (numerics, numerics_sha256)
 
 # Distributions whose versions can change a number; read from metadata, nothing is imported.
 TRACKED_PACKAGES = (
@@ -147,8 +148,12 @@ def build_record(
     device: str = "cpu",
     repo: str | Path | None = None,
     extra: Mapping[str, Any] | None = None,
+    numerics: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The provenance record shared by all outputs of one job (outputs add their own hash)."""
+    """The provenance record shared by all outputs of one job (outputs add their own hash).
+
+    ``numerics`` is the job's numerical environment (flynn.numerics.fingerprint), recorded
+    with its hash so that two records can be told apart by it alone."""
     input_hashes = {str(Path(p)): sha256_file(p) for p in inputs}
     return {
         "sidecar_version": SIDECAR_VERSION,
@@ -161,6 +166,8 @@ def build_record(
         "preset": preset,
         "device": device,
         **code_identity(repo),
+        "numerics": _jsonable(dict(numerics)) if numerics is not None else None,
+        "numerics_sha256": fingerprint_sha256(numerics) if numerics is not None else None,
         "extra": _jsonable(dict(extra or {})),
         "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
     }

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from flynn import allocator, provenance, tracking
+from flynn import allocator, numerics, provenance, tracking
 from flynn.config import config_sha256
 from flynn.errors import FlynnError
 
@@ -129,15 +129,6 @@ def configure_logging(log_path: str | Path | None) -> logging.Logger:
     return logging.getLogger("flynn")
 
 
-def _limit_threads(threads: int) -> None:
-    """Keep torch inside the job's thread budget: by default it takes every core, so two
-    parallel one-thread jobs on two cores would oversubscribe them. Adapters import their
-    torch-using modules before calling run_rule, so checking sys.modules is enough."""
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.set_num_threads(max(1, threads))
-
-
 def _job_device(job: Job) -> str:
     """The torch device the job's models ran on ("cpu" for jobs without torch)."""
     if "torch" not in sys.modules or not job.config:
@@ -193,16 +184,18 @@ def run_rule(
     """
     job = job or job_from_snakemake(smk)
     job.logger = configure_logging(job.log[0] if job.log else None)
-    _limit_threads(job.threads)
+    mode = job.config.get("reproducibility") if job.config else None
     allocator.keep_freed_memory()
     provenance.remove_stale_sidecars(job.output_paths)
     started = time.monotonic()
     job.logger.info("rule %s %s started", job.rule, dict(job.wildcards) or "")
     try:
+        numerics.prepare_job(mode, job.threads, job.logger)
         seeds = body(job) or {}
         missing = [str(p) for p in job.output_paths if not p.exists()]
         if missing:
             raise FlynnError(f"rule {job.rule}: outputs not written: {', '.join(missing)}")
+        device = _job_device(job)
         record = provenance.build_record(
             rule=job.rule,
             inputs=job.input_paths,
@@ -211,7 +204,8 @@ def run_rule(
             seeds=seeds,
             config_sha256=config_sha256(job.config) if job.config else None,
             preset=job.config.get("preset") if job.config else None,
-            device=_job_device(job),
+            device=device,
+            numerics=numerics.fingerprint(mode, device),
         )
         if job.tracking_target.enabled:
             # The run's tags come from the record (one git query and config hash per job).

@@ -4,8 +4,10 @@ import re
 from pathlib import Path
 
 import flynn.config
+import flynn.errors
 import flynn.jobs
 import flynn.models.imagenet
+import flynn.numerics
 import flynn.protocol
 import flynn.tracking
 from flynn.connectome.flywire import required_files
@@ -28,6 +30,14 @@ except flynn.config.ConfigError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
 config.clear()
 config.update(_resolved)
+
+# Portable mode: the variables that pin every library's CPU kernels, set here because NumPy
+# and MKL read them once, when a job's process loads them; every job inherits them and checks
+# them (flynn.numerics). Native mode sets none.
+try:
+    NUMERICS_PINS = flynn.numerics.apply(config["reproducibility"])
+except flynn.errors.FlynnError as error:
+    raise WorkflowError(f"invalid configuration: {error}") from None
 
 # The keys of the paper's protocol this configuration does not follow (Table 1's caption).
 PROTOCOL_DEVIATIONS = [

@@ -23,6 +23,16 @@ properties:
     description: >-
       Torch device of training, collection and evaluation jobs: auto = CUDA when torch sees a
       GPU, else CPU; cuda fails when none is visible. Rendering uses MuJoCo's EGL backend.
+  reproducibility:
+    type: string
+    enum: [portable, native]
+    default: portable
+    description: >-
+      portable = every job pins the CPU kernels of torch, oneDNN, MKL, OpenBLAS, NumPy and
+      llvmpipe to x86-64-v3 (AVX2 + FMA), computes on one thread with torch's deterministic
+      algorithms, so that any x86-64-v3 machine gives the same bytes (docs/reproducibility.md);
+      native = each library uses the best the CPU has and the job's threads (faster; the
+      numbers are that CPU's own). Part of every job's configuration: switching reruns all.
   connectome:
     type: object
     additionalProperties: false

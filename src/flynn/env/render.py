@@ -37,6 +37,7 @@ class _SharedContext:
     def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
         self.gl = mujoco.GLContext(width, height)
         self.gl.make_current()
+        _record_gl_strings()
         self.context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.context)
         self.users = 0
@@ -47,6 +48,24 @@ class _SharedContext:
 
 
 _SHARED: dict[tuple[str, int, int], _SharedContext] = {}
+# Vendor, renderer and version of the GL driver this process rendered with (first context):
+# llvmpipe JIT-compiles its shaders for the CPU, so the renderer is part of a job's
+# numerical environment (flynn.numerics).
+GL_STRINGS: dict[str, str | None] = {}
+
+
+def _record_gl_strings() -> None:
+    """Read the current context's GL strings once per process (PyOpenGL, MuJoCo's own)."""
+    if GL_STRINGS:
+        return
+    try:
+        from OpenGL import GL
+
+        for name in ("vendor", "renderer", "version"):
+            value = GL.glGetString(getattr(GL, f"GL_{name.upper()}"))
+            GL_STRINGS[name] = value.decode("utf-8", "replace") if value else None
+    except Exception as error:  # the record says why rather than failing a render
+        GL_STRINGS["error"] = f"{type(error).__name__}: {error}"
 
 
 class MultiCameraRenderer:

@@ -1,0 +1,291 @@
+"""The numerical environment of a job: what it records, and what portable mode pins.
+
+The same code, inputs and configuration can give different bits on another CPU: torch, oneDNN,
+MKL, OpenBLAS, NumPy and Mesa's llvmpipe each pick kernels for the CPU they find (AVX-512 on
+one machine, AVX2 on the next), and a kernel with another vector width sums in another order.
+One bit in a weight after one DAgger iteration becomes another policy after four, since the
+students collect their own data.
+
+``reproducibility: portable`` (the default) pins each of those choices to the x86-64-v3 level
+(AVX2 + FMA, in every x86-64 CPU sold for about ten years) and computes on one thread, so that
+two such machines give the same bytes. ``native`` lets every library use the best the CPU has.
+The Snakefile sets the pinned variables (:func:`apply`) before any job starts, since NumPy and
+MKL read them once, when they load; each job checks them (:func:`prepare_job`) and records
+its :func:`fingerprint` in its provenance.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import platform
+import re
+import sys
+from collections.abc import Mapping, MutableMapping
+from pathlib import Path
+from typing import Any
+
+from flynn.errors import FlynnError
+
+MODES = ("portable", "native")
+PORTABLE_LEVEL = "x86-64-v3"
+# What x86-64-v3 requires, as Linux names the CPU flags (/proc/cpuinfo).
+PORTABLE_CPU_FLAGS = ("avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe")
+# NumPy dispatch targets above x86-64-v3, switched off where the CPU has them (NumPy's names).
+NUMPY_ABOVE_PORTABLE = ("X86_V4", "AVX512_ICL", "AVX512_SPR")
+# Mesa's llvmpipe JIT-compiles its shaders for the CPU it finds; 256-bit vectors are what
+# AVX2 offers, and it would take 512 on an AVX-512 CPU.
+LLVMPIPE_VECTOR_BITS = "256"
+
+# Variables that change a number or say where numbers came from; the fingerprint records
+# every one that is set, whatever its mode.
+RECORDED_VARIABLE = re.compile(
+    r"^(ATEN_|ONEDNN_|DNNL_|MKL_|KMP_|OMP_|OPENBLAS_|GOTO|NPY_|LP_|GALLIUM_|MESA_|LIBGL_|"
+    r"MUJOCO_GL$|PYOPENGL_PLATFORM$|EGL_|CUBLAS_|CUDA_VISIBLE_DEVICES$|CUDNN_|NVIDIA_TF32|"
+    r"TORCH_|PYTORCH_|GLIBC_TUNABLES$|PYTHONHASHSEED$)"
+)
+SIMD_FLAG = re.compile(r"^(sse|ssse|avx|fma|f16c|amx|bmi|popcnt|movbe|lzcnt|abm|vaes|vpclmul)")
+LOGGER = logging.getLogger("flynn.numerics")
+
+
+def cpu_info(cpuinfo: str | Path = "/proc/cpuinfo") -> dict[str, Any]:
+    """Model, vendor and SIMD flags of the first CPU (Linux); the machine name elsewhere."""
+    info: dict[str, Any] = {"machine": platform.machine(), "model": platform.processor() or None}
+    try:
+        text = Path(cpuinfo).read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return {**info, "vendor": None, "flags": []}
+    fields: dict[str, str] = {}
+    for line in text.split("\n\n", 1)[0].splitlines():
+        key, _, value = line.partition(":")
+        fields[key.strip()] = value.strip()
+    flags = fields.get("flags", fields.get("Features", "")).split()
+    return {
+        **info,
+        "model": fields.get("model name") or info["model"],
+        "vendor": fields.get("vendor_id"),
+        "flags": sorted(flag for flag in flags if SIMD_FLAG.match(flag)),
+    }
+
+
+def _numpy_features() -> tuple[list[str], list[str]]:
+    """NumPy's enabled CPU features and its dispatch targets, as this process loaded it."""
+    from numpy._core import _multiarray_umath as umath
+
+    enabled = sorted(name for name, on in umath.__cpu_features__.items() if on)
+    return enabled, list(umath.__cpu_dispatch__)
+
+
+def pinned_environment(
+    cpu_flags: list[str] | tuple[str, ...], numpy_enabled: list[str]
+) -> dict[str, str]:
+    """The variables portable mode sets on a CPU with ``cpu_flags`` and NumPy features
+    ``numpy_enabled``.
+
+    Raises FlynnError on an x86-64 CPU below x86-64-v3, where a kernel pinned to AVX2 would
+    stop with an illegal instruction.
+    """
+    missing = [flag for flag in PORTABLE_CPU_FLAGS if flag not in cpu_flags]
+    if missing:
+        raise FlynnError(
+            f"config key 'reproducibility': portable pins every library to {PORTABLE_LEVEL} "
+            f"(AVX2 + FMA) and this CPU lacks {', '.join(missing)}; use "
+            "reproducibility: native (its numbers are this CPU's own)"
+        )
+    above = [name for name in NUMPY_ABOVE_PORTABLE if name in numpy_enabled]
+    pins = {
+        "ATEN_CPU_CAPABILITY": "avx2",
+        "ONEDNN_MAX_CPU_ISA": "AVX2",
+        # Conditional numerical reproducibility: MKL's AVX2 code path on any CPU that has it,
+        # bitwise whatever the alignment of the data.
+        "MKL_CBWR": "AVX2,STRICT",
+        "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+        "OPENBLAS_CORETYPE": "Haswell",
+        "LP_NATIVE_VECTOR_WIDTH": LLVMPIPE_VECTOR_BITS,
+        # Parallel reductions split the work by thread count: one thread, one order.
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        # cuBLAS is deterministic with a fixed workspace (torch's deterministic mode asks it).
+        "CUBLAS_WORKSPACE_CONFIG": ":4096:8",
+    }
+    if above:
+        pins["NPY_DISABLE_CPU_FEATURES"] = " ".join(above)
+    return pins
+
+
+def _is_x86_64() -> bool:
+    return platform.machine().lower() in ("x86_64", "amd64")
+
+
+def apply(mode: str, environ: MutableMapping[str, str] | None = None) -> dict[str, str]:
+    """Set the variables of ``mode`` in ``environ`` (this process's environment) for the jobs
+    it starts; returns what it set. Native sets nothing, and portable on a CPU that is not
+    x86-64 pins only the thread counts (the ISA pins are x86's)."""
+    environ = os.environ if environ is None else environ
+    if mode not in MODES:
+        raise FlynnError(f"config key 'reproducibility': {mode!r} (expected portable or native)")
+    if mode == "native":
+        return {}
+    if _is_x86_64():
+        pins = pinned_environment(cpu_info()["flags"], _numpy_features()[0])
+    else:
+        pins = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    environ.update(pins)
+    return pins
+
+
+def prepare_job(
+    mode: str | None, threads: int, logger: logging.Logger | None = None
+) -> dict[str, Any]:
+    """Check that this job runs in ``mode``'s environment and set torch up for it (threads,
+    deterministic algorithms); call before the job computes. Returns what it decided.
+
+    In portable mode a variable the Snakefile should have set and did not (a script run by
+    hand, an executor that drops the environment) is an error: the numbers would be this
+    CPU's own while the sidecar said portable.
+    """
+    logger = logger or LOGGER
+    if mode is not None and mode not in MODES:
+        raise FlynnError(f"config key 'reproducibility': {mode!r} (expected portable or native)")
+    # Adapters import their torch-using modules before the job starts, so sys.modules tells.
+    torch = sys.modules.get("torch")
+    if mode != "portable":  # native, or a job whose configuration does not say (tests')
+        if torch is not None:
+            # torch takes every core by default: two one-thread jobs would oversubscribe two.
+            torch.set_num_threads(max(1, threads))
+        return {"mode": mode, "threads": max(1, threads)}
+    if _is_x86_64():
+        expected = pinned_environment(cpu_info()["flags"], _numpy_features()[0])
+        wrong = {k: v for k, v in expected.items() if os.environ.get(k) != v}
+        if wrong:
+            name, value = next(iter(wrong.items()))
+            raise FlynnError(
+                f"reproducibility: portable, but this job's environment has {name}="
+                f"{os.environ.get(name, '(unset)')} (expected {value}); run it through "
+                "Snakemake, whose Snakefile sets these, or set reproducibility: native"
+            )
+    if torch is not None:
+        if threads > 1:
+            logger.info(
+                "portable mode: computing on 1 thread of the %d given (the thread count "
+                "changes the order of parallel sums); reproducibility: native uses all",
+                threads,
+            )
+        torch.set_num_threads(1)
+        # warn_only where a GPU is visible: an op with no deterministic CUDA kernel logs a
+        # warning there rather than failing the job (every CPU op used here has one).
+        torch.use_deterministic_algorithms(True, warn_only=torch.cuda.is_available())
+        if _is_x86_64():
+            capability = torch.backends.cpu.get_cpu_capability()
+            if capability != "AVX2":
+                raise FlynnError(
+                    f"reproducibility: portable, but torch runs its {capability} kernels "
+                    "(expected AVX2): ATEN_CPU_CAPABILITY was set after torch chose"
+                )
+    return {"mode": mode, "threads": 1}
+
+
+def _torch_fingerprint(device: str) -> dict[str, Any] | None:
+    torch = sys.modules.get("torch")
+    if torch is None:
+        return None
+    config = torch.__config__.show()
+
+    def line(pattern: str) -> str | None:
+        found = re.search(pattern, config)
+        return found.group(1).strip() if found else None
+
+    entry: dict[str, Any] = {
+        "version": torch.__version__,
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "mkl": line(r"Math Kernel Library Version ([^\n]*?) for") if "MKL" in config else None,
+        "onednn": line(r"MKL-DNN (v[0-9.]+)"),
+        "threads": torch.get_num_threads(),
+        "deterministic_algorithms": torch.are_deterministic_algorithms_enabled(),
+        "device": device,
+    }
+    if device.startswith("cuda") and torch.cuda.is_available():
+        index = torch.cuda.current_device()
+        entry["cuda"] = {
+            "gpu": torch.cuda.get_device_name(index),
+            "compute_capability": ".".join(map(str, torch.cuda.get_device_capability(index))),
+            "cuda_runtime": torch.version.cuda,
+            "cudnn": torch.backends.cudnn.version(),
+            "cudnn_deterministic": torch.backends.cudnn.deterministic,
+            "cudnn_benchmark": torch.backends.cudnn.benchmark,
+            "tf32_matmul": torch.backends.cuda.matmul.allow_tf32,
+        }
+    return entry
+
+
+def _blas_libraries() -> list[dict[str, Any]]:
+    """BLAS and OpenMP libraries loaded in this process (threadpoolctl), without file paths
+    (a venv's location is not part of the numbers)."""
+    try:
+        import threadpoolctl
+    except ImportError:  # pragma: no cover - installed with scikit-learn
+        return []
+    keys = ("user_api", "internal_api", "prefix", "version", "architecture", "num_threads")
+    return sorted(
+        ({k: lib.get(k) for k in keys} for lib in threadpoolctl.threadpool_info()),
+        key=lambda lib: (str(lib["user_api"]), str(lib["prefix"])),
+    )
+
+
+def _mujoco_fingerprint() -> dict[str, Any] | None:
+    mujoco = sys.modules.get("mujoco")
+    if mujoco is None:
+        return None
+    render = sys.modules.get("flynn.env.render")
+    gl = getattr(render, "GL_STRINGS", None) if render is not None else None
+    return {"version": mujoco.__version__, "gl": dict(gl) if gl else None}
+
+
+def fingerprint(mode: str | None, device: str = "cpu") -> dict[str, Any]:
+    """What decided this process's numbers beyond code, inputs and configuration: the CPU,
+    the kernels each library chose, thread counts, the variables that steer them, MuJoCo and
+    the GL renderer (when the job rendered), and the device. Libraries the job did not load
+    are null."""
+    import numpy
+
+    enabled, dispatch = _numpy_features()
+    scipy = sys.modules.get("scipy")
+    return {
+        "mode": mode,
+        "cpu": cpu_info(),
+        "python": platform.python_version(),
+        "libc": "-".join(platform.libc_ver()),
+        "numpy": {"version": numpy.__version__, "cpu_features": enabled, "dispatch": dispatch},
+        "scipy": scipy.__version__ if scipy is not None else None,
+        "blas": _blas_libraries(),
+        "torch": _torch_fingerprint(device),
+        "mujoco": _mujoco_fingerprint(),
+        "environment": {k: v for k, v in sorted(os.environ.items()) if RECORDED_VARIABLE.match(k)},
+    }
+
+
+def fingerprint_sha256(entry: Mapping[str, Any]) -> str:
+    """Hash of a fingerprint (canonical JSON)."""
+    text = json.dumps(entry, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def differences(a: Mapping[str, Any], b: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """Dotted fields where two fingerprints (or any nested records) differ, with both values."""
+    found: list[str] = []
+    for key in sorted(set(a) | set(b), key=str):
+        name = f"{prefix}{key}"
+        left, right = a.get(key), b.get(key)
+        if isinstance(left, Mapping) and isinstance(right, Mapping):
+            found.extend(differences(left, right, f"{name}."))
+        elif left != right:
+            found.append(f"{name}: {_short(left)} vs {_short(right)}")
+    return found
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = json.dumps(value, sort_keys=True, default=str)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
