@@ -119,7 +119,9 @@ def cmd_audit(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from flynn.compare import compare, load_run, render
 
-    comparison = compare(load_run(args.a), load_run(args.b), common_only=args.common)
+    comparison = compare(
+        load_run(args.a), load_run(args.b), common_only=args.common, targets=args.lineage
+    )
     if args.json:
         print(json.dumps(dataclasses.asdict(comparison), indent=2))
     else:
@@ -358,6 +360,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("a", type=Path, help="a results folder or manifest")
     sub.add_argument("b", type=Path, help="a results folder or manifest")
     sub.add_argument("--common", action="store_true", help="compare only the files both runs have")
+    sub.add_argument(
+        "--lineage",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="compare only FILE (a path inside the results folder, e.g. table1.csv) and what "
+        "it was made from; repeatable",
+    )
     sub.add_argument("--limit", type=int, default=40, help="differences printed at most")
     sub.add_argument("--json", action="store_true", help="machine-readable comparison")
     sub.set_defaults(run=cmd_compare)

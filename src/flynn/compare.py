@@ -14,7 +14,7 @@ follows from it.
 from __future__ import annotations
 
 import datetime as dt
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +28,8 @@ REFERENCE_VERSION = 1
 # Records about the run rather than results of it (the manifest holds creation times).
 NOT_COMPARED = ("provenance/manifest.json",)
 # What a record says about the code that ran, compared field by field.
-CODE_FIELDS = ("src_flynn_sha256", "environment_lock_sha256", "packages", "python")
+# The commit is stamped into figures and Table 1's caption, so it alone can change their bytes.
+CODE_FIELDS = ("src_flynn_sha256", "environment_lock_sha256", "packages", "python", "git")
 
 
 @dataclass
@@ -109,7 +110,7 @@ def reference_manifest(results: str | Path, note: str = "") -> dict[str, Any]:
     run = _from_folder(Path(results))
     numerics: dict[str, dict[str, Any]] = {}
     files = {}
-    keep = ("rule", "wildcards", "inputs", "config_sha256", "preset", "device", "git")
+    keep = ("rule", "wildcards", "inputs", "config_sha256", "preset", "device")
     for path, record in sorted(run.records.items()):
         if path in NOT_COMPARED:
             continue
@@ -215,10 +216,34 @@ def _explain(run_a: Run, run_b: Run, a: Mapping[str, Any], b: Mapping[str, Any])
     return causes
 
 
-def compare(run_a: Run, run_b: Run, common_only: bool = False) -> Comparison:
-    """Compare two runs file by file (``common_only``: files present in both)."""
+def lineage(records: Mapping[str, Mapping[str, Any]], targets: Iterable[str]) -> set[str]:
+    """``targets`` and every file they were made from, as far as ``records`` know them."""
+    found: set[str] = set()
+    stack = [t for t in targets if t in records]
+    while stack:
+        path = stack.pop()
+        if path in found:
+            continue
+        found.add(path)
+        stack.extend(p for p in records[path].get("inputs") or {} if p in records)
+    return found
+
+
+def compare(
+    run_a: Run, run_b: Run, common_only: bool = False, targets: Iterable[str] = ()
+) -> Comparison:
+    """Compare two runs file by file (``common_only``: files present in both; ``targets``:
+    only these files, paths inside the results folder, and what they were made from)."""
     a_records = {p: r for p, r in run_a.records.items() if p not in NOT_COMPARED}
     b_records = {p: r for p, r in run_b.records.items() if p not in NOT_COMPARED}
+    targets = list(targets)
+    if targets:
+        unknown = [t for t in targets if t not in a_records and t not in b_records]
+        if unknown:
+            raise FlynnError(f"--lineage {unknown[0]}: in neither run (a path inside results/)")
+        keep = lineage(a_records, targets) | lineage(b_records, targets)
+        a_records = {p: r for p, r in a_records.items() if p in keep}
+        b_records = {p: r for p, r in b_records.items() if p in keep}
     union = {**b_records, **a_records}
     found: list[Difference] = []
     compared = 0

@@ -46,6 +46,7 @@ RECORDED_VARIABLE = re.compile(
     r"MUJOCO_GL$|PYOPENGL_PLATFORM$|EGL_|CUBLAS_|CUDA_VISIBLE_DEVICES$|CUDNN_|NVIDIA_TF32|"
     r"TORCH_|PYTORCH_|GLIBC_TUNABLES$|PYTHONHASHSEED$)"
 )
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 SIMD_FLAG = re.compile(r"^(sse|ssse|avx|fma|f16c|amx|bmi|popcnt|movbe|lzcnt|abm|vaes|vpclmul)")
 LOGGER = logging.getLogger("flynn.numerics")
 
@@ -105,9 +106,7 @@ def pinned_environment(
         "OPENBLAS_CORETYPE": "Haswell",
         "LP_NATIVE_VECTOR_WIDTH": LLVMPIPE_VECTOR_BITS,
         # Parallel reductions split the work by thread count: one thread, one order.
-        "OMP_NUM_THREADS": "1",
-        "MKL_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
+        **dict.fromkeys(THREAD_VARIABLES, "1"),
         # cuBLAS is deterministic with a fixed workspace (torch's deterministic mode asks it).
         "CUBLAS_WORKSPACE_CONFIG": ":4096:8",
     }
@@ -132,7 +131,7 @@ def apply(mode: str, environ: MutableMapping[str, str] | None = None) -> dict[st
     if _is_x86_64():
         pins = pinned_environment(cpu_info()["flags"], _numpy_features()[0])
     else:
-        pins = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        pins = dict.fromkeys(THREAD_VARIABLES, "1")
     environ.update(pins)
     return pins
 
@@ -159,7 +158,13 @@ def prepare_job(
         return {"mode": mode, "threads": max(1, threads)}
     if _is_x86_64():
         expected = pinned_environment(cpu_info()["flags"], _numpy_features()[0])
-        wrong = {k: v for k, v in expected.items() if os.environ.get(k) != v}
+        # Snakemake sets the thread variables to the rule's threads; one thread is enforced
+        # below, inside the process, instead.
+        wrong = {
+            k: v
+            for k, v in expected.items()
+            if k not in THREAD_VARIABLES and os.environ.get(k) != v
+        }
         if wrong:
             name, value = next(iter(wrong.items()))
             raise FlynnError(
@@ -167,6 +172,7 @@ def prepare_job(
                 f"{os.environ.get(name, '(unset)')} (expected {value}); run it through "
                 "Snakemake, whose Snakefile sets these, or set reproducibility: native"
             )
+    _one_blas_thread()
     if torch is not None:
         if threads > 1:
             logger.info(
@@ -186,6 +192,16 @@ def prepare_job(
                     "(expected AVX2): ATEN_CPU_CAPABILITY was set after torch chose"
                 )
     return {"mode": mode, "threads": 1}
+
+
+def _one_blas_thread() -> None:
+    """Limit the BLAS and OpenMP pools already loaded (NumPy's and SciPy's OpenBLAS) to one
+    thread for the rest of the process."""
+    try:
+        import threadpoolctl
+    except ImportError:  # pragma: no cover - installed with scikit-learn
+        return
+    threadpoolctl.threadpool_limits(limits=1)
 
 
 def _torch_fingerprint(device: str) -> dict[str, Any] | None:
