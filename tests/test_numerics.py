@@ -28,8 +28,12 @@ def test_portable_pins_every_library_at_x86_64_v3():
     assert pins["OMP_NUM_THREADS"] == pins["MKL_NUM_THREADS"] == "1"
     # NumPy is told to drop only the features this CPU has above the level (it warns on others).
     assert "NPY_DISABLE_CPU_FEATURES" not in pins
-    avx512 = numerics.pinned_environment([*V3, "avx512f"], ["X86_V3", "X86_V4", "AVX512_ICL"])
+    assert "OPENCV_CPU_DISABLE" not in pins
+    assert pins["OPENCV_IPP"] == "avx2" and pins["ARROW_USER_SIMD_LEVEL"] == "AVX2"
+    skylake_x = [*V3, "avx512f", "avx512cd", "avx512bw", "avx512dq", "avx512vl"]
+    avx512 = numerics.pinned_environment(skylake_x, ["X86_V3", "X86_V4", "AVX512_ICL"])
     assert avx512["NPY_DISABLE_CPU_FEATURES"] == "X86_V4 AVX512_ICL"
+    assert avx512["OPENCV_CPU_DISABLE"] == "AVX512F,AVX512-COMMON,AVX512-SKX"
 
 
 def test_portable_on_a_cpu_below_the_level_is_one_line_naming_the_key():

@@ -35,6 +35,26 @@ PORTABLE_LEVEL = "x86-64-v3"
 PORTABLE_CPU_FLAGS = ("avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe")
 # NumPy dispatch targets above x86-64-v3, switched off where the CPU has them (NumPy's names).
 NUMPY_ABOVE_PORTABLE = ("X86_V4", "AVX512_ICL", "AVX512_SPR")
+# OpenCV's dispatched code above x86-64-v3, by OpenCV's names, with the Linux CPU flags each
+# needs: switched off where the CPU has them (OpenCV warns about the others).
+_SKX = ("avx512f", "avx512cd", "avx512bw", "avx512dq", "avx512vl")
+OPENCV_ABOVE_PORTABLE = {
+    "AVX512F": ("avx512f",),
+    "AVX512-COMMON": ("avx512f", "avx512cd"),
+    "AVX512-SKX": _SKX,
+    "AVX512-CLX": (*_SKX, "avx512_vnni"),
+    "AVX512-CNL": (*_SKX, "avx512ifma", "avx512vbmi"),
+    "AVX512-ICL": (
+        *_SKX,
+        "avx512ifma",
+        "avx512vbmi",
+        "avx512_vbmi2",
+        "avx512_bitalg",
+        "avx512_vpopcntdq",
+        "avx512_vnni",
+    ),
+    "AVX_VNNI": ("avx_vnni",),
+}
 # Mesa's llvmpipe JIT-compiles its shaders for the CPU it finds; 256-bit vectors are what
 # AVX2 offers, and it would take 512 on an AVX-512 CPU.
 LLVMPIPE_VECTOR_BITS = "256"
@@ -43,6 +63,7 @@ LLVMPIPE_VECTOR_BITS = "256"
 # every one that is set, whatever its mode.
 RECORDED_VARIABLE = re.compile(
     r"^(ATEN_|ONEDNN_|DNNL_|MKL_|KMP_|OMP_|OPENBLAS_|GOTO|NPY_|LP_|GALLIUM_|MESA_|LIBGL_|"
+    r"ARROW_|OPENCV_|"
     r"MUJOCO_GL$|PYOPENGL_PLATFORM$|EGL_|CUBLAS_|CUDA_VISIBLE_DEVICES$|CUDNN_|NVIDIA_TF32|"
     r"TORCH_|PYTORCH_|GLIBC_TUNABLES$|PYTHONHASHSEED$)"
 )
@@ -104,6 +125,9 @@ def pinned_environment(
         "MKL_CBWR": "AVX2,STRICT",
         "MKL_ENABLE_INSTRUCTIONS": "AVX2",
         "OPENBLAS_CORETYPE": "Haswell",
+        # Arrow's compute kernels and Intel IPP inside OpenCV (the CNNs' image resize).
+        "ARROW_USER_SIMD_LEVEL": "AVX2",
+        "OPENCV_IPP": "avx2",
         "LP_NATIVE_VECTOR_WIDTH": LLVMPIPE_VECTOR_BITS,
         # Parallel reductions split the work by thread count: one thread, one order.
         **dict.fromkeys(THREAD_VARIABLES, "1"),
@@ -112,6 +136,13 @@ def pinned_environment(
     }
     if above:
         pins["NPY_DISABLE_CPU_FEATURES"] = " ".join(above)
+    opencv = [
+        name
+        for name, needs in OPENCV_ABOVE_PORTABLE.items()
+        if all(flag in cpu_flags for flag in needs)
+    ]
+    if opencv:
+        pins["OPENCV_CPU_DISABLE"] = ",".join(opencv)
     return pins
 
 
