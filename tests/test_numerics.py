@@ -19,26 +19,25 @@ V3 = ["avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "sse4_2"]
 
 
 def test_portable_pins_every_library_at_x86_64_v3():
-    pins = numerics.pinned_environment(V3, ["X86_V2", "X86_V3"])
+    pins = numerics.pinned_environment(V3)
     assert pins["ATEN_CPU_CAPABILITY"] == "avx2"
     assert pins["ONEDNN_MAX_CPU_ISA"] == "AVX2"
-    assert pins["MKL_CBWR"] == "AVX2,STRICT"
+    assert pins["MKL_CBWR"] == "COMPATIBLE"
     assert pins["OPENBLAS_CORETYPE"] == "Haswell"
-    assert pins["LP_NATIVE_VECTOR_WIDTH"] == "256"
+    assert pins["GALLIUM_OVERRIDE_CPU_CAPS"] == "sse4.1"
+    assert pins["NPY_DISABLE_CPU_FEATURES"] == "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
     assert pins["OMP_NUM_THREADS"] == pins["MKL_NUM_THREADS"] == "1"
-    # NumPy is told to drop only the features this CPU has above the level (it warns on others).
-    assert "NPY_DISABLE_CPU_FEATURES" not in pins
     assert "OPENCV_CPU_DISABLE" not in pins
     assert pins["OPENCV_IPP"] == "avx2" and pins["ARROW_USER_SIMD_LEVEL"] == "AVX2"
     skylake_x = [*V3, "avx512f", "avx512cd", "avx512bw", "avx512dq", "avx512vl"]
-    avx512 = numerics.pinned_environment(skylake_x, ["X86_V3", "X86_V4", "AVX512_ICL"])
-    assert avx512["NPY_DISABLE_CPU_FEATURES"] == "X86_V4 AVX512_ICL"
+    avx512 = numerics.pinned_environment(skylake_x)
+    # OpenCV is told to drop only what this CPU has (it warns about the others).
     assert avx512["OPENCV_CPU_DISABLE"] == "AVX512F,AVX512-COMMON,AVX512-SKX"
 
 
 def test_portable_on_a_cpu_below_the_level_is_one_line_naming_the_key():
     with pytest.raises(FlynnError, match=r"'reproducibility'.*lacks avx2, bmi1, bmi2, f16c, fma"):
-        numerics.pinned_environment(["avx", "movbe", "sse4_2"], ["X86_V2"])
+        numerics.pinned_environment(["avx", "movbe", "sse4_2"])
 
 
 def test_apply_sets_the_pins_in_portable_mode_only():
@@ -126,6 +125,7 @@ def test_a_portable_job_records_its_pins_one_thread_and_deterministic_torch(tmp_
     assert fingerprint["torch"]["cpu_capability"] == "AVX2"
     assert fingerprint["torch"]["threads"] == 1
     assert fingerprint["torch"]["deterministic_algorithms"] is True
-    assert fingerprint["environment"]["MKL_CBWR"] == "AVX2,STRICT"
+    assert fingerprint["environment"]["MKL_CBWR"] == "COMPATIBLE"
+    assert "X86_V3" not in fingerprint["numpy"]["cpu_features"]
     openblas = [lib for lib in fingerprint["blas"] if lib["internal_api"] == "openblas"]
     assert all(lib["architecture"] == "Haswell" and lib["num_threads"] == 1 for lib in openblas)

@@ -6,9 +6,11 @@ one machine, AVX2 on the next), and a kernel with another vector width sums in a
 One bit in a weight after one DAgger iteration becomes another policy after four, since the
 students collect their own data.
 
-``reproducibility: portable`` (the default) pins each of those choices to the x86-64-v3 level
-(AVX2 + FMA, in every x86-64 CPU sold for about ten years) and computes on one thread, so that
-two such machines give the same bytes. ``native`` lets every library use the best the CPU has.
+``reproducibility: portable`` (the default) pins each of those choices to a level every x86-64-v3
+CPU (AVX2 + FMA, sold for about ten years) has: torch, oneDNN and OpenBLAS at AVX2, MKL at its
+vendor-neutral path, NumPy at its baseline, llvmpipe at SSE4.1, one thread, deterministic torch
+algorithms, so that two such machines give the same bytes (docs/reproducibility.md says how
+that was shown). ``native`` lets every library use the best the CPU has.
 The Snakefile sets the pinned variables (:func:`apply`) before any job starts, since NumPy and
 MKL read them once, when they load; each job checks them (:func:`prepare_job`) and records
 its :func:`fingerprint` in its provenance.
@@ -33,8 +35,10 @@ MODES = ("portable", "native")
 PORTABLE_LEVEL = "x86-64-v3"
 # What x86-64-v3 requires, as Linux names the CPU flags (/proc/cpuinfo).
 PORTABLE_CPU_FLAGS = ("avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe")
-# NumPy dispatch targets above x86-64-v3, switched off where the CPU has them (NumPy's names).
-NUMPY_ABOVE_PORTABLE = ("X86_V4", "AVX512_ICL", "AVX512_SPR")
+# NumPy's dispatch targets from x86-64-v3 up, all switched off, so that NumPy runs its x86-64-v2
+# baseline on every machine (its AVX2 and AVX-512 sorts order ties differently). NumPy ignores
+# a listed feature the CPU lacks without a word.
+NUMPY_DISPATCH_OFF = ("X86_V3", "X86_V4", "AVX512_ICL", "AVX512_SPR")
 # OpenCV's dispatched code above x86-64-v3, by OpenCV's names, with the Linux CPU flags each
 # needs: switched off where the CPU has them (OpenCV warns about the others).
 _SKX = ("avx512f", "avx512cd", "avx512bw", "avx512dq", "avx512vl")
@@ -55,9 +59,10 @@ OPENCV_ABOVE_PORTABLE = {
     ),
     "AVX_VNNI": ("avx_vnni",),
 }
-# Mesa's llvmpipe JIT-compiles its shaders for the CPU it finds; 256-bit vectors are what
-# AVX2 offers, and it would take 512 on an AVX-512 CPU.
-LLVMPIPE_VECTOR_BITS = "256"
+# Mesa's llvmpipe JIT-compiles its shaders for the CPU it finds. Capped at SSE4.1 its images
+# are the same bytes on every CPU tried (AVX2 code did not agree between two), at most 1 of
+# 255 away from the uncapped image in a few pixels.
+LLVMPIPE_CPU_CAPS = "sse4.1"
 
 # Variables that change a number or say where numbers came from; the fingerprint records
 # every one that is set, whatever its mode.
@@ -100,11 +105,8 @@ def _numpy_features() -> tuple[list[str], list[str]]:
     return enabled, list(umath.__cpu_dispatch__)
 
 
-def pinned_environment(
-    cpu_flags: list[str] | tuple[str, ...], numpy_enabled: list[str]
-) -> dict[str, str]:
-    """The variables portable mode sets on a CPU with ``cpu_flags`` and NumPy features
-    ``numpy_enabled``.
+def pinned_environment(cpu_flags: list[str] | tuple[str, ...]) -> dict[str, str]:
+    """The variables portable mode sets on a CPU with ``cpu_flags`` (Linux's names).
 
     Raises FlynnError on an x86-64 CPU below x86-64-v3, where a kernel pinned to AVX2 would
     stop with an illegal instruction.
@@ -116,26 +118,24 @@ def pinned_environment(
             f"(AVX2 + FMA) and this CPU lacks {', '.join(missing)}; use "
             "reproducibility: native (its numbers are this CPU's own)"
         )
-    above = [name for name in NUMPY_ABOVE_PORTABLE if name in numpy_enabled]
     pins = {
         "ATEN_CPU_CAPABILITY": "avx2",
         "ONEDNN_MAX_CPU_ISA": "AVX2",
-        # Conditional numerical reproducibility: MKL's AVX2 code path on any CPU that has it,
-        # bitwise whatever the alignment of the data.
-        "MKL_CBWR": "AVX2,STRICT",
-        "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+        # Conditional numerical reproducibility: MKL's code path that gives the same bits on
+        # Intel and other CPUs (its AVX2 path takes another branch on each vendor, which
+        # changed torch's exp and tanh).
+        "MKL_CBWR": "COMPATIBLE",
         "OPENBLAS_CORETYPE": "Haswell",
         # Arrow's compute kernels and Intel IPP inside OpenCV (the CNNs' image resize).
         "ARROW_USER_SIMD_LEVEL": "AVX2",
         "OPENCV_IPP": "avx2",
-        "LP_NATIVE_VECTOR_WIDTH": LLVMPIPE_VECTOR_BITS,
+        "GALLIUM_OVERRIDE_CPU_CAPS": LLVMPIPE_CPU_CAPS,
+        "NPY_DISABLE_CPU_FEATURES": " ".join(NUMPY_DISPATCH_OFF),
         # Parallel reductions split the work by thread count: one thread, one order.
         **dict.fromkeys(THREAD_VARIABLES, "1"),
         # cuBLAS is deterministic with a fixed workspace (torch's deterministic mode asks it).
         "CUBLAS_WORKSPACE_CONFIG": ":4096:8",
     }
-    if above:
-        pins["NPY_DISABLE_CPU_FEATURES"] = " ".join(above)
     opencv = [
         name
         for name, needs in OPENCV_ABOVE_PORTABLE.items()
@@ -160,7 +160,7 @@ def apply(mode: str, environ: MutableMapping[str, str] | None = None) -> dict[st
     if mode == "native":
         return {}
     if _is_x86_64():
-        pins = pinned_environment(cpu_info()["flags"], _numpy_features()[0])
+        pins = pinned_environment(cpu_info()["flags"])
     else:
         pins = dict.fromkeys(THREAD_VARIABLES, "1")
     environ.update(pins)
@@ -188,7 +188,7 @@ def prepare_job(
             torch.set_num_threads(max(1, threads))
         return {"mode": mode, "threads": max(1, threads)}
     if _is_x86_64():
-        expected = pinned_environment(cpu_info()["flags"], _numpy_features()[0])
+        expected = pinned_environment(cpu_info()["flags"])
         # Snakemake sets the thread variables to the rule's threads; one thread is enforced
         # below, inside the process, instead.
         wrong = {

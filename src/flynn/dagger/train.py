@@ -106,7 +106,10 @@ def train_iteration(
     groups = [{"params": fast, "lr": train.learning_rate}]
     if slow:
         groups.append({"params": slow, "lr": 0.1 * train.learning_rate})
-    optimizer = torch.optim.Adam(groups)
+    # Fused: one kernel, with an exactly rounded square root. The default path's torch.sqrt
+    # is not exact, and under an emulated CPU (whose approximate reciprocal square root is
+    # exact) its weights differed after one step; the fused kernel's did not.
+    optimizer = torch.optim.Adam(groups, fused=True)
     micro = max(1, settings.batch_chunks // settings.accumulation)
     side = getattr(policy.cfg, "image_side", 0)
     rows = []
