@@ -1,0 +1,144 @@
+"""The same jobs on another CPU: portable mode gives the same bytes, native mode does not.
+
+The tiny preset's first training job and one evaluation shard run natively through Snakemake,
+then the very same job scripts (Snakemake's, kept with --skip-script-cleanup) run again under
+qemu-user emulating an Intel Haswell: another vendor, no VAES or VPCLMULQDQ, and exact
+results from the approximate reciprocal instructions that real CPUs round each their own way.
+What the libraries detect changes with it (the sidecars' numerical environment says so).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from flynn import numerics
+from flynn.io import sha256_file
+from flynn.provenance import read_sidecar
+
+from .conftest import REPO
+
+QEMU = shutil.which("qemu-x86_64")
+# qemu 7.2's Haswell less the features its TCG cannot emulate (each would print a warning).
+HASWELL = "Haswell,-pcid,-x2apic,-tsc-deadline,-hle,-invpcid,-rtm"
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        QEMU is None and not os.environ.get("FLYNN_REQUIRE_QEMU"),
+        reason="qemu-user is not installed (apt-get install qemu-user; CI installs it)",
+    ),
+]
+RUN = "results/models/flynn/seed0"
+TRAIN_OUTPUT = f"{RUN}/iter1/checkpoint.pt"
+SHARD_OUTPUT = "results/eval/flynn/seed0/checker/shard0.parquet"
+
+
+def _job_script(workdir: Path, rule: str, marker: str) -> Path:
+    """The script Snakemake generated for the job of ``rule`` whose text names ``marker``."""
+    found = [
+        path
+        for path in (workdir / ".snakemake" / "scripts").glob(f"*.{rule}.py")
+        if marker in path.read_text(errors="replace")
+    ]
+    assert len(found) == 1, f"{rule} scripts naming {marker}: {found}"
+    return found[0]
+
+
+def _native_then_emulated(
+    tmp_path: Path, mode: str, emulate: tuple[str, ...] = (TRAIN_OUTPUT, SHARD_OUTPUT)
+) -> dict[str, tuple]:
+    """Run both jobs natively in ``mode``, then the jobs of ``emulate`` again under qemu; per
+    output, (native, emulated) as (sha256, state dict or None, sidecar)."""
+    assert QEMU is not None, "FLYNN_REQUIRE_QEMU is set but qemu-x86_64 is not installed"
+    overlay = tmp_path / "mode.yaml"
+    overlay.write_text(
+        yaml.safe_dump(
+            {
+                "reproducibility": mode,
+                "evaluation": {"max_steps": 60},
+                "tracking": {"enabled": False},
+            }
+        )
+    )
+    done = subprocess.run(
+        [
+            sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(tmp_path),
+            "--cores", "2", "--skip-script-cleanup", TRAIN_OUTPUT, SHARD_OUTPUT,
+            "--configfile", str(REPO / "config/tiny.yaml"), str(overlay),
+        ],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+
+    def state(path: Path):
+        if path.suffix != ".pt":
+            return None
+        return torch.load(path, map_location="cpu", weights_only=True)
+
+    def snapshot(output: str) -> tuple:
+        path = tmp_path / output
+        return sha256_file(path), state(path), read_sidecar(path)
+
+    native = {output: snapshot(output) for output in emulate}
+    # The job's environment as Snakemake gave it: the mode's pins, one thread per job.
+    environment = {k: v for k, v in os.environ.items() if not numerics.RECORDED_VARIABLE.match(k)}
+    numerics.apply(mode, environment)
+    environment.update(MUJOCO_GL="egl", **dict.fromkeys(numerics.THREAD_VARIABLES, "1"))
+    scripts = {
+        TRAIN_OUTPUT: _job_script(tmp_path, "train_dagger", f"{RUN}/iter1/train_log.parquet"),
+        SHARD_OUTPUT: _job_script(tmp_path, "evaluate_policy", SHARD_OUTPUT),
+    }
+    for output in emulate:
+        script = scripts[output]
+        emulated = subprocess.run(
+            [QEMU, "-cpu", HASWELL, sys.executable, str(script)],
+            cwd=tmp_path, env=environment, capture_output=True, text=True, timeout=900,
+        )  # fmt: skip
+        assert emulated.returncode == 0, emulated.stderr[-3000:]
+    return {output: (native[output], snapshot(output)) for output in native}
+
+
+def _same_weights(a: dict, b: dict) -> list[str]:
+    """Names of the tensors of two checkpoints that differ in any bit."""
+    flat_a, flat_b = _tensors(a), _tensors(b)
+    assert flat_a.keys() == flat_b.keys()
+    return [name for name in flat_a if not torch.equal(flat_a[name], flat_b[name])]
+
+
+def _tensors(value, prefix: str = "") -> dict[str, torch.Tensor]:
+    if isinstance(value, torch.Tensor):
+        return {prefix: value}
+    if isinstance(value, dict):
+        found: dict[str, torch.Tensor] = {}
+        for key, item in value.items():
+            found.update(_tensors(item, f"{prefix}.{key}" if prefix else str(key)))
+        return found
+    return {}
+
+
+def test_portable_mode_gives_the_same_bytes_on_another_cpu(tmp_path):
+    results = _native_then_emulated(tmp_path, "portable")
+    (native_ckpt, emulated_ckpt) = results[TRAIN_OUTPUT]
+    (native_shard, emulated_shard) = results[SHARD_OUTPUT]
+    # It really ran on another CPU: NumPy saw other features, and the sidecars say so.
+    here = native_shard[2]["numerics"]["numpy"]["cpu_features"]
+    there = emulated_shard[2]["numerics"]["numpy"]["cpu_features"]
+    assert here != there, "the emulated CPU looked like this one"
+    assert emulated_shard[2]["numerics"]["mujoco"]["gl"]["renderer"].startswith("llvmpipe")
+    assert _same_weights(native_ckpt[1], emulated_ckpt[1]) == []
+    assert native_shard[0] == emulated_shard[0], "evaluation shard bytes differ"
+
+
+def test_native_mode_differs_on_another_cpu(tmp_path):
+    # The training job alone: emulating the evaluation too would double the test's time.
+    results = _native_then_emulated(tmp_path, "native", emulate=(TRAIN_OUTPUT,))
+    (native_ckpt, emulated_ckpt) = results[TRAIN_OUTPUT]
+    # The check above can fail: without the pins, the same job gives other weights there.
+    assert _same_weights(native_ckpt[1], emulated_ckpt[1]) != []
