@@ -54,8 +54,8 @@ def _job_script(workdir: Path, rule: str, marker: str) -> Path:
 def _native_then_emulated(
     tmp_path: Path, mode: str, emulate: tuple[str, ...] = (TRAIN_OUTPUT, SHARD_OUTPUT)
 ) -> dict[str, tuple]:
-    """Run both jobs natively in ``mode``, then the jobs of ``emulate`` again under qemu; per
-    output, (native, emulated) as (sha256, state dict or None, sidecar)."""
+    """Run the jobs making ``emulate`` natively in ``mode``, then again under qemu; per output,
+    (native, emulated) as (sha256, state dict or None, sidecar)."""
     assert QEMU is not None, "FLYNN_REQUIRE_QEMU is set but qemu-x86_64 is not installed"
     overlay = tmp_path / "mode.yaml"
     overlay.write_text(
@@ -70,7 +70,7 @@ def _native_then_emulated(
     done = subprocess.run(
         [
             sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(tmp_path),
-            "--cores", "2", "--skip-script-cleanup", TRAIN_OUTPUT, SHARD_OUTPUT,
+            "--cores", "2", "--skip-script-cleanup", *emulate,
             "--configfile", str(REPO / "config/tiny.yaml"), str(overlay),
         ],
         capture_output=True, text=True, timeout=900,
@@ -92,11 +92,11 @@ def _native_then_emulated(
     numerics.apply(mode, environment)
     environment.update(MUJOCO_GL="egl", **dict.fromkeys(numerics.THREAD_VARIABLES, "1"))
     scripts = {
-        TRAIN_OUTPUT: _job_script(tmp_path, "train_dagger", f"{RUN}/iter1/train_log.parquet"),
-        SHARD_OUTPUT: _job_script(tmp_path, "evaluate_policy", SHARD_OUTPUT),
+        TRAIN_OUTPUT: ("train_dagger", f"{RUN}/iter1/train_log.parquet"),
+        SHARD_OUTPUT: ("evaluate_policy", SHARD_OUTPUT),
     }
     for output in emulate:
-        script = scripts[output]
+        script = _job_script(tmp_path, *scripts[output])
         emulated = subprocess.run(
             [QEMU, "-cpu", HASWELL, sys.executable, str(script)],
             cwd=tmp_path, env=environment, capture_output=True, text=True, timeout=900,
