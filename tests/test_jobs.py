@@ -207,6 +207,16 @@ def test_an_analysis_key_reruns_the_pca_only():
     assert _rules(_changed_jobs({"analysis": {"models": ["flynn"]}})) == set()
 
 
+def test_the_numerical_mode_reruns_every_job():
+    # Which CPU kernels a job may use changes its numbers, whatever the job computes.
+    before = _jobs(_resolved())
+    changed = _changed_jobs({"reproducibility": "native"})
+    assert len(changed) == len(
+        {(rule, dict(w).get("model"), dict(w).get("condition")) for rule, w in before}
+    )
+    assert _rules(changed) == {rule for rule, _ in before}
+
+
 def test_the_seed_reaches_every_job_that_draws_random_numbers():
     changed = _rules(_changed_jobs({"seed": 3}))
     assert changed == {
