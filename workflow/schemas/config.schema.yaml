@@ -29,8 +29,9 @@ properties:
     default: portable
     description: >-
       portable = every job pins the CPU kernels of torch, oneDNN, MKL, OpenBLAS, NumPy and
-      llvmpipe to x86-64-v3 (AVX2 + FMA), computes on one thread with torch's deterministic
-      algorithms, so that any x86-64-v3 machine gives the same bytes (docs/reproducibility.md);
+      llvmpipe to what every x86-64-v3 CPU (AVX2 + FMA) has and computes on one thread with
+      torch's deterministic algorithms, so that any x86-64-v3 machine gives the same bytes
+      (docs/reproducibility.md);
       native = each library uses the best the CPU has and the job's threads (faster; the
       numbers are that CPU's own). Part of every job's configuration: switching reruns all.
   connectome:
