@@ -22,7 +22,7 @@ from typing import Any
 from flynn.errors import FlynnError
 from flynn.io import read_json, write_json
 from flynn.numerics import differences
-from flynn.provenance import SIDECAR_SUFFIX
+from flynn.provenance import SIDECAR_SUFFIX, build_manifest
 
 REFERENCE_VERSION = 1
 # Records about the run rather than results of it (the manifest holds creation times).
@@ -58,16 +58,13 @@ def _normalised(record: Mapping[str, Any], prefix: str) -> dict[str, Any]:
 
 
 def _from_folder(folder: Path) -> Run:
+    try:
+        files = build_manifest(folder)["files"]
+    except (OSError, ValueError) as error:
+        raise FlynnError(f"{folder}: unreadable sidecar ({error})") from None
     records: dict[str, dict[str, Any]] = {}
-    for sidecar in sorted(folder.rglob(f"*{SIDECAR_SUFFIX}")):
-        data = Path(str(sidecar)[: -len(SIDECAR_SUFFIX)])
-        if not data.is_file():
-            continue
-        relative = data.relative_to(folder).as_posix()
-        try:
-            record = read_json(sidecar)
-        except (OSError, ValueError) as error:
-            raise FlynnError(f"{sidecar}: unreadable sidecar ({error})") from None
+    for data, record in files.items():
+        relative = Path(data).relative_to(folder).as_posix()
         output = str(record.get("output", ""))
         # The rule wrote paths relative to where Snakemake ran ("results/..."): the part
         # before this file's own path is the folder's name there.
