@@ -248,9 +248,10 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_argument(
             "--configfile",
             type=Path,
-            action="append",
+            nargs="+",
+            action="extend",
             default=[],
-            help="config overrides on top of config.yaml (repeatable)",
+            help="config overrides on top of config.yaml, in order (as Snakemake takes them)",
         )
         sub.add_argument(
             "--no-default",

@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import types
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -285,6 +286,11 @@ def config_sha256(config: Mapping[str, Any]) -> str:
 def _convert(value: Any, kind: Any, where: str) -> Any:
     """``value`` as the annotated type ``kind`` (scalars, tuples, dicts, nested dataclasses)."""
     origin = typing.get_origin(kind)
+    if origin in (typing.Union, types.UnionType):
+        options = [arg for arg in typing.get_args(kind) if arg is not type(None)]
+        if value is None:
+            return None
+        return _convert(value, options[0], where)
     if dataclasses.is_dataclass(kind):
         return value if isinstance(value, kind) else typed(kind, value, where)
     if origin is tuple:
@@ -302,7 +308,8 @@ def typed(cls: type[T], values: Mapping[str, Any], where: str = "config") -> T:
     """The dataclass ``cls`` from a validated config mapping: one field per key of the same
     name (a field's ``metadata["key"]`` names another key), each converted to its annotated
     type. Keys the dataclass has no field for are ignored; a missing key is a KeyError naming
-    it. Defaults live in the schema only, so the dataclasses declare none."""
+    it. Defaults live in the schema; a dataclass default (only ``None``, for an optional key)
+    serves code that builds the dataclass directly."""
     hints = typing.get_type_hints(cls)
     kwargs = {}
     for item in dataclasses.fields(cls):
@@ -364,6 +371,10 @@ class SyntheticConfig:
     mean_out_degree: float
     min_synapses: int
     seed: int
+    # Port populations; None scales FlyWire v783's own counts to n_neurons.
+    eye_columns: tuple[int, int] | None = None  # columns of the (left, right) eye
+    jo_neurons: int | None = None  # Johnston's-organ wind/gravity neurons
+    anterior_bristles: tuple[int, int] | None = None  # anterior head bristles (left, right)
 
 
 @dataclass(frozen=True)

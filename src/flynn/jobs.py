@@ -20,7 +20,9 @@ one.
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from flynn.config import model_family
@@ -162,3 +164,16 @@ def job_config(
     if rule not in RULE_KEYS:
         raise KeyError(f"rule {rule!r} has no entry in flynn.jobs.RULE_KEYS")
     return subset(config, ("preset", "reproducibility", *RULE_KEYS[rule]))
+
+
+def machine_memory_mb() -> int:
+    """MB this machine (or its cgroup, when that is smaller) lets a local run use: 90 % of it,
+    leaving room for Snakemake itself and the page cache."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+    except OSError:
+        limit = "max"
+    if limit.isdigit():
+        total = min(total, int(limit))
+    return int(0.9 * total / 1e6)

@@ -4,6 +4,7 @@ import re
 from pathlib import Path
 
 import flynn.config
+import flynn.dagger.memory
 import flynn.errors
 import flynn.jobs
 import flynn.models.imagenet
@@ -11,6 +12,7 @@ import flynn.numerics
 import flynn.protocol
 import flynn.tracking
 from flynn.connectome.flywire import required_files
+from flynn.connectome.prepare import PAPER_V783
 from flynn.env.conditions import VISION_STUDY
 from flynn.evaluate.settings import evaluation_settings
 from flynn.io import CONNECTOME_FILES
@@ -75,6 +77,33 @@ DAGGER = config["dagger"]
 # results/eval/<model>/seed<k>/.
 TRAINING_SEEDS = DAGGER["training_seeds"]
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
+
+# A local run schedules against this machine's memory unless --resources mem_mb says
+# otherwise, so that two large jobs (the paper's CNN micro-batch takes ~19 GB) never run side
+# by side into the OOM killer. A cluster's executor leaves it to the scheduler.
+if workflow.local_exec and "mem_mb" not in workflow.global_resources:
+    workflow.register_resource("mem_mb", flynn.jobs.machine_memory_mb())
+
+# The wiring's size as the configuration fixes it, before prepare_connectome has counted it:
+# the synthetic brain's targets, or FlyWire v783 as the paper counts it.
+if CONNECTOME["source"] == "synthetic":
+    WIRING_SIZE = (
+        CONNECTOME["synthetic"]["n_neurons"],
+        int(
+            CONNECTOME["synthetic"]["n_neurons"]
+            * CONNECTOME["synthetic"]["mean_out_degree"]
+        ),
+    )
+else:
+    WIRING_SIZE = (PAPER_V783["neurons"], PAPER_V783["connections"])
+
+
+def training_mem_mb(wildcards):
+    """A training job's memory request (flynn.dagger.memory): its model, micro-batch, chunk
+    length and wiring size."""
+    return flynn.dagger.memory.training_request_mb(
+        config, wildcards.model, *WIRING_SIZE
+    )
 
 
 wildcard_constraints:

@@ -60,7 +60,7 @@ rule train_dagger:
     threads: 1
     resources:
         **TRACKING_RESOURCES,
-        mem_mb=8000,
+        mem_mb=training_mem_mb,
         gpu=0,
     params:
         config=job_config("train_dagger"),

@@ -8,7 +8,7 @@ additionalProperties: false
 properties:
   preset:
     type: string
-    enum: [default, tiny, paper, seeds]
+    enum: [default, tiny, paper, paper-size, seeds]
     default: default
     description: Name of the preset this run follows; recorded in provenance and table captions.
   seed:
@@ -73,6 +73,32 @@ properties:
             exclusiveMinimum: 0
             default: 24.0
             description: Target connections per neuron (38.4 at FlyWire v783 density).
+          eye_columns:
+            type: [array, "null"]
+            items: {type: integer, minimum: 7}
+            minItems: 2
+            maxItems: 2
+            default: null
+            description: >-
+              Columns of the left and right eye, each holding one L1, L2 and L3 (null = v783's
+              800 per eye scaled to n_neurons; [736, 770] gives the authors' 2,208 / 2,310 L
+              neurons).
+          jo_neurons:
+            type: [integer, "null"]
+            minimum: 2
+            default: null
+            description: >-
+              Johnston's-organ wind/gravity neurons (null = v783's 484 scaled; 222 = the
+              authors' JO-C and JO-E list).
+          anterior_bristles:
+            type: [array, "null"]
+            items: {type: integer, minimum: 1}
+            minItems: 2
+            maxItems: 2
+            default: null
+            description: >-
+              Anterior head-bristle neurons of the left and right side (null = the authors'
+              share, 77 of v783's ~305 head bristles, scaled; [37, 40] = their lists).
       flywire:
         type: object
         additionalProperties: false

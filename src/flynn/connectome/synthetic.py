@@ -207,23 +207,41 @@ def _sides(rng: np.random.Generator, count: int, options=("left", "right")) -> n
     return rng.choice(np.asarray(options), size=count)
 
 
-def _column_layout(n_neurons: int, n_optic_side: int) -> tuple[int, tuple[str, ...]]:
-    """Columns per eye and the column types kept (at least L1-L3) for one eye's optic lobe."""
-    n_columns = max(7, round(V783_COLUMNS_PER_EYE * np.sqrt(n_neurons / V783_NEURONS)))
+def _column_layout(
+    n_neurons: int, n_optic_side: int, eye_columns: tuple[int, int] | None
+) -> tuple[tuple[int, int], tuple[str, ...]]:
+    """(left, right) columns and the column types kept (at least L1-L3) for the optic lobes.
+
+    ``eye_columns`` None scales v783's 800 columns per eye with the square root of the size.
+    Raises ValueError when the requested columns do not fit one eye's optic lobe.
+    """
+    if eye_columns is None:
+        n_columns = max(7, round(V783_COLUMNS_PER_EYE * np.sqrt(n_neurons / V783_NEURONS)))
+        wanted = (n_columns, n_columns)
+    else:
+        wanted = (int(eye_columns[0]), int(eye_columns[1]))
     n_types = int(
-        np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // n_columns, 3, len(COLUMN_TYPES))
+        np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // max(wanted), 3, len(COLUMN_TYPES))
     )
-    n_columns = min(n_columns, n_optic_side // n_types)
-    return n_columns, COLUMN_TYPES[:n_types]
+    if eye_columns is None:
+        capped = min(wanted[0], n_optic_side // n_types)
+        return (capped, capped), COLUMN_TYPES[:n_types]
+    if max(wanted) * n_types > n_optic_side:
+        raise ValueError(
+            f"connectome.synthetic.eye_columns {list(wanted)}: at most {n_optic_side // 3} "
+            f"columns fit one eye of {n_optic_side} optic neurons"
+        )
+    return wanted, COLUMN_TYPES[:n_types]
 
 
 def _add_optic(
-    rows: _NeuronRows, n_optic: int, n_columns: int, kept_types: tuple[str, ...]
+    rows: _NeuronRows, n_optic: int, columns: tuple[int, int], kept_types: tuple[str, ...]
 ) -> None:
     """Both eyes' columnar neurons (every kept type in every column), then the other optic ones."""
     n_optic_side = n_optic // 2
     n_types = len(kept_types)
     for eye, side in enumerate(("left", "right")):
+        n_columns = columns[eye]
         n_col = n_columns * n_types
         col_index = np.repeat(np.arange(n_columns), n_types)
         type_index = np.tile(np.arange(n_types), n_columns)
@@ -241,12 +259,21 @@ def _add_optic(
     rows.add(n_optic - 2 * n_optic_side, "optic", "optic_left", "left")
 
 
-def _sensory_sizes(n_neurons: int, n_sensory: int) -> dict[str, int]:
+def _sensory_sizes(
+    n_neurons: int,
+    n_sensory: int,
+    jo_neurons: int | None,
+    anterior_bristles: tuple[int, int] | None,
+) -> dict[str, int]:
     """Head bristle, JO, auditory and eye-bristle counts (v783's, scaled) and the rest."""
     scale = n_neurons / V783_NEURONS
+    n_bristle = max(16, round(305 * scale))
+    if anterior_bristles is not None:
+        # Every side keeps at least one bristle of the other head regions.
+        n_bristle = max(n_bristle, 2 * max(anterior_bristles) + 2)
     sizes = {
-        "bristle": max(16, round(305 * scale)),
-        "jo": max(8, round(484 * scale)),
+        "bristle": n_bristle,
+        "jo": max(8, round(484 * scale)) if jo_neurons is None else int(jo_neurons),
         "auditory": max(2, round(359 * scale)),
         "eye_bristle": max(2, round(1112 * scale)),
     }
@@ -256,13 +283,21 @@ def _sensory_sizes(n_neurons: int, n_sensory: int) -> dict[str, int]:
     return sizes
 
 
-def _add_head_bristles(rows: _NeuronRows, n_bristle: int, rng: np.random.Generator) -> None:
+def _add_head_bristles(
+    rows: _NeuronRows,
+    n_bristle: int,
+    rng: np.random.Generator,
+    anterior_bristles: tuple[int, int] | None,
+) -> None:
     """Left then right head-bristle neurons, anterior types (the touch ports') and others."""
     bristle_sides = np.array(["left", "right"] * (n_bristle // 2) + ["left"] * (n_bristle % 2))
-    for side in ("left", "right"):
+    for index, side in enumerate(("left", "right")):
         k = int((bristle_sides == side).sum())
-        # At least 4 anterior and 1 other neuron per side, so small brains keep both kinds.
-        anterior = min(k - 1, max(4, round(k * ANTERIOR_BRISTLE_SHARE)))
+        if anterior_bristles is None:
+            # At least 4 anterior and 1 other neuron per side, so small brains keep both kinds.
+            anterior = min(k - 1, max(4, round(k * ANTERIOR_BRISTLE_SHARE)))
+        else:
+            anterior = int(anterior_bristles[index])
         types = np.concatenate(
             [
                 rng.choice(ANTERIOR_BRISTLE_TYPES, size=anterior),
@@ -353,27 +388,35 @@ def _add_central_to_motor(
     rows.add(n_endocrine, "endocrine", "endocrine", _sides(rng, n_endocrine, three_sides))
 
 
-def _build_neurons(n_neurons: int, rng: np.random.Generator) -> tuple[_Neurons, dict]:
-    """The synthetic brain's ``n_neurons`` labelled neurons and its eye layout.
+def _build_neurons(cfg: SyntheticConfig, rng: np.random.Generator) -> tuple[_Neurons, dict]:
+    """The synthetic brain's ``cfg.n_neurons`` labelled neurons and its eye layout.
 
     Populations come optic first, then sensory, then central to motor; every draw from ``rng``
     happens in that order, so a seed always gives the same brain. Raises ValueError when
-    ``n_neurons`` leaves no room for the sensory populations.
+    ``n_neurons`` leaves no room for the sensory populations or the requested columns.
     """
+    n_neurons = cfg.n_neurons
     counts = _scaled_counts(n_neurons)
-    n_columns, kept_types = _column_layout(n_neurons, counts["optic"] // 2)
+    columns, kept_types = _column_layout(n_neurons, counts["optic"] // 2, cfg.eye_columns)
     rows = _NeuronRows()
-    _add_optic(rows, counts["optic"], n_columns, kept_types)
-    sensory = _sensory_sizes(n_neurons, counts["sensory"])
-    _add_head_bristles(rows, sensory["bristle"], rng)
+    _add_optic(rows, counts["optic"], columns, kept_types)
+    sensory = _sensory_sizes(n_neurons, counts["sensory"], cfg.jo_neurons, cfg.anterior_bristles)
+    _add_head_bristles(rows, sensory["bristle"], rng, cfg.anterior_bristles)
     _add_antennal_and_eye_bristle(rows, sensory, rng)
     _add_other_sensory(rows, sensory["rest"], rng)
     _add_central_to_motor(rows, counts, rng)
     neurons = rows.neurons()
     assert neurons.n == n_neurons, (neurons.n, n_neurons)
     _assign_group_types(neurons, rng)
-    layout = {"n_columns_per_eye": int(n_columns), "column_types": list(kept_types)}
+    layout = {"columns": columns, "column_types": list(kept_types)}
     return neurons, layout
+
+
+def _layout_metadata(layout: dict) -> dict:
+    """The eye layout as ``metadata.json`` records it (one count while the eyes are equal)."""
+    left, right = layout["columns"]
+    columns = {"n_columns_per_eye": left} if left == right else {"eye_columns": [left, right]}
+    return {**columns, "column_types": layout["column_types"]}
 
 
 _TYPE_PREFIX = {
@@ -487,13 +530,11 @@ def _sample_edges(
     out_weight = rng.lognormal(0.0, 0.8, neurons.n)
     in_weight = rng.lognormal(0.0, 0.8, neurons.n)
 
-    n_columns = layout["n_columns_per_eye"]
     n_types = len(layout["column_types"])
-    lattice = _hex_lattice(n_columns)
-    neighbours = _hex_neighbours(lattice)
+    neighbours = {eye: _hex_neighbours(_hex_lattice(layout["columns"][eye])) for eye in (0, 1)}
     members = {}
     for eye in (0, 1):
-        table = np.full((n_columns, n_types), -1, dtype=np.int64)
+        table = np.full((layout["columns"][eye], n_types), -1, dtype=np.int64)
         idx = np.flatnonzero(neurons.eye == eye)
         table[neurons.column[idx], neurons.column_type[idx]] = idx
         members[eye] = table
@@ -509,7 +550,7 @@ def _sample_edges(
                 eye = 0 if target.endswith("left") else 1
                 own = neurons.column[pre]
                 slot = np.where(rng.random(pre.size) < 0.6, 0, rng.integers(1, 7, pre.size))
-                column = neighbours[own, slot]
+                column = neighbours[eye][own, slot]
                 column = np.where(column < 0, own, column)
                 post = members[eye][column, rng.integers(0, n_types, pre.size)]
             else:
@@ -595,9 +636,9 @@ def generate(
     out_dir = Path(out_dir)
     started = time.monotonic()
     rng = seeding.rng(cfg.seed, "synthetic_connectome")
-    neurons, layout = _build_neurons(cfg.n_neurons, rng)
+    neurons, layout = _build_neurons(cfg, rng)
     log(
-        f"synthetic: {neurons.n} neurons, {layout['n_columns_per_eye']} columns per eye, "
+        f"synthetic: {neurons.n} neurons, {layout['columns']} columns (left, right), "
         f"{len(layout['column_types'])} column types"
     )
     pre, post = _sample_edges(neurons, layout, cfg.mean_out_degree, rng)
@@ -655,7 +696,7 @@ def generate(
             k: int(v)
             for k, v in zip(*np.unique(neurons.super_class, return_counts=True), strict=True)
         },
-        **layout,
+        **_layout_metadata(layout),
         "files": list(FILE_NAMES),
     }
     write_json(out_dir / "metadata.json", metadata)
@@ -710,10 +751,14 @@ def _cell_type_table(
 
 
 def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.Table:
-    lattice = _hex_lattice(layout["n_columns_per_eye"])
     rows = np.flatnonzero(neurons.eye >= 0)
     column = neurons.column[rows]
-    i, j = lattice[column, 0], lattice[column, 1]
+    i = np.empty(rows.size, dtype=np.int64)
+    j = np.empty(rows.size, dtype=np.int64)
+    for eye in (0, 1):
+        lattice = _hex_lattice(layout["columns"][eye])
+        on_eye = neurons.eye[rows] == eye
+        i[on_eye], j[on_eye] = lattice[column[on_eye], 0], lattice[column[on_eye], 1]
     # Axial hex coordinates of the offset lattice.
     p = i
     q = j - (i - (i & 1)) // 2

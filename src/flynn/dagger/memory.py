@@ -1,0 +1,53 @@
+"""Peak host memory of a training job, from the sizes that drive it (for the rule's mem_mb).
+
+A training step holds one micro-batch (``batch_chunks / accumulation`` chunks of ``burn_in +
+unroll`` steps) in autograd: the CNNs keep every backbone activation of every frame, the
+connectome models one state vector of every neuron per step and chunk. So the peak is a base
+(interpreter, libraries, the model and its optimiser, the DAgger pool) plus a cost per
+chunk-step, per neuron for the connectome models. The coefficients are fitted to peaks measured
+by Snakemake's benchmarks at two micro-batches (README, "Running at paper scale"); the
+allocator keeps freed memory in the process (flynn.allocator), which they include.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from flynn.config import CONNECTOME_MODELS
+from flynn.dagger.settings import dagger_settings
+
+# MB per chunk-step of one micro-batch (CNNs: both 30 x 30 eyes through the backbone).
+MB_PER_CHUNK_STEP = {"efficientnet": 3.45, "mobilenet": 2.2}
+# Bytes per neuron and chunk-step (connectome models: the state, its pre-activation, the leak).
+BYTES_PER_NEURON_STEP = 4.2
+# MB of the process before its first step: libraries and model (CNNs), plus per connectome edge
+# the CSR weights, their gradient and the optimiser's two moments.
+BASE_MB = {"efficientnet": 3_400, "mobilenet": 2_350, "connectome": 1_300}
+BYTES_PER_EDGE = 40.0
+# Rounding up of the estimate into a request: slack for the pool's growth over iterations.
+HEADROOM = 1.25
+
+
+def training_peak_mb(
+    config: Mapping[str, Any], model: str, n_neurons: int = 0, n_edges: int = 0
+) -> float:
+    """Estimated peak RSS in MB of ``model``'s training job under ``config``.
+
+    ``n_neurons`` / ``n_edges`` size the connectome models' wiring (ignored for the CNNs).
+    """
+    settings = dagger_settings(config, model)
+    micro_batch = -(-settings.batch_chunks // settings.accumulation)
+    chunk_steps = micro_batch * settings.train.chunk
+    if model not in CONNECTOME_MODELS:
+        return BASE_MB[model] + MB_PER_CHUNK_STEP[model] * chunk_steps
+    activations = BYTES_PER_NEURON_STEP * n_neurons * chunk_steps / 1e6
+    return BASE_MB["connectome"] + BYTES_PER_EDGE * n_edges / 1e6 + activations
+
+
+def training_request_mb(
+    config: Mapping[str, Any], model: str, n_neurons: int = 0, n_edges: int = 0
+) -> int:
+    """The mem_mb a training job asks for: the estimated peak with headroom, in whole GB."""
+    peak = training_peak_mb(config, model, n_neurons, n_edges) * HEADROOM
+    return int(-(-peak // 1000) * 1000)
