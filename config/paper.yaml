@@ -6,7 +6,10 @@ connectome:
   spectral_radius: 0.9
   flywire:
     base_url: https://storage.googleapis.com/flywire-data/codex/data/fafb/783/
-    connections_file: connections.csv.gz
+    # The authors' edge list. Its rows are the paper's count (5,342,445 connections); the pipeline
+    # applies the same rule to either Codex file (pairs of >= 5 synapses summed over neuropils)
+    # and prepare_connectome stops when the result is more than 1 % from the paper's count.
+    connections_file: connections_princeton.csv.gz
 models:
   vision:
     pretrained: imagenet  # the authors' torchvision DEFAULT weights (stem re-initialised)

@@ -85,18 +85,28 @@ def test_bad_keys_and_values_name_the_key(schema, override, message):
     assert "\n" not in text
 
 
-@pytest.mark.parametrize("preset", ["config/tiny.yaml", "config/paper.yaml"])
-def test_presets_validate_on_top_of_the_default(preset):
+@pytest.mark.parametrize(
+    "presets",
+    [
+        ("config/tiny.yaml",),
+        ("config/paper.yaml",),
+        ("config/paper.yaml", "config/paper-size.yaml"),
+    ],
+)
+def test_presets_validate_on_top_of_the_default(presets):
     resolved = cfg.load(
-        REPO / "config.yaml", REPO / preset, schema_path=REPO / cfg.SCHEMA_RELATIVE_PATH
+        REPO / "config.yaml",
+        *(REPO / preset for preset in presets),
+        schema_path=REPO / cfg.SCHEMA_RELATIVE_PATH,
     )
-    assert resolved["preset"] == Path(preset).stem
+    assert resolved["preset"] == Path(presets[-1]).stem
 
 
 def test_paper_preset_uses_flywire():
     resolved = cfg.load(REPO / "config.yaml", REPO / "config/paper.yaml")
     assert resolved["connectome"]["source"] == "flywire"
-    assert cfg.prepare_config(resolved).connections_file == "connections.csv.gz"
+    assert cfg.prepare_config(resolved).connections_file == "connections_princeton.csv.gz"
+    assert cfg.prepare_config(resolved).allow_count_mismatch is False
 
 
 def test_merge_is_deep_and_override_wins():

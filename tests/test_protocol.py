@@ -47,6 +47,33 @@ def test_the_default_preset_deviates_exactly_where_it_says():
     assert {row.key for row in protocol.deviations(_resolved())} == DEFAULT_DEVIATIONS
 
 
+# config/paper-size.yaml on top of config/paper.yaml: the paper's sizes, its counts cut.
+PAPER_SIZE_DEVIATIONS = {
+    "connectome.source",
+    "models.vision.pretrained",
+    "dagger.episodes_per_iteration",
+    *(f"dagger.{m}.train_steps" for m in protocol.MODELS),
+    "evaluation.episodes",
+}
+
+
+def test_the_paper_size_overlay_cuts_only_counts(capsys):
+    overlays = ("config/paper.yaml", "config/paper-size.yaml")
+    resolved = _resolved(*overlays)
+    assert {row.key for row in protocol.deviations(resolved)} == PAPER_SIZE_DEVIATIONS
+    # As a user types it: both overlays after one --configfile, as Snakemake takes them.
+    assert cli.main(["protocol", "--configfile", *(str(REPO / o) for o in overlays)]) == 0
+    out = capsys.readouterr().out
+    assert "# preset paper-size:" in out and out.count("DEVIATES") == len(PAPER_SIZE_DEVIATIONS)
+    # The sizes the paper fixes and the protocol does not list stay the paper's.
+    paper = _resolved("config/paper.yaml")
+    for key in ("accumulation", "batch_chunks", "iterations", "buffer_capacity"):
+        assert resolved["dagger"][key] == paper["dagger"][key]
+    assert resolved["evaluation"]["state_stride"] == paper["evaluation"]["state_stride"] == 10
+    synthetic = resolved["connectome"]["synthetic"]
+    assert synthetic["n_neurons"] == 139_255 and synthetic["mean_out_degree"] == 38.4
+
+
 def test_per_family_laptop_values_would_have_won_over_the_paper_preset():
     # config/paper.yaml before the fix: no per-family sections, so config.yaml's laptop values
     # (dagger.vision.train_steps: 40 ...) won over dagger.train_steps: 300.

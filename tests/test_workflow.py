@@ -147,37 +147,52 @@ def test_flywire_offline_fails_at_once_with_a_hint(tmp_path, closed_port_url):
     assert not list((tmp_path / "results/raw").rglob("*.csv.gz"))
 
 
-def test_flywire_source_downloads_verifies_and_prepares(tmp_path, http_server):
+@pytest.mark.parametrize("connections_file", ["connections.csv.gz", "connections_princeton.csv.gz"])
+def test_flywire_source_downloads_verifies_and_prepares(tmp_path, http_server, connections_file):
     from flynn.config import SyntheticConfig
     from flynn.connectome import synthetic
 
     base_url, state = http_server
     served = tmp_path / "served"
     synthetic.generate(SyntheticConfig(1500, 16.0, 5, 3), served, log=lambda _: None)
-    for name in synthetic.FILE_NAMES:
-        state.files[name] = (served / name).read_bytes()
-    pins = {
-        name: sha256_file(served / name) for name in ("connections.csv.gz", "classification.csv.gz")
+    # Both Codex edge lists have the same header; serve the same rows under either name.
+    files = {
+        (connections_file if name == "connections.csv.gz" else name): served / name
+        for name in synthetic.FILE_NAMES
+    }
+    for name, path in files.items():
+        state.files[name] = path.read_bytes()
+    pins = {name: sha256_file(files[name]) for name in (connections_file, "classification.csv.gz")}
+    flywire = {
+        "base_url": base_url,
+        "sha256": pins,
+        "connections_file": connections_file,
+        # 1,500 neurons are far from the paper's 5.3 M connections.
+        "allow_count_mismatch": True,
     }
     override = tmp_path / "flywire.yaml"
-    override.write_text(
-        yaml.safe_dump(
-            {"connectome": {"source": "flywire", "flywire": {"base_url": base_url, "sha256": pins}}}
-        )
-    )
+    override.write_text(yaml.safe_dump({"connectome": {"source": "flywire", "flywire": flywire}}))
     work = tmp_path / "work"
     done = snakemake(work, targets=[CONNECTOME_TARGET], configs=[override])
     assert done.returncode == 0, done.stderr[-3000:]
     raw = work / "results/raw/flywire"
-    for name in synthetic.FILE_NAMES:
-        assert sha256_file(raw / name) == sha256_file(served / name)
+    for name, path in files.items():
+        assert sha256_file(raw / name) == sha256_file(path)
     # Unpinned files have their first hash recorded; pinned ones do not.
     assert (raw / "column_assignment.csv.gz.sha256").read_text().split()[0] == sha256_file(
         served / "column_assignment.csv.gz"
     )
-    assert not (raw / "connections.csv.gz.sha256").exists()
+    assert not (raw / f"{connections_file}.sha256").exists()
     stats = json.loads((work / "results/connectome/fly/stats.json").read_text())
     assert stats["source"] == "flywire" and stats["paper_comparison"]["neurons"]["paper"] == 139255
+    # The same rule for either file: pair totals >= 5 synapses over the neuropils.
+    assert stats["connections_file"] == connections_file
+    assert (
+        stats["connections"]
+        == json.loads((served / "metadata.json").read_text())["connected_pairs"]
+    )
+    log = (work / "results/logs/prepare_connectome.log").read_text()
+    assert f"vs the paper's 5342445 (difference {stats['connections'] - 5342445:+})" in log
 
 
 def _hashes(folder):

@@ -410,6 +410,7 @@ class PrepareConfig:
     spectral_radius: float
     ports: PortsConfig
     connections_file: str
+    allow_count_mismatch: bool
     seed: int
     clustering_nodes: int
     path_sources: int
@@ -493,6 +494,7 @@ def prepare_config(config: Mapping[str, Any]) -> PrepareConfig:
         "connections_file": (
             section["flywire"]["connections_file"] if flywire else "connections.csv.gz"
         ),
+        "allow_count_mismatch": section["flywire"]["allow_count_mismatch"],
         "seed": config["seed"],
     }
     return typed(PrepareConfig, values, "connectome")

@@ -57,6 +57,7 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
         "connectome.spectral_radius",
         "connectome.ports",
         "connectome.flywire.connections_file",
+        "connectome.flywire.allow_count_mismatch",
         "connectome.graph_metrics",
     ),
     "make_smallworld": (

@@ -92,13 +92,66 @@ def test_ports_come_from_labels_and_positions_are_normalised(tiny_fafb, tmp_path
     assert ports[ports["population"] == "jo"][["x", "y"]].isna().all().all()
 
 
+FLYWIRE_ALLOWED = dataclasses.replace(CFG, source="flywire", allow_count_mismatch=True)
+
+
 def test_flywire_stats_compare_with_the_paper(tiny_fafb, tmp_path):
-    cfg = dataclasses.replace(CFG, source="flywire")
-    stats = run(tiny_fafb.folder, tmp_path / "out", cfg)
+    lines = []
+    stats = prepare.run(
+        prepare.FafbPaths.in_folder(tiny_fafb.folder),
+        tmp_path / "out",
+        FLYWIRE_ALLOWED,
+        lines.append,
+    )
     comparison = stats["paper_comparison"]
-    assert comparison["neurons"] == {"pipeline": 16, "paper": 139255, "match": False}
+    assert comparison["neurons"] == {
+        "pipeline": 16,
+        "paper": 139255,
+        "difference": 16 - 139255,
+        "match": False,
+    }
     assert comparison["descending"]["paper"] == 1303
+    connections = stats["connections"]
+    assert comparison["connections"]["difference"] == connections - 5_342_445
     assert stats["synthetic"] is False
+    # Every difference is in the log too, one line each, naming the count.
+    assert f"prepare: connections {connections} vs the paper's 5342445" in "\n".join(lines)
+    assert any(
+        line.startswith("prepare: L_right 3 vs the authors' 2310 (difference -2307)")
+        for line in lines
+    )
+
+
+def test_flywire_connection_count_far_from_the_paper_stops_prepare(tiny_fafb, tmp_path):
+    cfg = dataclasses.replace(CFG, source="flywire")
+    message = (
+        r"^connections.csv.gz: \d+ connections of >= 5 synapses, the paper has 5,342,445 "
+        r"\(100.0% apart, more than 1%\); .*allow_count_mismatch: true$"
+    )
+    with pytest.raises(InputError, match=message):
+        run(tiny_fafb.folder, tmp_path / "out", cfg)
+    assert not (tmp_path / "out").exists()
+
+
+def test_connection_count_within_one_percent_passes_the_check():
+    def comparison(connections):
+        return {
+            "paper_comparison": {
+                "connections": {
+                    "pipeline": connections,
+                    "paper": 5_342_445,
+                    "difference": connections - 5_342_445,
+                }
+            },
+            "authors_populations": {},
+        }
+
+    lines = []
+    prepare.check_flywire_counts(comparison(5_300_000), "c.csv.gz", 5, False, lines.append)
+    assert lines == ["prepare: connections 5300000 vs the paper's 5342445 (difference -42445)"]
+    with pytest.raises(InputError, match=r"^c.csv.gz: 5,280,000 connections .*\(1.2% apart"):
+        prepare.check_flywire_counts(comparison(5_280_000), "c.csv.gz", 5, False, lines.append)
+    prepare.check_flywire_counts(comparison(5_280_000), "c.csv.gz", 5, True, lines.append)
 
 
 def test_synthetic_stats_have_no_paper_comparison(tiny_fafb, tmp_path):
@@ -256,9 +309,12 @@ def test_jo_keeps_typed_wind_neurons_only_unless_asked(tiny_fafb, tmp_path):
 
 
 def test_flywire_stats_put_the_populations_beside_the_authors(tiny_fafb, tmp_path):
-    stats = run(tiny_fafb.folder, tmp_path / "out", dataclasses.replace(CFG, source="flywire"))
-    assert stats["authors_populations"]["jo"] == {"pipeline": 1, "authors": 222}
-    assert stats["authors_populations"]["bristle_left"] == {"pipeline": 1, "authors": 37}
+    stats = run(tiny_fafb.folder, tmp_path / "out", FLYWIRE_ALLOWED)
+    authors = stats["authors_populations"]
+    assert authors["jo"] == {"pipeline": 1, "authors": 222, "difference": -221}
+    assert authors["bristle_left"] == {"pipeline": 1, "authors": 37, "difference": -36}
+    left = sum(stats["populations"][f"L{k}_left"] for k in (1, 2, 3))
+    assert authors["L_left"] == {"pipeline": left, "authors": 2208, "difference": left - 2208}
 
 
 ANTERIOR = ("BM_Ant", "BM_Fr", "BM_FrOr", "BM_Or", "BM_Vib")

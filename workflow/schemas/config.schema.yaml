@@ -127,6 +127,13 @@ properties:
               Extra or overriding sha256 pins per file name; files with no pin here or in
               flynn.connectome.flywire have the hash of their first download recorded and
               enforced from then on.
+          allow_count_mismatch:
+            type: boolean
+            default: false
+            description: >-
+              Go on when the prepared FlyWire wiring's connection count differs from the
+              paper's 5,342,445 by more than 1 % (prepare_connectome stops otherwise); every
+              difference is in stats.json either way.
           retries:
             type: integer
             minimum: 0

@@ -24,7 +24,7 @@ from __future__ import annotations
 import logging
 import re
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,8 +57,19 @@ PAPER_V783 = {
     "sparsity_percent": 99.9725,
     "descending": 1_303,
 }
-# The authors' port populations (their CSV row counts, reference facts 1).
-AUTHORS_POPULATIONS = {"jo": 222, "bristle_left": 37, "bristle_right": 40, "descending": 1_303}
+# The authors' port populations (their CSV row counts, reference facts 1): L neurons are L1 +
+# L2 + L3 of one eye.
+AUTHORS_POPULATIONS = {
+    "L_left": 2_208,
+    "L_right": 2_310,
+    "jo": 222,
+    "bristle_left": 37,
+    "bristle_right": 40,
+    "descending": 1_303,
+}
+# Beyond this relative difference from the paper's connection count prepare_connectome stops
+# (connectome.flywire.allow_count_mismatch lets it go on): a wrong Codex file or threshold.
+CONNECTION_TOLERANCE = 0.01
 INT_ID = "integer root ids"
 
 
@@ -517,25 +528,79 @@ def _neuron_table(classification: pd.DataFrame, cell_types: pd.DataFrame) -> pd.
     )
 
 
+def _port_counts(populations: Mapping[str, int]) -> dict[str, int]:
+    """The port populations under the names of the authors' lists (L neurons summed per eye)."""
+    counts = dict(populations)
+    for side in ("left", "right"):
+        counts[f"L_{side}"] = sum(populations.get(f"L{k}_{side}", 0) for k in (1, 2, 3))
+    return counts
+
+
 def _flywire_comparison(stats: dict[str, Any]) -> dict[str, Any]:
-    """This run's counts beside the paper's v783 figures and the authors' port lists."""
+    """This run's counts beside the paper's v783 figures and the authors' port lists, each with
+    its difference (pipeline - reference)."""
     ours = {
         "neurons": stats["neurons"],
         "connections": stats["connections"],
         "sparsity_percent": round(stats["sparsity_percent"], 4),
         "descending": stats["populations"]["descending"],
     }
+    ports = _port_counts(stats["populations"])
+
+    def difference(pipeline: float, reference: float) -> float:
+        return round(pipeline - reference, 4)
+
     return {
         "paper_comparison": {
-            key: {"pipeline": ours[key], "paper": value, "match": ours[key] == value}
+            key: {
+                "pipeline": ours[key],
+                "paper": value,
+                "difference": difference(ours[key], value),
+                "match": ours[key] == value,
+            }
             for key, value in PAPER_V783.items()
         },
         # The authors' port lists (reference facts 1), beside this selection's counts.
         "authors_populations": {
-            key: {"pipeline": stats["populations"].get(key, 0), "authors": value}
+            key: {
+                "pipeline": ports.get(key, 0),
+                "authors": value,
+                "difference": ports.get(key, 0) - value,
+            }
             for key, value in AUTHORS_POPULATIONS.items()
         },
     }
+
+
+def check_flywire_counts(
+    comparison: Mapping[str, Any],
+    connections_file: str,
+    min_synapses: int,
+    allow_mismatch: bool,
+    log: Callable[[str], None],
+) -> None:
+    """Log every count that differs from the paper's or the authors'; raise InputError (one
+    line, naming the counts) when the connections differ by more than CONNECTION_TOLERANCE and
+    ``allow_mismatch`` is not set."""
+    for group, reference, whose in (
+        ("paper_comparison", "paper", "the paper's"),
+        ("authors_populations", "authors", "the authors'"),
+    ):
+        for key, row in comparison[group].items():
+            if row["difference"]:
+                log(
+                    f"prepare: {key} {row['pipeline']} vs {whose} {row[reference]} "
+                    f"(difference {row['difference']:+})"
+                )
+    row = comparison["paper_comparison"]["connections"]
+    relative = abs(row["difference"]) / row["paper"]
+    if relative > CONNECTION_TOLERANCE and not allow_mismatch:
+        raise InputError(
+            f"{connections_file}: {row['pipeline']:,} connections of >= {min_synapses} synapses, the "
+            f"paper has {row['paper']:,} ({relative:.1%} apart, more than "
+            f"{CONNECTION_TOLERANCE:.0%}); check connectome.flywire.connections_file and "
+            "connectome.min_synapses, or set connectome.flywire.allow_count_mismatch: true"
+        )
 
 
 def _source_stats(tables: FafbTables, cfg: PrepareConfig, pairs_before: int) -> dict[str, Any]:
@@ -583,6 +648,9 @@ def prepare(
     log(f"prepare: graph figures {stats['graph']} ({time.monotonic() - started:.1f} s)")
     if cfg.source == "flywire":
         stats.update(_flywire_comparison(stats))
+        check_flywire_counts(
+            stats, cfg.connections_file, cfg.min_synapses, cfg.allow_count_mismatch, log
+        )
     return PreparedConnectome(neurons, syn, scale, rho, ports, stats)
 
 
