@@ -12,7 +12,10 @@ setting is per process):
 2. The full 130-step chunk against the micro-batch (16, 32, 64, 128 chunks): cost per
    chunk-step and peak memory, against micro-batch 16 as it ran before issue 17 (glibc's
    default mmap thresholds: ``FLYNN_KEEP_FREED_MEMORY=0``).
-3. ``act`` for 64 episodes at once vs 64 separate batch-1 calls (per environment step).
+3. ``act`` for 64 episodes at once vs 64 separate batch-1 calls (per environment step), with
+   the neurons in the wiring's order and in reverse Cuthill-McKee order inside the model
+   (``models.connectome.neuron_order``); ``--only act`` measures this part alone, each pair
+   interleaved over ``--act-repeats`` rounds (medians).
 4. CNN + GRU baselines: ``act`` cost per step at batch 64, and one DAgger training step (forward
    + backward + Adam over micro-batch x 72 frames of 30 x 60, one torch thread as in the train
    rule) at the default (8 chunks) and the paper (64) micro-batch, flynn's path vs the path
@@ -60,7 +63,7 @@ def _observations(batch: int) -> dict:
     return observation_batch([obs] * batch)
 
 
-def _connectome_model(wiring: Path, variant: str):
+def _connectome_model(wiring: Path, variant: str, neuron_order: str = "file"):
     import dataclasses
 
     import torch
@@ -131,7 +134,9 @@ def _connectome_model(wiring: Path, variant: str):
             return (None, h.grad, retina_grad, None, *([None] * (len(ctx.needs_input_grad) - 4)))
 
     cfg = dataclasses.replace(
-        default_model_config(), checkpoint_segment=1_000_000 if variant == "baseline" else 10
+        default_model_config(),
+        checkpoint_segment=1_000_000 if variant == "baseline" else 10,
+        neuron_order=neuron_order,
     )
     cls = {"ours": ConnectomeRNN, "baseline": MessagePassingRNN, "before": SteppedInputsRNN}[
         variant
@@ -220,10 +225,12 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
         model.forward_sequence(compact).pow(2).mean().backward()
         result["seconds_per_step"] = (time.perf_counter() - started) / steps
         result["seconds_per_chunk_step"] = result["seconds_per_step"] / batch
-    elif mode in ("act_batched", "act_single"):
-        model = _connectome_model(wiring, "ours").eval()
+    elif mode.split(":")[0] in ("act_batched", "act_single"):
+        # act_batched[:ORDER]: ORDER is models.connectome.neuron_order (file by default).
+        kind, _, order = mode.partition(":")
+        model = _connectome_model(wiring, "ours", order or "file").eval()
         obs = _observations(batch)
-        calls = [obs] if mode == "act_batched" else [{k: v[:1] for k, v in obs.items()}] * batch
+        calls = [obs] if kind == "act_batched" else [{k: v[:1] for k, v in obs.items()}] * batch
         model.reset(len(calls[0]["wind"]))
         timings = []
         for repeat in range(8):  # the median of 5 timed env steps after 3 warm-up ones
@@ -247,6 +254,37 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
         result["seconds_per_env_step"] = (time.perf_counter() - started) / 5
     result["peak_gb"] = peak_rss_gb()
     print(json.dumps(result))
+
+
+def _act_orders(run, repeats: int) -> dict:
+    """Batched vs single-call act for both neuron orders, interleaved (medians of
+    ``repeats``), printed and returned with the ratios."""
+    modes = [
+        f"{kind}:{order}" for order in ("file", "rcm") for kind in ("act_batched", "act_single")
+    ]
+    seconds: dict[str, list[float]] = {mode: [] for mode in modes}
+    for _ in range(repeats):
+        for mode in modes:
+            seconds[mode].append(run(mode, 64)["seconds_per_env_step"])
+    median = {mode: statistics.median(values) for mode, values in seconds.items()}
+    result: dict = {"repeats": repeats, "seconds_per_env_step": seconds, "median": median}
+    for order in ("file", "rcm"):
+        batched, single = median[f"act_batched:{order}"], median[f"act_single:{order}"]
+        result[f"speedup_{order}"] = single / batched
+        print(
+            f"act, 64 episodes, {order} order: batched {batched * 1e3:.1f} ms vs 64 x batch-1 "
+            f"{single * 1e3:.1f} ms per env step: {single / batched:.2f}x "
+            f"(target >= {TARGET_BATCHED_ACT}x)"
+        )
+    result["rcm_vs_file_batched"] = median["act_batched:file"] / median["act_batched:rcm"]
+    result["rcm_vs_file_single"] = median["act_single:file"] / median["act_single:rcm"]
+    result["rcm_batched_vs_file_single"] = median["act_single:file"] / median["act_batched:rcm"]
+    print(
+        f"rcm order against the file order: batched {result['rcm_vs_file_batched']:.2f}x, "
+        f"single calls {result['rcm_vs_file_single']:.2f}x faster; batched rcm against 64 "
+        f"single file-order calls: {result['rcm_batched_vs_file_single']:.2f}x"
+    )
+    return result
 
 
 def _cnn_comparison(run, repeats: int, micro_batches: dict[str, int]) -> dict:
@@ -286,6 +324,8 @@ def main() -> None:
         help="the paper micro-batch (fewer: a quick run)",
     )
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--only", choices=("act",), help="measure only this part")
+    parser.add_argument("--act-repeats", type=int, default=3)
     parser.add_argument("--child", help=argparse.SUPPRESS)
     parser.add_argument("--batch", type=int, default=16, help=argparse.SUPPRESS)
     parser.add_argument("--steps", type=int, default=8, help=argparse.SUPPRESS)
@@ -306,6 +346,11 @@ def main() -> None:
             print(f"  {label:<34} batch {batch:>3} steps {steps:>3}: {json.dumps(figures)}")
             return record
 
+        if args.only == "act":
+            result = _act_orders(run, args.act_repeats)
+            if args.json:
+                args.json.write_text(json.dumps(result, indent=2) + "\n")
+            return
         ours = run("train_ours", 16, args.compare_steps)
         baseline = run("train_baseline", 16, args.compare_steps)
         # The baseline as the earlier benchmark ran it: glibc's defaults cost it most (its B x

@@ -238,3 +238,63 @@ def test_drives_over_a_chunk_equal_the_stepped_drives(model):
             stepped.append(drive)
     assert chunk.shape == (3, 5, model.port_idx.numel())
     torch.testing.assert_close(chunk, torch.stack(stepped, 1), atol=1e-6, rtol=1e-6)
+
+
+def test_rcm_neuron_order_changes_only_the_layout_inside_the_model(wirings):
+    import dataclasses
+
+    from flynn.io import read_connectome
+    from flynn.models.connectome_rnn import default_model_config
+
+    wiring = read_connectome(wirings / "fly")
+    models = {}
+    for order in ("file", "rcm"):
+        torch.manual_seed(0)
+        cfg = dataclasses.replace(default_model_config(), neuron_order=order)
+        models[order] = ConnectomeRNN(wiring, cfg)
+    file_model, rcm_model = models["file"], models["rcm"]
+    position = rcm_model._file_position  # file idx -> position inside the rcm model
+    assert sorted(position.tolist()) == list(range(wiring.n_neurons))
+    assert not torch.equal(position, torch.arange(wiring.n_neurons))
+    # The same neurons at the ports and the readout, the same leak classes and weights.
+    assert torch.equal(rcm_model.descending_idx, position[file_model.descending_idx])
+    assert torch.equal(rcm_model.port_idx, position[file_model.port_idx])
+    assert torch.equal(rcm_model.leak_class[position], file_model.leak_class)
+    for name in ("wind_mlp.0.weight", "readout.4.bias"):
+        assert torch.equal(rcm_model.state_dict()[name], file_model.state_dict()[name])
+    weight = rcm_model.pattern.matrix(rcm_model.weight_values.detach()).to_dense()
+    file_weight = torch.as_tensor(wiring.weight.toarray(), dtype=torch.float32)
+    assert torch.equal(weight[position][:, position], file_weight)
+    # Outputs, gradients of the shared parameters and hidden states agree to float rounding.
+    compact = random_compact(file_model, steps=7)
+    outputs = {}
+    for order, model in models.items():
+        model.zero_grad()
+        outputs[order] = model.forward_sequence(compact)
+        outputs[order].sum().backward()
+    torch.testing.assert_close(outputs["rcm"], outputs["file"], rtol=1e-5, atol=1e-6)
+    for name in ("wind_mlp.0.weight", "readout.0.weight", "leak_logit", "gains"):
+        torch.testing.assert_close(
+            dict(rcm_model.named_parameters())[name].grad,
+            dict(file_model.named_parameters())[name].grad,
+            rtol=1e-4,
+            atol=1e-6,
+            msg=name,
+        )
+    torch.testing.assert_close(
+        rcm_model.bias.grad[position], file_model.bias.grad, rtol=1e-4, atol=1e-7
+    )
+    observation = {
+        "left": np.random.default_rng(0).random((2, 128, 128), dtype=np.float32),
+        "right": np.random.default_rng(1).random((2, 128, 128), dtype=np.float32),
+        "wind": np.array([[1.0, 0.0], [0.0, 1.0]], dtype=np.float32),
+        "collision": np.zeros((2, 2), dtype=np.float32),
+    }
+    with torch.no_grad():
+        for model in models.values():
+            model.reset(2)
+            for _ in range(3):
+                model.act(observation)
+    np.testing.assert_allclose(
+        rcm_model.hidden_state(), file_model.hidden_state(), rtol=1e-5, atol=1e-6
+    )

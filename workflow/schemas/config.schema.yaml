@@ -297,6 +297,14 @@ properties:
             minimum: 1
             default: 10
             description: Steps per recomputed segment when training on chunks (memory vs time).
+          neuron_order:
+            type: string
+            enum: [file, rcm]
+            default: file
+            description: >-
+              Order of the neurons inside the model (file = the wiring's; rcm = reverse
+              Cuthill-McKee of the symmetrised wiring, for locality in the sparse product).
+              Outputs, hidden states and gradients are the same up to float reassociation.
       vision:
         type: object
         additionalProperties: false

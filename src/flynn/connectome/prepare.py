@@ -596,8 +596,8 @@ def check_flywire_counts(
     relative = abs(row["difference"]) / row["paper"]
     if relative > CONNECTION_TOLERANCE and not allow_mismatch:
         raise InputError(
-            f"{connections_file}: {row['pipeline']:,} connections of >= {min_synapses} synapses, the "
-            f"paper has {row['paper']:,} ({relative:.1%} apart, more than "
+            f"{connections_file}: {row['pipeline']:,} connections of >= {min_synapses} "
+            f"synapses, the paper has {row['paper']:,} ({relative:.1%} apart, more than "
             f"{CONNECTION_TOLERANCE:.0%}); check connectome.flywire.connections_file and "
             "connectome.min_synapses, or set connectome.flywire.allow_count_mismatch: true"
         )

@@ -22,7 +22,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 import torch
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 from torch import nn
 
 from flynn.config import schema_defaults, typed
@@ -80,6 +82,20 @@ class ConnectomeModelConfig:
     wind_hidden: int
     readout_hidden: tuple[int, int]
     checkpoint_segment: int  # steps per recomputed segment in forward_sequence
+    neuron_order: str  # "file" or "rcm": the neurons' order inside the model
+
+
+def neuron_order(weight: sp.csr_matrix, method: str) -> np.ndarray | None:
+    """The model's neuron order as file indices (internal position -> neuron idx), or None to
+    keep the wiring's. ``rcm``: reverse Cuthill-McKee of W + W^T, which pulls each neuron's
+    partners close to it, so that the rows of h a sparse-product row reads are near in memory.
+    Deterministic for a given wiring."""
+    if method == "file":
+        return None
+    if method == "rcm":
+        symmetric = (weight + weight.T).tocsr()
+        return np.asarray(reverse_cuthill_mckee(symmetric, symmetric_mode=True), dtype=np.int64)
+    raise ValueError(f"models.connectome.neuron_order: {method!r} (expected file or rcm)")
 
 
 def default_model_config() -> ConnectomeModelConfig:
@@ -100,6 +116,17 @@ class ConnectomeRNN(Policy):
         self.name = name
         self.n_neurons = wiring.n_neurons
         weight = wiring.weight.tocsr()
+        order = neuron_order(weight, cfg.neuron_order)
+        # Port and population indices below are file indices; ``internal`` maps them to the
+        # model's positions, and hidden_state() maps back (``_file_position``).
+        internal = np.arange(self.n_neurons) if order is None else np.argsort(order)
+        if order is not None:
+            weight = weight[order][:, order].tocsr()
+            self.register_buffer(
+                "_file_position", torch.as_tensor(internal, dtype=torch.long), persistent=False
+            )
+        else:
+            self._file_position = None
         weight.sort_indices()
         pattern = CSRPattern.from_scipy(weight)
         for key in ("crow", "col", "crow_t", "col_t", "to_transposed"):
@@ -108,9 +135,10 @@ class ConnectomeRNN(Policy):
         self._shape = pattern.shape
         self.weight_values = nn.Parameter(torch.as_tensor(weight.data, dtype=torch.float32))
         self.bias = nn.Parameter(torch.zeros(self.n_neurons))
-        leak_class = torch.tensor(
-            wiring.neurons.sort_values("idx")["leak_class"].to_numpy(), dtype=torch.long
-        )
+        leak_class = wiring.neurons.sort_values("idx")["leak_class"].to_numpy()
+        if order is not None:
+            leak_class = leak_class[order]
+        leak_class = torch.tensor(leak_class, dtype=torch.long)
         self.register_buffer("leak_class", leak_class)
         fraction = (cfg.alpha_init - cfg.alpha_min) / (cfg.alpha_max - cfg.alpha_min)
         self.leak_logit = nn.Parameter(
@@ -134,7 +162,7 @@ class ConnectomeRNN(Policy):
                         f"eye population {population!r}: no retina channel for type {cell_type!r}"
                     )
                 inject_channel.append(RETINA_CHANNEL[cell_type])
-            inject_idx.append(rows["idx"].to_numpy())
+            inject_idx.append(internal[rows["idx"].to_numpy()])
             inject_pos.append(inverse + offset)
             offset += len(positions)
         self.n_positions = offset
@@ -146,7 +174,7 @@ class ConnectomeRNN(Policy):
         )
         self.register_buffer("eye_channel", torch.as_tensor(inject_channel, dtype=torch.long))
         populations = {
-            name: torch.tensor(wiring.population(name), dtype=torch.long)
+            name: torch.tensor(internal[np.asarray(wiring.population(name))], dtype=torch.long)
             for name in ("bristle_left", "bristle_right", "jo", "descending")
         }
         for key, value in populations.items():
@@ -295,10 +323,14 @@ class ConnectomeRNN(Policy):
         return self.command(h), {"h": h, "retina": retina}
 
     def hidden_state(self) -> np.ndarray:
-        """(B, n) neuron states: the stored state is neuron-major (n, B)."""
+        """(B, n) neuron states in the wiring's neuron order: the stored state is neuron-major
+        (n, B), in the model's order."""
         if self._state is None:
             raise RuntimeError("call reset(batch_size) before hidden_state()")
-        return self._state["h"].detach().t().float().cpu().numpy()
+        h = self._state["h"].detach()
+        if self._file_position is not None:
+            h = h.index_select(0, self._file_position)
+        return h.t().float().cpu().numpy()
 
     def keep(self, rows: np.ndarray) -> None:
         index = torch.as_tensor(np.asarray(rows, dtype=np.int64), device=self.bias.device)
