@@ -40,6 +40,8 @@ rule plot_pca:
         ),
     log:
         log_path("plot_pca"),
+    benchmark:
+        benchmark_path("plot_pca")
     conda:
         ENV
     params:
@@ -64,6 +66,8 @@ rule summarise_pca:
         ),
     log:
         log_path("summarise_pca"),
+    benchmark:
+        benchmark_path("summarise_pca")
     conda:
         ENV
     params:

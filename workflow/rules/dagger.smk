@@ -7,6 +7,8 @@ rule download_imagenet_weights:
         f"{RESULTS}/raw/imagenet/{{backbone}}.pth",
     log:
         log_path("download_imagenet_weights", "{backbone}"),
+    benchmark:
+        benchmark_path("download_imagenet_weights", "{backbone}")
     conda:
         ENV
     params:
@@ -82,6 +84,8 @@ rule plot_training:
         png=f"{FIGURES}/training.png",
     log:
         log_path("plot_training"),
+    benchmark:
+        benchmark_path("plot_training")
     conda:
         ENV
     params:

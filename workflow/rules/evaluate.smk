@@ -38,6 +38,8 @@ rule merge_evaluation:
         trajectories=f"{RESULTS}/eval/{RUN}/{{condition}}.trajectories.parquet",
     log:
         log_path("merge_evaluation", RUN, "{condition}"),
+    benchmark:
+        benchmark_path("merge_evaluation", RUN, "{condition}")
     conda:
         ENV
     params:
@@ -67,6 +69,8 @@ rule make_table1:
         ),
     log:
         log_path("make_table1"),
+    benchmark:
+        benchmark_path("make_table1")
     conda:
         ENV
     params:
@@ -88,6 +92,8 @@ rule plot_performance:
         ),
     log:
         log_path("plot_performance"),
+    benchmark:
+        benchmark_path("plot_performance")
     conda:
         ENV
     params:
@@ -122,6 +128,8 @@ rule plot_trajectories:
         ),
     log:
         log_path("plot_trajectories"),
+    benchmark:
+        benchmark_path("plot_trajectories")
     conda:
         ENV
     params:
@@ -140,6 +148,8 @@ rule plot_arena:
         ),
     log:
         log_path("plot_arena"),
+    benchmark:
+        benchmark_path("plot_arena")
     conda:
         ENV
     params:
@@ -164,6 +174,8 @@ rule plot_aggregate:
         csv=f"{RESULTS}/aggregate.csv",
     log:
         log_path("plot_aggregate"),
+    benchmark:
+        benchmark_path("plot_aggregate")
     conda:
         ENV
     params:

@@ -10,6 +10,8 @@ rule collect_provenance:
         f"{RESULTS}/provenance/manifest.json",
     log:
         log_path("collect_provenance"),
+    benchmark:
+        benchmark_path("collect_provenance")
     conda:
         ENV
     params:
