@@ -9,6 +9,7 @@ iterations, training steps x chunks, evaluation episodes x conditions, to CPU-ho
 GPU-hours are not estimated: they need a measurement on a GPU.
 
     python benchmarks/cost_model.py [--neurons 139255] [--threads 2] [--json OUT]
+    python benchmarks/cost_model.py --from-run paper_scale.json   # a paper-size run's costs
 """
 
 from __future__ import annotations
@@ -141,13 +142,56 @@ def paper_hours(costs: dict) -> dict:
     return hours
 
 
+def paper_hours_from_run(run: dict) -> dict:
+    """Hours per model of the paper preset from a paper-size run's per-unit costs
+    (benchmarks/paper_scale.py --json): seconds per collected and per evaluated episode-step
+    (each job's whole time, startup included, over its steps) and per training step (the
+    training log's), one thread each, times the paper's counts; episodes as long as the
+    run's mean."""
+    from flynn.dagger.settings import dagger_settings
+
+    paper = paper_config()
+    dagger, evaluation = paper["dagger"], paper["evaluation"]
+    per_rule = run["per_rule"]
+    hours = {}
+    for model in dagger["models"]:
+        mean_steps = run["pool"][model]["steps_per_episode"]
+        settings = dagger_settings(paper, model)
+        collect = per_rule["collect_dagger"]["per_model"][model]["seconds_per_unit"]
+        train = per_rule["train_dagger"]["per_model"][model]["seconds_per_unit"]
+        evaluate = per_rule["evaluate_policy"]["per_model"][model]["seconds_per_unit"]
+        iterations = dagger["iterations"]
+        collected = iterations * dagger["episodes_per_iteration"] * mean_steps
+        validated = iterations * dagger["validation_episodes"] * mean_steps
+        evaluated = evaluation["episodes"] * len(evaluation["conditions"]) * mean_steps
+        hours[model] = {
+            "collection_h": collected * collect / 3600,
+            "training_h": (iterations * settings.train_steps * train + validated * collect) / 3600,
+            "evaluation_h": evaluated * evaluate / 3600,
+        }
+    hours["total_h"] = sum(sum(v.values()) for v in hours.values() if isinstance(v, dict))
+    return hours
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--from-run",
+        type=Path,
+        help="price the paper preset from a paper-size run (benchmarks/paper_scale.py --json)",
+    )
     parser.add_argument("--neurons", type=int, default=139_255)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--batch", type=int, default=30, help="episodes per act call")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
+    if args.from_run:
+        run = json.loads(args.from_run.read_text())
+        result = {"from_run": str(args.from_run), "paper_preset_hours": paper_hours_from_run(run)}
+        print(json.dumps(result, indent=2))
+        if args.json:
+            args.json.write_text(json.dumps(result, indent=2) + "\n")
+        return
     costs = measure(args.neurons, args.threads, args.batch)
     result = {
         "neurons": args.neurons,

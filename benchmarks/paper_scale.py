@@ -147,26 +147,28 @@ def per_rule(results: Path) -> dict[str, dict]:
         if units is None:
             continue
         name, count = units
+        # Training's unit seconds are the optimisation's own (the log), not the job's.
+        seconds = (
+            float(_train_log(results, row["parts"])["seconds"].iloc[-1])
+            if row["rule"] == "train_dagger"
+            else row["seconds"]
+        )
         entry["unit"] = name
         entry["units"] = entry.get("units", 0) + count
-        if row["rule"] == "train_dagger":
-            log = _train_log(results, row["parts"])
-            entry["unit_s"] = entry.get("unit_s", 0.0) + float(log["seconds"].iloc[-1])
-            model = row["parts"][0]
-            per_model = entry.setdefault("per_model", {})
-            slot = per_model.setdefault(model, {"steps": 0, "seconds": 0.0, "peak_rss_mb": 0.0})
-            slot["steps"] += len(log)
-            slot["seconds"] += float(log["seconds"].iloc[-1])
-            slot["peak_rss_mb"] = max(slot["peak_rss_mb"], row["max_rss_mb"])
-        else:
-            entry["unit_s"] = entry.get("unit_s", 0.0) + row["seconds"]
+        entry["unit_s"] = entry.get("unit_s", 0.0) + seconds
+        model = row["parts"][0]
+        per_model = entry.setdefault("per_model", {})
+        slot = per_model.setdefault(model, {"units": 0, "seconds": 0.0, "peak_rss_mb": 0.0})
+        slot["units"] += count
+        slot["seconds"] += seconds
+        slot["peak_rss_mb"] = max(slot["peak_rss_mb"], row["max_rss_mb"])
     for rule, size in written_bytes(results).items():
         table.setdefault(rule, {"jobs": 0})["written_mb"] = size / 1e6
     for entry in table.values():
         if entry.get("units"):
             entry["seconds_per_unit"] = entry["unit_s"] / entry["units"]
         for slot in entry.get("per_model", {}).values():
-            slot["seconds_per_step"] = slot["seconds"] / slot["steps"]
+            slot["seconds_per_unit"] = slot["seconds"] / slot["units"]
     return table
 
 
@@ -339,10 +341,10 @@ def projected_jobs(table: dict, pool: dict, evaluation: dict, pca: dict | None, 
             seconds = entry["seconds_per_unit"] * per_eval_shard * steps
             peak += 1000 * max(m["paper_shard_states_gb"] for m in evaluation.values())
         elif rule == "train_dagger":
-            slowest = max(entry["per_model"].values(), key=lambda m: m["seconds_per_step"])
+            slowest = max(entry["per_model"].values(), key=lambda m: m["seconds_per_unit"])
             validation = table["collect_dagger"]["seconds_per_unit"] * steps
             seconds = (
-                slowest["seconds_per_step"] * dagger["train_steps"]
+                slowest["seconds_per_unit"] * dagger["train_steps"]
                 + validation * dagger["validation_episodes"]
             )
             peak += 1000 * max(m["paper_pool_gb"] for m in pool.values())
@@ -436,11 +438,13 @@ def _print(result: dict) -> None:
             f"| {rule} | {e['jobs']} | {e['peak_rss_mb']:,.0f} MB | {e['longest_s']:,.0f} s | "
             f"{e['total_s']:,.0f} s | {unit} | {e.get('written_mb', 0):,.1f} MB |"
         )
-    for model, m in result["per_rule"].get("train_dagger", {}).get("per_model", {}).items():
-        print(
-            f"  train {model}: {m['seconds_per_step']:.0f} s per step, "
-            f"peak {m['peak_rss_mb']:,.0f} MB"
-        )
+    for rule in ("collect_dagger", "train_dagger", "evaluate_policy"):
+        entry = result["per_rule"].get(rule, {})
+        for model, m in entry.get("per_model", {}).items():
+            print(
+                f"  {rule} {model}: {m['seconds_per_unit']:.4g} s per {entry['unit']}, "
+                f"peak {m['peak_rss_mb']:,.0f} MB"
+            )
     for model, m in result["pool"].items():
         print(f"  pool {model}: {json.dumps(m)}")
     for model, m in result["evaluation"].items():
