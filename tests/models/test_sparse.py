@@ -42,3 +42,19 @@ def test_transposed_values_follow_the_transposed_pattern():
     values = torch.tensor(matrix.data)
     np.testing.assert_allclose(pattern.transposed(values).to_dense().numpy(), matrix.T.toarray())
     assert pattern.nnz == matrix.nnz and pattern.shape == (7, 11)
+
+
+@pytest.mark.parametrize("width", [1, 8, 9, 64])
+def test_blocked_product_is_bitwise_the_whole_one(width):
+    from flynn.models import sparse
+
+    rng = np.random.default_rng(3)
+    matrix = sp.random(300, 300, density=0.05, random_state=4, dtype=np.float32).tocsr()
+    pattern = sparse.CSRPattern.from_scipy(matrix)
+    values = torch.as_tensor(matrix.data)
+    csr = pattern.matrix(values)
+    x = torch.as_tensor(rng.standard_normal((300, width), dtype=np.float32))
+    bias = torch.as_tensor(rng.standard_normal((300, 1), dtype=np.float32)).expand(-1, width)
+    assert torch.equal(sparse.spmm(csr, x), csr @ x)
+    assert torch.equal(sparse.spmm(csr, x, bias), torch.addmm(bias, csr, x))
+    assert torch.equal(sparse.spmm(pattern.transposed(values), x), pattern.transposed(values) @ x)

@@ -31,7 +31,7 @@ from flynn.config import schema_defaults, typed
 from flynn.io import Connectome
 from flynn.models.policy import Policy, State
 from flynn.models.retina import RetinaFilters, sample_eye, sampling_matrix, unique_positions
-from flynn.models.sparse import CSRPattern, csr_matmul
+from flynn.models.sparse import CSRPattern, csr_matmul, spmm
 
 
 class _Recompute(torch.autograd.Function):
@@ -309,7 +309,7 @@ class ConnectomeRNN(Policy):
         # Rollouts: the same arithmetic with fewer passes over (n, B): the bias rides in the
         # sparse product (addmm), the rest is in place; lerp(h, y, 1 - a) = a h + (1 - a) y.
         bias = self.bias.unsqueeze(1).expand(-1, h.shape[1])
-        pre = torch.addmm(bias, self.pattern.matrix(self.weight_values), h)
+        pre = spmm(self.pattern.matrix(self.weight_values), h, bias)
         pre.index_add_(0, self.port_idx, drive.t()).tanh_()
         return torch.lerp(h, pre, 1 - alpha)
 

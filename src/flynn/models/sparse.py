@@ -23,6 +23,30 @@ import torch
 # CSR tensors are "beta" in torch; the operations used here (mm, sampled_addmm) are stable.
 warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta")
 
+# Columns of X per CSR product on the CPU. Each CSR row gathers the rows of X its columns
+# name; for a random-looking wiring those rows lie all over X, and a narrow block of X stays
+# in cache where the whole does not (139,255 x 64 floats are 36 MB). Measured on the
+# full-size synthetic fly (5.3 M edges, one thread, README "Running at paper scale"). Every
+# output column is the same dot products in the same order either way, so the result is
+# bitwise the same (tested).
+CPU_COLUMN_BLOCK = 8
+
+
+def spmm(matrix: torch.Tensor, x: torch.Tensor, bias: torch.Tensor | None = None) -> torch.Tensor:
+    """``matrix @ x`` (+ ``bias``, as addmm) for a CSR ``matrix`` (R, C) and dense x (C, B);
+    on the CPU in blocks of CPU_COLUMN_BLOCK columns of x. Returns (R, B)."""
+    width = x.shape[1]
+    if x.device.type != "cpu" or width <= CPU_COLUMN_BLOCK:
+        return matrix @ x if bias is None else torch.addmm(bias, matrix, x)
+    blocks = []
+    for start in range(0, width, CPU_COLUMN_BLOCK):
+        part = x[:, start : start + CPU_COLUMN_BLOCK].contiguous()
+        if bias is None:
+            blocks.append(matrix @ part)
+        else:
+            blocks.append(torch.addmm(bias[:, start : start + CPU_COLUMN_BLOCK], matrix, part))
+    return torch.cat(blocks, dim=1)
+
 
 @dataclass(frozen=True)
 class CSRPattern:
@@ -95,7 +119,7 @@ class _CSRMatmul(torch.autograd.Function):
     def forward(ctx, values: torch.Tensor, x: torch.Tensor, pattern: CSRPattern) -> torch.Tensor:
         ctx.pattern = pattern
         ctx.save_for_backward(values, x)
-        return pattern.matrix(values) @ x
+        return spmm(pattern.matrix(values), x)
 
     @staticmethod
     def backward(ctx, grad_y: torch.Tensor):
@@ -104,7 +128,7 @@ class _CSRMatmul(torch.autograd.Function):
         grad_values = grad_x = None
         grad_y = grad_y.contiguous()
         if ctx.needs_input_grad[1]:
-            grad_x = pattern.transposed(values) @ grad_y
+            grad_x = spmm(pattern.transposed(values), grad_y)
         if ctx.needs_input_grad[0]:
             sampled = torch.sparse.sampled_addmm(
                 pattern.matrix(values.detach()), grad_y, x.t().contiguous(), beta=0.0
