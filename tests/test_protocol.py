@@ -148,3 +148,28 @@ def test_the_cost_model_prices_the_protocol_it_checks(monkeypatch):
     hours = cost_model.paper_hours(costs)
     for model in protocol.MODELS:  # 4 iterations x 300 steps x 128 chunks at 1 s each
         assert hours[model]["training_h"] == pytest.approx(4 * 300 * 128 / 3600)
+
+
+def test_the_cost_model_prices_a_paper_size_run_with_the_paper_counts(monkeypatch):
+    import importlib.util
+
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
+    spec = importlib.util.spec_from_file_location("cost_model", REPO / "benchmarks/cost_model.py")
+    cost_model = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cost_model)
+    per_model = {model: {"seconds_per_unit": 1.0} for model in protocol.MODELS}
+    run = {
+        "per_rule": {
+            "collect_dagger": {"per_model": per_model},
+            "train_dagger": {"per_model": {m: {"seconds_per_unit": 60.0} for m in per_model}},
+            "evaluate_policy": {"per_model": {m: {"seconds_per_unit": 0.5} for m in per_model}},
+        },
+        "pool": {model: {"steps_per_episode": 100.0} for model in protocol.MODELS},
+    }
+    hours = cost_model.paper_hours_from_run(run)
+    for model in protocol.MODELS:
+        # 4 iterations x 500 episodes x 100 steps at 1 s; 4 x 300 steps at 60 s plus 4 x 50
+        # validation episodes x 100 steps at 1 s; 300 episodes x 5 conditions x 100 at 0.5 s.
+        assert hours[model]["collection_h"] == pytest.approx(4 * 500 * 100 / 3600)
+        assert hours[model]["training_h"] == pytest.approx((4 * 300 * 60 + 4 * 50 * 100) / 3600)
+        assert hours[model]["evaluation_h"] == pytest.approx(300 * 5 * 100 * 0.5 / 3600)
