@@ -56,7 +56,8 @@ def _benchmarks(workdir: Path) -> dict[str, dict]:
     for path in sorted((workdir / "results/benchmarks").glob("*.tsv")):
         with open(path, newline="") as stream:
             row = list(csv.DictReader(stream, delimiter="\t"))[-1]
-        jobs[path.stem] = {"seconds": float(row["s"]), "peak_mb": float(row["max_rss"])}
+        number = {key: 0.0 if row[key] == "NA" else float(row[key]) for key in ("s", "max_rss")}
+        jobs[path.stem] = {"seconds": number["s"], "peak_mb": number["max_rss"]}
     return jobs
 
 

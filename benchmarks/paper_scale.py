@@ -46,6 +46,11 @@ NODE_MEMORY_GB, NODE_SCRATCH_GB = 64.0, 200.0
 CONNECTOME_MODELS = ("flynn", "smallworld", "rewired")
 
 
+def _number(value: str) -> float:
+    """A benchmark field; Snakemake writes NA for a job shorter than its sampling interval."""
+    return 0.0 if value in ("NA", "") else float(value)
+
+
 def _benchmark_rows(results: Path) -> list[dict]:
     """One entry per Snakemake benchmark file: rule, the path's parts, its measured row."""
     rows = []
@@ -58,10 +63,10 @@ def _benchmark_rows(results: Path) -> list[dict]:
             {
                 "rule": parts[0],
                 "parts": parts[1:],
-                "seconds": float(measured["s"]),
-                "max_rss_mb": float(measured["max_rss"]),
-                "io_out_mb": float(measured["io_out"]),
-                "cpu_seconds": float(measured["cpu_time"]),
+                "seconds": _number(measured["s"]),
+                "max_rss_mb": _number(measured["max_rss"]),
+                "io_out_mb": _number(measured["io_out"]),
+                "cpu_seconds": _number(measured["cpu_time"]),
             }
         )
     if not rows:
@@ -143,6 +148,9 @@ def per_rule(results: Path) -> dict[str, dict]:
         entry["peak_rss_mb"] = max(entry["peak_rss_mb"], row["max_rss_mb"])
         entry["longest_s"] = max(entry["longest_s"], row["seconds"])
         entry["total_s"] += row["seconds"]
+        if row["seconds"] > 0:
+            busy = row["cpu_seconds"] / row["seconds"]
+            entry["cores_busy"] = round(max(entry.get("cores_busy", 0.0), busy), 3)
         units = _units(results, row)
         if units is None:
             continue
@@ -209,6 +217,8 @@ def pool_growth(results: Path, paper: dict) -> dict[str, dict]:
     for model_dir in sorted((results / "models").iterdir()):
         for run in sorted(model_dir.glob("seed*")):
             iterations = sorted(run.glob("iter*"), key=lambda p: int(p.name[4:]))
+            if not iterations:
+                continue
             first = sorted(str(p) for p in iterations[0].glob("data/shard*.parquet"))
             every = sorted(str(p) for it in iterations for p in it.glob("data/shard*.parquet"))
             small = in_fresh_process(__file__, "pool", *first)
@@ -224,6 +234,9 @@ def pool_growth(results: Path, paper: dict) -> dict[str, dict]:
             chunks_per_episode = {k: v / large["episodes"] for k, v in last["chunks"].items()}
             steps_per_episode = large["steps"] / large["episodes"]
             paper_steps = paper_episodes * steps_per_episode
+            # The first training run of each model (later ones only repeat the sizes).
+            if model_dir.name in growth:
+                continue
             growth[model_dir.name] = {
                 "episodes_measured": [small["episodes"], large["episodes"]],
                 "steps_measured": [small["steps"], large["steps"]],
@@ -269,6 +282,8 @@ def evaluation_growth(results: Path, paper: dict) -> dict[str, dict]:
                     state_bytes += states.stat().st_size
                     state_episodes += episodes
                     width = array.shape[1]
+        if not file_episodes:
+            continue
         per_episode_states = state_bytes / state_episodes if state_episodes else 0.0
         per_episode_files = file_bytes / file_episodes
         state_conditions = len(evaluation["state_conditions"])
@@ -305,6 +320,8 @@ def pca_growth(rows: list[int], units: int, paper_rows: int) -> dict:
         record = json.loads(out.read_text())
         runs.append({"rows": count, "peak_gb": record["peak_gb"], "seconds": record["seconds"]})
     (r0, r1) = runs[0], runs[-1]
+    if r1["rows"] == r0["rows"]:
+        raise SystemExit("--pca-rows: give two different row counts")
     slope = (r1["peak_gb"] - r0["peak_gb"]) / (r1["rows"] - r0["rows"])
     time_slope = (r1["seconds"] - r0["seconds"]) / (r1["rows"] - r0["rows"])
     return {
@@ -355,6 +372,11 @@ def projected_jobs(table: dict, pool: dict, evaluation: dict, pca: dict | None, 
             )
         projected[rule] = {"max_rss_mb": round(peak), "seconds": round(seconds)}
     return projected
+
+
+def cores_busy(table: dict) -> dict[str, float]:
+    """The most cores a job of each rule kept busy (CPU seconds / wall seconds)."""
+    return {rule: e["cores_busy"] for rule, e in table.items() if "cores_busy" in e}
 
 
 def write_projected(projected: dict, folder: Path, cores: dict[str, float]) -> None:
@@ -411,12 +433,7 @@ def main() -> None:
         print(f"PROBLEM {problem}")
     result["problems"] = problems
     if args.projected:
-        cores = {
-            row["rule"]: row["cpu_seconds"] / row["seconds"]
-            for row in _benchmark_rows(args.results)
-            if row["seconds"] > 0
-        }
-        write_projected(projected, args.projected, cores)
+        write_projected(projected, args.projected, cores_busy(table))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2, default=float) + "\n")
     sys.exit(1 if args.check and problems else 0)

@@ -173,3 +173,11 @@ def test_the_cost_model_prices_a_paper_size_run_with_the_paper_counts(monkeypatc
         assert hours[model]["collection_h"] == pytest.approx(4 * 500 * 100 / 3600)
         assert hours[model]["training_h"] == pytest.approx((4 * 300 * 60 + 4 * 50 * 100) / 3600)
         assert hours[model]["evaluation_h"] == pytest.approx(300 * 5 * 100 * 0.5 / 3600)
+
+
+def test_one_configfile_option_takes_several_files_unless_positionals_follow():
+    parser = cli.build_parser()
+    args = parser.parse_args(["protocol", "--configfile", "a.yaml", "b.yaml"])
+    assert [str(p) for p in args.configfile] == ["a.yaml", "b.yaml"]
+    args = parser.parse_args(["connectome", "prepare", "--configfile", "a.yaml", "RAW", "OUT"])
+    assert [str(p) for p in args.configfile] == ["a.yaml"] and str(args.raw) == "RAW"

@@ -244,14 +244,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flynn {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
-    def with_config(sub: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    def with_config(sub: argparse.ArgumentParser, positionals: bool = False):
+        # As Snakemake takes it, one --configfile may name several files; a command with
+        # positional arguments takes one file per --configfile, or it would swallow them.
         sub.add_argument(
             "--configfile",
             type=Path,
-            nargs="+",
+            nargs=1 if positionals else "+",
             action="extend",
             default=[],
-            help="config overrides on top of config.yaml, in order (as Snakemake takes them)",
+            help="config overrides on top of config.yaml, in order"
+            + (" (repeatable)" if positionals else " (several after one --configfile)"),
         )
         sub.add_argument(
             "--no-default",
@@ -281,11 +284,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--min-synapses", type=int, help=f"{schema} connectome.min_synapses")
     sub.add_argument("--seed", type=int, help=f"{schema} seed")
     sub.set_defaults(run=cmd_synthetic)
-    sub = with_config(connectome.add_parser("prepare", help="FAFB files -> prepared wiring"))
+    sub = with_config(
+        connectome.add_parser("prepare", help="FAFB files -> prepared wiring"), positionals=True
+    )
     sub.add_argument("raw", type=Path, help="folder with the FAFB-format files")
     sub.add_argument("out", type=Path, help="output folder (neurons, weights, ports, stats)")
     sub.set_defaults(run=cmd_prepare)
-    sub = with_config(connectome.add_parser("download", help="download the FlyWire Codex files"))
+    sub = with_config(
+        connectome.add_parser("download", help="download the FlyWire Codex files"),
+        positionals=True,
+    )
     sub.add_argument("out", type=Path)
     sub.add_argument("--base-url", help="override connectome.flywire.base_url")
     sub.add_argument("--file", action="append", help="only this file (repeatable)")

@@ -625,6 +625,19 @@ def prepare(
     )
     ids = classification["root_id"].to_numpy(dtype=np.int64)
     syn, pairs_before = _synapse_matrix(tables, ids, cfg.min_synapses, log, started)
+    if cfg.source == "flywire":
+        # Before the minutes of spectral radius and graph figures: a wrong file stops here.
+        paper = PAPER_V783["connections"]
+        early = {
+            "connections": {"pipeline": syn.nnz, "paper": paper, "difference": syn.nnz - paper}
+        }
+        check_flywire_counts(
+            {"paper_comparison": early, "authors_populations": {}},
+            cfg.connections_file,
+            cfg.min_synapses,
+            cfg.allow_count_mismatch,
+            lambda _: None,
+        )
     neurons = _neuron_table(classification, tables.cell_types)
     ports = build_ports(neurons, tables.columns, cfg.ports, tables.paths, log)
 

@@ -93,7 +93,9 @@ def neuron_order(weight: sp.csr_matrix, method: str) -> np.ndarray | None:
     if method == "file":
         return None
     if method == "rcm":
-        symmetric = (weight + weight.T).tocsr()
+        # The pattern only: signed values could cancel in W + W^T.
+        pattern = (weight != 0).astype(np.float32)
+        symmetric = (pattern + pattern.T).tocsr()
         return np.asarray(reverse_cuthill_mckee(symmetric, symmetric_mode=True), dtype=np.int64)
     raise ValueError(f"models.connectome.neuron_order: {method!r} (expected file or rcm)")
 
