@@ -462,14 +462,44 @@ def _print(result: dict) -> None:
                 f"  {rule} {model}: {m['seconds_per_unit']:.4g} s per {entry['unit']}, "
                 f"peak {m['peak_rss_mb']:,.0f} MB"
             )
+    print()
+    print(
+        "| per model | pool bytes / step (arrays, RSS slope, disk) | steps / episode | "
+        "paper pool | hidden states / episode | paper states | paper eval files |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for model, m in result["pool"].items():
-        print(f"  pool {model}: {json.dumps(m)}")
-    for model, m in result["evaluation"].items():
-        print(f"  evaluation {model}: {json.dumps(m)}")
-    print(f"  pca: {json.dumps(result['pca'])}")
-    for rule, job in result["projected_paper_jobs"].items():
-        print(f"  paper {rule}: {job['max_rss_mb']:,} MB, {job['seconds'] / 3600:.2f} h")
-    print(f"  paper run files: {result['paper_scratch_gb']} GB")
+        ev = result["evaluation"].get(model, {})
+        print(
+            f"| {model} | {m['array_bytes_per_step']:,.0f} / {m['rss_bytes_per_step']:,.0f} / "
+            f"{m['disk_bytes_per_step']:,.0f} B | {m['steps_per_episode']:.0f} | "
+            f"{m['paper_pool_gb']:.1f} GB ({m['paper_disk_gb']:.1f} GB on disk) | "
+            f"{ev.get('state_bytes_per_episode', 0) / 1e6:.2f} MB | "
+            f"{ev.get('paper_states_gb', 0):.1f} GB | {ev.get('paper_files_gb', 0):.2f} GB |"
+        )
+    print()
+    for model, m in result["pool"].items():
+        print(
+            f"  pool {model}: chunks at the paper's {m['paper_episodes']} episodes "
+            f"{m['paper_chunks']} (measured per episode {m['chunks_per_episode']})"
+        )
+    if result["pca"]:
+        pca = result["pca"]
+        measured = ", ".join(
+            f"{r['rows']} rows: {r['peak_gb']:.2f} GB, {r['seconds']:.0f} s"
+            for r in pca["measured"]
+        )
+        print(
+            f"  pca ({pca['units']:,} units, per condition) {measured} -> "
+            f"{pca['paper_rows_per_condition']:,} rows: {pca['paper_peak_gb']:.2f} GB, "
+            f"{pca['paper_seconds']:.0f} s"
+        )
+    print()
+    print("| paper preset, largest job | peak memory | runtime (CPU, 1 thread) |")
+    print("|---|---|---|")
+    for rule, job in sorted(result["projected_paper_jobs"].items()):
+        print(f"| {rule} | {job['max_rss_mb'] / 1e3:,.1f} GB | {job['seconds'] / 3600:,.2f} h |")
+    print(f"paper run files (pools, hidden states, evaluation): {result['paper_scratch_gb']} GB")
 
 
 if __name__ == "__main__":
