@@ -26,6 +26,11 @@ models:
     # results/raw/imagenet), delete this line to start the CNNs from them as the paper does.
     pretrained: random
 dagger:
+  # Two of the paper's four DAgger iterations: the expert's (beta 1) and the first with the
+  # student in the loop (beta 0.5). One FLYNN training step of 128 chunks takes ~9 minutes on
+  # one core here, and the CNN's paper micro-batch (~19 GB) runs alone on 24 GB, so four
+  # iterations would take about two hours.
+  iterations: 2
   episodes_per_iteration: 4
   shards: 2
   # One step of 128 chunks per iteration and model: the step's memory and time are the paper's.

@@ -51,6 +51,7 @@ def test_the_default_preset_deviates_exactly_where_it_says():
 PAPER_SIZE_DEVIATIONS = {
     "connectome.source",
     "models.vision.pretrained",
+    "dagger.iterations",
     "dagger.episodes_per_iteration",
     *(f"dagger.{m}.train_steps" for m in protocol.MODELS),
     "evaluation.episodes",
@@ -67,7 +68,7 @@ def test_the_paper_size_overlay_cuts_only_counts(capsys):
     assert "# preset paper-size:" in out and out.count("DEVIATES") == len(PAPER_SIZE_DEVIATIONS)
     # The sizes the paper fixes and the protocol does not list stay the paper's.
     paper = _resolved("config/paper.yaml")
-    for key in ("accumulation", "batch_chunks", "iterations", "buffer_capacity"):
+    for key in ("accumulation", "batch_chunks", "buffer_capacity", "beta", "noise"):
         assert resolved["dagger"][key] == paper["dagger"][key]
     assert resolved["evaluation"]["state_stride"] == paper["evaluation"]["state_stride"] == 10
     synthetic = resolved["connectome"]["synthetic"]
