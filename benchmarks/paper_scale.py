@@ -413,7 +413,9 @@ def main() -> None:
     projected = projected_jobs(table, pool, evaluation, pca, paper)
     scratch = sum(m["paper_states_gb"] + m["paper_files_gb"] for m in evaluation.values())
     scratch += sum(m["paper_disk_gb"] for m in pool.values())
+    fly = json.loads((args.results / "connectome/fly/stats.json").read_text())
     result = {
+        "connectome": {"neurons": fly["neurons"], "connections": fly["connections"]},
         "per_rule": table,
         "pool": pool,
         "evaluation": evaluation,

@@ -67,3 +67,58 @@ def test_the_profiles_requests_are_read_as_snakemake_merges_them(slurm_requests)
         workflow_profile=REPO / "profiles/slurm-paper",
     )
     assert paper["train_dagger"] == {"mem_mb": 64000, "runtime_min": 720, "cpus": 8, "gpu": 1}
+
+
+@pytest.fixture(scope="module")
+def paper_size_run():
+    """The paper-size run's measurements (benchmarks/paper_scale.py --json), as committed."""
+    import json
+
+    return json.loads((REPO / "docs/reference/paper-size-run.json").read_text())
+
+
+@pytest.mark.slow
+def test_the_paper_profile_covers_the_projected_paper_jobs(
+    slurm_requests, paper_size_run, tmp_path
+):
+    import importlib.util
+    import sys
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    try:
+        spec = importlib.util.spec_from_file_location(
+            "paper_scale", REPO / "benchmarks/paper_scale.py"
+        )
+        paper_scale = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(paper_scale)
+    finally:
+        sys.path.remove(str(REPO / "benchmarks"))
+    projected = paper_size_run["projected_paper_jobs"]
+    paper_scale.write_projected(
+        projected, tmp_path, paper_scale.cores_busy(paper_size_run["per_rule"])
+    )
+    peaks = slurm_requests.measured_peaks(tmp_path / "benchmarks")
+    requests = slurm_requests.planned_requests(
+        REPO / "profiles/slurm",
+        [REPO / "config/paper.yaml"],
+        workflow_profile=REPO / "profiles/slurm-paper",
+    )
+    rows = slurm_requests.compare(peaks, requests)
+    assert {row["rule"] for row in rows} >= {"train_dagger", "collect_dagger", "evaluate_policy"}
+    assert [(row["rule"], row["problems"]) for row in rows if row["problems"]] == []
+
+
+def test_training_requests_cover_the_measured_paper_size_peaks(paper_size_run):
+    from flynn import config
+    from flynn.dagger import memory
+
+    resolved = config.load(
+        REPO / "config.yaml", REPO / "config/paper.yaml", REPO / "config/paper-size.yaml"
+    )
+    fly = paper_size_run["connectome"]
+    for model, measured in paper_size_run["per_rule"]["train_dagger"]["per_model"].items():
+        request = memory.training_request_mb(resolved, model, fly["neurons"], fly["connections"])
+        estimate = memory.training_peak_mb(resolved, model, fly["neurons"], fly["connections"])
+        assert request >= measured["peak_rss_mb"], model
+        # The estimate is a fit to the measurements, not a bound pulled from the air.
+        assert abs(estimate - measured["peak_rss_mb"]) <= 0.25 * measured["peak_rss_mb"], model
