@@ -74,7 +74,7 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     ),
     "download_imagenet_weights": ("models.vision.imagenet_base_url",),
     "merge_evaluation": (),
-    "make_table1": ("seed", "connectome.source", *_EVALUATION),
+    "make_table1": ("seed", "connectome.source", "models.vision.pretrained", *_EVALUATION),
     "plot_performance": ("connectome.source",),
     "plot_trajectories": ("seed", "connectome.source", *_EVALUATION),
     "plot_arena": ("connectome.source",),

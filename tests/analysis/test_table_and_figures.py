@@ -146,6 +146,16 @@ def test_build_table1_writes_csv_and_tex_with_caption(tmp_path, default_config):
     table = pd.read_csv(tmp_path / "t.csv")
     assert len(table) == 4 and {"success_low", "mcnemar_p", "spl_succ_high"} <= set(table)
     assert "FlyWire FAFB v783" in table_caption({**stamp, "connectome_source": "flywire"}, 300)
+    # The CNNs' start is said when it is not the paper's (ImageNet weights).
+    models = ["flynn", "efficientnet", "mobilenet"]
+    random_start = table_caption({**stamp, "cnn_init": "random"}, 300, models=models)
+    assert "EfficientNet and MobileNet start from random weights (the paper's from" in random_start
+    assert "random weights" not in table_caption(
+        {**stamp, "cnn_init": "imagenet"}, 300, models=models
+    )
+    assert "random weights" not in table_caption(
+        {**stamp, "cnn_init": "random"}, 300, models=["flynn"]
+    )
     # Files from one training run: the per-run file is the table with the run's column.
     per_run = pd.read_csv(tmp_path / "s.csv")
     assert list(per_run["training_seed"]) == [0] * 4

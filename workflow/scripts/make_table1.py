@@ -8,7 +8,11 @@ from flynn.rulekit import run_rule
 
 def body(job):
     settings = evaluation_settings(job.config)
-    stamp = {**run_stamp(job.config), "protocol_deviations": job.params.protocol_deviations}
+    stamp = {
+        **run_stamp(job.config),
+        "protocol_deviations": job.params.protocol_deviations,
+        "cnn_init": job.config["models"]["vision"]["pretrained"],
+    }
     summary = build_table1(
         list(job.input), settings, stamp, job.output.tex, job.output.csv, job.output.seeds_csv
     )

@@ -20,6 +20,7 @@ from flynn.analysis.table import (
     summarise_runs,
     training_seeds,
 )
+from flynn.config import CONNECTOME_MODELS
 from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings
@@ -83,10 +84,23 @@ def table_caption(
         + "".join(
             CONTROL_SENTENCES[m] for m in ordered(models, MODEL_LABELS) if m in CONTROL_SENTENCES
         )
+        + cnn_sentence(stamp.get("cnn_init"), models)
         + spread
         + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
         + protocol_sentence(stamp.get("protocol_deviations"))
+    )
+
+
+def cnn_sentence(initialisation: str | None, models: Sequence[str]) -> str:
+    """What the caption says about how the CNN baselines among ``models`` started (the
+    paper's started from ImageNet weights)."""
+    cnns = [MODEL_LABELS[m] for m in ordered(models, MODEL_LABELS) if m not in CONNECTOME_MODELS]
+    if initialisation != "random" or not cnns:
+        return ""
+    return (
+        f"{' and '.join(cnns)} start from random weights (the paper's from ImageNet "
+        "weights, not available to this run). "
     )
 
 
