@@ -5,8 +5,8 @@ unroll`` steps) in autograd: the CNNs keep every backbone activation of every fr
 connectome models one state vector of every neuron per step and chunk. So the peak is a base
 (interpreter, libraries, the model and its optimiser, the DAgger pool) plus a cost per
 chunk-step, per neuron for the connectome models. The coefficients are fitted to peaks measured
-by Snakemake's benchmarks at two micro-batches (README, "Running at paper scale"); the
-allocator keeps freed memory in the process (flynn.allocator), which they include.
+by Snakemake's benchmarks at two sizes (README, "Running at paper scale"); the allocator keeps
+freed memory in the process (flynn.allocator), which they include.
 """
 
 from __future__ import annotations
@@ -17,13 +17,17 @@ from typing import Any
 from flynn.config import CONNECTOME_MODELS
 from flynn.dagger.settings import dagger_settings
 
+# Fitted to the peaks (Snakemake's max_rss) of the default run (micro-batches of 8 and 16 chunks,
+# 4,000 neurons) and of the paper-size run (micro-batch 64, 139,255 neurons, 5.3 M edges):
+# EfficientNet 4,379 / 18,731 MB, MobileNet 2,979 / 12,546 MB, the connectome models 1,349 /
+# 5,661 MB (the largest of the three).
 # MB per chunk-step of one micro-batch (CNNs: both 30 x 30 eyes through the backbone).
-MB_PER_CHUNK_STEP = {"efficientnet": 3.45, "mobilenet": 2.2}
-# Bytes per neuron and chunk-step (connectome models: the state, its pre-activation, the leak).
-BYTES_PER_NEURON_STEP = 4.2
-# MB of the process before its first step: libraries and model (CNNs), plus per connectome edge
-# the CSR weights, their gradient and the optimiser's two moments.
-BASE_MB = {"efficientnet": 3_400, "mobilenet": 2_350, "connectome": 1_300}
+MB_PER_CHUNK_STEP = {"efficientnet": 3.56, "mobilenet": 2.37}
+# Bytes per neuron and chunk-step (connectome models: the states autograd keeps).
+BYTES_PER_NEURON_STEP = 3.6
+# MB of the process before its first step: libraries, model, optimiser and pool (CNNs), plus
+# per connectome edge the CSR values, their gradient and the optimiser's two moments.
+BASE_MB = {"efficientnet": 2_330, "mobilenet": 1_610, "connectome": 1_315}
 BYTES_PER_EDGE = 40.0
 # Rounding up of the estimate into a request: slack for the pool's growth over iterations.
 HEADROOM = 1.25
