@@ -33,6 +33,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 OVERLAYS = ("config/paper.yaml", "config/paper-size.yaml")
 TARGETS = ("fly", "smallworld", "rewired")
+RULES = ("make_synthetic", "prepare_connectome", "make_smallworld", "make_rewired")
 AUTHORS = {
     "L_left": 2_208,
     "L_right": 2_310,
@@ -54,6 +55,8 @@ def _ports(populations: dict[str, int]) -> dict[str, int]:
 def _benchmarks(workdir: Path) -> dict[str, dict]:
     jobs = {}
     for path in sorted((workdir / "results/benchmarks").glob("*.tsv")):
+        if path.stem not in RULES:
+            continue
         with open(path, newline="") as stream:
             row = list(csv.DictReader(stream, delimiter="\t"))[-1]
         number = {key: 0.0 if row[key] == "NA" else float(row[key]) for key in ("s", "max_rss")}

@@ -22,8 +22,8 @@ sizes, its counts cut) and reports, from Snakemake's benchmark files and the job
    ``--projected DIR/benchmarks`` so that ``benchmarks/slurm_requests.py --results DIR`` checks
    a profile's requests against them.
 
-    python benchmarks/paper_scale.py --results results [--pca-rows 1000 4000] [--json OUT]
-        [--projected DIR] [--check]
+    python benchmarks/paper_scale.py --results results [--pca-rows 1000 4000 | --pca-json A B]
+        [--json OUT] [--projected DIR] [--check]
 
 ``--check`` exits 1 when a projected job needs more than a typical GPU node (64 GB host
 memory, 200 GB scratch for the run's files).
@@ -37,6 +37,7 @@ import json
 import math
 import statistics
 import sys
+import tempfile
 from pathlib import Path
 
 from _measure import in_fresh_process, peak_rss_gb
@@ -304,21 +305,28 @@ def evaluation_growth(results: Path, paper: dict) -> dict[str, dict]:
     return growth
 
 
-def pca_growth(rows: list[int], units: int, paper_rows: int) -> dict:
-    """benchmarks/pca.py at each row count (kept states per condition), fresh processes; the
-    peak and seconds fitted linearly in rows and evaluated at ``paper_rows``."""
-    runs = []
-    for count in rows:
-        out = Path(f"/tmp/flynn-pca-{count}.json")
-        import subprocess
+def pca_growth(
+    rows: list[int], units: int, paper_rows: int, measured: list[Path] | None = None
+) -> dict:
+    """benchmarks/pca.py at each row count (kept states per condition), fresh processes, or
+    its ``--json`` files from an earlier measurement (``measured``); the peak and seconds
+    fitted linearly in rows and evaluated at ``paper_rows``."""
+    import subprocess
 
+    records = [json.loads(path.read_text()) for path in measured or []]
+    for count in [] if measured else rows:
+        out = Path(tempfile.mkdtemp(prefix="flynn-pca-")) / f"pca-{count}.json"
         subprocess.run(
             [sys.executable, str(REPO / "benchmarks/pca.py"), "--units", str(units), "--rows",
              str(count), "--json", str(out)],
             check=True, capture_output=True, text=True,
         )  # fmt: skip
-        record = json.loads(out.read_text())
-        runs.append({"rows": count, "peak_gb": record["peak_gb"], "seconds": record["seconds"]})
+        records.append(json.loads(out.read_text()))
+    runs = [
+        {"rows": r["rows_per_condition"], "peak_gb": r["peak_gb"], "seconds": r["seconds"]}
+        for r in sorted(records, key=lambda r: r["rows_per_condition"])
+    ]
+    units = records[0]["units"]
     (r0, r1) = runs[0], runs[-1]
     if r1["rows"] == r0["rows"]:
         raise SystemExit("--pca-rows: give two different row counts")
@@ -348,7 +356,8 @@ def projected_jobs(table: dict, pool: dict, evaluation: dict, pca: dict | None, 
     steps = max(m["steps_per_episode"] for m in pool.values())
     projected = {}
     for rule, entry in table.items():
-        if "peak_rss_mb" not in entry:
+        # The paper preset downloads FlyWire instead of generating a brain.
+        if "peak_rss_mb" not in entry or rule == "make_synthetic":
             continue
         seconds, peak = entry["longest_s"], entry["peak_rss_mb"]
         if rule == "collect_dagger":
@@ -394,6 +403,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", type=Path, default=Path("results"))
     parser.add_argument("--pca-rows", type=int, nargs="*", default=[1000, 4000])
+    parser.add_argument(
+        "--pca-json", type=Path, nargs="*", help="benchmarks/pca.py --json files to fit instead"
+    )
     parser.add_argument("--projected", type=Path, help="write projected benchmark files here")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--check", action="store_true", help="exit 1 above a GPU node's size")
@@ -409,7 +421,10 @@ def main() -> None:
     stride = paper["evaluation"]["state_stride"]
     steps = statistics.mean(m["steps_per_episode"] for m in pool.values())
     paper_rows = round(paper["evaluation"]["episodes"] * steps / stride)
-    pca = pca_growth(args.pca_rows, 139_255, paper_rows) if len(args.pca_rows) >= 2 else None
+    if (args.pca_json and len(args.pca_json) >= 2) or len(args.pca_rows) >= 2:
+        pca = pca_growth(args.pca_rows, 139_255, paper_rows, args.pca_json)
+    else:
+        pca = None
     projected = projected_jobs(table, pool, evaluation, pca, paper)
     scratch = sum(m["paper_states_gb"] + m["paper_files_gb"] for m in evaluation.values())
     scratch += sum(m["paper_disk_gb"] for m in pool.values())

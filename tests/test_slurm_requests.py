@@ -66,7 +66,7 @@ def test_the_profiles_requests_are_read_as_snakemake_merges_them(slurm_requests)
         [REPO / "config/paper.yaml"],
         workflow_profile=REPO / "profiles/slurm-paper",
     )
-    assert paper["train_dagger"] == {"mem_mb": 64000, "runtime_min": 720, "cpus": 8, "gpu": 1}
+    assert paper["train_dagger"] == {"mem_mb": 64000, "runtime_min": 2900, "cpus": 2, "gpu": 1}
 
 
 @pytest.fixture(scope="module")

@@ -79,9 +79,14 @@ TRAINING_SEEDS = DAGGER["training_seeds"]
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
 # A local run schedules against this machine's memory unless --resources mem_mb says
-# otherwise, so that two large jobs (the paper's CNN micro-batch takes ~19 GB) never run side
-# by side into the OOM killer. A cluster's executor leaves it to the scheduler.
-if workflow.local_exec and "mem_mb" not in workflow.global_resources:
+# otherwise, so that two large jobs (the paper's CNN micro-batch takes ~22 GB) never run side
+# by side into the OOM killer. The executor is not known while the Snakefile is read, so a
+# cluster run is told by its job limit (--jobs, which every cluster profile sets; a local run
+# gives --cores): its scheduler then places the jobs, and its requests stay as asked.
+if (
+    workflow.global_resources["_nodes"].value is None
+    and "mem_mb" not in workflow.global_resources
+):
     workflow.register_resource("mem_mb", flynn.jobs.machine_memory_mb())
 
 # The wiring's size as the configuration fixes it, before prepare_connectome has counted it:

@@ -19,15 +19,17 @@ from flynn.dagger.settings import dagger_settings
 
 # Fitted to the peaks (Snakemake's max_rss) of the default run (micro-batches of 8 and 16 chunks,
 # 4,000 neurons) and of the paper-size run (micro-batch 64, 139,255 neurons, 5.3 M edges):
-# EfficientNet 4,379 / 18,731 MB, MobileNet 2,979 / 12,546 MB, the connectome models 1,349 /
-# 5,661 MB (the largest of the three).
+# EfficientNet 4,379 / 21,553 MB, MobileNet 2,979 / 12,546 MB, the connectome models 1,349 /
+# 5,661 MB (the largest of the three), each the largest over the model's jobs: EfficientNet's
+# second iteration peaked 2.8 GB above its first with the same work (flynn.allocator keeps
+# freed memory in the process, and its heap fragments).
 # MB per chunk-step of one micro-batch (CNNs: both 30 x 30 eyes through the backbone).
-MB_PER_CHUNK_STEP = {"efficientnet": 3.56, "mobilenet": 2.37}
+MB_PER_CHUNK_STEP = {"efficientnet": 4.26, "mobilenet": 2.37}
 # Bytes per neuron and chunk-step (connectome models: the states autograd keeps).
 BYTES_PER_NEURON_STEP = 3.6
 # MB of the process before its first step: libraries, model, optimiser and pool (CNNs), plus
 # per connectome edge the CSR values, their gradient and the optimiser's two moments.
-BASE_MB = {"efficientnet": 2_330, "mobilenet": 1_610, "connectome": 1_315}
+BASE_MB = {"efficientnet": 1_925, "mobilenet": 1_610, "connectome": 1_315}
 BYTES_PER_EDGE = 40.0
 # Rounding up of the estimate into a request: slack for the pool's growth over iterations.
 HEADROOM = 1.25
