@@ -120,4 +120,30 @@ def test_columnar_wiring_is_retinotopic(generated):
 
 def test_too_small_is_refused():
     with pytest.raises(ValueError, match="too small"):
-        synthetic._build_neurons(100, np.random.default_rng(0))
+        synthetic._build_neurons(SyntheticConfig(100, 8.0, 5, 0), np.random.default_rng(0))
+
+
+def test_port_populations_can_be_set_per_eye_and_side(tmp_path):
+    cfg = SyntheticConfig(
+        6000, 10.0, 5, 0, eye_columns=(40, 47), jo_neurons=30, anterior_bristles=(5, 9)
+    )
+    metadata = synthetic.generate(cfg, tmp_path, log=lambda _: None)
+    assert metadata["eye_columns"] == [40, 47] and "n_columns_per_eye" not in metadata
+    columns = pd.read_csv(tmp_path / "column_assignment.csv.gz")
+    l_types = columns[columns["type"].isin(["L1", "L2", "L3"])]
+    assert l_types.groupby("hemisphere").size().to_dict() == {"left": 120, "right": 141}
+    # Every column of an eye holds one L1, L2 and L3, on that eye's own hex lattice.
+    per_column = l_types.groupby(["hemisphere", "column_id"]).size()
+    assert (per_column == 3).all()
+    classes = pd.read_csv(tmp_path / "classification.csv.gz")
+    assert (classes["sub_class"] == "wind_gravity").sum() == 30
+    types = pd.read_csv(tmp_path / "consolidated_cell_types.csv.gz")
+    bristles = classes[classes["sub_class"] == "head bristle"].merge(types, on="root_id")
+    anterior = bristles[bristles["primary_type"].isin(synthetic.ANTERIOR_BRISTLE_TYPES)]
+    assert anterior.groupby("side").size().to_dict() == {"left": 5, "right": 9}
+
+
+def test_too_many_columns_are_refused_naming_the_key():
+    cfg = SyntheticConfig(2000, 10.0, 5, 0, eye_columns=(5000, 10))
+    with pytest.raises(ValueError, match=r"connectome.synthetic.eye_columns \[5000, 10\]"):
+        synthetic._build_neurons(cfg, np.random.default_rng(0))
