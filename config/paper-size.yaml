@@ -27,9 +27,9 @@ models:
     pretrained: random
 dagger:
   # Two of the paper's four DAgger iterations: the expert's (beta 1) and the first with the
-  # student in the loop (beta 0.5). One FLYNN training step of 128 chunks takes ~9 minutes on
-  # one core here, and the CNN's paper micro-batch (~19 GB) runs alone on 24 GB, so four
-  # iterations would take about two hours.
+  # student in the loop (beta 0.5). One FLYNN training step of 128 chunks takes ~7 minutes on
+  # one core here and the CNNs' paper micro-batch (~22 GB) trains alone on 24 GB: the whole DAG
+  # took 48 minutes with two; four would take about 75 (extrapolated), too close to 90.
   iterations: 2
   episodes_per_iteration: 4
   shards: 2
