@@ -30,26 +30,15 @@ from pathlib import Path
 
 import yaml
 
+from flynn.connectome.prepare import AUTHORS_POPULATIONS as AUTHORS
+from flynn.connectome.prepare import PAPER_V783, port_counts
+
 REPO = Path(__file__).resolve().parents[1]
 OVERLAYS = ("config/paper.yaml", "config/paper-size.yaml")
 TARGETS = ("fly", "smallworld", "rewired")
 RULES = ("make_synthetic", "prepare_connectome", "make_smallworld", "make_rewired")
-AUTHORS = {
-    "L_left": 2_208,
-    "L_right": 2_310,
-    "jo": 222,
-    "bristle_left": 37,
-    "bristle_right": 40,
-    "descending": 1_303,
-}
-PAPER_NEURONS, PAPER_CONNECTIONS = 139_255, 5_342_445
-
-
-def _ports(populations: dict[str, int]) -> dict[str, int]:
-    counts = dict(populations)
-    for side in ("left", "right"):
-        counts[f"L_{side}"] = sum(populations.get(f"L{k}_{side}", 0) for k in (1, 2, 3))
-    return {key: counts.get(key, 0) for key in AUTHORS}
+PAPER_NEURONS = PAPER_V783["neurons"]
+PAPER_CONNECTIONS = PAPER_V783["connections"]
 
 
 def _benchmarks(workdir: Path) -> dict[str, dict]:
@@ -104,7 +93,9 @@ def check(workdir: Path) -> dict:
     apart = abs(fly["connections"] - PAPER_CONNECTIONS) / PAPER_CONNECTIONS
     if apart > 0.01:
         problems.append(f"fly: {fly['connections']} connections, {apart:.1%} from the paper's")
-    ports = {t: _ports(s["populations"]) for t, s in stats.items()}
+    ports = {
+        t: {k: port_counts(s["populations"]).get(k, 0) for k in AUTHORS} for t, s in stats.items()
+    }
     for key, value in AUTHORS.items():
         if ports["fly"][key] != value:
             problems.append(f"fly: {key} {ports['fly'][key]}, the authors' {value}")

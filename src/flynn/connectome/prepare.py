@@ -528,7 +528,7 @@ def _neuron_table(classification: pd.DataFrame, cell_types: pd.DataFrame) -> pd.
     )
 
 
-def _port_counts(populations: Mapping[str, int]) -> dict[str, int]:
+def port_counts(populations: Mapping[str, int]) -> dict[str, int]:
     """The port populations under the names of the authors' lists (L neurons summed per eye)."""
     counts = dict(populations)
     for side in ("left", "right"):
@@ -545,7 +545,7 @@ def _flywire_comparison(stats: dict[str, Any]) -> dict[str, Any]:
         "sparsity_percent": round(stats["sparsity_percent"], 4),
         "descending": stats["populations"]["descending"],
     }
-    ports = _port_counts(stats["populations"])
+    ports = port_counts(stats["populations"])
 
     def difference(pipeline: float, reference: float) -> float:
         return round(pipeline - reference, 4)
