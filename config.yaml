@@ -1,23 +1,10 @@
-# Default run: offline laptop preset on the synthetic FAFB-format connectome.
-# Every key is described (type, default) in workflow/schemas/config.schema.yaml.
-preset: default
-seed: 0
-connectome:
-  source: synthetic
-  min_synapses: 5
-  spectral_radius: 0.9
-  synthetic:
-    n_neurons: 4000
-    mean_out_degree: 24.0
+# Default run: offline laptop preset on the synthetic FAFB-format connectome (4,000 neurons).
+# This file holds only what differs from the schema, workflow/schemas/config.schema.yaml, where
+# every key has its type, default and description (docs/configuration.md lists them).
 dagger:
   # Laptop budget (the paper: 500 episodes, 300 steps x 128 chunks per iteration, see
   # config/paper.yaml). The CNNs cost ~20x more per chunk on a CPU, so they take fewer.
-  iterations: 4
   episodes_per_iteration: 24
-  shards: 2
-  train_steps: 40
-  batch_chunks: 16
-  validation_episodes: 8
   connectome:
     # In the arena with ghost obstacles 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from
     # 0/8 to 7/8 held-out successes; 40 steps at the authors' 3e-4 (the paper states no rate)

@@ -43,6 +43,69 @@ def test_defaults_fill_every_key(schema):
     assert partial["learning_rate"] == 1e-4 and partial["ratios"]["straight"] == 0.25
 
 
+def _object_nodes(schema, path=""):
+    """Every object in the schema, nested properties and array items included."""
+    if schema.get("type") == "object":
+        yield path or "<top level>", schema
+    for key, sub in schema.get("properties", {}).items():
+        yield from _object_nodes(sub, f"{path}.{key}" if path else key)
+    if isinstance(schema.get("items"), dict):
+        yield from _object_nodes(schema["items"], f"{path}[]")
+
+
+def test_every_object_default_agrees_with_its_properties_defaults(schema):
+    # One source per default: an object's own default may not say something its properties'
+    # defaults do not, or overriding one key would silently change the others.
+    checked = 0
+    for name, node in _object_nodes(schema):
+        default = node.get("default")
+        if not isinstance(default, dict) or "properties" not in node:
+            continue
+        checked += 1
+        from_properties = cfg._fill_defaults({}, node)
+        assert cfg._fill_defaults(default, node) == from_properties, name
+    assert checked > 10
+
+
+@pytest.mark.parametrize(
+    ("family", "expected"),
+    [
+        # The authors' FLYNN ratios and their CNN ratios.
+        ("connectome", {"straight": 0.2, "turn": 0.25, "collision": 0.2, "pre_collision": 0.25}),
+        ("vision", {"straight": 0.25, "turn": 0.25, "collision": 0.2, "pre_collision": 0.2}),
+    ],
+)
+def test_overriding_one_ratio_keeps_the_families_other_ratios(schema, family, expected):
+    both = cfg.resolve({}, schema)["dagger"][family]["ratios"]
+    assert both == {**expected, "start": 0.1}
+    one = cfg.resolve({"dagger": {family: {"ratios": {"start": 0.3}}}}, schema)
+    assert one["dagger"][family]["ratios"] == {**expected, "start": 0.3}
+
+
+def test_a_connectome_camera_dropout_is_refused_in_one_line(schema):
+    with pytest.raises(ConfigError) as caught:
+        cfg.resolve({"dagger": {"connectome": {"camera_dropout": [0.0, 0.2, 0.0]}}}, schema)
+    assert str(caught.value) == (
+        "config key 'dagger.connectome.camera_dropout': [0.0, 0.2, 0.0] (the connectome models "
+        "train without camera dropout; expected [0.0, 0.0, 0.0])"
+    )
+
+
+def test_config_yaml_holds_only_what_differs_from_the_schema(schema):
+    defaults = cfg.resolve({}, schema)
+    restated = []
+
+    def walk(user, default, prefix):
+        for key, value in user.items():
+            if isinstance(value, dict):
+                walk(value, default[key], f"{prefix}{key}.")
+            elif default[key] == value:
+                restated.append(f"{prefix}{key}")
+
+    walk(cfg.load_yaml(REPO / "config.yaml"), defaults, "")
+    assert not restated, f"config.yaml restates schema defaults: {restated}"
+
+
 def test_resolve_does_not_mutate_its_input(schema):
     raw = {"connectome": {"synthetic": {"n_neurons": 800}}}
     cfg.resolve(raw, schema)

@@ -197,6 +197,15 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
                 f"per step do not split into {dagger['accumulation']} equal micro-batches "
                 "(expected a divisor)"
             )
+    dropout = dagger["connectome"]["camera_dropout"]
+    if any(dropout):
+        # The paper trains only the CNNs with eyes switched off; a connectome model trained so
+        # would no longer be the paper's FLYNN, and the left/right-eye rows would mean another
+        # thing.
+        problems.append(
+            f"config key 'dagger.connectome.camera_dropout': {list(dropout)} (the connectome "
+            "models train without camera dropout; expected [0.0, 0.0, 0.0])"
+        )
     if problems:
         raise ConfigError(problems[0])
 

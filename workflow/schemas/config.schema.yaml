@@ -473,15 +473,15 @@ properties:
           ratios:
             type: object
             additionalProperties: false
-            default: {straight: 0.2, turn: 0.25, collision: 0.2, pre_collision: 0.25, start: 0.1}
+            default: {}
             description: >-
               Share of each behaviour category in a batch (renormalised over the non-empty
-              ones).
+              ones); the authors' FLYNN values.
             properties:
-              straight: {type: number, minimum: 0, default: 0.25, description: straight driving}
+              straight: {type: number, minimum: 0, default: 0.2, description: straight driving}
               turn: {type: number, minimum: 0, default: 0.25, description: turning}
               collision: {type: number, minimum: 0, default: 0.2, description: around a collision}
-              pre_collision: {type: number, minimum: 0, default: 0.2, description: just before a collision}
+              pre_collision: {type: number, minimum: 0, default: 0.25, description: just before a collision}
               start: {type: number, minimum: 0, default: 0.1, description: the first steps of an episode}
           camera_dropout:
             type: array
@@ -491,7 +491,7 @@ properties:
             default: [0.0, 0.0, 0.0]
             description: >-
               Per-chunk probability of (left eye off, right eye off, both off); the connectome
-              models never see dropout.
+              models never see dropout, so anything but zeros is an error.
       vision:
         type: object
         additionalProperties: false
@@ -536,10 +536,10 @@ properties:
           ratios:
             type: object
             additionalProperties: false
-            default: {straight: 0.25, turn: 0.25, collision: 0.2, pre_collision: 0.2, start: 0.1}
+            default: {}
             description: >-
               Share of each behaviour category in a batch (renormalised over the non-empty
-              ones).
+              ones); the authors' CNN values.
             properties:
               straight: {type: number, minimum: 0, default: 0.25, description: straight driving}
               turn: {type: number, minimum: 0, default: 0.25, description: turning}

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from flynn import seeding
-from flynn.config import CONNECTOME_MODELS, family_value, model_family, typed
+from flynn.config import family_value, model_family, typed
 
 CATEGORIES = ("start", "pre_collision", "collision", "straight", "turn")
 # Training-episode seeds live in [10^9, 2 * 10^9); evaluation uses small seeds (1..10^6).
@@ -105,9 +105,8 @@ def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
     section = config["dagger"]
     name = model_family(model)
     family = section[name]
-    # Only the CNNs train with camera dropout (paper); the connectome models never see it.
-    dropout = family["camera_dropout"] if model not in CONNECTOME_MODELS else (0.0, 0.0, 0.0)
-    train = typed(TrainSettings, {**family, "camera_dropout": dropout}, f"dagger.{name}")
+    # The connectome family's dropout is zero by then (flynn.config.check_cross_keys).
+    train = typed(TrainSettings, family, f"dagger.{name}")
     values = {
         **section,
         "model": model,
