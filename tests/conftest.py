@@ -5,8 +5,15 @@ from __future__ import annotations
 import dataclasses
 import gzip
 import http.server
+import os
+import shutil
+import signal
 import socket
+import subprocess
+import sys
+import tempfile
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -246,3 +253,111 @@ class BearingPolicy(Policy):
 
     def initial_state(self, batch_size):
         return {"h": torch.zeros(batch_size, 1)}
+
+
+def tiny_snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
+    """Snakemake on the tiny preset (plus ``configs``, which win) in ``workdir``.
+
+    Targets come before --configfile: that option takes several values and would swallow them.
+    """
+    command = [
+        sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
+        "--cores", "2", *flags, *targets,
+        "--configfile", str(REPO / "config/tiny.yaml"), *map(str, configs),
+    ]  # fmt: skip
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+
+# The tiny preset's whole DAG, run once per session and shared by the end-to-end tests (each
+# used to run its own). It starts in the background when collection ends, so that the unit
+# tests run while it does; the slow tests go last and wait for it. A failed run is kept.
+TINY_RUN_TIMEOUT_S = 2400
+
+
+@dataclass
+class TinyRun:
+    """The session's tiny-preset run: ``workdir`` holds its results/ and .snakemake/."""
+
+    workdir: Path
+    process: subprocess.Popen | None = None
+    started: float = 0.0
+
+    @property
+    def log_path(self) -> Path:
+        return self.workdir / "tiny-run.log"
+
+    def start(self) -> None:
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        command = [
+            sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"),
+            "-d", str(self.workdir), "--cores", "2",
+            "--configfile", str(REPO / "config/tiny.yaml"),
+        ]  # fmt: skip
+        with open(self.log_path, "w") as log:
+            # Its own session: the whole job tree can be stopped with the run.
+            self.process = subprocess.Popen(
+                command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+            )
+        self.started = time.monotonic()
+
+    def wait(self) -> Path:
+        """The run's workdir once the run has finished; fails the test if the run did."""
+        assert self.process is not None
+        left = TINY_RUN_TIMEOUT_S - (time.monotonic() - self.started)
+        try:
+            returncode = self.process.wait(timeout=max(1.0, left))
+        except subprocess.TimeoutExpired:
+            self.stop()
+            pytest.fail(f"the shared tiny run took over {TINY_RUN_TIMEOUT_S} s ({self.log_path})")
+        if returncode != 0:
+            tail = self.log_path.read_text()[-3000:]
+            pytest.fail(f"the shared tiny run failed (rc {returncode}, {self.log_path}):\n{tail}")
+        return self.workdir
+
+    def stop(self) -> None:
+        if self.process is not None and self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    # The end-to-end tests last (in their order): the unit tests' answer comes first, and the
+    # shared run has the unit tests' time to finish.
+    items.sort(key=lambda item: item.get_closest_marker("slow") is not None)
+
+
+def pytest_collection_finish(session) -> None:
+    if any("tiny_run" in getattr(item, "fixturenames", ()) for item in session.items):
+        workdir = Path(tempfile.mkdtemp(prefix="flynn-tiny-run-"))
+        session.config.stash[_TINY_RUN] = TinyRun(workdir)
+        session.config.stash[_TINY_RUN].start()
+
+
+def pytest_unconfigure(config) -> None:
+    run = config.stash.get(_TINY_RUN, None)
+    if run is None:
+        return
+    run.stop()
+    if run.process is not None and run.process.returncode == 0:
+        shutil.rmtree(run.workdir, ignore_errors=True)
+
+
+_TINY_RUN = pytest.StashKey[TinyRun]()
+
+
+@pytest.fixture(scope="session")
+def tiny_run(request) -> Path:
+    """The workdir of the session's tiny-preset run (``snakemake --cores 2 --configfile
+    config/tiny.yaml``), finished. Tests that change files work on :func:`copy_of_tiny_run`."""
+    return request.config.stash[_TINY_RUN].wait()
+
+
+def copy_of_tiny_run(tiny_run: Path, destination: Path) -> Path:
+    """A copy of the shared run (results/, .snakemake/ metadata, file times kept), for a test
+    that reruns or changes things; Snakemake sees it as up to date, as the original."""
+    for name in ("results", ".snakemake"):
+        shutil.copytree(tiny_run / name, destination / name, symlinks=True)
+    return destination

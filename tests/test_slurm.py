@@ -1,5 +1,6 @@
 """The tiny DAG through a real SLURM scheduler: a one-node cluster on this machine
-(`scripts/slurm-local.sh`), `--profile profiles/slurm`, a job cancelled with scancel mid-run.
+(`scripts/slurm-local.sh`), `--profile profiles/slurm`, a job cancelled with scancel mid-run,
+and the same bytes as the session's shared local run (tests/conftest.py).
 
 Needs root and Debian's package archive (the script installs slurm-wlm and munge); skipped
 elsewhere. Every Snakemake call has a timeout and a failure shows the daemons' logs.
@@ -15,7 +16,6 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
 
 from flynn.io import sha256_file
 
@@ -58,21 +58,16 @@ def slurm_cluster():
     subprocess.run(["bash", str(SCRIPT), "down"], capture_output=True, text=True, timeout=120)
 
 
-def tiny_one_run(workdir: Path) -> list[str]:
-    """The tiny preset with one training run per model (CI's own tiny DAG runs both)."""
-    overlay = workdir / "one-run.yaml"
-    # Two models, one training run each: the scheduler path is the same for every model.
-    overlay.write_text(
-        yaml.safe_dump({"dagger": {"training_seeds": [0], "models": ["flynn", "mobilenet"]}})
-    )
-    return ["--configfile", str(REPO / "config/tiny.yaml"), str(overlay)]
+# Two models' training and evaluation in one condition: the scheduler path is the same for
+# every model and condition, and the session's shared local run has the same files to match.
+TARGETS = tuple(f"results/eval/{model}/seed0/checker.parquet" for model in ("flynn", "mobilenet"))
 
 
 def snakemake_command(workdir: Path, *flags: str) -> list[str]:
     workdir.mkdir(parents=True, exist_ok=True)
     return [
         sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
-        *flags, "results/table1.tex", *tiny_one_run(workdir),
+        *flags, *TARGETS, "--configfile", str(REPO / "config/tiny.yaml"),
     ]  # fmt: skip
 
 
@@ -104,16 +99,9 @@ def running_jobs(name_part: str) -> list[str]:
     return [job_id for job_id, rest in rows if name_part in rest]
 
 
-def test_tiny_dag_through_slurm_matches_a_local_run_after_a_scancel(slurm_cluster, tmp_path):
-    local = subprocess.run(
-        snakemake_command(tmp_path / "local", "--cores", "2"),
-        capture_output=True,
-        text=True,
-        timeout=DAG_TIMEOUT_S,
-        env=job_environment(),
-    )
-    assert local.returncode == 0, local.stderr[-3000:]
-
+def test_tiny_dag_through_slurm_matches_a_local_run_after_a_scancel(
+    slurm_cluster, tiny_run, tmp_path
+):
     work = tmp_path / "slurm"
     command = snakemake_command(work, *slurm_flags())
     log_path = tmp_path / "slurm-first.log"
@@ -152,10 +140,7 @@ def test_tiny_dag_through_slurm_matches_a_local_run_after_a_scancel(slurm_cluste
     if first.returncode == 0:
         assert "Nothing to be done" in second.stdout + second.stderr
 
-    for name in ("results/table1.csv", "results/table1.tex"):
-        assert (work / name).is_file(), name
-    assert sha256_file(work / "results/table1.csv") == sha256_file(
-        tmp_path / "local/results/table1.csv"
-    )
+    for name in TARGETS:
+        assert sha256_file(work / name) == sha256_file(tiny_run / name), name
     # The jobs ran as SLURM jobs, not locally: the executor logged their SLURM ids.
     assert "SLURM run ID" in first_log, first_log[-2000:]

@@ -1,50 +1,24 @@
-"""End to end: the Snakemake DAG on the tiny preset, config errors, FlyWire offline/online."""
+"""End to end: config errors, FlyWire offline/online, ImageNet weights, and reruns and the
+audit on a copy of the session's shared tiny run (tests/conftest.py)."""
 
 import json
-import re
 import subprocess
 import sys
 
-import pandas as pd
 import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 
 from flynn.audit import audit, describe_break
 from flynn.io import sha256_file
-from flynn.provenance import sidecar_path
 
-from .conftest import REPO
+from .conftest import REPO, copy_of_tiny_run
+from .conftest import tiny_snakemake as snakemake
 
 pytestmark = pytest.mark.slow
 
-FLY = ("neurons.parquet", "weights.npz", "ports.parquet", "stats.json")
-CONNECTOME_TARGET = "results/connectome/smallworld/stats.json"
-REWIRED_TARGET = "results/connectome/rewired/stats.json"
-
-
-def snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
-    """Run the DAG on the tiny preset (plus ``configs``, which win) in ``workdir``.
-
-    Targets come before --configfile: that option takes several values and would swallow them.
-    """
-    command = [
-        sys.executable,
-        "-m",
-        "snakemake",
-        "-s",
-        str(REPO / "Snakefile"),
-        "-d",
-        str(workdir),
-        "--cores",
-        "2",
-        *flags,
-        *targets,
-        "--configfile",
-        str(REPO / "config/tiny.yaml"),
-        *map(str, configs),
-    ]
-    return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+# The fly wiring alone: the controls built from it are the shared run's to check.
+CONNECTOME_TARGET = "results/connectome/fly/stats.json"
 
 
 def flynn_rerun(workdir, model, *flags, configs=(), timeout=900):
@@ -65,61 +39,6 @@ def flynn_rerun(workdir, model, *flags, configs=(), timeout=900):
         *map(str, configs),
     ]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
-
-
-def test_tiny_dag_builds_the_three_wirings_with_provenance(tmp_path):
-    done = snakemake(tmp_path, targets=[CONNECTOME_TARGET, REWIRED_TARGET])
-    assert done.returncode == 0, done.stderr[-3000:]
-    fly = tmp_path / "results/connectome/fly"
-    stats = json.loads((fly / "stats.json").read_text())
-    assert stats["neurons"] == 1500 and stats["synthetic"] is True
-    for name in FLY:
-        record = json.loads(sidecar_path(fly / name).read_text())
-        assert record["rule"] == "prepare_connectome" and record["preset"] == "tiny"
-        assert record["output_sha256"] == sha256_file(fly / name)
-        for path, digest in record["inputs"].items():
-            assert digest == sha256_file(tmp_path / path)
-    raw = json.loads(
-        sidecar_path(tmp_path / "results/raw/synthetic/connections.csv.gz").read_text()
-    )
-    assert raw["rule"] == "make_synthetic" and raw["seeds"]["seed"] == 0
-    log = (tmp_path / "results/logs/prepare_connectome.log").read_text()
-    assert "pairs with >= 5 synapses" in log and "spectral radius" in log
-    assert (tmp_path / "results/benchmarks/prepare_connectome.tsv").is_file()
-    rewired = json.loads((tmp_path / REWIRED_TARGET).read_text())
-    assert rewired["rewiring"]["in_degree_identical"]
-    assert rewired["populations"] == stats["populations"]
-    assert json.loads(sidecar_path(tmp_path / REWIRED_TARGET).read_text())["rule"] == (
-        "make_rewired"
-    )
-    log = (tmp_path / "results/logs/make_rewired.log").read_text()
-    assert "swaps proposed (100 %)" in log and "ETA" in log
-    again = snakemake(tmp_path, targets=[CONNECTOME_TARGET, REWIRED_TARGET])
-    assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
-    # A job's params are its configuration: graph_metrics (read by the three wirings, once
-    # missing from prepare_connectome's params) plans exactly those jobs; an analysis key none.
-    for overlay, planned in (
-        (
-            {"connectome": {"graph_metrics": {"path_sources": 7}}},
-            {"prepare_connectome", "make_smallworld", "make_rewired"},
-        ),
-        ({"connectome": {"rewired": {"swaps_per_edge": 2}}}, {"make_rewired"}),
-        ({"analysis": {"components": 5}}, set()),
-    ):
-        path = tmp_path / "overlay.yaml"
-        path.write_text(yaml.safe_dump(overlay))
-        # --rerun-triggers takes several values: the next option ends them, not the target.
-        dry = snakemake(
-            tmp_path,
-            "--rerun-triggers",
-            "params",
-            "-n",
-            targets=[CONNECTOME_TARGET, REWIRED_TARGET],
-            configs=[path],
-        )
-        assert dry.returncode == 0, dry.stderr[-3000:]
-        jobs = set(re.findall(r"^rule (\w+):", dry.stdout + dry.stderr, flags=re.MULTILINE))
-        assert jobs == planned, (overlay, jobs)
 
 
 def test_a_bad_config_key_fails_before_any_job(tmp_path):
@@ -203,154 +122,93 @@ def _hashes(folder):
     }
 
 
-def test_dagger_branches_resume_and_rerun_alone(tmp_path):
-    override = tmp_path / "two.yaml"
-    override.write_text(
-        yaml.safe_dump({"dagger": {"models": ["flynn", "mobilenet"], "train_steps": 2}})
-    )
-    done = snakemake(tmp_path, configs=[override])
-    assert done.returncode == 0, done.stderr[-3000:]
-    models = tmp_path / "results/models"
-    for model in ("flynn", "mobilenet"):
-        for name in (
-            "checkpoint.pt",
-            "train_log.parquet",
-            "validation.json",
-            "data/shard0.parquet",
-        ):
-            assert (models / model / "seed0/iter2" / name).is_file()
-            assert sidecar_path(models / model / "seed0/iter2" / name).is_file()
-    mobilenet = _hashes(models / "mobilenet")
-    flynn_iter1 = _hashes(models / "flynn/seed0/iter1")
-    # The tiny preset trains two independent runs of each model; Table 1 averages them.
-    assert (models / "flynn/seed1/iter2/checkpoint.pt").is_file()
-    per_run = pd.read_csv(tmp_path / "results/table1_seeds.csv")
-    assert sorted(per_run["training_seed"].unique()) == [0, 1]
-    table = pd.read_csv(tmp_path / "results/table1.csv")
-    assert set(table["runs"]) == {2} and len(per_run) == 2 * len(table)
-    assert "mcnemar_p_holm" in table
-    assert (tmp_path / "results/analysis/flynn/seed1/pca.json").is_file()
-
-    # MLflow: one run per training and evaluation job, none lost with two jobs at a time.
-    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'results/mlflow.db'}")
-    (experiment,) = [e for e in client.search_experiments() if e.name.startswith("flynn/tiny/")]
-    runs = client.search_runs([experiment.experiment_id], max_results=5000)
-    trained = len(list(models.glob("*/seed*/iter*/checkpoint.pt")))
-    evaluated = len(list((tmp_path / "results/eval").glob("*/seed*/*/shard*.states.npy")))
-    assert len(runs) == trained + evaluated
-    by_rule = {}
-    for run in runs:
-        by_rule.setdefault(run.data.tags["flynn.rule"], []).append(run)
-    assert len(by_rule["train_dagger"]) == trained and trained == 8
-    first = by_rule["train_dagger"][0]
-    tags = first.data.tags
-    train_log = models / tags["flynn.model"] / f"seed{tags['flynn.training_seed']}"
-    steps = pd.read_parquet(train_log / f"iter{tags['flynn.iteration']}/train_log.parquet")
-    history = client.get_metric_history(first.info.run_id, "loss")
-    logged = sorted((m.step, m.value) for m in history)
-    assert [step for step, _ in logged] == list(steps["step"])
-    assert [value for _, value in logged] == pytest.approx(list(steps["loss"]))
-    assert first.data.tags["flynn.preset"] == "tiny" and "flynn.commit" in first.data.tags
-    assert {"success_rate", "spl_mean"} <= set(by_rule["evaluate_policy"][0].data.metrics)
-    manifest_tracking = json.loads((tmp_path / "results/provenance/manifest.json").read_text())[
-        "tracking"
-    ]
-    assert manifest_tracking == {
-        "jobs": len(runs),
-        "recorded": len(runs),
-        "failures": 0,
-        "experiments": [experiment.name],
-    }
-    # Tracking off: nothing to rerun, and a re-evaluated shard gives the same Table 1 bytes.
-    off = tmp_path / "tracking_off.yaml"
-    off.write_text(
-        yaml.safe_dump({**yaml.safe_load(override.read_text()), "tracking": {"enabled": False}})
-    )
-    plan = snakemake(tmp_path, "-n", configs=[off])
-    assert "Nothing to be done" in plan.stdout + plan.stderr, plan.stdout[-2000:]
-    table_bytes = (tmp_path / "results/table1.csv").read_bytes()
-    shard = "results/eval/flynn/seed0/checker/shard0.parquet"
-    again = snakemake(tmp_path, "--forcerun", shard, configs=[off])
-    assert again.returncode == 0, again.stderr[-3000:]
-    assert (tmp_path / "results/table1.csv").read_bytes() == table_bytes
-    assert len(client.search_runs([experiment.experiment_id], max_results=5000)) == len(runs)
-
-    # The audit walks Table 1 back to the raw connectome files; a tampered intermediate is
-    # named, and restoring it makes the audit pass again.
-    report = audit("results/table1.tex", tmp_path)
+def test_the_audit_names_a_tampered_intermediate(tiny_run, tmp_path):
+    work = copy_of_tiny_run(tiny_run, tmp_path)
+    # The audit walks Table 1 back to the raw connectome files.
+    report = audit("results/table1.tex", work)
     assert report.ok, describe_break(report)
     assert "results/raw/synthetic/connections.csv.gz" in report.order
     assert "results/models/mobilenet/seed0/iter1/data/shard0.parquet" in report.order
-    manifest = json.loads((tmp_path / "results/provenance/manifest.json").read_text())
+    manifest = json.loads((work / "results/provenance/manifest.json").read_text())
     assert "results/table1.tex" in manifest["files"]
     assert "results/figures/pca_kde.pdf" in manifest["files"]
-    tampered = tmp_path / "results/eval/mobilenet/seed0/checker.parquet"
+    tampered = work / "results/eval/mobilenet/seed0/checker.parquet"
     original = tampered.read_bytes()
     tampered.write_bytes(original + b"tampered")
-    report = audit("results/table1.tex", tmp_path)
+    report = audit("results/table1.tex", work)
     assert not report.ok
     assert describe_break(report).startswith(
         "results/eval/mobilenet/seed0/checker.parquet: changed"
     )
     tampered.write_bytes(original)
-    assert audit("results/table1.tex", tmp_path).ok
+    assert audit("results/table1.tex", work).ok
 
-    # A train job killed mid-way leaves no output (Snakemake removes it): only that job reruns.
-    (models / "flynn/seed0/iter2/checkpoint.pt").unlink()
-    plan = snakemake(tmp_path, "-n", "--quiet", "rules", configs=[override])
+
+def test_one_training_run_reruns_alone_and_resumes(tiny_run, tmp_path):
+    work = copy_of_tiny_run(tiny_run, tmp_path / "work")
+    models, evaluation = work / "results/models", work / "results/eval"
+    run0, run1 = models / "flynn/seed0", models / "flynn/seed1"
+    untouched = {
+        "flynn run 0": _hashes(run0),
+        "flynn run 0 evaluation": _hashes(evaluation / "flynn/seed0"),
+        "mobilenet": _hashes(models / "mobilenet"),
+        "mobilenet evaluation": _hashes(evaluation / "mobilenet"),
+    }
+    iter1 = _hashes(run1 / "iter1")
+    # A train job killed mid-way leaves no output (Snakemake removes it): only that job and
+    # what follows from it are planned, no collection.
+    (run1 / "iter2/checkpoint.pt").unlink()
+    plan = snakemake(work, "-n", "--quiet", "rules")
     assert "train_dagger" in plan.stdout and "collect_dagger" not in plan.stdout, plan.stdout
-    assert snakemake(tmp_path, configs=[override]).returncode == 0
-    assert _hashes(models / "flynn/seed0/iter1") == flynn_iter1
+    assert _hashes(run1 / "iter1") == iter1
 
-    # Retraining and re-evaluating FLYNN alone (the README's `flynn rerun`) leaves the other
-    # models' training and evaluation files untouched; interrupted, it goes on where it stopped.
-    evaluation = tmp_path / "results/eval"
-    mobilenet_eval = _hashes(evaluation / "mobilenet")
-    table = (tmp_path / "results/table1.tex").stat().st_mtime_ns
-    flynn_checkpoint = (models / "flynn/seed0/iter2/checkpoint.pt").stat().st_mtime_ns
-    flynn_eval = (evaluation / "flynn/seed0/blind.parquet").stat().st_mtime_ns
-    marker = tmp_path / "results/.rerun/flynn.started"
-    # Stopped before evaluation (as a kill during evaluation would): not done, says so.
-    stopped = flynn_rerun(tmp_path, "flynn", "--omit-from", "evaluate_policy", configs=[override])
+    # Retraining one run (the README's `flynn rerun flynn --training-seed 1`), stopped before
+    # evaluation as a kill there would: not done, and says so.
+    table = (work / "results/table1.tex").stat().st_mtime_ns
+    blind = evaluation / "flynn/seed1/blind.parquet"
+    evaluated = blind.stat().st_mtime_ns
+    marker = work / "results/.rerun/flynn.seed1.started"
+    stopped = flynn_rerun(work, "flynn", "--training-seed", "1", "--omit-from", "evaluate_policy")
     assert stopped.returncode == 1, stopped.stdout[-3000:] + stopped.stderr[-3000:]
-    assert "were not remade" in stopped.stdout and "run flynn rerun flynn again" in stopped.stdout
-    assert marker.is_file()
-    retrained = (models / "flynn/seed0/iter2/checkpoint.pt").stat().st_mtime_ns
-    assert retrained > flynn_checkpoint
-    assert (evaluation / "flynn/seed0/blind.parquet").stat().st_mtime_ns == flynn_eval
-    done = flynn_rerun(tmp_path, "flynn", configs=[override])
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    assert "audits clean" in done.stdout and not marker.exists()
-    assert (
-        models / "flynn/seed0/iter2/checkpoint.pt"
-    ).stat().st_mtime_ns == retrained  # not redone
-    assert (evaluation / "flynn/seed0/blind.parquet").stat().st_mtime_ns > flynn_eval
-    assert _hashes(models / "mobilenet") == mobilenet
-    assert _hashes(evaluation / "mobilenet") == mobilenet_eval
-    assert (tmp_path / "results/table1.tex").stat().st_mtime_ns > table
-
-    # One training run alone: `flynn rerun flynn --training-seed 1` leaves run 0 as it was.
-    run0 = _hashes(models / "flynn/seed0")
-    done = flynn_rerun(tmp_path, "flynn", "--training-seed", "1", configs=[override])
+    assert "were not remade" in stopped.stdout and "run flynn rerun flynn" in stopped.stdout
+    assert [p.name for p in (work / "results/.rerun").iterdir()] == [marker.name]
+    retrained = (run1 / "iter2/checkpoint.pt").stat().st_mtime_ns
+    assert (run1 / "iter1/checkpoint.pt").stat().st_mtime_ns > blind.stat().st_mtime_ns
+    assert blind.stat().st_mtime_ns == evaluated
+    # Run again, it goes on where it stopped: the evaluation, not the training again.
+    done = flynn_rerun(work, "flynn", "--training-seed", "1")
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "rerun flynn --training-seed 1: branch remade" in done.stdout
-    assert _hashes(models / "flynn/seed0") == run0
+    assert "audits clean" in done.stdout and not marker.exists()
+    assert (run1 / "iter2/checkpoint.pt").stat().st_mtime_ns == retrained
+    assert blind.stat().st_mtime_ns > evaluated
+    assert (work / "results/table1.tex").stat().st_mtime_ns > table
+    assert {
+        "flynn run 0": _hashes(run0),
+        "flynn run 0 evaluation": _hashes(evaluation / "flynn/seed0"),
+        "mobilenet": _hashes(models / "mobilenet"),
+        "mobilenet evaluation": _hashes(evaluation / "mobilenet"),
+    } == untouched
 
-    # A change in the connectome models' training section plans connectome jobs only.
-    changed = tmp_path / "changed.yaml"
-    changed.write_text(
-        yaml.safe_dump(
-            {
-                "dagger": {
-                    "models": ["flynn", "mobilenet"],
-                    "train_steps": 2,
-                    "connectome": {"learning_rate": 0.001},
-                }
-            }
-        )
-    )
-    plan = snakemake(tmp_path, "-n", configs=[changed])
-    assert "model=flynn" in plan.stdout and "model=mobilenet" not in plan.stdout
+
+def test_tracking_is_no_part_of_a_jobs_configuration(tiny_run, tmp_path):
+    work = copy_of_tiny_run(tiny_run, tmp_path / "work")
+    client = MlflowClient(tracking_uri=f"sqlite:///{work / 'results/mlflow.db'}")
+    (experiment,) = [e for e in client.search_experiments() if e.name.startswith("flynn/tiny/")]
+    runs = len(client.search_runs([experiment.experiment_id], max_results=5000))
+    # Tracking off: nothing to rerun, and a re-evaluated shard gives the same Table 1 bytes
+    # and no MLflow run.
+    off = tmp_path / "tracking_off.yaml"
+    off.write_text(yaml.safe_dump({"tracking": {"enabled": False}}))
+    plan = snakemake(work, "-n", configs=[off])
+    assert "Nothing to be done" in plan.stdout + plan.stderr, plan.stdout[-2000:]
+    table_bytes = (work / "results/table1.csv").read_bytes()
+    shard = "results/eval/flynn/seed0/checker/shard0.parquet"
+    again = snakemake(work, "--forcerun", shard, configs=[off])
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "evaluate_policy" in again.stdout + again.stderr
+    assert (work / "results/table1.csv").read_bytes() == table_bytes
+    assert len(client.search_runs([experiment.experiment_id], max_results=5000)) == runs
 
 
 def test_imagenet_weights_are_fetched_before_the_cnns_start_and_checked(tmp_path, http_server):

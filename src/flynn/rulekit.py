@@ -130,13 +130,14 @@ def configure_logging(log_path: str | Path | None) -> logging.Logger:
 
 
 def _job_device(job: Job) -> str:
-    """The torch device the job's models ran on ("cpu" for jobs without torch)."""
-    if "torch" not in sys.modules or not job.config:
+    """The torch device the job's models ran on: "cpu" for a job that loads no torch or
+    reads no ``device`` key (nothing of it can have run elsewhere)."""
+    if "torch" not in sys.modules or "device" not in (job.config or {}):
         return "cpu"
     from flynn.devices import resolve_device
 
     try:
-        return str(resolve_device(job.config.get("device", "cpu")))
+        return str(resolve_device(job.config["device"]))
     except FlynnError:
         return "cpu"
 

@@ -1,0 +1,188 @@
+"""The tiny preset's whole DAG, as CI and a user run it (`snakemake --cores 2 --configfile
+config/tiny.yaml`), read without changing it: every output with its provenance, the MLflow
+runs, the published reference reproduced, the LaTeX and the report. The run is the session's
+shared one (tests/conftest.py); tests that change files work on a copy (test_workflow.py)."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+import yaml
+from mlflow.tracking import MlflowClient
+
+from flynn.io import sha256_file
+from flynn.provenance import sidecar_path
+
+from .conftest import REPO
+from .conftest import tiny_snakemake as snakemake
+
+pytestmark = pytest.mark.slow
+
+FLY = ("neurons.parquet", "weights.npz", "ports.parquet", "stats.json")
+SMALLWORLD_TARGET = "results/connectome/smallworld/stats.json"
+REWIRED_TARGET = "results/connectome/rewired/stats.json"
+# What CI looks for after the run: Table 1 and every figure behind the paper's claims.
+PUBLISHED = (
+    "results/connectome/fly/stats.json",
+    "results/table1.tex",
+    "results/table1.csv",
+    "results/table1_seeds.csv",
+    "results/aggregate.csv",
+    "results/figures/aggregate.pdf",
+    "results/figures/training.pdf",
+    "results/figures/performance.pdf",
+    "results/figures/trajectories_vision_loss.png",
+    "results/figures/pca_kde.png",
+    "results/analysis/pca_summary.tex",
+)
+# The tiny preset: five models, two training runs each, two DAgger iterations.
+MODELS, TRAINING_RUNS, ITERATIONS = 5, 2, 2
+
+
+def test_every_published_output_has_its_provenance(tiny_run):
+    for name in PUBLISHED:
+        path = tiny_run / name
+        assert path.stat().st_size > 0, name
+        record = json.loads(sidecar_path(path).read_text())
+        assert record["output_sha256"] == sha256_file(path), name
+        assert record["preset"] == "tiny", name
+
+
+def test_the_run_reproduces_the_published_reference(tiny_run):
+    done = subprocess.run(
+        [
+            sys.executable, "-m", "flynn.cli", "compare", str(tiny_run / "results"),
+            str(REPO / "docs/reference/tiny-manifest.json"), "--lineage", "table1.csv",
+        ],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+
+
+def test_table1_and_the_pca_summary_compile(tiny_run):
+    if shutil.which("pdflatex") is None:
+        if os.environ.get("FLYNN_REQUIRE_TEX"):  # CI installs TeX and sets this
+            pytest.fail("FLYNN_REQUIRE_TEX is set but pdflatex is not on PATH")
+        pytest.skip("pdflatex is not installed")
+    done = subprocess.run(
+        ["bash", str(REPO / "scripts/check_latex.sh"), str(tiny_run / "results")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+
+
+def test_the_report_builds_with_clean_captions(tiny_run, tmp_path):
+    report = tmp_path / "report.html"
+    done = snakemake(tiny_run, "--report", str(report), timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert report.stat().st_size > 0
+    # docutils reports caption problems as "(ERROR/3) ..." and still writes the report.
+    problems = re.findall(r".*\((?:INFO|WARNING|ERROR|SEVERE)/\d\).*", done.stdout + done.stderr)
+    assert problems == []
+
+
+def test_every_training_and_evaluation_job_is_one_mlflow_run(tiny_run):
+    models = tiny_run / "results/models"
+    client = MlflowClient(tracking_uri=f"sqlite:///{tiny_run / 'results/mlflow.db'}")
+    (experiment,) = [e for e in client.search_experiments() if e.name.startswith("flynn/tiny/")]
+    runs = client.search_runs([experiment.experiment_id], max_results=5000)
+    trained = len(list(models.glob("*/seed*/iter*/checkpoint.pt")))
+    evaluated = len(list((tiny_run / "results/eval").glob("*/seed*/*/shard*.states.npy")))
+    assert trained == MODELS * TRAINING_RUNS * ITERATIONS
+    # None lost with two jobs writing to one store at a time.
+    assert len(runs) == trained + evaluated
+    by_rule = {}
+    for run in runs:
+        by_rule.setdefault(run.data.tags["flynn.rule"], []).append(run)
+    assert len(by_rule["train_dagger"]) == trained
+    first = by_rule["train_dagger"][0]
+    tags = first.data.tags
+    train_log = models / tags["flynn.model"] / f"seed{tags['flynn.training_seed']}"
+    steps = pd.read_parquet(train_log / f"iter{tags['flynn.iteration']}/train_log.parquet")
+    logged = sorted((m.step, m.value) for m in client.get_metric_history(first.info.run_id, "loss"))
+    assert [step for step, _ in logged] == list(steps["step"])
+    assert [value for _, value in logged] == pytest.approx(list(steps["loss"]))
+    assert tags["flynn.preset"] == "tiny" and "flynn.commit" in tags
+    assert {"success_rate", "spl_mean"} <= set(by_rule["evaluate_policy"][0].data.metrics)
+    manifest = json.loads((tiny_run / "results/provenance/manifest.json").read_text())
+    assert manifest["tracking"] == {
+        "jobs": len(runs),
+        "recorded": len(runs),
+        "failures": 0,
+        "experiments": [experiment.name],
+    }
+
+
+def test_table1_averages_the_training_runs(tiny_run):
+    per_run = pd.read_csv(tiny_run / "results/table1_seeds.csv")
+    assert sorted(per_run["training_seed"].unique()) == list(range(TRAINING_RUNS))
+    table = pd.read_csv(tiny_run / "results/table1.csv")
+    assert set(table["runs"]) == {TRAINING_RUNS} and len(per_run) == TRAINING_RUNS * len(table)
+    assert "mcnemar_p_holm" in table
+    for seed in range(TRAINING_RUNS):
+        assert (tiny_run / f"results/analysis/flynn/seed{seed}/pca.json").is_file()
+
+
+def test_the_three_wirings_have_provenance_and_rerun_only_what_changed(tiny_run, tmp_path):
+    fly = tiny_run / "results/connectome/fly"
+    stats = json.loads((fly / "stats.json").read_text())
+    assert stats["neurons"] == 1500 and stats["synthetic"] is True
+    for name in FLY:
+        record = json.loads(sidecar_path(fly / name).read_text())
+        assert record["rule"] == "prepare_connectome" and record["preset"] == "tiny"
+        assert record["output_sha256"] == sha256_file(fly / name)
+        for path, digest in record["inputs"].items():
+            assert digest == sha256_file(tiny_run / path)
+    raw = json.loads(
+        sidecar_path(tiny_run / "results/raw/synthetic/connections.csv.gz").read_text()
+    )
+    assert raw["rule"] == "make_synthetic" and raw["seeds"]["seed"] == 0
+    log = (tiny_run / "results/logs/prepare_connectome.log").read_text()
+    assert "pairs with >= 5 synapses" in log and "spectral radius" in log
+    assert (tiny_run / "results/benchmarks/prepare_connectome.tsv").is_file()
+    rewired = json.loads((tiny_run / REWIRED_TARGET).read_text())
+    assert rewired["rewiring"]["in_degree_identical"]
+    assert rewired["populations"] == stats["populations"]
+    assert json.loads(sidecar_path(tiny_run / REWIRED_TARGET).read_text())["rule"] == (
+        "make_rewired"
+    )
+    log = (tiny_run / "results/logs/make_rewired.log").read_text()
+    assert "swaps proposed (100 %)" in log and "ETA" in log
+    targets = [SMALLWORLD_TARGET, REWIRED_TARGET]
+    again = snakemake(tiny_run, "-n", targets=targets)
+    assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr
+    # A job's params are its configuration: graph_metrics (read by the three wirings) plans
+    # exactly those jobs; an analysis key none.
+    for overlay, planned in (
+        (
+            {"connectome": {"graph_metrics": {"path_sources": 7}}},
+            {"prepare_connectome", "make_smallworld", "make_rewired"},
+        ),
+        ({"connectome": {"rewired": {"swaps_per_edge": 2}}}, {"make_rewired"}),
+        ({"analysis": {"components": 5}}, set()),
+    ):
+        path = tmp_path / "overlay.yaml"
+        path.write_text(yaml.safe_dump(overlay))
+        # --rerun-triggers takes several values: the next option ends them, not the target.
+        dry = snakemake(
+            tiny_run, "--rerun-triggers", "params", "-n", targets=targets, configs=[path]
+        )
+        assert dry.returncode == 0, dry.stderr[-3000:]
+        jobs = set(re.findall(r"^rule (\w+):", dry.stdout + dry.stderr, flags=re.MULTILINE))
+        assert jobs == planned, (overlay, jobs)
+
+
+def test_a_change_in_one_familys_training_plans_only_that_family(tiny_run, tmp_path):
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump({"dagger": {"connectome": {"learning_rate": 0.001}}}))
+    plan = snakemake(tiny_run, "-n", configs=[changed])
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    assert "model=flynn" in plan.stdout and "model=rewired" in plan.stdout
+    assert "model=mobilenet" not in plan.stdout and "model=efficientnet" not in plan.stdout
