@@ -23,6 +23,7 @@ import torch
 
 import flynn.env  # noqa: F401  (chooses the headless GL backend before anything imports mujoco)
 from flynn import config as config_module
+from flynn.jobs import RECORD_READS_VARIABLE
 from flynn.models.policy import Policy
 
 REPO = Path(__file__).resolve().parents[1]
@@ -286,6 +287,10 @@ class TinyRun:
     def log_path(self) -> Path:
         return self.workdir / "tiny-run.log"
 
+    @property
+    def reads_folder(self) -> Path:
+        return self.workdir / "config-reads"
+
     def start(self) -> None:
         self.workdir.mkdir(parents=True, exist_ok=True)
         command = [
@@ -293,10 +298,16 @@ class TinyRun:
             "-d", str(self.workdir), "--cores", "2",
             "--configfile", str(REPO / "config/tiny.yaml"),
         ]  # fmt: skip
+        # Every job notes the keys of its configuration it read (tests/test_tiny_run.py).
+        environment = {**os.environ, RECORD_READS_VARIABLE: str(self.reads_folder)}
         with open(self.log_path, "w") as log:
             # Its own session: the whole job tree can be stopped with the run.
             self.process = subprocess.Popen(
-                command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+                command,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                env=environment,
             )
         self.started = time.monotonic()
 

@@ -11,11 +11,9 @@ import yaml
 
 from flynn import config as cfg
 from flynn import jobs, rulekit, seeding
-from flynn.config import model_family
 from flynn.dagger.settings import TRAIN_SEED_BASE, dagger_settings
 from flynn.evaluate.settings import evaluation_settings, shard_settings
-from flynn.models.registry import MODELS, connectome_model_config, vision_model_config
-from flynn.provenance import run_stamp
+from flynn.models.registry import MODELS
 
 from .conftest import REPO
 
@@ -31,50 +29,6 @@ def _resolved(*overlays):
     return copy.deepcopy(_resolved_once(overlays))
 
 
-def _model_config(config, model):
-    if model_family(model) == "connectome":
-        return connectome_model_config(config)
-    return vision_model_config(config, model)
-
-
-# What each adapter under workflow/scripts builds from job.config.
-BUILDERS = {
-    "make_synthetic": lambda c, w: cfg.synthetic_config(c),
-    "download_flywire": lambda c, w: cfg.flywire_config(c),
-    "prepare_connectome": lambda c, w: cfg.prepare_config(c),
-    "make_smallworld": lambda c, w: cfg.smallworld_config(c),
-    "make_rewired": lambda c, w: cfg.rewired_config(c),
-    "download_imagenet_weights": lambda c, w: c["models"]["vision"]["imagenet_base_url"],
-    "collect_dagger": lambda c, w: (
-        dagger_settings(c, w["model"]),
-        _model_config(c, w["model"]),
-        c["device"],
-    ),
-    "train_dagger": lambda c, w: (
-        dagger_settings(c, w["model"]),
-        _model_config(c, w["model"]),
-        c["models"],
-    ),
-    "evaluate_policy": lambda c, w: (
-        shard_settings(c, w["condition"], 10),  # the rule passes the stride derived
-        _model_config(c, w["model"]),
-    ),
-    "merge_evaluation": lambda c, w: None,
-    "make_table1": lambda c, w: (evaluation_settings(c), run_stamp(c)),
-    "plot_performance": lambda c, w: run_stamp(c),
-    "plot_trajectories": lambda c, w: (evaluation_settings(c), run_stamp(c)),
-    "plot_arena": lambda c, w: run_stamp(c),
-    "plot_aggregate": lambda c, w: (evaluation_settings(c), run_stamp(c)),
-    "plot_training": lambda c, w: run_stamp(c),
-    # analysis.results.build_pca reads these three keys of the section it is given.
-    "analyse_pca": lambda c, w: (
-        [c["analysis"][k] for k in ("components", "bootstrap_samples", "confidence")],
-        int(c["seed"]),
-    ),
-    "plot_pca": lambda c, w: run_stamp(c),
-    "summarise_pca": lambda c, w: run_stamp(c),
-    "collect_provenance": lambda c, w: None,
-}
 MODEL_RULES = ("collect_dagger", "train_dagger")
 
 
@@ -104,38 +58,43 @@ def _jobs(config):
     }
 
 
-def test_every_rule_has_a_builder_and_the_snakefile_passes_each_one_its_config():
+def test_the_snakefile_passes_every_rule_its_job_config():
+    # What each adapter reads of it is checked on the tiny run's jobs themselves
+    # (tests/test_tiny_run.py: every job runs on a recording configuration).
     rules = {*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy"}
-    assert set(BUILDERS) == rules
     text = "".join(p.read_text() for p in (REPO / "workflow/rules").glob("*.smk"))
+    declared = set(re.findall(r"^rule (\w+):", text, flags=re.MULTILINE))
+    assert declared - {"all"} == rules
     for rule in rules:
         block = text.split(f"rule {rule}:", 1)[1].split("\nrule ", 1)[0]
         assert f'config=job_config("{rule}")' in block, rule
 
 
 @pytest.mark.parametrize("preset", [(), ("config/tiny.yaml",), ("config/paper.yaml",)])
-def test_settings_build_from_the_job_config_alone(preset):
+def test_the_typed_settings_build_from_a_job_config_and_note_what_they_read(preset):
     config = _resolved(*preset)
-    for (rule, wildcards), subset in _jobs(config).items():
-        # A full config is never in reach: only the subset (a deep copy) goes in.
-        BUILDERS[rule](copy.deepcopy(subset), dict(wildcards))
-        assert subset["preset"] == config["preset"]
+    wildcards = {"model": "flynn", "training_seed": 1, "condition": "blind"}
+    recording = jobs.RecordingConfig(jobs.job_config(config, "train_dagger", wildcards))
+    settings = dagger_settings(recording, "flynn")
+    assert settings.training_seed == 1 and settings.train.ratios["pre_collision"] == 0.25
+    # The family's section is read key by key; the other family's is not there at all.
+    assert "dagger.connectome.ratios.pre_collision" in recording.reads
+    assert not any(key.startswith("dagger.vision") for key in recording.reads)
+    plain = jobs.job_config(config, "evaluate_policy", wildcards)
+    evaluation = jobs.RecordingConfig(plain)
+    shard_settings(evaluation, "blind", 10)
+    assert "evaluation.max_steps" in evaluation.reads
+    assert jobs.leaf_keys(plain) >= evaluation.reads
 
 
-def test_the_job_config_is_the_same_view_the_full_config_gives():
-    config = _resolved()
-    for (rule, wildcards), subset in _jobs(config).items():
-        if rule in ("merge_evaluation", "collect_provenance", "download_imagenet_weights"):
-            continue
-        if rule.startswith(("plot", "summarise_pca", "make_table1")):
-            continue  # the stamp hashes the configuration the job read: the subset
-        built_from_subset = BUILDERS[rule](subset, dict(wildcards))
-        # The full configuration describes its first training run; a job names its own.
-        run = {"training_seed": dict(wildcards)["training_seed"]} if rule in MODEL_RULES else {}
-        built_from_full = BUILDERS[rule](config | run, dict(wildcards))
-        if rule == "train_dagger":  # the checkpoint records only the family's model section
-            built_from_subset, built_from_full = built_from_subset[:2], built_from_full[:2]
-        assert built_from_subset == built_from_full, rule
+def test_a_recording_config_notes_leaves_read_by_key_get_items_and_unpacking():
+    plain = {"a": {"b": 1, "c": [2]}, "d": 3, "e": {"f": 4}, "g": 5}
+    recording = jobs.RecordingConfig(plain)
+    assert {**recording["a"]} == {"b": 1, "c": [2]}
+    assert recording.get("d") == 3 and recording.get("missing", 7) == 7
+    assert [value for _, value in recording["e"].items()] == [4]
+    assert recording.reads == {"a.b", "a.c", "d", "e.f"}
+    assert jobs.leaf_keys(plain) - recording.reads == {"g"}
 
 
 def test_a_missing_key_is_a_key_error_naming_it():

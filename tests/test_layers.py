@@ -34,13 +34,15 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.compare",
             "flynn.rulekit",
             "flynn.jobs",
+            "flynn.roster",
+            "flynn.download",
         ),
     ),
     ("connectome", ("flynn.connectome",)),
     ("env", ("flynn.env",)),
     ("expert", ("flynn.expert",)),
     ("models", ("flynn.models",)),
-    ("rollout", ("flynn.rollout",)),
+    ("lockstep", ("flynn.lockstep",)),
     ("dagger", ("flynn.dagger",)),
     ("evaluate", ("flynn.evaluate",)),
     ("analysis", ("flynn.analysis",)),
@@ -50,11 +52,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("cli", ("flynn.cli", "flynn.rerun", "flynn.protocol")),
 )
 RANK = {name: rank for rank, (_, names) in enumerate(LAYERS) for name in names}
-
-# Upward imports that are known and owned elsewhere, with the reason; each must still occur, so
-# that an entry goes away with the import it excuses.
-KNOWN_UPWARD: dict[tuple[str, str], str] = {}
-
 
 def module_name(path: Path) -> str:
     """Dotted name of a source file under ``SRC`` (a package's __init__ names the package)."""
@@ -128,16 +125,7 @@ def test_every_module_is_in_a_layer():
 
 def test_imports_point_only_downward():
     upward, _ = upward_imports()
-    offending = [pair for pair in upward if pair not in KNOWN_UPWARD]
-    assert not offending, f"{len(offending)} upward import(s):\n{_describe(offending)}"
-
-
-def test_known_upward_imports_still_exist():
-    upward, _ = upward_imports()
-    stale = [pair for pair in KNOWN_UPWARD if pair not in upward]
-    assert not stale, "no longer imported, drop from KNOWN_UPWARD:\n" + "\n".join(
-        f"  {importer} -> {target}" for importer, target in stale
-    )
+    assert not upward, f"{len(upward)} upward import(s):\n{_describe(upward)}"
 
 
 def test_imports_are_found_in_every_form(tmp_path, monkeypatch):
@@ -162,3 +150,16 @@ def test_imports_are_found_in_every_form(tmp_path, monkeypatch):
         "flynn.io",
         "flynn.pkg.sibling",
     }
+
+
+def test_an_upward_import_is_found(tmp_path, monkeypatch):
+    # The core's flynn.io importing the CLI (the top layer), inside a function.
+    root = tmp_path / "flynn"
+    root.mkdir()
+    for name in ("__init__.py", "cli.py"):
+        (root / name).touch()
+    (root / "io.py").write_text("def f():\n    from flynn import cli\n")
+    monkeypatch.setattr(f"{__name__}.SRC", tmp_path)
+    upward, unplaced = upward_imports()
+    assert upward == [("flynn.io", "flynn.cli")] and unplaced == []
+    assert "flynn.io (core) imports flynn.cli (cli)" in _describe(upward)

@@ -2,6 +2,7 @@ import json
 
 import pytest
 
+from flynn.config import config_sha256
 from flynn.errors import InputError
 from flynn.rulekit import Job, run_rule
 
@@ -62,3 +63,27 @@ def test_missing_output_is_an_error(tmp_path):
             job=_job(tmp_path, [tmp_path / "never.txt"]),
             exit_on_error=False,
         )
+
+
+def test_a_recorded_job_notes_the_config_keys_its_body_read(tmp_path, monkeypatch):
+    folder = tmp_path / "reads"
+    monkeypatch.setenv("FLYNN_RECORD_CONFIG_READS", str(folder))
+    output = tmp_path / "a.txt"
+    job = _job(tmp_path, [output])
+    job.config = {"preset": "tiny", "seed": 0, "evaluation": {"episodes": 3, "max_steps": 9}}
+
+    def body(job):
+        assert isinstance(job.config, dict)
+        output.write_text(str({**job.config["evaluation"]}["episodes"] + job.config["seed"]))
+
+    run_rule(None, body, job=job)
+    record = json.loads((folder / "demo" / "model=flynn.json").read_text())
+    assert record == {
+        "rule": "demo",
+        "passed": ["evaluation.episodes", "evaluation.max_steps", "preset", "seed"],
+        "read": ["evaluation.episodes", "evaluation.max_steps", "seed"],
+    }
+    # The sidecar hashes the plain configuration, not the recording one.
+    sidecar = json.loads((tmp_path / "a.txt.prov.json").read_text())
+    assert sidecar["config_sha256"] == config_sha256(job.config)
+    assert type(job.config) is dict

@@ -178,3 +178,60 @@ def machine_memory_mb() -> int:
     if limit.isdigit():
         total = min(total, int(limit))
     return int(0.9 * total / 1e6)
+
+
+# Set to a folder, every job notes there which keys of its configuration its adapter read
+# (rulekit.run_rule): what tests/test_tiny_run.py holds the params of each rule to.
+RECORD_READS_VARIABLE = "FLYNN_RECORD_CONFIG_READS"
+
+
+class RecordingConfig(dict):
+    """A job's configuration that notes the dotted key of every value read from it.
+
+    A value counts as read when code takes it by key, ``get``, ``items`` or ``values``, or by
+    unpacking or converting its section (``{**section}``, ``dict(section)``); a section is
+    handed out as another RecordingConfig noting into the same set, so only the leaves that
+    code looks at are noted. It is a dict, so that what checks ``isinstance(x, dict)`` or
+    serialises the configuration works as with the plain one.
+    """
+
+    def __init__(self, data: Mapping[str, Any], reads: set[str] | None = None, prefix: str = ""):
+        super().__init__(data)
+        self.reads: set[str] = set() if reads is None else reads
+        self._prefix = prefix
+
+    def __getitem__(self, key: str) -> Any:
+        value = super().__getitem__(key)
+        path = f"{self._prefix}{key}"
+        if isinstance(value, dict):
+            return RecordingConfig(value, self.reads, f"{path}.")
+        self.reads.add(path)
+        return value
+
+    def get(self, key: str, default: Any = None) -> Any:
+        try:
+            return self[key]
+        except KeyError:
+            return default
+
+    # Overriding iteration also turns off CPython's fast path for {**x} and dict(x), which
+    # would copy the values without asking __getitem__.
+    def __iter__(self):
+        return iter(list(dict.keys(self)))
+
+    def items(self):  # type: ignore[override]
+        return [(key, self[key]) for key in dict.keys(self)]
+
+    def values(self):  # type: ignore[override]
+        return [self[key] for key in dict.keys(self)]
+
+
+def leaf_keys(config: Mapping[str, Any], prefix: str = "") -> set[str]:
+    """Dotted keys of every non-mapping value in ``config``."""
+    keys: set[str] = set()
+    for key, value in config.items():
+        if isinstance(value, Mapping):
+            keys |= leaf_keys(value, f"{prefix}{key}.")
+        else:
+            keys.add(f"{prefix}{key}")
+    return keys

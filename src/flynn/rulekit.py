@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -27,6 +28,8 @@ from typing import Any
 from flynn import allocator, numerics, provenance, tracking
 from flynn.config import config_sha256
 from flynn.errors import FlynnError
+from flynn.io import write_json
+from flynn.jobs import RECORD_READS_VARIABLE, RecordingConfig, leaf_keys
 
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 
@@ -129,6 +132,26 @@ def configure_logging(log_path: str | Path | None) -> logging.Logger:
     return logging.getLogger("flynn")
 
 
+def _run_body(body: Callable[[Job], Mapping[str, Any] | None], job: Job) -> Mapping[str, Any]:
+    """``body(job)``'s seeds; with FLYNN_RECORD_CONFIG_READS set, the keys of ``job.config``
+    the body read go to a JSON file in that folder, beside the keys the rule passed."""
+    folder = os.environ.get(RECORD_READS_VARIABLE)
+    if not folder or not job.config:
+        return body(job) or {}
+    plain = job.config
+    job.config = recording = RecordingConfig(plain)
+    try:
+        seeds = body(job) or {}
+    finally:
+        job.config = plain
+    name = "-".join(f"{key}={value}" for key, value in sorted(dict(job.wildcards).items()))
+    write_json(
+        Path(folder) / job.rule / f"{name or 'job'}.json",
+        {"rule": job.rule, "passed": sorted(leaf_keys(plain)), "read": sorted(recording.reads)},
+    )
+    return seeds
+
+
 def _job_device(job: Job) -> str:
     """The torch device the job's models ran on: "cpu" for a job that loads no torch or
     reads no ``device`` key (nothing of it can have run elsewhere)."""
@@ -192,7 +215,7 @@ def run_rule(
     job.logger.info("rule %s %s started", job.rule, dict(job.wildcards) or "")
     try:
         numerics.prepare_job(mode, job.threads, job.logger)
-        seeds = body(job) or {}
+        seeds = _run_body(body, job)
         missing = [str(p) for p in job.output_paths if not p.exists()]
         if missing:
             raise FlynnError(f"rule {job.rule}: outputs not written: {', '.join(missing)}")

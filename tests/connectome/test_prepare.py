@@ -6,6 +6,7 @@ import pytest
 
 from flynn.config import SyntheticConfig
 from flynn.connectome import prepare, synthetic
+from flynn.connectome.wiring import leak_classes
 from flynn.errors import InputError
 from flynn.io import read_connectome
 
@@ -59,15 +60,15 @@ def test_weights_have_the_target_spectral_radius(tmp_path):
     )
 
 
-def test_leak_classes_number_sorted_types_and_untyped_is_zero(tiny_fafb, tmp_path):
+def test_the_prepared_neurons_carry_the_leak_classes_of_their_cell_types(tiny_fafb, tmp_path):
+    # The numbering itself is wiring.leak_classes' (tests/connectome/test_wiring.py); here:
+    # prepare writes it for the consolidated types of the FAFB files and counts it in stats.
     stats = run(tiny_fafb.folder, tmp_path / "out")
-    neurons = read_connectome(tmp_path / "out").neurons.set_index("idx")
-    types = sorted({t for *_, t in tiny_fafb.neurons if t})
-    assert stats["leak_classes"] == len(types) + 1
-    for idx, row in neurons.iterrows():
-        expected = types.index(row["cell_type"]) + 1 if row["cell_type"] else 0
-        assert row["leak_class"] == expected, idx
-    assert neurons.loc[15, "leak_class"] == 0 and stats["untyped_neurons"] == 1
+    neurons = read_connectome(tmp_path / "out").neurons.sort_values("idx")
+    expected, names = leak_classes(neurons["cell_type"].to_numpy(dtype=object))
+    assert neurons["leak_class"].tolist() == expected.tolist()
+    assert stats["leak_classes"] == len(names) == len({t for *_, t in tiny_fafb.neurons if t}) + 1
+    assert stats["untyped_neurons"] == 1
 
 
 def test_ports_come_from_labels_and_positions_are_normalised(tiny_fafb, tmp_path):
