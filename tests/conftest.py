@@ -335,9 +335,15 @@ class TinyRun:
 
 
 def pytest_collection_modifyitems(config, items) -> None:
-    # The end-to-end tests last (in their order): the unit tests' answer comes first, and the
-    # shared run has the unit tests' time to finish.
-    items.sort(key=lambda item: item.get_closest_marker("slow") is not None)
+    # The unit tests first, then the end-to-end tests that run their own jobs, and last those
+    # that read the shared run (each group in its order): the unit tests' answer comes first,
+    # and the shared run has all that time to finish beside them.
+    items.sort(
+        key=lambda item: (
+            item.get_closest_marker("slow") is not None,
+            "tiny_run" in getattr(item, "fixturenames", ()),
+        )
+    )
 
 
 def pytest_collection_finish(session) -> None:
