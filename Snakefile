@@ -35,9 +35,10 @@ localrules:
 rule all:
     default_target: True
     input:
-        "results/connectome/fly/stats.json",
-        "results/connectome/smallworld/stats.json",
-        "results/connectome/rewired/stats.json",
+        expand(
+            f"{RESULTS}/connectome/{{wiring}}/stats.json",
+            wiring=flynn.roster.wirings(),
+        ),
         expand(
             f"{RESULTS}/models/{RUN}/iter{FINAL_ITERATION}/checkpoint.pt",
             model=DAGGER["models"],

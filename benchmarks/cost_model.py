@@ -22,6 +22,8 @@ from pathlib import Path
 
 from _measure import full_size_fly
 
+from flynn import roster
+
 # Mean episode length assumed for the counts (steps): the expert needs ~295 on average, a
 # failing student runs to 600; the default run's collection and evaluation logs give the
 # measured means for a given training state.
@@ -78,7 +80,8 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         full_size_fly(root, neurons, 38.4 if neurons > 50_000 else 24.0)
-        for model in ("flynn", "efficientnet", "mobilenet"):
+        # FLYNN stands for the connectome family (its models have FLYNN's size and sparsity).
+        for model in ("flynn", *roster.vision_models()):
             policy = build_policy(model, with_random_weights, connectome_root=root)
             policy.reset(batch)
             act = _per_step(lambda policy=policy: policy.act(observations), 20)

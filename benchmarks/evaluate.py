@@ -19,6 +19,8 @@ from pathlib import Path
 
 from _measure import full_size_fly
 
+from flynn import roster
+
 TARGET_SPEEDUP = 3.0
 
 
@@ -45,14 +47,18 @@ def _wirings(folder: Path, neurons: int, models: list[str]) -> Path:
 
 
 def _run(policy, seeds: list[int], max_steps: int, lockstep: bool) -> tuple[float, list]:
-    from flynn.evaluate.rollout import run_policy_episodes
+    """Seconds for the episodes of ``seeds`` and their finished envs."""
+    from flynn.lockstep import run_policy_alone
+
+    def episodes(batch: list[int]) -> list:
+        envs, _, _ = run_policy_alone(
+            policy, batch, texture="checker", vision="full", max_steps=max_steps
+        )
+        return envs
 
     started = time.perf_counter()
-    if lockstep:
-        outcomes = run_policy_episodes(policy, seeds, max_steps=max_steps)
-    else:
-        outcomes = [run_policy_episodes(policy, [s], max_steps=max_steps)[0] for s in seeds]
-    return time.perf_counter() - started, outcomes
+    envs = episodes(seeds) if lockstep else [episodes([s])[0] for s in seeds]
+    return time.perf_counter() - started, envs
 
 
 def main() -> None:
@@ -64,7 +70,7 @@ def main() -> None:
         "--models",
         nargs="+",
         default=["flynn", "smallworld"],
-        choices=["flynn", "smallworld", "rewired", "efficientnet", "mobilenet"],
+        choices=roster.by_family(),
     )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
@@ -94,14 +100,16 @@ def main() -> None:
             outcomes = {}
             for mode, lockstep in (("one_at_a_time", False), ("lockstep", True)):
                 seconds, outcomes[mode] = _run(policy, seeds, args.max_steps, lockstep)
-                steps = sum(o.steps for o in outcomes[mode])
+                steps = sum(env.steps for env in outcomes[mode])
                 figures[mode] = {
                     "seconds": round(seconds, 2),
                     "episodes_per_s": round(len(seeds) / seconds, 3),
                     "steps_per_s": round(steps / seconds, 1),
                 }
             same = all(
-                np.allclose(a.trajectory[["x", "y", "yaw"]], b.trajectory[["x", "y", "yaw"]])
+                np.allclose(
+                    a.trajectory.frame()[["x", "y", "yaw"]], b.trajectory.frame()[["x", "y", "yaw"]]
+                )
                 for a, b in zip(outcomes["lockstep"], outcomes["one_at_a_time"], strict=True)
             )
             speedup = figures["one_at_a_time"]["seconds"] / figures["lockstep"]["seconds"]

@@ -41,6 +41,8 @@ import numpy as np
 import torch
 from _measure import full_size_fly
 
+from flynn import roster
+
 REPO = Path(__file__).resolve().parents[1]
 SMALL_WIRING_NEURONS = 4_000
 # float32 on a GPU sums in another order than on the CPU: these bound the relative difference
@@ -125,7 +127,7 @@ def check_policies(device: torch.device, config: dict, connectome_root: Path) ->
 
     observations = _observation_stream(steps=5, batch=4)
     results: dict = {}
-    for name in ("flynn", "smallworld", "rewired", "efficientnet", "mobilenet"):
+    for name in roster.by_family():
         torch.manual_seed(0)
         cpu_policy = build_policy(name, config, connectome_root)
         device_policy = copy.deepcopy(cpu_policy).to(device)
@@ -322,7 +324,7 @@ def main() -> None:
         root = Path(scratch)
         small = full_size_fly(root / "small", SMALL_WIRING_NEURONS)
         (root / "connectome").mkdir()
-        for wiring in ("fly", "smallworld", "rewired"):  # one small wiring stands in for all
+        for wiring in roster.wirings():  # one small wiring stands in for all
             (root / "connectome" / wiring).symlink_to(small)
         config = config_module.resolve(
             {"models": {"vision": {"pretrained": "random"}}}, config_module.load_schema()

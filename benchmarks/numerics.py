@@ -185,24 +185,25 @@ def _train(resolved: dict[str, Any], work: Path, model: str, steps: int) -> dict
 
 
 def _rollout(resolved: dict[str, Any], work: Path) -> dict[str, Any]:
-    from flynn.evaluate.rollout import run_policy_episodes
+    from flynn.lockstep import run_policy_alone
     from flynn.models.registry import build_policy
 
     policy = build_policy("flynn", resolved, connectome_root=work)
+    arena = {"texture": "checker", "vision": "full"}
     # Untimed warm-up (the first GL context, llvmpipe's shader compilation), timed apart.
     started = time.perf_counter()
-    run_policy_episodes(policy, [1], max_steps=5)
+    run_policy_alone(policy, [1], max_steps=5, **arena)
     warm_up = time.perf_counter() - started
     seeds = list(range(1, ROLLOUT_EPISODES + 1))
     started = time.perf_counter()
-    outcomes = run_policy_episodes(policy, seeds, max_steps=ROLLOUT_STEPS)
+    envs, _, _ = run_policy_alone(policy, seeds, max_steps=ROLLOUT_STEPS, **arena)
     seconds = time.perf_counter() - started
     from flynn.env import render
 
     return {
         "seconds": seconds,
         "warm_up_seconds": warm_up,
-        "env_steps": sum(o.steps for o in outcomes),
+        "env_steps": sum(env.steps for env in envs),
         "gl": dict(render.GL_STRINGS),
     }
 
@@ -238,7 +239,7 @@ FAMILY_MODULES = {
     ),
     "train_connectome": ("torch", "flynn.models.registry", "flynn.dagger.train"),
     "train_vision": ("torch", "flynn.models.registry", "flynn.dagger.train"),
-    "rollout": ("torch", "mujoco", "flynn.models.registry", "flynn.evaluate.rollout"),
+    "rollout": ("torch", "mujoco", "flynn.models.registry", "flynn.lockstep"),
     "pca": ("flynn.analysis.results",),
 }
 

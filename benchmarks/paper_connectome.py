@@ -30,12 +30,13 @@ from pathlib import Path
 
 import yaml
 
+from flynn import roster
 from flynn.connectome.prepare import AUTHORS_POPULATIONS as AUTHORS
 from flynn.connectome.prepare import PAPER_V783, port_counts
 
 REPO = Path(__file__).resolve().parents[1]
 OVERLAYS = ("config/paper.yaml", "config/paper-size.yaml")
-TARGETS = ("fly", "smallworld", "rewired")
+TARGETS = roster.wirings()
 RULES = ("make_synthetic", "prepare_connectome", "make_smallworld", "make_rewired")
 PAPER_NEURONS = PAPER_V783["neurons"]
 PAPER_CONNECTIONS = PAPER_V783["connections"]

@@ -42,9 +42,11 @@ from pathlib import Path
 
 from _measure import in_fresh_process, peak_rss_gb
 
+from flynn import roster
+
 REPO = Path(__file__).resolve().parents[1]
 NODE_MEMORY_GB, NODE_SCRATCH_GB = 64.0, 200.0
-CONNECTOME_MODELS = ("flynn", "smallworld", "rewired")
+CONNECTOME_MODELS = roster.connectome_models()
 
 
 def _number(value: str) -> float:

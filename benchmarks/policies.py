@@ -38,6 +38,8 @@ from pathlib import Path
 
 from _measure import full_size_fly, in_fresh_process, peak_rss_gb
 
+from flynn import roster
+
 TARGET_SPEEDUP = 10.0
 TARGET_MEMORY_RATIO = 1 / 5
 TARGET_BATCHED_ACT = 6.0
@@ -290,7 +292,7 @@ def _act_orders(run, repeats: int) -> dict:
 def _cnn_comparison(run, repeats: int, micro_batches: dict[str, int]) -> dict:
     """Training-step ratios of each CNN against the earlier paths, both measured here."""
     results: dict = {}
-    for backbone in ("efficientnet", "mobilenet"):
+    for backbone in roster.vision_models():
         for preset, chunks in micro_batches.items():
             paths = ["flynn", "nchw_loop"] + (["channels_last_loop"] if preset == "default" else [])
             timed = 1 if preset == "paper" else repeats  # a paper-size step takes ~20-60 s
@@ -360,7 +362,7 @@ def main() -> None:
         sweep = {b: run("train_ours", b, args.chunk) for b in MICRO_BATCHES}
         batched = run("act_batched", 64)
         single = run("act_single", 64)
-        cnn_act = {name: run(f"cnn_{name}", 64) for name in ("efficientnet", "mobilenet")}
+        cnn_act = {name: run(f"cnn_{name}", 64) for name in roster.vision_models()}
         micro = {**CNN_MICRO_BATCHES, "paper": args.paper_cnn_chunks}
         cnn_train = _cnn_comparison(run, args.cnn_repeats, micro) if args.cnn_repeats else {}
     fitting = {b: r for b, r in sweep.items() if b < 64 or r["peak_gb"] <= CHUNK_MEMORY_GB}

@@ -214,6 +214,8 @@ def closed_port_url() -> str:
 
 # Typed settings at the schema's defaults (the one place defaults live), changed per test.
 SCHEMA_DEFAULTS = config_module.schema_defaults()
+# The evaluation's interval level and test threshold, for the statistics' keyword arguments.
+STATISTICS = {key: SCHEMA_DEFAULTS["evaluation"][key] for key in ("confidence", "significance")}
 
 
 def prepare_cfg(**changes):

@@ -2,9 +2,10 @@ import dataclasses
 import json
 
 import numpy as np
+import pytest
 import yaml
 
-from flynn import cli
+from flynn import cli, roster
 
 from .conftest import REPO
 
@@ -144,3 +145,16 @@ def test_synthetic_options_left_out_take_the_schema_defaults(tmp_path, monkeypat
     assert cli.main(["connectome", "synthetic", str(tmp_path), "--seed", "5"]) == 0
     defaults = config_module.synthetic_config(config_module.schema_defaults())
     assert seen == [dataclasses.replace(defaults, seed=5)]
+
+
+def test_rerun_takes_the_rosters_models(capsys):
+    parser = cli.build_parser()
+    for model in roster.names():
+        args = parser.parse_args(["rerun", model, "--configfile", "c.yaml"])
+        assert args.model == model and args.snakemake_args == ["--configfile", "c.yaml"]
+    with pytest.raises(SystemExit) as exit_:
+        parser.parse_args(["rerun", "resnet"])
+    assert exit_.value.code == 2
+    # Listed family by family, as the schema lists them.
+    choices = ", ".join(f"'{name}'" for name in roster.by_family())
+    assert f"invalid choice: 'resnet' (choose from {choices})" in capsys.readouterr().err

@@ -53,6 +53,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 RANK = {name: rank for rank, (_, names) in enumerate(LAYERS) for name in names}
 
+
 def module_name(path: Path) -> str:
     """Dotted name of a source file under ``SRC`` (a package's __init__ names the package)."""
     parts = list(path.relative_to(SRC).with_suffix("").parts)

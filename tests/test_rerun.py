@@ -1,6 +1,10 @@
-"""flynn rerun: which files of a model's branch it forces, and when it calls the branch done."""
+"""flynn rerun: which files of a model's branch it forces, and when it calls the branch done.
+
+The branch comes from the workflow's DAG as ``snakemake --dry-run`` lists it; the tests hand
+over listings written in Snakemake's format (and one real dry run, marked slow)."""
 
 import os
+import sys
 import time
 
 import pytest
@@ -10,10 +14,14 @@ from flynn.errors import FlynnError
 from flynn.rerun import (
     branch_files,
     files_to_force,
+    parse_dry_run,
+    plan_command,
     rerun,
     snakemake_command,
     take_training_seed,
 )
+
+from .conftest import REPO
 
 BRANCH = [
     "results/models/flynn/seed0/iter1/data/shard0.parquet",
@@ -26,6 +34,97 @@ BRANCH = [
     "results/eval/flynn/seed0/blind/shard0.states.npy",
     "results/eval/flynn/seed0/blind.parquet",
 ]
+WIRING = [f"results/connectome/fly/{name}" for name in ("neurons.parquet", "weights.npz")]
+
+
+def _job(rule, output, input=(), **wildcards):
+    lines = [f"rule {rule}:"]
+    if input:
+        lines.append(f"    input: {', '.join(input)}")
+    lines += [f"    output: {', '.join(output)}", f"    log: results/logs/{rule}.log"]
+    if wildcards:
+        lines.append(f"    wildcards: {', '.join(f'{k}={v}' for k, v in wildcards.items())}")
+    lines.append("    resources: tmpdir=/tmp")
+    return "[Thu Dec 17 11:30:03 2026]\n" + "\n".join(lines)
+
+
+def _dry_run(models=("flynn", "mobilenet"), seeds=(0,), iterations=2, shards=2):
+    """A dry run's listing of a workflow like ours: the wiring, per model and training run the
+    DAgger iterations and one condition's evaluation, Table 1 and the PCA, which reads the
+    states but is not part of Table 1."""
+    jobs = [_job("prepare_connectome", WIRING)]
+    merged = []
+    for model in models:
+        wiring = WIRING if model == "flynn" else []
+        for seed in seeds:
+            run = f"{model}/seed{seed}"
+            models_dir, eval_dir = f"results/models/{run}", f"results/eval/{run}"
+            ids = {"model": model, "training_seed": seed}
+            for i in range(1, iterations + 1):
+                previous = [f"{models_dir}/iter{i - 1}/checkpoint.pt"] if i > 1 else []
+                pool = [
+                    f"{models_dir}/iter{k}/data/shard{s}.parquet"
+                    for k in range(1, i + 1)
+                    for s in range(shards)
+                ]
+                for s in range(shards):
+                    jobs.append(
+                        _job(
+                            "collect_dagger",
+                            [f"{models_dir}/iter{i}/data/shard{s}.parquet"],
+                            [*previous, *wiring],
+                            **ids,
+                            iteration=i,
+                            shard=s,
+                        )
+                    )
+                outputs = ("checkpoint.pt", "train_log.parquet", "validation.json")
+                jobs.append(
+                    _job(
+                        "train_dagger",
+                        [f"{models_dir}/iter{i}/{name}" for name in outputs],
+                        [*pool, *previous, *wiring],
+                        **ids,
+                        iteration=i,
+                    )
+                )
+            shard = f"{eval_dir}/blind/shard0"
+            final = f"{models_dir}/iter{iterations}/checkpoint.pt"
+            suffixes = (".parquet", ".trajectories.parquet", ".states.npy")
+            jobs.append(
+                _job(
+                    "evaluate_policy",
+                    [shard + suffix for suffix in suffixes],
+                    [final, *wiring],
+                    **ids,
+                    condition="blind",
+                    shard=0,
+                )
+            )
+            outputs = [f"{eval_dir}/blind.parquet", f"{eval_dir}/blind.trajectories.parquet"]
+            jobs.append(
+                _job(
+                    "merge_evaluation",
+                    outputs,
+                    [f"{shard}.parquet", f"{shard}.trajectories.parquet"],
+                    **ids,
+                    condition="blind",
+                )
+            )
+            merged.append(outputs[0])
+            jobs.append(
+                _job(
+                    "analyse_pca",
+                    [f"results/analysis/{run}/pca.json"],
+                    [f"{shard}.states.npy"],
+                    **ids,
+                )
+            )
+    jobs.append(_job("make_table1", ["results/table1.tex", "results/table1.csv"], merged))
+    jobs.append(_job("all", [], ["results/table1.tex"]))
+    header = "Building DAG of jobs...\nJob stats:\njob      count\n-----  -------\nall          1\n"
+    footer = "This was a dry-run (flag -n). The order of jobs does not reflect the order."
+    return "\n".join([header, *jobs, footer]) + "\n"
 
 
 def _make(root, paths, mtime):
@@ -36,61 +135,119 @@ def _make(root, paths, mtime):
         os.utime(file, (mtime, mtime))
 
 
-def test_branch_files_come_in_dag_order_without_sidecars(tmp_path):
+@pytest.fixture
+def dag():
+    return parse_dry_run(_dry_run())
+
+
+def test_the_dry_run_listing_is_read_job_by_job():
+    text = (
+        "Building DAG of jobs...\n"
+        "Job stats:\njob                   count\n------------------  -------\n"
+        "collect_dagger           20\n\n"
+        "[Thu Dec 17 11:28:31 2026]\n"
+        "rule train_dagger:\n"
+        "    input: results/models/flynn/seed1/iter1/data/shard0.parquet, "
+        "results/connectome/fly/weights.npz\n"
+        "    output: results/models/flynn/seed1/iter1/checkpoint.pt, "
+        "results/models/flynn/seed1/iter1/train_log.parquet, "
+        "results/models/flynn/seed1/iter1/validation.json\n"
+        "    log: results/logs/train_dagger/flynn/seed1/iter1.log\n"
+        "    jobid: 36\n"
+        "    reason: Forced execution\n"
+        "    wildcards: model=flynn, training_seed=1, iteration=1\n"
+        "    priority: 1035\n"
+        "    resources: tmpdir=/tmp, gpu=0, mem_mb=4000, mem=4 GB, mem_mib=3815\n"
+        "[Thu Dec 17 11:28:31 2026]\n"
+        "localrule make_table1:\n"
+        "    input: results/eval/flynn/seed1/blind.parquet\n"
+        "    output: results/table1.tex, results/table1.csv, results/table1_seeds.csv\n"
+        "    jobid: 45\n"
+        "Job stats:\njob      count\n"
+    )
+    train, table = parse_dry_run(text)
+    assert train.rule == "train_dagger" and table.rule == "make_table1"
+    assert train.wildcards == {"model": "flynn", "training_seed": "1", "iteration": "1"}
+    assert train.inputs[1] == "results/connectome/fly/weights.npz"
+    assert train.outputs[2] == "results/models/flynn/seed1/iter1/validation.json"
+    assert table.wildcards == {} and table.outputs[0] == "results/table1.tex"
+
+
+def test_branch_files_come_in_dag_order_without_sidecars_or_other_jobs(tmp_path, dag):
     _make(tmp_path, BRANCH[::-1], 1000.0)
     _make(tmp_path, ["results/models/flynn/seed0/iter1/checkpoint.pt.prov.json"], 1000.0)
     _make(tmp_path, ["results/models/mobilenet/seed0/iter1/checkpoint.pt"], 1000.0)
-    order = [f.path for f in branch_files(tmp_path, "flynn")]
+    # The PCA reads the branch's states but Table 1 is not made from it; the wiring is shared.
+    _make(tmp_path, ["results/analysis/flynn/seed0/pca.json", *WIRING], 1000.0)
+    order = [f.path for f in branch_files(tmp_path, dag, "flynn")]
     assert sorted(order) == sorted(BRANCH)
     assert order.index(BRANCH[0]) < order.index(BRANCH[2]) < order.index(BRANCH[4])
     assert order.index(BRANCH[5]) < order.index(BRANCH[6]) < order.index(BRANCH[8])
-    assert all("mobilenet" not in p and not p.endswith(".prov.json") for p in order)
+    assert [f.path for f in branch_files(tmp_path, dag, "mobilenet")] == [
+        "results/models/mobilenet/seed0/iter1/checkpoint.pt"
+    ]
 
 
-def test_first_call_forces_the_first_collection_shards(tmp_path):
+def test_first_call_forces_the_first_collection_shards(tmp_path, dag):
     _make(tmp_path, BRANCH, 1000.0)
-    assert files_to_force(tmp_path, "flynn", since=2000.0) == BRANCH[:2]
+    assert files_to_force(tmp_path, dag, "flynn", since=2000.0) == BRANCH[:2]
 
 
-def test_after_an_interruption_it_forces_where_the_branch_stopped(tmp_path):
+def test_after_an_interruption_it_forces_where_the_branch_stopped(tmp_path, dag):
     _make(tmp_path, BRANCH, 1000.0)
     _make(tmp_path, BRANCH[:3], 3000.0)  # iteration 1 was remade before the kill
-    assert files_to_force(tmp_path, "flynn", since=2000.0) == [BRANCH[3]]  # validation.json
+    assert files_to_force(tmp_path, dag, "flynn", since=2000.0) == [BRANCH[3]]  # validation
     _make(tmp_path, BRANCH[:6], 3000.0)  # training finished, evaluation was killed
-    assert files_to_force(tmp_path, "flynn", since=2000.0) == BRANCH[6:8]
+    assert files_to_force(tmp_path, dag, "flynn", since=2000.0) == BRANCH[6:8]
     _make(tmp_path, BRANCH, 3000.0)
-    assert files_to_force(tmp_path, "flynn", since=2000.0) == []
+    assert files_to_force(tmp_path, dag, "flynn", since=2000.0) == []
 
 
 def test_one_training_run_is_a_branch_of_its_own(tmp_path):
+    dag = parse_dry_run(_dry_run(seeds=(0, 1)))
     second = [p.replace("/seed0/", "/seed1/") for p in BRANCH]
     _make(tmp_path, BRANCH + second, 1000.0)
-    assert [f.path for f in branch_files(tmp_path, "flynn", 1)] == sorted(
-        second, key=[f.path for f in branch_files(tmp_path, "flynn")].index
+    assert [f.path for f in branch_files(tmp_path, dag, "flynn", 1)] == sorted(
+        second, key=[f.path for f in branch_files(tmp_path, dag, "flynn")].index
     )
     # All runs: iteration 1's shards of both runs first; one run: only its own.
-    assert files_to_force(tmp_path, "flynn", since=2000.0) == sorted(BRANCH[:2] + second[:2])
-    assert files_to_force(tmp_path, "flynn", since=2000.0, training_seed=1) == second[:2]
-
-
-def test_runs_outside_the_configuration_are_not_part_of_the_branch(tmp_path):
-    (tmp_path / "Snakefile").write_text("")
-    (tmp_path / "config.yaml").write_text("{}\n")
-    (tmp_path / "seeds.yaml").write_text("dagger: {training_seeds: [0, 1]}\n")
-    second = [p.replace("/seed0/", "/seed1/") for p in BRANCH]
-    _make(tmp_path, BRANCH + second, 1000.0)
-    # config.yaml trains run 0 only: run 1's files (a config/seeds.yaml run) are left out.
-    configured = rerun_module.configured_training_seeds([], tmp_path)
-    assert configured == [0]
-    assert files_to_force(tmp_path, "flynn", 2000.0, configured=configured) == BRANCH[:2]
-    overlay = ["--configfile", str(tmp_path / "seeds.yaml"), "-n"]
-    assert rerun_module.configured_training_seeds(overlay, tmp_path) == [0, 1]
-    with pytest.raises(FlynnError, match=r"--training-seed 1: not a training run .*\[0\]"):
-        rerun("flynn", root=tmp_path, run=lambda c: 0, training_seed=1)
+    assert files_to_force(tmp_path, dag, "flynn", since=2000.0) == sorted(BRANCH[:2] + second[:2])
+    assert files_to_force(tmp_path, dag, "flynn", 2000.0, training_seed=1) == second[:2]
     # Runs interrupted at different stages each go on from their own earliest stale stage.
     _make(tmp_path, BRANCH[:3], 3000.0)
-    forced = files_to_force(tmp_path, "flynn", 2000.0, configured=[0, 1])
-    assert sorted(forced) == sorted([BRANCH[3], *second[:2]])
+    assert sorted(files_to_force(tmp_path, dag, "flynn", 2000.0)) == sorted(
+        [BRANCH[3], *second[:2]]
+    )
+
+
+def test_runs_and_models_outside_the_workflow_are_not_part_of_the_branch(tmp_path, dag):
+    (tmp_path / "Snakefile").write_text("")
+    second = [p.replace("/seed0/", "/seed1/") for p in BRANCH]
+    _make(tmp_path, BRANCH + second, 1000.0)
+    # The DAG trains run 0 only: run 1's files (left by a run of another config) are left out.
+    assert files_to_force(tmp_path, dag, "flynn", 2000.0) == BRANCH[:2]
+    assert rerun_module.model_runs(dag, "flynn") == [0]
+    listing = _dry_run()
+    with pytest.raises(FlynnError, match=r"--training-seed 1: not a training run .*\[0\]"):
+        rerun("flynn", root=tmp_path, run=lambda c: 0, training_seed=1, plan=lambda c: listing)
+    with pytest.raises(FlynnError, match=r"no job of rewired \(is it among dagger\.models\?\)"):
+        rerun("rewired", root=tmp_path, run=lambda c: 0, plan=lambda c: listing)
+    assert not (tmp_path / "results/.rerun").exists()  # refused before it started
+
+
+def test_the_dry_run_takes_the_users_workflow_and_config_and_fails_in_one_line():
+    extra = ["-d", "work", "--configfile", "a.yaml", "b.yaml", "--omit-from", "evaluate_policy"]
+    extra += ["-n", "--config", "seed=3", "--cores", "2", "--profile=profiles/slurm", "-R", "x"]
+    command = plan_command(extra)
+    assert command[1:6] == ["-m", "snakemake", "--dry-run", "--forceall", "--rerun-incomplete"]
+    # What runs may be cut short (--omit-from, targets); the branch is the whole DAG's.
+    kept = ["-d", "work", "--configfile", "a.yaml", "b.yaml", "--config", "seed=3"]
+    assert command[6:] == [*kept, "--profile=profiles/slurm"]
+    failing = [sys.executable, "-c", "import sys; print('bad config key', file=sys.stderr); 1/0"]
+    with pytest.raises(FlynnError, match="snakemake --dry-run exited with 1: ZeroDivisionError"):
+        rerun_module.dry_run(failing)
+    echo = [sys.executable, "-c", "print('rule all:')"]
+    assert rerun_module.dry_run(echo) == "rule all:\n"
 
 
 def test_the_training_seed_option_is_taken_from_the_snakemake_arguments():
@@ -114,16 +271,21 @@ def test_the_command_builds_the_default_target_with_the_forced_files():
 
 def test_rerun_keeps_its_marker_until_the_branch_is_done(tmp_path, monkeypatch):
     (tmp_path / "Snakefile").write_text("")
-    (tmp_path / "config.yaml").write_text("{}\n")  # dagger.training_seeds: [0]
     _make(tmp_path, BRANCH, time.time() - 100)
-    calls = []
+    calls, plans = [], []
+
+    def plan(command):
+        plans.append(command)
+        return _dry_run()
 
     def killed(command):  # snakemake remade iteration 1 and was killed
         calls.append(command)
         _make(tmp_path, BRANCH[:3], time.time() + 1)
         return 137
 
-    assert rerun("flynn", root=tmp_path, run=killed, log=lambda _: None) == 1
+    extra = ["--configfile", "config/tiny.yaml"]
+    assert rerun("flynn", extra, root=tmp_path, run=killed, log=lambda _: None, plan=plan) == 1
+    assert plans == [plan_command(extra)]
     assert calls[0][calls[0].index("--forcerun") + 1 :][:2] == BRANCH[:2]
     marker = tmp_path / "results/.rerun/flynn.started"
     assert marker.is_file()
@@ -139,12 +301,15 @@ def test_rerun_keeps_its_marker_until_the_branch_is_done(tmp_path, monkeypatch):
         _make(tmp_path, BRANCH, time.time() + 2)
         return 0
 
-    assert rerun("flynn", root=tmp_path, run=finishes, log=lambda _: None) == 0
+    assert rerun("flynn", root=tmp_path, run=finishes, log=lambda _: None, plan=plan) == 0
     assert calls[1][calls[1].index("--forcerun") + 1] == BRANCH[3]  # went on, not over
     assert not marker.exists()
     # A rerun of one training run keeps a marker of its own.
     messages = []
-    assert rerun("flynn", root=tmp_path, run=killed, log=messages.append, training_seed=0) == 1
+    assert (
+        rerun("flynn", root=tmp_path, run=killed, log=messages.append, training_seed=0, plan=plan)
+        == 1
+    )
     assert (tmp_path / "results/.rerun/flynn.seed0.started").is_file()
     assert "flynn --training-seed 0" in messages[-1]
 
@@ -154,10 +319,33 @@ def test_a_held_lock_is_a_one_line_error_naming_unlock(tmp_path):
     (tmp_path / ".snakemake/locks").mkdir(parents=True)
     (tmp_path / ".snakemake/locks/0.input.lock").write_text("")
     with pytest.raises(FlynnError, match="snakemake --unlock"):
-        rerun("flynn", root=tmp_path, run=lambda c: 0)
+        rerun("flynn", root=tmp_path, run=lambda c: 0, plan=lambda c: _dry_run())
 
 
 def test_the_workflow_folder_comes_from_snakemakes_directory_option(tmp_path):
     with pytest.raises(FlynnError, match="no Snakefile"):
-        rerun("flynn", ["-d", str(tmp_path)], run=lambda c: 0)
+        rerun("flynn", ["-d", str(tmp_path)], run=lambda c: 0, plan=lambda c: _dry_run())
     assert rerun_module._option(["--directory=/x", "-s", "S"], ("-d", "--directory")) == "/x"
+
+
+@pytest.mark.slow
+def test_the_branch_of_the_real_workflow(tmp_path):
+    """The repository's workflow on the tiny preset, as flynn rerun reads it."""
+    extra = ["-s", str(REPO / "Snakefile"), "-d", str(tmp_path)]
+    extra += ["--configfile", str(REPO / "config/tiny.yaml")]
+    jobs = parse_dry_run(rerun_module.dry_run(plan_command(extra)))
+    branch = rerun_module.branch_jobs(jobs, "smallworld", training_seed=1)
+    rules = [jobs[k].rule for k in sorted(branch, key=branch.get)]
+    # config/tiny.yaml: 2 iterations of 1 shard, 5 conditions of 1 shard, runs 0 and 1.
+    assert (
+        rules
+        == ["collect_dagger", "train_dagger"] * 2
+        + ["evaluate_policy"] * 5
+        + ["merge_evaluation"] * 5
+    )
+    assert {jobs[k].wildcards["training_seed"] for k in branch} == {"1"}
+    assert rerun_module.model_runs(jobs, "smallworld") == [0, 1]
+    outputs = {path for k in branch for path in jobs[k].outputs}
+    assert "results/models/smallworld/seed1/iter2/validation.json" in outputs
+    assert "results/eval/smallworld/seed1/blind/shard0.states.npy" in outputs
+    assert not {p for p in outputs if p.startswith(("results/analysis", "results/connectome"))}

@@ -12,10 +12,11 @@ import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TypeAlias
 
 import yaml
 
-from flynn import __version__, allocator
+from flynn import __version__, allocator, roster
 from flynn.errors import FlynnError
 
 
@@ -238,37 +239,44 @@ def cmd_models_summary(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``flynn`` command."""
-    parser = argparse.ArgumentParser(prog="flynn", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"flynn {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True)
+# What add_subparsers returns: each command group adds its commands to it.
+Commands: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
 
-    def with_config(sub: argparse.ArgumentParser, positionals: bool = False):
-        # As Snakemake takes it, one --configfile may name several files; a command with
-        # positional arguments takes one file per --configfile, or it would swallow them.
-        sub.add_argument(
-            "--configfile",
-            type=Path,
-            nargs=1 if positionals else "+",
-            action="extend",
-            default=[],
-            help="config overrides on top of config.yaml, in order"
-            + (" (repeatable)" if positionals else " (several after one --configfile)"),
-        )
-        sub.add_argument(
-            "--no-default",
-            action="store_true",
-            help="do not start from the repository's config.yaml",
-        )
-        return sub
 
-    sub = with_config(commands.add_parser("config", help="validate and print the resolved config"))
+def _with_config(
+    sub: argparse.ArgumentParser, positionals: bool = False
+) -> argparse.ArgumentParser:
+    """``sub`` with the options that choose the configuration (--configfile, --no-default)."""
+    # As Snakemake takes it, one --configfile may name several files; a command with
+    # positional arguments takes one file per --configfile, or it would swallow them.
+    sub.add_argument(
+        "--configfile",
+        type=Path,
+        nargs=1 if positionals else "+",
+        action="extend",
+        default=[],
+        help="config overrides on top of config.yaml, in order"
+        + (" (repeatable)" if positionals else " (several after one --configfile)"),
+    )
+    sub.add_argument(
+        "--no-default",
+        action="store_true",
+        help="do not start from the repository's config.yaml",
+    )
+    return sub
+
+
+def _add_config_command(commands: Commands) -> None:
+    """flynn config."""
+    sub = _with_config(commands.add_parser("config", help="validate and print the resolved config"))
     sub.add_argument(
         "--markdown", action="store_true", help="print every key of the schema as a table"
     )
     sub.set_defaults(run=cmd_config)
 
+
+def _add_connectome_commands(commands: Commands) -> None:
+    """flynn connectome synthetic / prepare / download / stats."""
     connectome = commands.add_parser("connectome", help="connectome stage").add_subparsers(
         dest="action", required=True
     )
@@ -284,13 +292,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--min-synapses", type=int, help=f"{schema} connectome.min_synapses")
     sub.add_argument("--seed", type=int, help=f"{schema} seed")
     sub.set_defaults(run=cmd_synthetic)
-    sub = with_config(
+    sub = _with_config(
         connectome.add_parser("prepare", help="FAFB files -> prepared wiring"), positionals=True
     )
     sub.add_argument("raw", type=Path, help="folder with the FAFB-format files")
     sub.add_argument("out", type=Path, help="output folder (neurons, weights, ports, stats)")
     sub.set_defaults(run=cmd_prepare)
-    sub = with_config(
+    sub = _with_config(
         connectome.add_parser("download", help="download the FlyWire Codex files"),
         positionals=True,
     )
@@ -302,6 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("folder", type=Path)
     sub.set_defaults(run=cmd_stats)
 
+
+def _add_expert_commands(commands: Commands) -> None:
+    """flynn episode and flynn expert-eval: the expert driving alone."""
     sub = commands.add_parser("episode", help="drive the expert for one episode: video + PNG")
     sub.add_argument("--seed", type=int, default=1)
     sub.add_argument("--texture", choices=["checker", "realistic"], default="checker")
@@ -327,18 +338,26 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--json", type=Path)
     sub.set_defaults(run=cmd_expert_eval)
 
+
+def _add_models_commands(commands: Commands) -> None:
+    """flynn models summary."""
     models = commands.add_parser("models", help="the policies").add_subparsers(
         dest="action", required=True
     )
-    sub = with_config(models.add_parser("summary", help="parameters, neurons, edges, input size"))
+    sub = _with_config(models.add_parser("summary", help="parameters, neurons, edges, input size"))
+    folders = [f"{wiring}/" for wiring in roster.wirings()]
+    listed = f"{', '.join(folders[:-1])} and {folders[-1]}" if len(folders) > 1 else folders[0]
     sub.add_argument(
         "--connectome",
         type=Path,
         default=Path("results/connectome"),
-        help="folder holding the prepared fly/, smallworld/ and rewired/ wirings",
+        help=f"folder holding the prepared {listed} wirings",
     )
     sub.set_defaults(run=cmd_models_summary)
 
+
+def _add_provenance_commands(commands: Commands) -> None:
+    """flynn prov / audit / compare / manifest: where results come from and how runs differ."""
     sub = commands.add_parser("prov", help="show the provenance sidecar of a result file")
     sub.add_argument("file", type=Path)
     sub.add_argument("--json", action="store_true")
@@ -390,7 +409,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--note", default="", help="what the run was (commit, machine)")
     sub.set_defaults(run=cmd_manifest)
 
-    sub = with_config(
+
+def _add_protocol_command(commands: Commands) -> None:
+    """flynn protocol."""
+    sub = _with_config(
         commands.add_parser(
             "protocol",
             help="compare the resolved configuration with the paper's protocol",
@@ -402,6 +424,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub.set_defaults(run=cmd_protocol)
 
+
+def _add_rerun_command(commands: Commands) -> None:
+    """flynn rerun."""
     sub = commands.add_parser(
         "rerun",
         help="retrain and re-evaluate one model, rebuild what gathers all models, audit Table 1",
@@ -419,11 +444,26 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="rerun only the training run K of dagger.training_seeds (default: all runs)",
     )
-    sub.add_argument(
-        "model", choices=["flynn", "smallworld", "rewired", "efficientnet", "mobilenet"]
-    )
+    sub.add_argument("model", choices=roster.by_family())
     sub.add_argument("snakemake_args", nargs=argparse.REMAINDER, help="passed to Snakemake")
     sub.set_defaults(run=cmd_rerun)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``flynn`` command: each command group adds its commands."""
+    parser = argparse.ArgumentParser(prog="flynn", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"flynn {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+    for add_commands in (
+        _add_config_command,
+        _add_connectome_commands,
+        _add_expert_commands,
+        _add_models_commands,
+        _add_provenance_commands,
+        _add_protocol_command,
+        _add_rerun_command,
+    ):
+        add_commands(commands)
     return parser
 
 

@@ -22,6 +22,7 @@ from typing import Any, TypeVar
 import jsonschema
 import yaml
 
+from flynn import roster
 from flynn.errors import ConfigError
 
 SCHEMA_RELATIVE_PATH = Path("workflow/schemas/config.schema.yaml")
@@ -130,15 +131,15 @@ def coerce_strings(value: Any, schema: Mapping[str, Any]) -> Any:
     return value
 
 
-# The model families: each has its sections dagger.<family> and models.<family>. The models
-# built on a wiring are the connectome family; the others are the CNN (vision) family.
-FAMILIES = ("connectome", "vision")
-CONNECTOME_MODELS = ("flynn", "smallworld", "rewired")
+# The model families (flynn.roster): each has its sections dagger.<family> and models.<family>.
+FAMILIES = roster.families()
+CONNECTOME_MODELS = roster.connectome_models()
 
 
 def model_family(model: str) -> str:
-    """The config family of a model: 'connectome' or 'vision'."""
-    return "connectome" if model in CONNECTOME_MODELS else "vision"
+    """The config family of a model: 'connectome' or 'vision' (a one-line error for a name
+    that is not in the roster)."""
+    return roster.family(model)
 
 
 def family_value(dagger: Mapping[str, Any], family: str, key: str) -> Any:

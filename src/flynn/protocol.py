@@ -16,8 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from flynn import config as config_module
+from flynn import roster
 from flynn.errors import ConfigError
-from flynn.models.registry import MODELS
+
+# The models whose DAgger settings a protocol key can name (dagger.<model>.<field>).
+MODELS = roster.names()
 
 PROTOCOL_RELATIVE_PATH = Path("workflow/schemas/protocol.yaml")
 

@@ -1,9 +1,14 @@
 """Retrain and re-evaluate one model: force its branch of the DAG, finish it after an
 interruption, and prove the result with an audit of Table 1's lineage.
 
-A branch is a model's DAgger files (``results/models/<model>/``) and its evaluation files
-(``results/eval/<model>/``), of all its training runs or of one (``--training-seed K``:
-``results/models/<model>/seed<K>/``, ``results/eval/<model>/seed<K>/``).
+A branch is the part of Table 1's lineage that is a model's own: the jobs with the model's
+wildcard that results/table1.tex is made from (its DAgger collections and trainings, its
+evaluations and their merges), of all its training runs or of one (``--training-seed K``).
+It is read from the workflow itself: ``snakemake --dry-run --forceall``, with the user's
+Snakefile, folder and configuration, lists every job of the DAG with its rule, wildcards,
+inputs and outputs, so the branch follows the rules' outputs and the configuration
+(dagger.models, dagger.training_seeds, ``--config`` values) without restating them.
+
 ``flynn rerun MODEL`` leaves a marker when it starts; a branch output older than the marker
 was not remade by this rerun and is stale. Each call forces the earliest stale stage (on the
 first call: the iteration-1 collection shards), so everything after it reruns; after a kill,
@@ -13,12 +18,11 @@ when no stale output is left and the audit passes.
 
 from __future__ import annotations
 
-import math
 import re
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,26 +32,20 @@ from flynn.errors import FlynnError
 TABLE = "results/table1.tex"
 MARKERS = Path("results/.rerun")
 
-# (pattern, stage within an iteration); evaluation comes after every iteration.
-_RUN = r"[^/]+/seed\d+"
-_RUN_FOLDER = re.compile(r"results/(?:models|eval)/[^/]+/seed(\d+)/")
-_STAGES = (
-    (re.compile(rf"results/models/{_RUN}/iter(\d+)/data/shard\d+\.parquet$"), 0),
-    (
-        re.compile(
-            rf"results/models/{_RUN}/iter(\d+)/"
-            r"(checkpoint\.pt|train_log\.parquet|validation\.json)$"
-        ),
-        1,
-    ),
-    (
-        re.compile(
-            rf"results/eval/{_RUN}/[^/]+/shard\d+\.(parquet|trajectories\.parquet|states\.npy)$"
-        ),
-        2,
-    ),
-    (re.compile(rf"results/eval/{_RUN}/[^/]+\.(parquet|trajectories\.parquet)$"), 3),
-)
+# A job of a dry run: "rule NAME:" ("localrule" on a cluster, "checkpoint" for checkpoint
+# rules), then its properties indented, one "key: value" a line.
+_JOB_START = re.compile(r"^(?:local)?(?:rule|checkpoint) (?P<rule>\S+):$")
+_JOB_FIELD = re.compile(r"^\s+(?P<key>\w+): (?P<value>.*)$")
+
+
+@dataclass(frozen=True)
+class PlannedJob:
+    """One job of the workflow's DAG, as Snakemake's dry run lists it."""
+
+    rule: str
+    wildcards: Mapping[str, str]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -55,103 +53,196 @@ class BranchFile:
     """One output of a model's branch and where it sits in the branch's order."""
 
     path: str  # relative to the workflow directory, as Snakemake names it
-    order: tuple[float, int]
+    order: int  # its job's depth in the branch: 0 for the first collection
+    training_seed: int
     mtime: float
 
 
-def _run_part(model: str, training_seed: int | None) -> str:
-    return model if training_seed is None else f"{model}/seed{training_seed}"
+def _split(value: str) -> tuple[str, ...]:
+    return tuple(item for item in value.split(", ") if item)
+
+
+def parse_dry_run(text: str) -> list[PlannedJob]:
+    """The jobs listed by ``snakemake --dry-run`` output ``text``, in its order."""
+    jobs: list[PlannedJob] = []
+    rule: str | None = None
+    fields: dict[str, str] = {}
+
+    def close() -> None:
+        if rule is not None:
+            wildcards = dict(
+                item.split("=", 1) for item in _split(fields.get("wildcards", "")) if "=" in item
+            )
+            jobs.append(
+                PlannedJob(
+                    rule,
+                    wildcards,
+                    _split(fields.get("input", "")),
+                    _split(fields.get("output", "")),
+                )
+            )
+
+    for line in text.splitlines():
+        field = _JOB_FIELD.match(line) if rule is not None else None
+        if field:
+            fields[field["key"]] = field["value"]
+            continue
+        close()
+        start = _JOB_START.match(line)
+        rule, fields = (start["rule"] if start else None), {}
+    close()
+    return jobs
+
+
+# The Snakemake options that choose the workflow, its folder and its configuration: one value,
+# or several (up to the next option).
+_WORKFLOW_OPTIONS = ("-s", "--snakefile", "-d", "--directory", "--profile", "--workflow-profile")
+_CONFIG_OPTIONS = ("--configfile", "--configfiles", "-C", "--config")
+
+
+def _workflow_arguments(extra: Sequence[str]) -> list[str]:
+    """The arguments among ``extra`` that choose the workflow, its folder and configuration."""
+    kept: list[str] = []
+    several = False
+    for k, arg in enumerate(extra):
+        if several and not arg.startswith("-"):
+            kept.append(arg)
+            continue
+        several = arg in _CONFIG_OPTIONS
+        if several or arg.startswith(tuple(f"{o}=" for o in _WORKFLOW_OPTIONS + _CONFIG_OPTIONS)):
+            kept.append(arg)
+        elif arg in _WORKFLOW_OPTIONS and k + 1 < len(extra):
+            kept += [arg, extra[k + 1]]
+    return kept
+
+
+def plan_command(extra: Sequence[str]) -> list[str]:
+    """The dry run that lists every job of the DAG: the user's workflow, folder and
+    configuration, and nothing else of their arguments, since a target, --omit-from or
+    --until limits what the rerun runs, not what the branch is. The outputs a killed run
+    left incomplete would stop a plain dry run; the rerun remakes them."""
+    return [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "--dry-run",
+        "--forceall",
+        "--rerun-incomplete",
+        *_workflow_arguments(extra),
+    ]
+
+
+def dry_run(command: list[str]) -> str:
+    """Snakemake's listing of the jobs; a one-line error when it fails."""
+    result = subprocess.run(command, capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        lines = [line for line in (result.stderr + result.stdout).splitlines() if line.strip()]
+        raise FlynnError(
+            f"flynn rerun: snakemake --dry-run exited with {result.returncode}"
+            + (f": {lines[-1].strip()}" if lines else "")
+        )
+    return result.stdout
+
+
+def _producers(jobs: Sequence[PlannedJob]) -> dict[str, int]:
+    return {path: k for k, job in enumerate(jobs) for path in job.outputs}
+
+
+def _lineage(jobs: Sequence[PlannedJob], target: str) -> set[int]:
+    """The jobs ``target`` is made from, and its own."""
+    producers = _producers(jobs)
+    if target not in producers:
+        raise FlynnError(f"flynn rerun: no job of the workflow makes {target}")
+    found, todo = set(), [producers[target]]
+    while todo:
+        k = todo.pop()
+        if k not in found:
+            found.add(k)
+            todo.extend(producers[path] for path in jobs[k].inputs if path in producers)
+    return found
+
+
+def model_runs(jobs: Sequence[PlannedJob], model: str) -> list[int]:
+    """The training runs of ``model`` in the DAG (its jobs' ``training_seed`` wildcards)."""
+    return sorted(
+        {
+            int(job.wildcards["training_seed"])
+            for job in jobs
+            if job.wildcards.get("model") == model and "training_seed" in job.wildcards
+        }
+    )
+
+
+def branch_jobs(
+    jobs: Sequence[PlannedJob], model: str, training_seed: int | None = None
+) -> dict[int, int]:
+    """{job index: depth} of ``model``'s branch (every training run, or only
+    ``training_seed``'s): its jobs that Table 1 is made from, each at the length of the
+    longest chain of branch jobs before it (DAG order: the first collection 0, the merged
+    evaluations last)."""
+
+    def own(job: PlannedJob) -> bool:
+        return job.wildcards.get("model") == model and (
+            training_seed is None or job.wildcards.get("training_seed") == str(training_seed)
+        )
+
+    members = {k for k in _lineage(jobs, TABLE) if own(jobs[k])}
+    producers = _producers(jobs)
+    before = {
+        k: {producers[p] for p in jobs[k].inputs if producers.get(p) in members} for k in members
+    }
+    depth: dict[int, int] = {}
+    while len(depth) < len(members):
+        ready = [k for k in members if k not in depth and before[k] <= depth.keys()]
+        if not ready:  # a DAG always has one; a listing that is no DAG must not hang
+            raise FlynnError(f"flynn rerun: the jobs of {model}'s branch depend on each other")
+        for k in ready:
+            depth[k] = 1 + max((depth[d] for d in before[k]), default=-1)
+    return depth
 
 
 def branch_files(
-    root: Path,
-    model: str,
-    training_seed: int | None = None,
-    configured: Sequence[int] | None = None,
+    root: Path, jobs: Sequence[PlannedJob], model: str, training_seed: int | None = None
 ) -> list[BranchFile]:
-    """Outputs of ``model``'s branch under ``root`` (every training run, or only
-    ``training_seed``'s), in DAG order (collection of iteration 1 first, merged evaluation
-    last). ``configured``: the runs of the configuration (dagger.training_seeds); folders of
-    other runs are not part of the DAG and are left out. Provenance sidecars are not outputs."""
+    """Outputs of ``model``'s branch (every training run, or only ``training_seed``'s) that
+    exist under ``root``, in DAG order (collection of iteration 1 first, merged evaluation
+    last). ``jobs``: the workflow's DAG (:func:`parse_dry_run`); files of runs or models it
+    does not hold are not part of any branch."""
     found = []
-    run = _run_part(model, training_seed)
-    for folder in (root / "results/models" / run, root / "results/eval" / run):
-        for file in folder.rglob("*") if folder.is_dir() else ():
-            relative = file.relative_to(root).as_posix()
-            if configured is not None and _run_of(relative) not in configured:
-                continue
-            for pattern, stage in _STAGES:
-                match = pattern.search(relative)
-                if match:
-                    iteration = float(match.group(1)) if stage < 2 else math.inf
-                    found.append(BranchFile(relative, (iteration, stage), file.stat().st_mtime))
-                    break
+    for k, order in branch_jobs(jobs, model, training_seed).items():
+        run = int(jobs[k].wildcards["training_seed"])
+        for path in jobs[k].outputs:
+            file = root / path
+            if file.is_file():
+                found.append(BranchFile(path, order, run, file.stat().st_mtime))
     return sorted(found, key=lambda f: (f.order, f.path))
-
-
-def _run_of(path: str) -> int | None:
-    match = _RUN_FOLDER.search(path)
-    return int(match.group(1)) if match else None
 
 
 def stale_files(
     root: Path,
+    jobs: Sequence[PlannedJob],
     model: str,
     since: float,
     training_seed: int | None = None,
-    configured: Sequence[int] | None = None,
 ) -> list[BranchFile]:
     """Branch outputs older than ``since`` (not remade since the rerun started)."""
-    files = branch_files(root, model, training_seed, configured)
-    return [f for f in files if f.mtime < since]
+    return [f for f in branch_files(root, jobs, model, training_seed) if f.mtime < since]
 
 
 def files_to_force(
     root: Path,
+    jobs: Sequence[PlannedJob],
     model: str,
     since: float,
     training_seed: int | None = None,
-    configured: Sequence[int] | None = None,
 ) -> list[str]:
     """The earliest stale stage of each training run of the branch: forcing it reruns
     everything after it (runs interrupted at different stages each go on from their own)."""
-    earliest: dict[int | None, tuple[float, int]] = {}
-    stale = stale_files(root, model, since, training_seed, configured)
+    earliest: dict[int, int] = {}
+    stale = stale_files(root, jobs, model, since, training_seed)
     for file in stale:
-        run = _run_of(file.path)
-        earliest[run] = min(earliest.get(run, file.order), file.order)
-    return [f.path for f in stale if f.order == earliest[_run_of(f.path)]]
-
-
-def configured_training_seeds(extra: Sequence[str], snakefile_dir: Path) -> list[int]:
-    """dagger.training_seeds of the configuration Snakemake will run: config.yaml beside the
-    Snakefile plus the ``--configfile`` overlays among ``extra`` (``--config`` values on the
-    command line are not read)."""
-    from flynn import config as config_module
-
-    files = [
-        snakefile_dir / "config.yaml",
-        *_option_values(extra, ("--configfile", "--configfiles")),
-    ]
-    try:
-        resolved = config_module.load(*files)
-    except (config_module.ConfigError, OSError) as error:
-        raise FlynnError(f"flynn rerun: cannot read the configuration: {error}") from None
-    return [int(seed) for seed in resolved["dagger"]["training_seeds"]]
-
-
-def _option_values(args: Sequence[str], names: tuple[str, ...]) -> list[str]:
-    """Every value of a Snakemake option that takes several (``--configfile a.yaml b.yaml``)."""
-    values: list[str] = []
-    for k, arg in enumerate(args):
-        if arg in names:
-            for value in args[k + 1 :]:
-                if value.startswith("-"):
-                    break
-                values.append(value)
-        else:
-            values.extend(arg.split("=", 1)[1] for n in names if arg.startswith(n + "="))
-    return values
+        earliest[file.training_seed] = min(earliest.get(file.training_seed, file.order), file.order)
+    return [f.path for f in stale if f.order == earliest[f.training_seed]]
 
 
 def _option(args: Sequence[str], names: tuple[str, ...]) -> str | None:
@@ -215,11 +306,13 @@ def rerun(
     run: Callable[[list[str]], int] = lambda command: subprocess.call(command),
     log: Callable[[str], None] = print,
     training_seed: int | None = None,
+    plan: Callable[[list[str]], str] = dry_run,
 ) -> int:
     """Rerun ``model``'s branch (all its training runs, or ``training_seed``'s alone) and
     Table 1; 0 when the branch is complete and Table 1's lineage audits clean, 1 otherwise (run
     it again to go on). ``root`` is where Snakemake runs: Snakemake's ``-d/--directory`` in
-    ``extra``, else the current folder."""
+    ``extra``, else the current folder. ``plan`` runs the dry run that lists the DAG's jobs
+    (:func:`plan_command`) and returns its output; ``run`` runs the rerun itself."""
     root = Path(root or _option(extra, ("-d", "--directory")) or ".")
     has_snakefile = _option(extra, ("-s", "--snakefile")) is not None
     if not has_snakefile and not (root / "Snakefile").is_file():
@@ -230,28 +323,35 @@ def rerun(
             f"{locks}: Snakemake's lock is held: another run is going in this folder, or one was "
             "killed; if none is running, release it with: snakemake --unlock"
         )
-    snakefile = _option(extra, ("-s", "--snakefile"))
-    configured = configured_training_seeds(extra, Path(snakefile).parent if snakefile else root)
+    name = model if training_seed is None else f"{model} --training-seed {training_seed}"
+    log(f"rerun {name}: reading its branch from the workflow (snakemake --dry-run)")
+    jobs = parse_dry_run(plan(plan_command(extra)))
+    configured = model_runs(jobs, model)
+    if not configured:
+        raise FlynnError(
+            f"flynn rerun: this configuration's workflow has no job of {model} "
+            "(is it among dagger.models?)"
+        )
     if training_seed is not None and training_seed not in configured:
         raise FlynnError(
             f"--training-seed {training_seed}: not a training run of this configuration "
             f"(dagger.training_seeds: {configured})"
         )
-    name = model if training_seed is None else f"{model} --training-seed {training_seed}"
-    marker = root / MARKERS / f"{_run_part(model, training_seed).replace('/', '.')}.started"
+    marker_name = model if training_seed is None else f"{model}.seed{training_seed}"
+    marker = root / MARKERS / f"{marker_name}.started"
     if marker.is_file():
         log(f"rerun {name}: going on with the rerun begun at {time.ctime(marker.stat().st_mtime)}")
     else:
         marker.parent.mkdir(parents=True, exist_ok=True)
         marker.write_text(f"flynn rerun {name} started {time.strftime('%Y-%m-%dT%H:%M:%S')}\n")
     since = marker.stat().st_mtime
-    forced = files_to_force(root, model, since, training_seed, configured)
+    forced = files_to_force(root, jobs, model, since, training_seed)
     log(f"rerun {name}: forcing {len(forced)} file(s) of its branch: {' '.join(forced) or '-'}")
     code = run(snakemake_command(forced, extra))
     if code != 0:
         log(f"rerun {name}: snakemake exited with {code}; run flynn rerun {name} again to go on")
         return 1
-    left = stale_files(root, model, since, training_seed, configured)
+    left = stale_files(root, jobs, model, since, training_seed)
     if left:
         log(
             f"rerun {name}: {len(left)} output(s) of the branch were not remade (first: "

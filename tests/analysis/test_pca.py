@@ -60,6 +60,7 @@ def _analyse(tmp_path, additive, bootstrap=0):
         sources,
         n_components=10,
         bootstrap_samples=bootstrap,
+        confidence=0.95,
         rng=np.random.default_rng(0),
         batch_rows=64,  # several IncrementalPCA batches, and a short tail
         log=lambda _: None,
@@ -121,7 +122,15 @@ def test_mismatched_state_rows_and_missing_conditions_fail_clearly(tmp_path):
         pca.open_sources(states[:1] + states[2:], steps)
     sources = pca.open_sources(states[1:], steps[1:])
     with pytest.raises(FlynnError, match="no kept hidden states for blind"):
-        pca.analyse("flynn", sources, rng=np.random.default_rng(0), log=lambda _: None)
+        pca.analyse(
+            "flynn",
+            sources,
+            n_components=10,
+            bootstrap_samples=0,
+            confidence=0.95,
+            rng=np.random.default_rng(0),
+            log=lambda _: None,
+        )
     # Every shard is checked, not only the first: here the last has too few rows.
     np.save(states[-1], np.zeros((3, UNITS), dtype=np.float16))
     with pytest.raises(FlynnError, match=r"checker\.states\.npy: 3 state rows but .* points at 60"):
@@ -156,12 +165,12 @@ def test_outputs_json_npz_figure_and_latex(tmp_path):
     assert text.startswith("% flynn PCA summary; commit abc")
 
 
-def _summary(model, run, bf, blbr, cosine, variance):
+def _summary(model, run, bf, blbr, cosine, variance, components=10):
     return {
         "model": model,
         "training_seed": run,
         "superposition": {"BF_norm": bf, "BL_plus_BR_norm": blbr, "cosine": cosine},
-        "pca": {"explained_variance_total": variance},
+        "pca": {"explained_variance_total": variance, "components": components},
         "bootstrap": {"intervals": {"BF_norm": [bf - 0.1, bf + 0.1]}},
     }
 
@@ -180,6 +189,19 @@ def test_the_summary_of_several_runs_averages_them_and_lists_each():
     assert "SmallWorldNet & 3.00 [2.90, 3.10]" in text
     single = pca.summary_latex(runs[:1])
     assert "training run" not in single and "FLYNN & 1.00 [0.90, 1.10]" in single
+    assert r"variance of 10 PCs (\%)" in text
+
+
+def test_the_summary_names_the_components_the_runs_fitted():
+    # analysis.components: 5, and a model whose states have only 3 units.
+    text = pca.summary_latex(
+        [
+            _summary("flynn", 0, 1.0, 0.8, 0.9, 0.5, 5),
+            _summary("mobilenet", 0, 1.0, 0.8, 0.9, 0.5, 3),
+        ]
+    )
+    assert r"variance of 3/5 PCs (\%)" in text and "10 PCs" not in text
+    assert r"\providecommand{\pcamobilenetBF}{1.00}" in text  # CNNs: their names as macros
 
 
 def test_the_rewired_control_has_letter_only_macros_and_its_label_in_the_table():

@@ -10,6 +10,10 @@ from scipy import stats
 from flynn.analysis import runs
 from flynn.errors import FlynnError
 
+from ..conftest import STATISTICS
+
+CONFIDENCE = STATISTICS["confidence"]
+
 
 def _episodes(rates, n=10):
     """rates: {model: (runs, conditions) success rates} -> per-episode rows (n per cell)."""
@@ -37,7 +41,10 @@ WORSE = [[0.3, 0.1, 0.1, 0.0, 0.0], [0.4, 0.2, 0.0, 0.1, 0.0], [0.2, 0.1, 0.1, 0
 
 def test_aggregate_metrics_iqm_and_probability_of_improvement():
     metrics = runs.aggregate_metrics(
-        _episodes({"flynn": FLYNN, "mobilenet": WORSE}), seed=0, bootstrap_samples=300
+        _episodes({"flynn": FLYNN, "mobilenet": WORSE}),
+        seed=0,
+        bootstrap_samples=300,
+        confidence=CONFIDENCE,
     ).set_index("model")
     flynn, mobilenet = metrics.loc["flynn"], metrics.loc["mobilenet"]
     assert flynn["runs"] == 3 and flynn["conditions"] == 5
@@ -54,7 +61,7 @@ def test_a_run_without_a_condition_is_an_error():
     episodes = _episodes({"flynn": FLYNN})
     episodes = episodes[~((episodes["training_seed"] == 1) & (episodes["condition"] == "blind"))]
     with pytest.raises(FlynnError, match="flynn has no episodes in blind"):
-        runs.aggregate_metrics(episodes, seed=0, bootstrap_samples=10)
+        runs.aggregate_metrics(episodes, seed=0, bootstrap_samples=10, confidence=CONFIDENCE)
 
 
 def test_training_curves_read_every_run_in_order(tmp_path):
@@ -86,7 +93,10 @@ def test_training_curves_read_every_run_in_order(tmp_path):
 
 def test_aggregate_figure_draws_one_point_per_model_and_panel():
     metrics = runs.aggregate_metrics(
-        _episodes({"flynn": FLYNN, "mobilenet": WORSE}), seed=0, bootstrap_samples=50
+        _episodes({"flynn": FLYNN, "mobilenet": WORSE}),
+        seed=0,
+        bootstrap_samples=50,
+        confidence=CONFIDENCE,
     )
     fig = runs.aggregate_figure(metrics)
     # (a) both models; (b) MobileNet only (FLYNN against itself is not drawn).
@@ -95,7 +105,10 @@ def test_aggregate_figure_draws_one_point_per_model_and_panel():
 
 def test_one_run_per_model_gives_points_without_intervals():
     metrics = runs.aggregate_metrics(
-        _episodes({"flynn": FLYNN[:1], "mobilenet": WORSE[:1]}), seed=0, bootstrap_samples=50
+        _episodes({"flynn": FLYNN[:1], "mobilenet": WORSE[:1]}),
+        seed=0,
+        bootstrap_samples=50,
+        confidence=CONFIDENCE,
     ).set_index("model")
     assert metrics.loc["flynn", "iqm"] == pytest.approx(stats.trim_mean(FLYNN[0], 0.25))
     assert metrics.loc["mobilenet", "p_improvement"] == pytest.approx(0.0)

@@ -20,6 +20,8 @@ from flynn.analysis.table import (
 )
 from flynn.evaluate.settings import evaluation_settings
 
+from ..conftest import STATISTICS
+
 
 def _episodes(plan, n=20):
     """plan: {(condition, model): (successes, collisions per episode)} -> per-episode rows."""
@@ -50,7 +52,7 @@ PLAN = {
 
 
 def test_summary_values_intervals_and_paired_test():
-    summary = summarise(_episodes(PLAN), seed=0, bootstrap_samples=300)
+    summary = summarise(_episodes(PLAN), seed=0, bootstrap_samples=300, **STATISTICS)
     assert list(summary["model"]) == ["flynn", "efficientnet", "mobilenet", "smallworld"]
     row = summary.set_index("model").loc["efficientnet"]
     assert row["success_rate"] == 0.5 and row["successes"] == 10 and row["episodes"] == 20
@@ -66,7 +68,7 @@ def test_summary_values_intervals_and_paired_test():
 
 
 def test_bold_and_dagger_rules():
-    summary = summarise(_episodes(PLAN), seed=0, bootstrap_samples=100)
+    summary = summarise(_episodes(PLAN), seed=0, bootstrap_samples=100, **STATISTICS)
     marks = cell_marks(summary, near_zero_success=0.05)
     index = {m: i for i, m in summary["model"].items()}
     assert marks[(index["flynn"], "success_rate")] == "bold"
@@ -83,7 +85,7 @@ def test_bold_and_dagger_rules():
 def test_ties_are_all_bold_and_no_eligible_model_daggers_the_lowest():
     models = ("flynn", "efficientnet", "mobilenet", "smallworld")
     plan = {("blind", m): (0, c) for m, c in zip(models, (2, 1, 1, 3), strict=True)}
-    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=100)
+    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=100, **STATISTICS)
     marks = cell_marks(summary, near_zero_success=0.05)
     index = {m: i for i, m in summary["model"].items()}
     assert all(marks[(i, "success_rate")] == "bold" for i in index.values())
@@ -93,7 +95,7 @@ def test_ties_are_all_bold_and_no_eligible_model_daggers_the_lowest():
 
 def test_latex_layout(tmp_path):
     plan = {**PLAN, **{("blind", m): v for (_, m), v in PLAN.items()}}
-    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=100)
+    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=100, **STATISTICS)
     latex = render_latex(
         summary, caption="cap", near_zero_success=0.05, significance=0.05, header_comment="c"
     )
@@ -167,6 +169,7 @@ def test_figure_functions_return_figures(tmp_path):
         _episodes({**PLAN, **{("blind", m): (2, 4) for (_, m) in PLAN}}),
         seed=0,
         bootstrap_samples=100,
+        **STATISTICS,
     )
     fig = figures.performance_figure(summary, MODEL_LABELS, PLAIN_CONDITION_LABELS)
     assert len(fig.axes) == 5
@@ -223,7 +226,7 @@ def test_the_rewired_control_gets_its_own_rows_and_a_caption_sentence(tmp_path, 
 def test_a_table_longer_than_the_papers_drops_to_a_smaller_font():
     models = ("flynn", "efficientnet", "mobilenet", "smallworld", "rewired")
     plan = {(c, m): (1, 1) for c in PLAIN_CONDITION_LABELS for m in models}
-    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=20)
+    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=20, **STATISTICS)
     assert len(summary) == 25
     latex = render_latex(summary, caption="cap", near_zero_success=0.05, significance=0.05)
     assert "\\footnotesize\n\\begin{tabular}" in latex

@@ -10,6 +10,8 @@ from flynn.analysis.results import table_caption
 from flynn.analysis.table import render_latex, summarise, summarise_runs, training_seeds
 from flynn.evaluate.stats import mcnemar_exact
 
+from ..conftest import STATISTICS
+
 EPISODES = 20
 # (condition, model) -> successes in each of three training runs (episodes 1..k succeed).
 RUNS = {
@@ -44,17 +46,21 @@ def _episodes(runs=RUNS, n=EPISODES):
 
 def test_one_run_gives_the_single_run_table():
     one = _episodes({k: v[:1] for k, v in RUNS.items()})
-    table, per_run = summarise_runs(one, seed=0, bootstrap_samples=200)
-    pd.testing.assert_frame_equal(table, summarise(one, seed=0, bootstrap_samples=200))
+    table, per_run = summarise_runs(one, seed=0, bootstrap_samples=200, **STATISTICS)
+    pd.testing.assert_frame_equal(
+        table, summarise(one, seed=0, bootstrap_samples=200, **STATISTICS)
+    )
     assert list(per_run["training_seed"]) == [0] * 4
     # Files written before training runs existed have no training_seed column: run 0.
     legacy = one.drop(columns="training_seed")
     assert training_seeds(legacy) == [0]
-    pd.testing.assert_frame_equal(summarise_runs(legacy, seed=0, bootstrap_samples=200)[0], table)
+    pd.testing.assert_frame_equal(
+        summarise_runs(legacy, seed=0, bootstrap_samples=200, **STATISTICS)[0], table
+    )
 
 
 def test_several_runs_average_over_runs_with_run_level_spread():
-    table, per_run = summarise_runs(_episodes(), seed=0, bootstrap_samples=400)
+    table, per_run = summarise_runs(_episodes(), seed=0, bootstrap_samples=400, **STATISTICS)
     assert len(per_run) == 12 and sorted(per_run["training_seed"].unique()) == [0, 1, 2]
     row = table.set_index(["condition", "model"]).loc[("checker", "mobilenet")]
     rates = np.array([4, 12, 8]) / EPISODES
@@ -67,6 +73,7 @@ def test_several_runs_average_over_runs_with_run_level_spread():
         _episodes().assign(seed=lambda f: f["seed"] + 100 * f["training_seed"]),
         seed=0,
         bootstrap_samples=400,
+        **STATISTICS,
     ).set_index(["condition", "model"])
     width = row["success_high"] - row["success_low"]
     pooled_row = pooled.loc[("checker", "mobilenet")]
@@ -81,7 +88,7 @@ def test_several_runs_average_over_runs_with_run_level_spread():
 
 def test_runs_are_compared_on_clustered_pairs_with_holm():
     episodes = _episodes()
-    table, per_run = summarise_runs(episodes, seed=0, bootstrap_samples=100)
+    table, per_run = summarise_runs(episodes, seed=0, bootstrap_samples=100, **STATISTICS)
     row = table.set_index(["condition", "model"]).loc[("checker", "mobilenet")]
 
     def pick(model, run):
@@ -114,10 +121,12 @@ def test_runs_are_compared_on_clustered_pairs_with_holm():
 
 
 def test_latex_and_caption_say_what_several_runs_mean():
-    table, _ = summarise_runs(_episodes(), seed=0, bootstrap_samples=100)
+    table, _ = summarise_runs(_episodes(), seed=0, bootstrap_samples=100, **STATISTICS)
     latex = render_latex(table, caption="c", near_zero_success=0.05, significance=0.05)
     assert "Holm-corrected over the table's 2 tests" in latex and "episodes as clusters" in latex
-    single, _ = summarise_runs(_episodes({k: v[:1] for k, v in RUNS.items()}), seed=0)
+    single, _ = summarise_runs(
+        _episodes({k: v[:1] for k, v in RUNS.items()}), seed=0, bootstrap_samples=100, **STATISTICS
+    )
     assert "Holm" not in render_latex(
         single, caption="c", near_zero_success=0.05, significance=0.05
     )

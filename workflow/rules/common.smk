@@ -10,6 +10,7 @@ import flynn.jobs
 import flynn.models.imagenet
 import flynn.numerics
 import flynn.protocol
+import flynn.roster
 import flynn.tracking
 from flynn.connectome.flywire import required_files
 from flynn.connectome.prepare import PAPER_V783
@@ -17,8 +18,6 @@ from flynn.env.conditions import VISION_STUDY
 from flynn.evaluate.settings import evaluation_settings
 from flynn.io import CONNECTOME_FILES
 from flynn.env.conditions import EVAL_CONDITIONS
-from flynn.models.registry import MODELS
-from flynn.models.registry import WIRING as MODEL_WIRING
 
 # Fails before any job runs, with one line naming the bad key.
 try:
@@ -112,8 +111,8 @@ def training_mem_mb(wildcards):
 
 
 wildcard_constraints:
-    wiring="|".join(sorted(set(MODEL_WIRING.values()))),
-    model="|".join(MODELS),
+    wiring="|".join(sorted(flynn.roster.wirings())),
+    model="|".join(flynn.roster.names()),
     iteration=r"\d+",
     training_seed=r"\d+",
     condition="|".join(EVAL_CONDITIONS),
@@ -140,8 +139,9 @@ def benchmark_path(rule_name, *parts):
 
 
 def wiring_files(wildcards):
-    """The prepared wiring a connectome model is built on (none for the CNNs)."""
-    wiring = MODEL_WIRING.get(wildcards.model)
+    """The prepared wiring a connectome model is built on (none for the CNNs): the jobs build
+    the model from the folder these files are in."""
+    wiring = flynn.roster.by_name(wildcards.model).wiring
     if wiring is None:
         return []
     return expand(f"{RESULTS}/connectome/{wiring}/{{name}}", name=CONNECTOME_FILES)
@@ -150,7 +150,7 @@ def wiring_files(wildcards):
 def backbone_weights(wildcards):
     """torchvision's ImageNet weights a CNN starts from (none with random initialisation)."""
     if (
-        wildcards.model in MODEL_WIRING
+        flynn.roster.by_name(wildcards.model).is_connectome
         or config["models"]["vision"]["pretrained"] != "imagenet"
     ):
         return []
@@ -194,24 +194,8 @@ def cumulative_shards(wildcards):
 # job's priority is the work of its chain still ahead of it, in seconds (critical-path
 # scheduling): the job-seconds per DAgger iteration and for the evaluations (with the PCA) of
 # each model, measured on the default preset with two cores (README, "Speed and memory,
-# measured"). Priorities order jobs only; results never depend on them. Below the connectome
-# stage's priority (connectome.smk), which every connectome chain waits on.
-SECONDS_PER_ITERATION = {
-    "efficientnet": 330,
-    "mobilenet": 215,
-    "flynn": 160,
-    "smallworld": 160,
-    "rewired": 160,
-}
-SECONDS_OF_EVALUATION = {
-    "efficientnet": 375,
-    "mobilenet": 320,
-    "flynn": 330,
-    "smallworld": 330,
-    "rewired": 330,
-}
-
-
+# measured"; the roster's costs). Priorities order jobs only; results never depend on them.
+# Below the connectome stage's priority (connectome.smk), which every connectome chain waits on.
 def model_chain_priority(wildcards):
     """Seconds of its model's chain still ahead of the job (iterations left, then the
     evaluations): the longest remaining chain goes first."""
@@ -221,7 +205,8 @@ def model_chain_priority(wildcards):
         if "iteration" in wildcards.keys()
         else 0
     )
-    return SECONDS_PER_ITERATION[model] * left + SECONDS_OF_EVALUATION[model]
+    costs = flynn.roster.by_name(model).costs
+    return costs.seconds_per_iteration * left + costs.seconds_of_evaluation
 
 
 def job_config(rule):
@@ -253,7 +238,11 @@ def condition_state_stride(wildcards):
 
 def evaluation_gpus(wildcards):
     """GPUs an evaluation job asks for (the CNNs evaluate on the CPU)."""
-    return EVALUATION["connectome_gpus"] if wildcards.model in MODEL_WIRING else 0
+    return (
+        EVALUATION["connectome_gpus"]
+        if flynn.roster.by_name(wildcards.model).is_connectome
+        else 0
+    )
 
 
 def evaluation_shards(suffix):

@@ -5,13 +5,14 @@ right-only (R) and full (F) vision.
 
 The states never sit in memory whole: the PCA is fitted by ``IncrementalPCA`` on batches read
 from memory-mapped float16 .npy files (the evaluation keeps every ``state_stride``-th step), so
-peak memory is a few batches plus the model (batches of ~64 MB, components 10 x units).
+peak memory is a few batches plus the model (batches of ~64 MB, components x units).
 
 Peaks. The 2-D peak (for the figure) is the maximum of the Gaussian KDE on a grid. The vector
-test works in the first 10 components, so its peaks are the modes of the 10-D Gaussian KDE,
-found by mean shift from the densest sample. Both KDEs use Scott's rule, scipy's default and
-what seaborn's kdeplot (the authors' figure) uses. Intervals come from resampling episodes (the
-same resampled episodes in every condition: they share layouts), with the PCA basis fixed.
+test works in the first ``analysis.components`` components (the paper: 10), so its peaks are
+the modes of the Gaussian KDE in as many dimensions, found by mean shift from the densest
+sample. Both KDEs use Scott's rule, scipy's default and what seaborn's kdeplot (the authors'
+figure) uses. Intervals come from resampling episodes (the same resampled episodes in every
+condition: they share layouts), with the PCA basis fixed.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import pandas as pd
 from scipy import stats
 from sklearn.decomposition import IncrementalPCA
 
+from flynn import roster
 from flynn.analysis.table import MODEL_LABELS
 from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
@@ -89,9 +91,10 @@ def _batches(sources: Sequence[StateSource], rows: int) -> Iterator[np.ndarray]:
 
 
 def fit_pca(
-    sources: Sequence[StateSource], n_components: int = 10, batch_rows: int | None = None
+    sources: Sequence[StateSource], n_components: int, batch_rows: int | None = None
 ) -> IncrementalPCA:
-    """IncrementalPCA over every kept row, streamed in batches (see the module docstring)."""
+    """IncrementalPCA of ``n_components`` (``analysis.components``; fewer when the states have
+    fewer units or rows) over every kept row, streamed in batches (see the module docstring)."""
     width = sources[0].states.shape[1]
     total = sum(len(s.states) for s in sources)
     n_components = min(n_components, width, total)
@@ -233,15 +236,17 @@ def analyse(
     model: str,
     sources: Sequence[StateSource],
     *,
-    n_components: int = 10,
-    bootstrap_samples: int = 200,
-    confidence: float = 0.95,
+    n_components: int,
+    bootstrap_samples: int,
+    confidence: float,
     rng: np.random.Generator,
     batch_rows: int | None = None,
     log: Callable[[str], None] = print,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The whole analysis of one training run of a model: (summary for its pca.json, arrays
-    for the figure)."""
+    for the figure). ``n_components``, ``bootstrap_samples`` and ``confidence`` are the
+    configuration's ``analysis.components``, ``analysis.bootstrap_samples`` and
+    ``analysis.confidence``."""
     present = {s.condition for s in sources}
     missing = [c for c in VISION_STUDY if c not in present]
     if missing:
@@ -323,8 +328,8 @@ def _interval(intervals: Mapping[str, Sequence[float]], key: str, digits: int) -
     return f" [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-# LaTeX command names take letters only; the table rows use the models' labels.
-MACRO_NAMES = {"flynn": "FLYNN", "smallworld": "SmallWorldNet", "rewired": "RewiredFly"}
+# LaTeX command names take letters only (the roster's macro); the table rows use the labels.
+MACRO_NAMES = {model.name: model.macro for model in roster.ROSTER}
 
 
 def _run_values(summary: Mapping[str, Any]) -> dict[str, float]:
@@ -394,11 +399,13 @@ def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> 
         lines.append(
             f"% means over {runs} training runs per model; brackets: the range across the runs"
         )
+    # The components the runs fitted: analysis.components, fewer where the states have fewer.
+    fitted = "/".join(str(k) for k in sorted({int(s["pca"]["components"]) for s in summaries}))
     lines += [
         r"\begin{tabular}{l c c c c}",
         r"\toprule",
         r"Model & $\vert\vec{BF}\vert$ & $\vert\vec{BL}+\vec{BR}\vert$ & cosine & "
-        r"variance of 10 PCs (\%) \\",
+        rf"variance of {fitted or 'the'} PCs (\%) \\",
         r"\midrule",
         *rows,
         r"\bottomrule",

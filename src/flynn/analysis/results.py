@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from flynn import seeding
+from flynn import roster, seeding
 from flynn.analysis import figures, pca, runs
 from flynn.analysis.table import (
     MODEL_LABELS,
@@ -20,9 +20,9 @@ from flynn.analysis.table import (
     summarise_runs,
     training_seeds,
 )
-from flynn.config import CONNECTOME_MODELS
 from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
+from flynn.evaluate.frames import read_frames
 from flynn.evaluate.settings import EvaluationSettings
 from flynn.io import atomic_path, read_json, write_json, write_text
 from flynn.provenance import figure_metadata
@@ -33,24 +33,11 @@ SOURCE_LABELS = {
 }
 
 
-def read_frames(paths: Sequence[str | Path]) -> pd.DataFrame:
-    """Concatenate parquet files (episodes or trajectories); a one-line error names a bad one."""
-    frames = []
-    for path in paths:
-        try:
-            frames.append(pd.read_parquet(path))
-        except (OSError, ValueError) as error:
-            raise FlynnError(f"{path}: not a readable parquet file ({error})") from None
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-
-
 # Models beyond the paper's comparison, and what the caption says about each.
 CONTROL_SENTENCES = {
-    "rewired": (
-        f"{MODEL_LABELS['rewired']}: a control beyond the paper, the fly wiring with its "
-        "connections re-paired by degree-preserving swaps (every neuron keeps its in- and "
-        "out-degree and its role), trained as FLYNN. "
-    ),
+    model.name: f"{model.label}: {model.caption_note} "
+    for model in roster.ROSTER
+    if model.caption_note
 }
 
 
@@ -95,7 +82,8 @@ def table_caption(
 def cnn_sentence(initialisation: str | None, models: Sequence[str]) -> str:
     """What the caption says about how the CNN baselines among ``models`` started (the
     paper's started from ImageNet weights)."""
-    cnns = [MODEL_LABELS[m] for m in ordered(models, MODEL_LABELS) if m not in CONNECTOME_MODELS]
+    connectome = roster.connectome_models()
+    cnns = [MODEL_LABELS[m] for m in ordered(models, MODEL_LABELS) if m not in connectome]
     if initialisation != "random" or not cnns:
         return ""
     return (

@@ -24,7 +24,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from flynn import seeding
+from flynn import roster, seeding
 from flynn.analysis.table import CONDITION_LABELS, MODEL_LABELS, REFERENCE_MODEL, ordered
 from flynn.errors import FlynnError
 from flynn.evaluate.seed_stats import (
@@ -35,13 +35,7 @@ from flynn.evaluate.seed_stats import (
 )
 from flynn.io import read_json
 
-MODEL_COLOURS = {
-    "flynn": "tab:green",
-    "smallworld": "tab:purple",
-    "efficientnet": "tab:blue",
-    "mobilenet": "tab:orange",
-    "rewired": "tab:brown",
-}
+MODEL_COLOURS = {model.name: model.colour for model in roster.ROSTER}
 _RUN_FILE = re.compile(r"(?P<model>[^/]+)/seed(?P<run>\d+)/iter(?P<iteration>\d+)/[^/]+$")
 
 
@@ -59,7 +53,7 @@ def success_scores(episodes: pd.DataFrame, model: str, conditions: Sequence[str]
 
 
 def aggregate_metrics(
-    episodes: pd.DataFrame, *, seed: int, bootstrap_samples: int = 2000, confidence: float = 0.95
+    episodes: pd.DataFrame, *, seed: int, bootstrap_samples: int, confidence: float
 ) -> pd.DataFrame:
     """One row per model: runs, IQM of the success rates with its stratified-bootstrap
     interval, and P(model > FLYNN) with its interval (NaN for FLYNN itself or without it)."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from flynn import seeding
+from flynn import roster, seeding
 from flynn.evaluate.seed_stats import (
     clustered_mcnemar,
     crossed_bootstrap_interval,
@@ -23,13 +23,9 @@ from flynn.evaluate.seed_stats import (
 )
 from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
 
-MODEL_LABELS = {
-    "flynn": "FLYNN",
-    "efficientnet": "EfficientNet",
-    "mobilenet": "MobileNet",
-    "smallworld": "SmallWorldNet",
-    "rewired": "Rewired fly",
-}
+# The roster's labels in Table 1's order: ``ordered`` sorts rows (and their bootstrap streams)
+# and the figures their bars by this dict's order.
+MODEL_LABELS = {name: roster.by_name(name).label for name in roster.table_order()}
 CONDITION_LABELS = {
     "checker": r"Checkerboard,\\ full vision",
     "realistic": r"Realistic image\\ (OOD), full vision",
@@ -104,9 +100,9 @@ def summarise(
     episodes: pd.DataFrame,
     *,
     seed: int,
-    bootstrap_samples: int = 2000,
-    confidence: float = 0.95,
-    significance: float = 0.05,
+    bootstrap_samples: int,
+    confidence: float,
+    significance: float,
 ) -> pd.DataFrame:
     """One row per (condition, model) from per-episode rows (columns model, condition, seed,
     success, spl, duration_s, collisions): means, stds, intervals, McNemar against FLYNN."""
@@ -159,9 +155,9 @@ def summarise_runs(
     episodes: pd.DataFrame,
     *,
     seed: int,
-    bootstrap_samples: int = 2000,
-    confidence: float = 0.95,
-    significance: float = 0.05,
+    bootstrap_samples: int,
+    confidence: float,
+    significance: float,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(table, per_run): Table 1's rows and every training run's own rows.
 

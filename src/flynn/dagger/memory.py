@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from flynn.config import CONNECTOME_MODELS
+from flynn import roster
 from flynn.dagger.settings import dagger_settings
 
 # Fitted to the peaks (Snakemake's max_rss) of the default run (micro-batches of 8 and 16 chunks,
@@ -23,13 +23,13 @@ from flynn.dagger.settings import dagger_settings
 # 5,661 MB (the largest of the three), each the largest over the model's jobs: EfficientNet's
 # second iteration peaked 2.8 GB above its first with the same work (flynn.allocator keeps
 # freed memory in the process, and its heap fragments).
-# MB per chunk-step of one micro-batch (CNNs: both 30 x 30 eyes through the backbone).
-MB_PER_CHUNK_STEP = {"efficientnet": 4.26, "mobilenet": 2.37}
+# Per model, in the roster's costs (flynn.roster.Costs): the MB of the process before its first
+# step (libraries, model, optimiser and pool; the connectome models' shared value, to which
+# each edge adds below) and, for the CNNs, the MB per chunk-step of one micro-batch (both
+# 30 x 30 eyes through the backbone).
 # Bytes per neuron and chunk-step (connectome models: the states autograd keeps).
 BYTES_PER_NEURON_STEP = 3.6
-# MB of the process before its first step: libraries, model, optimiser and pool (CNNs), plus
-# per connectome edge the CSR values, their gradient and the optimiser's two moments.
-BASE_MB = {"efficientnet": 1_925, "mobilenet": 1_610, "connectome": 1_315}
+# Bytes per connectome edge: the CSR values, their gradient and the optimiser's two moments.
 BYTES_PER_EDGE = 40.0
 # Rounding up of the estimate into a request: slack for the pool's growth over iterations.
 HEADROOM = 1.25
@@ -45,10 +45,11 @@ def training_peak_mb(
     settings = dagger_settings(config, model)
     micro_batch = -(-settings.batch_chunks // settings.accumulation)
     chunk_steps = micro_batch * settings.train.chunk
-    if model not in CONNECTOME_MODELS:
-        return BASE_MB[model] + MB_PER_CHUNK_STEP[model] * chunk_steps
+    costs = roster.by_name(model).costs
+    if costs.train_mb_per_chunk_step is not None:
+        return costs.train_base_mb + costs.train_mb_per_chunk_step * chunk_steps
     activations = BYTES_PER_NEURON_STEP * n_neurons * chunk_steps / 1e6
-    return BASE_MB["connectome"] + BYTES_PER_EDGE * n_edges / 1e6 + activations
+    return costs.train_base_mb + BYTES_PER_EDGE * n_edges / 1e6 + activations
 
 
 def training_request_mb(

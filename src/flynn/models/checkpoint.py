@@ -3,6 +3,7 @@ model the registry builds, for the next iteration's training and collection and 
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +11,7 @@ import torch
 
 from flynn.devices import resolve_device
 from flynn.models.policy import Policy
-from flynn.models.registry import build_policy
+from flynn.models.registry import build_policy, connectome_root_of
 
 
 def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
@@ -22,13 +23,23 @@ def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
 
 
 def policy_for_iteration(
-    model: str, config: dict[str, Any], checkpoint: str | Path | None
+    model: str,
+    config: Mapping[str, Any],
+    checkpoint: str | Path | None,
+    wiring: Sequence[str | Path],
 ) -> Policy:
     """The model as it enters an iteration: freshly initialised for the job's training run
     (on the CPU, so the weights do not depend on the device), or iteration i - 1's weights;
-    then moved to ``config['device']``. ``config`` is the job's (flynn.jobs)."""
-    initial = build_policy(model, config, training_seed=int(config.get("training_seed", 0)))
-    policy = initial.to(resolve_device(config.get("device", "cpu")))
+    then moved to ``config['device']``. ``config`` is the job's (flynn.jobs); ``wiring`` the
+    files of the model's wiring among the job's inputs (none for the CNNs), which the model is
+    built from."""
+    initial = build_policy(
+        model,
+        config,
+        connectome_root_of(model, wiring),
+        training_seed=int(config["training_seed"]),
+    )
+    policy = initial.to(resolve_device(config["device"]))
     if checkpoint:
         load_checkpoint(policy, checkpoint)
     return policy

@@ -2,31 +2,23 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from flynn import seeding
+from flynn import roster, seeding
 from flynn.config import typed
+from flynn.errors import FlynnError
 from flynn.io import read_connectome
 from flynn.models import imagenet
 from flynn.models.connectome_rnn import ConnectomeModelConfig, ConnectomeRNN
 from flynn.models.policy import Policy
 from flynn.models.vision_gru import VisionGRU, VisionModelConfig
 
-# New models go last: a model's position seeds its initial weights (build_policy).
-MODELS = ("flynn", "smallworld", "efficientnet", "mobilenet", "rewired")
-WIRING = {"flynn": "fly", "smallworld": "smallworld", "rewired": "rewired"}
-# Parameter counts: the paper says ~5 M for all; the authors' code gives these [reference facts].
-PAPER_PARAMETERS = {
-    "flynn": "~5 M (paper); ~5.7 M in the authors' code",
-    "smallworld": "~5 M (paper)",
-    "efficientnet": "~5 M (paper); 5.22 M in the authors' code",
-    "mobilenet": "~5 M (paper); 3.94 M in the authors' code",
-    "rewired": "as FLYNN (a control beyond the paper: the fly wiring, degree-preserving swaps)",
-}
+# The roster's names, in its order (a model's position seeds its initial weights).
+MODELS = roster.names()
 
 
 def connectome_model_config(config: Mapping[str, Any]) -> ConnectomeModelConfig:
@@ -48,42 +40,63 @@ def vision_model_config(
     return typed(VisionModelConfig, {**section, "pretrained_weights": weights}, "models.vision")
 
 
+def connectome_root_of(model: str, wiring_files: Sequence[str | Path]) -> Path | None:
+    """The folder holding the prepared wirings, from the files of ``model``'s wiring that a job
+    was given (its rule's input ``wiring``): ``<root>/<wiring>/weights.npz`` -> ``<root>``.
+    None for a model built on no wiring, which is given none."""
+    wiring = roster.by_name(model).wiring
+    folders = sorted({Path(file).parent for file in wiring_files})
+    if wiring is None and not folders:
+        return None
+    if wiring is None or len(folders) != 1 or folders[0].name != wiring:
+        expected = f"the files of one folder named {wiring}" if wiring else "no wiring files"
+        given = ", ".join(str(folder) for folder in folders) or "none"
+        raise FlynnError(f"{model}: wiring inputs in {given} (expected {expected})")
+    return folders[0].parent
+
+
 def build_policy(
     name: str,
     config: Mapping[str, Any],
-    connectome_root: str | Path = "results/connectome",
+    connectome_root: str | Path | None = None,
     training_seed: int = 0,
 ) -> Policy:
     """A freshly initialised model; the initial weights follow from ``config['seed']`` and the
-    training run (``training_seed``: each independent run starts from its own weights)."""
-    if name not in MODELS:
-        raise ValueError(f"unknown model {name!r} (expected one of {', '.join(MODELS)})")
+    training run (``training_seed``: each independent run starts from its own weights).
+
+    ``connectome_root``: the folder holding the prepared wirings (``fly/``, ``smallworld/``,
+    ...), needed by the connectome models only; a job passes the one its wiring inputs are in
+    (:func:`connectome_root_of`)."""
+    model = roster.by_name(name)
+    if model.wiring is not None and connectome_root is None:
+        raise FlynnError(
+            f"{name} is built on the {model.wiring} wiring: no folder of prepared wirings given"
+        )
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(
             seeding.derived_seed(
                 int(config["seed"]),
                 seeding.training_purpose("model_init", training_seed),
-                MODELS.index(name),
+                roster.index(name),
             )
         )
-        if name in WIRING:
-            wiring = read_connectome(Path(connectome_root) / WIRING[name])
+        if model.wiring is not None:
+            wiring = read_connectome(Path(connectome_root) / model.wiring)
             return ConnectomeRNN(wiring, connectome_model_config(config), name=name)
         return VisionGRU(name, vision_model_config(config, name))
 
 
-def summary(
-    config: Mapping[str, Any], connectome_root: str | Path = "results/connectome"
-) -> list[dict[str, Any]]:
-    """Per model: trainable parameters, neurons / edges (connectome models), encoded input size."""
+def summary(config: Mapping[str, Any], connectome_root: str | Path) -> list[dict[str, Any]]:
+    """Per model: trainable parameters, neurons / edges (connectome models), encoded input size,
+    and the paper's count; the connectome models built on the wirings in ``connectome_root``."""
     rows = []
-    for name in MODELS:
-        policy = build_policy(name, config, connectome_root)
+    for model in roster.ROSTER:
+        policy = build_policy(model.name, config, connectome_root)
         row = {
-            "model": name,
+            "model": model.name,
             "parameters": policy.parameter_count(),
             "encoded_input": policy.encoded_size,
-            "paper": PAPER_PARAMETERS[name],
+            "paper": model.paper_parameters,
         }
         if isinstance(policy, ConnectomeRNN):
             row["neurons"] = policy.n_neurons

@@ -1,0 +1,191 @@
+"""The models this study compares, one row each: what the code, the workflow and the analysis
+need to know about a model by its name.
+
+Adding a model is one row of :data:`ROSTER`, at the end, plus its builder: for a connectome
+model the rule that writes its wiring folder (workflow/rules/connectome.smk), for a CNN its
+backbone (flynn.models.vision_gru.BACKBONES); :func:`flynn.models.registry.build_policy` builds
+either by the row's family. Everything else reads this table: the registry, the
+configuration's families, the CLI's choices, Table 1's labels and row order, the figures'
+colours, the caption's notes, the workflow's wildcards, wiring inputs and job priorities, and
+the training jobs' memory requests. The schema's model lists and the protocol's per-model keys
+are YAML and cannot import it: tests/test_roster.py fails until the schema's lists name the
+new model, and when a protocol key names a model the roster lacks.
+
+A model's position in :data:`ROSTER` seeds its initial weights, so rows are never reordered.
+The module is plain data, importing nothing heavier than flynn.errors, so that the Snakefile
+and the CLI read it without loading torch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from flynn.errors import FlynnError
+
+FAMILY_CONNECTOME = "connectome"
+FAMILY_VISION = "vision"
+
+
+class UnknownModelError(FlynnError, ValueError):
+    """A model name that is not in the roster."""
+
+
+@dataclass(frozen=True)
+class Costs:
+    """What a model's jobs cost, measured on the default preset with two cores (README,
+    "Speed and memory, measured"). They order jobs and size memory requests; no result
+    depends on them."""
+
+    seconds_per_iteration: int  # job-seconds of one DAgger iteration (collection + training)
+    seconds_of_evaluation: int  # job-seconds of its evaluations, with the PCA
+    train_base_mb: int  # MB of a training process before its first step (flynn.dagger.memory)
+    # MB per chunk-step of one micro-batch; None: the connectome family's cost per neuron.
+    train_mb_per_chunk_step: float | None
+
+
+@dataclass(frozen=True)
+class Model:
+    """One model of the comparison."""
+
+    name: str  # as the configuration, the CLI and the result folders spell it
+    family: str  # "connectome" (an RNN on a wiring) or "vision" (a CNN and a GRU)
+    wiring: str | None  # folder of results/connectome/ it is built on (connectome family only)
+    label: str  # as Table 1 and the figures print it
+    table_rank: int  # its row within a condition of Table 1 (the paper's order first)
+    colour: str  # matplotlib colour of its curves and bars over training runs
+    macro: str  # its part of the PCA summary's LaTeX macros (letters only)
+    paper_parameters: str  # the paper's parameter count, beside ours (flynn models summary)
+    costs: Costs
+    caption_note: str = ""  # what Table 1's caption says of a model beyond the paper's
+
+    @property
+    def is_connectome(self) -> bool:
+        """Whether the model is built on a wiring."""
+        return self.family == FAMILY_CONNECTOME
+
+
+# SmallWorldNet and the rewired wiring have FLYNN's size and sparsity: FLYNN's costs.
+_CONNECTOME_COSTS = Costs(160, 330, 1_315, None)
+
+ROSTER: tuple[Model, ...] = (
+    Model(
+        name="flynn",
+        family=FAMILY_CONNECTOME,
+        wiring="fly",
+        label="FLYNN",
+        table_rank=0,
+        colour="tab:green",
+        macro="FLYNN",
+        paper_parameters="~5 M (paper); ~5.7 M in the authors' code",
+        costs=_CONNECTOME_COSTS,
+    ),
+    Model(
+        name="smallworld",
+        family=FAMILY_CONNECTOME,
+        wiring="smallworld",
+        label="SmallWorldNet",
+        table_rank=3,
+        colour="tab:purple",
+        macro="SmallWorldNet",
+        paper_parameters="~5 M (paper)",
+        costs=_CONNECTOME_COSTS,
+    ),
+    Model(
+        name="efficientnet",
+        family=FAMILY_VISION,
+        wiring=None,
+        label="EfficientNet",
+        table_rank=1,
+        colour="tab:blue",
+        macro="efficientnet",
+        paper_parameters="~5 M (paper); 5.22 M in the authors' code",
+        costs=Costs(330, 375, 1_925, 4.26),
+    ),
+    Model(
+        name="mobilenet",
+        family=FAMILY_VISION,
+        wiring=None,
+        label="MobileNet",
+        table_rank=2,
+        colour="tab:orange",
+        macro="mobilenet",
+        paper_parameters="~5 M (paper); 3.94 M in the authors' code",
+        costs=Costs(215, 320, 1_610, 2.37),
+    ),
+    Model(
+        name="rewired",
+        family=FAMILY_CONNECTOME,
+        wiring="rewired",
+        label="Rewired fly",
+        table_rank=4,
+        colour="tab:brown",
+        macro="RewiredFly",
+        paper_parameters=(
+            "as FLYNN (a control beyond the paper: the fly wiring, degree-preserving swaps)"
+        ),
+        costs=_CONNECTOME_COSTS,
+        caption_note=(
+            "a control beyond the paper, the fly wiring with its connections re-paired by "
+            "degree-preserving swaps (every neuron keeps its in- and out-degree and its role), "
+            "trained as FLYNN."
+        ),
+    ),
+)
+
+_BY_NAME = {model.name: model for model in ROSTER}
+
+
+def names() -> tuple[str, ...]:
+    """Every model's name, in roster order (the order that seeds their weights)."""
+    return tuple(model.name for model in ROSTER)
+
+
+def by_name(name: str) -> Model:
+    """The roster row of ``name``; a one-line error naming the known models otherwise."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise UnknownModelError(
+            f"unknown model {name!r} (expected one of {', '.join(names())})"
+        ) from None
+
+
+def index(name: str) -> int:
+    """``name``'s position in the roster (part of the seed of its initial weights)."""
+    return ROSTER.index(by_name(name))
+
+
+def family(name: str) -> str:
+    """The family of ``name``: 'connectome' or 'vision' (its config sections' suffix)."""
+    return by_name(name).family
+
+
+def families() -> tuple[str, ...]:
+    """The families, in the order their first models appear."""
+    return tuple(dict.fromkeys(model.family for model in ROSTER))
+
+
+def connectome_models() -> tuple[str, ...]:
+    """The models built on a wiring, in roster order."""
+    return tuple(model.name for model in ROSTER if model.is_connectome)
+
+
+def vision_models() -> tuple[str, ...]:
+    """The CNN models, in roster order."""
+    return tuple(model.name for model in ROSTER if not model.is_connectome)
+
+
+def by_family() -> tuple[str, ...]:
+    """The models family by family (the connectome models first), as the schema and the CLI
+    list them."""
+    return tuple(name for group in families() for name in names() if family(name) == group)
+
+
+def wirings() -> tuple[str, ...]:
+    """The wiring folders the connectome models are built on, each once, in roster order."""
+    return tuple(dict.fromkeys(model.wiring for model in ROSTER if model.wiring is not None))
+
+
+def table_order() -> tuple[str, ...]:
+    """The models in Table 1's order."""
+    return tuple(model.name for model in sorted(ROSTER, key=lambda model: model.table_rank))
