@@ -7,8 +7,7 @@ import scipy.sparse as sp
 
 from flynn.config import SyntheticConfig
 from flynn.connectome import graph, prepare, rewired, synthetic
-from flynn.connectome.smallworld import DISTANCE_NAMES
-from flynn.connectome.wiring import spectral_radius, write_prepared
+from flynn.connectome.wiring import DISTANCE_NAMES, spectral_radius, write_prepared
 from flynn.io import read_connectome
 
 from ..conftest import prepare_cfg, rewired_cfg

@@ -5,7 +5,7 @@ import scipy.sparse as sp
 
 from flynn.config import SyntheticConfig
 from flynn.connectome import graph, prepare, smallworld, synthetic
-from flynn.connectome.wiring import write_prepared
+from flynn.connectome.wiring import DISTANCE_NAMES, MODALITIES, write_prepared
 from flynn.io import read_connectome
 
 from ..conftest import prepare_cfg, smallworld_cfg
@@ -143,23 +143,6 @@ def test_community_sample_fills_from_the_nearest_rings():
     assert smallworld.community_sample(members, ring, 2, excluded, rng).tolist() == [5, 6]
 
 
-def test_matched_distances_on_a_path_graph():
-    # 0-1-2-3-4-5-6-7-8-9: descending {9}, eyes {0} {2}, jo {4}, bristles {6} {7}
-    n = 10
-    matrix = sp.csr_matrix((np.ones(n - 1), (np.arange(n - 1), np.arange(1, n))), shape=(n, n))
-    sets = {
-        "eye_left": np.array([0]),
-        "eye_right": np.array([2]),
-        "jo": np.array([4]),
-        "bristle_left": np.array([6]),
-        "bristle_right": np.array([7]),
-    }
-    d = smallworld.matched_distances(graph.undirected(matrix), sets, np.array([9]))
-    assert d["eye_left->descending"] == 9 and d["jo->descending"] == 5
-    assert d["eye_left->jo"] == 4 and d["bristle_left->bristle_right"] == 1
-    assert len(d) == 15
-
-
 def test_format_is_identical_to_the_fly(fly, built):
     _, ws = built
     assert list(ws.neurons.columns) == list(fly.neurons.columns)
@@ -206,11 +189,11 @@ def test_matching_beats_random_populations(built):
     wiring, _ = built
     error = wiring.stats["matching_squared_error"]
     assert error["smallworld"] < 0.7 * error["random_baseline"]
-    assert set(wiring.stats["matched_distances"]) == set(smallworld.DISTANCE_NAMES)
+    assert set(wiring.stats["matched_distances"]) == set(DISTANCE_NAMES)
     communities = wiring.stats["communities"]
     assert communities["method"] == "louvain" and communities["modularity"] > 0.5
     chosen = communities["chosen"]
-    assert len({row["community"] for row in chosen.values()}) == len(smallworld.MODALITIES)
+    assert len({row["community"] for row in chosen.values()}) == len(MODALITIES)
     for row in chosen.values():
         assert row["from_community"] == min(row["community_nodes"], row["population"])
     for name, row in wiring.stats["matched_distances"].items():

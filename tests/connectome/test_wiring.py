@@ -3,7 +3,7 @@ import pandas as pd
 import pytest
 import scipy.sparse as sp
 
-from flynn.connectome import wiring
+from flynn.connectome import graph, wiring
 from flynn.io import read_connectome, read_weights
 
 
@@ -84,3 +84,39 @@ def test_write_prepared_round_trips_through_read_connectome(tmp_path):
     _, _, meta = read_weights(tmp_path / "tiny" / "weights.npz")
     assert meta["spectral_radius_counts"] == pytest.approx(6.0)
     assert meta["spectral_radius_target"] == 0.9 and meta["scale"] == pytest.approx(0.15)
+
+
+def test_matched_distances_on_a_path_graph():
+    # 0-1-2-3-4-5-6-7-8-9: descending {9}, eyes {0} {2}, jo {4}, bristles {6} {7}
+    n = 10
+    matrix = sp.csr_matrix((np.ones(n - 1), (np.arange(n - 1), np.arange(1, n))), shape=(n, n))
+    sets = {
+        "eye_left": np.array([0]),
+        "eye_right": np.array([2]),
+        "jo": np.array([4]),
+        "bristle_left": np.array([6]),
+        "bristle_right": np.array([7]),
+    }
+    d = wiring.matched_distances(graph.undirected(matrix), sets, np.array([9]))
+    assert d["eye_left->descending"] == 9 and d["jo->descending"] == 5
+    assert d["eye_left->jo"] == 4 and d["bristle_left->bristle_right"] == 1
+    assert len(d) == 15
+
+
+def test_modality_nodes_gather_each_modalitys_port_populations():
+    ports = pd.DataFrame(
+        {
+            "population": ["L1_left", "L3_left", "jo", "L2_right", "descending", "bristle_left"],
+            "idx": [4, 7, 1, 9, 3, 5],
+        }
+    )
+    nodes = wiring.modality_nodes(ports)
+    assert list(nodes) == list(wiring.MODALITIES)
+    assert {name: idx.tolist() for name, idx in nodes.items()} == {
+        "eye_left": [4, 7],
+        "eye_right": [9],
+        "jo": [1],
+        "bristle_left": [5],
+        "bristle_right": [],
+    }
+    assert len(wiring.DISTANCE_NAMES) == 5 + 10  # to the descending set, and the pairs

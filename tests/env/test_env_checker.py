@@ -1,41 +1,15 @@
-"""Gymnasium's own environment checker on NavigationEnv: spaces, seeding, step determinism,
-returned data, render modes and close."""
+"""Gymnasium's conventions on NavigationEnv: its own environment checker (spaces, seeding, step
+determinism, returned data, render modes and close) and the registered id."""
 
 import math
 import warnings
 
+import gymnasium
 import numpy as np
 import pytest
-from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import env_checker
 
-from flynn.env.robot_env import NavigationEnv
-
-_GYMNASIUM_EQUIVALENCE = env_checker.data_equivalence
-
-
-def _nan_equals_nan(data_1, data_2, exact=False):
-    floats = isinstance(data_1, float) and isinstance(data_2, float)
-    if floats and math.isnan(data_1) and math.isnan(data_2):
-        return True
-    return _GYMNASIUM_EQUIVALENCE(data_1, data_2, exact)
-
-
-@pytest.fixture
-def nan_tolerant_checker(monkeypatch):
-    """check_env compares plain floats with ==, so the nan that means "no contact" in
-    info["collision_bearing"] reads as a non-deterministic step; here nan equals nan, and
-    everything else is compared as gymnasium does (the function recurses through the patch)."""
-    monkeypatch.setattr(env_checker, "data_equivalence", _nan_equals_nan)
-    return env_checker.check_env
-
-
-def _checked_env(**kwargs):
-    env = NavigationEnv(**kwargs)
-    # A spec lets the checker make fresh copies for each render mode and for the double close,
-    # without registering anything in gymnasium's global registry.
-    env.spec = EnvSpec("FlynnNavigation-v0", entry_point=NavigationEnv, kwargs=kwargs)
-    return env
+from flynn.env.robot_env import ENV_ID, NavigationEnv
 
 
 @pytest.mark.parametrize(
@@ -48,29 +22,68 @@ def _checked_env(**kwargs):
     ],
     ids=["full", "left_eye_rendered", "blind", "no_eyes"],
 )
-def test_gymnasium_env_checker_passes(nan_tolerant_checker, kwargs):
-    env = _checked_env(**kwargs)
+def test_gymnasium_env_checker_passes(kwargs):
+    # Made from the registry: the spec lets the checker make fresh copies for each render mode
+    # and for the double close.
+    env = gymnasium.make(ENV_ID, **kwargs).unwrapped
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        nan_tolerant_checker(env)
+        env_checker.check_env(env)
     env.close()
     # The checker reports most findings as warnings, not errors: none may come up.
     assert [str(w.message) for w in caught] == []
 
 
-def test_only_the_no_contact_nan_needs_the_tolerant_comparison():
-    # If gymnasium learns to compare nan, this fails: drop the nan_tolerant_checker fixture.
-    env = _checked_env(render_eyes=False)
-    with pytest.raises(AssertionError, match="Deterministic step info are not equivalent"):
-        env_checker.check_env(env)
-    env.action_space.seed(123)
-    action = env.action_space.sample()
-    env.reset(seed=123)
-    first = env.step(action)
-    env.reset(seed=123)
-    second = env.step(action)
-    differing = [k for k in first[4] if not _GYMNASIUM_EQUIVALENCE(first[4][k], second[4][k], True)]
-    assert differing == ["collision_bearing"] and np.isnan(first[4]["collision_bearing"])
+def test_gymnasium_make_gives_the_env_with_its_spaces_and_the_kwargs():
+    env = gymnasium.make(ENV_ID, vision="right_eye", image_size=32, max_steps=7)
+    navigation = env.unwrapped
+    assert type(navigation) is NavigationEnv
+    assert (navigation.vision, navigation.image_size, navigation.max_steps) == ("right_eye", 32, 7)
+    assert navigation.eye_mask == (False, True)
+    assert env.observation_space == gymnasium.spaces.Dict(
+        {
+            "left": gymnasium.spaces.Box(0, 255, (32, 32), np.uint8),
+            "right": gymnasium.spaces.Box(0, 255, (32, 32), np.uint8),
+            "wind": gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32),
+            "collision": gymnasium.spaces.Box(0.0, 1.0, (2,), np.float32),
+        }
+    )
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    observation, _ = env.reset(seed=4)
+    assert env.observation_space.contains(observation)
+    assert not observation["left"].any() and observation["right"].any()  # left eye off
+    env.close()
+    # The module path in front of the id imports the module that registers it.
+    default = gymnasium.make(f"flynn.env.robot_env:{ENV_ID}").unwrapped
+    assert (default.texture, default.vision, default.image_size) == ("checker", "full", 128)
+
+
+def _nan_free(value) -> bool:
+    if isinstance(value, float):
+        return not math.isnan(value)
+    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+        return not np.isnan(value).any()
+    return True
+
+
+def test_info_holds_no_nan_and_the_bearing_only_after_a_contact():
+    env = NavigationEnv(render_eyes=False)
+    _, info = env.reset(seed=5)
+    assert info["collision_bearing"] is None
+    assert all(_nan_free(value) for value in info.values())
+    touched = False
+    for _ in range(400):  # straight ahead until something is in the way
+        observation, _, done, cut, info = env.step(np.array([0.6, 0.6]))
+        assert all(_nan_free(value) for value in info.values())
+        if observation["collision"].any():
+            touched = True
+            break
+        assert info["collision_bearing"] is None
+        if done or cut:
+            break
+    assert touched, "layout 5 driven straight ahead should touch an obstacle or a wall"
+    assert isinstance(info["collision_bearing"], float)
+    assert abs(info["collision_bearing"]) <= math.pi
 
 
 def test_reward_is_a_plain_zero():

@@ -13,6 +13,10 @@ from flynn.evaluate.metrics import collision_count, collision_events, episode_me
 from flynn.evaluate.settings import evaluation_settings
 from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
 
+from ..conftest import SCHEMA_DEFAULTS
+
+EVALUATION = SCHEMA_DEFAULTS["evaluation"]
+
 
 def _steps(touch_steps, length=60):
     touch = np.zeros((length, 2), dtype=bool)
@@ -35,14 +39,17 @@ def _steps(touch_steps, length=60):
 def test_contacts_closer_than_the_gap_are_one_collision():
     # 3, 4 and 12 are within 10 steps of the previous contact; 22 is exactly 10 after 12.
     touch = [(3, 0), (4, 1), (12, 0), (22, 1), (40, 0), (41, 0)]
-    assert collision_events(_steps(touch)[["collision_left", "collision_right"]]).tolist() == [
-        3,
-        22,
-        40,
-    ]
-    assert collision_count(_steps(touch)) == 3
+    flags = _steps(touch)[["collision_left", "collision_right"]]
+    assert collision_events(flags, 10).tolist() == [3, 22, 40]
+    assert collision_count(_steps(touch), merge_gap=10) == 3
     assert collision_count(_steps(touch), merge_gap=1) == 6
-    assert collision_count(_steps([])) == 0
+    assert collision_count(_steps([]), merge_gap=10) == 0
+
+
+def test_expert_episodes_merge_contacts_with_the_schemas_gap():
+    touch = [(3, 0), (4, 1), (12, 0), (22, 1), (40, 0), (41, 0)]
+    gap = EVALUATION["collision_merge_steps"]
+    assert collision_count(_steps(touch)) == collision_count(_steps(touch), gap)
 
 
 def test_spl_is_success_weighted_and_bounded():
@@ -59,7 +66,7 @@ def test_spl_is_success_weighted_and_bounded():
 
 def test_episode_metrics_of_a_hand_made_episode():
     steps = _steps([(5, 0), (6, 0), (30, 1)], length=250)
-    row = episode_metrics(7, True, steps, path_length=20.0)
+    row = episode_metrics(7, True, steps, path_length=20.0, merge_gap=10)
     layout = arena.sample_layout(7)
     optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
     assert row["optimal_length"] == pytest.approx(optimal)
@@ -67,28 +74,29 @@ def test_episode_metrics_of_a_hand_made_episode():
     assert row["duration_s"] == pytest.approx(250 * arena.CONTROL_DT) == pytest.approx(5.0)
     assert (row["collisions"], row["first_collision_step"]) == (2, 5)
     assert row["min_clearance"] == pytest.approx(-0.002)
-    failed = episode_metrics(7, False, _steps([], length=600), path_length=3.0)
+    failed = episode_metrics(7, False, _steps([], length=600), path_length=3.0, merge_gap=10)
     assert failed["spl"] == 0.0 and failed["duration_s"] == pytest.approx(12.0)
     assert failed["first_collision_step"] == -1
 
 
 def test_wilson_interval_matches_the_closed_form():
-    low, high = wilson_interval(5, 10)
+    low, high = wilson_interval(5, 10, 0.95)
     assert (low, high) == pytest.approx((0.2366, 0.7634), abs=1e-4)
-    assert wilson_interval(0, 20)[0] == 0.0 and wilson_interval(20, 20)[1] == 1.0
-    assert wilson_interval(0, 20)[1] == pytest.approx(0.1611, abs=1e-4)
+    assert wilson_interval(0, 20, 0.95)[0] == 0.0 and wilson_interval(20, 20, 0.95)[1] == 1.0
+    assert wilson_interval(0, 20, 0.95)[1] == pytest.approx(0.1611, abs=1e-4)
     narrow, wide = wilson_interval(50, 100, 0.9), wilson_interval(50, 100, 0.99)
     assert wide[0] < narrow[0] < 0.5 < narrow[1] < wide[1]
-    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+    assert all(math.isnan(v) for v in wilson_interval(0, 0, 0.95))
 
 
 def test_bootstrap_interval_covers_the_mean_and_is_reproducible():
     values = np.random.default_rng(1).normal(3.0, 1.0, 200)
-    low, high = bootstrap_mean_interval(values, np.random.default_rng(2), 2000)
+    low, high = bootstrap_mean_interval(values, np.random.default_rng(2), 2000, 0.95)
     assert low < values.mean() < high and high - low < 0.5
-    assert (low, high) == bootstrap_mean_interval(values, np.random.default_rng(2), 2000)
-    assert bootstrap_mean_interval(np.full(10, 4.0), np.random.default_rng(0)) == (4.0, 4.0)
-    assert all(math.isnan(v) for v in bootstrap_mean_interval(np.array([]), None))
+    assert (low, high) == bootstrap_mean_interval(values, np.random.default_rng(2), 2000, 0.95)
+    constant = bootstrap_mean_interval(np.full(10, 4.0), np.random.default_rng(0), 2000, 0.95)
+    assert constant == (4.0, 4.0)
+    assert all(math.isnan(v) for v in bootstrap_mean_interval(np.array([]), None, 2000, 0.95))
 
 
 # Frozen copies of the hand-written implementations that scipy replaced (kept verbatim so the

@@ -19,6 +19,12 @@ from flynn.evaluate.seed_stats import (
 )
 from flynn.evaluate.stats import bootstrap_mean_interval
 
+from ..conftest import SCHEMA_DEFAULTS
+
+# The table's bootstrap at the schema defaults, where a test does not choose its own size.
+SAMPLES = SCHEMA_DEFAULTS["evaluation"]["bootstrap_samples"]
+CONFIDENCE = SCHEMA_DEFAULTS["evaluation"]["confidence"]
+
 
 def _is_nan_pair(interval):
     return len(interval) == 2 and all(math.isnan(v) for v in interval)
@@ -44,18 +50,26 @@ def test_mean_of_seed_means_weighs_seeds_not_episodes():
 def test_two_level_interval_of_seeds_constant_within():
     # Within-seed draws change nothing; the two drawn seeds average 0, 0.5 or 1 with
     # probabilities 1/4, 1/2, 1/4, so the 2.5 % and 97.5 % quantiles are 0 and 1.
-    interval = two_level_bootstrap_interval([np.ones(3), np.zeros(2)], np.random.default_rng(0))
+    interval = two_level_bootstrap_interval(
+        [np.ones(3), np.zeros(2)], np.random.default_rng(0), SAMPLES, CONFIDENCE
+    )
     assert interval == (0.0, 1.0)
     same = [np.full(5, 0.3), np.full(2, 0.3)]
-    assert two_level_bootstrap_interval(same, np.random.default_rng(0)) == pytest.approx((0.3, 0.3))
+    assert two_level_bootstrap_interval(
+        same, np.random.default_rng(0), SAMPLES, CONFIDENCE
+    ) == pytest.approx((0.3, 0.3))
 
 
 def test_two_level_interval_is_reproducible_and_covers_the_estimate():
     rng = np.random.default_rng(5)
     values = [rng.uniform(0, 1, size) for size in (30, 45, 12)]
-    interval = two_level_bootstrap_interval(values, np.random.default_rng(11), 1000)
-    assert interval == two_level_bootstrap_interval(values, np.random.default_rng(11), 1000)
-    assert interval != two_level_bootstrap_interval(values, np.random.default_rng(12), 1000)
+    interval = two_level_bootstrap_interval(values, np.random.default_rng(11), 1000, CONFIDENCE)
+    assert interval == two_level_bootstrap_interval(
+        values, np.random.default_rng(11), 1000, CONFIDENCE
+    )
+    assert interval != two_level_bootstrap_interval(
+        values, np.random.default_rng(12), 1000, CONFIDENCE
+    )
     low, high = interval
     assert low < mean_of_seed_means(values) < high
 
@@ -64,16 +78,24 @@ def test_two_level_interval_drops_empty_seeds():
     values = [np.array([0.1, 0.5, 0.7]), np.array([0.9, 0.2])]
     with_empty = [values[0], np.array([]), values[1], np.array([])]
     assert two_level_bootstrap_interval(
-        with_empty, np.random.default_rng(4), 500
-    ) == two_level_bootstrap_interval(values, np.random.default_rng(4), 500)
-    assert _is_nan_pair(two_level_bootstrap_interval([], np.random.default_rng(0)))
-    assert _is_nan_pair(two_level_bootstrap_interval([np.array([])], np.random.default_rng(0)))
+        with_empty, np.random.default_rng(4), 500, CONFIDENCE
+    ) == two_level_bootstrap_interval(values, np.random.default_rng(4), 500, CONFIDENCE)
+    assert _is_nan_pair(
+        two_level_bootstrap_interval([], np.random.default_rng(0), SAMPLES, CONFIDENCE)
+    )
+    assert _is_nan_pair(
+        two_level_bootstrap_interval([np.array([])], np.random.default_rng(0), SAMPLES, CONFIDENCE)
+    )
 
 
 def test_two_level_interval_is_wider_when_the_seeds_disagree():
     seeds = [_successes(10, 100).astype(float), _successes(90, 100).astype(float)]
-    one_low, one_high = bootstrap_mean_interval(np.concatenate(seeds), np.random.default_rng(0))
-    two_low, two_high = two_level_bootstrap_interval(seeds, np.random.default_rng(0))
+    one_low, one_high = bootstrap_mean_interval(
+        np.concatenate(seeds), np.random.default_rng(0), SAMPLES, CONFIDENCE
+    )
+    two_low, two_high = two_level_bootstrap_interval(
+        seeds, np.random.default_rng(0), SAMPLES, CONFIDENCE
+    )
     # Pooled the 200 episodes look like a precise 0.5; two runs that disagree this much
     # leave the mean anywhere between about 0.1 and 0.9.
     assert two_high - two_low > 4 * (one_high - one_low)
@@ -82,11 +104,13 @@ def test_two_level_interval_is_wider_when_the_seeds_disagree():
 
 def test_two_level_interval_of_one_seed_is_the_one_level_interval():
     values = np.random.default_rng(8).normal(1.0, 0.5, 60)
-    one = bootstrap_mean_interval(values, np.random.default_rng(1))
-    two = two_level_bootstrap_interval([values], np.random.default_rng(2))
+    one = bootstrap_mean_interval(values, np.random.default_rng(1), SAMPLES, CONFIDENCE)
+    two = two_level_bootstrap_interval([values], np.random.default_rng(2), SAMPLES, CONFIDENCE)
     assert two == pytest.approx(one, abs=0.05)
     # A single value: its only resample is itself, as in the one-level interval.
-    assert two_level_bootstrap_interval([np.array([0.7])], np.random.default_rng(0)) == (0.7, 0.7)
+    assert two_level_bootstrap_interval(
+        [np.array([0.7])], np.random.default_rng(0), SAMPLES, CONFIDENCE
+    ) == (0.7, 0.7)
 
 
 @pytest.mark.parametrize("chunk", [None, 7])
@@ -169,23 +193,31 @@ def test_stratified_bootstrap_resamples_each_task_independently():
     # Each seed averages 0.5 over the two tasks: drawing whole rows would always give 0.5;
     # drawing each task's runs on their own lets the mean range over 0 .. 1.
     scores = np.array([[0.0, 1.0], [1.0, 0.0]])
-    low, high = stratified_bootstrap_interval(scores, np.mean, np.random.default_rng(0))
+    low, high = stratified_bootstrap_interval(
+        scores, np.mean, np.random.default_rng(0), SAMPLES, CONFIDENCE
+    )
     assert low <= 0.25 and high >= 0.75
     constant_tasks = np.array([[0.2, 0.9], [0.2, 0.9], [0.2, 0.9]])
     assert stratified_bootstrap_interval(
-        constant_tasks, np.mean, np.random.default_rng(0)
+        constant_tasks, np.mean, np.random.default_rng(0), SAMPLES, CONFIDENCE
     ) == pytest.approx((0.55, 0.55))
 
 
 def test_stratified_bootstrap_fast_iqm_equals_the_general_path():
     scores = np.random.default_rng(2).uniform(0, 1, (6, 5))
-    fast = stratified_bootstrap_interval(scores, interquartile_mean, np.random.default_rng(3))
+    fast = stratified_bootstrap_interval(
+        scores, interquartile_mean, np.random.default_rng(3), SAMPLES, CONFIDENCE
+    )
     slow = stratified_bootstrap_interval(
-        scores, lambda matrix: interquartile_mean(matrix), np.random.default_rng(3)
+        scores,
+        lambda matrix: interquartile_mean(matrix),
+        np.random.default_rng(3),
+        SAMPLES,
+        CONFIDENCE,
     )
     assert fast == pytest.approx(slow, abs=1e-12)
     assert fast == stratified_bootstrap_interval(
-        scores, interquartile_mean, np.random.default_rng(3)
+        scores, interquartile_mean, np.random.default_rng(3), SAMPLES, CONFIDENCE
     )
     low, high = fast
     assert low < interquartile_mean(scores) < high
@@ -193,10 +225,14 @@ def test_stratified_bootstrap_fast_iqm_equals_the_general_path():
 
 def test_stratified_bootstrap_edge_cases():
     rng = np.random.default_rng(0)
-    assert _is_nan_pair(stratified_bootstrap_interval(np.zeros((0, 4)), np.mean, rng))
-    assert _is_nan_pair(stratified_bootstrap_interval(np.zeros((3, 0)), np.mean, rng))
+    assert _is_nan_pair(
+        stratified_bootstrap_interval(np.zeros((0, 4)), np.mean, rng, SAMPLES, CONFIDENCE)
+    )
+    assert _is_nan_pair(
+        stratified_bootstrap_interval(np.zeros((3, 0)), np.mean, rng, SAMPLES, CONFIDENCE)
+    )
     with pytest.raises(ValueError, match="seeds, tasks"):
-        stratified_bootstrap_interval(np.zeros(5), np.mean, rng)
+        stratified_bootstrap_interval(np.zeros(5), np.mean, rng, SAMPLES, CONFIDENCE)
 
 
 def test_probability_of_improvement_hand_examples():
@@ -242,14 +278,18 @@ def test_probability_of_improvement_interval():
     rng = np.random.default_rng(7)
     x = rng.uniform(0.3, 0.9, (5, 3))
     y = rng.uniform(0.2, 0.8, (4, 3))
-    interval = probability_of_improvement_interval(x, y, np.random.default_rng(1), 1000)
-    assert interval == probability_of_improvement_interval(x, y, np.random.default_rng(1), 1000)
+    interval = probability_of_improvement_interval(x, y, np.random.default_rng(1), 1000, CONFIDENCE)
+    assert interval == probability_of_improvement_interval(
+        x, y, np.random.default_rng(1), 1000, CONFIDENCE
+    )
     low, high = interval
     assert 0 <= low < probability_of_improvement(x, y) < high <= 1
     # Every run of x beats every run of y: every resample says so too.
-    assert probability_of_improvement_interval(x + 1, y, np.random.default_rng(1)) == (1.0, 1.0)
     assert probability_of_improvement_interval(
-        np.full((3, 2), 0.4), np.full((2, 2), 0.4), np.random.default_rng(1)
+        x + 1, y, np.random.default_rng(1), SAMPLES, CONFIDENCE
+    ) == (1.0, 1.0)
+    assert probability_of_improvement_interval(
+        np.full((3, 2), 0.4), np.full((2, 2), 0.4), np.random.default_rng(1), SAMPLES, CONFIDENCE
     ) == (0.5, 0.5)
 
 
@@ -258,14 +298,14 @@ def test_probability_of_improvement_edge_cases():
         probability_of_improvement(np.zeros((2, 2)), np.zeros((2, 3)))
     with pytest.raises(ValueError, match="x has 2 tasks, y has 3"):
         probability_of_improvement_interval(
-            np.zeros((2, 2)), np.zeros((2, 3)), np.random.default_rng(0)
+            np.zeros((2, 2)), np.zeros((2, 3)), np.random.default_rng(0), SAMPLES, CONFIDENCE
         )
     with pytest.raises(ValueError, match="seeds, tasks"):
         probability_of_improvement(np.zeros(3), np.zeros((2, 3)))
     assert math.isnan(probability_of_improvement(np.zeros((0, 2)), np.zeros((2, 2))))
     assert _is_nan_pair(
         probability_of_improvement_interval(
-            np.zeros((2, 0)), np.zeros((3, 0)), np.random.default_rng(0)
+            np.zeros((2, 0)), np.zeros((3, 0)), np.random.default_rng(0), SAMPLES, CONFIDENCE
         )
     )
 
@@ -277,28 +317,36 @@ def test_crossed_bootstrap_keeps_the_spread_of_shared_episodes():
     values = np.tile(episode, (4, 1))
     included = np.ones_like(values, dtype=bool)
     crossed = seed_stats.crossed_bootstrap_interval(
-        values, included, np.random.default_rng(1), 2000
+        values, included, np.random.default_rng(1), 2000, CONFIDENCE
     )
-    nested = seed_stats.two_level_bootstrap_interval(list(values), np.random.default_rng(1), 2000)
-    one = bootstrap_mean_interval(episode, np.random.default_rng(1), 2000)
+    nested = seed_stats.two_level_bootstrap_interval(
+        list(values), np.random.default_rng(1), 2000, CONFIDENCE
+    )
+    one = bootstrap_mean_interval(episode, np.random.default_rng(1), 2000, CONFIDENCE)
     width = lambda interval: interval[1] - interval[0]  # noqa: E731
     assert crossed[0] < episode.mean() < crossed[1]
     assert width(crossed) == pytest.approx(width(one), rel=0.15)
     assert width(crossed) > 1.5 * width(nested)
-    again = seed_stats.crossed_bootstrap_interval(values, included, np.random.default_rng(1), 2000)
+    again = seed_stats.crossed_bootstrap_interval(
+        values, included, np.random.default_rng(1), 2000, CONFIDENCE
+    )
     assert again == crossed
 
 
 def test_crossed_bootstrap_counts_only_the_included_values():
     values = np.array([[0.2, 0.4, 1e9], [0.3, 1e9, 0.5]])
     included = values < 1.0
-    low, high = seed_stats.crossed_bootstrap_interval(values, included, np.random.default_rng(0))
+    low, high = seed_stats.crossed_bootstrap_interval(
+        values, included, np.random.default_rng(0), SAMPLES, CONFIDENCE
+    )
     assert 0.2 <= low <= high <= 0.5
     assert seed_stats.crossed_bootstrap_interval(
-        values, np.zeros_like(included), np.random.default_rng(0)
+        values, np.zeros_like(included), np.random.default_rng(0), SAMPLES, CONFIDENCE
     ) == pytest.approx((np.nan, np.nan), nan_ok=True)
     with pytest.raises(ValueError, match=r"expected one \(runs, episodes\) shape"):
-        seed_stats.crossed_bootstrap_interval(values, included[:, :2], np.random.default_rng(0))
+        seed_stats.crossed_bootstrap_interval(
+            values, included[:, :2], np.random.default_rng(0), SAMPLES, CONFIDENCE
+        )
 
 
 def test_clustered_mcnemar_by_hand_and_with_one_run():

@@ -1,10 +1,13 @@
 import itertools
 
 import numpy as np
+import pandas as pd
 import pytest
+import scipy.sparse as sp
 import torch
 
-from flynn.models.connectome_rnn import ConnectomeRNN
+from flynn.io import Connectome
+from flynn.models.connectome_rnn import ConnectomeRNN, port_map
 from flynn.models.registry import build_policy
 from flynn.models.retina import RetinaFilters, sample_eye, sampling_matrix
 
@@ -40,6 +43,61 @@ def test_shapes(model):
     model.reset(4)
     command = model.act(obs)
     assert command.shape == (4, 2) and np.abs(command).max() <= 1
+
+
+def _ports_wiring(rows):
+    """A 10-neuron wiring with only its ports table filled in (population, idx, x, y)."""
+    ports = pd.DataFrame(rows, columns=["population", "idx", "x", "y"])
+    empty = sp.csr_matrix((10, 10))
+    return Connectome(pd.DataFrame(), empty, empty, ports, {})
+
+
+def test_port_map_places_each_eye_neuron_at_its_column_and_channel():
+    nan = float("nan")
+    wiring = _ports_wiring(
+        [
+            ("L1_left", 0, 0.5, 0.1),  # one column: L1, L2 and L3 share a position
+            ("L2_left", 1, 0.5, 0.1),
+            ("L3_left", 2, 0.5, 0.1),
+            ("L1_left", 3, -0.2, 0.3),
+            ("L1_right", 4, 0.0, 0.0),
+            ("bristle_left", 5, nan, nan),
+            ("bristle_right", 6, nan, nan),
+            ("jo", 7, nan, nan),
+            ("jo", 8, nan, nan),
+            ("descending", 9, nan, nan),
+        ]
+    )
+    internal = np.arange(10)[::-1].copy()  # the model holds the neurons in reverse
+    ports = port_map(wiring, internal)
+    np.testing.assert_array_equal(ports.positions["left"], np.float32([[-0.2, 0.3], [0.5, 0.1]]))
+    np.testing.assert_array_equal(ports.positions["right"], [[0.0, 0.0]])
+    assert ports.positions["left"].dtype == np.float32 and ports.n_positions == 3
+    assert ports.eye_idx.tolist() == [9, 8, 7, 6, 5]
+    assert ports.eye_pos.tolist() == [1, 1, 1, 0, 2]  # the right eye's after the left's
+    assert ports.eye_channel.tolist() == [0, 1, 2, 0, 0]
+    assert {name: idx.tolist() for name, idx in ports.populations.items()} == {
+        "bristle_left": [4],
+        "bristle_right": [3],
+        "jo": [2, 1],
+        "descending": [0],
+    }
+    unknown = _ports_wiring([("T4_left", 0, 0.5, 0.1)])
+    with pytest.raises(ValueError, match="'T4_left': no retina channel for type 'T4'"):
+        port_map(unknown, internal)
+
+
+def test_the_port_buffers_are_the_port_map(model, wirings):
+    from flynn.io import read_connectome
+
+    order = model._file_position
+    internal = np.arange(model.n_neurons) if order is None else order.numpy()
+    ports = port_map(read_connectome(wirings / "fly"), internal)
+    assert torch.equal(model.eye_idx, torch.as_tensor(ports.eye_idx))
+    assert torch.equal(model.descending_idx, torch.as_tensor(ports.populations["descending"]))
+    assert model.port_idx.numel() == ports.eye_idx.size + sum(
+        len(ports.populations[name]) for name in ("bristle_left", "bristle_right", "jo")
+    )
 
 
 def test_only_port_neurons_receive_input(model):

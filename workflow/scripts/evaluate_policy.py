@@ -1,6 +1,6 @@
-"""Adapter: rule evaluate_policy -> flynn.evaluate.run.evaluate_episodes."""
+"""Adapter: rule evaluate_policy -> flynn.evaluate.episodes.evaluate_episodes."""
 
-from flynn.evaluate.run import evaluate_episodes
+from flynn.evaluate.episodes import evaluate_episodes
 from flynn.evaluate.settings import shard_settings
 from flynn.io import write_npy, write_parquet
 from flynn.models.checkpoint import policy_for_iteration
@@ -12,7 +12,7 @@ def body(job):
     model, condition = job.wildcards["model"], job.wildcards["condition"]
     settings = shard_settings(job.config, condition, job.params.state_stride)
     seeds = settings.shard_seeds(int(job.wildcards["shard"]))
-    policy = policy_for_iteration(model, job.config, job.input.checkpoint)
+    policy = policy_for_iteration(model, job.config, job.input.checkpoint, job.input.wiring)
     episodes, trajectories, states = evaluate_episodes(
         policy,
         model,

@@ -1,6 +1,6 @@
 """Adapter: rule merge_evaluation -> one episodes and one trajectories file per condition."""
 
-from flynn.analysis.results import read_frames
+from flynn.evaluate.frames import read_frames
 from flynn.io import write_parquet
 from flynn.rulekit import run_rule
 

@@ -47,11 +47,12 @@ import scipy.sparse as sp
 from flynn import seeding
 from flynn.config import RewiredConfig
 from flynn.connectome import graph
-from flynn.connectome.smallworld import matched_distances, modality_nodes
 from flynn.connectome.wiring import (
     PreparedConnectome,
     compared_graph_stats,
     degrees,
+    matched_distances,
+    modality_nodes,
     spectral_radius,
     wiring_stats,
 )

@@ -41,9 +41,14 @@ from flynn import seeding
 from flynn.config import SmallWorldConfig
 from flynn.connectome import graph
 from flynn.connectome.wiring import (
+    DISTANCE_NAMES,
+    MODALITIES,
+    PAIRS,
     PreparedConnectome,
     compared_graph_stats,
     leak_classes,
+    matched_distances,
+    modality_nodes,
     spectral_radius,
     wiring_stats,
 )
@@ -51,25 +56,13 @@ from flynn.io import Connectome
 
 LOGGER = logging.getLogger("flynn.smallworld")
 
-# Modalities whose placement is matched, and the fly port populations each one covers.
-MODALITIES = {
-    "eye_left": ("L1_left", "L2_left", "L3_left"),
-    "eye_right": ("L1_right", "L2_right", "L3_right"),
-    "jo": ("jo",),
-    "bristle_left": ("bristle_left",),
-    "bristle_right": ("bristle_right",),
-}
 MOD_INDEX = {name: i for i, name in enumerate(MODALITIES)}
-PAIRS = tuple(itertools.combinations(MODALITIES, 2))
-DISTANCE_NAMES = tuple(f"{m}->descending" for m in MODALITIES) + tuple(
-    f"{a}->{b}" for a, b in PAIRS
-)
 BRUTE_FORCE_MAX_ASSIGNMENTS = 200_000
 # Distance table entry for a modality a community cannot supply: far above any hop distance,
 # so that choice never wins.
 UNSUPPLIED = 1e3
 COMMUNITY_METHOD = "louvain"
-# A matched distance within this relative error of the fly's counts as matched (issue 15).
+# A matched distance within this relative error of the fly's counts as matched.
 MATCH_TOLERANCE = 0.10
 GRAPH_COMPARISON_KEYS = (
     "neurons",
@@ -145,32 +138,6 @@ def resample_counts(fly_counts: np.ndarray, n_edges: int, rng: np.random.Generat
         counts[chosen] += step
         residual -= step * chosen.size
     return counts
-
-
-def modality_nodes(ports: pd.DataFrame) -> dict[str, np.ndarray]:
-    """Fly node indices per matched modality (eye = its L1, L2 and L3 populations)."""
-    nodes = {}
-    for modality, populations in MODALITIES.items():
-        rows = ports[ports["population"].isin(populations)]
-        nodes[modality] = rows["idx"].to_numpy(dtype=np.int64)
-    return nodes
-
-
-def matched_distances(
-    adjacency: sp.csr_matrix, populations: dict[str, np.ndarray], descending: np.ndarray
-) -> dict[str, float]:
-    """The 15 mean hop distances: each modality to the descending set, and each modality pair.
-
-    Modality A -> B is the mean over B's nodes of their distance to the set A.
-    """
-    names = list(MODALITIES)
-    distances = graph.bfs_distances(adjacency, [descending, *(populations[m] for m in names)])
-    result = {
-        f"{m}->descending": graph.mean_distance(distances[:, 0], populations[m]) for m in names
-    }
-    for a, b in PAIRS:
-        result[f"{a}->{b}"] = graph.mean_distance(distances[:, 1 + names.index(a)], populations[b])
-    return result
 
 
 def objective(distances: dict[str, float], target: dict[str, float]) -> float:

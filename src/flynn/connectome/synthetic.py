@@ -116,21 +116,30 @@ class _Neurons:
 
 
 def _scaled_counts(n_neurons: int) -> dict[str, int]:
+    # Every class keeps v783's share of the neurons...
     scale = n_neurons / V783_NEURONS
+    # ...but a small brain keeps a few of each: the models read their command from the
+    # descending neurons, and a class scaled to zero would lose its pathways.
     minimum = {"descending": 8, "motor": 2, "endocrine": 2, "visual_centrifugal": 4}
     counts = {
         name: max(minimum.get(name, 4), round(count * scale))
         for name, count in SUPER_CLASS_COUNTS_V783.items()
     }
+    # Rounding and the minimums leave the sum off n_neurons; the largest pool of generic
+    # neurons absorbs the difference so the total is exact.
     counts["central"] += n_neurons - sum(counts.values())
     return counts
 
 
 def _hex_lattice(n_columns: int) -> np.ndarray:
     """The ``n_columns`` points of an offset hex lattice closest to its centre: (i, j) ints."""
+    # A square of side ~sqrt(C) holds C points; the margin of 2 lets the elliptical cut below
+    # choose the closest ones without running into the square's edge.
     half = int(np.ceil(np.sqrt(n_columns))) + 2
     i, j = np.meshgrid(np.arange(-half, half + 1), np.arange(-half, half + 1), indexing="ij")
     i, j = i.ravel(), j.ravel()
+    # Offset hex layout with unit spacing: columns sqrt(3)/2 apart, odd columns half a row up,
+    # so every point has six neighbours at distance 1.
     x = i * np.sqrt(3) / 2
     y = j + 0.5 * (i & 1)
     # Eyes are taller than wide; the tie-break keeps the choice deterministic.
@@ -216,16 +225,22 @@ def _column_layout(
     Raises ValueError when the requested columns do not fit one eye's optic lobe.
     """
     if eye_columns is None:
+        # The square root keeps an eye's resolution from collapsing with the brain's size
+        # (a linear scale would leave a few columns); 7 is one column and its six neighbours.
         n_columns = max(7, round(V783_COLUMNS_PER_EYE * np.sqrt(n_neurons / V783_NEURONS)))
         wanted = (n_columns, n_columns)
     else:
         wanted = (int(eye_columns[0]), int(eye_columns[1]))
+    # Types per column: v783's columnar share of one optic lobe spread over its columns; at
+    # least the three the cameras feed (L1-L3), at most the types there are.
     n_types = int(
         np.clip(COLUMNAR_SHARE_OF_OPTIC * n_optic_side // max(wanted), 3, len(COLUMN_TYPES))
     )
     if eye_columns is None:
+        # The scaled count may not fit a tiny lobe even at three types: fewer columns then.
         capped = min(wanted[0], n_optic_side // n_types)
         return (capped, capped), COLUMN_TYPES[:n_types]
+    # Requested columns are honoured or refused, never silently shrunk.
     if max(wanted) * n_types > n_optic_side:
         raise ValueError(
             f"connectome.synthetic.eye_columns {list(wanted)}: at most {n_optic_side // 3} "
@@ -238,11 +253,12 @@ def _add_optic(
     rows: _NeuronRows, n_optic: int, columns: tuple[int, int], kept_types: tuple[str, ...]
 ) -> None:
     """Both eyes' columnar neurons (every kept type in every column), then the other optic ones."""
-    n_optic_side = n_optic // 2
+    n_optic_side = n_optic // 2  # one lobe per eye; an odd neuron goes to the left lobe below
     n_types = len(kept_types)
     for eye, side in enumerate(("left", "right")):
         n_columns = columns[eye]
-        n_col = n_columns * n_types
+        n_col = n_columns * n_types  # every kept type in every column, as in a real lobe
+        # Column-major: a column's neurons are adjacent, its types in the kept order.
         col_index = np.repeat(np.arange(n_columns), n_types)
         type_index = np.tile(np.arange(n_types), n_columns)
         rows.add(
@@ -255,7 +271,9 @@ def _add_optic(
             column=col_index,
             column_type=type_index,
         )
+        # The lobe's remaining neurons are non-columnar (no camera input, no column).
         rows.add(n_optic_side - n_col, "optic", f"optic_{side}", side)
+    # The odd neuron left by halving, so that the optic count stays exact.
     rows.add(n_optic - 2 * n_optic_side, "optic", "optic_left", "left")
 
 
@@ -266,6 +284,9 @@ def _sensory_sizes(
     anterior_bristles: tuple[int, int] | None,
 ) -> dict[str, int]:
     """Head bristle, JO, auditory and eye-bristle counts (v783's, scaled) and the rest."""
+    # v783's counts (305 head bristles, 484 JO wind/gravity, 359 auditory JO, 1,112 eye
+    # bristles) scaled to the brain's size, with floors that keep each population usable as a
+    # port (both sides, anterior and other bristles) in a small brain.
     scale = n_neurons / V783_NEURONS
     n_bristle = max(16, round(305 * scale))
     if anterior_bristles is not None:
@@ -277,6 +298,7 @@ def _sensory_sizes(
         "auditory": max(2, round(359 * scale)),
         "eye_bristle": max(2, round(1112 * scale)),
     }
+    # The named populations come out of the sensory class's count; the rest are generic.
     sizes["rest"] = n_sensory - sum(sizes.values())
     if sizes["rest"] < 4:
         raise ValueError(f"n_neurons={n_neurons} is too small for the sensory populations")
@@ -290,6 +312,7 @@ def _add_head_bristles(
     anterior_bristles: tuple[int, int] | None,
 ) -> None:
     """Left then right head-bristle neurons, anterior types (the touch ports') and others."""
+    # Alternating sides: both heads' halves get the same count (the left one more if odd).
     bristle_sides = np.array(["left", "right"] * (n_bristle // 2) + ["left"] * (n_bristle % 2))
     for index, side in enumerate(("left", "right")):
         k = int((bristle_sides == side).sum())
@@ -352,6 +375,7 @@ def _add_antennal_and_eye_bristle(
 def _add_other_sensory(rows: _NeuronRows, rest: int, rng: np.random.Generator) -> None:
     """The remaining sensory neurons: photoreceptors (60 %), then olfactory and gustatory 2:1."""
     n_photo = rest * 6 // 10
+    # Halves, the odd one to the right, so that the two sides add up to n_photo exactly.
     for side, k in (("left", n_photo // 2), ("right", n_photo - n_photo // 2)):
         rows.add(
             k,
@@ -362,9 +386,9 @@ def _add_other_sensory(rows: _NeuronRows, rest: int, rng: np.random.Generator) -
             sub="photoreceptor",
             types=rng.choice(("R1-6", "R7", "R8"), size=k, p=(0.75, 0.125, 0.125)),
         )
-    n_olf = (rest - n_photo) * 2 // 3
+    n_olf = (rest - n_photo) * 2 // 3  # the 2 of olfactory : gustatory = 2 : 1
     rows.add(n_olf, "sensory", "sensory_other", _sides(rng, n_olf), cls="olfactory", sub="ORN")
-    n_gust = rest - n_photo - n_olf
+    n_gust = rest - n_photo - n_olf  # the remainder, so the three add up to ``rest``
     rows.add(n_gust, "sensory", "sensory_other", _sides(rng, n_gust), cls="gustatory", sub="GRN")
 
 
@@ -373,6 +397,7 @@ def _add_central_to_motor(
 ) -> None:
     """Visual projection, central, centrifugal, ascending, descending, motor and endocrine."""
     for side in ("left", "right"):
+        # Half per side; an odd neuron goes left, so the two halves add up to the count.
         k = counts["visual_projection"] // 2 + (counts["visual_projection"] % 2) * (side == "left")
         rows.add(k, "visual_projection", f"vpn_{side}", side)
     three_sides = ("left", "right", "center")
@@ -442,9 +467,12 @@ def _assign_group_types(neurons: _Neurons, rng: np.random.Generator) -> None:
         if members.size == 0:
             continue
         members = rng.permutation(members)
+        # The shuffle makes the ~8 % left untyped a random choice, not the last neurons.
         members = members[: round(members.size * 0.92)]
         position = 0
         while position < members.size:
+            # Geometric sizes (mean 8): many small cell types and a few large ones; the cap
+            # bounds the rare long draw at 30 neurons.
             size = int(min(rng.geometric(1 / 8), 30))
             chunk = members[position : position + size]
             neurons.primary_type[chunk] = f"{_TYPE_PREFIX[super_class]}{counter:05d}"
@@ -508,6 +536,9 @@ def _expand_pathways() -> list[tuple[str, str, float]]:
 def _weighted_pick(
     rng: np.random.Generator, pool: np.ndarray, weights: np.ndarray, k: int
 ) -> np.ndarray:
+    # Inverse-CDF sampling: k draws with replacement, each neuron with probability
+    # proportional to its weight, from unnormalised weights in one vectorised search. The clip
+    # guards a uniform whose product with cdf[-1] rounds up to cdf[-1].
     cdf = np.cumsum(weights[pool])
     return pool[np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right").clip(0, pool.size - 1)]
 
@@ -524,6 +555,8 @@ def _sample_edges(
         for s, t, d in _expand_pathways()
         if groups.get(s, np.empty(0)).size and groups.get(t, np.empty(0)).size
     ]
+    # The pathways' degrees are relative: scale them so that the expected number of drawn
+    # edges, sum over pathways of (sources x degree), is the target mean out-degree x N.
     expected = sum(groups[s].size * d for s, _, d in pathways)
     degree_scale = mean_out_degree * neurons.n / expected
     # Heavy-tailed in- and out-degrees: a lognormal "hubness" per neuron.
@@ -544,18 +577,28 @@ def _sample_edges(
         keys = []
         for source, target, degree in pathways:
             src = groups[source]
+            # Each source's expected out-degree on this pathway, tilted by its hubness; dividing
+            # by the group's mean hubness keeps the pathway's total at its scaled degree.
             rate = fraction * degree * degree_scale * out_weight[src] / out_weight[src].mean()
+            # A Poisson number of edges per source: independent edges at that rate.
             pre = np.repeat(src, rng.poisson(rate))
             if target.startswith("col_") and source.startswith("col_"):
                 eye = 0 if target.endswith("left") else 1
                 own = neurons.column[pre]
+                # Retinotopy: 60 % of the edges stay in the source's column (slot 0), the
+                # rest go to one of its six neighbours (slots 1-6) at random.
                 slot = np.where(rng.random(pre.size) < 0.6, 0, rng.integers(1, 7, pre.size))
                 column = neighbours[eye][own, slot]
+                # A border column lacks some neighbours: such an edge stays in the column.
                 column = np.where(column < 0, own, column)
+                # Any kept type of the chosen column: every column holds all of them.
                 post = members[eye][column, rng.integers(0, n_types, pre.size)]
             else:
                 post = _weighted_pick(rng, groups[target], in_weight, pre.size)
+            # Self-pairs are dropped, not redrawn: the top-up below replaces the few lost.
             keep = pre != post
+            # One int64 key per pair (pre * N + post), so that duplicates sort together and
+            # the pairs come out ordered by pre, then post.
             keys.append(pre[keep].astype(np.int64) * neurons.n + post[keep])
         return np.concatenate(keys)
 
@@ -565,14 +608,16 @@ def _sample_edges(
     for _ in range(4):
         if keys.size >= 0.99 * target_pairs:
             break
+        # Draw only the missing share of the full rate: about the shortfall, plus duplicates.
         extra = draw((target_pairs - keys.size) / target_pairs)
         keys = _sorted_unique(np.concatenate([keys, extra]))
-    return keys // neurons.n, keys % neurons.n
+    return keys // neurons.n, keys % neurons.n  # the key's two halves: (pre, post)
 
 
 def _sorted_unique(values: np.ndarray) -> np.ndarray:
     """np.unique for int keys via one sort (numpy 2.4's hash-based unique is ~10x slower here)."""
     values = np.sort(values)
+    # In sorted order a value is new where it differs from its predecessor.
     return values[np.concatenate([[True], values[1:] != values[:-1]])] if values.size else values
 
 
@@ -581,28 +626,39 @@ def _split_over_neuropils(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Split each pair's synapse total over 1-3 neuropils: (pair index, neuropil code, count)."""
     n_pairs = totals.size
+    # Most pairs in one neuropil, about a quarter in two, a few in three: enough split pairs
+    # that a per-row synapse threshold would keep a different set than the per-pair total.
     parts = 1 + (rng.random(n_pairs) < 0.25) + (rng.random(n_pairs) < 0.08)
     pair = np.repeat(np.arange(n_pairs), parts)
     # Cut points in (0, total): sorted uniform cuts per pair; zero-size pieces are dropped.
+    # Each piece's number within its pair (0, 1, 2), from where the pair's pieces start.
     first = np.concatenate([[0], np.cumsum(parts)[:-1]])
     part_no = np.arange(pair.size) - first[pair]
+    # The first piece starts at 0; the others at a random synapse 1..total-1 (the maximum
+    # keeps the draw's range non-empty for a pair of one synapse).
     cut = np.where(part_no == 0, 0, rng.integers(1, np.maximum(totals[pair], 2)))
     order = np.lexsort((cut, pair))
     cut = cut[order]
+    # A piece ends where the next piece of its pair starts, the last one at the total, so the
+    # pieces of a pair add up to its total exactly.
     nxt = np.append(cut[1:], 0)
     is_last = np.append(pair[1:] != pair[:-1], True)
     end = np.where(is_last, totals[pair], nxt)
     count = end - cut
     region_width = max(len(v) for v in REGION_NEUROPILS.values())
+    # Neuropils of the post neuron's region: consecutive from a random start, so the pieces of
+    # a pair land in different neuropils; a region's row of the vocabulary is region_width wide.
     base = rng.integers(0, region_width, n_pairs)
     code = post_region[pair] * region_width + (base[pair] + part_no) % region_width
-    keep = count > 0
+    keep = count > 0  # equal cuts give empty pieces; a Codex row always has synapses
     return pair[keep], code[keep], count[keep]
 
 
 def _region_codes(neurons: _Neurons) -> tuple[np.ndarray, list[str]]:
     names = list(REGION_NEUROPILS)
     width = max(len(v) for v in REGION_NEUROPILS.values())
+    # Every region padded to the widest one's length by repeating its neuropils, so that
+    # region * width + slot indexes the vocabulary for any region.
     vocabulary = [
         REGION_NEUROPILS[r][k % len(REGION_NEUROPILS[r])] for r in names for k in range(width)
     ]
@@ -620,9 +676,11 @@ def _region_codes(neurons: _Neurons) -> tuple[np.ndarray, list[str]]:
 def _root_ids(n: int, rng: np.random.Generator) -> np.ndarray:
     """Unique 18-digit ids like FlyWire's (beyond float64 precision: 2^53 < 7.2e17)."""
     base = np.int64(720_575_940_000_000_000)
+    # 10 % spare draws so that the rare repeats removed by np.unique still leave n ids.
     draws = np.unique(rng.integers(0, 1 << 40, size=n + n // 10 + 16, dtype=np.int64))
     while draws.size < n:  # pragma: no cover - collisions are vanishingly rare
         draws = np.unique(np.concatenate([draws, rng.integers(0, 1 << 40, size=n, dtype=np.int64)]))
+    # np.unique sorted them: the permutation keeps ids from rising with the neuron index.
     return base + rng.permutation(draws)[:n]
 
 
@@ -643,6 +701,9 @@ def generate(
     )
     pre, post = _sample_edges(neurons, layout, cfg.mean_out_degree, rng)
     log(f"synthetic: {pre.size} connected pairs ({time.monotonic() - started:.1f} s)")
+    # Heavy-tailed synapse counts (Lomax, shape 1.7; x 3 puts the median at min_synapses + 1)
+    # from min_synapses up, so every pair survives the per-pair total threshold; the cap
+    # bounds the rare extreme draw.
     totals = cfg.min_synapses + np.floor(rng.pareto(1.7, pre.size) * 3).astype(np.int64)
     totals = np.minimum(totals, 2500)
     region, vocabulary = _region_codes(neurons)
@@ -737,8 +798,9 @@ def _cell_type_table(
 ) -> pa.Table:
     # Untyped neurons are mostly absent from the file; a few appear with an empty type.
     typed = neurons.primary_type != ""
-    listed = typed | (rng.random(neurons.n) < 0.2)
+    listed = typed | (rng.random(neurons.n) < 0.2)  # ~20 % of the untyped are listed, empty
     rows = order[listed[order]]
+    # A few non-empty additional types, so readers of that column meet both cases.
     additional = np.where(rng.random(rows.size) < 0.05, "synthetic", "")
     table = pa.table(
         {
@@ -759,7 +821,8 @@ def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.T
         lattice = _hex_lattice(layout["columns"][eye])
         on_eye = neurons.eye[rows] == eye
         i[on_eye], j[on_eye] = lattice[column[on_eye], 0], lattice[column[on_eye], 1]
-    # Axial hex coordinates of the offset lattice.
+    # Axial hex coordinates of the offset lattice (Codex gives columns as p, q): p is the
+    # column, q removes the half-row shift that odd-q offset rows accumulate.
     p = i
     q = j - (i - (i & 1)) // 2
     table = pa.table(
@@ -767,7 +830,9 @@ def _column_table(neurons: _Neurons, root_ids: np.ndarray, layout: dict) -> pa.T
             "root_id": pa.array(root_ids[rows]),
             "hemisphere": pa.array(np.where(neurons.eye[rows] == 0, "left", "right")),
             "type": pa.array(neurons.primary_type[rows]),
+            # 1-based, and 10,000 apart between the eyes: one id per column over both eyes.
             "column_id": pa.array(column + 1 + neurons.eye[rows] * 10_000),
+            # The lattice's positions as in _hex_lattice: neighbours 1 apart.
             "x": pa.array(i * np.sqrt(3) / 2),
             "y": pa.array(j + 0.5 * (i & 1)),
             "p": pa.array(p),

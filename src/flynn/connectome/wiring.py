@@ -1,7 +1,7 @@
-"""What the fly and SmallWorldNet wirings share: the prepared format and its figures.
+"""What the fly, SmallWorldNet and rewired wirings share: the prepared format and its figures.
 
 A prepared wiring is N neurons, the (N, N) synapse-count matrix S (rows = post, cols = pre),
-per-neuron labels and leak classes, and the port populations. Both wirings:
+per-neuron labels and leak classes, and the port populations. Every wiring:
 
 * scale the counts to a target spectral radius: W = (rho_target / rho(S)) * S, with
   rho(S) = max |lambda_i(S)| (ARPACK from a fixed start vector, so the same S gives the same
@@ -9,11 +9,15 @@ per-neuron labels and leak classes, and the port populations. Both wirings:
 * number leak classes from the cell types: the K sorted distinct non-empty types are classes
   1..K, untyped neurons class 0 ("unknown"), so a type's class depends only on the set of types;
 * report the same stats.json figures (:func:`wiring_stats`) and write the same four files
-  (:func:`write_prepared`), so every later stage reads either wiring without knowing which.
+  (:func:`write_prepared`), so every later stage reads any wiring without knowing which;
+* is compared with the fly by the 15 mean hop distances between its sensory port
+  populations and the descending neurons (:func:`matched_distances`): SmallWorldNet places
+  its ports to match them, the rewired control reports how far its swaps moved them.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +32,20 @@ from flynn.connectome import graph
 from flynn.io import Connectome, write_connectome
 
 UNKNOWN_CLASS = "unknown"
+
+# The sensory modalities whose distances are compared, and the port populations of each.
+MODALITIES = {
+    "eye_left": ("L1_left", "L2_left", "L3_left"),
+    "eye_right": ("L1_right", "L2_right", "L3_right"),
+    "jo": ("jo",),
+    "bristle_left": ("bristle_left",),
+    "bristle_right": ("bristle_right",),
+}
+PAIRS = tuple(itertools.combinations(MODALITIES, 2))
+DISTANCE_NAMES = tuple(f"{m}->descending" for m in MODALITIES) + tuple(
+    f"{a}->{b}" for a, b in PAIRS
+)
+
 # Below this size a dense eigensolve is cheaper and exact; ARPACK also needs ncv < n.
 DENSE_EIGEN_MAX = 64
 
@@ -198,3 +216,32 @@ def compared_graph_stats(
         "graph": control,
         "graph_comparison": {key: {"fly": fly_graph[key], name: control[key]} for key in keys},
     }
+
+
+def modality_nodes(ports: pd.DataFrame) -> dict[str, np.ndarray]:
+    """Node indices (k,) int64 of each modality's port populations in a ports table (one row
+    per population and neuron; an eye is its L1, L2 and L3 populations)."""
+    nodes = {}
+    for modality, populations in MODALITIES.items():
+        rows = ports[ports["population"].isin(populations)]
+        nodes[modality] = rows["idx"].to_numpy(dtype=np.int64)
+    return nodes
+
+
+def matched_distances(
+    adjacency: sp.csr_matrix, populations: dict[str, np.ndarray], descending: np.ndarray
+) -> dict[str, float]:
+    """The 15 mean hop distances (:data:`DISTANCE_NAMES`) on the undirected (n, n)
+    ``adjacency``: each modality to the descending set, and each modality pair; populations
+    and descending hold node indices.
+
+    Modality A -> B is the mean over B's nodes of their distance to the set A.
+    """
+    names = list(MODALITIES)
+    distances = graph.bfs_distances(adjacency, [descending, *(populations[m] for m in names)])
+    result = {
+        f"{m}->descending": graph.mean_distance(distances[:, 0], populations[m]) for m in names
+    }
+    for a, b in PAIRS:
+        result[f"{a}->{b}"] = graph.mean_distance(distances[:, 1 + names.index(a)], populations[b])
+    return result

@@ -17,10 +17,11 @@ import torch
 from flynn import seeding
 from flynn.dagger.data import ChunkPool, read_episodes
 from flynn.dagger.settings import DaggerSettings
+from flynn.env import arena
 from flynn.io import atomic_path, sha256_file, write_parquet
+from flynn.lockstep import run_policy_alone
 from flynn.models.policy import Policy
 from flynn.progress import Progress
-from flynn.rollout import run_policy_alone
 
 # Parameters trained at 0.1 x the learning rate (the authors: every name containing "alpha").
 SLOW_PARAMETERS = ("leak_logit", "retina.rate")
@@ -32,6 +33,9 @@ def dropout_masks(
 ) -> np.ndarray:
     """(B, 2) eye-on flags per chunk: left-off, right-off, both-off with the given chances."""
     left_off, right_off, both_off = probabilities
+    # One uniform per chunk picks at most one case: [0, l) left off, [l, l + r) right off,
+    # [l + r, l + r + b) both off, the rest both on; so the three are exclusive and each has
+    # exactly its chance.
     draw = rng.random(batch)
     masks = np.ones((batch, 2), dtype=bool)
     masks[draw < left_off, 0] = False
@@ -43,10 +47,14 @@ def dropout_masks(
 def apply_camera_dropout(compact: torch.Tensor, masks: np.ndarray, side: int) -> torch.Tensor:
     """Zero the switched-off eye's half of the (side x 2 side) image in CNN compact inputs."""
     batch, steps, _ = compact.shape
+    # The compact input starts with the side x 2 side image (left eye on the left); the copy
+    # leaves the pool's stored chunk as it was.
     image = compact[..., : side * side * 2].reshape(batch, steps, side, 2 * side).clone()
     for eye in (0, 1):
         off = torch.as_tensor(~masks[:, eye])
+        # An eye off for the whole chunk, as a lost camera would be: its columns go black.
         image[off, :, :, eye * side : (eye + 1) * side] = 0.0
+    # Wind and touch after the image stay: only vision is dropped.
     return torch.cat([image.reshape(batch, steps, -1), compact[..., side * side * 2 :]], dim=-1)
 
 
@@ -56,7 +64,17 @@ def success_rate(
     """Fraction of checker layouts where ``policy`` alone reaches the goal (None: no layouts)."""
     if not seeds:
         return None, []
-    _, flags, _ = run_policy_alone(policy, seeds, log=log, label="validate")
+    # The layouts and episode limit of collection: the training arena, both eyes, the env's
+    # own limit (evaluation's limit is its own setting).
+    _, flags, _ = run_policy_alone(
+        policy,
+        seeds,
+        texture="checker",
+        vision="full",
+        max_steps=arena.MAX_STEPS,
+        log=log,
+        label="validate",
+    )
     return float(np.mean(flags)), flags
 
 
@@ -77,6 +95,8 @@ def train_iteration(
     """Train ``policy`` (already holding iteration - 1's weights) on the shards; write the
     checkpoint and the loss log; return the validation summary."""
     train = settings.train
+    # torch's draws and the chunk sampler's (chunks, camera dropout) are seeded from the run's
+    # seed, the model, the training run and the iteration: one iteration reruns alike alone.
     torch.manual_seed(
         seeding.derived_seed(
             settings.seed, settings.stream(f"dagger_train/{settings.model}"), iteration
@@ -105,11 +125,13 @@ def train_iteration(
     fast = [p for n, p in policy.named_parameters() if not n.startswith(SLOW_PARAMETERS)]
     groups = [{"params": fast, "lr": train.learning_rate}]
     if slow:
+        # The time constants learn 10x slower, as the authors trained them.
         groups.append({"params": slow, "lr": 0.1 * train.learning_rate})
     # Fused: one kernel, with an exactly rounded square root. The default path's torch.sqrt
     # is not exact, and under an emulated CPU (whose approximate reciprocal square root is
     # exact) its weights differed after one step; the fused kernel's did not.
     optimizer = torch.optim.Adam(groups, fused=True)
+    # Accumulation splits a batch into micro-batches that fit in memory; at least one chunk each.
     micro = max(1, settings.batch_chunks // settings.accumulation)
     side = getattr(policy.cfg, "image_side", 0)
     rows = []
@@ -126,13 +148,19 @@ def train_iteration(
                     compact, dropout_masks(rng, micro, train.camera_dropout), side
                 )
             predicted = policy.forward_sequence(compact.to(policy.device))
+            # MSE to the teacher's commands after the burn-in only: a chunk starts from a zero
+            # state, so its first steps' commands say more about that start than the policy.
             loss = (
                 (predicted[:, train.burn_in :] - teacher[:, train.burn_in :].to(policy.device))
                 .pow(2)
                 .mean()
             )
+            # Each micro-batch's share, so the summed gradients are those of the batch mean.
             (loss / settings.accumulation).backward()
+            # Logged as the batch mean: comparable whatever the accumulation.
             total += float(loss.detach()) / settings.accumulation
+        # Recurrent unrolls can blow gradients up: the total norm is clipped (the norm before
+        # clipping is logged).
         norm = float(torch.nn.utils.clip_grad_norm_(policy.parameters(), train.grad_clip))
         optimizer.step()
         elapsed = time.monotonic() - started

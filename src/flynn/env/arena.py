@@ -73,7 +73,10 @@ IMAGE_SIZE = 128
 TIMESTEP = 0.002
 FRAME_SKIP = 10
 CONTROL_DT = TIMESTEP * FRAME_SKIP  # 0.02 s, 50 Hz
-MAX_STEPS = 600  # 12 s
+# The env's own episode limit (12 s, the paper's): DAgger's collection and validation episodes
+# and the expert's run to it, as no setting chooses theirs; evaluation passes its own
+# (evaluation.max_steps), so changing that never changes what DAgger collects.
+MAX_STEPS = 600
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,10 @@ Observation (what every policy sees): ``left``/``right`` grayscale eyes (128, 12
 when the vision condition disables that eye; ``wind`` (cos, sin) of the goal bearing; and
 ``collision`` (left, right) touch flags. Action: the wheel command (left, right) in [-1, 1].
 ``info`` carries the privileged state (pose, goal, obstacles) for the expert and the metrics.
+
+Registered with Gymnasium as ``flynn/Navigation-v0`` when this module is imported:
+``gymnasium.make("flynn/Navigation-v0", vision="blind")`` after ``import flynn.env.robot_env``,
+or ``gymnasium.make("flynn.env.robot_env:flynn/Navigation-v0")``, which imports it.
 """
 
 from __future__ import annotations
@@ -141,7 +145,7 @@ class NavigationEnv(gym.Env):
         self.trajectory = Trajectory()
         self.steps = 0
         self._touch = np.zeros(2, dtype=np.float32)
-        self._touch_bearing = float("nan")
+        self._touch_bearing: float | None = None
 
     # -- state ---------------------------------------------------------------------------------
     def pose(self) -> np.ndarray:
@@ -198,24 +202,28 @@ class NavigationEnv(gym.Env):
         """Centre-to-centre distance from the robot to the goal (m)."""
         return float(np.hypot(*(self.pose()[:2] - self.layout.goal)))
 
-    def _contacts(self) -> tuple[np.ndarray, float]:
-        """Touch flags and the bearing of the first robot-obstacle/wall contact (nan if none)."""
+    def _contacts(self) -> tuple[np.ndarray, float | None]:
+        """Touch flags and the bearing of the first robot-obstacle/wall contact (None if none)."""
         n = self.data.ncon
         if n == 0:
-            return np.zeros(2, dtype=np.float32), float("nan")
+            return np.zeros(2, dtype=np.float32), None
         geoms = self.data.contact.geom[:n]
         robot_a, robot_b = self._is_robot[geoms[:, 0]], self._is_robot[geoms[:, 1]]
         solid_a, solid_b = self._is_solid[geoms[:, 0]], self._is_solid[geoms[:, 1]]
         hits = (robot_a & solid_b) | (robot_b & solid_a)
         if not hits.any():
-            return np.zeros(2, dtype=np.float32), float("nan")
+            return np.zeros(2, dtype=np.float32), None
         pose = self.pose()
         where = self.data.contact.pos[:n][hits, :2] - pose[:2]
         bearings = sensors.wrap_angle(np.arctan2(where[:, 1], where[:, 0]) - pose[2])
         return sensors.touch_flags(bearings), float(bearings[0])
 
     def privileged(self) -> dict:
-        """The state a policy never sees: for the expert, the metrics and the trajectory."""
+        """The state a policy never sees: for the expert, the metrics and the trajectory.
+
+        ``collision_bearing`` is the bearing (rad, robot frame) of the first contact of the
+        last step, None when it touched nothing: None rather than nan, so that two equal
+        steps give equal infos (nan != nan)."""
         velocity = self.data.qvel[:6]
         return {
             "pose": self.pose(),
@@ -270,7 +278,7 @@ class NavigationEnv(gym.Env):
         self.place_robot(self.layout.start)
         self.steps = 0
         self._touch = np.zeros(2, dtype=np.float32)
-        self._touch_bearing = float("nan")
+        self._touch_bearing = None
         self.trajectory = Trajectory(poses=[self.pose()])
         return self._observation(), self.privileged()
 
@@ -281,7 +289,7 @@ class NavigationEnv(gym.Env):
         command = np.clip(np.nan_to_num(np.asarray(action, dtype=np.float64)), -1.0, 1.0)
         self.data.ctrl[:] = arena.command_to_ctrl(command)
         touch = np.zeros(2, dtype=np.float32)
-        bearing = float("nan")
+        bearing = None
         for _ in range(arena.FRAME_SKIP):
             mujoco.mj_step(self.model, self.data)
             flags, angle = self._contacts()
@@ -327,3 +335,10 @@ class NavigationEnv(gym.Env):
             if renderer is not None:
                 renderer.close()
         self._renderer = self._top_renderer = None
+
+
+ENV_ID = "flynn/Navigation-v0"
+# Here rather than in flynn/env/__init__.py: every job that only reads the conditions or the
+# arena's constants would import Gymnasium for it. The guard keeps a reimport quiet.
+if ENV_ID not in gym.registry:
+    gym.register(ENV_ID, entry_point="flynn.env.robot_env:NavigationEnv")

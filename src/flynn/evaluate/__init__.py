@@ -1,1 +1,2 @@
-"""Batched lockstep rollouts of policies and the episode metrics."""
+"""Evaluation: a policy's fixed episodes in lockstep, their metrics, and the statistics of the
+table built from them."""

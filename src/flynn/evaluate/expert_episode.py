@@ -3,15 +3,30 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+
+import pandas as pd
 
 from flynn.env.robot_env import NavigationEnv
 from flynn.env.video import VIDEO_SUFFIXES, video_frame, write_video
 from flynn.errors import InputError
-from flynn.evaluate.metrics import EpisodeOutcome, collision_count
+from flynn.evaluate.metrics import collision_count
 from flynn.expert.policy import ExpertPolicy
 
 OUTPUT_SUFFIXES = (*VIDEO_SUFFIXES, ".png")  # .png: the trajectory picture alone
+
+
+@dataclass
+class EpisodeOutcome:
+    """What one expert episode did."""
+
+    seed: int
+    success: bool
+    steps: int
+    collisions: int
+    path_length: float
+    trajectory: pd.DataFrame  # one row per step (``Trajectory.frame``)
 
 
 def check_output_path(path: str | Path) -> Path:

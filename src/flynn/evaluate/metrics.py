@@ -2,29 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pandas as pd
 
+from flynn.config import schema_defaults
 from flynn.env import arena
 from flynn.env.optimal_path import shortest_path_length
-
-
-@dataclass
-class EpisodeOutcome:
-    """What one episode did (a policy's in evaluation, the expert's in ``flynn episode``)."""
-
-    seed: int
-    success: bool
-    steps: int
-    collisions: int
-    path_length: float
-    trajectory: pd.DataFrame
-    # Hidden states (S, H) float16 at the steps ``state_steps`` (S,), when recorded.
-    states: np.ndarray | None = None
-    state_steps: np.ndarray | None = None
-
 
 EPISODE_COLUMNS = (
     "seed",
@@ -40,7 +23,7 @@ EPISODE_COLUMNS = (
 )
 
 
-def collision_events(touch: np.ndarray, merge_gap: int = 10) -> np.ndarray:
+def collision_events(touch: np.ndarray, merge_gap: int) -> np.ndarray:
     """First step of each collision event: steps with a touch flag set, where contacts fewer
     than ``merge_gap`` steps after the previous contact belong to the same event.
 
@@ -53,8 +36,13 @@ def collision_events(touch: np.ndarray, merge_gap: int = 10) -> np.ndarray:
     return hit[starts]
 
 
-def collision_count(steps: pd.DataFrame, merge_gap: int = 10) -> int:
-    """Collision events in a trajectory frame (columns collision_left, collision_right)."""
+def collision_count(steps: pd.DataFrame, merge_gap: int | None = None) -> int:
+    """Collision events in a trajectory frame (columns collision_left, collision_right).
+
+    ``merge_gap`` None: the schema's ``evaluation.collision_merge_steps``, for the expert's
+    episodes (``flynn episode``, ``flynn expert-eval``), which run outside any configured run."""
+    if merge_gap is None:
+        merge_gap = int(schema_defaults()["evaluation"]["collision_merge_steps"])
     touch = steps[["collision_left", "collision_right"]].to_numpy(dtype=bool)
     return int(collision_events(touch, merge_gap).size)
 
@@ -74,9 +62,10 @@ def spl(success: bool, optimal_length: float, path_length: float) -> float:
 
 
 def episode_metrics(
-    seed: int, success: bool, steps: pd.DataFrame, path_length: float, merge_gap: int = 10
+    seed: int, success: bool, steps: pd.DataFrame, path_length: float, merge_gap: int
 ) -> dict[str, float | int | bool]:
-    """One Table 1 row for an episode on layout ``seed`` (trajectory frame ``steps``)."""
+    """One Table 1 row for an episode on layout ``seed`` (trajectory frame ``steps``);
+    contacts fewer than ``merge_gap`` steps apart are one collision (:func:`collision_events`)."""
     layout = arena.sample_layout(seed)
     optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
     touch = steps[["collision_left", "collision_right"]].to_numpy(dtype=bool)

@@ -63,8 +63,8 @@ def _two_level_bootstrap_means(
 def two_level_bootstrap_interval(
     values_by_seed: Sequence[np.ndarray],
     rng: np.random.Generator,
-    samples: int = 2000,
-    confidence: float = 0.95,
+    samples: int,
+    confidence: float,
 ) -> tuple[float, float]:
     """Percentile-bootstrap interval of :func:`mean_of_seed_means`.
 
@@ -87,8 +87,8 @@ def crossed_bootstrap_interval(
     values: np.ndarray,
     included: np.ndarray,
     rng: np.random.Generator,
-    samples: int = 2000,
-    confidence: float = 0.95,
+    samples: int,
+    confidence: float,
     chunk: int = 256,
 ) -> tuple[float, float]:
     """Percentile interval of the mean over runs of each run's mean, when every run was
@@ -213,8 +213,8 @@ def stratified_bootstrap_interval(
     scores: np.ndarray,
     statistic: Callable[[np.ndarray], float],
     rng: np.random.Generator,
-    samples: int = 2000,
-    confidence: float = 0.95,
+    samples: int,
+    confidence: float,
 ) -> tuple[float, float]:
     """Percentile interval of ``statistic`` of a (seeds, tasks) score matrix by the stratified
     bootstrap (rliable's StratifiedBootstrap): within each task (column) the runs (rows) are
@@ -271,8 +271,8 @@ def probability_of_improvement_interval(
     x: np.ndarray,
     y: np.ndarray,
     rng: np.random.Generator,
-    samples: int = 2000,
-    confidence: float = 0.95,
+    samples: int,
+    confidence: float,
 ) -> tuple[float, float]:
     """Percentile interval of :func:`probability_of_improvement` by the stratified bootstrap:
     x's runs and y's runs are drawn with replacement independently within each task (x first,

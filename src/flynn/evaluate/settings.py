@@ -9,24 +9,40 @@ from typing import Any
 from flynn.config import typed
 from flynn.env.conditions import EVAL_CONDITIONS, EvalCondition
 
+# Keys of the table's and figures' statistics, None in one evaluation job's settings.
+_STATISTICS_KEYS = (
+    "bootstrap_samples",
+    "confidence",
+    "significance",
+    "dagger_near_zero_success",
+    "example_episodes",
+)
+
 
 @dataclass(frozen=True)
 class EvaluationSettings:
-    """The evaluation protocol shared by every model and condition."""
+    """The evaluation protocol: which episodes run under which conditions and what is kept
+    of them, and the statistics the table and figures draw from the results.
+
+    Built for the whole run by :func:`evaluation_settings`, or for one evaluation job (one
+    condition, one shard) by :func:`shard_settings`: a job's configuration leaves the
+    statistics out, so that changing them reruns no episode, and they are None there."""
 
     episodes: int
     shards: int
     conditions: tuple[str, ...]
     max_steps: int
     collision_merge_steps: int
-    bootstrap_samples: int
-    confidence: float
-    significance: float
-    near_zero_success: float = field(metadata={"key": "dagger_near_zero_success"})
-    example_episodes: int
     state_stride: int
     state_conditions: tuple[str, ...]
     seed: int
+    bootstrap_samples: int | None = None
+    confidence: float | None = None
+    significance: float | None = None
+    near_zero_success: float | None = field(
+        default=None, metadata={"key": "dagger_near_zero_success"}
+    )
+    example_episodes: int | None = None
 
     def state_stride_for(self, condition: str) -> int:
         """Hidden-state stride of ``condition`` (0: its states are not kept)."""
@@ -44,41 +60,10 @@ class EvaluationSettings:
         """Texture set and vision condition of a configured condition."""
         if name not in self.conditions:
             raise ValueError(
-                f"condition {name!r} is not evaluated in this run (evaluation.conditions: "
+                f"condition {name!r} is not evaluated in these settings (evaluation.conditions: "
                 f"{', '.join(self.conditions)})"
             )
         return EVAL_CONDITIONS[name]
-
-
-@dataclass(frozen=True)
-class ShardSettings:
-    """What one evaluation job (one model, condition and shard) reads: not the table's
-    statistics, so that changing those does not rerun the episodes."""
-
-    episodes: int
-    shards: int
-    max_steps: int
-    collision_merge_steps: int
-    condition_name: str
-    state_stride: int
-
-    def shard_seeds(self, shard: int) -> list[int]:
-        """Layout seeds of job ``shard`` (0-based), as :meth:`EvaluationSettings.shard_seeds`."""
-        return shard_seeds(self.episodes, self.shards, shard)
-
-    def state_stride_for(self, condition: str) -> int:
-        """Hidden-state stride of this job's condition (0: its states are not kept)."""
-        self._check(condition)
-        return self.state_stride
-
-    def condition(self, name: str) -> EvalCondition:
-        """Texture set and vision condition of this job's condition."""
-        self._check(name)
-        return EVAL_CONDITIONS[name]
-
-    def _check(self, name: str) -> None:
-        if name != self.condition_name:
-            raise ValueError(f"this evaluation job runs {self.condition_name!r}, not {name!r}")
 
 
 def episode_seeds(episodes: int) -> list[int]:
@@ -94,15 +79,23 @@ def shard_seeds(episodes: int, shards: int, shard: int) -> list[int]:
     return episode_seeds(episodes)[shard * per_shard : (shard + 1) * per_shard]
 
 
-def shard_settings(config: Mapping[str, Any], condition: str, state_stride: int) -> ShardSettings:
-    """Typed view of an evaluation job's config (flynn.jobs.evaluate_job_config) for
-    ``condition``, whose hidden-state stride the rule passes derived
-    (:meth:`EvaluationSettings.state_stride_for`)."""
-    section = config["evaluation"]
+def shard_settings(
+    config: Mapping[str, Any], condition: str, state_stride: int
+) -> EvaluationSettings:
+    """The settings of one evaluation job, from its config (flynn.jobs.evaluate_job_config):
+    ``condition`` its only condition, whose hidden-state stride the rule passes derived
+    (:meth:`EvaluationSettings.state_stride_for` of the run's settings); no statistics."""
     if condition not in EVAL_CONDITIONS:
         raise ValueError(f"unknown evaluation condition {condition!r}")
-    values = {**section, "condition_name": condition, "state_stride": state_stride}
-    return typed(ShardSettings, values, "evaluation")
+    values = {
+        **config["evaluation"],
+        "conditions": [condition],
+        "state_stride": state_stride,
+        "state_conditions": [condition],
+        "seed": config["seed"],
+        **dict.fromkeys(_STATISTICS_KEYS),
+    }
+    return typed(EvaluationSettings, values, "evaluation")
 
 
 def evaluation_settings(config: Mapping[str, Any]) -> EvaluationSettings:

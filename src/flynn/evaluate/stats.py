@@ -10,7 +10,7 @@ import numpy as np
 from scipy import stats
 
 
-def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
+def wilson_interval(successes: int, trials: int, confidence: float) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion; (nan, nan) for no trials."""
     if trials <= 0:
         return math.nan, math.nan
@@ -22,7 +22,7 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
 
 
 def bootstrap_mean_interval(
-    values: np.ndarray, rng: np.random.Generator, samples: int = 2000, confidence: float = 0.95
+    values: np.ndarray, rng: np.random.Generator, samples: int, confidence: float
 ) -> tuple[float, float]:
     """Percentile-bootstrap interval of the mean of ``values`` (resampling episodes);
     (nan, nan) when empty."""

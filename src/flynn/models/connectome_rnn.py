@@ -106,6 +106,69 @@ def default_model_config() -> ConnectomeModelConfig:
     return typed(ConnectomeModelConfig, section, "models.connectome")
 
 
+@dataclass(frozen=True)
+class PortMap:
+    """Where the inputs enter a wiring's neurons and where the command is read, as the model's
+    neuron positions (``internal[file index]``).
+
+    positions: per eye ("left", "right"), its P_side distinct column positions (P_side, 2)
+    float32 (x, y in [-1, 1]), sorted; the compact input holds the left eye's intensities at
+    these positions, then the right eye's (P = P_left + P_right).
+    eye_idx, eye_pos, eye_channel: (E,) int64 for the E eye neurons (L1, L2, L3 of both eyes,
+    left eye first): the neuron, its column position in 0..P - 1 and its retina channel
+    (RETINA_CHANNEL: 0 = L1, 1 = L2, 2 = L3). The L1, L2 and L3 neurons of a column share a
+    position, so they see one intensity through their own filters.
+    populations: "bristle_left", "bristle_right", "jo", "descending": (k,) int64 neurons of
+    each population, in file order.
+    """
+
+    positions: dict[str, np.ndarray]
+    eye_idx: np.ndarray
+    eye_pos: np.ndarray
+    eye_channel: np.ndarray
+    populations: dict[str, np.ndarray]
+
+    @property
+    def n_positions(self) -> int:
+        """P: the eye intensities at the head of the compact input."""
+        return sum(len(positions) for positions in self.positions.values())
+
+
+def port_map(wiring: Connectome, internal: np.ndarray) -> PortMap:
+    """The port neurons of ``wiring`` at the model's positions: ``internal`` (n,) int64 maps
+    a file index to its position inside the model (``neuron_order``). Eye neurons are the
+    ports with finite (x, y); raises ValueError for an eye population whose cell type has no
+    retina channel."""
+    ports = wiring.ports
+    eyes = ports[np.isfinite(ports["x"].to_numpy())]
+    positions, eye_idx, eye_pos, eye_channel = {}, [], [], []
+    offset = 0
+    for side in ("left", "right"):
+        rows = eyes[eyes["population"].str.endswith(f"_{side}")]
+        positions[side], inverse = unique_positions(rows[["x", "y"]].to_numpy())
+        for population in rows["population"]:
+            cell_type = population.rsplit("_", 1)[0]
+            if cell_type not in RETINA_CHANNEL:
+                raise ValueError(
+                    f"eye population {population!r}: no retina channel for type {cell_type!r}"
+                )
+            eye_channel.append(RETINA_CHANNEL[cell_type])
+        eye_idx.append(internal[rows["idx"].to_numpy()])
+        eye_pos.append(inverse + offset)
+        offset += len(positions[side])
+    populations = {
+        name: internal[np.asarray(wiring.population(name))]
+        for name in ("bristle_left", "bristle_right", "jo", "descending")
+    }
+    return PortMap(
+        positions,
+        np.concatenate(eye_idx),
+        np.concatenate(eye_pos),
+        np.asarray(eye_channel, dtype=np.int64),
+        populations,
+    )
+
+
 class ConnectomeRNN(Policy):
     """The connectome network with its retina, wind MLP and readout."""
 
@@ -147,40 +210,38 @@ class ConnectomeRNN(Policy):
             torch.full((int(leak_class.max()) + 1,), math.log(fraction / (1 - fraction)))
         )
 
-        ports = wiring.ports
-        eyes = ports[np.isfinite(ports["x"].to_numpy())]
-        inject_idx, inject_pos, inject_channel = [], [], []
-        offset = 0
-        self.eye_sizes = {}
+        ports = port_map(wiring, internal)
+        self._register_ports(ports)
+        self.retina = RetinaFilters()
+        self.gains = nn.Parameter(torch.ones(len(GAINS)))
+        n_jo, n_dn = len(ports.populations["jo"]), len(ports.populations["descending"])
+        self.wind_mlp = nn.Sequential(
+            nn.Linear(2, cfg.wind_hidden), nn.ReLU(), nn.Linear(cfg.wind_hidden, n_jo)
+        )
+        h1, h2 = cfg.readout_hidden
+        self.readout = nn.Sequential(
+            nn.Linear(n_dn, h1), nn.ReLU(), nn.Linear(h1, h2), nn.ReLU(), nn.Linear(h2, 2)
+        )
+        self.encoded_size = self.n_positions + 4
+        self._samplers: dict = {}
+
+    def _register_ports(self, ports: PortMap) -> None:
+        """The port map as buffers (moved with the model, saved in checkpoints): the eyes'
+        column positions, the eye neurons' indices, positions and channels, each population's
+        neurons, and ``port_idx`` (M,), the neurons the port drive (B, M) feeds."""
         for side in ("left", "right"):
-            rows = eyes[eyes["population"].str.endswith(f"_{side}")]
-            positions, inverse = unique_positions(rows[["x", "y"]].to_numpy())
-            self.register_buffer(f"positions_{side}", torch.as_tensor(positions))
-            self.eye_sizes[side] = len(positions)
-            for population in rows["population"]:
-                cell_type = population.rsplit("_", 1)[0]
-                if cell_type not in RETINA_CHANNEL:
-                    raise ValueError(
-                        f"eye population {population!r}: no retina channel for type {cell_type!r}"
-                    )
-                inject_channel.append(RETINA_CHANNEL[cell_type])
-            inject_idx.append(internal[rows["idx"].to_numpy()])
-            inject_pos.append(inverse + offset)
-            offset += len(positions)
-        self.n_positions = offset
-        self.register_buffer(
-            "eye_idx", torch.as_tensor(np.concatenate(inject_idx), dtype=torch.long)
-        )
-        self.register_buffer(
-            "eye_pos", torch.as_tensor(np.concatenate(inject_pos), dtype=torch.long)
-        )
-        self.register_buffer("eye_channel", torch.as_tensor(inject_channel, dtype=torch.long))
+            self.register_buffer(f"positions_{side}", torch.as_tensor(ports.positions[side]))
+        self.eye_sizes = {side: len(ports.positions[side]) for side in ("left", "right")}
+        self.n_positions = ports.n_positions
+        self.register_buffer("eye_idx", torch.as_tensor(ports.eye_idx, dtype=torch.long))
+        self.register_buffer("eye_pos", torch.as_tensor(ports.eye_pos, dtype=torch.long))
+        self.register_buffer("eye_channel", torch.as_tensor(ports.eye_channel, dtype=torch.long))
         populations = {
-            name: torch.tensor(internal[np.asarray(wiring.population(name))], dtype=torch.long)
-            for name in ("bristle_left", "bristle_right", "jo", "descending")
+            name: torch.tensor(idx, dtype=torch.long) for name, idx in ports.populations.items()
         }
         for key, value in populations.items():
             self.register_buffer(f"{key}_idx", value)
+        # In the order ``_assemble_drive`` concatenates the drives: eyes, bristles, JO.
         self.register_buffer(
             "port_idx",
             torch.cat(
@@ -192,18 +253,6 @@ class ConnectomeRNN(Policy):
                 ]
             ),
         )
-        self.retina = RetinaFilters()
-        self.gains = nn.Parameter(torch.ones(len(GAINS)))
-        n_jo, n_dn = len(populations["jo"]), len(populations["descending"])
-        self.wind_mlp = nn.Sequential(
-            nn.Linear(2, cfg.wind_hidden), nn.ReLU(), nn.Linear(cfg.wind_hidden, n_jo)
-        )
-        h1, h2 = cfg.readout_hidden
-        self.readout = nn.Sequential(
-            nn.Linear(n_dn, h1), nn.ReLU(), nn.Linear(h1, h2), nn.ReLU(), nn.Linear(h2, 2)
-        )
-        self.encoded_size = self.n_positions + 4
-        self._samplers: dict = {}
 
     # -- pieces --------------------------------------------------------------------------------
     @property

@@ -1,5 +1,5 @@
-"""torchvision's ImageNet weights for the CNN backbones, downloaded and checked like the
-FlyWire files (streamed, resumable, sha256-verified, renamed only when whole).
+"""torchvision's ImageNet weights for the CNN backbones, downloaded by ``flynn.download``
+(streamed, resumable, sha256-verified, renamed only when whole).
 
 The authors built both backbones with torchvision's DEFAULT weights (reference facts 8):
 EfficientNet-B0 IMAGENET1K_V1 and MobileNetV3-large IMAGENET1K_V2; the 1-channel stem is
@@ -17,9 +17,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import torch
-import torchvision
 
-from flynn.connectome.flywire import download, expected_sha256, record_path, write_record
+from flynn.download import download, pinned_or_recorded, record_path, write_record
 from flynn.errors import DownloadError
 from flynn.models.vision_gru import BACKBONES
 
@@ -53,6 +52,10 @@ def name_prefix(name: str) -> str:
 
 def state_dict_problem(path: Path, backbone: str) -> str | None:
     """Why ``path`` is not ``backbone``'s torchvision state dict, or None when it loads."""
+    # Here, not at the top: torchvision costs seconds to import, and only this check and the
+    # CNN baselines need it, never a connectome model's job.
+    import torchvision
+
     factory = BACKBONES[backbone][0]
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
@@ -76,7 +79,7 @@ def fetch(
     name = FILES[backbone]
     url = base_url + name
     record = record_path(dest)
-    pin = expected_sha256(name, dest, PINNED_SHA256)  # the published hash, else the record
+    pin = pinned_or_recorded(name, dest, PINNED_SHA256)  # the published hash, else the record
     digest = download(
         url,
         dest,

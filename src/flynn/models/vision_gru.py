@@ -19,7 +19,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import torch
-import torchvision
 from torch import nn
 
 from flynn.config import schema_defaults, typed
@@ -86,6 +85,10 @@ class VisionGRU(Policy):
         cfg = cfg or default_model_config()
         self.cfg = cfg
         self.name = backbone
+        # Here, not at the top: torchvision costs seconds to import (it loads torch._dynamo),
+        # and a connectome model's job, which imports this module too, never needs it.
+        import torchvision
+
         factory, features = BACKBONES[backbone]
         network = getattr(torchvision.models, factory)(weights=None)
         if cfg.pretrained_weights:

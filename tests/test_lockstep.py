@@ -8,11 +8,11 @@ import pandas as pd
 import pytest
 import torch
 
-from flynn import rollout
+from flynn import lockstep
 from flynn.dagger import collect
 from flynn.dagger.settings import dagger_settings
 from flynn.env.robot_env import NavigationEnv
-from flynn.evaluate.run import evaluate_episodes
+from flynn.evaluate.episodes import evaluate_episodes
 from flynn.evaluate.settings import evaluation_settings
 from flynn.expert.policy import ExpertPolicy
 
@@ -70,7 +70,7 @@ def test_lockstep_gives_what_stepping_each_episode_by_hand_gives():
         seen.append((batch.step, list(batch.episodes)))
         return commands
 
-    success = rollout.run_lockstep(policy, envs, SEEDS, choose, log=lines.append)
+    success = lockstep.run_lockstep(policy, envs, SEEDS, choose, log=lines.append)
     alone = [by_hand(seed) for seed in SEEDS]
     assert success == [reached for reached, _, _ in alone] == [True, True, False, True]
     for env, kept, (_, frame, hand) in zip(envs, states, alone, strict=True):
@@ -90,8 +90,8 @@ def test_lockstep_gives_what_stepping_each_episode_by_hand_gives():
 
 def spy_on(module, monkeypatch):
     """Wrap ``module``'s ``run_lockstep`` (the shared one), recording every step's commands."""
-    assert module.run_lockstep is rollout.run_lockstep
-    shared = rollout.run_lockstep
+    assert module.run_lockstep is lockstep.run_lockstep
+    shared = lockstep.run_lockstep
     executed: dict[tuple[int, int], np.ndarray] = {}
 
     def spying(policy, envs, seeds, choose, **kwargs):
@@ -108,8 +108,8 @@ def spy_on(module, monkeypatch):
 
 
 def test_evaluation_runs_through_the_shared_loop(default_config, monkeypatch):
-    # Evaluation reaches the loop through flynn.rollout.run_policy_alone.
-    executed = spy_on(rollout, monkeypatch)
+    # Evaluation reaches the loop through flynn.lockstep.run_policy_alone.
+    executed = spy_on(lockstep, monkeypatch)
     evaluation = {**default_config["evaluation"], "max_steps": MAX_STEPS}
     settings = evaluation_settings({**default_config, "evaluation": evaluation})
     episodes, steps, _ = evaluate_episodes(

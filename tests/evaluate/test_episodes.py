@@ -1,16 +1,17 @@
-"""Lockstep evaluation: same episodes as one at a time; one row per episode, one per step."""
+"""Evaluation jobs: lockstep episodes as one at a time; one row per episode, one per step."""
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
-from flynn import rollout
+from flynn import lockstep
 from flynn.env import arena
 from flynn.env.robot_env import NavigationEnv
 from flynn.errors import PenetrationError
-from flynn.evaluate.rollout import run_policy_episodes
-from flynn.evaluate.run import evaluate_episodes
-from flynn.evaluate.settings import evaluation_settings
+from flynn.evaluate.episodes import evaluate_episodes
+from flynn.evaluate.metrics import collision_events
+from flynn.evaluate.settings import evaluation_settings, shard_settings
 
 from ..conftest import BearingPolicy
 
@@ -30,15 +31,21 @@ class WindFollower(BearingPolicy):
         return command, {"h": state["h"] + 1}
 
 
+def _alone(policy, seeds):
+    return lockstep.run_policy_alone(policy, seeds, texture="checker", vision="blind", max_steps=80)
+
+
 def test_lockstep_gives_the_same_episodes_as_one_at_a_time():
     seeds = [3, 4, 5]
-    together = run_policy_episodes(WindFollower(), seeds, vision="blind", max_steps=80)
+    envs, success, _ = _alone(WindFollower(), seeds)
     policy = WindFollower()
-    alone = [run_policy_episodes(policy, [s], vision="blind", max_steps=80)[0] for s in seeds]
-    for a, b in zip(together, alone, strict=True):
-        assert a.seed == b.seed and a.steps == b.steps and a.success == b.success
+    for seed, env, reached in zip(seeds, envs, success, strict=True):
+        (single,), (single_reached,), _ = _alone(policy, [seed])
+        assert env.layout.seed == single.layout.seed == seed
+        assert env.steps == single.steps and reached == single_reached
         np.testing.assert_allclose(
-            a.trajectory[["x", "y", "yaw"]].to_numpy(), b.trajectory[["x", "y", "yaw"]].to_numpy()
+            env.trajectory.frame()[["x", "y", "yaw"]].to_numpy(),
+            single.trajectory.frame()[["x", "y", "yaw"]].to_numpy(),
         )
 
 
@@ -107,6 +114,60 @@ def test_evaluation_fails_loudly_when_the_robot_goes_through_an_obstacle(
     )
     # Solid obstacles: the episode keeps its distance (touching at most).
     assert episodes["min_clearance"].iloc[0] >= -arena.MAX_PENETRATION
-    monkeypatch.setattr(rollout, "NavigationEnv", GhostObstacleEnv)
+    monkeypatch.setattr(lockstep, "NavigationEnv", GhostObstacleEnv)
     with pytest.raises(PenetrationError, match=rf"episode {seed}, step \d+: .* inside obstacle"):
         evaluate_episodes(WindFollower(), "flynn", "blind", [seed], settings, lambda _: None)
+
+
+def test_a_jobs_settings_give_the_runs_episodes(default_config):
+    evaluation = {**default_config["evaluation"], "max_steps": 50, "state_stride": 7}
+    config = {**default_config, "evaluation": evaluation}
+    run = evaluation_settings(config)
+    job = shard_settings(config, "left_eye", run.state_stride_for("left_eye"))
+    assert job.conditions == ("left_eye",) and job.state_stride_for("left_eye") == 7
+    assert job.shard_seeds(0) == run.shard_seeds(0) and job.max_steps == 50
+    # A job's configuration carries no statistics: changing them reruns no episode.
+    assert (job.bootstrap_samples, job.confidence, job.significance) == (None, None, None)
+    with pytest.raises(ValueError, match=r"'blind' is not evaluated .*: left_eye\)"):
+        job.condition("blind")
+    outputs = [
+        evaluate_episodes(WindFollower(), "flynn", "left_eye", [1, 2], s, lambda _: None)
+        for s in (run, job)
+    ]
+    for ours, theirs in zip(*outputs, strict=True):
+        if isinstance(ours, np.ndarray):
+            np.testing.assert_array_equal(ours, theirs)
+        else:
+            pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
+    assert outputs[0][2].shape == (2 * 8, 1)  # steps 0, 7, ..., 49 of both episodes
+
+
+class Homing(BearingPolicy):
+    """Steers towards the goal bearing, backs off on contact: touches obstacles now and then."""
+
+    name = "homing"
+
+    def __init__(self):
+        super().__init__(gain=1.5)
+
+    def step(self, compact, state):
+        turn = self.gain * compact[:, 1:2]
+        forward = 0.3 + 0.5 * torch.clamp(compact[:, 0:1], min=0)
+        touching = (compact[:, 2:3] + compact[:, 3:4]) > 0
+        forward = torch.where(touching, torch.full_like(forward, -0.5), forward)
+        command = torch.cat([forward - turn, forward + turn], dim=1).clamp(-1, 1)
+        return command, {"h": state["h"] + compact[:, 0:1]}
+
+
+# Layout 5, blind, 300 steps: Homing touches at steps 256-261, 272-275, 283-285 and 294-297.
+@pytest.mark.parametrize(("gap", "count"), [(2, 4), (10, 2), (40, 1)])
+def test_collisions_are_the_contact_events_merged_by_the_setting(default_config, gap, count):
+    evaluation = {**default_config["evaluation"], "max_steps": 300, "collision_merge_steps": gap}
+    settings = evaluation_settings({**default_config, "evaluation": evaluation})
+    episodes, steps, _ = evaluate_episodes(
+        Homing(), "homing", "blind", [5], settings, lambda _: None
+    )
+    touch = steps[["collision_left", "collision_right"]].to_numpy()
+    assert collision_events(touch, gap).size == count
+    assert episodes["collisions"].tolist() == [count]
+    assert episodes["first_collision_step"].tolist() == [256]

@@ -1,6 +1,6 @@
-"""The lockstep rollout loop shared by DAgger collection and evaluation: many episodes step
-together, the policy encodes the whole batch in one call, finished episodes drop out of the
-batch (``Policy.keep``).
+"""The lockstep loop shared by DAgger collection, DAgger validation and evaluation: many
+episodes step together, the policy encodes the whole batch in one call, finished episodes drop
+out of the batch (``Policy.keep``).
 
 What differs between the callers, which commands are executed and what is recorded, lives in
 their ``choose`` callback; this loop only resets, encodes, steps and retires episodes.
@@ -39,7 +39,7 @@ def run_lockstep(
     label: str = "rollout",
 ) -> list[bool]:
     """Reset ``envs[i]`` to layout ``seeds[i]`` and step every episode together until each
-    ends (goal reached or ``max_steps``); closes each env when its episode ends.
+    ends (goal reached or the env's ``max_steps``); closes each env when its episode ends.
 
     Each step ``choose`` gets the batch and returns the commands (B, 2) to execute. The loop
     resets the policy's state and keeps it aligned with the batch rows, but never acts:
@@ -94,17 +94,17 @@ def run_policy_alone(
     policy: Policy,
     seeds: Sequence[int],
     *,
-    texture: str = "checker",
-    vision: str = "full",
-    max_steps: int = 600,
+    texture: str,
+    vision: str,
+    max_steps: int,
     state_stride: int = 0,
     log: Callable[[str], None] | None = None,
     label: str = "rollout",
 ) -> tuple[list[NavigationEnv], list[bool], list[list[np.ndarray]]]:
-    """``policy`` alone on every layout seed, its own commands executed: (the finished envs,
-    per-episode success, per-episode kept hidden states). With ``state_stride`` > 0 the state
-    (H,) after every ``state_stride``-th step's update (steps 0, k, 2k, ...) is kept, as
-    float16."""
+    """``policy`` alone on every layout seed, its own commands executed, episodes cut after
+    ``max_steps``: (the finished envs, per-episode success, per-episode kept hidden states).
+    With ``state_stride`` > 0 the state (H,) after every ``state_stride``-th step's update
+    (steps 0, k, 2k, ...) is kept, as float16."""
     envs = [NavigationEnv(texture, vision, max_steps=max_steps) for _ in seeds]
     states: list[list[np.ndarray]] = [[] for _ in envs]
 

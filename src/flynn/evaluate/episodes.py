@@ -1,4 +1,6 @@
-"""One evaluation job: a trained policy on a shard of the fixed episodes under one condition."""
+"""One evaluation job: a trained policy alone on a shard of the fixed episodes under one
+condition, all episodes stepping together in the shared lockstep loop (``flynn.lockstep``),
+turned into the job's three outputs (episode rows, trajectories, hidden states)."""
 
 from __future__ import annotations
 
@@ -8,8 +10,8 @@ import numpy as np
 import pandas as pd
 
 from flynn.evaluate.metrics import EPISODE_COLUMNS, episode_metrics
-from flynn.evaluate.rollout import run_policy_episodes
 from flynn.evaluate.settings import EvaluationSettings
+from flynn.lockstep import run_policy_alone
 from flynn.models.policy import Policy
 
 
@@ -25,41 +27,45 @@ def evaluate_episodes(
     """Run the episodes and return (episodes, trajectories, states).
 
     episodes: one row per seed (model, training_seed, condition, EPISODE_COLUMNS); seed is the
-    episode's layout seed, training_seed the model's training run.
+    episode's layout seed, training_seed the model's training run. Contacts closer than
+    ``settings.collision_merge_steps`` steps are one collision.
     trajectories: one row per step (model, training_seed, condition, seed, step, x, y, yaw,
-    commands, touch,
+    commands, touch, clearance,
     state_row: the row of ``states`` holding that step's hidden state, -1 if not kept).
-    states: (S, H) float16 hidden states of the kept steps (S = 0 when none are kept)."""
+    states: (S, H) float16 hidden states after the update of every
+    ``settings.state_stride_for(condition)``-th step (steps 0, k, 2k, ...) of every episode,
+    episode by episode (S = 0 when none are kept)."""
     spec = settings.condition(condition)
-    outcomes = run_policy_episodes(
+    stride = settings.state_stride_for(condition)
+    envs, success, states_by_episode = run_policy_alone(
         policy,
         seeds,
         texture=spec.texture,
         vision=spec.vision,
         max_steps=settings.max_steps,
-        merge_gap=settings.collision_merge_steps,
-        state_stride=settings.state_stride_for(condition),
+        state_stride=stride,
         log=log,
         label=f"evaluate {model} {condition}",
     )
     rows, paths, kept = [], [], []
     kept_rows = 0
-    for outcome in outcomes:
+    for env, seed, reached, states in zip(envs, seeds, success, states_by_episode, strict=True):
+        trajectory = env.trajectory.frame()
         rows.append(
             episode_metrics(
-                outcome.seed,
-                outcome.success,
-                outcome.trajectory,
-                outcome.path_length,
+                int(seed),
+                reached,
+                trajectory,
+                env.trajectory.path_length(),
                 settings.collision_merge_steps,
             )
         )
-        state_row = np.full(len(outcome.trajectory), -1, dtype=np.int64)
-        if outcome.states is not None:
-            state_row[outcome.state_steps] = kept_rows + np.arange(len(outcome.states))
-            kept_rows += len(outcome.states)
-            kept.append(outcome.states)
-        paths.append(outcome.trajectory.assign(seed=outcome.seed, state_row=state_row))
+        state_row = np.full(len(trajectory), -1, dtype=np.int64)
+        if states:
+            state_row[np.arange(len(states)) * stride] = kept_rows + np.arange(len(states))
+            kept_rows += len(states)
+            kept.append(np.stack(states))
+        paths.append(trajectory.assign(seed=int(seed), state_row=state_row))
     episodes = pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
     episodes.insert(0, "condition", condition)
     episodes.insert(0, "training_seed", training_seed)
