@@ -226,5 +226,7 @@ def test_graph_summary_small_world_sigma():
     assert summary["small_world_sigma"] > 3
     assert 2.5 < summary["mean_shortest_path"] < 5
     path = sp.csr_matrix((np.ones(2), ([0, 1], [1, 2])), shape=(3, 3))
-    tiny = graph.graph_summary(path, np.random.default_rng(0))
+    tiny = graph.graph_summary(
+        path, np.random.default_rng(0), clustering_nodes=2000, path_sources=32
+    )
     assert tiny["clustering"] == 0 and tiny["small_world_sigma"] is None

@@ -92,8 +92,8 @@ def graph_summary(
     matrix: sp.spmatrix,
     rng: np.random.Generator,
     *,
-    clustering_nodes: int = 2000,
-    path_sources: int = 32,
+    clustering_nodes: int,
+    path_sources: int,
 ) -> dict[str, float]:
     """Undirected graph figures: edges, mean degree, clustering, path length, small-world sigma.
 
