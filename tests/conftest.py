@@ -336,6 +336,25 @@ class TinyRun:
                 os.killpg(self.process.pid, signal.SIGKILL)
 
 
+# The PATH the session started with, for the SLURM test (tests/test_slurm.py): the other
+# tests run with a stand-in `scontrol` first on PATH. Snakemake's SLURM executor plugin runs
+# `scontrol show config` when it is imported, that is at every Snakemake start; where SLURM's
+# tools are installed but no controller runs, that call waits 9 s before it fails, 9 s of
+# nothing in each of the suite's dozens of Snakemake calls. The stand-in fails at once, as a
+# machine without SLURM does.
+SESSION_PATH = os.environ.get("PATH", "")
+
+
+def pytest_configure(config) -> None:
+    if shutil.which("scontrol") is None:
+        return
+    stand_in = Path(tempfile.mkdtemp(prefix="flynn-no-slurm-"))
+    script = stand_in / "scontrol"
+    script.write_text("#!/bin/sh\n# tests/conftest.py: no SLURM controller for this test\nexit 1\n")
+    script.chmod(0o755)
+    os.environ["PATH"] = f"{stand_in}{os.pathsep}{SESSION_PATH}"
+
+
 def pytest_collection_modifyitems(config, items) -> None:
     # The unit tests first, then the end-to-end tests that run their own jobs, and last those
     # that read the shared run (each group in its order): the unit tests' answer comes first,

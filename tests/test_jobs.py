@@ -245,3 +245,13 @@ def test_profiles_name_rules_that_exist():
         settings = yaml.safe_load(profile.read_text())
         named = {*settings.get("set-threads", {}), *settings.get("set-resources", {})}
         assert named <= rules, (profile, named - rules)
+
+
+def test_a_section_stored_whole_is_the_jobs_own_mapping_and_counts_as_read():
+    models = {"connectome": {"tau": 2, "gains": [1, 2]}}
+    config = {"models": models, "seed": 0}
+    recording = jobs.RecordingConfig(config)
+    # The very object: a checkpoint pickling it writes the bytes an unrecorded job writes.
+    assert jobs.plain(recording["models"]) is models
+    assert recording.reads == {"models.connectome.tau", "models.connectome.gains"}
+    assert jobs.plain(models) is models

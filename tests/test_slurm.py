@@ -19,7 +19,7 @@ import pytest
 
 from flynn.io import sha256_file
 
-from .conftest import REPO
+from .conftest import REPO, SESSION_PATH
 
 pytestmark = pytest.mark.slow
 
@@ -52,10 +52,22 @@ def daemon_logs() -> str:
 def slurm_cluster():
     if os.geteuid() != 0 or shutil.which("apt-get") is None:
         pytest.skip("a local SLURM cluster needs root on Debian (scripts/slurm-local.sh)")
-    up = subprocess.run(["bash", str(SCRIPT), "up"], capture_output=True, text=True, timeout=600)
+    up = subprocess.run(
+        ["bash", str(SCRIPT), "up"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=job_environment(),
+    )
     assert up.returncode == 0, f"slurm-local.sh up failed:\n{up.stderr[-3000:]}\n{daemon_logs()}"
     yield
-    subprocess.run(["bash", str(SCRIPT), "down"], capture_output=True, text=True, timeout=120)
+    subprocess.run(
+        ["bash", str(SCRIPT), "down"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=job_environment(),
+    )
 
 
 # Two models' training and evaluation in one condition: the scheduler path is the same for
@@ -82,6 +94,8 @@ def job_environment() -> dict[str, str]:
     # checkout's flynn and render headless like the tests.
     return {
         **os.environ,
+        # SLURM's own tools, not the other tests' stand-in (tests/conftest.py).
+        "PATH": SESSION_PATH,
         "PYTHONPATH": f"{REPO / 'src'}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
         "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
     }
@@ -91,6 +105,7 @@ def running_jobs(name_part: str) -> list[str]:
     """Ids of running SLURM jobs whose comment (Snakemake puts the rule there) has name_part."""
     listed = subprocess.run(
         ["squeue", "-h", "-t", "RUNNING", "-o", "%i|%k|%j"],
+        env=job_environment(),
         capture_output=True,
         text=True,
         timeout=30,
@@ -117,7 +132,9 @@ def test_tiny_dag_through_slurm_matches_a_local_run_after_a_scancel(
                 jobs = running_jobs("train_dagger")
                 if jobs:
                     time.sleep(2)
-                    subprocess.run(["scancel", jobs[0]], check=True, timeout=30)
+                    subprocess.run(
+                        ["scancel", jobs[0]], check=True, timeout=30, env=job_environment()
+                    )
                     cancelled.append(jobs[0])
                 time.sleep(1)
             first.wait(timeout=max(1.0, deadline - time.monotonic()))

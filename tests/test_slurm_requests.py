@@ -12,7 +12,9 @@ BENCHMARK_HEADER = (
 )
 
 
-@pytest.fixture(scope="module")
+# Session-wide: the unit tests run before the slow ones (tests/conftest.py), so a module's
+# fixtures would be built twice.
+@pytest.fixture(scope="session")
 def slurm_requests():
     spec = importlib.util.spec_from_file_location(
         "slurm_requests", REPO / "benchmarks/slurm_requests.py"
@@ -20,6 +22,17 @@ def slurm_requests():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+@pytest.fixture(scope="session")
+def paper_requests(slurm_requests):
+    """The paper preset's requests under the SLURM profiles (one dry run of 1,300 jobs, ~20 s,
+    shared by the tests that read them)."""
+    return slurm_requests.planned_requests(
+        REPO / "profiles/slurm",
+        [REPO / "config/paper.yaml"],
+        workflow_profile=REPO / "profiles/slurm-paper",
+    )
 
 
 def write_benchmark(path, seconds, rss_mb, cpu_seconds):
@@ -55,18 +68,18 @@ def test_requests_below_a_peak_or_far_above_it_are_problems(slurm_requests):
     assert missing["problems"] == ["measured but not in the dry run's jobs"]
 
 
-def test_the_profiles_requests_are_read_as_snakemake_merges_them(slurm_requests):
+def test_the_profiles_requests_are_read_as_snakemake_merges_them(slurm_requests, paper_requests):
     default = slurm_requests.planned_requests(REPO / "profiles/slurm", [])
     assert default["train_dagger"] == {"mem_mb": 8000, "runtime_min": 35, "cpus": 1, "gpu": 0}
     # a rule the profile does not name gets its own request (8 GB) or the profile's defaults
     assert default["make_synthetic"]["runtime_min"] == 30
     assert default["make_smallworld"]["mem_mb"] == 2000
-    paper = slurm_requests.planned_requests(
-        REPO / "profiles/slurm",
-        [REPO / "config/paper.yaml"],
-        workflow_profile=REPO / "profiles/slurm-paper",
-    )
-    assert paper["train_dagger"] == {"mem_mb": 64000, "runtime_min": 2900, "cpus": 2, "gpu": 1}
+    assert paper_requests["train_dagger"] == {
+        "mem_mb": 64000,
+        "runtime_min": 2900,
+        "cpus": 2,
+        "gpu": 1,
+    }
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +92,7 @@ def paper_size_run():
 
 @pytest.mark.slow
 def test_the_paper_profile_covers_the_projected_paper_jobs(
-    slurm_requests, paper_size_run, tmp_path
+    slurm_requests, paper_requests, paper_size_run, tmp_path
 ):
     import importlib.util
     import sys
@@ -98,12 +111,7 @@ def test_the_paper_profile_covers_the_projected_paper_jobs(
         projected, tmp_path, paper_scale.cores_busy(paper_size_run["per_rule"])
     )
     peaks = slurm_requests.measured_peaks(tmp_path / "benchmarks")
-    requests = slurm_requests.planned_requests(
-        REPO / "profiles/slurm",
-        [REPO / "config/paper.yaml"],
-        workflow_profile=REPO / "profiles/slurm-paper",
-    )
-    rows = slurm_requests.compare(peaks, requests)
+    rows = slurm_requests.compare(peaks, paper_requests)
     assert {row["rule"] for row in rows} >= {"train_dagger", "collect_dagger", "evaluate_policy"}
     assert [(row["rule"], row["problems"]) for row in rows if row["problems"]] == []
 

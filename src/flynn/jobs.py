@@ -199,6 +199,7 @@ class RecordingConfig(dict):
         super().__init__(data)
         self.reads: set[str] = set() if reads is None else reads
         self._prefix = prefix
+        self._source = data
 
     def __getitem__(self, key: str) -> Any:
         value = super().__getitem__(key)
@@ -224,6 +225,17 @@ class RecordingConfig(dict):
 
     def values(self):  # type: ignore[override]
         return [self[key] for key in dict.keys(self)]
+
+
+def plain(section: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``section`` as the job's own configuration holds it, for code that stores it whole (a
+    checkpoint records its model section): a section of a RecordingConfig counts as read
+    entirely and gives back the very mapping it wraps, so that what is written is byte for
+    byte what an unrecorded job writes; anything else comes back as it is."""
+    if isinstance(section, RecordingConfig):
+        section.reads.update(leaf_keys(section._source, section._prefix))
+        return section._source
+    return section
 
 
 def leaf_keys(config: Mapping[str, Any], prefix: str = "") -> set[str]:

@@ -204,7 +204,9 @@ def run_rule(
 ) -> None:
     """Run ``body`` for one Snakemake job: log set-up, one-line errors, sidecars for outputs.
 
-    ``body`` returns the seeds it used (recorded in the sidecars) or None.
+    ``body`` returns the seeds it used (recorded in the sidecars) or None. With
+    ``exit_on_error`` (the process is the job's own, a Snakemake script) a FlynnError exits
+    with status 1 and a job of ``smk`` that succeeded ends its process at once.
     """
     job = job or job_from_snakemake(smk)
     job.logger = configure_logging(job.log[0] if job.log else None)
@@ -242,3 +244,16 @@ def run_rule(
         print(f"flynn error: {error}", file=sys.stderr)
         sys.exit(1)
     job.logger.info("rule %s done in %.1f s", job.rule, time.monotonic() - started)
+    if smk is not None and exit_on_error:
+        _exit_now()
+
+
+def _exit_now() -> None:
+    """End a Snakemake job's process without Python's teardown: unloading torch, MuJoCo and
+    MLflow takes 1-2 s per job (a sixth of a tiny-preset evaluation job), and by now every
+    output, sidecar and MLflow write is complete and closed; only the log and the standard
+    streams still need flushing."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)

@@ -5,6 +5,7 @@ import pandas as pd
 from flynn.dagger.settings import dagger_settings
 from flynn.dagger.train import train_iteration
 from flynn.io import write_json
+from flynn.jobs import plain
 from flynn.models.checkpoint import policy_for_iteration
 from flynn.rulekit import run_rule
 from flynn.tracking import log_training
@@ -21,7 +22,7 @@ def body(job):
         list(job.input.shards),
         job.output.checkpoint,
         job.output.train_log,
-        job.config["models"],
+        plain(job.config["models"]),  # recorded in the checkpoint as it is
         job.logger.info,
     )
     write_json(job.output.validation, summary)

@@ -16,11 +16,8 @@ import pickle
 from collections.abc import Callable
 from pathlib import Path
 
-import torch
-
 from flynn.download import download, pinned_or_recorded, record_path, write_record
 from flynn.errors import DownloadError
-from flynn.models.vision_gru import BACKBONES
 
 LOGGER = logging.getLogger("flynn.imagenet")
 
@@ -52,9 +49,13 @@ def name_prefix(name: str) -> str:
 
 def state_dict_problem(path: Path, backbone: str) -> str | None:
     """Why ``path`` is not ``backbone``'s torchvision state dict, or None when it loads."""
-    # Here, not at the top: torchvision costs seconds to import, and only this check and the
-    # CNN baselines need it, never a connectome model's job.
+    # Here, not at the top: torch and torchvision cost seconds to import, and the Snakefile
+    # reads this module's file names at every start; only this check and the CNN baselines
+    # need them, never a connectome model's job.
+    import torch
     import torchvision
+
+    from flynn.models.vision_gru import BACKBONES
 
     factory = BACKBONES[backbone][0]
     try:
