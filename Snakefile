@@ -1,10 +1,14 @@
 # flynn: the FLYNN paper as one Snakemake DAG. This file is the table of contents only.
+import os
+
 from snakemake.utils import min_version
 
 min_version("9.0")
 
 
-configfile: "config.yaml"
+# Beside this file, not in the working directory: `snakemake -s .../Snakefile -d elsewhere`
+# starts from the same defaults as a run in the checkout.
+configfile: os.path.join(workflow.basedir, "config.yaml")
 
 
 include: "workflow/rules/common.smk"

@@ -20,7 +20,6 @@ import argparse
 import csv
 import json
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -69,8 +68,6 @@ def planned_requests(
     """Per rule, the largest request over its jobs in a dry run of the whole DAG under
     ``profile`` (and ``workflow_profile`` on top): memory MB, runtime minutes, CPUs, GPUs."""
     with tempfile.TemporaryDirectory(prefix="flynn-requests-") as workdir:
-        # The Snakefile reads config.yaml from its working directory.
-        shutil.copy(REPO / "config.yaml", workdir)
         command = [
             sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", workdir,
             "-n", "--forceall", "--profile", str(profile),

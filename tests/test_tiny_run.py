@@ -191,14 +191,6 @@ def test_a_change_in_one_familys_training_plans_only_that_family(tiny_run, tmp_p
 # Read for every job by rulekit.run_rule, outside the adapter: the numerics mode it pins and
 # the preset its provenance records.
 READ_BY_RULEKIT = {"preset", "reproducibility"}
-# Passed, and read only in a configuration other than the tiny preset's.
-READ_ELSEWHERE = {
-    "prepare_connectome": {
-        # The FlyWire files' checks; the tiny run prepares the synthetic brain.
-        "connectome.flywire.connections_file",
-        "connectome.flywire.allow_count_mismatch",
-    },
-}
 # Rules the tiny run has no job of (it downloads nothing).
 NOT_IN_THE_TINY_RUN = {"download_flywire", "download_imagenet_weights"}
 
@@ -215,10 +207,5 @@ def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
         read.setdefault(record["rule"], set()).update(record["read"])
     expected = {*RULE_KEYS, "collect_dagger", "train_dagger", "evaluate_policy"}
     assert set(passed) == expected - NOT_IN_THE_TINY_RUN
-    unread = {
-        rule: sorted(keys - read[rule] - READ_BY_RULEKIT - READ_ELSEWHERE.get(rule, set()))
-        for rule, keys in passed.items()
-    }
+    unread = {rule: sorted(keys - read[rule] - READ_BY_RULEKIT) for rule, keys in passed.items()}
     assert {rule: keys for rule, keys in unread.items() if keys} == {}
-    for rule, keys in READ_ELSEWHERE.items():
-        assert keys <= passed[rule] and not keys & read[rule], rule
