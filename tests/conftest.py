@@ -258,6 +258,25 @@ class BearingPolicy(Policy):
         return {"h": torch.zeros(batch_size, 1)}
 
 
+class Homing(BearingPolicy):
+    """Steers towards the goal bearing, backs off on contact: touches obstacles now and then.
+    Its state sums the bearing's cosine, a different number in every episode, so that a row a
+    batched loop misaligns shows."""
+
+    name = "homing"
+
+    def __init__(self):
+        super().__init__(gain=1.5)
+
+    def step(self, compact, state):
+        turn = self.gain * compact[:, 1:2]
+        forward = 0.3 + 0.5 * torch.clamp(compact[:, 0:1], min=0)
+        touching = (compact[:, 2:3] + compact[:, 3:4]) > 0
+        forward = torch.where(touching, torch.full_like(forward, -0.5), forward)
+        command = torch.cat([forward - turn, forward + turn], dim=1).clamp(-1, 1)
+        return command, {"h": state["h"] + compact[:, 0:1]}
+
+
 def tiny_snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
     """Snakemake on the tiny preset (plus ``configs``, which win) in ``workdir``.
 

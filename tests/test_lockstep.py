@@ -6,7 +6,6 @@ import dataclasses
 import numpy as np
 import pandas as pd
 import pytest
-import torch
 
 from flynn import lockstep
 from flynn.dagger import collect
@@ -16,29 +15,11 @@ from flynn.evaluate.episodes import evaluate_episodes
 from flynn.evaluate.settings import evaluation_settings
 from flynn.expert.policy import ExpertPolicy
 
-from .conftest import BearingPolicy
+from .conftest import Homing
 
 # Blind layouts where Homing reaches the goal at different steps (210, 244, 251) or not (1).
 SEEDS = [9, 13, 1, 19]
 MAX_STEPS = 260
-
-
-class Homing(BearingPolicy):
-    """Steers towards the goal bearing, backs off on contact. Its state sums the bearing's
-    cosine, a different number in every episode: a row that ``keep`` misaligns shows."""
-
-    name = "homing"
-
-    def __init__(self):
-        super().__init__(gain=1.5)
-
-    def step(self, compact, state):
-        turn = self.gain * compact[:, 1:2]
-        forward = 0.3 + 0.5 * torch.clamp(compact[:, 0:1], min=0)
-        touching = (compact[:, 2:3] + compact[:, 3:4]) > 0
-        forward = torch.where(touching, torch.full_like(forward, -0.5), forward)
-        command = torch.cat([forward - turn, forward + turn], dim=1).clamp(-1, 1)
-        return command, {"h": state["h"] + compact[:, 0:1]}
 
 
 def by_hand(seed):

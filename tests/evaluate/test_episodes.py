@@ -13,7 +13,7 @@ from flynn.evaluate.episodes import evaluate_episodes
 from flynn.evaluate.metrics import collision_events
 from flynn.evaluate.settings import evaluation_settings, shard_settings
 
-from ..conftest import BearingPolicy
+from ..conftest import BearingPolicy, Homing
 
 
 class WindFollower(BearingPolicy):
@@ -140,23 +140,6 @@ def test_a_jobs_settings_give_the_runs_episodes(default_config):
         else:
             pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
     assert outputs[0][2].shape == (2 * 8, 1)  # steps 0, 7, ..., 49 of both episodes
-
-
-class Homing(BearingPolicy):
-    """Steers towards the goal bearing, backs off on contact: touches obstacles now and then."""
-
-    name = "homing"
-
-    def __init__(self):
-        super().__init__(gain=1.5)
-
-    def step(self, compact, state):
-        turn = self.gain * compact[:, 1:2]
-        forward = 0.3 + 0.5 * torch.clamp(compact[:, 0:1], min=0)
-        touching = (compact[:, 2:3] + compact[:, 3:4]) > 0
-        forward = torch.where(touching, torch.full_like(forward, -0.5), forward)
-        command = torch.cat([forward - turn, forward + turn], dim=1).clamp(-1, 1)
-        return command, {"h": state["h"] + compact[:, 0:1]}
 
 
 # Layout 5, blind, 300 steps: Homing touches at steps 256-261, 272-275, 283-285 and 294-297.
