@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -27,7 +26,6 @@ def job_counts(configfiles: list[Path]) -> dict[str, int]:
     """Jobs per rule of the whole DAG under ``configfiles`` (on top of config.yaml), with
     Snakemake's ``total``."""
     with tempfile.TemporaryDirectory(prefix="flynn-dry-run-") as workdir:
-        shutil.copy(REPO / "config.yaml", workdir)
         command = [
             sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", workdir,
             "-n", "--forceall", "--quiet", "rules", "--cores", "1",
