@@ -181,7 +181,7 @@ def test_the_three_wirings_have_provenance_and_rerun_only_what_changed(tiny_run,
 
 def test_a_change_in_one_familys_training_plans_only_that_family(tiny_run, tmp_path):
     changed = tmp_path / "changed.yaml"
-    changed.write_text(yaml.safe_dump({"dagger": {"connectome": {"learning_rate": 0.001}}}))
+    changed.write_text(yaml.safe_dump({"dagger": {"connectome": {"learning_rate": 0.002}}}))
     plan = snakemake(tiny_run, "-n", configs=[changed])
     assert plan.returncode == 0, plan.stderr[-3000:]
     assert "model=flynn" in plan.stdout and "model=rewired" in plan.stdout
@@ -191,6 +191,11 @@ def test_a_change_in_one_familys_training_plans_only_that_family(tiny_run, tmp_p
 # Read for every job by rulekit.run_rule, outside the adapter: the numerics mode it pins and
 # the preset its provenance records.
 READ_BY_RULEKIT = {"preset", "reproducibility"}
+# Passed, and read only in a configuration other than the tiny preset's.
+READ_ELSEWHERE = {
+    # Which Codex edge list to read; the tiny run prepares the synthetic brain's files.
+    "prepare_connectome": {"connectome.flywire.connections_file"},
+}
 # Rules the tiny run has no job of (it downloads nothing).
 NOT_IN_THE_TINY_RUN = {"download_flywire", "download_imagenet_weights"}
 
@@ -209,3 +214,5 @@ def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
     assert set(passed) == expected - NOT_IN_THE_TINY_RUN
     unread = {rule: sorted(keys - read[rule] - READ_BY_RULEKIT) for rule, keys in passed.items()}
     assert {rule: keys for rule, keys in unread.items() if keys} == {}
+    for rule, keys in READ_ELSEWHERE.items():
+        assert keys <= passed[rule] and not keys & read[rule], rule
