@@ -372,6 +372,7 @@ def pytest_configure(config) -> None:
     script.write_text("#!/bin/sh\n# tests/conftest.py: no SLURM controller for this test\nexit 1\n")
     script.chmod(0o755)
     os.environ["PATH"] = f"{stand_in}{os.pathsep}{SESSION_PATH}"
+    config.stash[_STAND_IN] = stand_in
 
 
 def pytest_collection_modifyitems(config, items) -> None:
@@ -394,6 +395,10 @@ def pytest_collection_finish(session) -> None:
 
 
 def pytest_unconfigure(config) -> None:
+    stand_in = config.stash.get(_STAND_IN, None)
+    if stand_in is not None:
+        os.environ["PATH"] = SESSION_PATH
+        shutil.rmtree(stand_in, ignore_errors=True)
     run = config.stash.get(_TINY_RUN, None)
     if run is None:
         return
@@ -403,6 +408,7 @@ def pytest_unconfigure(config) -> None:
 
 
 _TINY_RUN = pytest.StashKey[TinyRun]()
+_STAND_IN = pytest.StashKey[Path]()
 
 
 @pytest.fixture(scope="session")
