@@ -212,7 +212,10 @@ def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
         read.setdefault(record["rule"], set()).update(record["read"])
     expected = {*RULE_KEYS, "collect_dagger", "train_dagger", "evaluate_policy"}
     assert set(passed) == expected - NOT_IN_THE_TINY_RUN
-    unread = {rule: sorted(keys - read[rule] - READ_BY_RULEKIT) for rule, keys in passed.items()}
+    unread = {
+        rule: sorted(keys - read[rule] - READ_BY_RULEKIT - READ_ELSEWHERE.get(rule, set()))
+        for rule, keys in passed.items()
+    }
     assert {rule: keys for rule, keys in unread.items() if keys} == {}
     for rule, keys in READ_ELSEWHERE.items():
         assert keys <= passed[rule] and not keys & read[rule], rule
