@@ -26,6 +26,11 @@ from flynn import config as config_module
 from flynn.jobs import RECORD_READS_VARIABLE
 from flynn.models.policy import Policy
 
+# One intra-op thread in the test process: the shared tiny run's two jobs keep both cores busy
+# beside the unit tests, and two torch threads sharing a busy core wait on each other at every
+# parallel region.
+torch.set_num_threads(1)
+
 REPO = Path(__file__).resolve().parents[1]
 BASE_ID = 720_575_940_600_000_000  # adjacent ids differ by 1: beyond float64's resolution
 
@@ -360,13 +365,12 @@ class TinyRun:
 # `scontrol show config` when it is imported, that is at every Snakemake start; where SLURM's
 # tools are installed but no controller runs, that call waits 9 s before it fails, 9 s of
 # nothing in each of the suite's dozens of Snakemake calls. The stand-in fails at once, as a
-# machine without SLURM does.
+# machine without SLURM does. It goes on PATH even where there is no scontrol yet: the SLURM
+# test installs SLURM mid-session, and every Snakemake call after it would wait.
 SESSION_PATH = os.environ.get("PATH", "")
 
 
 def pytest_configure(config) -> None:
-    if shutil.which("scontrol") is None:
-        return
     stand_in = Path(tempfile.mkdtemp(prefix="flynn-no-slurm-"))
     script = stand_in / "scontrol"
     script.write_text("#!/bin/sh\n# tests/conftest.py: no SLURM controller for this test\nexit 1\n")

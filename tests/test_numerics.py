@@ -129,3 +129,33 @@ def test_a_portable_job_records_its_pins_one_thread_and_deterministic_torch(tmp_
     assert "X86_V3" not in fingerprint["numpy"]["cpu_features"]
     openblas = [lib for lib in fingerprint["blas"] if lib["internal_api"] == "openblas"]
     assert all(lib["architecture"] == "Haswell" and lib["num_threads"] == 1 for lib in openblas)
+
+
+@pytest.mark.parametrize("compiler_loaded", [False, True])
+def test_deterministic_algorithms_is_what_the_public_call_sets(compiler_loaded):
+    # In a fresh process: the test process's own torch must stay as it is.
+    script = textwrap.dedent(
+        f"""
+        import json, sys
+        import torch
+        if {compiler_loaded!r}:
+            import torch._inductor.config
+        from flynn.numerics import deterministic_algorithms
+
+        seen = []
+        for warn_only in (False, True):
+            deterministic_algorithms(torch, warn_only=warn_only)
+            seen.append([torch.are_deterministic_algorithms_enabled(),
+                         torch.is_deterministic_algorithms_warn_only_enabled()])
+        inductor = sys.modules.get("torch._inductor.config")
+        print(json.dumps({{"seen": seen, "compiler": getattr(inductor, "deterministic", None)}}))
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, cwd=REPO
+    )
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["seen"] == [[True, False], [True, True]]
+    # Not loaded for the flag alone; set where it was loaded.
+    assert result["compiler"] == (True if compiler_loaded else None)

@@ -1,4 +1,4 @@
-"""The tiny DAG through a real SLURM scheduler: a one-node cluster on this machine
+"""Jobs of the tiny DAG through a real SLURM scheduler: a one-node cluster on this machine
 (`scripts/slurm-local.sh`), `--profile profiles/slurm`, a job cancelled with scancel mid-run,
 and the same bytes as the session's shared local run (tests/conftest.py).
 
@@ -19,7 +19,7 @@ import pytest
 
 from flynn.io import sha256_file
 
-from .conftest import REPO, SESSION_PATH
+from .conftest import REPO, SESSION_PATH, copy_of_tiny_run
 
 pytestmark = pytest.mark.slow
 
@@ -70,9 +70,16 @@ def slurm_cluster():
     )
 
 
-# Two models' training and evaluation in one condition: the scheduler path is the same for
-# every model and condition, and the session's shared local run has the same files to match.
-TARGETS = tuple(f"results/eval/{model}/seed0/checker.parquet" for model in ("flynn", "mobilenet"))
+# One run's last training job and its evaluation in one condition, in a copy of the shared run
+# with their outputs removed: the scheduler's path (submission, the profile's resources, a
+# cancelled job's retry) is the same for every rule, and the shared run holds the same files
+# to match, so the rest of the DAG need not go through SLURM again.
+REMADE = (
+    "results/models/flynn/seed0/iter2/checkpoint.pt",
+    "results/eval/flynn/seed0/checker/shard0.parquet",
+    "results/eval/flynn/seed0/checker.parquet",
+)
+TARGETS = ("results/eval/flynn/seed0/checker.parquet",)
 
 
 def snakemake_command(workdir: Path, *flags: str) -> list[str]:
@@ -114,10 +121,10 @@ def running_jobs(name_part: str) -> list[str]:
     return [job_id for job_id, rest in rows if name_part in rest]
 
 
-def test_tiny_dag_through_slurm_matches_a_local_run_after_a_scancel(
-    slurm_cluster, tiny_run, tmp_path
-):
-    work = tmp_path / "slurm"
+def test_jobs_through_slurm_match_the_local_run_after_a_scancel(slurm_cluster, tiny_run, tmp_path):
+    work = copy_of_tiny_run(tiny_run, tmp_path / "slurm")
+    for name in REMADE:
+        (work / name).unlink()
     command = snakemake_command(work, *slurm_flags())
     log_path = tmp_path / "slurm-first.log"
     with open(log_path, "w") as log:
@@ -157,7 +164,9 @@ def test_tiny_dag_through_slurm_matches_a_local_run_after_a_scancel(
     if first.returncode == 0:
         assert "Nothing to be done" in second.stdout + second.stderr
 
-    for name in TARGETS:
+    for name in REMADE:
         assert sha256_file(work / name) == sha256_file(tiny_run / name), name
-    # The jobs ran as SLURM jobs, not locally: the executor logged their SLURM ids.
+    # The jobs ran as SLURM jobs, not locally: the executor logged their SLURM ids; and only
+    # the removed outputs' jobs ran, the copy being otherwise up to date.
     assert "SLURM run ID" in first_log, first_log[-2000:]
+    assert "collect_dagger" not in first_log, first_log[-2000:]

@@ -167,6 +167,17 @@ def apply(mode: str, environ: MutableMapping[str, str] | None = None) -> dict[st
     return pins
 
 
+def deterministic_algorithms(torch: Any, *, warn_only: bool) -> None:
+    """What ``torch.use_deterministic_algorithms(True)`` does, without importing the compiler
+    only to set its flag: that import (torch._inductor, dynamo, sympy) costs 1.9 s of a 4 s
+    tiny-preset job here, and no flynn job compiles. Where the compiler is already loaded,
+    its flag is set too, as the public call would."""
+    inductor_config = sys.modules.get("torch._inductor.config")
+    if inductor_config is not None:
+        inductor_config.deterministic = True
+    torch._C._set_deterministic_algorithms(True, warn_only=warn_only)
+
+
 def prepare_job(
     mode: str | None, threads: int, logger: logging.Logger | None = None
 ) -> dict[str, Any]:
@@ -214,7 +225,7 @@ def prepare_job(
         torch.set_num_threads(1)
         # warn_only where a GPU is visible: an op with no deterministic CUDA kernel logs a
         # warning there rather than failing the job (every CPU op used here has one).
-        torch.use_deterministic_algorithms(True, warn_only=torch.cuda.is_available())
+        deterministic_algorithms(torch, warn_only=torch.cuda.is_available())
         if _is_x86_64():
             capability = torch.backends.cpu.get_cpu_capability()
             if capability != "AVX2":
