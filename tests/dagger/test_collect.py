@@ -12,7 +12,6 @@ import torch
 from flynn.dagger import collect
 from flynn.dagger.collect import STEP_COLUMNS, StepRow, executed_command
 from flynn.dagger.settings import dagger_settings
-from flynn.env.robot_env import NavigationEnv
 
 from ..conftest import BearingPolicy
 
@@ -59,15 +58,10 @@ class Steady(BearingPolicy):
 
 
 @pytest.fixture
-def short_settings(default_config, monkeypatch):
-    """Collection of 2 episodes of at most 30 steps."""
-
-    class ShortEnv(NavigationEnv):
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **{**kwargs, "max_steps": 30})
-
-    monkeypatch.setattr(collect, "NavigationEnv", ShortEnv)
-    settings = dagger_settings(default_config, "flynn")
+def short_settings(default_config):
+    """Collection of 2 episodes of at most 30 steps (dagger.max_steps)."""
+    config = {**default_config, "dagger": {**default_config["dagger"], "max_steps": 30}}
+    settings = dagger_settings(config, "flynn")
     return dataclasses.replace(settings, episodes_per_iteration=2, shards=1)
 
 

@@ -429,6 +429,13 @@ properties:
         minimum: 0
         default: 8
         description: Held-out checker episodes run after each iteration (success rate logged).
+      max_steps:
+        type: integer
+        minimum: 1
+        default: 600
+        description: >-
+          Episode limit of DAgger's collection and validation episodes (600 steps = 12 s, the
+          authors' max_episode_steps); evaluation.max_steps is evaluation's own.
       connectome:
         type: object
         additionalProperties: false

@@ -103,7 +103,7 @@ def collect_shard(
     seeds = settings.shard_episodes(iteration, shard)
     beta, amplitude = settings.beta_at(iteration), settings.noise_at(iteration)
     label = f"collect {settings.model} iter {iteration} shard {shard}"
-    envs = [NavigationEnv("checker", "full") for _ in seeds]
+    envs = [NavigationEnv("checker", "full", max_steps=settings.max_steps) for _ in seeds]
     experts = [ExpertPolicy() for _ in seeds]
     rngs = [
         seeding.rng(

@@ -48,6 +48,7 @@ class DaggerSettings:
     accumulation: int
     buffer_capacity: int
     validation_episodes: int
+    max_steps: int  # episode limit of collection and validation
     train: TrainSettings
     seed: int
     # Which independent training run of the model this is (dagger.training_seeds): its own

@@ -17,7 +17,6 @@ import torch
 from flynn import seeding
 from flynn.dagger.data import ChunkPool, read_episodes
 from flynn.dagger.settings import DaggerSettings
-from flynn.env import arena
 from flynn.io import atomic_path, sha256_file, write_parquet
 from flynn.lockstep import run_policy_alone
 from flynn.models.policy import Policy
@@ -59,19 +58,20 @@ def apply_camera_dropout(compact: torch.Tensor, masks: np.ndarray, side: int) ->
 
 
 def success_rate(
-    policy: Policy, seeds: Sequence[int], log: Callable[[str], None]
+    policy: Policy, seeds: Sequence[int], max_steps: int, log: Callable[[str], None]
 ) -> tuple[float | None, list[bool]]:
-    """Fraction of checker layouts where ``policy`` alone reaches the goal (None: no layouts)."""
+    """Fraction of checker layouts where ``policy`` alone reaches the goal within ``max_steps``
+    (None: no layouts)."""
     if not seeds:
         return None, []
-    # The layouts and episode limit of collection: the training arena, both eyes, the env's
-    # own limit (evaluation's limit is its own setting).
+    # The arena and episode limit of collection: checker, both eyes, dagger.max_steps
+    # (evaluation's limit is its own setting).
     _, flags, _ = run_policy_alone(
         policy,
         seeds,
         texture="checker",
         vision="full",
-        max_steps=arena.MAX_STEPS,
+        max_steps=max_steps,
         log=log,
         label="validate",
     )
@@ -110,7 +110,7 @@ def train_iteration(
         "iteration": iteration,
     }
     if iteration == 1:
-        summary["success_before"], _ = success_rate(policy, validation, log)
+        summary["success_before"], _ = success_rate(policy, validation, settings.max_steps, log)
         log(
             f"{settings.model}: untrained success on {len(validation)} held-out layouts: "
             f"{_rate(summary['success_before'])}"
@@ -181,7 +181,7 @@ def train_iteration(
     }
     with atomic_path(out_checkpoint) as temp:
         torch.save(checkpoint, temp)
-    summary["success_after"], summary["validation_success"] = success_rate(policy, validation, log)
+    summary["success_after"], summary["validation_success"] = success_rate(policy, validation, settings.max_steps, log)
     summary.update(
         first_loss=rows[0]["loss"],
         last_loss=rows[-1]["loss"],

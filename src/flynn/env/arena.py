@@ -73,9 +73,9 @@ IMAGE_SIZE = 128
 TIMESTEP = 0.002
 FRAME_SKIP = 10
 CONTROL_DT = TIMESTEP * FRAME_SKIP  # 0.02 s, 50 Hz
-# The env's own episode limit (12 s, the paper's): DAgger's collection and validation episodes
-# and the expert's run to it, as no setting chooses theirs; evaluation passes its own
-# (evaluation.max_steps), so changing that never changes what DAgger collects.
+# The env's default episode limit (12 s, the paper's), which the expert's own runs keep;
+# DAgger's collection and validation pass dagger.max_steps and evaluation evaluation.max_steps,
+# so that changing one never changes what the other does.
 MAX_STEPS = 600
 
 
