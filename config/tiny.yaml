@@ -13,9 +13,6 @@ dagger:
   train_steps: 3
   batch_chunks: 4
   validation_episodes: 0
-  # Collection episodes as short as the evaluation's: the expert's 600-step episodes were
-  # most of a tiny collection job.
-  max_steps: 150
   # config.yaml sets per-family counts for the laptop budget; keep them tiny here too.
   connectome:
     train_steps: 3
