@@ -181,7 +181,9 @@ def train_iteration(
     }
     with atomic_path(out_checkpoint) as temp:
         torch.save(checkpoint, temp)
-    summary["success_after"], summary["validation_success"] = success_rate(policy, validation, settings.max_steps, log)
+    summary["success_after"], summary["validation_success"] = success_rate(
+        policy, validation, settings.max_steps, log
+    )
     summary.update(
         first_loss=rows[0]["loss"],
         last_loss=rows[-1]["loss"],
