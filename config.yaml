@@ -5,6 +5,10 @@ dagger:
   # Laptop budget (the paper: 500 episodes, 300 steps x 128 chunks per iteration, see
   # config/paper.yaml). The CNNs cost ~20x more per chunk on a CPU, so they take fewer.
   episodes_per_iteration: 24
+  # The budgets below differ: FLYNN's family trains on 160 x 16 = 2,560 chunks per iteration,
+  # the CNNs on 80 x 8 = 640, a quarter, because a CNN chunk costs ~20x more here. The paper
+  # trains every model alike; Table 1's caption names each model's budget while they differ.
+  unequal_budgets: true
   connectome:
     # In the arena with ghost obstacles 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from
     # 0/8 to 7/8 held-out successes; 40 steps at the authors' 3e-4 (the paper states no rate)

@@ -13,6 +13,8 @@ dagger:
   train_steps: 3
   batch_chunks: 4
   validation_episodes: 0
+  # 3 x 4 chunks per iteration for every model (config.yaml's budgets differ).
+  unequal_budgets: false
   # config.yaml sets per-family counts for the laptop budget; keep them tiny here too.
   connectome:
     train_steps: 3

@@ -39,7 +39,8 @@ def test_defaults_fill_every_key(schema):
     assert resolved["dagger"]["vision"]["unroll"] == 40
     assert resolved["dagger"]["vision"]["camera_dropout"] == [0.2, 0.2, 0.2]
     # Setting one key of a family keeps the family's other defaults.
-    partial = cfg.resolve({"dagger": {"vision": {"train_steps": 5}}}, schema)["dagger"]["vision"]
+    cheap = {"dagger": {"unequal_budgets": True, "vision": {"train_steps": 5}}}
+    partial = cfg.resolve(cheap, schema)["dagger"]["vision"]
     assert partial["learning_rate"] == 1e-4 and partial["ratios"]["straight"] == 0.25
 
 
@@ -89,6 +90,46 @@ def test_a_connectome_camera_dropout_is_refused_in_one_line(schema):
         "config key 'dagger.connectome.camera_dropout': [0.0, 0.2, 0.0] (the connectome models "
         "train without camera dropout; expected [0.0, 0.0, 0.0])"
     )
+
+
+def test_unequal_training_budgets_are_refused_unless_the_preset_allows_them(schema):
+    unequal = {"dagger": {"connectome": {"train_steps": 160}, "vision": {"batch_chunks": 8}}}
+    with pytest.raises(ConfigError) as caught:
+        cfg.resolve(unequal, schema)
+    assert str(caught.value) == (
+        "config keys 'dagger.<family>.train_steps' and 'dagger.<family>.batch_chunks': the "
+        "models train on different numbers of chunks per iteration (connectome 160 x 16 = "
+        "2,560, vision 40 x 8 = 320); expected the same train_steps x batch_chunks for every "
+        "family, or dagger.unequal_budgets: true"
+    )
+    allowed = cfg.resolve({"dagger": {**unequal["dagger"], "unequal_budgets": True}}, schema)
+    budgets = {f: cfg.training_budget(allowed["dagger"], f) for f in ("connectome", "vision")}
+    assert budgets == {"connectome": 2560, "vision": 320}
+    # The budget is the product: 80 x 16 and 160 x 8 are the same training.
+    same = {
+        "dagger": {
+            "connectome": {"train_steps": 80},
+            "vision": {"train_steps": 160, "batch_chunks": 8},
+        }
+    }
+    assert not cfg.resolve(same, schema)["dagger"]["unequal_budgets"]
+    # A run of one family's models only has nothing to compare.
+    alone = {"dagger": {**unequal["dagger"], "models": ["flynn", "smallworld"]}}
+    assert cfg.resolve(alone, schema)["dagger"]["models"] == ["flynn", "smallworld"]
+
+
+@pytest.mark.parametrize(
+    ("overlays", "unequal"),
+    [((), True), (("config/tiny.yaml",), False), (("config/paper.yaml",), False),
+     (("config/paper.yaml", "config/paper-size.yaml"), False)],
+)  # fmt: skip
+def test_each_preset_trains_its_models_alike_or_says_it_does_not(overlays, unequal):
+    # As a user runs it: config.yaml, then the preset's overlays.
+    resolved = cfg.load(REPO / "config.yaml", *(REPO / o for o in overlays))
+    dagger = resolved["dagger"]
+    budgets = {f: cfg.training_budget(dagger, f) for f in ("connectome", "vision")}
+    assert dagger["unequal_budgets"] is unequal
+    assert (len(set(budgets.values())) > 1) is unequal, budgets
 
 
 def test_config_yaml_holds_only_what_differs_from_the_schema(schema):

@@ -17,6 +17,7 @@ DEFAULT_DEVIATIONS = {
     "connectome.source",
     "dagger.episodes_per_iteration",
     "dagger.accumulation",
+    "dagger.unequal_budgets",
     *(f"dagger.{m}.{k}" for m in protocol.MODELS for k in ("train_steps", "batch_chunks")),
     *(f"dagger.{m}.learning_rate" for m in protocol.MODELS),
     "evaluation.episodes",
@@ -82,21 +83,27 @@ def test_per_family_laptop_values_would_have_won_over_the_paper_preset():
     broken = copy.deepcopy(paper)
     del broken["dagger"]["connectome"], broken["dagger"]["vision"]
     merged = cfg.merge(yaml.safe_load((REPO / "config.yaml").read_text()), broken)
+    # Now refused before any job: the laptop's budgets differ between the families.
+    with pytest.raises(ConfigError, match="different numbers of chunks per iteration"):
+        cfg.resolve(merged)
+    # Where the preset allowed that, the protocol still names the laptop values.
+    merged["dagger"]["unequal_budgets"] = True
     keys = {row.key for row in protocol.deviations(cfg.resolve(merged))}
     assert {"dagger.efficientnet.train_steps", "dagger.flynn.learning_rate"} <= keys
 
 
 def test_a_paper_preset_that_deviates_exits_1_naming_the_key(tmp_path, capsys):
     overlay = tmp_path / "cheap.yaml"
-    overlay.write_text(yaml.safe_dump({"dagger": {"vision": {"train_steps": 40}}}))
+    cheap = {"dagger": {"unequal_budgets": True, "vision": {"train_steps": 40}}}
+    overlay.write_text(yaml.safe_dump(cheap))
     code = cli.main(
         ["protocol", "--configfile", str(REPO / "config/paper.yaml"), "--configfile", str(overlay)]
     )
     captured = capsys.readouterr()
     assert code == 1
-    # Both CNNs train with dagger.vision.
-    assert "in 2 value(s)" in captured.err
-    assert "first dagger.efficientnet.train_steps" in captured.err
+    # Both CNNs train with dagger.vision, and the budgets may differ only by saying so.
+    assert "in 3 value(s)" in captured.err
+    assert "first dagger.unequal_budgets" in captured.err
     row = next(line for line in captured.out.splitlines() if "efficientnet.train_steps" in line)
     assert "300" in row and "40" in row and "DEVIATES" in row
 

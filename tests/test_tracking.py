@@ -4,6 +4,8 @@ warnings (never a failed job, never a changed output)."""
 import json
 import logging
 import multiprocessing
+import os
+import signal
 from types import SimpleNamespace
 
 import pandas as pd
@@ -233,6 +235,11 @@ def test_the_ui_server_serves_the_runs_over_its_rest_api(tmp_path):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         cwd=tmp_path,
+        # Without MLflow's job runner (GenAI jobs, not what is read here): its four consumer
+        # processes each import MLflow, seconds of CPU, and outlive a stopped server.
+        env={**os.environ, "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false"},
+        # Its own session: the server's whole process tree stops with it.
+        start_new_session=True,
     )
     base = f"http://127.0.0.1:{port}"
     try:
@@ -257,5 +264,5 @@ def test_the_ui_server_serves_the_runs_over_its_rest_api(tmp_path):
             runs = json.loads(answer.read())["runs"]
         assert sorted(r["info"]["run_name"] for r in runs) == ["w-0", "w-1"]
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=30)

@@ -145,8 +145,35 @@ def model_family(model: str) -> str:
 def family_value(dagger: Mapping[str, Any], family: str, key: str) -> Any:
     """A DAgger value as a family trains with it: ``dagger.<family>.<key>`` when set (not null),
     else the shared ``dagger.<key>``. The one resolution of the per-family overrides."""
+    shared = dagger[key]  # read either way: a job passed both keys reads both
     value = dagger[family].get(key)
-    return value if value is not None else dagger[key]
+    return value if value is not None else shared
+
+
+def training_budget(dagger: Mapping[str, Any], family: str) -> int:
+    """Chunks a model of ``family`` trains on per DAgger iteration: train_steps x batch_chunks,
+    as the family resolves them (the chunk's length stays the family's own)."""
+    return family_value(dagger, family, "train_steps") * family_value(
+        dagger, family, "batch_chunks"
+    )
+
+
+def _budget_problem(dagger: Mapping[str, Any]) -> str | None:
+    """One line when the trained families' budgets differ and the preset did not allow it."""
+    families = sorted({model_family(model) for model in dagger["models"]}, key=FAMILIES.index)
+    budgets = {family: training_budget(dagger, family) for family in families}
+    if len(set(budgets.values())) <= 1 or dagger["unequal_budgets"]:
+        return None
+    described = ", ".join(
+        f"{family} {family_value(dagger, family, 'train_steps')} x "
+        f"{family_value(dagger, family, 'batch_chunks')} = {budgets[family]:,}"
+        for family in families
+    )
+    return (
+        "config keys 'dagger.<family>.train_steps' and 'dagger.<family>.batch_chunks': the "
+        f"models train on different numbers of chunks per iteration ({described}); expected "
+        "the same train_steps x batch_chunks for every family, or dagger.unequal_budgets: true"
+    )
 
 
 def _empty_shard(episodes: int, shards: int) -> bool:
@@ -198,6 +225,9 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
                 f"per step do not split into {dagger['accumulation']} equal micro-batches "
                 "(expected a divisor)"
             )
+    budget = _budget_problem(dagger)
+    if budget:
+        problems.append(budget)
     dropout = dagger["connectome"]["camera_dropout"]
     if any(dropout):
         # The paper trains only the CNNs with eyes switched off; a connectome model trained so

@@ -25,7 +25,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from flynn.config import model_family
+from flynn.config import FAMILIES, model_family
 
 # The evaluation protocol as the table and figures read it (evaluation.connectome_gpus, a
 # resource, is not part of it).
@@ -74,7 +74,19 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     ),
     "download_imagenet_weights": ("models.vision.imagenet_base_url",),
     "merge_evaluation": (),
-    "make_table1": ("seed", "connectome.source", "models.vision.pretrained", *_EVALUATION),
+    "make_table1": (
+        "seed",
+        "connectome.source",
+        "models.vision.pretrained",
+        *_EVALUATION,
+        # The caption names what each family trained on (chunks per iteration).
+        *(f"dagger.{key}" for key in ("train_steps", "batch_chunks")),
+        *(
+            f"dagger.{family}.{key}"
+            for family in FAMILIES
+            for key in ("train_steps", "batch_chunks")
+        ),
+    ),
     "plot_performance": ("connectome.source",),
     "plot_trajectories": ("seed", "connectome.source", *_EVALUATION),
     "plot_arena": ("connectome.source",),

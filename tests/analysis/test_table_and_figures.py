@@ -230,3 +230,21 @@ def test_a_table_longer_than_the_papers_drops_to_a_smaller_font():
     assert len(summary) == 25
     latex = render_latex(summary, caption="cap", near_zero_success=0.05, significance=0.05)
     assert "\\footnotesize\n\\begin{tabular}" in latex
+
+
+def test_the_caption_names_the_training_budgets_and_what_n_resolves():
+    stamp = {"preset": "default", "connectome_source": "synthetic", "commit": "abc"}
+    models = ["flynn", "smallworld", "efficientnet", "mobilenet"]
+    alike = table_caption({**stamp, "budgets": {"connectome": 1280, "vision": 1280}}, 30, 1, models)
+    assert "Every model trained on 1,280 chunks per DAgger iteration." in alike
+    assert "budgets differ" not in alike
+    unlike = table_caption({**stamp, "budgets": {"connectome": 2560, "vision": 640}}, 30, 1, models)
+    assert (
+        "Training budgets differ: FLYNN and SmallWorldNet on 2,560; EfficientNet and MobileNet "
+        "on 640 chunks per DAgger iteration, so rows of models trained on fewer chunks do not "
+        "compare like with like."
+    ) in unlike
+    # What 30 episodes resolve: Wilson at 15/30, and 6 one-sided wins for McNemar at 0.05.
+    assert "interval spans up to $\\pm$17 points" in alike
+    assert "calls no difference below 20 points significant (6 episodes" in alike
+    assert "no difference between two models can be significant" in table_caption(stamp, 4)

@@ -11,7 +11,13 @@ from flynn.env import arena
 from flynn.env.optimal_path import shortest_path_length
 from flynn.evaluate.metrics import collision_count, collision_events, episode_metrics, spl
 from flynn.evaluate.settings import evaluation_settings
-from flynn.evaluate.stats import bootstrap_mean_interval, mcnemar_exact, wilson_interval
+from flynn.evaluate.stats import (
+    bootstrap_mean_interval,
+    mcnemar_exact,
+    smallest_mcnemar_difference,
+    widest_wilson_half_width,
+    wilson_interval,
+)
 
 from ..conftest import SCHEMA_DEFAULTS
 
@@ -224,3 +230,33 @@ def test_evaluation_seeds_are_fixed_shared_and_split_into_shards(default_config)
     config["evaluation"]["shards"] = 11
     with pytest.raises(ValueError, match=r"evaluation\.shards"):
         evaluation_settings(config)
+
+
+@pytest.mark.parametrize("trials", [2, 7, 30, 300])
+def test_the_widest_wilson_interval_is_that_of_half_the_episodes(trials):
+    widest = widest_wilson_half_width(trials, 0.95)
+    halves = [
+        (high - low) / 2
+        for low, high in (wilson_interval(k, trials, 0.95) for k in range(trials + 1))
+    ]
+    assert widest == pytest.approx(max(halves), abs=1e-12)
+    # The textbook bound at p = 1/2 (Wilson's is a little narrower): 0.98 / sqrt(n).
+    assert widest <= 1.96 * math.sqrt(0.25 / trials)
+
+
+@pytest.mark.parametrize(("significance", "discordant"), [(0.05, 6), (0.01, 8)])
+def test_the_smallest_mcnemar_difference_is_the_fewest_one_sided_wins_that_test_significant(
+    significance, discordant
+):
+    pairs = 30
+    assert smallest_mcnemar_difference(pairs, significance) == (discordant / pairs, discordant)
+
+    # The same counts through the table's own test: k wins of one model, none of the other.
+    def p_value(wins):
+        reference = np.zeros(pairs, dtype=bool)
+        reference[:wins] = True
+        return mcnemar_exact(reference, np.zeros(pairs, dtype=bool))[0]
+
+    assert p_value(discordant) < significance <= p_value(discordant - 1)
+    # Too few episodes: no outcome at all can be significant.
+    assert smallest_mcnemar_difference(discordant - 1, significance) is None

@@ -429,6 +429,14 @@ properties:
         minimum: 0
         default: 8
         description: Held-out checker episodes run after each iteration (success rate logged).
+      unequal_budgets:
+        type: boolean
+        default: false
+        description: >-
+          Let the model families train on different numbers of chunks per iteration
+          (train_steps x batch_chunks); Table 1's caption then names each model's budget.
+          false: such a difference is a configuration error, so that the table compares models
+          trained alike.
       max_steps:
         type: integer
         minimum: 1

@@ -41,6 +41,7 @@ protocol:
   - {key: dagger.noise, paper: [0.5, 0.3, 0.1, 0.0], source: "paper: noise 0.5 x max wheel speed, -0.2 per iteration"}
   - {key: dagger.noise_hold_steps, paper: 50, source: "paper: noise for 50 consecutive steps ..."}
   - {key: dagger.noise_period_steps, paper: 60, source: "paper: ... every 60 steps"}
+  - {key: dagger.unequal_budgets, paper: false, source: "paper: the baselines are trained mostly in the same way as FLYNN"}
   - {key: dagger.max_steps, paper: 600, source: "facts 4: max_episode_steps 600 (12 s at 50 Hz) for every episode of the env DAgger collects in"}
   - {key: dagger.buffer_capacity, paper: 10000, source: "facts 6: FIFO of 10,000 chunks per category"}
   - {key: dagger.accumulation, paper: 2, source: "facts 6: batch 64 x accumulation 2 = 128"}

@@ -1,6 +1,7 @@
 """Adapter: rule make_table1 -> flynn.analysis.results.build_table1."""
 
 from flynn.analysis.results import build_table1
+from flynn.config import FAMILIES, training_budget
 from flynn.evaluate.settings import evaluation_settings
 from flynn.provenance import run_stamp
 from flynn.rulekit import run_rule
@@ -12,6 +13,7 @@ def body(job):
         **run_stamp(job.config),
         "protocol_deviations": job.params.protocol_deviations,
         "cnn_init": job.config["models"]["vision"]["pretrained"],
+        "budgets": {f: training_budget(job.config["dagger"], f) for f in FAMILIES},
     }
     summary = build_table1(
         list(job.input), settings, stamp, job.output.tex, job.output.csv, job.output.seeds_csv

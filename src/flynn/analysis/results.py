@@ -24,6 +24,7 @@ from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
 from flynn.evaluate.frames import read_frames
 from flynn.evaluate.settings import EvaluationSettings
+from flynn.evaluate.stats import smallest_mcnemar_difference, widest_wilson_half_width
 from flynn.io import atomic_path, read_json, write_json, write_text
 from flynn.provenance import figure_metadata
 
@@ -42,13 +43,16 @@ CONTROL_SENTENCES = {
 
 
 def table_caption(
-    stamp: Mapping[str, str],
+    stamp: Mapping[str, Any],
     episodes_per_condition: int,
     training_runs: int = 1,
     models: Sequence[str] = (),
+    confidence: float = 0.95,
+    significance: float = 0.05,
 ) -> str:
-    """The caption: what was compared (controls beyond the paper among ``models`` named), and
-    which preset, connectome and commit made it."""
+    """The caption: what was compared (controls beyond the paper among ``models`` named), what
+    each model trained on (``stamp["budgets"]``: chunks per iteration per family), what the
+    episode count can resolve, and which preset, connectome and commit made it."""
     source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
     if training_runs == 1:
         counts, spread = f"$n={episodes_per_condition}$ per condition", "Mean$\\pm$std. "
@@ -72,10 +76,56 @@ def table_caption(
             CONTROL_SENTENCES[m] for m in ordered(models, MODEL_LABELS) if m in CONTROL_SENTENCES
         )
         + cnn_sentence(stamp.get("cnn_init"), models)
+        + budget_sentence(stamp.get("budgets") or {}, models)
+        + precision_sentence(episodes_per_condition, confidence, significance)
         + spread
         + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
         + protocol_sentence(stamp.get("protocol_deviations"))
+    )
+
+
+def budget_sentence(budgets: Mapping[str, int], models: Sequence[str]) -> str:
+    """What the caption says about training: the chunks per DAgger iteration that every model
+    among ``models`` trained on, or each one's where the families' ``budgets`` differ."""
+    trained = [m for m in ordered(models, MODEL_LABELS) if roster.family(m) in budgets]
+    by_budget: dict[int, list[str]] = {}
+    for model in trained:
+        by_budget.setdefault(int(budgets[roster.family(model)]), []).append(MODEL_LABELS[model])
+    if not by_budget:
+        return ""
+    if len(by_budget) == 1:
+        (chunks,) = by_budget
+        return f"Every model trained on {chunks:,} chunks per DAgger iteration. "
+    parts = [
+        f"{_listed(labels)} on {chunks:,}"
+        for chunks, labels in sorted(by_budget.items(), reverse=True)
+    ]
+    return (
+        f"Training budgets differ: {'; '.join(parts)} chunks per DAgger iteration, so rows of "
+        "models trained on fewer chunks do not compare like with like. "
+    )
+
+
+def _listed(labels: Sequence[str]) -> str:
+    return labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1]
+
+
+def precision_sentence(episodes: int, confidence: float, significance: float) -> str:
+    """What ``episodes`` per condition can resolve: the widest interval of a success rate, and
+    the smallest difference the exact McNemar test on those episodes can call significant."""
+    half_width = widest_wilson_half_width(episodes, confidence)
+    smallest = smallest_mcnemar_difference(episodes, significance)
+    test = (
+        f"an exact McNemar test on them calls no difference below {smallest[0] * 100:.0f} "
+        f"points significant ({smallest[1]} episodes solved by one model only)"
+        if smallest
+        else "no difference between two models can be significant at this $n$"
+    )
+    return (
+        f"With $n={episodes}$ episodes a condition, a success rate's "
+        f"{confidence * 100:.0f}\\,\\% interval spans up to "
+        f"$\\pm${half_width * 100:.0f} points, and {test}. "
     )
 
 
@@ -126,7 +176,12 @@ def build_table1(
     )
     counts = summary["episodes"].unique()
     caption = table_caption(
-        stamp, int(counts.max()), len(training_seeds(episodes)), list(summary["model"].unique())
+        stamp,
+        int(counts.max()),
+        len(training_seeds(episodes)),
+        list(summary["model"].unique()),
+        confidence=settings.confidence,
+        significance=settings.significance,
     )
     comment = (
         f"flynn Table 1; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"

@@ -76,3 +76,22 @@ def mcnemar_exact(reference: np.ndarray, other: np.ndarray) -> tuple[float, int,
         return 1.0, 0, 0
     p = stats.binomtest(min(only_reference, only_other), discordant, 0.5).pvalue
     return float(min(1.0, p)), only_reference, only_other
+
+
+def widest_wilson_half_width(trials: int, confidence: float) -> float:
+    """Half the width of the widest Wilson interval over ``trials`` episodes, the most a success
+    rate's interval spans either side at that n: the interval is widest at p = 1/2, so at half
+    the episodes solved (the nearer count below it for an odd n; the two are mirror images)."""
+    low, high = wilson_interval(trials // 2, trials, confidence)
+    return (high - low) / 2
+
+
+def smallest_mcnemar_difference(pairs: int, significance: float) -> tuple[float, int] | None:
+    """The smallest difference in success rate the exact McNemar test can call significant on
+    ``pairs`` shared episodes, and the discordant episodes it takes: every discordant episode
+    won by one model, ``k`` of them with 2 x 0.5^k < ``significance``. None when even all
+    ``pairs`` discordant would not do."""
+    for discordant in range(1, pairs + 1):
+        if stats.binomtest(0, discordant, 0.5).pvalue < significance:
+            return discordant / pairs, discordant
+    return None
