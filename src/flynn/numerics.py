@@ -169,9 +169,9 @@ def apply(mode: str, environ: MutableMapping[str, str] | None = None) -> dict[st
 
 def deterministic_algorithms(torch: Any, *, warn_only: bool) -> None:
     """What ``torch.use_deterministic_algorithms(True)`` does, without importing the compiler
-    only to set its flag: that import (torch._inductor, dynamo, sympy) costs 1.9 s of a 4 s
-    tiny-preset job here, and no flynn job compiles. Where the compiler is already loaded,
-    its flag is set too, as the public call would."""
+    only to set its flag: that import (torch._inductor, dynamo, sympy) took a tiny-preset
+    collection job from 4.4 s to 6.0 s here, and no flynn job compiles. Where the compiler is
+    already loaded, its flag is set too, as the public call would."""
     inductor_config = sys.modules.get("torch._inductor.config")
     if inductor_config is not None:
         inductor_config.deterministic = True
