@@ -51,10 +51,9 @@ def _run(policy, seeds: list[int], max_steps: int, lockstep: bool) -> tuple[floa
     from flynn.lockstep import run_policy_alone
 
     def episodes(batch: list[int]) -> list:
-        envs, _, _ = run_policy_alone(
+        return run_policy_alone(
             policy, batch, texture="checker", vision="full", max_steps=max_steps
-        )
-        return envs
+        ).envs
 
     started = time.perf_counter()
     envs = episodes(seeds) if lockstep else [episodes([s])[0] for s in seeds]

@@ -196,7 +196,7 @@ def _rollout(resolved: dict[str, Any], work: Path) -> dict[str, Any]:
     warm_up = time.perf_counter() - started
     seeds = list(range(1, ROLLOUT_EPISODES + 1))
     started = time.perf_counter()
-    envs, _, _ = run_policy_alone(policy, seeds, max_steps=ROLLOUT_STEPS, **arena)
+    envs = run_policy_alone(policy, seeds, max_steps=ROLLOUT_STEPS, **arena).envs
     seconds = time.perf_counter() - started
     from flynn.env import render
 

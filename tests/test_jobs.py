@@ -216,9 +216,13 @@ def test_a_new_training_run_reruns_no_existing_job_and_runs_differ():
     assert {**evaluate[0], "training_seed": 1} == evaluate[1]
     shards = [shard_settings(c, "blind", 10).shard_seeds(0) for c in evaluate]
     assert shards[0] == shards[1]
-    # Run 0's streams are the single run's of earlier versions (checkpoints stay valid).
-    old_stream = seeding.derived_seed(0, "dagger/flynn", 1, 0) % TRAIN_SEED_BASE
-    assert settings[0].shard_episodes(1, 0)[0] == TRAIN_SEED_BASE + old_stream
+    # Within a run every model collects on the same layouts; run 0 keeps the plain stream.
+    layouts = seeding.derived_seed(0, "dagger/layouts", 1, 0) % TRAIN_SEED_BASE
+    assert settings[0].shard_episodes(1, 0)[0] == TRAIN_SEED_BASE + layouts
+    cnn = config[("collect_dagger", (("model", "mobilenet"), ("training_seed", 0)))]
+    assert dagger_settings(cnn, "mobilenet").shard_episodes(1, 0) == settings[0].shard_episodes(
+        1, 0
+    )
 
 
 def test_rulekit_hands_the_script_its_params_config_not_snakemakes():

@@ -41,6 +41,7 @@ _EVALUATION = tuple(
         "confidence",
         "significance",
         "dagger_near_zero_success",
+        "no_vision_use_below",
         "example_episodes",
         "state_stride",
         "state_conditions",

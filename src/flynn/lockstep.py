@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -90,6 +91,17 @@ def run_lockstep(
     return success
 
 
+class Rollouts(NamedTuple):
+    """What :func:`run_policy_alone` returns, one entry per layout seed."""
+
+    envs: list[NavigationEnv]  # the finished envs (their trajectories)
+    success: list[bool]  # whether the episode reached the goal
+    states: list[list[np.ndarray]]  # kept hidden states (H,) float16, see state_stride
+    # With blind_twin: per episode (sum over steps of mean |command - blind twin's command|,
+    # sum over steps of mean |command|), the two wheels averaged; else None.
+    vision: list[tuple[float, float]] | None
+
+
 def run_policy_alone(
     policy: Policy,
     seeds: Sequence[int],
@@ -98,24 +110,38 @@ def run_policy_alone(
     vision: str,
     max_steps: int,
     state_stride: int = 0,
+    blind_twin: bool = False,
     log: Callable[[str], None] | None = None,
     label: str = "rollout",
-) -> tuple[list[NavigationEnv], list[bool], list[list[np.ndarray]]]:
+) -> Rollouts:
     """``policy`` alone on every layout seed, its own commands executed, episodes cut after
-    ``max_steps``: (the finished envs, per-episode success, per-episode kept hidden states).
-    With ``state_stride`` > 0 the state (H,) after every ``state_stride``-th step's update
-    (steps 0, k, 2k, ...) is kept, as float16."""
+    ``max_steps``. With ``state_stride`` > 0 the state (H,) after every ``state_stride``-th
+    step's update (steps 0, k, 2k, ...) is kept, as float16. With ``blind_twin`` the policy's
+    blind twin (``Policy.track_blind_twin``) runs beside it on the same inputs with both eyes
+    blanked; its commands are never executed, only compared."""
     envs = [NavigationEnv(texture, vision, max_steps=max_steps) for _ in seeds]
     states: list[list[np.ndarray]] = [[] for _ in envs]
+    change = np.zeros(len(envs))
+    magnitude = np.zeros(len(envs))
 
     def choose(batch: LockstepBatch) -> np.ndarray:
         """The policy's commands (B, 2); the state after this step's update when it is kept."""
         commands = policy.act_encoded(batch.compact)
+        if blind_twin:
+            blind = policy.act_blind_twin(policy.blank_eyes(observation_batch(batch.observations)))
+            rows = np.asarray(batch.episodes)
+            change[rows] += np.abs(commands - blind).mean(axis=1)
+            magnitude[rows] += np.abs(commands).mean(axis=1)
         if state_stride > 0 and batch.step % state_stride == 0:
             hidden = policy.hidden_state().astype(np.float16)
             for row, index in enumerate(batch.episodes):
                 states[index].append(hidden[row])
         return commands
 
-    success = run_lockstep(policy, envs, seeds, choose, log=log, label=label)
-    return envs, success, states
+    policy.track_blind_twin(blind_twin)
+    try:
+        success = run_lockstep(policy, envs, seeds, choose, log=log, label=label)
+    finally:
+        policy.track_blind_twin(False)
+    twin = list(zip(change.tolist(), magnitude.tolist(), strict=True)) if blind_twin else None
+    return Rollouts(envs, success, states, twin)

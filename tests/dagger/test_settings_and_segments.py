@@ -27,24 +27,25 @@ def test_schedules_follow_the_paper_and_repeat_their_last_value(resolved):
     assert cnn.train.camera_dropout == (0.2, 0.2, 0.2) and s.train.camera_dropout == (0.0, 0.0, 0.0)
 
 
-def test_training_seeds_never_overlap_each_other_or_evaluation(resolved):
-    seen = set()
+def test_every_model_collects_on_the_same_layouts_which_never_overlap_evaluation(resolved):
+    # Like with like: in one training run every model's iteration i drives the same layouts
+    # (and, at beta = 1, the same noisy expert), while shards and iterations never repeat one.
+    dagger = {**resolved["dagger"], "episodes_per_iteration": 7, "shards": 3}
+    per_model = {}
     for model in MODELS:
-        s = dagger_settings(
-            {
-                **resolved,
-                "dagger": {**resolved["dagger"], "episodes_per_iteration": 7, "shards": 3},
-            },
-            model,
-        )
-        for iteration in (1, 2):
-            shards = [s.shard_episodes(iteration, k) for k in range(3)]
-            assert [len(x) for x in shards] == [3, 3, 1]
-            for seeds in shards:
-                assert all(seed >= TRAIN_SEED_BASE for seed in seeds)  # evaluation uses < 10^9
-                assert not seen & set(seeds)
-                seen |= set(seeds)
+        s = dagger_settings({**resolved, "dagger": dagger}, model)
+        per_model[model] = [[s.shard_episodes(i, k) for k in range(3)] for i in (1, 2)]
+    assert len({repr(v) for v in per_model.values()}) == 1
+    seen: set[int] = set()
+    for shards in per_model["flynn"]:
+        assert [len(x) for x in shards] == [3, 3, 1]
+        for seeds in shards:
+            assert all(seed >= TRAIN_SEED_BASE for seed in seeds)  # evaluation uses < 10^9
+            assert not seen & set(seeds)
+            seen |= set(seeds)
     assert not set(dagger_settings(resolved, "flynn").validation_seeds()) & seen
+    other_run = dagger_settings({**resolved, "dagger": dagger, "training_seed": 1}, "flynn")
+    assert not {s for k in range(3) for s in other_run.shard_episodes(1, k)} & seen
 
 
 def test_noise_is_held_for_50_steps_every_60():

@@ -37,10 +37,10 @@ def _alone(policy, seeds):
 
 def test_lockstep_gives_the_same_episodes_as_one_at_a_time():
     seeds = [3, 4, 5]
-    envs, success, _ = _alone(WindFollower(), seeds)
+    envs, success, _, _ = _alone(WindFollower(), seeds)
     policy = WindFollower()
     for seed, env, reached in zip(seeds, envs, success, strict=True):
-        (single,), (single_reached,), _ = _alone(policy, [seed])
+        (single,), (single_reached,), _, _ = _alone(policy, [seed])
         assert env.layout.seed == single.layout.seed == seed
         assert env.steps == single.steps and reached == single_reached
         np.testing.assert_allclose(

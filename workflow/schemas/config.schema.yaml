@@ -634,6 +634,15 @@ properties:
         description: >-
           Success rate at or below which a model's low collision counts are marked with a
           dagger instead of bolded (the paper's footnote).
+      no_vision_use_below:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.05
+        description: >-
+          Vision use (table1.csv's vision_use: mean change of the command when both eyes are
+          blanked, over the mean command) on the checkerboard below which Table 1's caption
+          says that a model does not use vision.
       example_episodes:
         type: integer
         minimum: 1

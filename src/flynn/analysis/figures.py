@@ -123,6 +123,8 @@ PERFORMANCE_PANELS = (
     ("c", "SPL", "spl_mean", "spl_low", "spl_high", 1.0),
     ("d", "SPL of successful episodes", "spl_succ_mean", "spl_succ_low", "spl_succ_high", 1.0),
     ("e", "Collisions per episode", "collisions_mean", "collisions_low", "collisions_high", 1.0),
+    # How much the command changes when both eyes are blanked, over its size (no interval).
+    ("f", "Vision use", "vision_use", "vision_use", "vision_use", 1.0),
 )
 
 
@@ -133,12 +135,14 @@ def performance_figure(
 ) -> plt.Figure:
     """Fig. 6: one panel per metric, bars per model grouped by condition, 95 % intervals as
     error bars (Wilson for success, bootstrap for means); in (e) the hatched part of each bar
-    is the share of collisions that happened in failed episodes.
+    is the share of collisions that happened in failed episodes; (f) is the vision use.
 
     summary: rows of :func:`flynn.analysis.table.summarise`."""
     models = [m for m in model_labels if m in set(summary["model"])]
     conditions = [c for c in condition_labels if c in set(summary["condition"])]
-    fig, axes = plt.subplots(len(PERFORMANCE_PANELS), 1, figsize=(6.5, 12), sharex=True)
+    fig, axes = plt.subplots(
+        len(PERFORMANCE_PANELS), 1, figsize=(6.5, 2.4 * len(PERFORMANCE_PANELS)), sharex=True
+    )
     width = 0.8 / max(len(conditions), 1)
     indexed = summary.set_index(["model", "condition"])
     for ax, (letter, title, mean, low, high, scale) in zip(axes, PERFORMANCE_PANELS, strict=True):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -49,9 +50,12 @@ def table_caption(
     models: Sequence[str] = (),
     confidence: float = 0.95,
     significance: float = 0.05,
+    vision_use: Mapping[str, float] | None = None,
+    no_vision_use_below: float = 0.05,
 ) -> str:
     """The caption: what was compared (controls beyond the paper among ``models`` named), what
-    each model trained on (``stamp["budgets"]``: chunks per iteration per family), what the
+    each model trained on (``stamp["budgets"]``: chunks per iteration per family), which
+    models do not use vision (``vision_use`` on the checkerboard per model), what the
     episode count can resolve, and which preset, connectome and commit made it."""
     source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
     if training_runs == 1:
@@ -77,6 +81,7 @@ def table_caption(
         )
         + cnn_sentence(stamp.get("cnn_init"), models)
         + budget_sentence(stamp.get("budgets") or {}, models)
+        + vision_sentence(vision_use or {}, no_vision_use_below)
         + precision_sentence(episodes_per_condition, confidence, significance)
         + spread
         + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
@@ -104,6 +109,28 @@ def budget_sentence(budgets: Mapping[str, int], models: Sequence[str]) -> str:
     return (
         f"Training budgets differ: {'; '.join(parts)} chunks per DAgger iteration, so rows of "
         "models trained on fewer chunks do not compare like with like. "
+    )
+
+
+def vision_sentence(vision_use: Mapping[str, float], below: float) -> str:
+    """The caption's flag on models whose checkerboard ``vision_use`` is under ``below``: their
+    commands hardly change when both eyes are blanked, so their vision rows say nothing about
+    robustness to losing sight."""
+    blind = [
+        m
+        for m in ordered(list(vision_use), MODEL_LABELS)
+        if not math.isnan(vision_use[m]) and vision_use[m] < below
+    ]
+    if not blind:
+        return ""
+    values = ", ".join(f"{MODEL_LABELS[m]} {vision_use[m]:.2f}" for m in blind)
+    verb = "does" if len(blind) == 1 else "do"
+    return (
+        f"{_listed([MODEL_LABELS[m] for m in blind])} {verb} not use vision: blanking both "
+        f"eyes changes the command on the checkerboard by less than {below * 100:.0f}\\,\\% of "
+        "its size "
+        f"(vision use {values}; column vision\\_use of table1.csv), so the vision-loss rows "
+        "of such a model do not measure robustness. "
     )
 
 
@@ -175,6 +202,7 @@ def build_table1(
         significance=settings.significance,
     )
     counts = summary["episodes"].unique()
+    checker = summary[summary["condition"] == "checker"]
     caption = table_caption(
         stamp,
         int(counts.max()),
@@ -182,6 +210,8 @@ def build_table1(
         list(summary["model"].unique()),
         confidence=settings.confidence,
         significance=settings.significance,
+        vision_use=dict(zip(checker["model"], checker["vision_use"], strict=True)),
+        no_vision_use_below=settings.no_vision_use_below,
     )
     comment = (
         f"flynn Table 1; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from flynn import roster, seeding
+from flynn.evaluate.metrics import vision_use
 from flynn.evaluate.seed_stats import (
     clustered_mcnemar,
     crossed_bootstrap_interval,
@@ -96,6 +97,14 @@ def _collisions_failed_share(group: pd.DataFrame) -> float:
     return float(collisions[failed].sum() / total) if total > 0 else 0.0
 
 
+def _vision_use(group: pd.DataFrame) -> float:
+    """The cell's vision use (flynn.evaluate.metrics.vision_use); NaN for episode files
+    written before the blind twin was measured."""
+    if "vision_change" not in group:
+        return math.nan
+    return vision_use(group)
+
+
 def summarise(
     episodes: pd.DataFrame,
     *,
@@ -105,7 +114,8 @@ def summarise(
     significance: float,
 ) -> pd.DataFrame:
     """One row per (condition, model) from per-episode rows (columns model, condition, seed,
-    success, spl, duration_s, collisions): means, stds, intervals, McNemar against FLYNN."""
+    success, spl, duration_s, collisions, and vision_change / command_magnitude where
+    measured): means, stds, intervals, vision use, McNemar against FLYNN."""
     rows = []
     conditions = ordered(episodes["condition"], CONDITION_LABELS)
     models = ordered(episodes["model"], MODEL_LABELS)
@@ -139,6 +149,7 @@ def summarise(
                     values, rng, bootstrap_samples, confidence
                 )
             row["collisions_failed_share"] = _collisions_failed_share(group)
+            row["vision_use"] = _vision_use(group)
             row.update(_paired_test(reference, group, model, significance))
             rows.append(row)
     return pd.DataFrame(rows)
@@ -255,6 +266,11 @@ def _summarise_over_runs(
                     values, included, rng, bootstrap_samples, confidence
                 )
             row["collisions_failed_share"] = _collisions_failed_share(group)
+            # The mean over runs of each run's vision use, and its spread.
+            run_vision = own["vision_use"].to_numpy(np.float64)
+            run_vision = run_vision[~np.isnan(run_vision)]
+            row["vision_use"] = float(run_vision.mean()) if run_vision.size else math.nan
+            row["vision_use_std"] = _std(run_vision)
             row.update(_clustered_test(reference, group, model, runs))
             rows.append(row)
     table = pd.DataFrame(rows)

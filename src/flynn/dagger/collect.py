@@ -108,7 +108,7 @@ def collect_shard(
     rngs = [
         seeding.rng(
             settings.seed,
-            settings.stream(f"dagger_noise/{settings.model}"),
+            settings.stream("dagger_noise"),
             iteration,
             int(s) % 2**31,
         )

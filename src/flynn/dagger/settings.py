@@ -52,7 +52,8 @@ class DaggerSettings:
     train: TrainSettings
     seed: int
     # Which independent training run of the model this is (dagger.training_seeds): its own
-    # DAgger layouts, noise, sampling and initialisation; the validation layouts are shared.
+    # DAgger layouts and noise (shared by all models of the run, so they collect alike),
+    # sampling and initialisation; the validation layouts are shared by all runs.
     training_seed: int
 
     def stream(self, purpose: str) -> str:
@@ -67,16 +68,15 @@ class DaggerSettings:
         return self.noise[min(iteration, len(self.noise)) - 1]
 
     def shard_episodes(self, iteration: int, shard: int) -> list[int]:
-        """Episode seeds of one collection shard (disjoint across models, iterations, shards
-        and from the evaluation seeds)."""
+        """Episode seeds of one collection shard: the same for every model of a training run,
+        so that all models collect on the same layouts, and disjoint across training runs,
+        iterations, shards and from the evaluation seeds."""
         per_shard = -(-self.episodes_per_iteration // self.shards)
         first = shard * per_shard
         count = max(0, min(per_shard, self.episodes_per_iteration - first))
         return [
             TRAIN_SEED_BASE
-            + seeding.derived_seed(
-                self.seed, self.stream(f"dagger/{self.model}"), iteration, first + k
-            )
+            + seeding.derived_seed(self.seed, self.stream("dagger/layouts"), iteration, first + k)
             % TRAIN_SEED_BASE
             for k in range(count)
         ]

@@ -66,7 +66,7 @@ def success_rate(
         return None, []
     # The arena and episode limit of collection: checker, both eyes, dagger.max_steps
     # (evaluation's limit is its own setting).
-    _, flags, _ = run_policy_alone(
+    flags = run_policy_alone(
         policy,
         seeds,
         texture="checker",
@@ -74,7 +74,7 @@ def success_rate(
         max_steps=max_steps,
         log=log,
         label="validate",
-    )
+    ).success
     return float(np.mean(flags)), flags
 
 

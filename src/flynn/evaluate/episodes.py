@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pandas as pd
 
-from flynn.evaluate.metrics import EPISODE_COLUMNS, episode_metrics
+from flynn.evaluate.metrics import EPISODE_COLUMNS, VISION_COLUMNS, episode_metrics
 from flynn.evaluate.settings import EvaluationSettings
 from flynn.lockstep import run_policy_alone
 from flynn.models.policy import Policy
@@ -26,9 +26,9 @@ def evaluate_episodes(
 ) -> tuple[pd.DataFrame, pd.DataFrame, np.ndarray]:
     """Run the episodes and return (episodes, trajectories, states).
 
-    episodes: one row per seed (model, training_seed, condition, EPISODE_COLUMNS); seed is the
-    episode's layout seed, training_seed the model's training run. Contacts closer than
-    ``settings.collision_merge_steps`` steps are one collision.
+    episodes: one row per seed (model, training_seed, condition, EPISODE_COLUMNS,
+    VISION_COLUMNS); seed is the episode's layout seed, training_seed the model's training
+    run. Contacts closer than ``settings.collision_merge_steps`` steps are one collision.
     trajectories: one row per step (model, training_seed, condition, seed, step, x, y, yaw,
     commands, touch, clearance,
     state_row: the row of ``states`` holding that step's hidden state, -1 if not kept).
@@ -37,28 +37,33 @@ def evaluate_episodes(
     episode by episode (S = 0 when none are kept)."""
     spec = settings.condition(condition)
     stride = settings.state_stride_for(condition)
-    envs, success, states_by_episode = run_policy_alone(
+    rollouts = run_policy_alone(
         policy,
         seeds,
         texture=spec.texture,
         vision=spec.vision,
         max_steps=settings.max_steps,
         state_stride=stride,
+        blind_twin=True,
         log=log,
         label=f"evaluate {model} {condition}",
     )
     rows, paths, kept = [], [], []
     kept_rows = 0
-    for env, seed, reached, states in zip(envs, seeds, success, states_by_episode, strict=True):
+    for env, seed, reached, states, (change, magnitude) in zip(
+        rollouts.envs, seeds, rollouts.success, rollouts.states, rollouts.vision, strict=True
+    ):
         trajectory = env.trajectory.frame()
+        row = episode_metrics(
+            int(seed),
+            reached,
+            trajectory,
+            env.trajectory.path_length(),
+            settings.collision_merge_steps,
+        )
+        steps = max(len(trajectory), 1)
         rows.append(
-            episode_metrics(
-                int(seed),
-                reached,
-                trajectory,
-                env.trajectory.path_length(),
-                settings.collision_merge_steps,
-            )
+            {**row, "vision_change": change / steps, "command_magnitude": magnitude / steps}
         )
         state_row = np.full(len(trajectory), -1, dtype=np.int64)
         if states:
@@ -66,7 +71,7 @@ def evaluate_episodes(
             kept_rows += len(states)
             kept.append(np.stack(states))
         paths.append(trajectory.assign(seed=int(seed), state_row=state_row))
-    episodes = pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
+    episodes = pd.DataFrame(rows, columns=[*EPISODE_COLUMNS, *VISION_COLUMNS])
     episodes.insert(0, "condition", condition)
     episodes.insert(0, "training_seed", training_seed)
     episodes.insert(0, "model", model)

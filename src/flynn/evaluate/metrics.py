@@ -21,6 +21,21 @@ EPISODE_COLUMNS = (
     "first_collision_step",
     "min_clearance",
 )
+# Beside them, from the policy's blind twin (flynn.lockstep.run_policy_alone): per step, the
+# mean over the wheels of |command - the command with both eyes blanked| and of |command|.
+VISION_COLUMNS = ("vision_change", "command_magnitude")
+
+
+def vision_use(episodes: pd.DataFrame) -> float:
+    """How much the commands depend on vision over ``episodes`` (rows of one model and
+    condition): the mean absolute change of the command when both eyes are blanked, over the
+    mean absolute command, both over all their steps. 0: blanking the eyes changes nothing;
+    1: the blanked command is zero (or as far from the command as the command is large).
+    NaN when the policy never moved."""
+    steps = episodes["steps"].to_numpy(dtype=float)
+    change = float((episodes["vision_change"].to_numpy(dtype=float) * steps).sum())
+    magnitude = float((episodes["command_magnitude"].to_numpy(dtype=float) * steps).sum())
+    return change / magnitude if magnitude > 0 else float("nan")
 
 
 def collision_events(touch: np.ndarray, merge_gap: int) -> np.ndarray:

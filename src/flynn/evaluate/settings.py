@@ -15,6 +15,7 @@ _STATISTICS_KEYS = (
     "confidence",
     "significance",
     "dagger_near_zero_success",
+    "no_vision_use_below",
     "example_episodes",
 )
 
@@ -43,6 +44,7 @@ class EvaluationSettings:
         default=None, metadata={"key": "dagger_near_zero_success"}
     )
     example_episodes: int | None = None
+    no_vision_use_below: float | None = None
 
     def state_stride_for(self, condition: str) -> int:
         """Hidden-state stride of ``condition`` (0: its states are not kept)."""

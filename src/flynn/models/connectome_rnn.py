@@ -383,12 +383,12 @@ class ConnectomeRNN(Policy):
             h = h.index_select(0, self._file_position)
         return h.t().float().cpu().numpy()
 
-    def keep(self, rows: np.ndarray) -> None:
-        index = torch.as_tensor(np.asarray(rows, dtype=np.int64), device=self.bias.device)
-        retina = self._state["retina"]
-        self._state = {
-            "h": self._state["h"].index_select(1, index),
-            "retina": None if retina is None else retina.index_select(1, index),
+    def select_rows(self, state: State, rows: torch.Tensor) -> State:
+        """The state is neuron-major: episodes are dim 1 of ``h`` (n, B) and of the retina's."""
+        retina = state["retina"]
+        return {
+            "h": state["h"].index_select(1, rows),
+            "retina": None if retina is None else retina.index_select(1, rows),
         }
 
     def _segment(self, h: torch.Tensor, drives: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -30,6 +30,11 @@ class Policy(nn.Module):
     def __init__(self) -> None:
         super().__init__()
         self._state: State | None = None
+        # The blind twin: a second recurrent state over the same episodes, fed the same
+        # inputs with both eyes blanked, so that the change of the command measures how much
+        # the policy uses vision (flynn.evaluate.metrics.vision_use).
+        self._twin_enabled = False
+        self._twin: State | None = None
 
     # -- to implement --------------------------------------------------------------------------
     def encode(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -58,9 +63,36 @@ class Policy(nn.Module):
             commands.append(command)
         return torch.stack(commands, dim=1)
 
+    def select_rows(self, state: State, rows: torch.Tensor) -> State:
+        """``state`` of the episodes at ``rows`` (int64 indices) only; the batch is dim 0 of
+        every tensor here (a subclass with another layout overrides this)."""
+        return {k: (v.index_select(0, rows) if torch.is_tensor(v) else v) for k, v in state.items()}
+
+    def track_blind_twin(self, enabled: bool = True) -> None:
+        """From the next ``reset`` on, run the blind twin beside the real state
+        (``act_blind_twin``); ``keep`` keeps both aligned."""
+        self._twin_enabled = enabled
+        self._twin = None
+
     def reset(self, batch_size: int) -> None:
-        """Start ``batch_size`` episodes from the initial state."""
+        """Start ``batch_size`` episodes from the initial state (and the twin, when tracked)."""
         self._state = self.initial_state(batch_size)
+        self._twin = self.initial_state(batch_size) if self._twin_enabled else None
+
+    @torch.no_grad()
+    def act_blind_twin(self, blanked: np.ndarray) -> np.ndarray:
+        """The twin's commands (B, 2) float32 for the blanked compact inputs (B, D); advances
+        the twin's state only."""
+        if self._twin is None:
+            raise RuntimeError("call track_blind_twin() and reset(batch_size) first")
+        command, self._twin = self.step(torch.as_tensor(blanked, device=self.device), self._twin)
+        return command.float().cpu().numpy()
+
+    def blank_eyes(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The compact inputs (B, D) of ``observation`` with both eye images black, as a
+        blind eye delivers them."""
+        black = np.zeros_like(observation["left"])
+        return self.encode({**observation, "left": black, "right": black})
 
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Commands (B, 2) float32 for an observation batch; advances the episodes' state."""
@@ -84,10 +116,9 @@ class Policy(nn.Module):
     def keep(self, rows: np.ndarray) -> None:
         """Keep only the episodes at ``rows`` (finished episodes drop out of the batch)."""
         index = torch.as_tensor(np.asarray(rows, dtype=np.int64), device=self.device)
-        self._state = {
-            k: (v.index_select(0, index) if torch.is_tensor(v) else v)
-            for k, v in self._state.items()
-        }
+        self._state = self.select_rows(self._state, index)
+        if self._twin is not None:
+            self._twin = self.select_rows(self._twin, index)
 
     def parameter_count(self) -> int:
         """Trainable parameters."""

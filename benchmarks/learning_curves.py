@@ -1,0 +1,347 @@
+"""Benchmark: learning curves of every model at several equal training budgets.
+
+For each budget (chunks per iteration, the same for every model; each family keeps its batch
+of ``batch_chunks`` and its chunk length, so the budget sets ``train_steps``) this runs the
+default run's DAgger chains and the checkerboard evaluation through Snakemake, in a folder of
+its own (``<workdir>/budget-<N>/``, resumable: run the same command again), and records per
+model
+
+* held-out success after every iteration (``validation.json``; iteration 0 is the untrained
+  model), with its Wilson interval;
+* checkerboard success of the last checkpoint (the evaluation's episodes) with its interval;
+* job-seconds of collection, training (with its validation) and the checkerboard evaluation
+  (Snakemake's benchmarks).
+
+Each budget's numbers go to ``budget-<N>/summary.json``; all of them to
+``<workdir>/learning_curves.csv`` and ``results/figures/learning_curves.pdf`` (``--figure``).
+From them the script names the budget that brings the most models to within
+``--parity-points`` of the best model on the checkerboard among the budgets whose whole
+default DAG is estimated to fit ``--wall-limit-minutes`` on two cores (the estimate: measured
+job-seconds of collection and training at that budget, plus five times the checkerboard
+evaluation for the five conditions, plus the rest of the DAG as the reference run measured it,
+over the 1.95 cores the default DAG keeps busy).
+
+    python benchmarks/learning_curves.py [--budgets 640 1280 2560] [--workdir DIR]
+        [--summarise-only] [--figure PDF] [--json OUT]
+
+About 27 min (640), 41 min (1,280) and 70 min (2,560) on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+
+from flynn import config as flynn_config  # noqa: E402
+from flynn.config import family_value, model_family  # noqa: E402
+from flynn.evaluate.stats import wilson_interval  # noqa: E402
+from flynn.io import atomic_path, write_text  # noqa: E402
+
+CONFIDENCE = 0.95
+# What the default DAG runs besides DAgger and the checkerboard evaluation (PCA, Table 1, the
+# figures, provenance, the connectome stage), in job-seconds, and how many cores it keeps busy
+# (README, "Speed and memory, measured": the default DAG at 4d3e25c, a quiet 2-core machine).
+REST_OF_DAG_SECONDS = 309 + 120
+CORES_BUSY = 1.95
+
+
+def default_config() -> dict:
+    """The default run's resolved configuration (config.yaml over the schema)."""
+    return flynn_config.resolve(
+        yaml.safe_load((REPO / "config.yaml").read_text()), flynn_config.load_schema()
+    )
+
+
+def budget_overlay(resolved: Mapping, budget: int) -> dict:
+    """The overlay that trains every model on ``budget`` chunks per iteration: each family's
+    ``train_steps`` = budget / its ``batch_chunks``."""
+    dagger = resolved["dagger"]
+    overlay: dict = {"dagger": {"unequal_budgets": False}}
+    for family in ("connectome", "vision"):
+        batch = int(family_value(dagger, family, "batch_chunks"))
+        if budget % batch:
+            raise SystemExit(
+                f"--budgets: {budget} chunks is not a whole number of {family} batches "
+                f"of {batch} chunks"
+            )
+        overlay["dagger"][family] = {"train_steps": budget // batch, "batch_chunks": batch}
+    return overlay
+
+
+def targets(resolved: Mapping) -> list[str]:
+    """What Snakemake makes per budget: every model's last checkpoint (and with it every
+    iteration's validation) and its checkerboard evaluation."""
+    seed = resolved["dagger"]["training_seeds"][0]
+    final = resolved["dagger"]["iterations"]
+    return [
+        path
+        for model in resolved["dagger"]["models"]
+        for path in (
+            f"results/models/{model}/seed{seed}/iter{final}/validation.json",
+            f"results/eval/{model}/seed{seed}/checker.parquet",
+        )
+    ]
+
+
+def run_budget(folder: Path, resolved: Mapping, budget: int, cores: int) -> float:
+    """Run (or finish) one budget's chains in ``folder``; returns the wall seconds of this call."""
+    folder.mkdir(parents=True, exist_ok=True)
+    overlay = folder / "budget.yaml"
+    write_text(overlay, yaml.safe_dump(budget_overlay(resolved, budget), sort_keys=True))
+    command = [
+        sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(folder),
+        "--cores", str(cores), "--configfile", str(overlay), "--", *targets(resolved),
+    ]  # fmt: skip
+    start = time.perf_counter()
+    with open(folder / "snakemake.log", "a") as log:
+        done = subprocess.run(command, stdout=log, stderr=subprocess.STDOUT)
+    if done.returncode != 0:
+        raise SystemExit(f"budget {budget}: Snakemake failed, see {folder / 'snakemake.log'}")
+    return time.perf_counter() - start
+
+
+def _job_seconds(folder: Path) -> dict[str, float]:
+    """Seconds of every finished job, by benchmark file name relative to results/benchmarks."""
+    seconds = {}
+    root = folder / "results/benchmarks"
+    for path in sorted(root.rglob("*.tsv")):
+        with open(path, newline="") as stream:
+            row = list(csv.DictReader(stream, delimiter="\t"))[-1]
+        seconds[str(path.relative_to(root))] = float(row["s"])
+    return seconds
+
+
+def _rule_seconds(jobs: Mapping[str, float], rule: str, model: str) -> float:
+    return sum(s for name, s in jobs.items() if name.startswith(f"{rule}/{model}/"))
+
+
+def summarise_budget(folder: Path, resolved: Mapping, budget: int, wall_seconds: float) -> dict:
+    """The numbers of one finished budget (see the module docstring)."""
+    import pandas as pd
+
+    seed = resolved["dagger"]["training_seeds"][0]
+    jobs = _job_seconds(folder)
+    models = {}
+    for model in resolved["dagger"]["models"]:
+        run = folder / f"results/models/{model}/seed{seed}"
+        held_out = []
+        for iteration in range(1, resolved["dagger"]["iterations"] + 1):
+            validation = json.loads((run / f"iter{iteration}/validation.json").read_text())
+            if iteration == 1:
+                held_out.append(_rate(validation["success_before"]))
+            held_out.append(_rate(validation["success_after"]))
+        episodes = pd.read_parquet(folder / f"results/eval/{model}/seed{seed}/checker.parquet")
+        family = model_family(model)
+        models[model] = {
+            "family": family,
+            "train_steps": int(family_value(resolved["dagger"], family, "train_steps")),
+            "held_out": held_out,
+            "checker": _rate(
+                {"successes": int(episodes["success"].sum()), "episodes": len(episodes)}
+            ),
+            "job_seconds": {
+                "collect": _rule_seconds(jobs, "collect_dagger", model),
+                "train": _rule_seconds(jobs, "train_dagger", model),
+                "evaluate_checker": _rule_seconds(jobs, "evaluate_policy", model),
+            },
+        }
+    return {"budget": budget, "wall_seconds": wall_seconds, "models": models}
+
+
+def _rate(record: Mapping) -> dict:
+    """``{"successes", "episodes"}`` with its rate and Wilson interval added."""
+    successes, trials = int(record["successes"]), int(record["episodes"])
+    low, high = wilson_interval(successes, trials, CONFIDENCE)
+    return {
+        "successes": successes,
+        "episodes": trials,
+        "rate": successes / trials,
+        "low": low,
+        "high": high,
+    }
+
+
+def estimated_dag_minutes(summary: Mapping) -> float:
+    """The whole default DAG's wall time at this budget, estimated (module docstring)."""
+    work = REST_OF_DAG_SECONDS
+    for model in summary["models"].values():
+        seconds = model["job_seconds"]
+        work += seconds["collect"] + seconds["train"] + 5 * seconds["evaluate_checker"]
+    return work / CORES_BUSY / 60
+
+
+def models_at_parity(summary: Mapping, points: float) -> list[str]:
+    """Models whose checkerboard success is within ``points`` (percentage points) of the best."""
+    rates = {m: v["checker"]["rate"] for m, v in summary["models"].items()}
+    best = max(rates.values())
+    return [m for m, rate in rates.items() if best - rate <= points / 100 + 1e-12]
+
+
+def choose_budget(
+    summaries: Sequence[Mapping], points: float, wall_limit_minutes: float
+) -> dict | None:
+    """The budget with the most models at parity among those estimated within the wall limit
+    (ties: the smaller budget); None when no budget fits."""
+    fitting = [s for s in summaries if estimated_dag_minutes(s) <= wall_limit_minutes]
+    if not fitting:
+        return None
+    best = max(fitting, key=lambda s: (len(models_at_parity(s, points)), -s["budget"]))
+    return {
+        "budget": best["budget"],
+        "at_parity": models_at_parity(best, points),
+        "below_parity": sorted(set(best["models"]) - set(models_at_parity(best, points))),
+        "estimated_dag_minutes": estimated_dag_minutes(best),
+    }
+
+
+def rows(summaries: Sequence[Mapping]) -> list[dict]:
+    """One row per (budget, model, iteration) for the CSV; iteration 'checker' is the final
+    evaluation."""
+    table = []
+    for summary in summaries:
+        for model, values in summary["models"].items():
+            seconds = values["job_seconds"]
+            common = {
+                "budget": summary["budget"],
+                "model": model,
+                "train_steps": values["train_steps"],
+                "collect_s": round(seconds["collect"], 1),
+                "train_s": round(seconds["train"], 1),
+                "evaluate_checker_s": round(seconds["evaluate_checker"], 1),
+            }
+            points = [(str(i), r) for i, r in enumerate(values["held_out"])]
+            for label, rate in [*points, ("checker", values["checker"])]:
+                table.append(
+                    {
+                        **common,
+                        "iteration": label,
+                        **{k: rate[k] for k in ("successes", "episodes", "rate", "low", "high")},
+                    }
+                )
+    return table
+
+
+def learning_curve_figure(summaries: Sequence[Mapping], labels: Mapping[str, str]):
+    """Held-out success per iteration (one panel per model, one line per budget), checkerboard
+    success against budget, and job-seconds against budget."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    models = list(summaries[0]["models"])
+    budgets = [s["budget"] for s in summaries]
+    figure, axes = plt.subplots(1, len(models) + 2, figsize=(3.0 * (len(models) + 2), 3.0))
+    for ax, model in zip(axes, models, strict=False):
+        for summary in summaries:
+            held = summary["models"][model]["held_out"]
+            x = range(len(held))
+            rate = [r["rate"] for r in held]
+            ax.plot(x, rate, marker="o", label=f"{summary['budget']:,}")
+            ax.fill_between(x, [r["low"] for r in held], [r["high"] for r in held], alpha=0.15)
+        ax.set_title(labels.get(model, model))
+        ax.set_xlabel("DAgger iteration")
+        ax.set_ylim(-0.02, 1.02)
+    axes[0].set_ylabel("held-out success")
+    axes[0].legend(title="chunks / iteration", fontsize=7)
+    checker, cost = axes[-2], axes[-1]
+    for model in models:
+        rates = [s["models"][model]["checker"] for s in summaries]
+        rate = [r["rate"] for r in rates]
+        error = [
+            [a - r["low"] for a, r in zip(rate, rates, strict=True)],
+            [r["high"] - a for a, r in zip(rate, rates, strict=True)],
+        ]
+        checker.errorbar(
+            budgets, rate, yerr=error, marker="o", capsize=3, label=labels.get(model, model)
+        )
+        seconds = [
+            s["models"][model]["job_seconds"]["collect"]
+            + s["models"][model]["job_seconds"]["train"]
+            for s in summaries
+        ]
+        cost.plot(budgets, seconds, marker="o", label=labels.get(model, model))
+    checker.set(xscale="log", xlabel="chunks per iteration", ylabel="checkerboard success")
+    checker.set_title("last checkpoint")
+    checker.set_ylim(-0.02, 1.02)
+    cost.set(xscale="log", xlabel="chunks per iteration", ylabel="job-seconds (collect + train)")
+    cost.set_title("cost")
+    checker.legend(fontsize=7)
+    for ax in (checker, cost):
+        ax.set_xticks(budgets, [f"{b:,}" for b in budgets])
+    figure.tight_layout()
+    return figure
+
+
+def _load(workdir: Path, budgets: Sequence[int]) -> list[dict]:
+    summaries = []
+    for budget in budgets:
+        path = workdir / f"budget-{budget}/summary.json"
+        if path.exists():
+            summaries.append(json.loads(path.read_text()))
+    return summaries
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--budgets", type=int, nargs="+", default=[640, 1280, 2560])
+    parser.add_argument("--workdir", type=Path, default=REPO / "results/learning_curves")
+    parser.add_argument("--figure", type=Path, default=REPO / "results/figures/learning_curves.pdf")
+    parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--parity-points", type=float, default=15.0)
+    parser.add_argument("--wall-limit-minutes", type=float, default=50.0)
+    parser.add_argument("--summarise-only", action="store_true", help="run nothing; gather")
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    resolved = default_config()
+    for budget in args.budgets:
+        budget_overlay(resolved, budget)  # refuse a bad budget before hours of work
+    if not args.summarise_only:
+        for budget in args.budgets:
+            folder = args.workdir / f"budget-{budget}"
+            wall = run_budget(folder, resolved, budget, args.cores)
+            summary = summarise_budget(folder, resolved, budget, wall)
+            write_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+            print(f"budget {budget:,}: {wall / 60:.1f} min", flush=True)
+    summaries = _load(args.workdir, args.budgets)
+    if not summaries:
+        raise SystemExit(f"no budget-<N>/summary.json under {args.workdir}")
+    table = rows(summaries)
+    with (
+        atomic_path(args.workdir / "learning_curves.csv") as temp,
+        open(temp, "w", newline="") as stream,
+    ):
+        writer = csv.DictWriter(stream, fieldnames=list(table[0]))
+        writer.writeheader()
+        writer.writerows(table)
+    from flynn import roster
+    from flynn.analysis.figures import save_figure
+
+    labels = {model.name: model.label for model in roster.ROSTER}
+    args.figure.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(learning_curve_figure(summaries, labels), args.figure)
+    for summary in summaries:
+        checker = {m: f"{v['checker']['rate']:.0%}" for m, v in summary["models"].items()}
+        print(
+            f"budget {summary['budget']:,}: checkerboard {checker}; estimated default DAG "
+            f"{estimated_dag_minutes(summary):.0f} min"
+        )
+    choice = choose_budget(summaries, args.parity_points, args.wall_limit_minutes)
+    print(f"choice: {choice}")
+    if args.json:
+        write_text(args.json, json.dumps({"summaries": summaries, "choice": choice}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
