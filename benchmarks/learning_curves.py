@@ -9,8 +9,8 @@ model
 * held-out success after every iteration (``validation.json``; iteration 0 is the untrained
   model), with its Wilson interval;
 * checkerboard success of the last checkpoint (the evaluation's episodes) with its interval;
-* job-seconds of collection, training (with its validation) and the checkerboard evaluation
-  (Snakemake's benchmarks).
+* job-seconds (wall) and CPU-seconds of collection, training (with its validation) and the
+  checkerboard evaluation (Snakemake's benchmarks).
 
 Each budget's numbers go to ``budget-<N>/summary.json``; all of them to
 ``<workdir>/learning_curves.csv`` and ``results/figures/learning_curves.pdf`` (``--figure``).
@@ -22,7 +22,7 @@ evaluation for the five conditions, plus the rest of the DAG as the reference ru
 over the 1.95 cores the default DAG keeps busy).
 
     python benchmarks/learning_curves.py [--budgets 640 1280 2560] [--workdir DIR]
-        [--summarise-only] [--figure PDF] [--json OUT]
+        [--summarise-only | --resummarise] [--figure PDF] [--json OUT]
 
 About 27 min (640), 41 min (1,280) and 70 min (2,560) on 2 cores.
 """
@@ -111,14 +111,15 @@ def run_budget(folder: Path, resolved: Mapping, budget: int, cores: int) -> floa
     return time.perf_counter() - start
 
 
-def _job_seconds(folder: Path) -> dict[str, float]:
-    """Seconds of every finished job, by benchmark file name relative to results/benchmarks."""
+def _job_seconds(folder: Path, column: str) -> dict[str, float]:
+    """``column`` (s: wall seconds, cpu_time: CPU seconds) of every finished job, by benchmark
+    file name relative to results/benchmarks."""
     seconds = {}
     root = folder / "results/benchmarks"
     for path in sorted(root.rglob("*.tsv")):
         with open(path, newline="") as stream:
             row = list(csv.DictReader(stream, delimiter="\t"))[-1]
-        seconds[str(path.relative_to(root))] = float(row["s"])
+        seconds[str(path.relative_to(root))] = 0.0 if row[column] == "NA" else float(row[column])
     return seconds
 
 
@@ -126,12 +127,20 @@ def _rule_seconds(jobs: Mapping[str, float], rule: str, model: str) -> float:
     return sum(s for name, s in jobs.items() if name.startswith(f"{rule}/{model}/"))
 
 
+def _per_rule(jobs: Mapping[str, float], model: str) -> dict[str, float]:
+    return {
+        "collect": _rule_seconds(jobs, "collect_dagger", model),
+        "train": _rule_seconds(jobs, "train_dagger", model),
+        "evaluate_checker": _rule_seconds(jobs, "evaluate_policy", model),
+    }
+
+
 def summarise_budget(folder: Path, resolved: Mapping, budget: int, wall_seconds: float) -> dict:
     """The numbers of one finished budget (see the module docstring)."""
     import pandas as pd
 
     seed = resolved["dagger"]["training_seeds"][0]
-    jobs = _job_seconds(folder)
+    jobs, cpu = _job_seconds(folder, "s"), _job_seconds(folder, "cpu_time")
     models = {}
     for model in resolved["dagger"]["models"]:
         run = folder / f"results/models/{model}/seed{seed}"
@@ -150,11 +159,8 @@ def summarise_budget(folder: Path, resolved: Mapping, budget: int, wall_seconds:
             "checker": _rate(
                 {"successes": int(episodes["success"].sum()), "episodes": len(episodes)}
             ),
-            "job_seconds": {
-                "collect": _rule_seconds(jobs, "collect_dagger", model),
-                "train": _rule_seconds(jobs, "train_dagger", model),
-                "evaluate_checker": _rule_seconds(jobs, "evaluate_policy", model),
-            },
+            "job_seconds": _per_rule(jobs, model),
+            "cpu_seconds": _per_rule(cpu, model),
         }
     return {"budget": budget, "wall_seconds": wall_seconds, "models": models}
 
@@ -302,12 +308,25 @@ def main() -> None:
     parser.add_argument("--parity-points", type=float, default=15.0)
     parser.add_argument("--wall-limit-minutes", type=float, default=50.0)
     parser.add_argument("--summarise-only", action="store_true", help="run nothing; gather")
+    parser.add_argument(
+        "--resummarise",
+        action="store_true",
+        help="run nothing; rebuild each finished budget's summary.json from its folder "
+        "(keeping the wall time it recorded)",
+    )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     resolved = default_config()
     for budget in args.budgets:
         budget_overlay(resolved, budget)  # refuse a bad budget before hours of work
-    if not args.summarise_only:
+    if args.resummarise:
+        for budget in args.budgets:
+            path = args.workdir / f"budget-{budget}/summary.json"
+            if path.exists():
+                wall = json.loads(path.read_text())["wall_seconds"]
+                summary = summarise_budget(path.parent, resolved, budget, wall)
+                write_text(path, json.dumps(summary, indent=2) + "\n")
+    elif not args.summarise_only:
         for budget in args.budgets:
             folder = args.workdir / f"budget-{budget}"
             wall = run_budget(folder, resolved, budget, args.cores)

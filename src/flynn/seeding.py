@@ -26,8 +26,8 @@ def seed_sequence(base_seed: int, purpose: str, *index: int) -> np.random.SeedSe
 def training_purpose(purpose: str, training_seed: int) -> str:
     """The stream name of ``purpose`` in the independent training run ``training_seed``.
 
-    Run 0 keeps the plain purpose, the streams of the pipeline before it trained several runs,
-    so its checkpoints and numbers stay what they were; run k > 0 gets streams of its own."""
+    Run 0 keeps the plain purpose (the streams of the pipeline before it trained several runs);
+    run k > 0 gets streams of its own."""
     if training_seed < 0:
         raise ValueError(f"training seeds must be non-negative, got {training_seed}")
     return purpose if training_seed == 0 else f"{purpose}/training_seed{training_seed}"

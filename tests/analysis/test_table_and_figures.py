@@ -172,10 +172,14 @@ def test_figure_functions_return_figures(tmp_path):
         **STATISTICS,
     )
     fig = figures.performance_figure(summary, MODEL_LABELS, PLAIN_CONDITION_LABELS)
-    assert len(fig.axes) == 5
-    assert [ax.get_title(loc="left") for ax in fig.axes] == ["(a)", "(b)", "(c)", "(d)", "(e)"]
+    assert len(fig.axes) == 6
+    titles = ["(a)", "(b)", "(c)", "(d)", "(e)", "(f)"]
+    assert [ax.get_title(loc="left") for ax in fig.axes] == titles
     # 2 conditions x 4 models of bars per panel, plus the hatched failed share in (e).
     assert len(fig.axes[0].patches) == 8 and len(fig.axes[4].patches) == 16
+    # (f) vision use: these episodes carry no blind-twin columns, so there is none to draw.
+    assert summary["vision_use"].isna().all()
+    assert [bar.get_height() for bar in fig.axes[5].patches] == [0.0] * 8
     paths = tmp_path / "f.pdf", tmp_path / "f.png"
     figures.save_pdf_png(fig, *paths, {"pdf": {"Keywords": "commit=abc"}, "png": {"k": "v"}})
     assert paths[0].read_bytes().startswith(b"%PDF") and b"commit=abc" in paths[0].read_bytes()

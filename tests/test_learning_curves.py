@@ -1,0 +1,119 @@
+"""benchmarks/learning_curves.py: the overlays it runs, and how it reads and chooses a budget."""
+
+import importlib.util
+
+import pytest
+import yaml
+
+from flynn import config as cfg
+from flynn.config import training_budget
+
+from .conftest import REPO
+
+
+@pytest.fixture(scope="module")
+def curves():
+    spec = importlib.util.spec_from_file_location(
+        "learning_curves", REPO / "benchmarks/learning_curves.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("budget", [640, 1280, 2560])
+def test_each_budget_trains_every_model_alike_in_the_default_run(curves, budget, tmp_path):
+    resolved = curves.default_config()
+    overlay = tmp_path / "budget.yaml"
+    overlay.write_text(yaml.safe_dump(curves.budget_overlay(resolved, budget)))
+    # As Snakemake resolves it: config.yaml, then the overlay; the equal-budget check passes.
+    run = cfg.load(REPO / "config.yaml", overlay)
+    assert run["dagger"]["unequal_budgets"] is False
+    assert {training_budget(run["dagger"], f) for f in ("connectome", "vision")} == {budget}
+    # Each family keeps its batch; only the steps change.
+    for family in ("connectome", "vision"):
+        assert cfg.family_value(run["dagger"], family, "batch_chunks") == cfg.family_value(
+            resolved["dagger"], family, "batch_chunks"
+        )
+
+
+def test_a_budget_that_is_no_whole_number_of_batches_is_refused(curves):
+    with pytest.raises(SystemExit, match=r"--budgets: 100 chunks is not a whole number of"):
+        curves.budget_overlay(curves.default_config(), 100)
+
+
+def _summary(budget, checker, seconds):
+    return {
+        "budget": budget,
+        "wall_seconds": 1.0,
+        "models": {
+            model: {
+                "checker": {"rate": rate},
+                "job_seconds": {"collect": seconds, "train": seconds, "evaluate_checker": 10.0},
+            }
+            for model, rate in checker.items()
+        },
+    }
+
+
+def test_the_choice_is_the_fitting_budget_with_most_models_at_parity(curves):
+    small = _summary(640, {"flynn": 0.9, "efficientnet": 0.5, "mobilenet": 0.3}, 100.0)
+    middle = _summary(1280, {"flynn": 0.9, "efficientnet": 0.8, "mobilenet": 0.4}, 200.0)
+    large = _summary(2560, {"flynn": 0.9, "efficientnet": 0.85, "mobilenet": 0.8}, 5000.0)
+    assert curves.models_at_parity(middle, 15) == ["flynn", "efficientnet"]
+    # A difference of exactly 15 points is at parity.
+    assert curves.models_at_parity(_summary(1, {"a": 0.95, "b": 0.80}, 1.0), 15) == ["a", "b"]
+    # (3 x (200 + 200 + 50) + 429) / 1.95 / 60 = 15.2 minutes; 2,560 is 263 minutes.
+    assert curves.estimated_dag_minutes(middle) == pytest.approx(15.21, abs=0.01)
+    choice = curves.choose_budget([small, middle, large], 15, 50)
+    assert choice["budget"] == 1280 and choice["below_parity"] == ["mobilenet"]
+    # With room for the largest budget it wins; ties go to the smaller budget.
+    assert curves.choose_budget([small, middle, large], 15, 300)["budget"] == 2560
+    tie = _summary(2560, {"flynn": 0.9, "efficientnet": 0.8, "mobilenet": 0.4}, 200.0)
+    assert curves.choose_budget([middle, tie], 15, 300)["budget"] == 1280
+    assert curves.choose_budget([large], 15, 50) is None
+
+
+def test_the_csv_holds_every_iteration_and_the_checkerboard(curves, tmp_path):
+    def rate(successes, episodes):
+        return {"successes": successes, "episodes": episodes}
+
+    held = [curves._rate(rate(k, 8)) for k in (0, 2, 5)]
+    summary = {
+        "budget": 640,
+        "models": {
+            "flynn": {
+                "train_steps": 40,
+                "held_out": held,
+                "checker": curves._rate(rate(27, 30)),
+                "job_seconds": {"collect": 1.0, "train": 2.0, "evaluate_checker": 3.0},
+            }
+        },
+    }
+    rows = curves.rows([summary])
+    assert [r["iteration"] for r in rows] == ["0", "1", "2", "checker"]
+    assert rows[-1]["rate"] == pytest.approx(0.9) and rows[-1]["low"] < 0.9 < rows[-1]["high"]
+    assert rows[1]["successes"] == 2 and rows[1]["episodes"] == 8
+
+
+def test_the_figure_has_a_panel_per_model_and_the_checkerboard_and_cost(curves, tmp_path):
+    def model(successes):
+        held = [curves._rate({"successes": k, "episodes": 8}) for k in (0, successes, successes)]
+        return {
+            "held_out": held,
+            "checker": curves._rate({"successes": 3 * successes, "episodes": 30}),
+            "job_seconds": {"collect": 10.0, "train": 20.0 * successes, "evaluate_checker": 5.0},
+        }
+
+    summaries = [
+        {"budget": b, "models": {"flynn": model(k), "mobilenet": model(k - 1)}}
+        for b, k in ((640, 4), (1280, 6))
+    ]
+    figure = curves.learning_curve_figure(summaries, {"flynn": "FLYNN"})
+    axes = figure.axes
+    assert [ax.get_title() for ax in axes] == ["FLYNN", "mobilenet", "last checkpoint", "cost"]
+    assert [len(ax.get_lines()) for ax in axes[:2]] == [2, 2]  # one line per budget
+    (line,) = axes[0].get_lines()[1:]
+    assert list(line.get_ydata()) == [0.0, 0.75, 0.75]
+    cost = axes[3].get_lines()[0]
+    assert list(cost.get_xdata()) == [640, 1280] and list(cost.get_ydata()) == [90.0, 130.0]
