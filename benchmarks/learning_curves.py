@@ -17,9 +17,10 @@ Each budget's numbers go to ``budget-<N>/summary.json``; all of them to
 From them the script names the budget that brings the most models to within
 ``--parity-points`` of the best model on the checkerboard among the budgets whose whole
 default DAG is estimated to fit ``--wall-limit-minutes`` on two cores (the estimate: measured
-job-seconds of collection and training at that budget, plus five times the checkerboard
+CPU-seconds of collection and training at that budget, plus five times the checkerboard
 evaluation for the five conditions, plus the rest of the DAG as the reference run measured it,
-over the 1.95 cores the default DAG keeps busy).
+over the 1.95 cores the default DAG keeps busy). Only a run of the default DAG itself measures
+its wall time; the estimate picks which budget to run.
 
     python benchmarks/learning_curves.py [--budgets 640 1280 2560] [--workdir DIR]
         [--summarise-only | --resummarise] [--figure PDF] [--json OUT]
@@ -182,7 +183,9 @@ def estimated_dag_minutes(summary: Mapping) -> float:
     """The whole default DAG's wall time at this budget, estimated (module docstring)."""
     work = REST_OF_DAG_SECONDS
     for model in summary["models"].values():
-        seconds = model["job_seconds"]
+        # CPU-seconds where recorded: one-thread jobs that shared the cores with other work
+        # took longer on the clock, not on the CPU.
+        seconds = model.get("cpu_seconds") or model["job_seconds"]
         work += seconds["collect"] + seconds["train"] + 5 * seconds["evaluate_checker"]
     return work / CORES_BUSY / 60
 

@@ -65,6 +65,14 @@ def test_the_choice_is_the_fitting_budget_with_most_models_at_parity(curves):
     assert curves.models_at_parity(_summary(1, {"a": 0.95, "b": 0.80}, 1.0), 15) == ["a", "b"]
     # (3 x (200 + 200 + 50) + 429) / 1.95 / 60 = 15.2 minutes; 2,560 is 263 minutes.
     assert curves.estimated_dag_minutes(middle) == pytest.approx(15.21, abs=0.01)
+    # CPU-seconds, where recorded, count instead: the clock also ran while a job waited.
+    on_cpu = {
+        m: {**v, "cpu_seconds": {k: x / 2 for k, x in v["job_seconds"].items()}}
+        for m, v in middle["models"].items()
+    }
+    assert curves.estimated_dag_minutes({**middle, "models": on_cpu}) == pytest.approx(
+        (3 * 225 + 429) / 1.95 / 60
+    )
     choice = curves.choose_budget([small, middle, large], 15, 50)
     assert choice["budget"] == 1280 and choice["below_parity"] == ["mobilenet"]
     # With room for the largest budget it wins; ties go to the smaller budget.
