@@ -193,6 +193,18 @@ def test_the_seed_reaches_every_job_that_draws_random_numbers():
     }
 
 
+def test_the_spread_preset_trains_run_0_as_the_default_run_does():
+    # config/spread.yaml: FLYNN and EfficientNet three times; run 0's jobs are the default's
+    # but for the preset's name, which every job records.
+    spread = _jobs({**_resolved("config/spread.yaml"), "preset": "default"})
+    default = _jobs(_resolved())
+    for rule in (*MODEL_RULES, "evaluate_policy"):
+        for model in ("flynn", "efficientnet"):
+            keys = [k for k in default if k[0] == rule and ("model", model) in k[1]]
+            run0 = [k for k in keys if ("training_seed", 0) in k[1]]
+            assert run0 and all(spread[k] == default[k] for k in run0), rule
+
+
 def test_a_new_training_run_reruns_no_existing_job_and_runs_differ():
     # Adding run 2 to the list changes the configuration of no job of runs 0 and 1.
     assert _changed_jobs({"dagger": {"training_seeds": [0, 1, 2]}}) == set()

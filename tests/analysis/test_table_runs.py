@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from flynn.analysis.results import table_caption
+from flynn.analysis.results import largest_run_spread, table_caption
 from flynn.analysis.table import render_latex, summarise, summarise_runs, training_seeds
 from flynn.evaluate.stats import mcnemar_exact
 
@@ -134,3 +134,29 @@ def test_latex_and_caption_say_what_several_runs_mean():
     assert "each of 3 independently trained runs" in table_caption(stamp, 20, 3)
     assert "standard deviation across runs" in table_caption(stamp, 20, 3)
     assert "Mean$\\pm$std." in table_caption(stamp, 20, 1)
+
+
+def test_the_caption_says_how_far_training_runs_spread():
+    table, _ = summarise_runs(_episodes(), seed=0, bootstrap_samples=100, **STATISTICS)
+    cells = table.set_index(["condition", "model"])
+    assert (
+        cells.loc[("checker", "mobilenet"), ["success_run_min", "success_run_max"]]
+    ).tolist() == [
+        0.2,
+        0.6,
+    ]
+    widest = largest_run_spread(table)
+    assert widest == {"condition": "checker", "model": "mobilenet", "low": 0.2, "high": 0.6}
+    stamp = {"preset": "seeds", "connectome_source": "synthetic", "commit": "abc"}
+    caption = table_caption(stamp, 20, 3, run_spread=widest)
+    assert (
+        "Across the 3 training runs a model's success in one condition differed by up to 40 "
+        "points (MobileNet, Checkerboard, full vision: 20 to 60\\,\\%" in caption
+    )
+    # One run: the caption says what it cannot show, and the table has no run range.
+    single, _ = summarise_runs(
+        _episodes({k: v[:1] for k, v in RUNS.items()}), seed=0, bootstrap_samples=100, **STATISTICS
+    )
+    assert largest_run_spread(single) is None
+    assert "Every model was trained once" in table_caption(stamp, 20, 1)
+    assert "Every model was trained once" not in caption

@@ -8,7 +8,7 @@ additionalProperties: false
 properties:
   preset:
     type: string
-    enum: [default, tiny, paper, paper-size, seeds]
+    enum: [default, tiny, paper, paper-size, seeds, spread]
     default: default
     description: Name of the preset this run follows; recorded in provenance and table captions.
   seed:

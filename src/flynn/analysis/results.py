@@ -52,11 +52,13 @@ def table_caption(
     significance: float = 0.05,
     vision_use: Mapping[str, float] | None = None,
     no_vision_use_below: float = 0.05,
+    run_spread: Mapping[str, Any] | None = None,
 ) -> str:
     """The caption: what was compared (controls beyond the paper among ``models`` named), what
     each model trained on (``stamp["budgets"]``: chunks per iteration per family), which
     models do not use vision (``vision_use`` on the checkerboard per model), what the
-    episode count can resolve, and which preset, connectome and commit made it."""
+    episode count can resolve, how far training runs spread (``run_spread``, from
+    :func:`largest_run_spread`), and which preset, connectome and commit made it."""
     source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
     if training_runs == 1:
         counts, spread = f"$n={episodes_per_condition}$ per condition", "Mean$\\pm$std. "
@@ -83,6 +85,7 @@ def table_caption(
         + budget_sentence(stamp.get("budgets") or {}, models)
         + vision_sentence(vision_use or {}, no_vision_use_below)
         + precision_sentence(episodes_per_condition, confidence, significance)
+        + runs_sentence(training_runs, run_spread)
         + spread
         + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
@@ -156,6 +159,41 @@ def precision_sentence(episodes: int, confidence: float, significance: float) ->
     )
 
 
+def largest_run_spread(summary: pd.DataFrame) -> dict[str, Any] | None:
+    """The (condition, model) cell whose training runs differ most in success: its condition,
+    model, lowest and highest run; None for a single-run summary."""
+    if "success_run_min" not in summary or summary.empty:
+        return None
+    spread = summary["success_run_max"] - summary["success_run_min"]
+    row = summary.loc[spread.idxmax()]
+    return {
+        "condition": row["condition"],
+        "model": row["model"],
+        "low": float(row["success_run_min"]),
+        "high": float(row["success_run_max"]),
+    }
+
+
+def runs_sentence(training_runs: int, run_spread: Mapping[str, Any] | None) -> str:
+    """What one training run hides: said for a single run, measured for several."""
+    if training_runs == 1 or not run_spread:
+        return (
+            "Every model was trained once, so a row is one training run's result; another "
+            "run of the same model can differ by more than the interval. "
+        )
+    points = (run_spread["high"] - run_spread["low"]) * 100
+    where = (
+        f"{MODEL_LABELS.get(run_spread['model'], run_spread['model'])}, "
+        f"{PLAIN_CONDITION_LABELS.get(run_spread['condition'], run_spread['condition'])}"
+    )
+    return (
+        f"Across the {training_runs} training runs a model's success in one condition "
+        f"differed by up to {points:.0f} points ({where}: {run_spread['low'] * 100:.0f} to "
+        f"{run_spread['high'] * 100:.0f}\\,\\%; every cell's lowest and highest run in "
+        "table1.csv). "
+    )
+
+
 def cnn_sentence(initialisation: str | None, models: Sequence[str]) -> str:
     """What the caption says about how the CNN baselines among ``models`` started (the
     paper's started from ImageNet weights)."""
@@ -212,6 +250,7 @@ def build_table1(
         significance=settings.significance,
         vision_use=dict(zip(checker["model"], checker["vision_use"], strict=True)),
         no_vision_use_below=settings.no_vision_use_below,
+        run_spread=largest_run_spread(summary),
     )
     comment = (
         f"flynn Table 1; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"

@@ -253,6 +253,9 @@ def _summarise_over_runs(
                 "success_std": _std(rates),
                 "success_low": low,
                 "success_high": high,
+                # What one training run can hide: the lowest and highest run.
+                "success_run_min": float(rates.min()),
+                "success_run_max": float(rates.max()),
             }
             for prefix, column, successes_only in MEANS:
                 values = _run_matrix(group, runs, column)
