@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import subprocess
 import sys
 import time
@@ -112,20 +113,41 @@ def run_budget(folder: Path, resolved: Mapping, budget: int, cores: int) -> floa
     return time.perf_counter() - start
 
 
-def _job_seconds(folder: Path, column: str) -> dict[str, float]:
-    """``column`` (s: wall seconds, cpu_time: CPU seconds) of every finished job, by benchmark
-    file name relative to results/benchmarks."""
+def _job_seconds(folder: Path) -> dict[str, float]:
+    """Wall seconds of every finished job (Snakemake's benchmarks), by file name relative to
+    results/benchmarks."""
     seconds = {}
     root = folder / "results/benchmarks"
     for path in sorted(root.rglob("*.tsv")):
         with open(path, newline="") as stream:
             row = list(csv.DictReader(stream, delimiter="\t"))[-1]
-        seconds[str(path.relative_to(root))] = 0.0 if row[column] == "NA" else float(row[column])
+        seconds[str(path.relative_to(root))] = float(row["s"])
+    return seconds
+
+
+CPU_LINE = re.compile(r"rule \w+ done in [\d.]+ s, ([\d.]+) CPU-s")
+
+
+def _cpu_seconds(folder: Path) -> dict[str, float]:
+    """CPU-seconds of every finished job, from the last line its log ends with (flynn.rulekit),
+    by log name relative to results/logs; jobs whose logs predate that line are left out."""
+    seconds = {}
+    root = folder / "results/logs"
+    for path in sorted(root.rglob("*.log")):
+        found = CPU_LINE.findall(path.read_text())
+        if found:
+            seconds[str(path.relative_to(root))] = float(found[-1])
     return seconds
 
 
 def _rule_seconds(jobs: Mapping[str, float], rule: str, model: str) -> float:
     return sum(s for name, s in jobs.items() if name.startswith(f"{rule}/{model}/"))
+
+
+def _all_logged(jobs: Mapping[str, float], cpu: Mapping[str, float], model: str) -> bool:
+    """Whether every job of ``model`` that has a benchmark also logged its CPU-seconds."""
+    own = [name for name in jobs if f"/{model}/" in f"/{name}"]
+    return all(name.removesuffix(".tsv") + ".log" in cpu for name in own)
 
 
 def _per_rule(jobs: Mapping[str, float], model: str) -> dict[str, float]:
@@ -136,12 +158,15 @@ def _per_rule(jobs: Mapping[str, float], model: str) -> dict[str, float]:
     }
 
 
-def summarise_budget(folder: Path, resolved: Mapping, budget: int, wall_seconds: float) -> dict:
+def summarise_budget(
+    folder: Path, resolved: Mapping, budget: int, wall_seconds: float | None
+) -> dict:
     """The numbers of one finished budget (see the module docstring)."""
     import pandas as pd
 
     seed = resolved["dagger"]["training_seeds"][0]
-    jobs, cpu = _job_seconds(folder, "s"), _job_seconds(folder, "cpu_time")
+    jobs, cpu = _job_seconds(folder), _cpu_seconds(folder)
+    overlay = budget_overlay(resolved, budget)
     models = {}
     for model in resolved["dagger"]["models"]:
         run = folder / f"results/models/{model}/seed{seed}"
@@ -149,21 +174,29 @@ def summarise_budget(folder: Path, resolved: Mapping, budget: int, wall_seconds:
         for iteration in range(1, resolved["dagger"]["iterations"] + 1):
             validation = json.loads((run / f"iter{iteration}/validation.json").read_text())
             if iteration == 1:
-                held_out.append(_rate(validation["success_before"]))
-            held_out.append(_rate(validation["success_after"]))
+                held_out.append(_held_out(validation, "success_before"))
+            held_out.append(_held_out(validation, "success_after"))
         episodes = pd.read_parquet(folder / f"results/eval/{model}/seed{seed}/checker.parquet")
         family = model_family(model)
         models[model] = {
             "family": family,
-            "train_steps": int(family_value(resolved["dagger"], family, "train_steps")),
+            "train_steps": overlay["dagger"][family]["train_steps"],
             "held_out": held_out,
             "checker": _rate(
                 {"successes": int(episodes["success"].sum()), "episodes": len(episodes)}
             ),
             "job_seconds": _per_rule(jobs, model),
-            "cpu_seconds": _per_rule(cpu, model),
+            # Only where every job of the model logged its CPU time.
+            "cpu_seconds": _per_rule(cpu, model) if _all_logged(jobs, cpu, model) else None,
         }
     return {"budget": budget, "wall_seconds": wall_seconds, "models": models}
+
+
+def _held_out(validation: Mapping, key: str) -> dict:
+    """A rate of validation.json (``success_before``: the untrained model, iteration 1 only;
+    ``success_after``) as successes of its held-out layouts."""
+    episodes = len(validation["validation_seeds"])
+    return _rate({"successes": round(validation[key] * episodes), "episodes": episodes})
 
 
 def _rate(record: Mapping) -> dict:
@@ -325,8 +358,9 @@ def main() -> None:
     if args.resummarise:
         for budget in args.budgets:
             path = args.workdir / f"budget-{budget}/summary.json"
-            if path.exists():
-                wall = json.loads(path.read_text())["wall_seconds"]
+            if (path.parent / "results").is_dir():
+                # A summary written earlier keeps the wall time of its run; None: unknown.
+                wall = json.loads(path.read_text())["wall_seconds"] if path.exists() else None
                 summary = summarise_budget(path.parent, resolved, budget, wall)
                 write_text(path, json.dumps(summary, indent=2) + "\n")
     elif not args.summarise_only:

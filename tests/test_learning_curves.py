@@ -1,6 +1,7 @@
 """benchmarks/learning_curves.py: the overlays it runs, and how it reads and chooses a budget."""
 
 import importlib.util
+import json
 
 import pytest
 import yaml
@@ -125,3 +126,46 @@ def test_the_figure_has_a_panel_per_model_and_the_checkerboard_and_cost(curves, 
     assert list(line.get_ydata()) == [0.0, 0.75, 0.75]
     cost = axes[3].get_lines()[0]
     assert list(cost.get_xdata()) == [640, 1280] and list(cost.get_ydata()) == [90.0, 130.0]
+
+
+def _write_job(folder, name, seconds, cpu):
+    """A finished job as Snakemake and flynn.rulekit leave it: benchmark and log."""
+    tsv = folder / "results/benchmarks" / f"{name}.tsv"
+    tsv.parent.mkdir(parents=True, exist_ok=True)
+    tsv.write_text(f"s\th:m:s\tmax_rss\tcpu_time\n{seconds}\t0:00:01\t100\t1.0\n")
+    log = folder / "results/logs" / f"{name}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    if cpu is not None:
+        log.write_text(f"x INFO flynn: rule demo done in {seconds} s, {cpu} CPU-s\n")
+
+
+def test_a_budget_is_read_from_the_files_its_jobs_left(curves, tmp_path):
+    import pandas as pd
+
+    resolved = curves.default_config()
+    resolved["dagger"] = {**resolved["dagger"], "models": ["flynn", "mobilenet"], "iterations": 2}
+    seeds = list(range(8))
+    for model in ("flynn", "mobilenet"):
+        run = tmp_path / f"results/models/{model}/seed0"
+        for iteration, after in ((1, 0.25), (2, 0.5)):
+            (run / f"iter{iteration}").mkdir(parents=True)
+            record = {"success_after": after, "validation_seeds": seeds}
+            if iteration == 1:
+                record["success_before"] = 0.0
+            (run / f"iter{iteration}/validation.json").write_text(json.dumps(record))
+            _write_job(tmp_path, f"train_dagger/{model}/seed0/iter{iteration}", 100.0, 80.0)
+            _write_job(tmp_path, f"collect_dagger/{model}/seed0/iter{iteration}/shard0", 30.0, 20.0)
+        episodes = tmp_path / f"results/eval/{model}/seed0/checker.parquet"
+        episodes.parent.mkdir(parents=True)
+        pd.DataFrame({"success": [True] * 27 + [False] * 3}).to_parquet(episodes)
+    _write_job(tmp_path, "evaluate_policy/flynn/seed0/checker/shard0", 50.0, 45.0)
+    _write_job(tmp_path, "evaluate_policy/mobilenet/seed0/checker/shard0", 50.0, None)
+    summary = curves.summarise_budget(tmp_path, resolved, 640, 3600.0)
+    flynn = summary["models"]["flynn"]
+    assert [(r["successes"], r["episodes"]) for r in flynn["held_out"]] == [(0, 8), (2, 8), (4, 8)]
+    assert flynn["checker"]["successes"] == 27 and flynn["checker"]["episodes"] == 30
+    assert flynn["job_seconds"] == {"collect": 60.0, "train": 200.0, "evaluate_checker": 50.0}
+    assert flynn["cpu_seconds"] == {"collect": 40.0, "train": 160.0, "evaluate_checker": 45.0}
+    assert flynn["train_steps"] == 40  # 640 chunks / 16 per batch
+    # A job without its CPU line: the model's CPU-seconds are unknown, not undercounted.
+    assert summary["models"]["mobilenet"]["cpu_seconds"] is None

@@ -1,4 +1,6 @@
 import json
+import re
+import time
 
 import pytest
 
@@ -27,6 +29,9 @@ def test_run_rule_logs_and_writes_a_sidecar_per_output(tmp_path):
 
     def body(job):
         job.logger.info("working on %s", job.wildcards["model"])
+        busy = time.process_time() + 0.2
+        while time.process_time() < busy:  # 0.2 CPU-s of work, which the log must count
+            pass
         for path in job.output_paths:
             path.write_text("ok")
         return {"seed": 11}
@@ -37,7 +42,9 @@ def test_run_rule_logs_and_writes_a_sidecar_per_output(tmp_path):
         assert record["rule"] == "demo" and record["seeds"] == {"seed": 11}
         assert record["preset"] == "tiny" and len(record["config_sha256"]) == 64
     log = (tmp_path / "logs" / "demo.log").read_text()
-    assert "working on flynn" in log and "rule demo done" in log
+    assert "working on flynn" in log
+    seconds, cpu = re.search(r"rule demo done in ([\d.]+) s, ([\d.]+) CPU-s", log).groups()
+    assert float(cpu) >= 0.2 and float(seconds) >= 0.2
 
 
 def test_flynn_errors_exit_with_one_line_and_no_sidecar(tmp_path, capsys):

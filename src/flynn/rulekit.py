@@ -243,7 +243,14 @@ def run_rule(
             raise
         print(f"flynn error: {error}", file=sys.stderr)
         sys.exit(1)
-    job.logger.info("rule %s done in %.1f s", job.rule, time.monotonic() - started)
+    # CPU-seconds of the whole process, imports included: what the job cost however busy
+    # the machine was (Snakemake's benchmark samples CPU time, and undercounts short jobs).
+    job.logger.info(
+        "rule %s done in %.1f s, %.1f CPU-s",
+        job.rule,
+        time.monotonic() - started,
+        time.process_time(),
+    )
     if smk is not None and exit_on_error:
         _exit_now()
 
