@@ -30,8 +30,8 @@ def vision_use(episodes: pd.DataFrame) -> float:
     """How much the commands depend on vision over ``episodes`` (rows of one model and
     condition): the mean absolute change of the command when both eyes are blanked, over the
     mean absolute command, both over all their steps. 0: blanking the eyes changes nothing;
-    1: the blanked command is zero (or as far from the command as the command is large).
-    NaN when the policy never moved."""
+    1: as large a change as the command itself (the blanked command is zero, say); above 1:
+    without sight the policy drives harder or the other way. NaN when it never moved."""
     steps = episodes["steps"].to_numpy(dtype=float)
     change = float((episodes["vision_change"].to_numpy(dtype=float) * steps).sum())
     magnitude = float((episodes["command_magnitude"].to_numpy(dtype=float) * steps).sum())
