@@ -35,6 +35,21 @@ pytestmark = [
         reason="qemu-user is not installed (apt-get install qemu-user; CI installs it)",
     ),
 ]
+# CPUID leaf 0 (vendor) and leaf 1 (family, model, stepping) as the running CPU answers them:
+# a few bytes of machine code called through ctypes (push rbx; cpuid(esi) into rdi[0..3]).
+CPUID_PROBE = """
+import ctypes, mmap
+code = bytes.fromhex("53 4989f8 89f0 31c9 0fa2 418900 41895804 41894808 4189500c 5b c3")
+memory = mmap.mmap(-1, mmap.PAGESIZE, prot=mmap.PROT_READ | mmap.PROT_WRITE | mmap.PROT_EXEC)
+memory.write(code)
+address = ctypes.addressof(ctypes.c_char.from_buffer(memory))
+cpuid = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_uint32)(address)
+out = (ctypes.c_uint32 * 4)()
+cpuid(ctypes.addressof(out), 0)
+vendor = b"".join(v.to_bytes(4, "little") for v in (out[1], out[3], out[2])).decode()
+cpuid(ctypes.addressof(out), 1)
+print(vendor, hex(out[0]))
+"""
 RUN = "results/models/flynn/seed0"
 TRAIN_OUTPUT = f"{RUN}/iter1/checkpoint.pt"
 SHARD_OUTPUT = "results/eval/flynn/seed0/checker/shard0.parquet"
@@ -105,6 +120,15 @@ def _native_then_emulated(
     return {output: (native[output], snapshot(output)) for output in native}
 
 
+def _cpuid(*emulator: str) -> str:
+    """ "<vendor> <leaf-1 signature>" of the CPU this Python runs on (under ``emulator``)."""
+    done = subprocess.run(
+        [*emulator, sys.executable, "-c", CPUID_PROBE], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout.strip()
+
+
 def _same_weights(a: dict, b: dict) -> list[str]:
     """Names of the tensors of two checkpoints that differ in any bit."""
     flat_a, flat_b = _tensors(a), _tensors(b)
@@ -127,10 +151,12 @@ def test_portable_mode_gives_the_same_bytes_on_another_cpu(tmp_path):
     results = _native_then_emulated(tmp_path, "portable")
     (native_ckpt, emulated_ckpt) = results[TRAIN_OUTPUT]
     (native_shard, emulated_shard) = results[SHARD_OUTPUT]
-    # It really ran on another CPU: NumPy saw other features, and the sidecars say so.
-    here = native_shard[2]["numerics"]["numpy"]["cpu_features"]
-    there = emulated_shard[2]["numerics"]["numpy"]["cpu_features"]
-    assert here != there, "the emulated CPU looked like this one"
+    # It really ran on another CPU: CPUID answers with another vendor or processor there. (The
+    # sidecars' NumPy features differ too on a CPU with features a Haswell lacks, AVX-512 say,
+    # but not on an AVX2-only one, and /proc/cpuinfo, which they name the CPU from, is the host's.)
+    here, there = _cpuid(), _cpuid(QEMU, "-cpu", HASWELL)
+    assert here != there, f"the emulated CPU answered CPUID as this one: {here}"
+    assert there.startswith("GenuineIntel ")
     assert emulated_shard[2]["numerics"]["mujoco"]["gl"]["renderer"].startswith("llvmpipe")
     assert _same_weights(native_ckpt[1], emulated_ckpt[1]) == []
     assert native_shard[0] == emulated_shard[0], "evaluation shard bytes differ"
