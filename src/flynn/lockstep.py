@@ -121,6 +121,10 @@ def run_policy_alone(
     blanked; its commands are never executed, only compared."""
     envs = [NavigationEnv(texture, vision, max_steps=max_steps) for _ in seeds]
     states: list[list[np.ndarray]] = [[] for _ in envs]
+    # Blind, the blanked inputs are the inputs: the twin would repeat every command exactly,
+    # so it is not run there (elsewhere it adds 14 % to a FLYNN rollout and 55 % to a MobileNet
+    # one at the tiny preset's sizes).
+    twin_differs = blind_twin and vision != "blind"
     change = np.zeros(len(envs))
     magnitude = np.zeros(len(envs))
 
@@ -128,9 +132,10 @@ def run_policy_alone(
         """The policy's commands (B, 2); the state after this step's update when it is kept."""
         commands = policy.act_encoded(batch.compact)
         if blind_twin:
-            blind = policy.act_blind_twin(policy.blank_eyes(observation_batch(batch.observations)))
             rows = np.asarray(batch.episodes)
-            change[rows] += np.abs(commands - blind).mean(axis=1)
+            if twin_differs:
+                blanked = policy.blank_eyes(observation_batch(batch.observations))
+                change[rows] += np.abs(commands - policy.act_blind_twin(blanked)).mean(axis=1)
             magnitude[rows] += np.abs(commands).mean(axis=1)
         if state_stride > 0 and batch.step % state_stride == 0:
             hidden = policy.hidden_state().astype(np.float16)
@@ -138,7 +143,7 @@ def run_policy_alone(
                 states[index].append(hidden[row])
         return commands
 
-    policy.track_blind_twin(blind_twin)
+    policy.track_blind_twin(twin_differs)
     try:
         success = run_lockstep(policy, envs, seeds, choose, log=log, label=label)
     finally:
