@@ -150,13 +150,13 @@ def test_the_caption_says_how_far_training_runs_spread():
     stamp = {"preset": "seeds", "connectome_source": "synthetic", "commit": "abc"}
     caption = table_caption(stamp, 20, 3, run_spread=widest)
     assert (
-        "Across the 3 training runs a model's success in one condition differed by up to 40 "
-        "points (MobileNet, Checkerboard, full vision: 20 to 60\\,\\%" in caption
+        "Across the 3 training runs a cell's success differed by up to 40 points (MobileNet, "
+        "Checkerboard, full vision: 20-60\\,\\%)" in caption
     )
     # One run: the caption says what it cannot show, and the table has no run range.
     single, _ = summarise_runs(
         _episodes({k: v[:1] for k, v in RUNS.items()}), seed=0, bootstrap_samples=100, **STATISTICS
     )
     assert largest_run_spread(single) is None
-    assert "Every model was trained once" in table_caption(stamp, 20, 1)
-    assert "Every model was trained once" not in caption
+    assert "Each row is one training run" in table_caption(stamp, 20, 1)
+    assert "Each row is one training run" not in caption

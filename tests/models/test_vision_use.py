@@ -124,9 +124,10 @@ def test_table1_reports_vision_use_and_the_caption_flags_models_without_it():
     use = dict(zip(summary["model"], summary["vision_use"], strict=True))
     assert use == pytest.approx({"flynn": 0.6, "mobilenet": 0.002})
     sentence = vision_sentence(use, 0.05)
-    assert sentence.startswith("MobileNet does not use vision: ")
-    assert "FLYNN" not in sentence and "less than 5\\,\\% of its size" in sentence
+    assert sentence.startswith("MobileNet does not use vision (")
+    assert "FLYNN" not in sentence and "by under 5\\,\\%: MobileNet 0.00" in sentence
+    assert "its vision-loss rows do not measure robustness" in sentence
     assert "MobileNet 0.00" in sentence
     assert vision_sentence({"flynn": 0.6, "mobilenet": math.nan}, 0.05) == ""
     two = vision_sentence({"efficientnet": 0.01, "mobilenet": 0.02}, 0.05)
-    assert two.startswith("EfficientNet and MobileNet do not use vision")
+    assert two.startswith("EfficientNet and MobileNet do not use vision") and "their" in two

@@ -127,13 +127,11 @@ def vision_sentence(vision_use: Mapping[str, float], below: float) -> str:
     if not blind:
         return ""
     values = ", ".join(f"{MODEL_LABELS[m]} {vision_use[m]:.2f}" for m in blind)
-    verb = "does" if len(blind) == 1 else "do"
+    verb, whose = ("does", "its") if len(blind) == 1 else ("do", "their")
     return (
-        f"{_listed([MODEL_LABELS[m] for m in blind])} {verb} not use vision: blanking both "
-        f"eyes changes the command on the checkerboard by less than {below * 100:.0f}\\,\\% of "
-        "its size "
-        f"(vision use {values}; column vision\\_use of table1.csv), so the vision-loss rows "
-        "of such a model do not measure robustness. "
+        f"{_listed([MODEL_LABELS[m] for m in blind])} {verb} not use vision (blanking both eyes "
+        f"changes the checkerboard command by under {below * 100:.0f}\\,\\%: {values}), so "
+        f"{whose} vision-loss rows do not measure robustness. "
     )
 
 
@@ -177,20 +175,16 @@ def largest_run_spread(summary: pd.DataFrame) -> dict[str, Any] | None:
 def runs_sentence(training_runs: int, run_spread: Mapping[str, Any] | None) -> str:
     """What one training run hides: said for a single run, measured for several."""
     if training_runs == 1 or not run_spread:
-        return (
-            "Every model was trained once, so a row is one training run's result; another "
-            "run of the same model can differ by more than the interval. "
-        )
+        return "Each row is one training run; another run can differ by more than the interval. "
     points = (run_spread["high"] - run_spread["low"]) * 100
     where = (
         f"{MODEL_LABELS.get(run_spread['model'], run_spread['model'])}, "
         f"{PLAIN_CONDITION_LABELS.get(run_spread['condition'], run_spread['condition'])}"
     )
     return (
-        f"Across the {training_runs} training runs a model's success in one condition "
-        f"differed by up to {points:.0f} points ({where}: {run_spread['low'] * 100:.0f} to "
-        f"{run_spread['high'] * 100:.0f}\\,\\%; every cell's lowest and highest run in "
-        "table1.csv). "
+        f"Across the {training_runs} training runs a cell's success differed by up to "
+        f"{points:.0f} points ({where}: {run_spread['low'] * 100:.0f}-"
+        f"{run_spread['high'] * 100:.0f}\\,\\%). "
     )
 
 

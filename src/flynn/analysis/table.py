@@ -408,15 +408,18 @@ def render_latex(
     lines = []
     if header_comment:
         lines += [f"% {line}" for line in header_comment.splitlines()]
+    font = r"\small" if len(summary) <= SMALL_FONT_MAX_ROWS else r"\footnotesize"
     lines += [
         "% Needs \\usepackage{booktabs} and \\usepackage{multirow}.",
         r"\begin{table*}[t]",
         r"\centering",
-        rf"\caption{{{caption}}}",
-        r"\label{tab:performance}",
         # The paper's 20 rows fit a page at \small; with the rewired control's five more they
-        # (and a caption over several runs) outgrow it.
-        r"\small" if len(summary) <= SMALL_FONT_MAX_ROWS else r"\footnotesize",
+        # (and a caption over several runs) outgrow it. The caption takes the same size (inside
+        # its argument: \caption sets its text apart): it says what the run can and cannot
+        # show, and grows with what it flags.
+        rf"\caption[{caption.split('. ', 1)[0]}]{{{font}{{}}{caption}}}",
+        r"\label{tab:performance}",
+        font,
         r"\begin{tabular}{ll" + " c" * len(COLUMNS) + "}",
         r"\toprule",
         rf"\textbf{{Condition}} & \textbf{{Model}} & {headers} \\",
