@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import gzip
 import http.server
+import importlib.util
 import os
 import shutil
 import signal
@@ -280,6 +281,15 @@ class Homing(BearingPolicy):
         forward = torch.where(touching, torch.full_like(forward, -0.5), forward)
         command = torch.cat([forward - turn, forward + turn], dim=1).clamp(-1, 1)
         return command, {"h": state["h"] + compact[:, 0:1]}
+
+
+def load_script(path: Path, name: str | None = None):
+    """The module of a script outside the package (``benchmarks/``, ``scripts/``), imported
+    from its file."""
+    spec = importlib.util.spec_from_file_location(name or path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def tiny_snakemake(workdir, *flags, targets=(), configs=(), timeout=900):

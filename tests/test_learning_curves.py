@@ -1,6 +1,5 @@
 """benchmarks/learning_curves.py: the overlays it runs, and how it reads and chooses a budget."""
 
-import importlib.util
 import json
 
 import pytest
@@ -9,17 +8,12 @@ import yaml
 from flynn import config as cfg
 from flynn.config import training_budget
 
-from .conftest import REPO
+from .conftest import REPO, load_script
 
 
 @pytest.fixture(scope="module")
 def curves():
-    spec = importlib.util.spec_from_file_location(
-        "learning_curves", REPO / "benchmarks/learning_curves.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(REPO / "benchmarks/learning_curves.py")
 
 
 @pytest.mark.parametrize("budget", [640, 1280, 2560])

@@ -1,11 +1,9 @@
 """benchmarks/slurm_requests.py: the profiles' requests as Snakemake would submit them, and
 the bounds they are held to against measured use."""
 
-import importlib.util
-
 import pytest
 
-from .conftest import REPO
+from .conftest import REPO, load_script
 
 BENCHMARK_HEADER = (
     "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
@@ -16,12 +14,7 @@ BENCHMARK_HEADER = (
 # fixtures would be built twice.
 @pytest.fixture(scope="session")
 def slurm_requests():
-    spec = importlib.util.spec_from_file_location(
-        "slurm_requests", REPO / "benchmarks/slurm_requests.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(REPO / "benchmarks/slurm_requests.py")
 
 
 @pytest.fixture(scope="session")
