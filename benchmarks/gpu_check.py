@@ -232,7 +232,8 @@ def check_train_job(device_name: str, timeout_s: int) -> dict:
         overlay = Path(scratch) / "device.yaml"
         overlay.write_text(f"device: {device_name}\ndagger: {{training_seeds: [0]}}\n")
         command = [
-            sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", scratch,
+            sys.executable, "-m", "snakemake", "-s",
+            str(REPO / "workflow/Snakefile"), "-d", scratch,
             "--cores", "4", target,
             "--configfile", str(REPO / "config/tiny.yaml"), str(overlay),
         ]  # fmt: skip

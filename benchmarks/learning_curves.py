@@ -102,7 +102,8 @@ def run_budget(folder: Path, resolved: Mapping, budget: int, cores: int) -> floa
     overlay = folder / "budget.yaml"
     write_text(overlay, yaml.safe_dump(budget_overlay(resolved, budget), sort_keys=True))
     command = [
-        sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(folder),
+        sys.executable, "-m", "snakemake", "-s",
+        str(REPO / "workflow/Snakefile"), "-d", str(folder),
         "--cores", str(cores), "--configfile", str(overlay), "--", *targets(resolved),
     ]  # fmt: skip
     start = time.perf_counter()

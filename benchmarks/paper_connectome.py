@@ -73,7 +73,8 @@ def run(workdir: Path, execute: bool = True) -> dict:
 def _execute(workdir: Path) -> None:
     shutil.copy(REPO / "config.yaml", workdir)
     command = [
-        sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
+        sys.executable, "-m", "snakemake", "-s",
+        str(REPO / "workflow/Snakefile"), "-d", str(workdir),
         "--cores", "2", "--configfile", *(str(REPO / o) for o in OVERLAYS), "--",
         *(f"results/connectome/{t}/stats.json" for t in TARGETS),
     ]  # fmt: skip

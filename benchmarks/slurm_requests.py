@@ -69,7 +69,8 @@ def planned_requests(
     ``profile`` (and ``workflow_profile`` on top): memory MB, runtime minutes, CPUs, GPUs."""
     with tempfile.TemporaryDirectory(prefix="flynn-requests-") as workdir:
         command = [
-            sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", workdir,
+            sys.executable, "-m", "snakemake", "-s",
+            str(REPO / "workflow/Snakefile"), "-d", workdir,
             "-n", "--forceall", "--profile", str(profile),
         ]  # fmt: skip
         if workflow_profile is not None:

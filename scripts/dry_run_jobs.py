@@ -27,7 +27,8 @@ def job_counts(configfiles: list[Path]) -> dict[str, int]:
     Snakemake's ``total``."""
     with tempfile.TemporaryDirectory(prefix="flynn-dry-run-") as workdir:
         command = [
-            sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", workdir,
+            sys.executable, "-m", "snakemake", "-s",
+            str(REPO / "workflow/Snakefile"), "-d", workdir,
             "-n", "--forceall", "--quiet", "rules", "--cores", "1",
         ]  # fmt: skip
         if configfiles:

@@ -288,6 +288,8 @@ def load_script(path: Path, name: str | None = None):
     from its file."""
     spec = importlib.util.spec_from_file_location(name or path.stem, path)
     module = importlib.util.module_from_spec(spec)
+    # Registered first: dataclasses look their module up in sys.modules while it executes.
+    sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
 
@@ -298,7 +300,8 @@ def tiny_snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
     Targets come before --configfile: that option takes several values and would swallow them.
     """
     command = [
-        sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
+        sys.executable, "-m", "snakemake", "-s",
+        str(REPO / "workflow/Snakefile"), "-d", str(workdir),
         "--cores", "2", *flags, *targets,
         "--configfile", str(REPO / "config/tiny.yaml"), *map(str, configs),
     ]  # fmt: skip
@@ -330,7 +333,7 @@ class TinyRun:
     def start(self) -> None:
         self.workdir.mkdir(parents=True, exist_ok=True)
         command = [
-            sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"),
+            sys.executable, "-m", "snakemake", "-s", str(REPO / "workflow/Snakefile"),
             "-d", str(self.workdir), "--cores", "2",
             "--configfile", str(REPO / "config/tiny.yaml"),
         ]  # fmt: skip

@@ -84,7 +84,8 @@ def _native_then_emulated(
     )
     done = subprocess.run(
         [
-            sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(tmp_path),
+            sys.executable, "-m", "snakemake", "-s",
+            str(REPO / "workflow/Snakefile"), "-d", str(tmp_path),
             "--cores", "2", "--skip-script-cleanup", *emulate,
             "--configfile", str(REPO / "config/tiny.yaml"), str(overlay),
         ],

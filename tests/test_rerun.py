@@ -325,13 +325,20 @@ def test_a_held_lock_is_a_one_line_error_naming_unlock(tmp_path):
 def test_the_workflow_folder_comes_from_snakemakes_directory_option(tmp_path):
     with pytest.raises(FlynnError, match="no Snakefile"):
         rerun("flynn", ["-d", str(tmp_path)], run=lambda c: 0, plan=lambda c: _dry_run())
+    # The catalog's layout, where Snakemake finds the workflow without -s, is a workflow folder.
+    (tmp_path / "workflow").mkdir()
+    (tmp_path / "workflow/Snakefile").write_text("")
+    (tmp_path / ".snakemake/locks").mkdir(parents=True)
+    (tmp_path / ".snakemake/locks/0.input.lock").write_text("")
+    with pytest.raises(FlynnError, match="snakemake --unlock"):
+        rerun("flynn", ["-d", str(tmp_path)], run=lambda c: 0, plan=lambda c: _dry_run())
     assert rerun_module._option(["--directory=/x", "-s", "S"], ("-d", "--directory")) == "/x"
 
 
 @pytest.mark.slow
 def test_the_branch_of_the_real_workflow(tmp_path):
     """The repository's workflow on the tiny preset, as flynn rerun reads it."""
-    extra = ["-s", str(REPO / "Snakefile"), "-d", str(tmp_path)]
+    extra = ["-s", str(REPO / "workflow/Snakefile"), "-d", str(tmp_path)]
     extra += ["--configfile", str(REPO / "config/tiny.yaml")]
     jobs = parse_dry_run(rerun_module.dry_run(plan_command(extra)))
     branch = rerun_module.branch_jobs(jobs, "smallworld", training_seed=1)

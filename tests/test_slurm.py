@@ -85,7 +85,8 @@ TARGETS = ("results/eval/flynn/seed0/checker.parquet",)
 def snakemake_command(workdir: Path, *flags: str) -> list[str]:
     workdir.mkdir(parents=True, exist_ok=True)
     return [
-        sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir),
+        sys.executable, "-m", "snakemake", "-s",
+        str(REPO / "workflow/Snakefile"), "-d", str(workdir),
         *flags, *TARGETS, "--configfile", str(REPO / "config/tiny.yaml"),
     ]  # fmt: skip
 

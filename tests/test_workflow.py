@@ -30,7 +30,7 @@ def flynn_rerun(workdir, model, *flags, configs=(), timeout=900):
         "rerun",
         model,
         "-s",
-        str(REPO / "Snakefile"),
+        str(REPO / "workflow" / "Snakefile"),
         "-d",
         str(workdir),
         *flags,

@@ -96,6 +96,8 @@ def parse_dry_run(text: str) -> list[PlannedJob]:
 
 # The Snakemake options that choose the workflow, its folder and its configuration: one value,
 # or several (up to the next option).
+# Where Snakemake looks for the workflow when no -s is given (this checkout: workflow/Snakefile).
+SNAKEFILE_LOCATIONS = ("Snakefile", "snakefile", "workflow/Snakefile", "workflow/snakefile")
 _WORKFLOW_OPTIONS = ("-s", "--snakefile", "-d", "--directory", "--profile", "--workflow-profile")
 _CONFIG_OPTIONS = ("--configfile", "--configfiles", "-C", "--config")
 
@@ -315,7 +317,7 @@ def rerun(
     (:func:`plan_command`) and returns its output; ``run`` runs the rerun itself."""
     root = Path(root or _option(extra, ("-d", "--directory")) or ".")
     has_snakefile = _option(extra, ("-s", "--snakefile")) is not None
-    if not has_snakefile and not (root / "Snakefile").is_file():
+    if not has_snakefile and not any((root / name).is_file() for name in SNAKEFILE_LOCATIONS):
         raise FlynnError(f"{root.resolve()}: no Snakefile here (run flynn rerun from the checkout)")
     locks = root / ".snakemake/locks"
     if locks.is_dir() and any(locks.iterdir()):

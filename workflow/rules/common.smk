@@ -23,9 +23,7 @@ from flynn.env.conditions import EVAL_CONDITIONS
 try:
     _resolved = flynn.config.resolve(
         config,
-        flynn.config.load_schema(
-            Path(workflow.main_snakefile).parent / flynn.config.SCHEMA_RELATIVE_PATH
-        ),
+        flynn.config.load_schema(Path(REPO_ROOT) / flynn.config.SCHEMA_RELATIVE_PATH),
     )
 except flynn.config.ConfigError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
@@ -46,7 +44,7 @@ PROTOCOL_DEVIATIONS = [
     for row in flynn.protocol.deviations(
         config,
         flynn.protocol.load_protocol(
-            Path(workflow.main_snakefile).parent / flynn.protocol.PROTOCOL_RELATIVE_PATH
+            Path(REPO_ROOT) / flynn.protocol.PROTOCOL_RELATIVE_PATH
         ),
     )
 ]
