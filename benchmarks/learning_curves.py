@@ -53,7 +53,7 @@ from flynn.io import atomic_path, write_text  # noqa: E402
 CONFIDENCE = 0.95
 # What the default DAG runs besides DAgger and the checkerboard evaluation (PCA, Table 1, the
 # figures, provenance, the connectome stage), in job-seconds, and how many cores it keeps busy
-# (README, "Speed and memory, measured": the default DAG at 4d3e25c, a quiet 2-core machine).
+# (docs/performance.md, "The default DAG": at 4d3e25c, a quiet 2-core machine).
 REST_OF_DAG_SECONDS = 309 + 120
 CORES_BUSY = 1.95
 

@@ -10,18 +10,21 @@ setting is per process):
    activations per step (~0.7 GB at batch 16), so both are compared on a short chunk
    (--compare-steps, default 8); ours is also measured on the full 130-step chunk.
 2. The full 130-step chunk against the micro-batch (16, 32, 64, 128 chunks): cost per
-   chunk-step and peak memory, against micro-batch 16 as it ran before issue 17 (glibc's
-   default mmap thresholds: ``FLYNN_KEEP_FREED_MEMORY=0``).
+   chunk-step and peak memory, against micro-batch 16 on the earlier path: the retina, wind
+   MLP and readout stepped with the recurrence inside the recomputed segments, and glibc's
+   default mmap thresholds, which hand every freed buffer back to the kernel
+   (``FLYNN_KEEP_FREED_MEMORY=0``).
 3. ``act`` for 64 episodes at once vs 64 separate batch-1 calls (per environment step), with
    the neurons in the wiring's order and in reverse Cuthill-McKee order inside the model
    (``models.connectome.neuron_order``); ``--only act`` measures this part alone, each pair
    interleaved over ``--act-repeats`` rounds (medians).
 4. CNN + GRU baselines: ``act`` cost per step at batch 64, and one DAgger training step (forward
    + backward + Adam over micro-batch x 72 frames of 30 x 60, one torch thread as in the train
-   rule) at the default (8 chunks) and the paper (64) micro-batch, flynn's path vs the path
-   before issue 17 (NCHW convolutions, a Python GRUCell loop, glibc's default thresholds) and,
-   at the default micro-batch, vs channels_last alone (commit e5707e7); the losses of the
-   steps must agree.
+   rule) at the default (8 chunks) and the paper (64) micro-batch, flynn's path (channels_last,
+   the fused GRU sequence kernel, freed memory kept) vs the earlier path (NCHW convolutions, a
+   Python GRUCell loop, glibc's default thresholds) and, at the default micro-batch, vs
+   channels_last alone (still the GRUCell loop and glibc's defaults); the losses of the steps
+   must agree.
 
     python benchmarks/policies.py [--neurons 139255] [--wiring DIR] [--json OUT]
 """
@@ -43,15 +46,15 @@ from flynn import roster
 TARGET_SPEEDUP = 10.0
 TARGET_MEMORY_RATIO = 1 / 5
 TARGET_BATCHED_ACT = 6.0
-TARGET_CHUNK_STEP = 2.0  # micro-batch 16 before issue 17 / the chosen micro-batch
+TARGET_CHUNK_STEP = 2.0  # micro-batch 16 on the earlier path / the chosen micro-batch
 TARGET_CNN_STEP = 1.7
 CHUNK_MEMORY_GB = 12.0  # at 64 chunks x 130 steps
 MICRO_BATCHES = (16, 32, 64, 128)
 CNN_MICRO_BATCHES = {"default": 8, "paper": 64}  # chunks: 8 x 1; 128 / accumulation 2
 CNN_CHUNK_STEPS, CNN_BURN_IN = 72, 32
 CNN_PATHS = {
-    "nchw_loop": "NCHW + GRUCell loop, glibc defaults (before issue 17)",
-    "channels_last_loop": "channels_last + GRUCell loop, glibc defaults (e5707e7)",
+    "nchw_loop": "NCHW + GRUCell loop, glibc defaults (the earlier path)",
+    "channels_last_loop": "channels_last + GRUCell loop, glibc defaults",
 }
 
 
@@ -93,7 +96,7 @@ def _connectome_model(wiring: Path, variant: str, neuron_order: str = "file"):
             return alpha * h + (1 - alpha) * torch.tanh(recurrent + x + self.bias.unsqueeze(1))
 
     class SteppedInputsRNN(ConnectomeRNN):
-        """Training chunks as before issue 17: the retina, the wind MLP and the readout step
+        """Training chunks on the earlier path: the retina, the wind MLP and the readout step
         with the recurrence, inside the recomputed segments."""
 
         def forward_sequence(self, compact):  # (B, T, D) -> (B, T, 2)
@@ -148,7 +151,7 @@ def _connectome_model(wiring: Path, variant: str, neuron_order: str = "file"):
 
 
 def _cnn_on_path(backbone: str, path: str):
-    """A CNN + GRU baseline computing as flynn does now, or as it did before issue 17."""
+    """A CNN + GRU baseline computing as flynn does now, or on an earlier path (CNN_PATHS)."""
     import torch
 
     from flynn.models.vision_gru import IMAGE_MEAN, IMAGE_STD, VisionGRU
@@ -208,7 +211,7 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
 
     from flynn.allocator import keep_freed_memory
 
-    # FLYNN_KEEP_FREED_MEMORY=0 in the environment gives the path before issue 17.
+    # FLYNN_KEEP_FREED_MEMORY=0 in the environment gives glibc's defaults (the earlier path).
     kept = keep_freed_memory()
     result: dict = {"mode": mode, "batch": batch, "steps": steps, "freed_memory_kept": kept}
     if mode.startswith("cnn_train:"):
@@ -403,20 +406,20 @@ def main() -> None:
         f"of the index_add_ baseline (targets >= {TARGET_SPEEDUP}x, <= {TARGET_MEMORY_RATIO:.2f}x)"
     )
     print(
-        f"  against the baseline with glibc's defaults (as measured before issue 17): "
+        f"  against the baseline with glibc's defaults (freed memory handed back): "
         f"{result['train_speedup_vs_baseline_before']:.1f}x faster, "
         f"{ours['peak_gb'] / baseline_before['peak_gb']:.2f}x the memory"
     )
     before_ms = before_chunk["seconds_per_chunk_step"] * 1e3
-    print(f"{args.chunk}-step chunk, micro-batch 16 before issue 17: {before_ms:.1f} ms/chunk-step")
+    print(f"{args.chunk}-step chunk, micro-batch 16, earlier path: {before_ms:.1f} ms/chunk-step")
     for b, record in sweep.items():
         ms, gb = record["seconds_per_chunk_step"] * 1e3, record["peak_gb"]
         gain = before_chunk["seconds_per_chunk_step"] / record["seconds_per_chunk_step"]
         print(f"  micro-batch {b:>3}: {ms:.1f} ms per chunk-step, {gb:.2f} GB peak, {gain:.2f}x")
     print(
         f"chosen micro-batch {chosen} (cheapest within {CHUNK_MEMORY_GB:.0f} GB): "
-        f"{result['chunk_step_gain']:.1f}x cheaper per chunk-step than micro-batch 16 before "
-        f"(target >= {TARGET_CHUNK_STEP}x)"
+        f"{result['chunk_step_gain']:.1f}x cheaper per chunk-step than micro-batch 16 on the "
+        f"earlier path (target >= {TARGET_CHUNK_STEP}x)"
     )
     ours_ms, theirs_ms = (r["seconds_per_env_step"] * 1e3 for r in (batched, single))
     print(

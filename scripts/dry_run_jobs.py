@@ -1,11 +1,14 @@
-"""The jobs a preset's DAG holds, per rule, from a Snakemake dry run (README's job tables).
+"""The jobs a preset's DAG holds, per rule, from a Snakemake dry run (docs/paper-scale.md's tables).
 
 Runs ``snakemake -n`` on the whole DAG (every job, as from an empty ``results/``) in a scratch
 working directory, reads Snakemake's "Job stats" and prints them as a Markdown table. With
 ``--update FILE`` it replaces the table between ``<!-- jobs:NAME -->`` and ``<!-- /jobs -->``
-in FILE instead (NAME is ``--name``), so the README's tables are regenerated, never typed.
+in FILE instead (NAME is ``--name``), so the job tables of docs/paper-scale.md are regenerated,
+never typed (tests/test_readme_jobs.py fails when one is stale).
 
-    python scripts/dry_run_jobs.py [--configfile FILE ...] [--update README.md --name paper]
+    python scripts/dry_run_jobs.py [--configfile FILE ...]
+    python scripts/dry_run_jobs.py --configfile config/paper.yaml \\
+        --update docs/paper-scale.md --name paper
 """
 
 from __future__ import annotations
@@ -76,7 +79,9 @@ def update(path: Path, name: str, table: str) -> bool:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--configfile", type=Path, nargs="*", default=[])
-    parser.add_argument("--update", type=Path, help="rewrite this file's table in place")
+    parser.add_argument(
+        "--update", type=Path, help="rewrite this file's table in place (docs/paper-scale.md)"
+    )
     parser.add_argument("--name", default="paper", help="the table's marker name")
     args = parser.parse_args()
     table = markdown(job_counts(args.configfile))

@@ -331,8 +331,10 @@ def test_the_configuration_reference_is_generated_from_the_schema():
 
 
 def test_the_readme_table_states_the_schema_defaults():
+    # The table of the main keys lives in docs/configuration-guide.md (the README links it).
     defaults = cfg.schema_defaults()
-    rows = re.findall(r"^\| `([a-z_.]+)` \| ([^|]+) \|", (REPO / "README.md").read_text(), re.M)
+    guide = (REPO / "docs/configuration-guide.md").read_text()
+    rows = re.findall(r"^\| `([a-z_.]+)` \| ([^|]+) \|", guide, re.M)
     checked = 0
     for key, stated in rows:
         value = defaults

@@ -31,6 +31,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.progress",
             "flynn.tracking",
             "flynn.audit",
+            "flynn.crate",
             "flynn.compare",
             "flynn.rulekit",
             "flynn.jobs",

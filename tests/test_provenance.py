@@ -37,6 +37,10 @@ def test_sidecar_records_inputs_code_and_output_hash(tmp_path):
     assert set(data["git"]) == {"commit", "dirty"}
     assert data["packages"]["numpy"]
     assert data["created_utc"].endswith("+00:00")
+    # The job's start: this process's (a Snakemake job's script has a process of its own).
+    assert data["started_utc"] == provenance.process_started_utc()
+    assert data["started_utc"] <= data["created_utc"]
+    assert data["output_size"] == len("output") and data["sidecar_version"] == 3
     assert provenance.read_sidecar(output) == data
 
 

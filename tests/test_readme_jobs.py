@@ -1,10 +1,12 @@
-"""The README's dry-run job tables are Snakemake's, for the DAG as it stands."""
+"""The dry-run job tables of docs/paper-scale.md are Snakemake's, for the DAG as it stands."""
 
 import importlib.util
 
 import pytest
 
 from .conftest import REPO
+
+PAGE = "docs/paper-scale.md"  # the page holding the jobs:paper and jobs:paper-size blocks
 
 
 @pytest.fixture(scope="module")
@@ -23,21 +25,21 @@ def dry_run_jobs():
         ("paper-size", ["config/paper.yaml", "config/paper-size.yaml"]),
     ],
 )
-def test_the_readme_job_table_is_the_dry_runs(dry_run_jobs, tmp_path, name, configfiles):
+def test_the_job_table_is_the_dry_runs(dry_run_jobs, tmp_path, name, configfiles):
     counts = dry_run_jobs.job_counts([REPO / f for f in configfiles])
-    readme = tmp_path / "README.md"
-    readme.write_text((REPO / "README.md").read_text())
-    changed = dry_run_jobs.update(readme, name, dry_run_jobs.markdown(counts))
+    page = tmp_path / "page.md"
+    page.write_text((REPO / PAGE).read_text())
+    changed = dry_run_jobs.update(page, name, dry_run_jobs.markdown(counts))
     assert not changed, (
-        f"README.md's jobs:{name} table is stale; regenerate it with "
-        f"scripts/dry_run_jobs.py --configfile {' '.join(configfiles)} --update README.md "
+        f"{PAGE}'s jobs:{name} table is stale; regenerate it with "
+        f"scripts/dry_run_jobs.py --configfile {' '.join(configfiles)} --update {PAGE} "
         f"--name {name}"
     )
 
 
 def test_the_paper_preset_runs_five_models(dry_run_jobs):
-    # Parsed from the README's table: 5 models x 4 iterations x 50 shards, x 5 conditions x 10.
-    text = (REPO / "README.md").read_text()
+    # Parsed from the page's table: 5 models x 4 iterations x 50 shards, x 5 conditions x 10.
+    text = (REPO / PAGE).read_text()
     block = text.split("<!-- jobs:paper -->\n", 1)[1].split("<!-- /jobs -->", 1)[0]
     rows = dict(line.strip("|").replace(" ", "").split("|") for line in block.splitlines()[2:])
     assert rows["collect_dagger"] == "1,000" and rows["train_dagger"] == "20"
@@ -45,14 +47,12 @@ def test_the_paper_preset_runs_five_models(dry_run_jobs):
 
 
 def test_update_replaces_only_its_own_block(dry_run_jobs, tmp_path):
-    readme = tmp_path / "README.md"
-    readme.write_text(
-        "a\n<!-- jobs:x -->\n<!-- /jobs -->\nb\n<!-- jobs:y -->\nold\n<!-- /jobs -->\n"
-    )
-    assert dry_run_jobs.update(readme, "y", "| new |")
-    assert readme.read_text() == (
+    page = tmp_path / "page.md"
+    page.write_text("a\n<!-- jobs:x -->\n<!-- /jobs -->\nb\n<!-- jobs:y -->\nold\n<!-- /jobs -->\n")
+    assert dry_run_jobs.update(page, "y", "| new |")
+    assert page.read_text() == (
         "a\n<!-- jobs:x -->\n<!-- /jobs -->\nb\n<!-- jobs:y -->\n| new |\n<!-- /jobs -->\n"
     )
-    assert not dry_run_jobs.update(readme, "y", "| new |")
+    assert not dry_run_jobs.update(page, "y", "| new |")
     with pytest.raises(SystemExit, match="no '<!-- jobs:z -->'"):
-        dry_run_jobs.update(readme, "z", "| t |")
+        dry_run_jobs.update(page, "z", "| t |")

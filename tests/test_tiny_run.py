@@ -219,3 +219,27 @@ def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
     assert {rule: keys for rule, keys in unread.items() if keys} == {}
     for rule, keys in READ_ELSEWHERE.items():
         assert keys <= passed[rule] and not keys & read[rule], rule
+
+
+def test_the_run_is_a_provenance_run_crate_of_every_sidecar(tiny_run, tmp_path):
+    from .test_crate import validate
+
+    results = tiny_run / "results"
+    crate = json.loads((results / "ro-crate-metadata.json").read_text())
+    entities = {entity["@id"]: entity for entity in crate["@graph"]}
+    sidecars = [
+        path
+        for path in results.rglob("*.prov.json")
+        if path.name != "ro-crate-metadata.json.prov.json"  # the crate's own
+    ]
+    assert len(sidecars) > 300
+    for sidecar in sidecars:
+        record = json.loads(sidecar.read_text())
+        name = str(sidecar.relative_to(results))[: -len(".prov.json")]
+        assert entities[name]["sha256"] == record["output_sha256"], name
+        assert entities[name]["contentSize"] == str(record["output_size"]), name
+    jobs = [e for e in entities.values() if e["@type"] == "CreateAction" and e["@id"] != "#run"]
+    assert all(job["startTime"] <= job["endTime"] for job in jobs)
+    assert {"@id": "table1.tex"} in entities["#run"]["result"]
+    report = validate(results, tmp_path)
+    assert report["passed"] is True and report["issues"] == [], report["issues"][:3]

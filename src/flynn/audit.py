@@ -4,11 +4,15 @@ Each output has ``<file>.prov.json`` (flynn.provenance) with its own sha256 and 
 every input at the time it was made. The audit checks, for every file in the lineage, that
 the file exists, that its content still has the hash its sidecar recorded, and that each of
 its inputs still has the hash recorded when it was consumed; then it recurses into the inputs.
+
+The records can also come from the run's RO-Crate (``results/ro-crate-metadata.json``,
+flynn.crate): each file's sha256 and the job (CreateAction) that made it from its inputs.
 """
 
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +29,7 @@ class Node:
     """One file of the lineage and what the audit found."""
 
     path: str
-    status: str = OK  # ok | missing | changed | no sidecar | unreadable sidecar
+    status: str = OK  # ok | missing | changed | no sidecar | unreadable sidecar | not in crate
     detail: str = ""
     rule: str | None = None
     wildcards: dict[str, Any] = field(default_factory=dict)
@@ -54,6 +58,7 @@ class AuditReport:
     order: list[str]
     first_broken: str | None
     broken_since: str | None = None
+    crate: str | None = None  # the RO-Crate the records came from (None: the sidecars)
 
     @property
     def ok(self) -> bool:
@@ -65,6 +70,7 @@ class AuditReport:
             "ok": self.ok,
             "first_broken": self.first_broken,
             "broken_since": self.broken_since,
+            "crate": self.crate,
             "files": [
                 {
                     "path": n.path,
@@ -89,11 +95,52 @@ def _resolve(path: str, root: Path) -> Path:
     return candidate if candidate.is_absolute() else root / candidate
 
 
-def audit(target: str | Path, root: str | Path = ".") -> AuditReport:
+# What a lineage's records come from: a path -> (its record, or None with why not).
+Lookup = Callable[[str], tuple[Mapping[str, Any] | None, str, str]]
+
+
+def _sidecar_lookup(root: Path) -> Lookup:
+    def lookup(path: str) -> tuple[Mapping[str, Any] | None, str, str]:
+        sidecar = sidecar_path(_resolve(path, root))
+        if not sidecar.is_file():
+            return None, "no sidecar", f"{sidecar.name} not found"
+        try:
+            return json.loads(sidecar.read_text(encoding="utf-8")), OK, ""
+        except (OSError, ValueError) as error:
+            return None, "unreadable sidecar", str(error).splitlines()[0]
+
+    return lookup
+
+
+def _crate_lookup(crate: Path, root: Path) -> Lookup:
+    from flynn.crate import lineage_records
+
+    records = lineage_records(crate, root)
+
+    def lookup(path: str) -> tuple[Mapping[str, Any] | None, str, str]:
+        record = records.get(Path(os.path.normpath(path)).as_posix())
+        if record is None:
+            return None, "not in crate", f"no CreateAction of {crate.name} made it"
+        return record, OK, ""
+
+    return lookup
+
+
+def audit(
+    target: str | Path, root: str | Path = ".", crate: str | Path | None = None
+) -> AuditReport:
     """Audit the lineage of ``target``; paths in sidecars are relative to ``root`` (the
-    directory Snakemake ran in)."""
+    directory Snakemake ran in). With ``crate`` (a run's ro-crate-metadata.json, relative to
+    ``root`` as the paths are) the records are the crate's, not the sidecars'."""
     root = Path(root)
     target = str(target)
+    lookup = (
+        _sidecar_lookup(root) if crate is None else _crate_lookup(_resolve(str(crate), root), root)
+    )
+    if crate is not None:
+        # The crate names files by normalised paths; so does the report.
+        target = Path(os.path.normpath(target)).as_posix()
+    recorder = "its sidecar" if crate is None else Path(crate).name
     hashes: dict[str, str | None] = {}
 
     def current_hash(path: str) -> str | None:
@@ -113,22 +160,15 @@ def audit(target: str | Path, root: str | Path = ".") -> AuditReport:
         nodes[path] = node
         order.append(path)
         digest = current_hash(path)
-        sidecar = sidecar_path(_resolve(path, root))
         if digest is None:
             node.status, node.detail = "missing", "file not found"
-        elif not sidecar.is_file():
-            node.status, node.detail = "no sidecar", f"{sidecar.name} not found"
         else:
-            try:
-                record = json.loads(sidecar.read_text(encoding="utf-8"))
-            except (OSError, ValueError) as error:
-                node.status, node.detail = "unreadable sidecar", str(error).splitlines()[0]
-                record = None
+            record, node.status, node.detail = lookup(path)
             if record is not None:
                 _fill(node, record)
                 if record.get("output_sha256") != digest:
                     node.status = "changed"
-                    node.detail = "content differs from the hash its sidecar recorded"
+                    node.detail = f"content differs from the hash {recorder} recorded"
                 for name, recorded in record.get("inputs", {}).items():
                     now = current_hash(name)
                     if now != recorded:
@@ -143,7 +183,7 @@ def audit(target: str | Path, root: str | Path = ".") -> AuditReport:
 
     visit(target)
     file, since = broken[0] if broken else (None, None)
-    return AuditReport(target, nodes, order, file, since)
+    return AuditReport(target, nodes, order, file, since, crate=str(crate) if crate else None)
 
 
 def _fill(node: Node, record: Mapping[str, Any]) -> None:
@@ -165,9 +205,9 @@ def describe_break(report: AuditReport) -> str:
         return f"{node.path}: {node.status} ({node.detail})"
     parent = report.nodes[report.broken_since]
     how = parent.stale_inputs[report.first_broken]
+    where = report.crate or f"{parent.path}.prov.json"
     return (
-        f"{report.first_broken}: {how} since {parent.path} was made from it "
-        f"(recorded by {parent.path}.prov.json)"
+        f"{report.first_broken}: {how} since {parent.path} was made from it (recorded by {where})"
     )
 
 

@@ -99,22 +99,55 @@ def cmd_stats(args: argparse.Namespace) -> int:
     return 0
 
 
+def _audit_targets(args: argparse.Namespace) -> tuple[Path | None, list[str]]:
+    """The crate (None: the sidecars) and the files to audit: a crate given first, or with
+    --crate, is read instead of the sidecars; a crate alone audits every result of its run."""
+    from flynn.crate import CRATE_NAME, run_results
+
+    files = list(args.files)
+    crate = args.crate
+    if crate is None and Path(files[0]).name == CRATE_NAME:
+        crate = Path(files.pop(0))
+    if crate is not None and not files:
+        files = run_results(crate if crate.is_absolute() else args.root / crate, args.root)
+        if not files:
+            raise FlynnError(f"{crate}: the run (#run) has no results to audit")
+    if not files:
+        raise FlynnError("flynn audit: name a result file, or a crate (ro-crate-metadata.json)")
+    return crate, files
+
+
 def cmd_audit(args: argparse.Namespace) -> int:
     from flynn.audit import audit, describe_break, render_tree
 
-    report = audit(args.file, args.root)
+    crate, files = _audit_targets(args)
+    reports = [audit(file, args.root, crate=crate) for file in files]
     if args.json:
-        print(json.dumps(report.to_json(), indent=2))
-    else:
-        render_tree(report)
-        files = len(report.order)
-        if report.ok:
-            print(f"audit: {files} files, every hash matches")
-        else:
-            print(f"audit: BROKEN: {describe_break(report)}")
-    if not report.ok:
-        print(f"flynn audit: {describe_break(report)}", file=sys.stderr)
-    return 0 if report.ok else 1
+        data = [report.to_json() for report in reports]
+        print(json.dumps(data[0] if len(data) == 1 else data, indent=2))
+    for report in reports:
+        if not args.json:
+            render_tree(report)
+            files_seen = len(report.order)
+            if report.ok:
+                print(f"audit: {files_seen} files, every hash matches")
+            else:
+                print(f"audit: BROKEN: {describe_break(report)}")
+        if not report.ok:
+            print(f"flynn audit: {describe_break(report)}", file=sys.stderr)
+    return 0 if all(report.ok for report in reports) else 1
+
+
+def cmd_crate(args: argparse.Namespace) -> int:
+    from flynn.crate import write_crate
+
+    target = write_crate(args.results, args.out)
+    graph = json.loads(target.read_text(encoding="utf-8"))["@graph"]
+    types = [{e["@type"]} if isinstance(e["@type"], str) else set(e["@type"]) for e in graph]
+    jobs = sum(1 for kinds in types if "CreateAction" in kinds) - 1  # less the run's own
+    files = sum(1 for kinds in types if "File" in kinds)
+    print(f"{jobs} jobs, {files} files, {len(graph)} entities -> {target}")
+    return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -357,7 +390,8 @@ def _add_models_commands(commands: Commands) -> None:
 
 
 def _add_provenance_commands(commands: Commands) -> None:
-    """flynn prov / audit / compare / manifest: where results come from and how runs differ."""
+    """flynn prov / audit / crate / compare / manifest: where results come from and how runs
+    differ."""
     sub = commands.add_parser("prov", help="show the provenance sidecar of a result file")
     sub.add_argument("file", type=Path)
     sub.add_argument("--json", action="store_true")
@@ -369,12 +403,35 @@ def _add_provenance_commands(commands: Commands) -> None:
         description="Exit 0 when every file of the lineage matches its recorded hashes; 1 and "
         "the first broken link otherwise.",
     )
-    sub.add_argument("file", help="a result file, e.g. results/table1.tex")
+    sub.add_argument(
+        "files",
+        nargs="+",
+        metavar="FILE",
+        help="a result file, e.g. results/table1.tex (several: each is audited); a crate "
+        "(results/ro-crate-metadata.json) first: its records instead of the sidecars, and "
+        "alone, every result of its run",
+    )
+    sub.add_argument(
+        "--crate", type=Path, help="audit through this RO-Crate instead of the sidecars"
+    )
     sub.add_argument(
         "--root", type=Path, default=Path("."), help="where Snakemake ran (default: here)"
     )
     sub.add_argument("--json", action="store_true", help="machine-readable report")
     sub.set_defaults(run=cmd_audit)
+
+    sub = commands.add_parser(
+        "crate",
+        help="write the Workflow Run RO-Crate of a results folder from its sidecars",
+        description="Writes RESULTS/ro-crate-metadata.json (Provenance Run Crate 0.5): every "
+        "job of the run as a CreateAction with its inputs, outputs, parameters and times, "
+        "every file with its sha256, read from the provenance sidecars alone.",
+    )
+    sub.add_argument("results", type=Path, help="the run's results folder")
+    sub.add_argument(
+        "--out", type=Path, help="where to write it (default: RESULTS/ro-crate-metadata.json)"
+    )
+    sub.set_defaults(run=cmd_crate)
 
     sub = commands.add_parser(
         "compare",

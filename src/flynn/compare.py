@@ -25,8 +25,9 @@ from flynn.numerics import differences
 from flynn.provenance import SIDECAR_SUFFIX, build_manifest
 
 REFERENCE_VERSION = 1
-# Records about the run rather than results of it (the manifest holds creation times).
-NOT_COMPARED = ("provenance/manifest.json",)
+# Records about the run rather than results of it: the manifest and the RO-Crate gather every
+# sidecar with its run's own times, and each file they list is compared by itself.
+NOT_COMPARED = ("provenance/manifest.json", "ro-crate-metadata.json")
 # What a record says about the code that ran, compared field by field.
 # The commit is stamped into figures and Table 1's caption, so it alone can change their bytes.
 CODE_FIELDS = ("src_flynn_sha256", "environment_lock_sha256", "packages", "python", "git")

@@ -102,6 +102,7 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     "plot_pca": ("connectome.source",),
     "summarise_pca": ("connectome.source",),
     "collect_provenance": (),
+    "write_crate": (),
 }
 # DAgger keys a model job does not read: the other family's sections, the run's model list and
 # its list of training runs.

@@ -3,6 +3,9 @@ resolved configuration with it.
 
 A preset that names itself ``paper`` must match every entry; any other preset's deviations are
 listed (and counted in Table 1's caption), so nothing about a laptop run differs silently.
+
+Each entry's ``source`` names the entries of docs/sources.md the value rests on, by number
+(``P11`` = the paper, ``C5`` = the authors' code, ``D2`` = the FlyWire data; see ``cited``).
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +27,9 @@ from flynn.errors import ConfigError
 MODELS = roster.names()
 
 PROTOCOL_RELATIVE_PATH = Path("workflow/schemas/protocol.yaml")
+# The page a source's entry numbers point into: entry P11 is docs/sources.md#p11.
+SOURCES_RELATIVE_PATH = Path("docs/sources.md")
+CITATION = re.compile(r"\b([PCD])([1-9][0-9]*)\b")
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,12 @@ class Comparison:
     @property
     def same(self) -> bool:
         return _same(self.paper, self.ours)
+
+
+def cited(source: str) -> list[str]:
+    """The docs/sources.md anchors a source string cites, in order: "P11, C5: ..." ->
+    ["p11", "c5"]."""
+    return [f"{series.lower()}{number}" for series, number in CITATION.findall(source)]
 
 
 def load_protocol(path: str | Path | None = None) -> list[Entry]:
@@ -175,7 +188,7 @@ def render(rows: Sequence[Comparison]) -> str:
         text = _show(value)
         return text if not same or len(text) <= CELL_WIDTH else text[: CELL_WIDTH - 3] + "..."
 
-    table = [("key", "paper", "this configuration", "", "source")]
+    table = [("key", "paper", "this configuration", "", f"source ({SOURCES_RELATIVE_PATH})")]
     table += [
         (
             r.key,

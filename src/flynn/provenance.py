@@ -22,7 +22,9 @@ from flynn.io import read_json, sha256_file, write_json
 from flynn.numerics import fingerprint_sha256
 
 SIDECAR_SUFFIX = ".prov.json"
-SIDECAR_VERSION = 2  # 2: the numerical environment (numerics, numerics_sha256)
+# 2: the numerical environment (numerics, numerics_sha256); 3: started_utc, output_size.
+# Readers take every version: a field a version lacks reads as absent (flynn.crate).
+SIDECAR_VERSION = 3
 
 # Distributions whose versions can change a number; read from metadata, nothing is imported.
 TRACKED_PACKAGES = (
@@ -108,6 +110,20 @@ def package_versions(names: Iterable[str] = TRACKED_PACKAGES) -> dict[str, str |
     return versions
 
 
+def process_started_utc() -> str | None:
+    """When this process started (UTC, seconds), or None where that cannot be read.
+
+    Snakemake runs each job's script in a process of its own, so this is when the job
+    started, its imports included (what Snakemake's benchmark times too)."""
+    try:
+        import psutil  # a dependency of Snakemake, present wherever a job runs
+
+        started = psutil.Process().create_time()
+    except Exception:  # no psutil, or no /proc: the start is then simply not recorded
+        return None
+    return dt.datetime.fromtimestamp(started, dt.UTC).isoformat(timespec="seconds")
+
+
 def _jsonable(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {str(k): _jsonable(v) for k, v in value.items()}
@@ -149,11 +165,13 @@ def build_record(
     repo: str | Path | None = None,
     extra: Mapping[str, Any] | None = None,
     numerics: Mapping[str, Any] | None = None,
+    started_utc: str | None = None,
 ) -> dict[str, Any]:
     """The provenance record shared by all outputs of one job (outputs add their own hash).
 
     ``numerics`` is the job's numerical environment (flynn.numerics.fingerprint), recorded
-    with its hash so that two records can be told apart by it alone."""
+    with its hash so that two records can be told apart by it alone. ``started_utc`` is when
+    the job started (default: when this process did, :func:`process_started_utc`)."""
     input_hashes = {str(Path(p)): sha256_file(p) for p in inputs}
     return {
         "sidecar_version": SIDECAR_VERSION,
@@ -169,16 +187,23 @@ def build_record(
         "numerics": _jsonable(dict(numerics)) if numerics is not None else None,
         "numerics_sha256": fingerprint_sha256(numerics) if numerics is not None else None,
         "extra": _jsonable(dict(extra or {})),
+        "started_utc": started_utc or process_started_utc(),
         "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
     }
 
 
 def write_sidecars(outputs: Iterable[str | Path], record: Mapping[str, Any]) -> list[Path]:
-    """Write one sidecar per output: the shared record plus the output's own path and sha256."""
+    """Write one sidecar per output: the shared record plus the output's own path, sha256 and
+    size in bytes."""
     written = []
     for output in outputs:
         output = Path(output)
-        entry = {**record, "output": str(output), "output_sha256": sha256_file(output)}
+        entry = {
+            **record,
+            "output": str(output),
+            "output_sha256": sha256_file(output),
+            "output_size": output.stat().st_size,
+        }
         target = sidecar_path(output)
         write_json(target, entry)
         written.append(target)

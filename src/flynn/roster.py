@@ -32,8 +32,8 @@ class UnknownModelError(FlynnError, ValueError):
 
 @dataclass(frozen=True)
 class Costs:
-    """What a model's jobs cost, measured on the default preset with two cores (README,
-    "Speed and memory, measured"). They order jobs and size memory requests; no result
+    """What a model's jobs cost, measured on the default preset with two cores (docs/performance.md,
+    "The default DAG"). They order jobs and size memory requests; no result
     depends on them."""
 
     seconds_per_iteration: int  # job-seconds of one DAgger iteration (collection + training)

@@ -26,7 +26,7 @@ def test_downsampling_keeps_eyes_apart_and_averages():
 )
 def test_parameter_counts_match_the_authors_models(base_config, name, expected):
     policy = build_policy(name, base_config)
-    assert policy.parameter_count() == expected  # reference-facts: 5.22 M and 3.94 M
+    assert policy.parameter_count() == expected  # docs/sources.md#c9: 5.22 M and 3.94 M
     assert policy.features[0][0].in_channels == 1
 
 

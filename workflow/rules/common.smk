@@ -191,8 +191,8 @@ def cumulative_shards(wildcards):
 # evaluations and analysis), and the run ends when the chain with the most work left ends. So a
 # job's priority is the work of its chain still ahead of it, in seconds (critical-path
 # scheduling): the job-seconds per DAgger iteration and for the evaluations (with the PCA) of
-# each model, measured on the default preset with two cores (README, "Speed and memory,
-# measured"; the roster's costs). Priorities order jobs only; results never depend on them.
+# each model, measured on the default preset with two cores (docs/performance.md,
+# "The default DAG"; the roster's costs). Priorities order jobs only; results never depend on them.
 # Below the connectome stage's priority (connectome.smk), which every connectome chain waits on.
 def model_chain_priority(wildcards):
     """Seconds of its model's chain still ahead of the job (iterations left, then the

@@ -18,3 +18,21 @@ rule collect_provenance:
         config=job_config("collect_provenance"),
     script:
         "../scripts/collect_provenance.py"
+
+
+# The run as a Provenance Run Crate (flynn.crate), from the same sidecars as the manifest.
+rule write_crate:
+    input:
+        f"{RESULTS}/provenance/manifest.json",
+    output:
+        f"{RESULTS}/ro-crate-metadata.json",
+    log:
+        log_path("write_crate"),
+    benchmark:
+        benchmark_path("write_crate")
+    conda:
+        ENV
+    params:
+        config=job_config("write_crate"),
+    script:
+        "../scripts/write_crate.py"

@@ -1,5 +1,5 @@
 """Comparisons over independent training runs: rliable-style aggregate metrics (Agarwal et al.
-2021; the rliable library itself does not import under the lock's pandas, see the README) and
+2021; the rliable library itself does not import under the lock's pandas, see docs/tracking.md) and
 the training curves of every model and run.
 
 Aggregate: each training run's success rate per evaluation condition is one score (runs x

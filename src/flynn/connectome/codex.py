@@ -1,4 +1,4 @@
-"""The FlyWire Codex v783 file formats: names and exact headers (shared/data-sources.md), and
+"""The FlyWire Codex v783 file formats: names and exact headers (docs/sources.md#d1), and
 the check that a downloaded file is a whole, well-formed table of its kind."""
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ LOGGER = logging.getLogger("flynn.flywire")
 
 CODEX_V783_BASE_URL = "https://storage.googleapis.com/flywire-data/codex/data/fafb/783/"
 
-# Published for the v783 Codex files (see shared/data-sources.md); verified on every download.
+# Published for the v783 Codex files (docs/sources.md#d4); verified on every download.
 PINNED_SHA256: Mapping[str, str] = {
     "neurons.csv.gz": "6a6b3759e635f0f35a677d169052362131ec61d95f55919298b55c43fce4e719",
     "coordinates.csv.gz": "14337121f451f98c2576cee72c24409ada5aaf7948b7c7ca8de9040296840e05",

@@ -50,14 +50,15 @@ from flynn.io import read_csv_table
 
 LOGGER = logging.getLogger("flynn.prepare")
 
-# Figures the paper reports for FlyWire v783 (>= 5 synapses).
+# Figures the paper reports for FlyWire v783 (>= 5 synapses; docs/sources.md#p3); the
+# descending count is v783's own (docs/sources.md#d3).
 PAPER_V783 = {
     "neurons": 139_255,
     "connections": 5_342_445,
     "sparsity_percent": 99.9725,
     "descending": 1_303,
 }
-# The authors' port populations (their CSV row counts, reference facts 1): L neurons are L1 +
+# The authors' port populations (their CSV row counts, docs/sources.md#c3): L neurons are L1 +
 # L2 + L3 of one eye.
 AUTHORS_POPULATIONS = {
     "L_left": 2_208,
@@ -560,7 +561,7 @@ def _flywire_comparison(stats: dict[str, Any]) -> dict[str, Any]:
             }
             for key, value in PAPER_V783.items()
         },
-        # The authors' port lists (reference facts 1), beside this selection's counts.
+        # The authors' port lists (docs/sources.md#c3), beside this selection's counts.
         "authors_populations": {
             key: {
                 "pipeline": ports.get(key, 0),

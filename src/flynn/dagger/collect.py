@@ -28,8 +28,8 @@ def steering_noise(
 ) -> float:
     """Held steering perturbation: a new draw at the start of each period, on for ``hold``
     steps, off for the rest of the period. The paper gives the *average* amplitude (0.5 x max
-    wheel speed in iteration 1), so draws are uniform in (-2a, 2a): mean |noise| = a (the
-    authors' code drew uniform(-a, a), mean a / 2)."""
+    wheel speed in iteration 1, docs/sources.md#p13), so draws are uniform in (-2a, 2a): mean
+    |noise| = a (the authors' code drew uniform(-a, a), mean a / 2: docs/sources.md#c11)."""
     phase = step % period
     if amplitude <= 0 or phase >= hold:
         return 0.0

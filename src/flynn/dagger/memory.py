@@ -5,8 +5,8 @@ unroll`` steps) in autograd: the CNNs keep every backbone activation of every fr
 connectome models one state vector of every neuron per step and chunk. So the peak is a base
 (interpreter, libraries, the model and its optimiser, the DAgger pool) plus a cost per
 chunk-step, per neuron for the connectome models. The coefficients are fitted to peaks measured
-by Snakemake's benchmarks at two sizes (README, "Running at paper scale"); the allocator keeps
-freed memory in the process (flynn.allocator), which they include.
+by Snakemake's benchmarks at two sizes (docs/paper-scale.md, "The paper's sizes, run here");
+the allocator keeps freed memory in the process (flynn.allocator), which they include.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Behaviour categories of an episode, cut into training chunks (reference facts section 6).
+"""Behaviour categories of an episode, cut into training chunks: the paper's five categories
+(docs/sources.md#p14), cut as the authors' trainer cuts them (docs/sources.md#c6).
 
 * start: the first chunk of the episode;
 * collision: chunks covering 100 steps before to 130 after each collision point (points closer

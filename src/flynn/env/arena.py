@@ -1,9 +1,9 @@
 """The arena: constants, the per-episode layout (a pure function of the seed) and the MJCF.
 
-Constants follow the authors' environment (shared/reference-facts.md section 4): a 14 x 14 m
-walled arena, 20 cylinders of radius 0.4 m and 1.6 m height at least 1.5 m apart, start and
-goal at least 1.2 m from every obstacle centre and more than 4.667 m (2/3 of the 7 m
-half-extent) apart.
+The paper fixes a 14 x 14 m walled arena with 20 cylinders of radius 0.4 m
+(docs/sources.md#p8); the other constants follow the authors' environment
+(docs/sources.md#c10): cylinders 1.6 m high and at least 1.5 m apart, start and goal at least
+1.2 m from every obstacle centre and more than 4.667 m (2/3 of the 7 m half-extent) apart.
 The robot is differential drive with velocity-controlled wheels (the paper's wheel command,
 not the authors' torque motors) and frictionless front and rear ball casters. Each wheel
 touches the floor through a sphere (one clean contact point; a cylinder-plane contact jitters

@@ -1,7 +1,7 @@
 """torchvision's ImageNet weights for the CNN backbones, downloaded by ``flynn.download``
 (streamed, resumable, sha256-verified, renamed only when whole).
 
-The authors built both backbones with torchvision's DEFAULT weights (reference facts 8):
+The authors built both backbones with torchvision's DEFAULT weights (docs/sources.md#c8):
 EfficientNet-B0 IMAGENET1K_V1 and MobileNetV3-large IMAGENET1K_V2; the 1-channel stem is
 re-initialised afterwards (``VisionGRU``). torchvision names each file after the first eight
 hex digits of its sha256, and checks only those; here the whole hash is pinned where it is

@@ -26,7 +26,7 @@ warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta"
 # Columns of X per CSR product on the CPU. Each CSR row gathers the rows of X its columns
 # name; for a random-looking wiring those rows lie all over X, and a narrow block of X stays
 # in cache where the whole does not (139,255 x 64 floats are 36 MB). Measured on the
-# full-size synthetic fly (5.3 M edges, one thread, README "Running at paper scale"). Every
+# full-size synthetic fly (5.3 M edges, one thread, docs/paper-scale.md). Every
 # output column is the same dot products in the same order either way, so the result is
 # bitwise the same (tested).
 CPU_COLUMN_BLOCK = 8

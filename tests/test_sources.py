@@ -1,0 +1,184 @@
+"""docs/sources.md is where every outside fact a value rests on can be read: each citation of it
+in the repository (links ``docs/sources.md#c5`` anywhere, entry numbers ``C5`` in the protocol's
+sources) names an entry that exists, every entry is cited, and no file points a reader at what
+they cannot open (private notes, issue numbers)."""
+
+import re
+import subprocess
+
+import pytest
+
+from flynn import protocol
+
+from .conftest import REPO
+
+SOURCES = REPO / protocol.SOURCES_RELATIVE_PATH
+ANCHOR = re.compile(r'<a id="([^"]+)"></a>')
+ENTRY = re.compile(r'^<a id="([^"]+)"></a>\n### ([PCD][1-9][0-9]*)\. \S', re.MULTILINE)
+HEADING = re.compile(r"^### ", re.MULTILINE)
+# A link into the page from anywhere (README, docs, code comments), and within the page itself.
+LINK = re.compile(r"sources\.md#([A-Za-z0-9_-]+)")
+OWN_LINK = re.compile(r"\]\(#([A-Za-z0-9_-]+)\)")
+# Citations a reader of the repository cannot follow.
+UNREADABLE = re.compile(
+    "|".join(
+        (
+            r"\bfacts\s+(?:section\s+|§\s*|#)?\d",  # the private notes, by section
+            r"\breference[\s_-]+facts\b",  # ... by name
+            r"\bshared/(?:paper/|data-sources|reference)",  # files outside the repository
+            r"\bissues?\s+#?\d",  # an issue number standing in for a reason
+        )
+    ),
+    re.IGNORECASE,
+)
+# The keys whose value the paper states: their sources cite the paper, not only the code.
+PAPER_STATED = (
+    "code.flynn.env.arena.GOAL_RADIUS",
+    "code.flynn.env.arena.N_OBSTACLES",
+    "code.flynn.env.arena.OBSTACLE_RADIUS",
+    "code.flynn.env.arena.ARENA_HALF",
+    "code.flynn.env.arena.CONTROL_DT",
+    "code.flynn.env.arena.IMAGE_SIZE",
+    "code.flynn.env.arena.CAMERA_FOV_DEG",
+    "dagger.max_steps",
+    "dagger.accumulation",
+    "evaluation.max_steps",
+)
+
+
+def anchors(page: str) -> set[str]:
+    return set(ANCHOR.findall(page))
+
+
+def citation_problems(texts: dict[str, str], known: set[str]) -> list[str]:
+    """One line per link into docs/sources.md that names no entry, and per unreadable citation;
+    ``texts`` maps a file's path to its text."""
+    problems = []
+    for path, text in texts.items():
+        own = OWN_LINK.findall(text) if path == str(protocol.SOURCES_RELATIVE_PATH) else []
+        for anchor in LINK.findall(text) + own:
+            if anchor not in known:
+                problems.append(f"{path}: sources.md#{anchor} is no entry of docs/sources.md")
+        for match in UNREADABLE.finditer(text):
+            line = text.count("\n", 0, match.start()) + 1
+            problems.append(f"{path}:{line}: {match.group(0)!r} cites what a reader cannot open")
+    return problems
+
+
+def source_problems(entries: list[protocol.Entry], known: set[str]) -> list[str]:
+    """One line per protocol source that cites no entry (unless it is beyond the paper) or one
+    that does not exist."""
+    problems = []
+    for entry in entries:
+        cited = protocol.cited(entry.source)
+        if not cited and not entry.source.startswith("beyond the paper"):
+            problems.append(f"{entry.key}: source {entry.source!r} cites no docs/sources.md entry")
+        problems += [
+            f"{entry.key}: source cites {anchor.upper()}, no entry of docs/sources.md"
+            for anchor in cited
+            if anchor not in known
+        ]
+    return problems
+
+
+def _repository_texts() -> dict[str, str]:
+    """Tracked and new (not ignored) files of the checkout, the text ones."""
+    try:
+        listed = subprocess.run(
+            ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+            cwd=REPO,
+            capture_output=True,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    texts = {}
+    for name in sorted(set(listed.decode().split("\0")) - {""}):
+        path = REPO / name
+        if not path.is_file():  # deleted in the work tree
+            continue
+        data = path.read_bytes()
+        if b"\0" in data:
+            continue
+        try:
+            texts[name] = data.decode("utf-8")
+        except UnicodeDecodeError:
+            continue
+    return texts
+
+
+@pytest.fixture(scope="module")
+def page() -> str:
+    return SOURCES.read_text()
+
+
+@pytest.fixture(scope="module")
+def texts() -> dict[str, str]:
+    return _repository_texts()
+
+
+@pytest.fixture(scope="module")
+def entries() -> list[protocol.Entry]:
+    return protocol.load_protocol(REPO / protocol.PROTOCOL_RELATIVE_PATH)
+
+
+def test_every_entry_has_its_anchor_once(page):
+    found = ENTRY.findall(page)
+    assert len(found) == len(HEADING.findall(page)), "an entry heading without its anchor"
+    assert all(anchor == number.lower() for anchor, number in found)
+    assert len(set(found)) == len(found) == len(ANCHOR.findall(page))
+    for series in "PCD":  # numbered 1, 2, ... in order, none skipped
+        numbers = [int(n[1:]) for _, n in found if n[0] == series]
+        assert numbers == list(range(1, len(numbers) + 1)), series
+
+
+def test_every_citation_resolves_and_none_is_unreadable(page, texts):
+    assert str(protocol.SOURCES_RELATIVE_PATH) in texts
+    assert citation_problems(texts, anchors(page)) == []
+
+
+def test_every_protocol_source_cites_existing_entries(page, entries):
+    assert source_problems(entries, anchors(page)) == []
+
+
+def test_values_the_paper_states_cite_the_paper(entries):
+    by_key = {entry.key: entry for entry in entries}
+    for key in PAPER_STATED:
+        cited = protocol.cited(by_key[key].source)
+        assert cited and cited[0].startswith("p"), (key, by_key[key].source)
+
+
+def test_every_entry_is_cited(page, texts, entries):
+    citing = set(texts) - {str(protocol.SOURCES_RELATIVE_PATH), "tests/test_sources.py"}
+    cited = {anchor for path in citing for anchor in LINK.findall(texts[path])}
+    cited |= {anchor for entry in entries for anchor in protocol.cited(entry.source)}
+    assert sorted(anchors(page) - cited) == []
+
+
+def test_the_checks_catch_a_bad_citation(page):
+    known = anchors(page)
+    assert "c5" in known
+    good = {"a.py": "# the authors' trainer (docs/sources.md#c5)"}
+    assert citation_problems(good, known) == []
+    page_link = "docs/sources" + ".md#"  # in pieces: this file's own citations are checked too
+    missing = {"a.py": f"# {page_link}c999", "README.md": f"[P1]({page_link}P1)"}
+    assert len(citation_problems(missing, known)) == 2  # no such entry; anchors are lower case
+    own = {str(protocol.SOURCES_RELATIVE_PATH): "as [C99](#c99) says"}
+    assert len(citation_problems(own, known)) == 1
+    # Built from pieces, so that this file itself holds none of them.
+    for text in ("the " + "facts" + " 7", "reference" + "-facts", "before " + "issue" + " 17"):
+        assert len(citation_problems({"b.py": f"# {text}\n"}, known)) == 1, text
+    bad = [
+        protocol.Entry("a", 1, "C5, P99: no such paper entry"),
+        protocol.Entry("b", 1, "a value with no source"),
+        protocol.Entry("c", 1, "beyond the paper: a control of our own"),
+    ]
+    assert source_problems(bad, known) == [
+        "a: source cites P99, no entry of docs/sources.md",
+        "b: source 'a value with no source' cites no docs/sources.md entry",
+    ]
+
+
+def test_a_source_names_its_entries_in_order():
+    assert protocol.cited("P11, C5: batch 64 x accumulation 2 (JO-C, T_BURN 50)") == ["p11", "c5"]
+    assert protocol.cited("beyond the paper: trained as FLYNN") == []

@@ -1,0 +1,15 @@
+"""Adapter: rule write_crate -> flynn.crate.write_crate."""
+
+from pathlib import Path
+
+from flynn.crate import write_crate
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    output = Path(job.output[0])
+    write_crate(output.parent, output)
+    job.logger.info("RO-Crate of %s: %d bytes", output.parent, output.stat().st_size)
+
+
+run_rule(snakemake, body)
