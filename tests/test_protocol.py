@@ -15,6 +15,7 @@ from .conftest import REPO
 # What the laptop preset changes, on purpose (config.yaml's comments say why).
 DEFAULT_DEVIATIONS = {
     "connectome.source",
+    "connectome.flywire.connections_file",  # the schema's default; the synthetic wiring reads none
     "dagger.episodes_per_iteration",
     "dagger.accumulation",
     "dagger.unequal_budgets",
@@ -22,6 +23,20 @@ DEFAULT_DEVIATIONS = {
     *(f"dagger.{m}.learning_rate" for m in protocol.MODELS),
     "evaluation.episodes",
     "models.vision.pretrained",
+}
+
+
+# Where every preset, the paper's included, differs on purpose: the protocol gives each reason.
+DELIBERATE = {
+    "models.connectome.alpha_min",
+    "open.spl_optimal_length",
+    "open.obstacle_friction",
+    "open.wheel_actuators",
+    "code.flynn.expert.vfh_star.VFHConfig.safety_margin",
+    "code.flynn.expert.recovery.RecoveryConfig.back_steps",
+    "code.flynn.expert.recovery.RecoveryConfig.turn_steps",
+    "open.realistic_scene",
+    "open.checkerboard_sky",
 }
 
 
@@ -37,15 +52,36 @@ def test_every_entry_has_a_source_and_names_a_value():
     assert len(rows) == len(entries)
 
 
-def test_the_paper_preset_follows_every_implemented_value(capsys):
-    assert protocol.deviations(_resolved("config/paper.yaml")) == []
+def test_the_paper_preset_follows_every_value_it_gives_no_reason_for(capsys):
+    rows = protocol.compare(_resolved("config/paper.yaml"))
+    assert protocol.undeclared(rows) == []
+    assert {row.key for row in protocol.deviations(_resolved("config/paper.yaml"))} == DELIBERATE
+    assert {row.key for row in protocol.deliberate(rows)} == DELIBERATE
     assert cli.main(["protocol", "--configfile", str(REPO / "config/paper.yaml")]) == 0
     out = capsys.readouterr().out
-    assert "0 deviate" in out and "DEVIATES" not in out
+    assert "DEVIATES" not in out
+    same = len(rows) - len(DELIBERATE)
+    assert (
+        f"# preset paper: {same} of {len(rows)} protocol values as the paper, "
+        f"{len(DELIBERATE)} deliberate deviation(s) (reasons above), 0 deviate"
+    ) in out
+    # docs/paper-scale.md quotes this line: it goes stale with the protocol.
+    summary = next(line for line in out.splitlines() if line.startswith("# preset paper:"))
+    assert summary in (REPO / "docs/paper-scale.md").read_text().splitlines()
+    # Each deliberate deviation is listed once with its reason.
+    assert f"# {len(DELIBERATE)} deliberate deviation(s) from the protocol" in out
+    by_key = {row.key: row for row in rows}
+    for key in DELIBERATE:
+        assert f"#   {key}: {by_key[key].deviation}" in out.splitlines()
+    row = next(line for line in out.splitlines() if line.startswith("open.obstacle_friction "))
+    assert "8" in row and "1" in row and "deliberate" in row
 
 
 def test_the_default_preset_deviates_exactly_where_it_says():
-    assert {row.key for row in protocol.deviations(_resolved())} == DEFAULT_DEVIATIONS
+    rows = protocol.compare(_resolved())
+    assert {row.key for row in protocol.undeclared(rows)} == DEFAULT_DEVIATIONS
+    assert {row.key for row in protocol.deliberate(rows)} == DELIBERATE
+    assert {row.key for row in protocol.deviations(_resolved())} == DEFAULT_DEVIATIONS | DELIBERATE
 
 
 # config/paper-size.yaml on top of config/paper.yaml: the paper's sizes, its counts cut.
@@ -62,7 +98,9 @@ PAPER_SIZE_DEVIATIONS = {
 def test_the_paper_size_overlay_cuts_only_counts(capsys):
     overlays = ("config/paper.yaml", "config/paper-size.yaml")
     resolved = _resolved(*overlays)
-    assert {row.key for row in protocol.deviations(resolved)} == PAPER_SIZE_DEVIATIONS
+    assert {row.key for row in protocol.undeclared(protocol.compare(resolved))} == (
+        PAPER_SIZE_DEVIATIONS
+    )
     # As a user types it: both overlays after one --configfile, as Snakemake takes them.
     assert cli.main(["protocol", "--configfile", *(str(REPO / o) for o in overlays)]) == 0
     out = capsys.readouterr().out
@@ -111,7 +149,9 @@ def test_a_paper_preset_that_deviates_exits_1_naming_the_key(tmp_path, capsys):
 def test_a_non_paper_preset_lists_its_deviations_and_exits_0(capsys):
     assert cli.main(["protocol"]) == 0
     out = capsys.readouterr().out
-    assert f"{len(DEFAULT_DEVIATIONS)} deviate" in out
+    assert f"{len(DELIBERATE)} deliberate deviation(s) (reasons above), " in out
+    assert f", {len(DEFAULT_DEVIATIONS)} deviate\n" in out
+    assert out.count("DEVIATES") == len(DEFAULT_DEVIATIONS)
 
 
 def test_values_compare_by_kind():
@@ -129,6 +169,149 @@ def test_a_bad_protocol_file_is_a_one_line_error(tmp_path):
     unknown = [protocol.Entry("dagger.iteration", 4, "x")]
     with pytest.raises(ConfigError, match=r"'dagger\.iteration': not a configuration value"):
         protocol.compare(_resolved(), unknown)
+
+
+def _write(tmp_path, *lines):
+    path = tmp_path / "protocol.yaml"
+    path.write_text("protocol:\n" + "".join(f"  - {line}\n" for line in lines))
+    return path
+
+
+def test_an_entry_may_carry_a_deviation_and_nothing_else(tmp_path):
+    path = _write(
+        tmp_path,
+        '{key: dagger.iterations, paper: 5, source: "P11", deviation: "a reason"}',
+        '{key: open.thing, paper: a, here: b, source: "P1", deviation: "another"}',
+    )
+    entries = protocol.load_protocol(path)
+    assert [e.deviation for e in entries] == ["a reason", "another"]
+    unknown = _write(tmp_path, '{key: dagger.iterations, paper: 4, source: "P11", reason: "x"}')
+    with pytest.raises(ConfigError) as error:
+        protocol.load_protocol(unknown)
+    assert str(error.value) == (
+        f"{unknown}: protocol entry 0: expected exactly key, paper, source "
+        "(and optionally deviation)"
+    )
+    for empty in ('""', '"  "', "null", "[x]"):
+        bad = _write(
+            tmp_path, f'{{key: dagger.iterations, paper: 5, source: "P11", deviation: {empty}}}'
+        )
+        with pytest.raises(ConfigError) as error:
+            protocol.load_protocol(bad)
+        assert str(error.value) == (
+            f"{bad}: protocol key 'dagger.iterations': deviation must be a non-empty reason"
+        )
+    same = _write(tmp_path, '{key: open.thing, paper: a, here: a, source: "P1", deviation: "x"}')
+    with pytest.raises(ConfigError, match=r"'open\.thing': an open entry's here equals its paper"):
+        protocol.load_protocol(same)
+
+
+def test_a_deliberate_deviation_is_reported_and_does_not_fail_the_paper_preset(tmp_path):
+    path = _write(tmp_path, '{key: dagger.iterations, paper: 5, source: "P11", deviation: "why"}')
+    (row,) = protocol.compare(_resolved("config/paper.yaml"), protocol.load_protocol(path))
+    assert (row.paper, row.ours, row.same, row.deliberate) == (5, 4, False, True)
+    assert protocol.undeclared([row]) == [] and protocol.deliberate([row]) == [row]
+    assert "deliberate" in protocol.render([row]) and "DEVIATES" not in protocol.render([row])
+    assert protocol.render_deliberate([row]) == (
+        "# 1 deliberate deviation(s) from the protocol, each with its reason:\n"
+        "#   dagger.iterations: why"
+    )
+    assert protocol.render_deliberate([]) == ""
+
+
+def test_a_stale_deviation_is_a_one_line_error_naming_the_key(tmp_path):
+    stale = protocol.Entry("dagger.iterations", 4, "P11", deviation="no longer true")
+    with pytest.raises(ConfigError) as error:
+        protocol.compare(_resolved("config/paper.yaml"), [stale])
+    message = str(error.value)
+    assert "\n" not in message
+    assert message == (
+        "workflow/schemas/protocol.yaml: protocol key 'dagger.iterations': the value is the "
+        "paper's (4), so its deviation is stale: remove it"
+    )
+    # A constant of the code is the same in every preset: stale wherever it matches.
+    code = protocol.Entry("code.flynn.env.arena.N_OBSTACLES", 20, "P8", deviation="x")
+    with pytest.raises(ConfigError, match=r"'code\.flynn\.env\.arena\.N_OBSTACLES'.*stale"):
+        protocol.compare(_resolved(), [code])
+    # Another preset may follow the paper where the paper preset does not: no error there.
+    (row,) = protocol.compare(_resolved(), [stale])
+    assert row.same and not row.deliberate
+
+
+def test_the_paper_preset_exits_1_naming_an_undeclared_deviation(tmp_path, capsys):
+    overlay = tmp_path / "alpha.yaml"
+    overlay.write_text(yaml.safe_dump({"models": {"connectome": {"alpha_max": 0.95}}}))
+    code = cli.main(
+        ["protocol", "--configfile", str(REPO / "config/paper.yaml"), "--configfile", str(overlay)]
+    )
+    captured = capsys.readouterr()
+    assert code == 1
+    assert captured.err.strip() == (
+        "flynn protocol: preset 'paper' deviates from the paper's protocol in 1 value(s), "
+        "first models.connectome.alpha_max"
+    )
+    assert ", 1 deviate\n" in captured.out
+
+
+def test_code_keys_name_constants_and_dataclass_defaults():
+    assert protocol._code_value("code.flynn.env.arena.N_OBSTACLES") == 20
+    assert protocol._code_value("code.flynn.expert.vfh_star.VFHConfig.safety_margin") == 0.15
+    # NumPy values as YAML writes them: a float32 array by its shortest decimals.
+    assert protocol._code_value("code.flynn.env.sensors.GRAY_WEIGHTS") == [0.2989, 0.587, 0.114]
+    with pytest.raises(ConfigError, match=r"'code\.flynn\.env\.arena\.NO_SUCH': no such"):
+        protocol._code_value("code.flynn.env.arena.NO_SUCH")
+    with pytest.raises(ConfigError, match="no such derived value"):
+        protocol.compare(_resolved(), [protocol.Entry("derived.nothing", 1, "P1")])
+
+
+def test_derived_values_follow_the_code():
+    from flynn.connectome.smallworld import even_degree
+    from flynn.env import arena
+
+    assert protocol.DERIVED["derived.eyes.binocular_overlap_deg"]() == 10.0
+    assert arena.CAMERA_FOV_DEG / 2 - arena.CAMERA_YAW_DEG == 5.0  # 5 degrees each side
+    assert protocol.DERIVED["derived.smallworld.graph"]() == {"neurons": 139_255, "mean_degree": 78}
+    assert even_degree(5_342_445, 139_255) == 78  # round(76.73) = 77, made even
+    assert protocol.DERIVED["derived.expert.parts"]() == {"planner": "VFH*", "follower": "PID"}
+
+
+def test_the_training_objective_the_protocol_reads_is_the_one_train_builds():
+    import torch
+
+    from flynn.dagger import settings, train
+
+    assert (settings.OPTIMIZER, settings.LOSS) == ("Adam", "MSE")
+    weight = torch.nn.Parameter(torch.zeros(2))
+    assert type(train.OPTIMIZERS[settings.OPTIMIZER]([{"params": [weight]}])) is torch.optim.Adam
+    error = torch.tensor([[[1.0, -2.0], [3.0, 0.0]]])  # (B, T, 2)
+    assert float(train.LOSSES[settings.LOSS](error)) == (1 + 4 + 9 + 0) / 4
+
+
+def test_the_open_entries_describe_the_code_as_it_is():
+    # When the physics changes, these fail: update the protocol's `here` (or drop the entry).
+    import re
+
+    from flynn.env import arena
+
+    mjcf = arena.build_mjcf("checker")
+    obstacle = re.search(r'<geom name="obstacle0"[^>]*>', mjcf).group(0)
+    assert "friction" not in obstacle and '<geom friction="1.0 0.005 0.0001"/>' in mjcf
+    assert re.findall(r'<velocity name="(left|right)" joint="wheel_\1" kv="3"', mjcf) == [
+        "left",
+        "right",
+    ]
+    assert f"{arena.MAX_WHEEL_OMEGA:.2f}" == "20.83" and 'forcerange="-0.5 0.5"' in mjcf
+    assert "<motor" not in mjcf and "skybox" not in mjcf
+    realistic = arena.build_mjcf("realistic")
+    assert 'type="skybox" builtin="gradient"' in realistic
+    assert set(arena.texture_assets("realistic")) == {"grass.png", "gravel.png"}
+    by_key = {e.key: e for e in protocol.load_protocol(REPO / protocol.PROTOCOL_RELATIVE_PATH)}
+    assert by_key["open.obstacle_friction"].here == 1.0
+    assert "velocity servos, kv 3" in by_key["open.wheel_actuators"].here
+    assert "+-20.83 rad/s" in by_key["open.wheel_actuators"].here
+    assert "grass.png" in by_key["open.realistic_scene"].here
+    assert "gradient skybox" in by_key["open.realistic_scene"].here
+    assert by_key["open.checkerboard_sky"].here.startswith("no skybox")
 
 
 def test_the_cost_model_prices_the_protocol_it_checks(monkeypatch):

@@ -42,7 +42,19 @@ PAPER_STATED = (
     "code.flynn.env.arena.CAMERA_FOV_DEG",
     "dagger.max_steps",
     "dagger.accumulation",
+    "dagger.beta",
+    "dagger.noise",
     "evaluation.max_steps",
+    "code.flynn.connectome.prepare.PAPER_V783",
+    "code.flynn.dagger.settings.CATEGORIES",
+    "code.flynn.env.sensors.GRAY_WEIGHTS",
+    "derived.eyes.binocular_overlap_deg",
+    "derived.smallworld.graph",
+    "code.flynn.dagger.settings.OPTIMIZER",
+    "code.flynn.dagger.settings.LOSS",
+    "derived.expert.parts",
+    "open.realistic_scene",
+    "open.spl_optimal_length",
 )
 
 
@@ -67,7 +79,7 @@ def citation_problems(texts: dict[str, str], known: set[str]) -> list[str]:
 
 def source_problems(entries: list[protocol.Entry], known: set[str]) -> list[str]:
     """One line per protocol source that cites no entry (unless it is beyond the paper) or one
-    that does not exist."""
+    that does not exist, and per deviation that gives no reason or cites no existing entry."""
     problems = []
     for entry in entries:
         cited = protocol.cited(entry.source)
@@ -76,6 +88,13 @@ def source_problems(entries: list[protocol.Entry], known: set[str]) -> list[str]
         problems += [
             f"{entry.key}: source cites {anchor.upper()}, no entry of docs/sources.md"
             for anchor in cited
+            if anchor not in known
+        ]
+        if entry.deviation is not None and not str(entry.deviation).strip():
+            problems.append(f"{entry.key}: deviation gives no reason")
+        problems += [
+            f"{entry.key}: deviation cites {anchor.upper()}, no entry of docs/sources.md"
+            for anchor in protocol.cited(str(entry.deviation or ""))
             if anchor not in known
         ]
     return problems
@@ -141,6 +160,15 @@ def test_every_protocol_source_cites_existing_entries(page, entries):
     assert source_problems(entries, anchors(page)) == []
 
 
+def test_every_deviation_gives_its_reason(entries):
+    deliberate = [entry for entry in entries if entry.deviation is not None]
+    assert len(deliberate) >= 9  # the alpha floor, exact SPL, physics, expert, scenes
+    for entry in deliberate:
+        assert len(entry.deviation.split()) >= 5, (entry.key, entry.deviation)
+    # An open part is always a deviation, so each gives its reason.
+    assert all(e.deviation for e in entries if e.key.startswith("open."))
+
+
 def test_values_the_paper_states_cite_the_paper(entries):
     by_key = {entry.key: entry for entry in entries}
     for key in PAPER_STATED:
@@ -172,10 +200,14 @@ def test_the_checks_catch_a_bad_citation(page):
         protocol.Entry("a", 1, "C5, P99: no such paper entry"),
         protocol.Entry("b", 1, "a value with no source"),
         protocol.Entry("c", 1, "beyond the paper: a control of our own"),
+        protocol.Entry("d", 1, "P1", deviation=" "),
+        protocol.Entry("e", 1, "P1", deviation="as C99 says"),
     ]
     assert source_problems(bad, known) == [
         "a: source cites P99, no entry of docs/sources.md",
         "b: source 'a value with no source' cites no docs/sources.md entry",
+        "d: deviation gives no reason",
+        "e: deviation cites C99, no entry of docs/sources.md",
     ]
 
 

@@ -232,16 +232,20 @@ def cmd_protocol(args: argparse.Namespace) -> int:
     resolved = _config(args)
     rows = protocol.compare(resolved)
     print(protocol.render(rows))
-    deviating = [row for row in rows if not row.same]
+    reasons = protocol.render_deliberate(rows)
+    if reasons:
+        print(reasons)
+    deliberate, undeclared = protocol.deliberate(rows), protocol.undeclared(rows)
     preset = resolved.get("preset")
     print(
-        f"# preset {preset}: {len(rows) - len(deviating)} of {len(rows)} protocol values "
-        f"as the paper, {len(deviating)} deviate"
+        f"# preset {preset}: {len(rows) - len(deliberate) - len(undeclared)} of {len(rows)} "
+        f"protocol values as the paper, {len(deliberate)} deliberate deviation(s) (reasons "
+        f"above), {len(undeclared)} deviate"
     )
-    if deviating and protocol.claims_paper(resolved):
+    if undeclared and protocol.claims_paper(resolved):
         print(
             f"flynn protocol: preset 'paper' deviates from the paper's protocol in "
-            f"{len(deviating)} value(s), first {deviating[0].key}",
+            f"{len(undeclared)} value(s), first {undeclared[0].key}",
             file=sys.stderr,
         )
         return 1
@@ -475,8 +479,9 @@ def _add_protocol_command(commands: Commands) -> None:
             help="compare the resolved configuration with the paper's protocol",
             description="Resolves config.yaml plus the --configfile overlays as Snakemake does "
             "and prints, for every value the paper (or the authors' code) fixes, the paper's "
-            "value, this configuration's and whether they agree. Exit 1 when a preset named "
-            "'paper' deviates.",
+            "value, this configuration's and whether they agree, then the deliberate "
+            "deviations with their reasons. Exit 1 when a preset named 'paper' deviates "
+            "where the protocol gives no reason.",
         )
     )
     sub.set_defaults(run=cmd_protocol)

@@ -1,11 +1,15 @@
 """The paper's protocol as data (workflow/schemas/protocol.yaml) and the check that compares a
 resolved configuration with it.
 
-A preset that names itself ``paper`` must match every entry; any other preset's deviations are
-listed (and counted in Table 1's caption), so nothing about a laptop run differs silently.
+A preset that names itself ``paper`` must match every entry that carries no ``deviation``; any
+other preset's deviations are listed (and counted in Table 1's caption), so nothing about a
+laptop run differs silently.
 
 Each entry's ``source`` names the entries of docs/sources.md the value rests on, by number
 (``P11`` = the paper, ``C5`` = the authors' code, ``D2`` = the FlyWire data; see ``cited``).
+An entry may carry ``deviation: "<reason>"``: this project differs from that value on purpose,
+and says why. Such an entry is reported as a deliberate deviation and does not fail the paper
+preset; one whose values match is stale, an error (``compare``).
 """
 
 from __future__ import annotations
@@ -14,10 +18,12 @@ import dataclasses
 import importlib
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from flynn import config as config_module
 from flynn import roster
@@ -40,6 +46,7 @@ class Entry:
     paper: Any
     source: str
     here: Any = None  # open.* entries: what the pipeline does instead
+    deviation: str | None = None  # why this project differs from ``paper`` on purpose
 
 
 @dataclass(frozen=True)
@@ -50,16 +57,26 @@ class Comparison:
     paper: Any
     ours: Any
     source: str
+    deviation: str | None = None
 
     @property
     def same(self) -> bool:
         return _same(self.paper, self.ours)
+
+    @property
+    def deliberate(self) -> bool:
+        """Differs from the paper on purpose (the entry says why)."""
+        return not self.same and self.deviation is not None
 
 
 def cited(source: str) -> list[str]:
     """The docs/sources.md anchors a source string cites, in order: "P11, C5: ..." ->
     ["p11", "c5"]."""
     return [f"{series.lower()}{number}" for series, number in CITATION.findall(source)]
+
+
+REQUIRED_FIELDS = ("key", "paper", "source")
+OPTIONAL_FIELDS = ("deviation",)
 
 
 def load_protocol(path: str | Path | None = None) -> list[Entry]:
@@ -72,14 +89,20 @@ def load_protocol(path: str | Path | None = None) -> list[Entry]:
     for k, item in enumerate(data["protocol"]):
         keys = set(item) if isinstance(item, Mapping) else set()
         is_open = str(item.get("key", "")).startswith("open.") if keys else False
-        expected = {"key", "paper", "source", "here"} if is_open else {"key", "paper", "source"}
-        if keys != expected:
+        required = {*REQUIRED_FIELDS, "here"} if is_open else set(REQUIRED_FIELDS)
+        if not required <= keys or keys - required - set(OPTIONAL_FIELDS):
             raise ConfigError(
-                f"{path}: protocol entry {k}: expected exactly {', '.join(sorted(expected))}"
+                f"{path}: protocol entry {k}: expected exactly {', '.join(sorted(required))}"
+                f" (and optionally {', '.join(OPTIONAL_FIELDS)})"
             )
-        entries.append(
-            Entry(str(item["key"]), item["paper"], str(item["source"]), item.get("here"))
-        )
+        key, deviation = str(item["key"]), item.get("deviation")
+        if "deviation" in keys and not (isinstance(deviation, str) and deviation.strip()):
+            raise ConfigError(f"{path}: protocol key {key!r}: deviation must be a non-empty reason")
+        if is_open and _same(item["paper"], item["here"]):
+            raise ConfigError(
+                f"{path}: protocol key {key!r}: an open entry's here equals its paper value"
+            )
+        entries.append(Entry(key, item["paper"], str(item["source"]), item.get("here"), deviation))
     return entries
 
 
@@ -110,12 +133,80 @@ def effective_values(config: Mapping[str, Any]) -> dict[str, Any]:
     return values
 
 
+def _plain(value: Any) -> Any:
+    """A constant as YAML would write it: arrays and tuples as lists, NumPy scalars as Python
+    numbers (a float32 by its shortest decimal, 0.2989 rather than 0.29890000820159912)."""
+    if isinstance(value, np.ndarray):
+        return [_plain(item) for item in value]
+    if isinstance(value, tuple):
+        return [_plain(item) for item in value]
+    if isinstance(value, np.floating):
+        return float(np.format_float_positional(value, unique=True))
+    if isinstance(value, np.integer | np.bool_):
+        return value.item()
+    return value
+
+
 def _code_value(key: str) -> Any:
-    module, _, name = key.removeprefix("code.").rpartition(".")
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError) as error:
-        raise ConfigError(f"protocol key {key!r}: no constant {name} in {module}") from error
+    """``code.<module>.<NAME>`` (or ``<module>.<Class>.<field>``: a dataclass field's default):
+    the longest importable module prefix, then attributes."""
+    parts = key.removeprefix("code.").split(".")
+    for split in range(len(parts) - 1, 0, -1):
+        module = ".".join(parts[:split])
+        try:
+            value: Any = importlib.import_module(module)
+        except ImportError:
+            continue
+        try:
+            for name in parts[split:]:
+                value = getattr(value, name)
+        except AttributeError:
+            break
+        return _plain(value)
+    raise ConfigError(f"protocol key {key!r}: no such constant of the code")
+
+
+def _binocular_overlap_deg() -> float:
+    """Each eye's field is CAMERA_FOV_DEG wide and turned CAMERA_YAW_DEG outward, so the two
+    overlap by FOV - 2 x yaw degrees around straight ahead."""
+    from flynn.env import arena
+
+    return float(arena.CAMERA_FOV_DEG - 2 * arena.CAMERA_YAW_DEG)
+
+
+def _smallworld_graph() -> dict[str, int]:
+    """SmallWorldNet's size for the paper's wiring: the fly's neuron count (smallworld takes
+    ``fly.n_neurons``) and the degree ``even_degree`` gives for the paper's connection count."""
+    from flynn.connectome.prepare import PAPER_V783
+    from flynn.connectome.smallworld import even_degree
+
+    neurons, connections = PAPER_V783["neurons"], PAPER_V783["connections"]
+    return {"neurons": neurons, "mean_degree": even_degree(connections, neurons)}
+
+
+def _expert_parts() -> dict[str, str]:
+    """What the teacher is built from: its planner and the controller that follows it."""
+    from flynn.expert.follower import FollowerConfig, HeadingFollower
+    from flynn.expert.policy import ExpertPolicy
+    from flynn.expert.vfh_star import VFHStar
+
+    expert = ExpertPolicy()
+    pid = {"kp", "ki", "kd"} <= {f.name for f in dataclasses.fields(FollowerConfig)}
+    return {
+        "planner": "VFH*" if isinstance(expert.planner, VFHStar) else type(expert.planner).__name__,
+        "follower": "PID"
+        if isinstance(expert.follower, HeadingFollower) and pid
+        else type(expert.follower).__name__,
+    }
+
+
+# derived.<name>: a value the protocol computes from the code (the function's docstring says
+# how), where the paper states a consequence rather than the constant itself.
+DERIVED: dict[str, Callable[[], Any]] = {
+    "derived.eyes.binocular_overlap_deg": _binocular_overlap_deg,
+    "derived.smallworld.graph": _smallworld_graph,
+    "derived.expert.parts": _expert_parts,
+}
 
 
 def _same(paper: Any, ours: Any) -> bool:
@@ -139,8 +230,17 @@ def _same(paper: Any, ours: Any) -> bool:
     return paper == ours
 
 
+def _config_independent(key: str) -> bool:
+    return key.startswith(("open.", "code.", "derived."))
+
+
 def compare(config: Mapping[str, Any], entries: Sequence[Entry] | None = None) -> list[Comparison]:
-    """Each protocol entry beside this configuration's value."""
+    """Each protocol entry beside this configuration's value.
+
+    An entry with a ``deviation`` whose values match is stale, a one-line error naming its key:
+    always for the code's values (open., code., derived.), and for a configuration key where
+    the configuration claims to be the paper's (another preset may well follow the paper where
+    the paper preset does not)."""
     entries = load_protocol() if entries is None else entries
     values = effective_values(config)
     rows = []
@@ -149,19 +249,40 @@ def compare(config: Mapping[str, Any], entries: Sequence[Entry] | None = None) -
             ours = entry.here
         elif entry.key.startswith("code."):
             ours = _code_value(entry.key)
+        elif entry.key.startswith("derived."):
+            if entry.key not in DERIVED:
+                raise ConfigError(f"protocol key {entry.key!r}: no such derived value")
+            ours = _plain(DERIVED[entry.key]())
         elif entry.key in values:
             ours = values[entry.key]
         else:
             raise ConfigError(f"protocol key {entry.key!r}: not a configuration value")
-        rows.append(Comparison(entry.key, entry.paper, ours, entry.source))
+        row = Comparison(entry.key, entry.paper, ours, entry.source, entry.deviation)
+        stale = row.same and row.deviation is not None
+        if stale and (_config_independent(row.key) or claims_paper(config)):
+            raise ConfigError(
+                f"{PROTOCOL_RELATIVE_PATH}: protocol key {row.key!r}: the value is the "
+                f"paper's ({_show(row.ours)}), so its deviation is stale: remove it"
+            )
+        rows.append(row)
     return rows
 
 
 def deviations(
     config: Mapping[str, Any], entries: Sequence[Entry] | None = None
 ) -> list[Comparison]:
-    """The entries this configuration does not follow."""
+    """The entries this configuration does not follow (deliberate ones included)."""
     return [row for row in compare(config, entries) if not row.same]
+
+
+def deliberate(rows: Sequence[Comparison]) -> list[Comparison]:
+    """The rows that differ from the paper on purpose (their entry gives the reason)."""
+    return [row for row in rows if row.deliberate]
+
+
+def undeclared(rows: Sequence[Comparison]) -> list[Comparison]:
+    """The rows that differ with no reason given: a paper preset may have none."""
+    return [row for row in rows if not row.same and row.deviation is None]
 
 
 CELL_WIDTH = 56
@@ -181,7 +302,8 @@ def _show(value: Any) -> str:
 
 
 def render(rows: Sequence[Comparison]) -> str:
-    """A plain-text table: key | paper | this configuration | same/deviates | source."""
+    """A plain-text table: key | paper | this configuration | same/deliberate/DEVIATES |
+    source."""
 
     def cell(value: Any, same: bool) -> str:
         # A long value that matches is abridged; a deviating one is shown whole.
@@ -194,7 +316,7 @@ def render(rows: Sequence[Comparison]) -> str:
             r.key,
             cell(r.paper, r.same),
             cell(r.ours, r.same),
-            "same" if r.same else "DEVIATES",
+            "same" if r.same else "deliberate" if r.deliberate else "DEVIATES",
             r.source,
         )
         for r in rows
@@ -207,3 +329,13 @@ def render(rows: Sequence[Comparison]) -> str:
         for row in table
     ]
     return "\n".join(line.rstrip() for line in lines)
+
+
+def render_deliberate(rows: Sequence[Comparison]) -> str:
+    """The deliberate deviations, one ``# key: reason`` line each (empty when there are none)."""
+    chosen = deliberate(rows)
+    if not chosen:
+        return ""
+    lines = [f"# {len(chosen)} deliberate deviation(s) from the protocol, each with its reason:"]
+    lines += [f"#   {row.key}: {row.deviation}" for row in chosen]
+    return "\n".join(lines)

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from flynn.analysis import figures
-from flynn.analysis.results import build_table1, table_caption
+from flynn.analysis.results import build_table1, protocol_sentence, table_caption
 from flynn.analysis.table import (
     MODEL_LABELS,
     PLAIN_CONDITION_LABELS,
@@ -252,3 +252,33 @@ def test_the_caption_names_the_training_budgets_and_what_n_resolves():
     assert "interval spans up to $\\pm$17 points" in alike
     assert "calls no difference below 20 points significant (6 episodes" in alike
     assert "no difference between two models can be significant" in table_caption(stamp, 4)
+
+
+def test_the_caption_counts_the_protocol_deviations():
+    deliberate = ["models.connectome.alpha_min", "open.spl_optimal_length"]
+    # The paper preset: only the deliberate deviations, which the protocol gives reasons for.
+    assert protocol_sentence({"preset": [], "deliberate": deliberate}) == (
+        r"2 deliberate deviations from the paper's protocol (\texttt{flynn protocol} lists them)."
+    )
+    assert protocol_sentence({"preset": [], "deliberate": deliberate[:1]}).startswith(
+        "1 deliberate deviation from"
+    )
+    # Another preset: today's sentence, with the deliberate count beside it.
+    laptop = {"preset": ["connectome.source", "evaluation.episodes"], "deliberate": deliberate}
+    assert protocol_sentence(laptop) == (
+        "2 values of the paper's protocol differ in this preset, besides 2 deliberate "
+        r"deviations; \texttt{flynn protocol} lists them."
+    )
+    assert protocol_sentence({"preset": ["evaluation.episodes"], "deliberate": []}) == (
+        "1 value of the paper's protocol differs in this preset; "
+        r"\texttt{flynn protocol} lists them."
+    )
+    assert protocol_sentence({"preset": [], "deliberate": []}) == (
+        r"Every value of the paper's protocol is followed (\texttt{flynn protocol})."
+    )
+    # A stamp of before the deliberate deviations (a plain list) and one with none at all.
+    assert protocol_sentence(["a", "b"]).startswith("2 values of the paper's protocol differ")
+    assert protocol_sentence(None) == ""
+    stamp = {"preset": "paper", "commit": "0" * 40, "protocol_deviations": laptop}
+    caption = table_caption(stamp, 300)
+    assert caption.endswith(protocol_sentence(laptop))

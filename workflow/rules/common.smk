@@ -38,16 +38,17 @@ try:
 except flynn.errors.FlynnError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
 
-# The keys of the paper's protocol this configuration does not follow (Table 1's caption).
-PROTOCOL_DEVIATIONS = [
-    row.key
-    for row in flynn.protocol.deviations(
-        config,
-        flynn.protocol.load_protocol(
-            Path(REPO_ROOT) / flynn.protocol.PROTOCOL_RELATIVE_PATH
-        ),
-    )
-]
+# The keys of the paper's protocol this configuration does not follow (Table 1's caption):
+# those this preset changes, and the deliberate deviations every preset shares (the protocol
+# gives their reasons; `flynn protocol` lists them).
+_PROTOCOL_ROWS = flynn.protocol.compare(
+    config,
+    flynn.protocol.load_protocol(Path(REPO_ROOT) / flynn.protocol.PROTOCOL_RELATIVE_PATH),
+)
+PROTOCOL_DEVIATIONS = {
+    "preset": [row.key for row in flynn.protocol.undeclared(_PROTOCOL_ROWS)],
+    "deliberate": [row.key for row in flynn.protocol.deliberate(_PROTOCOL_ROWS)],
+}
 
 RESULTS = "results"
 # MLflow (flynn.tracking): where the training and evaluation jobs log, passed as resources

@@ -75,8 +75,8 @@ def table_caption(
     return (
         "Model performance comparisons across environment textures and vision conditions "
         f"(number of episodes {counts}; best values in bold). "
-        "The full-vision rows use the checkerboard (training) and realistic-texture (OOD) "
-        "environments; the partial- and total-vision-loss conditions use the checkerboard "
+        "The full-vision rows use the checkerboard (training) and realistic-texture (OOD; "
+        "open textures substituting for the authors' photographs) environments; the partial- and total-vision-loss conditions use the checkerboard "
         "environment with the indicated camera(s) disabled. "
         + "".join(
             CONTROL_SENTENCES[m] for m in ordered(models, MODEL_LABELS) if m in CONTROL_SENTENCES
@@ -201,15 +201,30 @@ def cnn_sentence(initialisation: str | None, models: Sequence[str]) -> str:
     )
 
 
-def protocol_sentence(deviations: Sequence[str] | None) -> str:
-    """What the caption says about the paper's protocol (``flynn protocol`` lists it)."""
+def protocol_sentence(deviations: Mapping[str, Sequence[str]] | Sequence[str] | None) -> str:
+    """What the caption says about the paper's protocol (``flynn protocol`` lists it):
+    ``deviations`` holds the keys this preset changes (``preset``) and the deliberate
+    deviations the protocol gives reasons for (``deliberate``); a plain list is the preset's."""
     if deviations is None:
         return ""
-    if not deviations:
+    if isinstance(deviations, Mapping):
+        preset, chosen = list(deviations.get("preset", [])), list(deviations.get("deliberate", []))
+    else:
+        preset, chosen = list(deviations), []
+    deliberate = f"{len(chosen)} deliberate deviation{'s' if len(chosen) != 1 else ''}"
+    if not preset and not chosen:
         return "Every value of the paper's protocol is followed (\\texttt{flynn protocol})."
+    if not preset:
+        return f"{deliberate} from the paper's protocol (\\texttt{{flynn protocol}} lists them)."
+    values = (
+        "1 value of the paper's protocol differs"
+        if len(preset) == 1
+        else f"{len(preset)} values of the paper's protocol differ"
+    )
     return (
-        f"{len(deviations)} value{'s' if len(deviations) != 1 else ''} of the paper's protocol "
-        "differ in this preset; \\texttt{flynn protocol} lists them."
+        f"{values} in this preset"
+        + (f", besides {deliberate}" if chosen else "")
+        + "; \\texttt{flynn protocol} lists them."
     )
 
 

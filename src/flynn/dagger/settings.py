@@ -10,6 +10,11 @@ from flynn import seeding
 from flynn.config import family_value, model_family, typed
 
 CATEGORIES = ("start", "pre_collision", "collision", "straight", "turn")
+# The objective every model trains on: this optimiser on this loss between the teacher's
+# commands and the student's after the burn-in. Named here, without torch, so that the protocol
+# check reads what flynn.dagger.train builds (train.OPTIMIZERS, train.LOSSES) without loading it.
+OPTIMIZER = "Adam"
+LOSS = "MSE"
 # Training-episode seeds live in [10^9, 2 * 10^9); evaluation uses small seeds (1..10^6).
 TRAIN_SEED_BASE = 1_000_000_000
 

@@ -16,7 +16,7 @@ import torch
 
 from flynn import seeding
 from flynn.dagger.data import ChunkPool, read_episodes
-from flynn.dagger.settings import DaggerSettings
+from flynn.dagger.settings import LOSS, OPTIMIZER, DaggerSettings
 from flynn.io import atomic_path, sha256_file, write_parquet
 from flynn.lockstep import run_policy_alone
 from flynn.models.policy import Policy
@@ -25,6 +25,16 @@ from flynn.progress import Progress
 # Parameters trained at 0.1 x the learning rate (the authors: every name containing "alpha").
 SLOW_PARAMETERS = ("leak_logit", "retina.rate")
 CHECKPOINT_VERSION = 1
+# What settings.OPTIMIZER and settings.LOSS name. Adam is fused: one kernel, with an exactly
+# rounded square root. The default path's torch.sqrt is not exact, and under an emulated CPU
+# (whose approximate reciprocal square root is exact) its weights differed after one step; the
+# fused kernel's did not.
+OPTIMIZERS: dict[str, Callable[..., torch.optim.Optimizer]] = {
+    "Adam": lambda groups: torch.optim.Adam(groups, fused=True),
+}
+LOSSES: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {
+    "MSE": lambda error: error.pow(2).mean(),  # error (B, T, 2) -> scalar
+}
 
 
 def dropout_masks(
@@ -127,10 +137,7 @@ def train_iteration(
     if slow:
         # The time constants learn 10x slower, as the authors trained them.
         groups.append({"params": slow, "lr": 0.1 * train.learning_rate})
-    # Fused: one kernel, with an exactly rounded square root. The default path's torch.sqrt
-    # is not exact, and under an emulated CPU (whose approximate reciprocal square root is
-    # exact) its weights differed after one step; the fused kernel's did not.
-    optimizer = torch.optim.Adam(groups, fused=True)
+    optimizer = OPTIMIZERS[OPTIMIZER](groups)
     # Accumulation splits a batch into micro-batches that fit in memory; at least one chunk each.
     micro = max(1, settings.batch_chunks // settings.accumulation)
     side = getattr(policy.cfg, "image_side", 0)
@@ -148,12 +155,10 @@ def train_iteration(
                     compact, dropout_masks(rng, micro, train.camera_dropout), side
                 )
             predicted = policy.forward_sequence(compact.to(policy.device))
-            # MSE to the teacher's commands after the burn-in only: a chunk starts from a zero
-            # state, so its first steps' commands say more about that start than the policy.
-            loss = (
-                (predicted[:, train.burn_in :] - teacher[:, train.burn_in :].to(policy.device))
-                .pow(2)
-                .mean()
+            # To the teacher's commands after the burn-in only: a chunk starts from a zero state,
+            # so its first steps' commands say more about that start than the policy.
+            loss = LOSSES[LOSS](
+                predicted[:, train.burn_in :] - teacher[:, train.burn_in :].to(policy.device)
             )
             # Each micro-batch's share, so the summed gradients are those of the batch mean.
             (loss / settings.accumulation).backward()
