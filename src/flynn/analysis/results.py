@@ -76,7 +76,8 @@ def table_caption(
         "Model performance comparisons across environment textures and vision conditions "
         f"(number of episodes {counts}; best values in bold). "
         "The full-vision rows use the checkerboard (training) and realistic-texture (OOD; "
-        "open textures substituting for the authors' photographs) environments; the partial- and total-vision-loss conditions use the checkerboard "
+        "open textures substituting for the authors' photographs) environments; the partial- "
+        "and total-vision-loss conditions use the checkerboard "
         "environment with the indicated camera(s) disabled. "
         + "".join(
             CONTROL_SENTENCES[m] for m in ordered(models, MODEL_LABELS) if m in CONTROL_SENTENCES
