@@ -72,6 +72,14 @@ def test_command_to_ctrl_clips_and_scales():
     assert arena.command_to_ctrl(np.array([np.nan, 0.0])).tolist() == [0.0, 0.0]
 
 
+def test_obstacles_have_the_authors_friction_and_nothing_else_does(model):
+    obstacles = [model.geom(f"obstacle{i}").id for i in range(arena.N_OBSTACLES)]
+    assert arena.OBSTACLE_FRICTION == 8.0
+    np.testing.assert_array_equal(model.geom_friction[obstacles, 0], 8.0)
+    for name in ("wall_north", "wall_east", "floor", "base"):
+        assert model.geom_friction[model.geom(name).id, 0] == 1.0, name
+
+
 def test_unknown_texture_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown texture set 'grassy'"):
         arena.build_mjcf("grassy")

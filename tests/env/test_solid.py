@@ -148,6 +148,23 @@ def _tilt_degrees(env: NavigationEnv) -> float:
     return math.degrees(math.acos(min(1.0, 1.0 - 2.0 * (x * x + y * y))))
 
 
+def test_a_robot_grazing_a_high_friction_obstacle_stays_upright_and_outside_it():
+    """Friction 8 on the obstacles: the disc touching one at its side (the obstacle's centre
+    0.55 m off the robot's line) may be held, but is neither lifted, tipped nor pulled in."""
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=1)
+    obstacles = env._obstacle_geoms
+    assert (env.model.geom_friction[obstacles, 0] == arena.OBSTACLE_FRICTION).all()
+    centres = OUT_OF_THE_WAY.copy()
+    centres[0] = (0.0, 0.55)
+    env.place_obstacles(centres)
+    closest, touches, _ = drive_straight(env, np.array([-1.0, 0.0, 0.0]), centres[0], 120)
+    assert touches.any(axis=1).sum() > 10  # it does touch
+    assert closest >= CONTACT_DISTANCE - TOLERANCE
+    assert _tilt_degrees(env) < 5.0
+    assert env.data.xpos[env._robot_body, 2] == pytest.approx(arena.BASE_HEIGHT, abs=0.01)
+
+
 @pytest.mark.parametrize("offset", [0.61, 0.63])
 def test_a_wheel_grazing_an_obstacle_neither_grips_it_nor_tips_the_robot(offset):
     # The base's disc (0.2 m) passes the obstacle; the wheel's floor sphere (reaching 0.24 m

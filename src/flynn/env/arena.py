@@ -33,6 +33,11 @@ WALL_INNER = ARENA_HALF - WALL_HALF_THICKNESS  # 6.95 m
 N_OBSTACLES = 20
 OBSTACLE_RADIUS = 0.4
 OBSTACLE_HALF_HEIGHT = 0.8
+# Sliding friction of the obstacles, the authors' value (walls and robot keep MuJoCo's 1.0). A
+# contact takes the larger of its two geoms' frictions, so the robot's disc grips an obstacle it
+# touches rather than sliding along it. The authors' obstacles are 30 kg bodies on slide joints
+# locked to +-0.1 mm; the mocap bodies here are immovable, which that lock amounts to.
+OBSTACLE_FRICTION = 8.0
 OBSTACLE_AREA_HALF = 6.4
 OBSTACLE_SPACING = 1.5
 PLACEMENT_TRIES = 1024
@@ -192,7 +197,8 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
     obstacles = "\n".join(
         f'    <body name="obstacle{i}" mocap="true" pos="0 0 {OBSTACLE_HALF_HEIGHT}">\n'
         f'      <geom name="obstacle{i}" type="cylinder" size="{OBSTACLE_RADIUS} {OBSTACLE_HALF_HEIGHT}"'
-        f' material="obstacle_mat" rgba="0.85 0.2 0.2 1"/>\n'
+        f' friction="{OBSTACLE_FRICTION} 0.005 0.0001" material="obstacle_mat"'
+        ' rgba="0.85 0.2 0.2 1"/>\n'
         "    </body>"
         for i in range(N_OBSTACLES)
     )
