@@ -102,3 +102,4 @@ protocol:
   - {key: code.flynn.env.arena.IMAGE_SIZE, paper: 128, source: "P9: cameras of 128 x 128 pixels"}
   - {key: code.flynn.env.arena.CAMERA_FOV_DEG, paper: 120.0, source: "P9: two 120-degree cameras"}
   - {key: code.flynn.env.arena.CONTROL_DT, paper: 0.02, source: "P21: 600 steps are 12 s, so 50 Hz control (C10 the same)"}
+  - {key: code.flynn.env.arena.OBSTACLE_FRICTION, paper: 8.0, source: "C10: obstacle friction 8.0 (the paper states none)"}
