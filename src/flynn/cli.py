@@ -217,7 +217,8 @@ def cmd_episode(args: argparse.Namespace) -> int:
 def cmd_expert_eval(args: argparse.Namespace) -> int:
     from flynn.evaluate.expert_assessment import evaluate_expert
 
-    summary = evaluate_expert(range(args.first_seed, args.first_seed + args.episodes), log=print)
+    seeds = range(args.first_seed, args.first_seed + args.episodes)
+    summary = evaluate_expert(seeds, log=print, wheel_actuation=args.wheel_actuation)
     print(json.dumps(summary, indent=2))
     if args.json:
         from flynn.io import write_json
@@ -367,6 +368,12 @@ def _add_expert_commands(commands: Commands) -> None:
         type=int,
         default=10_000_000,
         help="layout seeds first-seed.. (far from training/evaluation seeds)",
+    )
+    sub.add_argument(
+        "--wheel-actuation",
+        choices=["velocity", "torque"],
+        default=None,
+        help="the wheels' actuators (default: the arena's, flynn.env.arena.WHEEL_ACTUATION)",
     )
     sub.add_argument("--json", type=Path)
     sub.set_defaults(run=cmd_expert_eval)

@@ -72,12 +72,45 @@ def test_command_to_ctrl_clips_and_scales():
     assert arena.command_to_ctrl(np.array([np.nan, 0.0])).tolist() == [0.0, 0.0]
 
 
-def test_obstacles_have_the_authors_friction_and_nothing_else_does(model):
+@pytest.mark.parametrize("actuation", arena.WHEEL_ACTUATIONS)
+def test_obstacles_have_the_authors_friction_and_nothing_else_does(actuation):
+    model = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker", actuation=actuation))
     obstacles = [model.geom(f"obstacle{i}").id for i in range(arena.N_OBSTACLES)]
     assert arena.OBSTACLE_FRICTION == 8.0
     np.testing.assert_array_equal(model.geom_friction[obstacles, 0], 8.0)
     for name in ("wall_north", "wall_east", "floor", "base"):
         assert model.geom_friction[model.geom(name).id, 0] == 1.0, name
+
+
+def test_the_default_wheels_are_velocity_servos():
+    assert arena.WHEEL_ACTUATION == "velocity"
+    model = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker"))
+    wheels = [model.joint(f"wheel_{side}").dofadr[0] for side in ("left", "right")]
+    np.testing.assert_allclose(model.dof_damping[wheels], 0.002)
+    assert (model.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE).all()  # velocity servo
+    np.testing.assert_allclose(model.actuator_forcerange, [[-0.5, 0.5]] * 2)
+
+
+def test_torque_wheels_are_the_authors_motors():
+    model = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker", actuation="torque"))
+    wheels = [model.joint(f"wheel_{side}").dofadr[0] for side in ("left", "right")]
+    np.testing.assert_allclose(model.dof_damping[wheels], 0.2)
+    np.testing.assert_allclose(model.dof_armature[wheels], 0.02)
+    assert (model.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE).all()  # plain motor
+    np.testing.assert_allclose(model.actuator_gear[:, 0], 3.0)
+    np.testing.assert_allclose(model.actuator_ctrlrange, [[-2.0, 2.0]] * 2)
+    # A free wheel settles where the motor's torque meets the hinge damping: at command 1.0,
+    # MAX_WHEEL_OMEGA, as the velocity servo's target.
+    ctrl = arena.command_to_ctrl(np.array([1.0, -2.0]), "torque")
+    np.testing.assert_allclose(3.0 * ctrl / 0.2, [arena.MAX_WHEEL_OMEGA, -arena.MAX_WHEEL_OMEGA])
+    assert abs(ctrl).max() <= 2.0
+
+
+def test_unknown_actuation_is_a_clear_error():
+    with pytest.raises(ValueError, match="wheel actuation 'servo'"):
+        arena.build_mjcf("checker", actuation="servo")
+    with pytest.raises(ValueError, match="wheel actuation"):
+        NavigationEnv(render_eyes=False, wheel_actuation="servo")
 
 
 def test_unknown_texture_is_a_clear_error():

@@ -47,8 +47,9 @@ def test_observation_matches_its_space_and_info_is_privileged():
     assert np.hypot(*obs["wind"]) == pytest.approx(1.0, abs=1e-6)
 
 
-def test_full_speed_is_about_1_25_m_per_s_and_turns_follow_the_command():
-    env = NavigationEnv(render_eyes=False)
+@pytest.mark.parametrize("actuation", arena.WHEEL_ACTUATIONS)
+def test_full_speed_is_about_1_25_m_per_s_and_turns_follow_the_command(actuation):
+    env = NavigationEnv(render_eyes=False, wheel_actuation=actuation)
     env.reset(seed=0)
     clear_arena(env)
     for _ in range(60):

@@ -41,9 +41,11 @@ def drive_straight(env: NavigationEnv, pose: np.ndarray, target: np.ndarray, ste
     return closest, np.array(touches), float(np.hypot(*info["velocity"][:2]))
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_every_obstacle_of_a_layout_stops_the_robot(seed):
-    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+@pytest.mark.parametrize(
+    ("seed", "actuation"), [(1, "velocity"), (2, "velocity"), (3, "velocity"), (1, "torque")]
+)
+def test_every_obstacle_of_a_layout_stops_the_robot(seed, actuation):
+    env = NavigationEnv(render_eyes=False, max_steps=10**6, wheel_actuation=actuation)
     env.reset(seed=seed)
     obstacles = env.layout.obstacles
     np.testing.assert_array_equal(env.obstacle_positions(), obstacles)

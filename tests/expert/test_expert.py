@@ -57,8 +57,9 @@ def test_recovery_backs_up_then_turns_away_from_the_contact():
     assert recovery.update(np.array([0.0, 0.0]), 0.0) is None  # done: planner again
 
 
+@pytest.mark.parametrize("actuation", ["velocity", "torque"])
 @pytest.mark.parametrize(("touch", "away"), [((1.0, 0.0), -1.0), ((0.0, 1.0), 1.0)])
-def test_recovery_turns_the_nose_away_from_the_contact_in_both_phases(touch, away):
+def test_recovery_turns_the_nose_away_from_the_contact_in_both_phases(touch, away, actuation):
     """Drive the recovery's own commands in the arena: after a left contact the heading must
     turn right (negative) while backing up and again while turning, and the mirror image."""
     from flynn.env.robot_env import NavigationEnv
@@ -66,7 +67,7 @@ def test_recovery_turns_the_nose_away_from_the_contact_in_both_phases(touch, awa
     from ..env.test_env import clear_arena
 
     cfg = RecoveryConfig()
-    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env = NavigationEnv(render_eyes=False, max_steps=10**6, wheel_actuation=actuation)
     env.reset(seed=1)
     clear_arena(env, (0.0, 0.0, 0.0))
     recovery = CollisionRecovery(cfg)
@@ -93,9 +94,12 @@ def test_collision_count_merges_contacts_within_10_steps():
     assert collision_count(steps) == 3  # {3, 4, 9} | {30} | {45}
 
 
-@pytest.mark.parametrize("seed", [21, 22, 23, 24, 25])
-def test_expert_reaches_the_goal_and_its_path_is_no_shorter_than_the_optimum(seed):
-    result = run_expert_episode(seed)
+@pytest.mark.parametrize(
+    ("seed", "actuation"),
+    [(21, None), (22, None), (23, None), (24, None), (25, None), (21, "torque"), (22, "torque")],
+)
+def test_expert_reaches_the_goal_and_its_path_is_no_shorter_than_the_optimum(seed, actuation):
+    result = run_expert_episode(seed, wheel_actuation=actuation)
     assert result.success and result.steps < arena.MAX_STEPS
     layout = arena.sample_layout(seed)
     optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)

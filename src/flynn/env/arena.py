@@ -4,8 +4,9 @@ The paper fixes a 14 x 14 m walled arena with 20 cylinders of radius 0.4 m
 (docs/sources.md#p8); the other constants follow the authors' environment
 (docs/sources.md#c10): cylinders 1.6 m high and at least 1.5 m apart, start and goal at least
 1.2 m from every obstacle centre and more than 4.667 m (2/3 of the 7 m half-extent) apart.
-The robot is differential drive with velocity-controlled wheels (the paper's wheel command,
-not the authors' torque motors) and frictionless front and rear ball casters. Each wheel
+The robot is differential drive with velocity-controlled wheels (the paper's wheel command;
+``WHEEL_ACTUATION = "torque"`` gives the authors' torque motors instead, the command keeping its
+meaning) and frictionless front and rear ball casters. Each wheel
 touches the floor through a sphere (one clean contact point; a cylinder-plane contact jitters
 under full torque) and is drawn as a tyre-shaped cylinder. The spheres touch only the floor
 (collision bit 2, which only the floor accepts): they reach 4 cm beyond the base's disc, and a
@@ -69,6 +70,23 @@ BASE_HEIGHT = WHEEL_RADIUS - WHEEL_OFFSET[2]  # base centre above the floor: 0.1
 TRACK_WIDTH = 2 * WHEEL_OFFSET[1]
 MAX_WHEEL_SPEED = 1.25  # m/s of wheel rim at command 1.0
 MAX_WHEEL_OMEGA = MAX_WHEEL_SPEED / WHEEL_RADIUS  # rad/s
+
+# How the wheel command drives the wheels. "velocity": servos tracking the commanded wheel speed
+# (kv 3, at most 0.5 N m), this repository's. "torque": the authors' motors (gear 3, control
+# +-2, hinge damping 0.2, armature 0.02), where the command sets a torque and the hinge damping
+# turns it into a speed; the command is scaled so that a free wheel settles at the same speed,
+# 1.0 = MAX_WHEEL_SPEED, so the expert's commands, the labels and the policies' outputs keep their
+# meaning (the authors' own scale, 2 x command, puts 1.0 at 1.8 m/s). Only the dynamics differ.
+WHEEL_ACTUATIONS = ("velocity", "torque")
+WHEEL_ACTUATION = "velocity"
+VELOCITY_KV = 3.0
+VELOCITY_FORCE_LIMIT = 0.5  # N m
+VELOCITY_HINGE = {"damping": 0.002, "armature": 0.002}
+TORQUE_GEAR = 3.0
+TORQUE_CTRL_LIMIT = 2.0
+TORQUE_HINGE = {"damping": 0.2, "armature": 0.02}
+# Control per unit command: gear x ctrl = damping x omega at the free wheel's steady state.
+TORQUE_CTRL_PER_COMMAND = TORQUE_HINGE["damping"] * MAX_WHEEL_OMEGA / TORQUE_GEAR  # 1.389
 
 CAMERA_POSITION = (0.12, 0.07, 0.09)  # left eye; the right eye mirrors y
 CAMERA_YAW_DEG = 55.0  # each eye turned outward
@@ -182,10 +200,41 @@ def camera_xyaxes(yaw_deg: float) -> str:
     return f"{math.sin(a):.6f} {-math.cos(a):.6f} 0 0 0 1"
 
 
-def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
+def check_actuation(actuation: str | None) -> str:
+    """``actuation``, or WHEEL_ACTUATION for None; a clear error for an unknown one."""
+    actuation = WHEEL_ACTUATION if actuation is None else actuation
+    if actuation not in WHEEL_ACTUATIONS:
+        raise ValueError(f"wheel actuation {actuation!r}: expected one of {WHEEL_ACTUATIONS}")
+    return actuation
+
+
+def _actuator_xml(actuation: str) -> tuple[str, str]:
+    """(hinge attributes, actuator elements) of the wheels."""
+    if actuation == "torque":
+        hinge, ctrl = TORQUE_HINGE, TORQUE_CTRL_LIMIT
+        actuators = "\n".join(
+            f'    <motor name="{side}" joint="wheel_{side}" gear="{TORQUE_GEAR}"'
+            f' ctrlrange="{-ctrl} {ctrl}"/>'
+            for side in ("left", "right")
+        )
+    else:
+        hinge, omega, force = VELOCITY_HINGE, MAX_WHEEL_OMEGA, VELOCITY_FORCE_LIMIT
+        actuators = "\n".join(
+            f'    <velocity name="{side}" joint="wheel_{side}" kv="{VELOCITY_KV}"'
+            f' ctrlrange="{-omega:.4f} {omega:.4f}" forcerange="{-force} {force}"/>'
+            for side in ("left", "right")
+        )
+    return f'damping="{hinge["damping"]}" armature="{hinge["armature"]}"', actuators
+
+
+def build_mjcf(
+    texture: str = "checker", fast_render: bool = True, actuation: str | None = None
+) -> str:
     """The arena's MJCF. ``fast_render`` trims tessellation and MSAA (the CPU renderer's cost
-    is in the vertices); False keeps MuJoCo's default quality (the benchmark baseline)."""
+    is in the vertices); False keeps MuJoCo's default quality (the benchmark baseline).
+    ``actuation`` picks the wheels' actuators (None: WHEEL_ACTUATION)."""
     check_texture(texture)
+    hinge, actuators = _actuator_xml(check_actuation(actuation))
     quality = (
         '<quality offsamples="0" numslices="20" numstacks="2" numquads="1"/>' if fast_render else ""
     )
@@ -243,14 +292,14 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
       <camera name="eye_left" pos="{cx} {cy} {cz}" xyaxes="{camera_xyaxes(CAMERA_YAW_DEG)}" fovy="{CAMERA_FOV_DEG}"/>
       <camera name="eye_right" pos="{cx} {-cy} {cz}" xyaxes="{camera_xyaxes(-CAMERA_YAW_DEG)}" fovy="{CAMERA_FOV_DEG}"/>
       <body name="wheel_left" pos="{wx} {wy} {wz}">
-        <joint name="wheel_left" type="hinge" axis="0 1 0" damping="0.002" armature="0.002"/>
+        <joint name="wheel_left" type="hinge" axis="0 1 0" {hinge}/>
         <geom name="wheel_left" type="sphere" size="{WHEEL_RADIUS}" density="60" group="3"
               friction="1.5 0.005 0.0001" contype="2" conaffinity="2"/>
         <geom name="tyre_left" type="cylinder" size="{WHEEL_RADIUS} {WHEEL_HALF_WIDTH}" euler="90 0 0"
               contype="0" conaffinity="0" mass="0" rgba="0.1 0.1 0.1 1"/>
       </body>
       <body name="wheel_right" pos="{wx} {-wy} {wz}">
-        <joint name="wheel_right" type="hinge" axis="0 1 0" damping="0.002" armature="0.002"/>
+        <joint name="wheel_right" type="hinge" axis="0 1 0" {hinge}/>
         <geom name="wheel_right" type="sphere" size="{WHEEL_RADIUS}" density="60" group="3"
               friction="1.5 0.005 0.0001" contype="2" conaffinity="2"/>
         <geom name="tyre_right" type="cylinder" size="{WHEEL_RADIUS} {WHEEL_HALF_WIDTH}" euler="90 0 0"
@@ -259,15 +308,17 @@ def build_mjcf(texture: str = "checker", fast_render: bool = True) -> str:
     </body>
   </worldbody>
   <actuator>
-    <velocity name="left" joint="wheel_left" kv="3" ctrlrange="{-MAX_WHEEL_OMEGA:.4f} {MAX_WHEEL_OMEGA:.4f}" forcerange="-0.5 0.5"/>
-    <velocity name="right" joint="wheel_right" kv="3" ctrlrange="{-MAX_WHEEL_OMEGA:.4f} {MAX_WHEEL_OMEGA:.4f}" forcerange="-0.5 0.5"/>
+{actuators}
   </actuator>
 </mujoco>
 """
 
 
-def command_to_ctrl(command: np.ndarray) -> np.ndarray:
+def command_to_ctrl(command: np.ndarray, actuation: str | None = None) -> np.ndarray:
     """The one mapping from a policy's command (left, right wheel speed in [-1, 1]) to the
-    actuator controls (wheel angular velocity targets, rad/s). Out-of-range values are clipped."""
-    command = np.nan_to_num(np.asarray(command, dtype=np.float64), nan=0.0)
-    return np.clip(command, -1.0, 1.0) * MAX_WHEEL_OMEGA
+    actuator controls: wheel angular velocity targets (rad/s) for "velocity", motor controls
+    (torque / gear) for "torque". Out-of-range values are clipped."""
+    command = np.clip(np.nan_to_num(np.asarray(command, dtype=np.float64), nan=0.0), -1.0, 1.0)
+    if check_actuation(actuation) == "torque":
+        return command * TORQUE_CTRL_PER_COMMAND
+    return command * MAX_WHEEL_OMEGA

@@ -92,14 +92,19 @@ class NavigationEnv(gym.Env):
         render_mode: str | None = None,
         fast_render: bool = True,
         max_penetration: float = arena.MAX_PENETRATION,
+        wheel_actuation: str | None = None,
     ) -> None:
         self.texture = check_texture(texture)
+        self.wheel_actuation = arena.check_actuation(wheel_actuation)
         self.vision = vision
         self.eye_mask = camera_mask(vision) if render_eyes else (False, False)
         self.image_size = image_size
         self.max_steps = max_steps
         self.render_mode = render_mode
-        mjcf, assets = arena.build_mjcf(texture, fast_render), arena.texture_assets(texture)
+        mjcf, assets = (
+            arena.build_mjcf(texture, fast_render, self.wheel_actuation),
+            arena.texture_assets(texture),
+        )
         self.model = mujoco.MjModel.from_xml_string(mjcf, assets)
         self._render_key = _digest(mjcf, assets)
         self.data = mujoco.MjData(self.model)
@@ -287,7 +292,7 @@ class NavigationEnv(gym.Env):
         if self.layout is None:
             raise RuntimeError("call reset() before step()")
         command = np.clip(np.nan_to_num(np.asarray(action, dtype=np.float64)), -1.0, 1.0)
-        self.data.ctrl[:] = arena.command_to_ctrl(command)
+        self.data.ctrl[:] = arena.command_to_ctrl(command, self.wheel_actuation)
         touch = np.zeros(2, dtype=np.float32)
         bearing = None
         for _ in range(arena.FRAME_SKIP):

@@ -8,18 +8,23 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from flynn.env.arena import sample_layout
+from flynn.env.arena import check_actuation, sample_layout
 from flynn.env.optimal_path import shortest_path_length
 from flynn.evaluate.expert_episode import run_expert_episode
 
 
-def evaluate_expert(seeds: Iterable[int], log: Callable[[str], None] = print) -> dict:
-    """Run the expert (no rendering) on each layout seed; success rate, collisions, SPL."""
+def evaluate_expert(
+    seeds: Iterable[int],
+    log: Callable[[str], None] = print,
+    wheel_actuation: str | None = None,
+) -> dict:
+    """Run the expert (no rendering) on each layout seed; success rate, collisions, SPL.
+    ``wheel_actuation``: the env's (None: the arena's default)."""
     seeds = list(seeds)
     started = time.monotonic()
     rows = []
     for k, seed in enumerate(seeds, start=1):
-        result = run_expert_episode(seed)
+        result = run_expert_episode(seed, wheel_actuation=wheel_actuation)
         layout = sample_layout(seed)
         optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
         spl = float(result.success) * optimal / max(optimal, result.path_length)
@@ -47,4 +52,5 @@ def evaluate_expert(seeds: Iterable[int], log: Callable[[str], None] = print) ->
         # Closest the robot's disc came to an obstacle or wall surface (m; < 0 = contact).
         "min_clearance": float(min(r[5] for r in rows)),
         "failed_seeds": [r[0] for r in rows if not r[1]],
+        "wheel_actuation": check_actuation(wheel_actuation),
     }

@@ -46,12 +46,20 @@ def run_expert_episode(
     texture: str = "checker",
     vision: str = "full",
     video: str | Path | None = None,
+    wheel_actuation: str | None = None,
 ) -> EpisodeOutcome:
     """Drive the expert for one episode; write a video (top view | left eye | right eye) as
-    the suffix of ``video`` says (.mp4 or .gif)."""
+    the suffix of ``video`` says (.mp4 or .gif). ``wheel_actuation``: the env's (None: the
+    arena's default)."""
     if video is not None and Path(video).suffix.lower() not in VIDEO_SUFFIXES:
         raise InputError(f"{video}: not a video format (expected {', '.join(VIDEO_SUFFIXES)})")
-    env = NavigationEnv(texture, vision, render_mode="rgb_array", render_eyes=video is not None)
+    env = NavigationEnv(
+        texture,
+        vision,
+        render_mode="rgb_array",
+        render_eyes=video is not None,
+        wheel_actuation=wheel_actuation,
+    )
     expert = ExpertPolicy()
     obs, info = env.reset(seed=seed)
     frames = []
