@@ -11,8 +11,10 @@ rate of a (-0.5, 0.5) turn, the largest tilt), a head-on drive into an obstacle 
 disc sinks, speed at the end), glancing drives (the obstacle's centre 0.2 to 0.55 m off the
 robot's line: contact steps, whether it slides past, the largest tilt) and the expert's
 collision recovery after a head-on contact (distance backed, yaw turned, steps in contact).
+With ``--expert-seeds N``: the expert's episodes on N layouts under friction 1 and 8 (velocity
+wheels), how many are the same step for step and how many touched an obstacle.
 
-    python benchmarks/arena_physics.py [--json OUT]
+    python benchmarks/arena_physics.py [--expert-seeds 10] [--json OUT]
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 
 from flynn.env import arena
 from flynn.env.robot_env import NavigationEnv
+from flynn.expert.policy import ExpertPolicy
 from flynn.expert.recovery import CollisionRecovery
 
 OUT_OF_THE_WAY = 50.0 + 2.0 * np.arange(40, dtype=float).reshape(20, 2)
@@ -95,7 +98,7 @@ def glancing(env: NavigationEnv, offset: float) -> dict:
         env.step(np.array([1.0, 1.0]))
         tilt = max(tilt, tilt_degrees(env))
     touched = np.asarray(env.trajectory.collisions[start:]).any(axis=1)
-    x, y, yaw = env.pose()
+    x, _, yaw = env.pose()
     return {
         f"glance_{offset}_contact_steps": int(touched.sum()),
         f"glance_{offset}_passed": bool(x > 0.6),
@@ -142,15 +145,50 @@ def measure(friction: float, actuation: str) -> dict:
     return out
 
 
+def expert_episode(seed: int, friction: float) -> tuple[np.ndarray, int]:
+    """(poses of the expert's episode, steps in contact) with the obstacles' friction set."""
+    env = make_env(friction, "velocity")
+    expert = ExpertPolicy()
+    obs, info = env.reset(seed=seed)
+    done = cut = False
+    while not (done or cut):
+        obs, _, done, cut, info = env.step(expert.act(info, obs["collision"]))
+    poses = np.asarray(env.trajectory.poses)
+    touched = int(np.asarray(env.trajectory.collisions).any(axis=1).sum())
+    env.close()
+    return poses, touched
+
+
+def expert_friction_check(seeds: list[int]) -> dict:
+    same = touched = 0
+    for seed in seeds:
+        low, low_touch = expert_episode(seed, 1.0)
+        high, high_touch = expert_episode(seed, arena.OBSTACLE_FRICTION)
+        same += int(low.shape == high.shape and np.array_equal(low, high))
+        touched += int(low_touch > 0 or high_touch > 0)
+    return {"expert_episodes": len(seeds), "identical": same, "with_contact": touched}
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--expert-seeds", type=int, default=0)
+    parser.add_argument("--first-seed", type=int, default=10_000_000)
     parser.add_argument("--json")
     args = parser.parse_args(argv)
     results = {name: measure(*variant) for name, variant in VARIANTS.items()}
     keys = list(next(iter(results.values())))
     print(f"{'measure':34s}" + "".join(f"{name:>24s}" for name in results))
     for key in keys:
-        print(f"{key:34s}" + "".join(f"{str(r[key]):>24s}" for r in results.values()))
+        print(f"{key:34s}" + "".join(f"{r[key]!s:>24s}" for r in results.values()))
+    if args.expert_seeds:
+        seeds = list(range(args.first_seed, args.first_seed + args.expert_seeds))
+        check = expert_friction_check(seeds)
+        print(
+            f"expert, friction 1 vs {arena.OBSTACLE_FRICTION}: {check['identical']} of "
+            f"{check['expert_episodes']} episodes identical step for step, "
+            f"{check['with_contact']} touched an obstacle or wall"
+        )
+        results["expert_friction_check"] = check
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(results, handle, indent=2)
