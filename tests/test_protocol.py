@@ -30,8 +30,7 @@ DEFAULT_DEVIATIONS = {
 DELIBERATE = {
     "models.connectome.alpha_min",
     "open.spl_optimal_length",
-    "open.obstacle_friction",
-    "open.wheel_actuators",
+    "code.flynn.env.arena.WHEEL_ACTUATION",
     "code.flynn.expert.vfh_star.VFHConfig.safety_margin",
     "code.flynn.expert.recovery.RecoveryConfig.back_steps",
     "code.flynn.expert.recovery.RecoveryConfig.turn_steps",
@@ -73,8 +72,10 @@ def test_the_paper_preset_follows_every_value_it_gives_no_reason_for(capsys):
     by_key = {row.key: row for row in rows}
     for key in DELIBERATE:
         assert f"#   {key}: {by_key[key].deviation}" in out.splitlines()
-    row = next(line for line in out.splitlines() if line.startswith("open.obstacle_friction "))
-    assert "8" in row and "1" in row and "deliberate" in row
+    row = next(line for line in out.splitlines() if line.startswith("code.flynn.env.arena.WHEEL"))
+    assert "torque" in row and "velocity" in row and "deliberate" in row
+    row = next(line for line in out.splitlines() if line.startswith("code.flynn.env.arena.OBST"))
+    assert "8" in row and row.split()[3] == "same"
 
 
 def test_the_default_preset_deviates_exactly_where_it_says():
@@ -288,15 +289,15 @@ def test_the_training_objective_the_protocol_reads_is_the_one_train_builds():
 
 
 def test_the_open_entries_describe_the_code_as_it_is():
-    # When the physics changes, these fail: update the protocol's `here` (or drop the entry).
+    # When the physics changes, these fail: update the protocol entries that describe it.
     import re
 
     from flynn.env import arena
 
     mjcf = arena.build_mjcf("checker")
     obstacle = re.search(r'<geom name="obstacle0"[^>]*>', mjcf).group(0)
-    assert "friction" not in obstacle and '<geom friction="1.0 0.005 0.0001"/>' in mjcf
-    assert re.findall(r'<velocity name="(left|right)" joint="wheel_\1" kv="3"', mjcf) == [
+    assert 'friction="8' in obstacle and '<geom friction="1.0 0.005 0.0001"/>' in mjcf
+    assert re.findall(r'<velocity name="(left|right)" joint="wheel_\1" kv="', mjcf) == [
         "left",
         "right",
     ]
@@ -306,9 +307,10 @@ def test_the_open_entries_describe_the_code_as_it_is():
     assert 'type="skybox" builtin="gradient"' in realistic
     assert set(arena.texture_assets("realistic")) == {"grass.png", "gravel.png"}
     by_key = {e.key: e for e in protocol.load_protocol(REPO / protocol.PROTOCOL_RELATIVE_PATH)}
-    assert by_key["open.obstacle_friction"].here == 1.0
-    assert "velocity servos, kv 3" in by_key["open.wheel_actuators"].here
-    assert "+-20.83 rad/s" in by_key["open.wheel_actuators"].here
+    assert "open.obstacle_friction" not in by_key and "open.wheel_actuators" not in by_key
+    assert arena.WHEEL_ACTUATION == "velocity" and by_key[
+        "code.flynn.env.arena.WHEEL_ACTUATION"
+    ].deviation.startswith("velocity servos (kv 3")
     assert "grass.png" in by_key["open.realistic_scene"].here
     assert "gradient skybox" in by_key["open.realistic_scene"].here
     assert by_key["open.checkerboard_sky"].here.startswith("no skybox")

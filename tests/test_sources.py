@@ -162,7 +162,7 @@ def test_every_protocol_source_cites_existing_entries(page, entries):
 
 def test_every_deviation_gives_its_reason(entries):
     deliberate = [entry for entry in entries if entry.deviation is not None]
-    assert len(deliberate) >= 9  # the alpha floor, exact SPL, physics, expert, scenes
+    assert len(deliberate) >= 8  # the alpha floor, exact SPL, wheels, expert, scenes
     for entry in deliberate:
         assert len(entry.deviation.split()) >= 5, (entry.key, entry.deviation)
     # An open part is always a deviation, so each gives its reason.

@@ -41,9 +41,11 @@ def drive_straight(env: NavigationEnv, pose: np.ndarray, target: np.ndarray, ste
     return closest, np.array(touches), float(np.hypot(*info["velocity"][:2]))
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_every_obstacle_of_a_layout_stops_the_robot(seed):
-    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+@pytest.mark.parametrize(
+    ("seed", "actuation"), [(1, "velocity"), (2, "velocity"), (3, "velocity"), (1, "torque")]
+)
+def test_every_obstacle_of_a_layout_stops_the_robot(seed, actuation):
+    env = NavigationEnv(render_eyes=False, max_steps=10**6, wheel_actuation=actuation)
     env.reset(seed=seed)
     obstacles = env.layout.obstacles
     np.testing.assert_array_equal(env.obstacle_positions(), obstacles)
@@ -146,6 +148,23 @@ def _tilt_degrees(env: NavigationEnv) -> float:
     """Angle between the robot's up axis and the vertical."""
     _, x, y, _ = env.data.xquat[env._robot_body]
     return math.degrees(math.acos(min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+
+
+def test_a_robot_grazing_a_high_friction_obstacle_stays_upright_and_outside_it():
+    """Friction 8 on the obstacles: the disc touching one at its side (the obstacle's centre
+    0.55 m off the robot's line) may be held, but is neither lifted, tipped nor pulled in."""
+    env = NavigationEnv(render_eyes=False, max_steps=10**6)
+    env.reset(seed=1)
+    obstacles = env._obstacle_geoms
+    assert (env.model.geom_friction[obstacles, 0] == arena.OBSTACLE_FRICTION).all()
+    centres = OUT_OF_THE_WAY.copy()
+    centres[0] = (0.0, 0.55)
+    env.place_obstacles(centres)
+    closest, touches, _ = drive_straight(env, np.array([-1.0, 0.0, 0.0]), centres[0], 120)
+    assert touches.any(axis=1).sum() > 10  # it does touch
+    assert closest >= CONTACT_DISTANCE - TOLERANCE
+    assert _tilt_degrees(env) < 5.0
+    assert env.data.xpos[env._robot_body, 2] == pytest.approx(arena.BASE_HEIGHT, abs=0.01)
 
 
 @pytest.mark.parametrize("offset", [0.61, 0.63])

@@ -143,16 +143,11 @@ protocol:
   - {key: code.flynn.env.arena.CONTROL_DT, paper: 0.02, source: "P21: 600 steps are 12 s, so 50 Hz control (C10 the same)"}
   # The physics and the expert where they differ from the authors' (the paper states none of
   # these values), and the scenes
-  - key: open.obstacle_friction
-    paper: 8.0
-    here: 1.0
-    source: "C10: the authors' obstacles have friction 8.0; here they take the arena's geom default, sliding friction 1.0 (MuJoCo's own default)"
-    deviation: "not changed yet: the arena's physics is being reworked, and the obstacles keep MuJoCo's default sliding friction 1.0 until then"
-  - key: open.wheel_actuators
-    paper: "torque motors, gear 3, ctrlrange +-2 (the normalised command x 2)"
-    here: "velocity servos, kv 3, a target of up to +-20.83 rad/s (1.25 m/s at the rim), force +-0.5"
-    source: "P25: the controller's velocities are converted into differential wheel speeds; C10: the authors drive the wheels with torque motors"
-    deviation: "the paper's command is a wheel speed, which a velocity servo holds directly; a torque motor makes the speed depend on the load. Kept until the physics rework decides"
+  - {key: code.flynn.env.arena.OBSTACLE_FRICTION, paper: 8.0, source: "C10: the authors' obstacles have sliding friction 8.0 (the paper states none)"}
+  - key: code.flynn.env.arena.WHEEL_ACTUATION
+    paper: torque
+    source: "C10: the authors drive the wheels with torque motors (gear 3, control range +-2, hinge damping 0.2, armature 0.02); P25: the controller's velocities become differential wheel speeds"
+    deviation: "velocity servos (kv 3, up to 1.25 m/s at the rim) stay the default so that the results already produced keep their dynamics; 'torque' builds the authors' motors, and the expert measures the same under both (300/300 and 200/200 layouts, docs/arena.md)"
   - key: derived.expert.parts
     paper: {planner: VFH*, follower: PID}
     source: "P25: paths planned with VFH*, a PID controller turns them into linear and turning velocities (C16: the authors' follower has no active PID; this follower's integral gain is 0)"
