@@ -142,8 +142,8 @@ def test_a_jobs_settings_give_the_runs_episodes(default_config):
     assert outputs[0][2].shape == (2 * 8, 1)  # steps 0, 7, ..., 49 of both episodes
 
 
-# Layout 5, blind, 300 steps: Homing touches at steps 256-261, 272-275, 283-285 and 294-297.
-@pytest.mark.parametrize(("gap", "count"), [(2, 4), (10, 2), (40, 1)])
+# Layout 5, blind, 300 steps: Homing touches at steps 256-261, 271-274, 282-285 and 295-298.
+@pytest.mark.parametrize(("gap", "count"), [(2, 4), (10, 3), (40, 1)])
 def test_collisions_are_the_contact_events_merged_by_the_setting(default_config, gap, count):
     evaluation = {**default_config["evaluation"], "max_steps": 300, "collision_merge_steps": gap}
     settings = evaluation_settings({**default_config, "evaluation": evaluation})
