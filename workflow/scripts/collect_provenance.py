@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+from flynn.crate import CRATE_NAME
 from flynn.io import write_json
 from flynn.provenance import build_manifest
 from flynn.rulekit import run_rule
@@ -9,7 +10,10 @@ from flynn.rulekit import run_rule
 
 def body(job):
     output = Path(job.output[0])
-    manifest = build_manifest(output.parents[1], exclude=[output])
+    results = output.parents[1]
+    # The crate is made from this manifest, so an earlier run's crate is no part of it: a rerun
+    # replaces that crate (and its sidecar) after this job.
+    manifest = build_manifest(results, exclude=[output, results / CRATE_NAME])
     write_json(output, manifest)
     job.logger.info("manifest of %d files: %s", len(manifest["files"]), manifest["files_per_rule"])
     tracked = manifest["tracking"]
