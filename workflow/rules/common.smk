@@ -43,7 +43,9 @@ except flynn.errors.FlynnError as error:
 # gives their reasons; `flynn protocol` lists them).
 _PROTOCOL_ROWS = flynn.protocol.compare(
     config,
-    flynn.protocol.load_protocol(Path(REPO_ROOT) / flynn.protocol.PROTOCOL_RELATIVE_PATH),
+    flynn.protocol.load_protocol(
+        Path(REPO_ROOT) / flynn.protocol.PROTOCOL_RELATIVE_PATH
+    ),
 )
 PROTOCOL_DEVIATIONS = {
     "preset": [row.key for row in flynn.protocol.undeclared(_PROTOCOL_ROWS)],
