@@ -4,6 +4,12 @@ connectome:
   synthetic:
     n_neurons: 1500
     mean_out_degree: 16.0
+  # Two draws of one null family, so that CI goes through the null comparison
+  # (results/nulls.csv, docs/nulls.md), on the first training run only.
+  nulls:
+    - family: rewired
+      draws: 2
+      seed: 0
 dagger:
   # Two independent training runs, so that CI goes through Table 1's statistics over runs.
   training_seeds: [0, 1]

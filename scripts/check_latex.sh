@@ -10,6 +10,9 @@ trap 'rm -rf "$work"' EXIT
 for file in table1.tex analysis/pca_summary.tex; do
   test -s "$results/$file" || { echo "check_latex: $results/$file missing or empty" >&2; exit 1; }
 done
+# The comparison with null wirings, where the run has one (connectome.nulls).
+nulls=""
+if test -e "$results/nulls.tex"; then nulls="\\input{$results/nulls.tex}"; fi
 cat > "$work/main.tex" <<TEX
 \documentclass{article}
 \usepackage{booktabs}
@@ -17,6 +20,7 @@ cat > "$work/main.tex" <<TEX
 \begin{document}
 \input{$results/table1.tex}
 \input{$results/analysis/pca_summary.tex}
+$nulls
 % The PCA macros must be defined and print.
 \pcaFLYNNBF{} \pcaFLYNNBLBR{} \pcaFLYNNCosine{} \pcaFLYNNVariance{}
 \end{document}

@@ -35,7 +35,9 @@ MODEL_RULES = ("collect_dagger", "train_dagger")
 TRAINING_SEEDS = (0, 1)
 
 
-def _wildcards(rule):
+def _wildcards(rule, config):
+    if rule == "make_null_wiring":
+        return [{"null_family": d.family, "draw": d.draw} for d in cfg.null_draws(config)]
     if rule in MODEL_RULES:
         return [{"model": m, "training_seed": k} for m in MODELS for k in TRAINING_SEEDS]
     if rule == "evaluate_policy":
@@ -50,18 +52,18 @@ def _wildcards(rule):
 
 def _jobs(config):
     """(rule, wildcards) -> the job's config, for one job per distinct params."""
-    rules = (*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy")
+    rules = (*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy", "make_null_wiring")
     return {
         (rule, tuple(sorted(w.items()))): jobs.job_config(config, rule, w)
         for rule in rules
-        for w in _wildcards(rule)
+        for w in _wildcards(rule, config)
     }
 
 
 def test_the_snakefile_passes_every_rule_its_job_config():
     # What each adapter reads of it is checked on the tiny run's jobs themselves
     # (tests/test_tiny_run.py: every job runs on a recording configuration).
-    rules = {*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy"}
+    rules = {*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy", "make_null_wiring"}
     text = "".join(p.read_text() for p in (REPO / "workflow/rules").glob("*.smk"))
     declared = set(re.findall(r"^rule (\w+):", text, flags=re.MULTILINE))
     assert declared - {"all"} == rules
@@ -106,13 +108,15 @@ def test_a_missing_key_is_a_key_error_naming_it():
         jobs.job_config(config, "no_such_rule")
 
 
-def _changed_jobs(overlay):
-    before = _jobs(_resolved())
-    after = _jobs(cfg.resolve(cfg.merge(_resolved(), overlay)))
+def _changed_jobs(overlay, *overlays):
+    """The jobs of the run (``overlays`` on config.yaml) whose params ``overlay`` changes, and
+    the jobs it adds."""
+    before = _jobs(_resolved(*overlays))
+    after = _jobs(cfg.resolve(cfg.merge(_resolved(*overlays), overlay)))
     return {
-        (rule, dict(w).get("model"), dict(w).get("condition"))
-        for (rule, w), v in before.items()
-        if after[(rule, w)] != v
+        (rule, dict(w).get("model") or dict(w).get("null_family"), dict(w).get("condition"))
+        for (rule, w), v in after.items()
+        if before.get((rule, w)) != v
     }
 
 
@@ -147,9 +151,15 @@ def test_evaluation_keys_rerun_episodes_or_statistics_not_both():
         "make_table1",
         "plot_trajectories",
         "plot_aggregate",
+        "compare_nulls",
     }
     statistics = _changed_jobs({"evaluation": {"bootstrap_samples": 999}})
-    assert _rules(statistics) == {"make_table1", "plot_trajectories", "plot_aggregate"}
+    assert _rules(statistics) == {
+        "make_table1",
+        "plot_trajectories",
+        "plot_aggregate",
+        "compare_nulls",
+    }
     # Keeping the states of one more condition changes that condition's jobs only.
     config = _resolved()
     kept = [*config["evaluation"]["state_conditions"], "realistic"]
@@ -190,7 +200,25 @@ def test_the_seed_reaches_every_job_that_draws_random_numbers():
         "plot_trajectories",
         "plot_aggregate",
         "analyse_pca",
+        "compare_nulls",
     }
+
+
+def test_a_null_familys_seed_and_draws_reach_its_draws_and_the_comparison_only():
+    nulls = _resolved("config/nulls.yaml")["connectome"]["nulls"]
+    # The run's seed leaves the null wirings alone: each family has its own.
+    assert "make_null_wiring" not in _rules(_changed_jobs({"seed": 3}, "config/nulls.yaml"))
+    reseeded = [{**nulls[0], "seed": 9}, *nulls[1:]]
+    changed = _changed_jobs({"connectome": {"nulls": reseeded}}, "config/nulls.yaml")
+    assert {(rule, family) for rule, family, _ in changed} == {
+        ("make_null_wiring", "rewired"),
+        ("compare_nulls", None),
+    }
+    # A sixth draw of one family: its wiring and the comparison (its model jobs are new
+    # wildcards of the model rules, with FLYNN's params).
+    more = [{**nulls[1], "draws": 6}, nulls[0], nulls[2]]
+    changed = _changed_jobs({"connectome": {"nulls": more}}, "config/nulls.yaml")
+    assert changed == {("make_null_wiring", "weight_shuffle", None), ("compare_nulls", None, None)}
 
 
 def test_the_spread_preset_trains_run_0_as_the_default_run_does():

@@ -57,7 +57,7 @@ def test_the_lookups():
         roster.by_name("resnet")
     assert str(error.value) == (
         "unknown model 'resnet' (expected one of flynn, smallworld, efficientnet, mobilenet, "
-        "rewired)"
+        "rewired, or a null draw such as rewired-draw1)"
     )
     with pytest.raises(ValueError, match="unknown model 'resnet'"):
         config_module.model_family("resnet")

@@ -40,8 +40,9 @@ PUBLISHED = (
     "results/figures/pca_kde.png",
     "results/analysis/pca_summary.tex",
 )
-# The tiny preset: five models, two training runs each, two DAgger iterations.
-MODELS, TRAINING_RUNS, ITERATIONS = 5, 2, 2
+# The tiny preset: five models, two training runs each, two DAgger iterations, and two draws
+# of the rewired null family trained as FLYNN's first run.
+MODELS, TRAINING_RUNS, ITERATIONS, NULL_DRAWS = 5, 2, 2, 2
 
 
 def test_every_published_output_has_its_provenance(tiny_run):
@@ -95,7 +96,7 @@ def test_every_training_and_evaluation_job_is_one_mlflow_run(tiny_run):
     runs = client.search_runs([experiment.experiment_id], max_results=5000)
     trained = len(list(models.glob("*/seed*/iter*/checkpoint.pt")))
     evaluated = len(list((tiny_run / "results/eval").glob("*/seed*/*/shard*.states.npy")))
-    assert trained == MODELS * TRAINING_RUNS * ITERATIONS
+    assert trained == (MODELS * TRAINING_RUNS + NULL_DRAWS) * ITERATIONS
     # None lost with two jobs writing to one store at a time.
     assert len(runs) == trained + evaluated
     by_rule = {}
@@ -210,7 +211,7 @@ def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
         record = json.loads(path.read_text())
         passed.setdefault(record["rule"], set()).update(record["passed"])
         read.setdefault(record["rule"], set()).update(record["read"])
-    expected = {*RULE_KEYS, "collect_dagger", "train_dagger", "evaluate_policy"}
+    expected = {*RULE_KEYS, "collect_dagger", "train_dagger", "evaluate_policy", "make_null_wiring"}
     assert set(passed) == expected - NOT_IN_THE_TINY_RUN
     unread = {
         rule: sorted(keys - read[rule] - READ_BY_RULEKIT - READ_ELSEWHERE.get(rule, set()))
@@ -243,3 +244,59 @@ def test_the_run_is_a_provenance_run_crate_of_every_sidecar(tiny_run, tmp_path):
     assert {"@id": "table1.tex"} in entities["#run"]["result"]
     report = validate(results, tmp_path)
     assert report["passed"] is True and report["issues"] == [], report["issues"][:3]
+
+
+def test_flynn_is_set_against_the_null_draws_and_a_new_draw_plans_only_its_own_jobs(
+    tiny_run, tmp_path
+):
+    results = tiny_run / "results"
+    table = pd.read_csv(results / "nulls.csv")
+    assert list(table["family"].unique()) == ["rewired"] and set(table["draws"]) == {NULL_DRAWS}
+    assert len(table) == 5 and set(table["episodes"]) == {2} and set(table["training_runs"]) == {1}
+    assert ((table["rank"] >= 1) & (table["rank"] <= NULL_DRAWS + 1)).all()
+    assert (table["p_episodes_holm"] >= table["p_episodes"]).all()
+    runs = pd.read_csv(results / "table1_seeds.csv")
+    flynn_run0 = runs[(runs["model"] == "flynn") & (runs["training_seed"] == 0)]
+    by_condition = dict(zip(flynn_run0["condition"], flynn_run0["success_rate"], strict=True))
+    for row in table.itertuples():
+        assert row.flynn_success == pytest.approx(by_condition[row.condition])
+    fly = json.loads((results / "connectome/fly/stats.json").read_text())
+    graphs = set()
+    for draw in range(1, NULL_DRAWS + 1):
+        folder = results / f"connectome/rewired/draw{draw}"
+        stats = json.loads((folder / "stats.json").read_text())
+        rewiring = stats["rewiring"]
+        assert rewiring["in_degree_identical"] and rewiring["out_degree_identical"]
+        assert stats["null_draw"]["draw"] == draw and stats["populations"] == fly["populations"]
+        graphs.add(sha256_file(folder / "weights.npz"))
+        record = json.loads(sidecar_path(folder / "weights.npz").read_text())
+        assert record["rule"] == "make_null_wiring"
+        model = results / f"models/rewired-draw{draw}"
+        assert (model / f"seed0/iter{ITERATIONS}/checkpoint.pt").is_file()
+        assert not (model / "seed1").exists()
+    assert len(graphs) == NULL_DRAWS
+    for name in ("nulls.tex", "figures/nulls.pdf", "figures/nulls.png"):
+        assert json.loads(sidecar_path(results / name).read_text())["rule"] == "compare_nulls"
+    # A third draw, as a user adds it: only its own jobs and what aggregates the draws.
+    overlay = tmp_path / "third.yaml"
+    overlay.write_text(
+        yaml.safe_dump({"connectome": {"nulls": [{"family": "rewired", "draws": 3, "seed": 0}]}})
+    )
+    plan = snakemake(tiny_run, "-n", configs=[overlay])
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    text = plan.stdout + plan.stderr
+    jobs = set(re.findall(r"^rule (\w+):", text, flags=re.MULTILINE))
+    assert jobs == {
+        "make_null_wiring",
+        "collect_dagger",
+        "train_dagger",
+        "evaluate_policy",
+        "merge_evaluation",
+        "compare_nulls",
+        "collect_provenance",
+        "write_crate",
+        "all",
+    }, jobs
+    models = set(re.findall(r"model=([\w-]+)", text))
+    assert models == {"rewired-draw3"}
+    assert re.findall(r"null_family=(\w+), draw=(\d+)", text) == [("rewired", "3")]

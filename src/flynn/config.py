@@ -22,7 +22,7 @@ from typing import Any, TypeVar
 import jsonschema
 import yaml
 
-from flynn import roster
+from flynn import roster, seeding
 from flynn.errors import ConfigError
 
 SCHEMA_RELATIVE_PATH = Path("workflow/schemas/config.schema.yaml")
@@ -67,7 +67,10 @@ def load_schema(schema_path: str | Path | None = None) -> dict[str, Any]:
 
 
 def _fill_defaults(value: Any, schema: Mapping[str, Any]) -> Any:
-    """Copy of ``value`` with every missing object property set to its schema default."""
+    """Copy of ``value`` with every missing object property set to its schema default (in the
+    objects of arrays too)."""
+    if schema.get("type") == "array" and isinstance(value, list) and "items" in schema:
+        return [_fill_defaults(item, schema["items"]) for item in value]
     if schema.get("type") != "object" or not isinstance(value, dict):
         return value
     filled = dict(value)
@@ -237,8 +240,64 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
             f"config key 'dagger.connectome.camera_dropout': {list(dropout)} (the connectome "
             "models train without camera dropout; expected [0.0, 0.0, 0.0])"
         )
+    problems.extend(_null_problems(config))
     if problems:
         raise ConfigError(problems[0])
+
+
+def _null_problems(config: Mapping[str, Any]) -> list[str]:
+    """connectome.nulls: each family once, trained as runs FLYNN has."""
+    problems = []
+    families = [entry["family"] for entry in config["connectome"]["nulls"]]
+    repeated = sorted({name for name in families if families.count(name) > 1})
+    if repeated:
+        problems.append(
+            f"config key 'connectome.nulls': family {', '.join(repeated)} listed more than once "
+            "(expected each family once, with all its draws)"
+        )
+    runs = config["dagger"]["training_seeds"]
+    for position, entry in enumerate(config["connectome"]["nulls"]):
+        missing = [seed for seed in entry["training_seeds"] if seed not in runs]
+        if missing:
+            problems.append(
+                f"config keys 'connectome.nulls.{position}.training_seeds' and "
+                f"'dagger.training_seeds': {missing} not among FLYNN's training runs {runs} "
+                "(expected a subset: a draw's run k is compared with FLYNN's run k)"
+            )
+    return problems
+
+
+@dataclass(frozen=True)
+class NullDraw:
+    """One draw of a null family (connectome.nulls): its wiring and its model."""
+
+    family: str  # rewired, weight_shuffle or smallworld
+    draw: int  # 1, 2, ...
+    seed: int  # the family's graph seed; the draw's stream is (seed, family, draw)
+    training_seeds: tuple[int, ...]  # FLYNN's runs the draw is trained as
+
+    @property
+    def model(self) -> str:
+        """The draw's model name (roster.null_draw_name)."""
+        return roster.null_draw_name(self.family, self.draw)
+
+    @property
+    def wiring(self) -> str:
+        """Its folder under results/connectome/."""
+        return f"{self.family}/draw{self.draw}"
+
+    def graph_seed(self) -> int:
+        """The base seed the draw's wiring builder runs with (its own stream per draw)."""
+        return seeding.derived_seed(self.seed, f"null_wiring/{self.family}", self.draw)
+
+
+def null_draws(config: Mapping[str, Any]) -> list[NullDraw]:
+    """Every draw of ``connectome.nulls``, family by family in the configuration's order."""
+    return [
+        NullDraw(entry["family"], draw, int(entry["seed"]), tuple(entry["training_seeds"]))
+        for entry in config["connectome"]["nulls"]
+        for draw in range(1, int(entry["draws"]) + 1)
+    ]
 
 
 def _key_path(path: Any) -> str:

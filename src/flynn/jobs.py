@@ -101,6 +101,8 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     ),
     "plot_pca": ("connectome.source",),
     "summarise_pca": ("connectome.source",),
+    # Every draw's numbers (connectome.nulls): adding a draw reruns the comparison.
+    "compare_nulls": ("seed", "connectome.source", "connectome.nulls", *_EVALUATION),
     "collect_provenance": (),
     "write_crate": (),
 }
@@ -167,11 +169,36 @@ def evaluate_job_config(
     return {**subset(config, keys), "training_seed": training_seed}
 
 
+def null_wiring_job_config(
+    config: Mapping[str, Any], null_family: str, draw: int
+) -> dict[str, Any]:
+    """What the job building draw ``draw`` of ``null_family`` reads: the family's own section
+    (none for weight_shuffle), the shared scaling and graph-figure sampling, and the draw with
+    its family's seed, but not the number of draws, so that adding one reruns no other."""
+    entries = [e for e in config["connectome"]["nulls"] if e["family"] == null_family]
+    if not entries or not 1 <= draw <= entries[0]["draws"]:
+        raise KeyError(f"connectome.nulls has no draw {draw} of {null_family!r}")
+    own = (f"connectome.{null_family}",) if null_family != "weight_shuffle" else ()
+    keys = (
+        "preset",
+        "reproducibility",
+        "connectome.spectral_radius",
+        "connectome.graph_metrics",
+        *own,
+    )
+    return {
+        **subset(config, keys),
+        "null_draw": {"family": null_family, "draw": draw, "seed": entries[0]["seed"]},
+    }
+
+
 def job_config(
     config: Mapping[str, Any], rule: str, wildcards: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
     """The configuration a job of ``rule`` with ``wildcards`` reads (see the module doc)."""
     wildcards = wildcards or {}
+    if rule == "make_null_wiring":
+        return null_wiring_job_config(config, str(wildcards["null_family"]), int(wildcards["draw"]))
     if rule in ("collect_dagger", "train_dagger"):
         return model_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
     if rule == "evaluate_policy":

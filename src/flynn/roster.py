@@ -18,7 +18,8 @@ and the CLI read it without loading torch.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, replace
 
 from flynn.errors import FlynnError
 
@@ -134,6 +135,53 @@ ROSTER: tuple[Model, ...] = (
 
 _BY_NAME = {model.name: model for model in ROSTER}
 
+# Null wirings (connectome.nulls): families of control wirings drawn several times. Each draw
+# is a model of its own, "<family>-draw<k>", built on results/connectome/<family>/draw<k>/ and
+# trained exactly as FLYNN: FLYNN's row with another wiring, FLYNN's initial-weight stream and
+# FLYNN's collection layouts, so that a draw differs from FLYNN in its wiring alone. The draws
+# are not rows of ROSTER: they are not in Table 1, and their number is the configuration's.
+NULL_FAMILIES = ("rewired", "weight_shuffle", "smallworld")
+NULL_BASE_MODEL = "flynn"
+NULL_FAMILY_LABELS = {
+    "rewired": "Rewired fly",
+    "weight_shuffle": "Shuffled weights",
+    "smallworld": "SmallWorldNet",
+}
+_NULL_DRAW = re.compile(rf"^({'|'.join(NULL_FAMILIES)})-draw([1-9][0-9]*)$")
+
+
+def null_draw_name(null_family: str, draw: int) -> str:
+    """The model name of draw ``draw`` (1, 2, ...) of the null family ``null_family``."""
+    if null_family not in NULL_FAMILIES or draw < 1:
+        raise UnknownModelError(
+            f"no null draw {draw} of {null_family!r} (expected a family of "
+            f"{', '.join(NULL_FAMILIES)} and a draw from 1)"
+        )
+    return f"{null_family}-draw{draw}"
+
+
+def parse_null_draw(name: str) -> tuple[str, int] | None:
+    """(family, draw) of a null draw's model name; None for any other name."""
+    match = _NULL_DRAW.match(name)
+    return (match.group(1), int(match.group(2))) if match else None
+
+
+def _null_draw_model(name: str) -> Model | None:
+    parsed = parse_null_draw(name)
+    if parsed is None:
+        return None
+    null_family, draw = parsed
+    return replace(
+        _BY_NAME[NULL_BASE_MODEL],
+        name=name,
+        wiring=f"{null_family}/draw{draw}",
+        label=f"{NULL_FAMILY_LABELS[null_family]} draw {draw}",
+        table_rank=len(ROSTER),
+        colour="tab:gray",
+        macro="",
+        caption_note="",
+    )
+
 
 def names() -> tuple[str, ...]:
     """Every model's name, in roster order (the order that seeds their weights)."""
@@ -141,17 +189,22 @@ def names() -> tuple[str, ...]:
 
 
 def by_name(name: str) -> Model:
-    """The roster row of ``name``; a one-line error naming the known models otherwise."""
-    try:
-        return _BY_NAME[name]
-    except KeyError:
+    """The roster row of ``name`` (a null draw's is FLYNN's on the draw's wiring); a one-line
+    error naming the known models otherwise."""
+    model = _BY_NAME.get(name) or _null_draw_model(name)
+    if model is None:
         raise UnknownModelError(
-            f"unknown model {name!r} (expected one of {', '.join(names())})"
-        ) from None
+            f"unknown model {name!r} (expected one of {', '.join(names())}, "
+            f"or a null draw such as {null_draw_name(NULL_FAMILIES[0], 1)})"
+        )
+    return model
 
 
 def index(name: str) -> int:
-    """``name``'s position in the roster (part of the seed of its initial weights)."""
+    """``name``'s position in the roster (part of the seed of its initial weights); a null
+    draw has FLYNN's, so it starts from FLYNN's initial weights wherever the shapes allow."""
+    if parse_null_draw(name) is not None:
+        return ROSTER.index(_BY_NAME[NULL_BASE_MODEL])
     return ROSTER.index(by_name(name))
 
 

@@ -111,9 +111,15 @@ def training_mem_mb(wildcards):
     )
 
 
+# Null wirings (connectome.nulls): each draw is a model of its own (flynn.roster).
+NULL_DRAWS = flynn.config.null_draws(config)
+
+
 wildcard_constraints:
     wiring="|".join(sorted(flynn.roster.wirings())),
-    model="|".join(flynn.roster.names()),
+    model="|".join([*flynn.roster.names(), *(draw.model for draw in NULL_DRAWS)]),
+    null_family="|".join(flynn.roster.NULL_FAMILIES),
+    draw=r"[1-9]\d*",
     iteration=r"\d+",
     training_seed=r"\d+",
     condition="|".join(EVAL_CONDITIONS),
@@ -323,3 +329,28 @@ def state_shards(suffix):
         )
 
     return files
+
+
+def null_comparison_inputs():
+    """The merged evaluations compare_nulls reads: FLYNN's and every draw's, for the training
+    runs each family is compared on."""
+    files = []
+    for entry in config["connectome"]["nulls"]:
+        models = [
+            flynn.roster.NULL_BASE_MODEL,
+            *(d.model for d in NULL_DRAWS if d.family == entry["family"]),
+        ]
+        files += expand(
+            f"{RESULTS}/eval/{RUN}/{{condition}}.parquet",
+            model=models,
+            training_seed=entry["training_seeds"],
+            condition=EVALUATION["conditions"],
+        )
+    return list(dict.fromkeys(files))
+
+
+NULL_TARGETS = (
+    [f"{RESULTS}/nulls.csv", f"{RESULTS}/nulls.tex", *figure_pair("nulls")]
+    if NULL_DRAWS
+    else []
+)

@@ -6,6 +6,7 @@ rule collect_provenance:
         f"{RESULTS}/table1.tex",
         EVALUATION_FIGURES,
         PCA_TARGETS,
+        NULL_TARGETS,
     output:
         f"{RESULTS}/provenance/manifest.json",
     log:

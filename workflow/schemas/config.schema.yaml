@@ -8,7 +8,7 @@ additionalProperties: false
 properties:
   preset:
     type: string
-    enum: [default, tiny, paper, paper-size, seeds, spread]
+    enum: [default, tiny, paper, paper-size, seeds, spread, nulls]
     default: default
     description: Name of the preset this run follows; recorded in provenance and table captions.
   seed:
@@ -200,6 +200,49 @@ properties:
             description: >-
               Proposed swaps per connection (10 x E by default; stats.json reports how many
               were accepted).
+      nulls:
+        type: array
+        default: []
+        description: >-
+          Null wirings beyond the paper (docs/nulls.md): families of controls, each drawn several
+          times. Draw k of a family is the wiring results/connectome/<family>/draw<k>/ and the
+          model <family>-draw<k>, trained and evaluated exactly as FLYNN; results/nulls.csv
+          sets FLYNN against each family's draws. Empty (the default): no draw is built and
+          Table 1 is unchanged either way (config/nulls.yaml draws five of each).
+        items:
+          type: object
+          additionalProperties: false
+          required: [family, draws]
+          properties:
+            family:
+              type: string
+              enum: [rewired, weight_shuffle, smallworld]
+              description: >-
+                rewired: the fly's graph after degree-preserving swaps (connectome.rewired);
+                weight_shuffle: the fly's graph with its synapse counts permuted among its
+                connections; smallworld: SmallWorldNet's Watts-Strogatz wiring
+                (connectome.smallworld).
+            draws:
+              type: integer
+              minimum: 1
+              description: >-
+                Draws 1..draws; adding one builds, trains and evaluates only the new draw.
+            seed:
+              type: integer
+              minimum: 0
+              default: 0
+              description: >-
+                The family's graph seed: draw k's wiring draws the stream (seed, family, k),
+                independent of every other draw and of the single control models.
+            training_seeds:
+              type: array
+              items: {type: integer, minimum: 0}
+              minItems: 1
+              uniqueItems: true
+              default: [0]
+              description: >-
+                FLYNN's training runs each draw is trained as (each must be in
+                dagger.training_seeds): a draw's run k is compared with FLYNN's run k.
       ports:
         type: object
         additionalProperties: false

@@ -48,11 +48,13 @@ def connectome_root_of(model: str, wiring_files: Sequence[str | Path]) -> Path |
     folders = sorted({Path(file).parent for file in wiring_files})
     if wiring is None and not folders:
         return None
-    if wiring is None or len(folders) != 1 or folders[0].name != wiring:
+    # A null draw's wiring is two folders deep: <root>/<family>/draw<k>.
+    depth = len(Path(wiring).parts) if wiring else 0
+    if wiring is None or len(folders) != 1 or Path(*folders[0].parts[-depth:]) != Path(wiring):
         expected = f"the files of one folder named {wiring}" if wiring else "no wiring files"
         given = ", ".join(str(folder) for folder in folders) or "none"
         raise FlynnError(f"{model}: wiring inputs in {given} (expected {expected})")
-    return folders[0].parent
+    return folders[0].parents[depth - 1]
 
 
 def build_policy(
