@@ -22,7 +22,7 @@ from typing import Any, TypeVar
 import jsonschema
 import yaml
 
-from flynn import roster, seeding
+from flynn import roster
 from flynn.errors import ConfigError
 
 SCHEMA_RELATIVE_PATH = Path("workflow/schemas/config.schema.yaml")
@@ -288,6 +288,8 @@ class NullDraw:
 
     def graph_seed(self) -> int:
         """The base seed the draw's wiring builder runs with (its own stream per draw)."""
+        from flynn import seeding  # numpy: the Snakefile and the CLI read this module first
+
         return seeding.derived_seed(self.seed, f"null_wiring/{self.family}", self.draw)
 
 
