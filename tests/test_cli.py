@@ -158,3 +158,30 @@ def test_rerun_takes_the_rosters_models(capsys):
     # Listed family by family, as the schema lists them.
     choices = ", ".join(f"'{name}'" for name in roster.by_family())
     assert f"invalid choice: 'resnet' (choose from {choices})" in capsys.readouterr().err
+
+
+def test_episode_of_a_model_names_what_is_missing_in_one_line(tmp_path, capsys, monkeypatch):
+    import os
+
+    # The command pins the numerics in its own environment; keep this process's as it was.
+    monkeypatch.setattr(os, "environ", dict(os.environ))
+    tiny = str(REPO / "config/tiny.yaml")
+    common = ["--results", str(tmp_path), "--configfile", tiny, "--out", str(tmp_path / "e.gif")]
+    assert cli.main(["episode", "--model", "flynn", *common]) == 2
+    err = capsys.readouterr().err.strip()
+    checkpoint = tmp_path / "models/flynn/seed0/iter2/checkpoint.pt"
+    assert err == (
+        f"flynn: error: {checkpoint}: missing (rule train_dagger makes it: .venv/bin/snakemake "
+        f"--cores 2 --configfile {tiny} {checkpoint})"
+    )
+    assert cli.main(["episode", "--model", "resnet", *common]) == 2
+    assert capsys.readouterr().err.startswith("flynn: error: unknown model 'resnet'")
+    assert cli.main(["episode", "--model", "flynn", "--seed", "7", *common]) == 2
+    assert "--seed 7: not an evaluation episode" in capsys.readouterr().err
+    # Without --model the expert drives, with a vision condition, not an evaluation one.
+    assert cli.main(["episode", "--condition", "checker", "--out", str(tmp_path / "x.png")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "flynn: error: --condition checker: the expert drives with vision full, left_eye, "
+        "right_eye, blind (evaluation conditions need --model)"
+    )
+    assert not list(tmp_path.glob("*.gif")) and not list(tmp_path.glob("*.png"))

@@ -30,6 +30,8 @@ def _resolved(*overlays):
 
 
 MODEL_RULES = ("collect_dagger", "train_dagger")
+# The other rules whose params depend on their wildcards (flynn.jobs.job_config).
+WILDCARD_RULES = ("evaluate_policy", "film_examples", "make_null_wiring")
 
 
 TRAINING_SEEDS = (0, 1)
@@ -40,7 +42,7 @@ def _wildcards(rule, config):
         return [{"null_family": d.family, "draw": d.draw} for d in cfg.null_draws(config)]
     if rule in MODEL_RULES:
         return [{"model": m, "training_seed": k} for m in MODELS for k in TRAINING_SEEDS]
-    if rule == "evaluate_policy":
+    if rule in ("evaluate_policy", "film_examples"):
         return [
             {"model": m, "training_seed": k, "condition": c}
             for m in MODELS
@@ -52,7 +54,7 @@ def _wildcards(rule, config):
 
 def _jobs(config):
     """(rule, wildcards) -> the job's config, for one job per distinct params."""
-    rules = (*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy", "make_null_wiring")
+    rules = (*jobs.RULE_KEYS, *MODEL_RULES, *WILDCARD_RULES)
     return {
         (rule, tuple(sorted(w.items()))): jobs.job_config(config, rule, w)
         for rule in rules
@@ -63,7 +65,7 @@ def _jobs(config):
 def test_the_snakefile_passes_every_rule_its_job_config():
     # What each adapter reads of it is checked on the tiny run's jobs themselves
     # (tests/test_tiny_run.py: every job runs on a recording configuration).
-    rules = {*jobs.RULE_KEYS, *MODEL_RULES, "evaluate_policy", "make_null_wiring"}
+    rules = {*jobs.RULE_KEYS, *MODEL_RULES, *WILDCARD_RULES}
     text = "".join(p.read_text() for p in (REPO / "workflow/rules").glob("*.smk"))
     declared = set(re.findall(r"^rule (\w+):", text, flags=re.MULTILINE))
     assert declared - {"all"} == rules
@@ -137,7 +139,7 @@ def test_a_family_key_reruns_that_familys_models_only():
     assert _rules(connectome) == {"collect_dagger", "train_dagger"}
     vision = _changed_jobs({"models": {"vision": {"gru_hidden": 64}}})
     assert changed_models(vision) == {"efficientnet", "mobilenet"}
-    assert _rules(vision) == {"collect_dagger", "train_dagger", "evaluate_policy"}
+    assert _rules(vision) == {"collect_dagger", "train_dagger", "evaluate_policy", "film_examples"}
 
 
 def changed_models(changed):
@@ -148,6 +150,7 @@ def test_evaluation_keys_rerun_episodes_or_statistics_not_both():
     episodes = _changed_jobs({"evaluation": {"max_steps": 500}})
     assert _rules(episodes) == {
         "evaluate_policy",
+        "film_examples",
         "make_table1",
         "plot_trajectories",
         "plot_aggregate",
@@ -196,6 +199,7 @@ def test_the_seed_reaches_every_job_that_draws_random_numbers():
         "collect_dagger",
         "train_dagger",
         "evaluate_policy",
+        "film_examples",
         "make_table1",
         "plot_trajectories",
         "plot_aggregate",

@@ -211,7 +211,14 @@ def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
         record = json.loads(path.read_text())
         passed.setdefault(record["rule"], set()).update(record["passed"])
         read.setdefault(record["rule"], set()).update(record["read"])
-    expected = {*RULE_KEYS, "collect_dagger", "train_dagger", "evaluate_policy", "make_null_wiring"}
+    expected = {
+        *RULE_KEYS,
+        "collect_dagger",
+        "train_dagger",
+        "evaluate_policy",
+        "film_examples",
+        "make_null_wiring",
+    }
     assert set(passed) == expected - NOT_IN_THE_TINY_RUN
     unread = {
         rule: sorted(keys - read[rule] - READ_BY_RULEKIT - READ_ELSEWHERE.get(rule, set()))
@@ -300,3 +307,58 @@ def test_flynn_is_set_against_the_null_draws_and_a_new_draw_plans_only_its_own_j
     models = set(re.findall(r"model=([\w-]+)", text))
     assert models == {"rewired-draw3"}
     assert re.findall(r"null_family=(\w+), draw=(\d+)", text) == [("rewired", "3")]
+
+
+@pytest.mark.parametrize(("model", "condition"), [("flynn", "left_eye"), ("mobilenet", "checker")])
+def test_a_filmed_episode_is_the_evaluations_record_step_for_step(
+    tiny_run, tmp_path, model, condition
+):
+    out = tmp_path / "episode.gif"
+    done = subprocess.run(
+        [
+            sys.executable, "-m", "flynn.cli", "episode", "--model", model,
+            "--condition", condition, "--eval-episode", "2", "--frame-stride", "25",
+            "--results", str(tiny_run / "results"),
+            "--configfile", str(REPO / "config/tiny.yaml"), "--out", str(out),
+        ],
+        capture_output=True, text=True, timeout=600, cwd=REPO,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    record = pd.read_parquet(
+        tiny_run / f"results/eval/{model}/seed0/{condition}/shard0.trajectories.parquet"
+    )
+    poses = len(record[record["seed"] == 2])
+    assert f"the trajectory equals the evaluation's record, all {poses} poses" in done.stdout
+    from PIL import Image
+
+    with Image.open(out) as gif:
+        # Every 25th step and the last (PIL merges no frame here: each shows more of the path).
+        assert gif.size == (960, 540) and gif.n_frames == -(-poses // 25) + (poses % 25 != 1)
+
+
+def test_the_report_films_a_success_and_a_failure_of_every_model_and_condition(tiny_run):
+    results = tiny_run / "results"
+    films = sorted(results.glob("figures/episodes/*/seed0/*.gif"))
+    assert len(films) == MODELS * 5  # every condition of the first training run
+    from PIL import Image
+
+    for gif in films:
+        model, condition = gif.parts[-3], gif.stem
+        record = json.loads(sidecar_path(gif).read_text())
+        assert record["rule"] == "film_examples"
+        assert f"results/models/{model}/seed0/iter{ITERATIONS}/checkpoint.pt" in record["inputs"]
+        episodes = pd.read_parquet(results / f"eval/{model}/seed0/{condition}.parquet")
+        solved = episodes.loc[episodes["success"], "seed"]
+        failed = episodes.loc[~episodes["success"], "seed"]
+        seeds = record["seeds"]
+        assert seeds["success_seed"] == (int(solved.min()) if len(solved) else None)
+        assert seeds["failure_seed"] == (int(failed.min()) if len(failed) else None)
+        # Driven alone, each replay stays within a millimetre of the evaluation's path.
+        deviations = seeds["max_pose_deviation_m"]
+        chosen = (seeds["success_seed"], seeds["failure_seed"])
+        assert set(deviations) == {str(seed) for seed in chosen if seed is not None}
+        assert all(value is not None and value < 1e-3 for value in deviations.values()), gif
+        with Image.open(gif) as image:
+            assert image.size == (480, 270) and image.n_frames > 1
+        log = results / f"logs/film_examples/{model}/seed0/{condition}.log"
+        assert "largest distance from the evaluation's path" in log.read_text()

@@ -26,6 +26,10 @@ set-resources:
   # Peak 1.0 GB, 5.3 min (53 M proposed swaps).
   make_rewired:
     mem_mb: 3000
+  # A null draw is its family's single control built again (rewired, smallworld) or one
+  # permutation of the counts (weight_shuffle): the larger of the two controls' requests.
+  make_null_wiring:
+    mem_mb: 6000
   # 10 episodes of up to 600 steps with the student in the loop; the largest shard of the run
   # peaked at 1.5 GB; rendering is on the CPU (EGL on GPU nodes works too).
   collect_dagger:
@@ -44,6 +48,10 @@ set-resources:
   # Connectome-model evaluations ask for a GPU (evaluation.connectome_gpus); the CNNs' run on
   # CPUs. A shard keeps 30 episodes' hidden states (~12 MB each for a connectome model).
   evaluate_policy:
+    mem_mb: 4000
+  # Two episodes of one evaluation driven again on the CPU and filmed; not yet measured at the
+  # paper's size: the evaluation's memory request, and the default runtime.
+  film_examples:
     mem_mb: 4000
   # IncrementalPCA streamed from the memory-mapped states; the peak grows with the rows read
   # (2.4 GB at 1,000 rows per condition, 5.5 GB at 4,000; 18.5 GB at the paper's ~16,600).

@@ -26,6 +26,8 @@ set-resources:
     mem_mb: 3000
   evaluate_policy:
     mem_mb: 3000
+  film_examples:
+    mem_mb: 3000
   analyse_pca:
     mem_mb: 3000
   train_dagger:
@@ -37,4 +39,6 @@ set-resources:
   make_smallworld:
     mem_mb: 2000
   make_rewired:
+    mem_mb: 2000
+  make_null_wiring:
     mem_mb: 2000

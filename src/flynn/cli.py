@@ -191,12 +191,24 @@ def cmd_prov(args: argparse.Namespace) -> int:
     return 0
 
 
+EXPERT_VISION = ("full", "left_eye", "right_eye", "blind")
+
+
 def cmd_episode(args: argparse.Namespace) -> int:
+    if args.model is not None:
+        return _model_episode(args)
     from flynn.analysis.figures import save_figure, trajectory_figure
     from flynn.env.arena import sample_layout
     from flynn.env.video import VIDEO_SUFFIXES
     from flynn.evaluate.expert_episode import check_output_path, run_expert_episode
 
+    args.seed = 1 if args.seed is None else args.seed
+    args.condition = args.condition or "full"
+    if args.condition not in EXPERT_VISION:
+        raise FlynnError(
+            f"--condition {args.condition}: the expert drives with vision "
+            f"{', '.join(EXPERT_VISION)} (evaluation conditions need --model)"
+        )
     out = check_output_path(args.out)
     video = out if out.suffix.lower() in VIDEO_SUFFIXES else None
     result = run_expert_episode(args.seed, args.texture, args.condition, video=video)
@@ -349,13 +361,87 @@ def _add_connectome_commands(commands: Commands) -> None:
     sub.set_defaults(run=cmd_stats)
 
 
+def _model_episode(args: argparse.Namespace) -> int:
+    """flynn episode --model: one evaluation episode of a trained model, filmed."""
+    import time
+
+    from flynn import numerics
+
+    config = _config(args)
+    # The evaluation job's numerics, set before numpy and torch load, so that the replay is
+    # the evaluation's record number for number.
+    numerics.apply(config["reproducibility"])
+    from flynn.analysis.film import write_film
+    from flynn.evaluate.expert_episode import check_output_path
+    from flynn.evaluate.replay import (
+        evaluation_record,
+        plan_episode,
+        replay,
+        trajectory_matches,
+    )
+
+    out = check_output_path(args.out)
+    overlays = " ".join(f"--configfile {path}" for path in args.configfile)
+    plan = plan_episode(
+        config,
+        args.results,
+        args.model,
+        training_seed=args.training_seed,
+        iteration=args.iteration,
+        condition=args.condition or "checker",
+        seed=args.seed,
+        eval_episode=args.eval_episode,
+        rebuild_hint=f".venv/bin/snakemake --cores 2 {overlays}".rstrip(),
+    )
+    import torch
+
+    numerics.prepare_job(config["reproducibility"], 1)
+    del torch
+    started = time.monotonic()
+    film = replay(plan, log=logging.getLogger("flynn").info)
+    driven = time.monotonic() - started
+    written = write_film(film, out, stride=args.frame_stride)
+    outcome = "reached the goal" if film.success else "did not reach the goal"
+    print(
+        f"{args.model} (run {plan.training_seed}, iteration {plan.iteration}), "
+        f"{plan.condition}, episode seed {plan.seed}: {outcome} in {len(film.commands)} steps"
+    )
+    record = evaluation_record(plan, args.results)
+    if plan.iteration != int(config["dagger"]["iterations"]) or record is None:
+        print("no evaluation record of this checkpoint to compare the trajectory with")
+    elif trajectory_matches(film, record):
+        print(f"the trajectory equals the evaluation's record, all {len(record)} poses")
+    else:
+        raise FlynnError(
+            f"the replayed trajectory differs from the evaluation's record in {args.results}/"
+            f"eval/{plan.model}/seed{plan.training_seed}/{plan.condition} (rerun the "
+            "evaluation with this code and configuration: flynn rerun)"
+        )
+    print(
+        f"wrote {out}: {written} frames (driving {driven:.1f} s with the "
+        f"{len(plan.shard_seeds)} episodes of its evaluation shard, frames "
+        f"{time.monotonic() - started - driven:.1f} s)"
+    )
+    return 0
+
+
 def _add_expert_commands(commands: Commands) -> None:
     """flynn episode and flynn expert-eval: the expert driving alone."""
-    sub = commands.add_parser("episode", help="drive the expert for one episode: video + PNG")
-    sub.add_argument("--seed", type=int, default=1)
+    sub = commands.add_parser(
+        "episode",
+        help="drive one episode, the expert or (--model) a trained model: video or PNG",
+        description="Without --model: the expert drives layout --seed (video + trajectory "
+        "PNG). With --model: one evaluation episode of the model the DAG trained, driven "
+        "exactly as its evaluation job drove it, filmed with the arena, what the model sees, "
+        "its wheel commands against the expert's and its population activity.",
+    )
+    sub.add_argument("--seed", type=int, default=None, help="layout seed (default: 1)")
     sub.add_argument("--texture", choices=["checker", "realistic"], default="checker")
     sub.add_argument(
-        "--condition", choices=["full", "left_eye", "right_eye", "blind"], default="full"
+        "--condition",
+        default=None,
+        help="the expert's vision (full, left_eye, right_eye, blind; default full) or, with "
+        "--model, an evaluation condition (default checker)",
     )
     sub.add_argument(
         "--out",
@@ -363,6 +449,15 @@ def _add_expert_commands(commands: Commands) -> None:
         default=Path("episode.mp4"),
         help="output: .mp4 or .gif (video and the trajectory PNG beside it) or .png (only the PNG)",
     )
+    sub.add_argument("--model", default=None, help="a trained model (roster name or null draw)")
+    sub.add_argument("--training-seed", type=int, default=None, help="its training run")
+    sub.add_argument("--iteration", type=int, default=None, help="DAgger iteration (last)")
+    sub.add_argument(
+        "--eval-episode", type=int, default=None, help="the N-th evaluation episode (1-based)"
+    )
+    sub.add_argument("--results", type=Path, default=Path("results"), help="the run's folder")
+    sub.add_argument("--frame-stride", type=int, default=1, help="film every N-th step")
+    _with_config(sub)
     sub.set_defaults(run=cmd_episode)
 
     sub = commands.add_parser("expert-eval", help="expert success rate over random layouts")

@@ -201,7 +201,7 @@ def job_config(
         return null_wiring_job_config(config, str(wildcards["null_family"]), int(wildcards["draw"]))
     if rule in ("collect_dagger", "train_dagger"):
         return model_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
-    if rule == "evaluate_policy":
+    if rule in ("evaluate_policy", "film_examples"):
         return evaluate_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
     if rule not in RULE_KEYS:
         raise KeyError(f"rule {rule!r} has no entry in flynn.jobs.RULE_KEYS")

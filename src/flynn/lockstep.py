@@ -113,12 +113,15 @@ def run_policy_alone(
     blind_twin: bool = False,
     log: Callable[[str], None] | None = None,
     label: str = "rollout",
+    watch: Callable[[LockstepBatch, np.ndarray], None] | None = None,
 ) -> Rollouts:
     """``policy`` alone on every layout seed, its own commands executed, episodes cut after
     ``max_steps``. With ``state_stride`` > 0 the state (H,) after every ``state_stride``-th
     step's update (steps 0, k, 2k, ...) is kept, as float16. With ``blind_twin`` the policy's
     blind twin (``Policy.track_blind_twin``) runs beside it on the same inputs with both eyes
-    blanked; its commands are never executed, only compared."""
+    blanked; its commands are never executed, only compared. ``watch`` sees every step's batch
+    and the commands (B, 2) chosen for it, after the policy's update and before the envs step
+    (``flynn episode --model`` films an evaluation episode through it); it changes nothing."""
     envs = [NavigationEnv(texture, vision, max_steps=max_steps) for _ in seeds]
     states: list[list[np.ndarray]] = [[] for _ in envs]
     # Blind, the blanked inputs are the inputs: the twin would repeat every command exactly,
@@ -141,6 +144,8 @@ def run_policy_alone(
             hidden = policy.hidden_state().astype(np.float16)
             for row, index in enumerate(batch.episodes):
                 states[index].append(hidden[row])
+        if watch is not None:
+            watch(batch, commands)
         return commands
 
     policy.track_blind_twin(twin_differs)

@@ -292,6 +292,15 @@ def figure_pair(name):
     return multiext(f"{FIGURES}/{name}", ".pdf", ".png")
 
 
+# One GIF per model and condition, of the first training run (rule film_examples).
+EPISODE_FILMS = expand(
+    f"{FIGURES}/episodes/{RUN}/{{condition}}.gif",
+    model=DAGGER["models"],
+    training_seed=TRAINING_SEEDS[:1],
+    condition=EVALUATION["conditions"],
+)
+
+
 EVALUATION_FIGURES = [
     f"{FIGURES}/{name}.{ext}"
     for name in (

@@ -182,3 +182,36 @@ rule plot_aggregate:
         config=job_config("plot_aggregate"),
     script:
         "../scripts/plot_aggregate.py"
+
+
+# The report's example episodes (flynn.analysis.film): per model and condition of the first
+# training run, its lowest-seed success and lowest-seed failure, driven again and filmed.
+rule film_examples:
+    input:
+        episodes=f"{RESULTS}/eval/{RUN}/{{condition}}.parquet",
+        trajectories=f"{RESULTS}/eval/{RUN}/{{condition}}.trajectories.parquet",
+        checkpoint=f"{RESULTS}/models/{RUN}/iter{FINAL_ITERATION}/checkpoint.pt",
+        wiring=wiring_files,
+        weights=backbone_weights,
+    output:
+        report(
+            f"{FIGURES}/episodes/{RUN}/{{condition}}.gif",
+            caption="../report/episodes.rst",
+            category="Example episodes",
+            subcategory="{model}",
+            labels={"model": "{model}", "condition": "{condition}"},
+        ),
+    log:
+        log_path("film_examples", RUN, "{condition}"),
+    benchmark:
+        benchmark_path("film_examples", RUN, "{condition}")
+    conda:
+        ENV
+    resources:
+        mem_mb=4000,
+    params:
+        config=job_config("film_examples"),
+        state_stride=condition_state_stride,
+        iteration=FINAL_ITERATION,
+    script:
+        "../scripts/film_examples.py"

@@ -7,6 +7,7 @@ rule collect_provenance:
         EVALUATION_FIGURES,
         PCA_TARGETS,
         NULL_TARGETS,
+        EPISODE_FILMS,
     output:
         f"{RESULTS}/provenance/manifest.json",
     log:

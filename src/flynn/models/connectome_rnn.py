@@ -383,6 +383,30 @@ class ConnectomeRNN(Policy):
             h = h.index_select(0, self._file_position)
         return h.t().float().cpu().numpy()
 
+    def population_activity(self, row: int) -> dict[str, float]:
+        """Mean |h| of each sensory population and of the descending neurons in the running
+        episode ``row`` (``flynn episode --model`` plots them over time)."""
+        if self._state is None:
+            raise RuntimeError("call reset(batch_size) before population_activity()")
+        h = self._state["h"][:, row].detach().abs().float()
+        left = self.eye_pos < self.eye_sizes["left"]
+        groups = {
+            "left eye": self.eye_idx[left],
+            "right eye": self.eye_idx[~left],
+            "bristles": torch.cat([self.bristle_left_idx, self.bristle_right_idx]),
+            "JO": self.jo_idx,
+            "descending": self.descending_idx,
+        }
+        return {name: float(h[idx].mean()) if idx.numel() else 0.0 for name, idx in groups.items()}
+
+    def eye_columns(self) -> dict[str, np.ndarray]:
+        """Each eye's column positions (P_side, 2), x and y in [-1, 1]: where the encoded
+        input's intensities are sampled, left eye first."""
+        return {
+            side: getattr(self, f"positions_{side}").detach().cpu().numpy()
+            for side in ("left", "right")
+        }
+
     def select_rows(self, state: State, rows: torch.Tensor) -> State:
         """The state is neuron-major: episodes are dim 1 of ``h`` (n, B) and of the retina's."""
         retina = state["retina"]
