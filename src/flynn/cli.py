@@ -393,10 +393,10 @@ def _model_episode(args: argparse.Namespace) -> int:
         eval_episode=args.eval_episode,
         rebuild_hint=f".venv/bin/snakemake --cores 2 {overlays}".rstrip(),
     )
-    import torch
+    import torch  # noqa: F401  (prepare_job sets up torch once it is loaded)
 
+    # As in the evaluation job: one thread, deterministic kernels, the pins checked.
     numerics.prepare_job(config["reproducibility"], 1)
-    del torch
     started = time.monotonic()
     film = replay(plan, log=logging.getLogger("flynn").info)
     driven = time.monotonic() - started

@@ -1,6 +1,8 @@
 """Adapter: rule film_examples -> flynn.evaluate.replay.drive_and_film and
 flynn.analysis.film.write_examples."""
 
+from pathlib import Path
+
 import pandas as pd
 
 from flynn.analysis.film import example_seeds, pose_deviation, write_examples
@@ -24,8 +26,8 @@ def body(job):
         condition,
         seeds[0],
         tuple(seeds),
-        job.input.checkpoint,
-        tuple(job.input.wiring),
+        Path(job.input.checkpoint),
+        tuple(Path(path) for path in job.input.wiring),
         job.config,
         settings,
     )

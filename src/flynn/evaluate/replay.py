@@ -28,9 +28,13 @@ from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings, evaluation_settings, shard_settings
 from flynn.io import CONNECTOME_FILES
 
-# The rule that writes each wiring folder, for the error that names a missing one.
-WIRING_RULES = {"fly": "prepare_connectome", "smallworld": "make_smallworld"}
-WIRING_RULES["rewired"] = "make_rewired"
+# The rule that writes each wiring folder, for the error that names a missing one (a null
+# draw's folder is make_null_wiring's).
+WIRING_RULES = {
+    "fly": "prepare_connectome",
+    "smallworld": "make_smallworld",
+    "rewired": "make_rewired",
+}
 
 
 @dataclass(frozen=True)
