@@ -6,12 +6,9 @@ import scipy.sparse as sp
 
 from flynn import config as config_module
 from flynn import jobs
-from flynn.config import SyntheticConfig
-from flynn.connectome import nulls, prepare, rewired, smallworld, synthetic
+from flynn.connectome import nulls, rewired, smallworld
 from flynn.connectome.wiring import degrees, spectral_radius, write_prepared
 from flynn.io import read_connectome
-
-from ..conftest import prepare_cfg
 
 DRAWS = 2
 
@@ -29,19 +26,6 @@ def _config(draws=DRAWS):
             }
         }
     )
-
-
-@pytest.fixture(scope="module")
-def fly(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("fly")
-    synthetic.generate(SyntheticConfig(1500, 16.0, 5, 0), folder / "raw", log=lambda _: None)
-    prepare.run(
-        prepare.FafbPaths.in_folder(folder / "raw"),
-        folder / "fly",
-        prepare_cfg(clustering_nodes=300),
-        log=lambda _: None,
-    )
-    return read_connectome(folder / "fly")
 
 
 @pytest.fixture(scope="module")

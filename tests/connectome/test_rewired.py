@@ -5,12 +5,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from flynn.config import SyntheticConfig
-from flynn.connectome import graph, prepare, rewired, synthetic
+from flynn.connectome import graph, rewired
 from flynn.connectome.wiring import DISTANCE_NAMES, spectral_radius, write_prepared
 from flynn.io import read_connectome
 
-from ..conftest import prepare_cfg, rewired_cfg
+from ..conftest import rewired_cfg
 
 
 def random_digraph(n, edges, seed, autapses=0):
@@ -26,19 +25,6 @@ def random_digraph(n, edges, seed, autapses=0):
 
 def edge_set(pre, post):
     return set(zip(pre.tolist(), post.tolist(), strict=True))
-
-
-@pytest.fixture(scope="module")
-def fly(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("fly")
-    synthetic.generate(SyntheticConfig(1500, 16.0, 5, 0), folder / "raw", log=lambda _: None)
-    prepare.run(
-        prepare.FafbPaths.in_folder(folder / "raw"),
-        folder / "fly",
-        prepare_cfg(clustering_nodes=300),
-        log=lambda _: None,
-    )
-    return read_connectome(folder / "fly")
 
 
 @pytest.fixture(scope="module")

@@ -3,28 +3,16 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from flynn.config import SyntheticConfig
-from flynn.connectome import graph, prepare, smallworld, synthetic
+from flynn.connectome import graph, smallworld
 from flynn.connectome.wiring import DISTANCE_NAMES, MODALITIES, write_prepared
 from flynn.io import read_connectome
 
-from ..conftest import prepare_cfg, smallworld_cfg
+from ..conftest import smallworld_cfg
 
 
 def ws_matrix(n, k, p, seed=0):
     u, v = smallworld.watts_strogatz(n, k, p, np.random.default_rng(seed))
     return u, v, sp.csr_matrix((np.ones(u.size, np.float32), (u, v)), shape=(n, n))
-
-
-@pytest.fixture(scope="module")
-def fly(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("fly")
-    synthetic.generate(SyntheticConfig(1500, 16.0, 5, 0), folder / "raw", log=lambda _: None)
-    cfg = prepare_cfg(clustering_nodes=300)
-    prepare.run(
-        prepare.FafbPaths.in_folder(folder / "raw"), folder / "fly", cfg, log=lambda _: None
-    )
-    return read_connectome(folder / "fly")
 
 
 @pytest.fixture(scope="module")
