@@ -61,10 +61,11 @@ def weight_shuffle(
     classes are the fly's tables. The result is scaled to ``target_radius``, like every wiring.
     """
     rng = seeding.rng(seed, "weight_shuffle")
-    syn = sp.csr_matrix(fly.syn_count, copy=True)
-    syn.sort_indices()
-    syn.data = syn.data[rng.permutation(syn.nnz)]
-    moved = float(np.mean(syn.data != fly_sorted_counts(fly)))
+    fly_syn = sp.csr_matrix(fly.syn_count, copy=True)
+    fly_syn.sort_indices()
+    syn = fly_syn.copy()
+    syn.data = fly_syn.data[rng.permutation(syn.nnz)]
+    moved = float(np.mean(syn.data != fly_syn.data))
     rho = spectral_radius(syn)
     stats: dict[str, Any] = {
         "source": "weight_shuffle",
@@ -72,7 +73,10 @@ def weight_shuffle(
         "weight_shuffle": {
             "move": "one permutation of the synapse counts among the fly's connections",
             "connections_with_another_count": round(moved, 6),
-            "topology_identical": bool(_same_pattern(fly.syn_count, syn)),
+            "topology_identical": bool(
+                np.array_equal(fly_syn.indptr, syn.indptr)
+                and np.array_equal(fly_syn.indices, syn.indices)
+            ),
             "count_multiset_identical": bool(
                 np.array_equal(np.sort(fly.syn_count.data), np.sort(syn.data))
             ),
@@ -91,20 +95,6 @@ def weight_shuffle(
     return PreparedConnectome(
         fly.neurons.copy(), syn, target_radius / rho, rho, fly.ports.copy(), stats
     )
-
-
-def fly_sorted_counts(fly: Connectome) -> np.ndarray:
-    """The fly's synapse counts in the CSR order of its sorted matrix, (E,)."""
-    syn = sp.csr_matrix(fly.syn_count, copy=True)
-    syn.sort_indices()
-    return syn.data
-
-
-def _same_pattern(first: sp.spmatrix, second: sp.spmatrix) -> bool:
-    a, b = sp.csr_matrix(first, copy=True), sp.csr_matrix(second, copy=True)
-    a.sort_indices()
-    b.sort_indices()
-    return bool(np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices))
 
 
 def build(
