@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from flynn import jobs, roster
+from flynn.config import null_draws
 from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings, evaluation_settings, shard_settings
 from flynn.io import CONNECTOME_FILES
@@ -58,11 +59,8 @@ def _trained_runs(config: Mapping[str, Any], model: str) -> tuple[int, ...]:
     model)."""
     if model in config["dagger"]["models"]:
         return tuple(config["dagger"]["training_seeds"])
-    parsed = roster.parse_null_draw(model)
-    for entry in config["connectome"]["nulls"]:
-        if parsed and entry["family"] == parsed[0] and parsed[1] <= entry["draws"]:
-            return tuple(entry["training_seeds"])
-    return ()
+    draws = {draw.model: draw for draw in null_draws(config)}
+    return draws[model].training_seeds if model in draws else ()
 
 
 def plan_episode(
