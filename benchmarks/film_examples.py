@@ -28,6 +28,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
+from _measure import full_size_fly  # noqa: E402
+
 # The default run's evaluation job-seconds over all its job-seconds (2,179 of 10,103 at
 # a5b9d85, docs/default-run.md): evaluation 432 + 392 + 303 + 507 + 545.
 EVALUATION_SHARE = 2_179 / 10_103
@@ -47,8 +49,6 @@ def main(argv: list[str] | None = None) -> int:
     from flynn import config as flynn_config
     from flynn import jobs, roster
     from flynn.analysis.film import write_examples
-    from flynn.config import SyntheticConfig
-    from flynn.connectome import prepare, synthetic
     from flynn.evaluate.episodes import evaluate_episodes
     from flynn.evaluate.replay import EpisodePlan, drive_and_film
     from flynn.evaluate.settings import evaluation_settings, shard_settings
@@ -59,17 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     config = flynn_config.load(REPO / "config.yaml", *args.configfile)
     section = config["connectome"]["synthetic"]
     work = Path(tempfile.mkdtemp(prefix="flynn-film-bench-"))
-    synthetic.generate(
-        SyntheticConfig(section["n_neurons"], section["mean_out_degree"], 5, 0),
-        work / "raw",
-        log=lambda _: None,
-    )
-    prepare.run(
-        prepare.FafbPaths.in_folder(work / "raw"),
-        work / "connectome/fly",
-        flynn_config.prepare_config(config),
-        log=lambda _: None,
-    )
+    full_size_fly(work / "connectome", section["n_neurons"], section["mean_out_degree"])
     run_settings = evaluation_settings(config)
     stride = run_settings.state_stride_for(args.condition)
     results = {}
