@@ -98,10 +98,11 @@ class _Frames:
         self.eye_artists = []
         layout = film.eye_input
         columns = "image_side" not in layout
-        images = np.stack([inputs for inputs in film.inputs]) if film.inputs else None
+        # One grey scale for the whole episode: the brightest column intensity it saw.
         top = 1.0
-        if images is not None and columns:
-            top = max(float(images[:, : self._column_count()].max()), 1e-6)
+        if columns and film.inputs:
+            count = self._column_count()
+            top = max(max(float(inputs[:count].max()) for inputs in film.inputs), 1e-6)
         for side, name in enumerate(("left", "right")):
             ax = self.axes[f"{name} eye"]
             blanked = " (blanked)" if _blanked(film, side) else ""
