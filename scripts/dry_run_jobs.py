@@ -1,10 +1,11 @@
-"""The jobs a preset's DAG holds, per rule, from a Snakemake dry run (docs/paper-scale.md's tables).
+"""The jobs a preset's DAG holds, per rule, from a Snakemake dry run (the job tables of
+config/README.md and docs/paper-scale.md).
 
 Runs ``snakemake -n`` on the whole DAG (every job, as from an empty ``results/``) in a scratch
 working directory, reads Snakemake's "Job stats" and prints them as a Markdown table. With
 ``--update FILE`` it replaces the table between ``<!-- jobs:NAME -->`` and ``<!-- /jobs -->``
-in FILE instead (NAME is ``--name``), so the job tables of docs/paper-scale.md are regenerated,
-never typed (tests/test_readme_jobs.py fails when one is stale).
+in FILE instead (NAME is ``--name``), so those tables are regenerated, never typed
+(tests/test_readme_jobs.py fails when one is stale).
 
     python scripts/dry_run_jobs.py [--configfile FILE ...]
     python scripts/dry_run_jobs.py --configfile config/paper.yaml \\

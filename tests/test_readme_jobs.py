@@ -1,4 +1,5 @@
-"""The dry-run job tables of docs/paper-scale.md are Snakemake's, for the DAG as it stands."""
+"""The dry-run job tables of config/README.md and docs/paper-scale.md are Snakemake's, for the
+DAG as it stands."""
 
 import importlib.util
 
@@ -7,6 +8,7 @@ import pytest
 from .conftest import REPO
 
 PAGE = "docs/paper-scale.md"  # the page holding the jobs:paper and jobs:paper-size blocks
+PRESETS_PAGE = "config/README.md"  # the default, tiny and nulls presets' blocks
 
 
 @pytest.fixture(scope="module")
@@ -19,21 +21,24 @@ def dry_run_jobs():
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("name", "configfiles"),
+    ("page_name", "name", "configfiles"),
     [
-        ("paper", ["config/paper.yaml"]),
-        ("paper-size", ["config/paper.yaml", "config/paper-size.yaml"]),
+        (PAGE, "paper", ["config/paper.yaml"]),
+        (PAGE, "paper-size", ["config/paper.yaml", "config/paper-size.yaml"]),
+        (PRESETS_PAGE, "default", []),
+        (PRESETS_PAGE, "tiny", ["config/tiny.yaml"]),
+        (PRESETS_PAGE, "nulls", ["config/nulls.yaml"]),
     ],
 )
-def test_the_job_table_is_the_dry_runs(dry_run_jobs, tmp_path, name, configfiles):
+def test_the_job_table_is_the_dry_runs(dry_run_jobs, tmp_path, page_name, name, configfiles):
     counts = dry_run_jobs.job_counts([REPO / f for f in configfiles])
     page = tmp_path / "page.md"
-    page.write_text((REPO / PAGE).read_text())
+    page.write_text((REPO / page_name).read_text())
     changed = dry_run_jobs.update(page, name, dry_run_jobs.markdown(counts))
+    option = f"--configfile {' '.join(configfiles)} " if configfiles else ""
     assert not changed, (
-        f"{PAGE}'s jobs:{name} table is stale; regenerate it with "
-        f"scripts/dry_run_jobs.py --configfile {' '.join(configfiles)} --update {PAGE} "
-        f"--name {name}"
+        f"{page_name}'s jobs:{name} table is stale; regenerate it with "
+        f"scripts/dry_run_jobs.py {option}--update {page_name} --name {name}"
     )
 
 
