@@ -30,9 +30,6 @@ DEFAULT_DEVIATIONS = {
 DELIBERATE = {
     "models.connectome.alpha_min",
     "open.spl_optimal_length",
-    "code.flynn.env.arena.WHEEL_ACTUATION",
-    "code.flynn.expert.vfh_star.VFHConfig.safety_margin",
-    "code.flynn.expert.recovery.RecoveryConfig.back_steps",
     "code.flynn.expert.recovery.RecoveryConfig.turn_steps",
     "open.realistic_scene",
     "open.checkerboard_sky",
@@ -73,7 +70,7 @@ def test_the_paper_preset_follows_every_value_it_gives_no_reason_for(capsys):
     for key in DELIBERATE:
         assert f"#   {key}: {by_key[key].deviation}" in out.splitlines()
     row = next(line for line in out.splitlines() if line.startswith("code.flynn.env.arena.WHEEL"))
-    assert "torque" in row and "velocity" in row and "deliberate" in row
+    assert row.split()[1:4] == ["torque", "torque", "same"]
     row = next(line for line in out.splitlines() if line.startswith("code.flynn.env.arena.OBST"))
     assert "8" in row and row.split()[3] == "same"
 
@@ -256,7 +253,7 @@ def test_the_paper_preset_exits_1_naming_an_undeclared_deviation(tmp_path, capsy
 
 def test_code_keys_name_constants_and_dataclass_defaults():
     assert protocol._code_value("code.flynn.env.arena.N_OBSTACLES") == 20
-    assert protocol._code_value("code.flynn.expert.vfh_star.VFHConfig.safety_margin") == 0.15
+    assert protocol._code_value("code.flynn.expert.vfh_star.VFHConfig.safety_margin") == 0.1
     # NumPy values as YAML writes them: a float32 array by its shortest decimals.
     assert protocol._code_value("code.flynn.env.sensors.GRAY_WEIGHTS") == [0.2989, 0.587, 0.114]
     with pytest.raises(ConfigError, match=r"'code\.flynn\.env\.arena\.NO_SUCH': no such"):
@@ -297,20 +294,22 @@ def test_the_open_entries_describe_the_code_as_it_is():
     mjcf = arena.build_mjcf("checker")
     obstacle = re.search(r'<geom name="obstacle0"[^>]*>', mjcf).group(0)
     assert 'friction="8' in obstacle and '<geom friction="1.0 0.005 0.0001"/>' in mjcf
-    assert re.findall(r'<velocity name="(left|right)" joint="wheel_\1" kv="', mjcf) == [
+    assert re.findall(r'<motor name="(left|right)" joint="wheel_\1" gear="3.0"', mjcf) == [
         "left",
         "right",
     ]
-    assert f"{arena.MAX_WHEEL_OMEGA:.2f}" == "20.83" and 'forcerange="-0.5 0.5"' in mjcf
-    assert "<motor" not in mjcf and "skybox" not in mjcf
+    assert f"{arena.MAX_WHEEL_OMEGA:.2f}" == "20.83" and 'ctrlrange="-2.0 2.0"' in mjcf
+    assert "<velocity" not in mjcf and "skybox" not in mjcf
     realistic = arena.build_mjcf("realistic")
     assert 'type="skybox" builtin="gradient"' in realistic
     assert set(arena.texture_assets("realistic")) == {"grass.png", "gravel.png"}
     by_key = {e.key: e for e in protocol.load_protocol(REPO / protocol.PROTOCOL_RELATIVE_PATH)}
     assert "open.obstacle_friction" not in by_key and "open.wheel_actuators" not in by_key
-    assert arena.WHEEL_ACTUATION == "velocity" and by_key[
-        "code.flynn.env.arena.WHEEL_ACTUATION"
-    ].deviation.startswith("velocity servos (kv 3")
+    # The authors' torque motors, the authors' margin and back-up: followed, no deviation.
+    assert arena.WHEEL_ACTUATION == "torque"
+    assert by_key["code.flynn.env.arena.WHEEL_ACTUATION"].deviation is None
+    assert by_key["code.flynn.expert.vfh_star.VFHConfig.safety_margin"].deviation is None
+    assert by_key["code.flynn.expert.recovery.RecoveryConfig.back_steps"].deviation is None
     assert "grass.png" in by_key["open.realistic_scene"].here
     assert "gradient skybox" in by_key["open.realistic_scene"].here
     assert by_key["open.checkerboard_sky"].here.startswith("no skybox")

@@ -162,7 +162,7 @@ def test_every_protocol_source_cites_existing_entries(page, entries):
 
 def test_every_deviation_gives_its_reason(entries):
     deliberate = [entry for entry in entries if entry.deviation is not None]
-    assert len(deliberate) >= 8  # the alpha floor, exact SPL, wheels, expert, scenes
+    assert len(deliberate) >= 5  # the alpha floor, exact SPL, the recovery's turn, the scenes
     for entry in deliberate:
         assert len(entry.deviation.split()) >= 5, (entry.key, entry.deviation)
     # An open part is always a deviation, so each gives its reason.
@@ -214,3 +214,74 @@ def test_the_checks_catch_a_bad_citation(page):
 def test_a_source_names_its_entries_in_order():
     assert protocol.cited("P11, C5: batch 64 x accumulation 2 (JO-C, T_BURN 50)") == ["p11", "c5"]
     assert protocol.cited("beyond the paper: trained as FLYNN") == []
+
+
+# A number as the entries write it: 139,255, 0.20, 1e-4, -2 (a sign only after a space or "(").
+NUMBER = re.compile(
+    r"(?<![\w.,])[-+]?\d{1,3}(?:,\d{3})+(?:\.\d+)?|(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
+)
+# How an entry says "none" for a value of zero (P19: "trained without camera dropout").
+ZERO_WORDS = re.compile(r"\b(?:without|no|none|never)\b", re.IGNORECASE)
+
+
+def _entry_texts(page: str) -> dict[str, str]:
+    """Each entry's text (its anchor to the next), by anchor."""
+    parts = ANCHOR.split(page)
+    return {parts[i]: parts[i + 1] for i in range(1, len(parts) - 1, 2)}
+
+
+def _numbers(value) -> list[float]:
+    """The numbers of a protocol value (a number, or a list or mapping of them); no booleans."""
+    if isinstance(value, bool):
+        return []
+    if isinstance(value, (int, float)):
+        return [float(value)]
+    if isinstance(value, (list, tuple)):
+        return [n for item in value for n in _numbers(item)]
+    if isinstance(value, dict):
+        return [n for item in value.values() for n in _numbers(item)]
+    return []
+
+
+def _stated(number: float, text: str) -> bool:
+    """Whether ``text`` states ``number``: written in any format, as a percentage, or a zero as
+    "without" or "no"."""
+    written = {float(m.group(0).replace(",", "")) for m in NUMBER.finditer(text)}
+    percent = {float(m.group(1)) / 100 for m in re.finditer(r"(\d+(?:\.\d+)?)\s?%", text)}
+    if number == 0 and ZERO_WORDS.search(text):
+        return True
+    return any(abs(number - w) <= 1e-9 * max(1.0, abs(number)) for w in written | percent)
+
+
+def value_problems(entries: list[protocol.Entry], page: str) -> list[str]:
+    """One line per number of a protocol value that none of the entries its source cites
+    states: a citation of an entry that exists but says something else."""
+    texts = _entry_texts(page)
+    problems = []
+    for entry in entries:
+        cited = protocol.cited(entry.source)
+        if not cited:
+            continue
+        body = "\n".join(texts.get(anchor, "") for anchor in cited)
+        problems += [
+            f"{entry.key}: {number:g} is in none of {', '.join(a.upper() for a in cited)}"
+            for number in _numbers(entry.paper)
+            if not _stated(number, body)
+        ]
+    return problems
+
+
+def test_every_cited_entry_states_the_value(page, entries):
+    assert value_problems(entries, page) == []
+
+
+def test_the_value_check_catches_an_entry_that_says_something_else(page, entries):
+    by_key = {entry.key: entry for entry in entries}
+    radius = by_key["code.flynn.env.arena.GOAL_RADIUS"]
+    assert value_problems([radius], page) == []
+    # P8 exists (the arena and its obstacles) but does not state the goal's 0.8 m.
+    moved = protocol.Entry(radius.key, radius.paper, "P8: success within 0.8 m")
+    assert value_problems([moved], page) == [f"{radius.key}: 0.8 is in none of P8"]
+    assert _stated(0.0003, "learning rate 3e-4") and _stated(0.2, "each with probability 20 %")
+    assert _stated(139255, "139,255 neurons") and _stated(0.2, "straight 0.20")
+    assert _stated(0, "trained without camera dropout") and not _stated(0.25, "0.2 and 2.5")

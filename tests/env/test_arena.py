@@ -66,7 +66,7 @@ def test_cameras_look_55_degrees_outward():
 
 
 def test_command_to_ctrl_clips_and_scales():
-    ctrl = arena.command_to_ctrl(np.array([2.0, -0.5]))
+    ctrl = arena.command_to_ctrl(np.array([2.0, -0.5]), "velocity")
     assert ctrl[0] == pytest.approx(arena.MAX_WHEEL_OMEGA)
     assert ctrl[1] == pytest.approx(-0.5 * arena.MAX_WHEEL_OMEGA)
     assert arena.command_to_ctrl(np.array([np.nan, 0.0])).tolist() == [0.0, 0.0]
@@ -82,17 +82,17 @@ def test_obstacles_have_the_authors_friction_and_nothing_else_does(actuation):
         assert model.geom_friction[model.geom(name).id, 0] == 1.0, name
 
 
-def test_the_default_wheels_are_velocity_servos():
-    assert arena.WHEEL_ACTUATION == "velocity"
-    model = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker"))
+def test_velocity_wheels_are_servos():
+    model = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker", actuation="velocity"))
     wheels = [model.joint(f"wheel_{side}").dofadr[0] for side in ("left", "right")]
     np.testing.assert_allclose(model.dof_damping[wheels], 0.002)
     assert (model.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE).all()  # velocity servo
     np.testing.assert_allclose(model.actuator_forcerange, [[-0.5, 0.5]] * 2)
 
 
-def test_torque_wheels_are_the_authors_motors():
-    model = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker", actuation="torque"))
+def test_the_default_wheels_are_the_authors_torque_motors():
+    assert arena.WHEEL_ACTUATION == "torque"
+    model = mujoco.MjModel.from_xml_string(arena.build_mjcf("checker"))
     wheels = [model.joint(f"wheel_{side}").dofadr[0] for side in ("left", "right")]
     np.testing.assert_allclose(model.dof_damping[wheels], 0.2)
     np.testing.assert_allclose(model.dof_armature[wheels], 0.02)

@@ -142,8 +142,9 @@ def test_a_jobs_settings_give_the_runs_episodes(default_config):
     assert outputs[0][2].shape == (2 * 8, 1)  # steps 0, 7, ..., 49 of both episodes
 
 
-# Layout 5, blind, 300 steps: Homing touches at steps 256-261, 271-274, 282-285 and 295-298.
-@pytest.mark.parametrize(("gap", "count"), [(2, 4), (10, 3), (40, 1)])
+# Layout 5, blind, 300 steps: Homing touches at steps 257-262, 270-274, 279-282, 286-289 and
+# 293-296 (the authors' torque wheels).
+@pytest.mark.parametrize(("gap", "count"), [(2, 5), (5, 3), (40, 1)])
 def test_collisions_are_the_contact_events_merged_by_the_setting(default_config, gap, count):
     evaluation = {**default_config["evaluation"], "max_steps": 300, "collision_merge_steps": gap}
     settings = evaluation_settings({**default_config, "evaluation": evaluation})
@@ -153,4 +154,4 @@ def test_collisions_are_the_contact_events_merged_by_the_setting(default_config,
     touch = steps[["collision_left", "collision_right"]].to_numpy()
     assert collision_events(touch, gap).size == count
     assert episodes["collisions"].tolist() == [count]
-    assert episodes["first_collision_step"].tolist() == [256]
+    assert episodes["first_collision_step"].tolist() == [257]

@@ -147,13 +147,12 @@ protocol:
   - key: code.flynn.env.arena.WHEEL_ACTUATION
     paper: torque
     source: "C10: the authors drive the wheels with torque motors (gear 3, control range +-2, hinge damping 0.2, armature 0.02); P25: the controller's velocities become differential wheel speeds"
-    deviation: "velocity servos (kv 3, up to 1.25 m/s at the rim) stay the default so that the results already produced keep their dynamics; 'torque' builds the authors' motors, and the expert measures the same under both (300/300 and 200/200 layouts, docs/arena.md)"
   - key: derived.expert.parts
     paper: {planner: VFH*, follower: PID}
     source: "P25: paths planned with VFH*, a PID controller turns them into linear and turning velocities (C16: the authors' follower has no active PID; this follower's integral gain is 0)"
-  - {key: code.flynn.expert.vfh_star.VFHConfig.safety_margin, paper: 0.1, source: "C16: the authors' training teacher: safety margin 0.1 m (enlarged radius 0.2 + 0.1 + 0.4 m; the paper states none)", deviation: "not changed yet: this expert plans with 0.15 m (obstacles enlarged to 0.75 m, the authors' to 0.7 m); the paper states no margin, and it is revisited with the arena's physics, which is being reworked"}
-  - {key: code.flynn.expert.recovery.RecoveryConfig.back_steps, paper: 45, source: "C16: the authors' recovery backs up for 45 steps (40 + 5); P26: the paper's recovery backs up, turns and moves forward", deviation: "the paper's recovery turns as well as backing up (P26), and the authors' code never reaches its turn phase: this expert backs up for 25 steps turning away from the contact, then turns on the spot (turn_steps)"}
-  - {key: code.flynn.expert.recovery.RecoveryConfig.turn_steps, paper: 0, source: "C16: the authors' turn phase is never reached: no turning steps; P26: the paper's recovery turns after backing up", deviation: "12 steps turning on the spot after the back-up, the turn of the paper's recovery (P26) that the authors' code never reaches"}
+  - {key: code.flynn.expert.vfh_star.VFHConfig.safety_margin, paper: 0.1, source: "C16: the authors' training teacher: safety margin 0.1 m (enlarged radius 0.2 + 0.1 + 0.4 m; the paper states none)"}
+  - {key: code.flynn.expert.recovery.RecoveryConfig.back_steps, paper: 45, source: "C16: the authors' recovery backs up for 45 steps (40 + 5); P26: the paper's recovery backs up, turns and moves forward"}
+  - {key: code.flynn.expert.recovery.RecoveryConfig.turn_steps, paper: 0, source: "C16: the authors' turn phase is never reached: no turning steps; P26: the paper's recovery turns after backing up", deviation: "12 steps turning on the spot after the back-up (and the back-up steering away from the contact), the turn of the paper's recovery (P26) that the authors' code never reaches"}
   - key: open.realistic_scene
     paper: "photos: grassland floor, clear sky, concrete walls and obstacles"
     here: "scikit-image photos (CC0): grass.png on the floor, gravel.png on walls and obstacles; MuJoCo's builtin gradient skybox (blue to white)"

@@ -4,8 +4,8 @@ The paper fixes a 14 x 14 m walled arena with 20 cylinders of radius 0.4 m
 (docs/sources.md#p8); the other constants follow the authors' environment
 (docs/sources.md#c10): cylinders 1.6 m high and at least 1.5 m apart, start and goal at least
 1.2 m from every obstacle centre and more than 4.667 m (2/3 of the 7 m half-extent) apart.
-The robot is differential drive with velocity-controlled wheels (the paper's wheel command;
-``WHEEL_ACTUATION = "torque"`` gives the authors' torque motors instead, the command keeping its
+The robot is differential drive, its wheels driven by the authors' torque motors
+(``WHEEL_ACTUATION = "velocity"`` gives velocity servos instead, the command keeping its
 meaning) and frictionless front and rear ball casters. Each wheel
 touches the floor through a sphere (one clean contact point; a cylinder-plane contact jitters
 under full torque) and is drawn as a tyre-shaped cylinder. The spheres touch only the floor
@@ -71,14 +71,15 @@ TRACK_WIDTH = 2 * WHEEL_OFFSET[1]
 MAX_WHEEL_SPEED = 1.25  # m/s of wheel rim at command 1.0
 MAX_WHEEL_OMEGA = MAX_WHEEL_SPEED / WHEEL_RADIUS  # rad/s
 
-# How the wheel command drives the wheels. "velocity": servos tracking the commanded wheel speed
-# (kv 3, at most 0.5 N m), this repository's. "torque": the authors' motors (gear 3, control
-# +-2, hinge damping 0.2, armature 0.02), where the command sets a torque and the hinge damping
-# turns it into a speed; the command is scaled so that a free wheel settles at the same speed,
-# 1.0 = MAX_WHEEL_SPEED, so the expert's commands, the labels and the policies' outputs keep their
-# meaning (the authors' own scale, 2 x command, puts 1.0 at 1.8 m/s). Only the dynamics differ.
+# How the wheel command drives the wheels. "torque": the authors' motors (gear 3, control +-2,
+# hinge damping 0.2, armature 0.02; docs/sources.md#c10), where the command sets a torque and
+# the hinge damping turns it into a speed; the command is scaled so that a free wheel settles
+# at 1.0 = MAX_WHEEL_SPEED (the authors' own scale, 2 x command, puts 1.0 at 1.8 m/s), so the
+# expert's commands, the labels and the policies' outputs mean what they mean under
+# "velocity": servos tracking the commanded wheel speed (kv 3, at most 0.5 N m), which this
+# repository used before it followed the authors. Only the dynamics differ.
 WHEEL_ACTUATIONS = ("velocity", "torque")
-WHEEL_ACTUATION = "velocity"
+WHEEL_ACTUATION = "torque"
 VELOCITY_KV = 3.0
 VELOCITY_FORCE_LIMIT = 0.5  # N m
 VELOCITY_HINGE = {"damping": 0.002, "armature": 0.002}

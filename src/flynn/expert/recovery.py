@@ -12,7 +12,7 @@ from flynn.expert.follower import wheels
 
 @dataclass(frozen=True)
 class RecoveryConfig:
-    back_steps: int = 25
+    back_steps: int = 45  # the authors' back-up (docs/sources.md#c16)
     turn_steps: int = 12
     back_speed: float = 0.6
     turn_speed: float = 0.6

@@ -24,7 +24,7 @@ class VFHConfig:
     sectors: int = 180
     window: float = 3.0
     robot_radius: float = arena.ROBOT_RADIUS
-    safety_margin: float = 0.15
+    safety_margin: float = 0.1  # the authors' teacher (docs/sources.md#c16)
     obstacle_radius: float = arena.OBSTACLE_RADIUS
     wall_inner: float = arena.WALL_INNER
     wall_window: float = 0.8
