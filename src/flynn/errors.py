@@ -14,6 +14,10 @@ class InputError(FlynnError):
     """An input file is missing, empty, or has a missing/malformed column."""
 
 
+class OutputError(FlynnError):
+    """An output could not be written: the disk is full, or the folder is not writable."""
+
+
 class DownloadError(FlynnError):
     """A download failed: unreachable server, HTTP error, or checksum mismatch."""
 

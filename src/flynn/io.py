@@ -7,11 +7,13 @@ Nothing half-written is ever left under a final name: a crash mid-write leaves a
 from __future__ import annotations
 
 import contextlib
+import errno
 import gzip
 import hashlib
 import json
 import os
 import re
+import shutil
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -25,7 +27,7 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 import scipy.sparse as sp
 
-from flynn.errors import InputError
+from flynn.errors import InputError, OutputError
 
 CONNECTOME_FORMAT_VERSION = 1
 
@@ -34,20 +36,70 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
+# How a full disk (or quota) shows: the errno of Python's own writes, or the text of Arrow's.
+_NO_SPACE_ERRNOS = {errno.ENOSPC, errno.EDQUOT}
+_NO_SPACE_TEXT = "No space left on device"
+
+
+def is_no_space(error: BaseException) -> bool:
+    """Whether ``error`` is a write that failed for want of disk space."""
+    return isinstance(error, OSError) and (
+        error.errno in _NO_SPACE_ERRNOS or _NO_SPACE_TEXT.lower() in str(error).lower()
+    )
+
+
+def human_bytes(count: float) -> str:
+    """1536 -> "1.5 KiB"."""
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if abs(count) < 1024 or unit == "GiB":
+            return f"{count:.0f} {unit}" if unit == "B" else f"{count:.1f} {unit}"
+        count /= 1024
+    raise AssertionError("unreachable")
+
+
+def no_space_error(target: str | Path) -> OutputError:
+    """The one line for ``target`` not written on a full disk, with the space left there."""
+    folder = Path(target).parent
+    try:
+        free = human_bytes(shutil.disk_usage(folder).free)
+    except OSError:
+        free = "unknown"
+    return OutputError(f"{target}: not written, no space left on device ({free} free in {folder})")
+
+
 @contextlib.contextmanager
 def atomic_path(target: str | Path) -> Iterator[Path]:
-    """Yield a temp path beside ``target``; rename it onto ``target`` only if the block succeeds."""
+    """Yield a temp path beside ``target``; rename it onto ``target`` only if the block succeeds.
+
+    A write that fails on a full disk is an OutputError naming ``target`` and the space left.
+    """
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp_name = tempfile.mkstemp(prefix=f".tmp-{target.name}.", dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        handle, temp_name = tempfile.mkstemp(prefix=f".tmp-{target.name}.", dir=target.parent)
+    except OSError as error:
+        raise (no_space_error(target) if is_no_space(error) else error) from error
     os.close(handle)
     temp = Path(temp_name)
     try:
         yield temp
         os.chmod(temp, 0o666 & ~_UMASK)
         os.replace(temp, target)
+    except OSError as error:
+        if is_no_space(error):
+            raise no_space_error(target) from error
+        raise
     finally:
         temp.unlink(missing_ok=True)
+
+
+def write_bytes(target: str | Path, data: bytes) -> None:
+    """Write ``data`` atomically, flushed to the disk before the rename (a full disk shows on
+    the write, not later)."""
+    with atomic_path(target) as temp, open(temp, "wb") as stream:
+        stream.write(data)
+        stream.flush()
+        os.fsync(stream.fileno())
 
 
 def write_text(target: str | Path, text: str) -> None:

@@ -4,6 +4,7 @@ the CNN baselines only; then a validation on held-out checker layouts."""
 
 from __future__ import annotations
 
+import io
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
@@ -17,7 +18,7 @@ import torch
 from flynn import seeding
 from flynn.dagger.data import ChunkPool, read_episodes
 from flynn.dagger.settings import LOSS, OPTIMIZER, DaggerSettings
-from flynn.io import atomic_path, sha256_file, write_parquet
+from flynn.io import sha256_file, write_bytes, write_parquet
 from flynn.lockstep import run_policy_alone
 from flynn.models.policy import Policy
 from flynn.progress import Progress
@@ -184,8 +185,12 @@ def train_iteration(
         "training_seed": settings.training_seed,
         "data_sha256": {str(Path(p)): sha256_file(p) for p in shards},
     }
-    with atomic_path(out_checkpoint) as temp:
-        torch.save(checkpoint, temp)
+    # Serialised in memory first: torch's own file writer reports a full disk as a bare
+    # "iostream error"; a plain write says ENOSPC, and the checkpoint's bytes do not depend
+    # on a temp file's name.
+    buffer = io.BytesIO()
+    torch.save(checkpoint, buffer)
+    write_bytes(out_checkpoint, buffer.getvalue())
     summary["success_after"], summary["validation_success"] = success_rate(
         policy, validation, settings.max_steps, log
     )
