@@ -51,10 +51,20 @@ install_venv() {
   log "environment ready"
 }
 
+# Snakemake names neither the file nor the line of a broken --configfile overlay: a .pth file
+# has each start of the environment's snakemake check the overlays first
+# (src/flynn/overlay_check.py). Written on every run, so an existing environment gets it too.
+install_overlay_check() {
+  local site_packages
+  site_packages=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
+  "$venv/bin/python" -m flynn.overlay_check "$site_packages" >/dev/null
+}
+
 command=${1:-pipeline}
 [ $# -gt 0 ] && shift
 install_debian_packages
 install_venv
+install_overlay_check
 export PATH="$venv/bin:$PATH"
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 case "$command" in

@@ -42,6 +42,26 @@ def schema() -> dict:
 
 
 @pytest.fixture
+def full_disk(tmp_path) -> Path:
+    """A folder on a 64 KiB file system of its own (tmpfs), where a larger write fails with
+    ENOSPC as on a full disk. Needs root (CI runs as root); skipped where mounting is not
+    allowed, failed where FLYNN_REQUIRE_MOUNT is set."""
+    folder = tmp_path / "disk"
+    folder.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)], capture_output=True
+    )
+    if mounted.returncode != 0:
+        if os.environ.get("FLYNN_REQUIRE_MOUNT"):
+            pytest.fail(f"FLYNN_REQUIRE_MOUNT is set but tmpfs cannot be mounted: {mounted.stderr}")
+        pytest.skip("cannot mount a small tmpfs here (not root)")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", str(folder)], check=True)
+
+
+@pytest.fixture
 def default_config(schema) -> dict:
     return config_module.resolve(config_module.load_yaml(REPO / "config.yaml"), schema)
 

@@ -153,6 +153,61 @@ def test_resolve_does_not_mutate_its_input(schema):
     assert raw == {"connectome": {"synthetic": {"n_neurons": 800}}}
 
 
+def _arrays(schema, path=""):
+    """(key, array schema) of every list in the schema, list items' own lists included."""
+    for key, sub in schema.get("properties", {}).items():
+        if sub.get("type") == "array":
+            yield f"{path}{key}", sub
+            yield from _arrays(sub.get("items", {}), f"{path}{key}[].")
+        yield from _arrays(sub, f"{path}{key}.")
+
+
+# Lists of values, where a repeat means something (a schedule, widths, probabilities).
+VALUE_LISTS = {
+    "models.connectome.readout_hidden",
+    "dagger.beta",
+    "dagger.noise",
+    "dagger.connectome.camera_dropout",
+    "dagger.vision.camera_dropout",
+}
+
+
+def test_every_list_that_names_things_holds_each_once(schema):
+    # Names (models, conditions, cell types) and seeds: a repeat would run jobs twice or count
+    # a population twice, so the schema refuses it before any job runs.
+    arrays = dict(_arrays(schema))
+    assert set(arrays) >= VALUE_LISTS
+    # connectome.nulls holds objects: a family listed twice is its own cross-key error.
+    naming = {key: sub for key, sub in arrays.items() if key not in VALUE_LISTS}
+    assert naming.pop("connectome.nulls")["items"]["type"] == "object"
+    assert {"dagger.models", "evaluation.conditions", "connectome.ports.eye_types"} <= set(naming)
+    assert [key for key, sub in naming.items() if not sub.get("uniqueItems")] == []
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            {"dagger": {"models": ["flynn", "flynn", "mobilenet"]}},
+            "config key 'dagger.models': \"flynn\" is listed more than once in "
+            '["flynn", "flynn", "mobilenet"] (each entry names one thing: list it once)',
+        ),
+        (
+            {"connectome": {"ports": {"bristle_types": ["BM_Ant", "BM_Fr", "BM_Ant"]}}},
+            "config key 'connectome.ports.bristle_types': \"BM_Ant\" is listed more than once",
+        ),
+        (
+            {"dagger": {"training_seeds": [0, 1, 0]}},
+            "config key 'dagger.training_seeds': 0 is listed more than once in [0, 1, 0]",
+        ),
+    ],
+)
+def test_a_repeated_name_is_refused_in_one_line(schema, override, message):
+    with pytest.raises(ConfigError) as error:
+        cfg.resolve(override, schema)
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
 @pytest.mark.parametrize(
     ("override", "message"),
     [

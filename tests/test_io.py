@@ -10,7 +10,7 @@ import pytest
 import scipy.sparse as sp
 
 from flynn import io
-from flynn.errors import InputError
+from flynn.errors import InputError, OutputError
 
 
 def test_atomic_path_leaves_nothing_on_failure(tmp_path):
@@ -117,3 +117,59 @@ def test_connectome_round_trip(tmp_path):
 def test_read_connectome_names_the_missing_file(tmp_path):
     with pytest.raises(InputError, match=r"neurons\.parquet: file not found"):
         io.read_connectome(tmp_path)
+
+
+def _full_disk_line(target):
+    """The start and the end of the line a write on the full ``target`` folder gives."""
+    return f"{target}: not written, no space left on device (", f" free in {target.parent})"
+
+
+@pytest.mark.parametrize("kind", ["parquet", "bytes", "npy", "json"])
+def test_a_write_on_a_full_disk_names_the_file_and_the_space_left(full_disk, kind):
+    rng = np.random.default_rng(0)  # random bytes: nothing compresses them under 64 KiB
+    target = full_disk / f"out.{kind}"
+    writers = {
+        "parquet": lambda: io.write_parquet(target, pd.DataFrame({"x": rng.random(50_000)})),
+        "bytes": lambda: io.write_bytes(target, rng.bytes(200_000)),
+        "npy": lambda: io.write_npy(target, rng.random(50_000)),
+        "json": lambda: io.write_json(target, {"x": rng.random(20_000).tolist()}),
+    }
+    with pytest.raises(OutputError) as error:
+        writers[kind]()
+    start, end = _full_disk_line(target)
+    assert str(error.value).startswith(start) and str(error.value).endswith(end)
+    assert " KiB free" in str(error.value) or " B free" in str(error.value)
+    assert list(full_disk.iterdir()) == []  # no half-written file, under any name
+
+
+def test_a_checkpoint_on_a_full_disk_is_one_line_not_torchs_iostream_error(full_disk):
+    import torch
+
+    from flynn.dagger import train
+
+    checkpoint = {"state_dict": {"w": torch.arange(40_000, dtype=torch.float32)}}
+    target = full_disk / "checkpoint.pt"
+    with pytest.raises(OutputError, match=r"checkpoint\.pt: not written, no space left on device"):
+        train.write_checkpoint(target, checkpoint)
+    assert list(full_disk.iterdir()) == []
+
+
+def test_a_broken_binary_input_names_itself_and_the_rule_that_rebuilds_it(tmp_path):
+    path = tmp_path / "shard0.parquet"
+    io.write_parquet(path, pd.DataFrame({"x": np.arange(1000.0)}))
+    path.write_bytes(path.read_bytes()[:300])
+    (tmp_path / "shard0.parquet.prov.json").write_text('{"rule": "evaluate_policy"}')
+    with pytest.raises(InputError) as error:
+        io.read_parquet(path, "table of episodes (parquet)")
+    text = str(error.value)
+    assert text.startswith(f"{path}: not a readable table of episodes (parquet) (")
+    assert text.endswith(
+        f"rule evaluate_policy made it; rebuild it with: snakemake --cores 2 --force {path} "
+        "(with the run's --configfile options)"
+    )
+    assert "\n" not in text
+    weights = tmp_path / "weights.npz"
+    weights.write_bytes(b"PK\x03\x04 not a whole archive")
+    with pytest.raises(InputError, match=r"weights\.npz: not a readable weights archive \(npz\)"):
+        io.read_weights(weights)
+    assert "no provenance sidecar names the rule that made it" in io.rebuild_hint(weights)

@@ -37,6 +37,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.jobs",
             "flynn.roster",
             "flynn.download",
+            "flynn.overlay_check",
         ),
     ),
     ("connectome", ("flynn.connectome",)),

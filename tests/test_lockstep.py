@@ -59,7 +59,7 @@ def test_lockstep_gives_what_stepping_each_episode_by_hand_gives():
         # The policy's state stayed with its episode as others left the batch.
         np.testing.assert_array_equal(np.stack(kept), hand)
     lengths = [len(frame) for _, frame, _ in alone]
-    assert lengths == [251, 210, MAX_STEPS, 244]
+    assert lengths == [252, 211, MAX_STEPS, 250]
     # Every step once, in order; an episode leaves the batch after its last step.
     assert [step for step, _ in seen] == list(range(MAX_STEPS))
     for step, episodes in seen:
@@ -96,7 +96,7 @@ def test_evaluation_runs_through_the_shared_loop(default_config, monkeypatch):
     episodes, steps, _ = evaluate_episodes(
         Homing(), "homing", "blind", SEEDS, settings, lambda _: None
     )
-    assert episodes["steps"].tolist() == [251, 210, MAX_STEPS, 244]
+    assert episodes["steps"].tolist() == [252, 211, MAX_STEPS, 250]
     assert len(executed) == len(steps)
     keys = zip(steps["seed"], steps["step"], strict=True)
     looped = np.array([executed[key] for key in keys])

@@ -94,3 +94,49 @@ def test_a_recorded_job_notes_the_config_keys_its_body_read(tmp_path, monkeypatc
     sidecar = json.loads((tmp_path / "a.txt.prov.json").read_text())
     assert sidecar["config_sha256"] == config_sha256(job.config)
     assert type(job.config) is dict
+
+
+def test_a_full_disk_in_a_job_is_one_line_naming_the_file_and_the_rule(full_disk, tmp_path):
+    from flynn.errors import OutputError
+    from flynn.io import write_bytes
+
+    target = full_disk / "checkpoint.pt"
+
+    def body(job):
+        write_bytes(target, b"x" * 200_000)
+
+    job = _job(tmp_path, [target])
+    with pytest.raises(OutputError) as error:
+        run_rule(None, body, job=job, exit_on_error=False)
+    text = str(error.value)
+    assert text.startswith(f"{target}: not written, no space left on device (")
+    assert text.endswith(f" free in {full_disk}); rule demo writes it: free some space, then rerun")
+    assert text in (tmp_path / "logs" / "demo.log").read_text()
+
+
+def test_a_full_disk_outside_the_io_layer_is_the_same_one_line(tmp_path, capsys):
+    import errno
+    import os
+
+    def body(job):  # e.g. a library writing on its own: its OSError carries the file name
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(job.output_paths[0]))
+
+    job = _job(tmp_path, [tmp_path / "a.txt"])
+    with pytest.raises(SystemExit) as code:
+        run_rule(None, body, job=job)
+    assert code.value.code == 1
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert line.startswith(f"flynn error: {tmp_path / 'a.txt'}: not written, no space left on")
+    assert line.endswith("rule demo writes it: free some space, then rerun")
+
+
+def test_an_unexpected_error_leaves_its_traceback_in_the_rule_log(tmp_path):
+    def body(job):
+        raise ValueError("a bug, not a bad input")
+
+    job = _job(tmp_path, [tmp_path / "a.txt"])
+    with pytest.raises(ValueError, match="a bug"):
+        run_rule(None, body, job=job, exit_on_error=False)
+    log = (tmp_path / "logs" / "demo.log").read_text()
+    assert "rule demo failed" in log and "Traceback" in log
+    assert "ValueError: a bug, not a bad input" in log

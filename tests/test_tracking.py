@@ -175,6 +175,7 @@ def test_a_tracked_job_records_its_run_in_the_sidecar_and_the_manifest(tmp_path)
         "jobs": 1,
         "recorded": 1,
         "failures": 0,
+        "stale_closed": 0,
         "experiments": ["flynn/tiny/abc"],
     }
 
@@ -266,3 +267,102 @@ def test_the_ui_server_serves_the_runs_over_its_rest_api(tmp_path):
     finally:
         os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=30)
+
+
+# A job writing its run, killed (SIGKILL) between creating the run and ending it: MLflow's
+# log_batch blocks, so the run stays RUNNING while the process holds the store's lock.
+_KILLED_WRITER = """
+import logging, sys, time
+from mlflow.tracking import MlflowClient
+from flynn import tracking
+
+def blocked(self, *args, **kwargs):
+    print("writing", flush=True)
+    time.sleep(600)
+
+MlflowClient.log_batch = blocked
+recorder = tracking.RunRecorder()
+recorder.log_params({"seed": 0})
+tracking.flush(tracking.TrackingTarget(sys.argv[1], sys.argv[2]), "killed job", recorder,
+               logging.getLogger())
+"""
+
+
+def _killed_run(target):
+    """A run left RUNNING by a job killed while it wrote it; its id."""
+    import subprocess
+    import sys
+
+    writer = subprocess.Popen(
+        [sys.executable, "-c", _KILLED_WRITER, target.uri, target.experiment],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert writer.stdout.readline().strip() == "writing"
+    finally:
+        writer.kill()
+        writer.wait(timeout=30)
+    _client, runs = _runs(target)
+    (run,) = runs
+    assert run.info.status == "RUNNING" and run.data.tags["flynn.pid"] == str(writer.pid)
+    return run.info.run_id
+
+
+def test_a_run_left_running_by_a_killed_job_is_closed_by_the_next_write(tmp_path, caplog):
+    target = _target(tmp_path)
+    stale = _killed_run(target)
+    recorder = tracking.RunRecorder()
+    recorder.log_metric("k", 1.0)
+    with caplog.at_level(logging.WARNING):
+        outcome = tracking.flush(target, "next job", recorder, logging.getLogger())
+    assert outcome.failures == 0 and outcome.stale_closed == 1
+    assert "1 run(s) left RUNNING by killed jobs now FAILED" in caplog.text
+    client, runs = _runs(target)
+    status = {run.info.run_id: run.info.status for run in runs}
+    assert status == {stale: "FAILED", outcome.run_id: "FINISHED"}
+    assert client.get_run(stale).data.tags[tracking.STALE_TAG] == "left RUNNING by a killed job"
+    # Closed once: the write after that finds none.
+    again = tracking.flush(target, "third job", tracking.RunRecorder(), logging.getLogger())
+    assert again.stale_closed == 0
+
+
+def test_the_manifest_counts_the_runs_of_killed_jobs_closed(tmp_path):
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    _killed_run(tracking.TrackingTarget(uri, "flynn/tiny/abc"))
+    smk, output = _job(tmp_path, uri)
+    rulekit.run_rule(smk, _body, exit_on_error=False)
+    assert json.loads(sidecar_path(output).read_text())["extra"]["tracking"]["stale_closed"] == 1
+    figures = build_manifest(tmp_path)["tracking"]
+    assert figures["recorded"] == 1 and figures["stale_closed"] == 1
+    assert "1 run(s) left RUNNING by killed jobs now FAILED" in (tmp_path / "job.log").read_text()
+
+
+def test_flynn_closes_stale_runs_on_demand_and_leaves_other_projects_alone(tmp_path, capsys):
+    from flynn import cli
+
+    target = _target(tmp_path)
+    stale = _killed_run(target)
+    client = MlflowClient(tracking_uri=target.uri)
+    other = client.create_run(client.create_experiment("someone-else")).info.run_id
+    assert cli.main(["tracking", "close-stale", "--uri", target.uri]) == 0
+    assert capsys.readouterr().out.startswith("1 run(s) left RUNNING by killed jobs closed")
+    assert client.get_run(stale).info.status == "FAILED"
+    assert client.get_run(other).info.status == "RUNNING"  # not one of flynn's experiments
+
+
+def test_on_a_server_only_a_dead_process_on_this_host_makes_a_run_stale():
+    import socket
+
+    def run(host, pid):
+        tags = {"flynn.host": host, "flynn.pid": str(pid)}
+        return SimpleNamespace(info=SimpleNamespace(run_id="r"), data=SimpleNamespace(tags=tags))
+
+    server = tracking.TrackingTarget("http://mlflow.example:5000", "flynn")
+    here = socket.gethostname()
+    assert not tracking._is_stale(run(here, os.getpid()), server, None)  # alive
+    assert not tracking._is_stale(run("another-host", 2**22 + 1), server, None)
+    assert tracking._is_stale(run(here, 2**22 + 1), server, None)  # beyond pid_max: gone
+    sqlite = tracking.TrackingTarget("sqlite:///x.db", "flynn")
+    assert tracking._is_stale(run(here, os.getpid()), sqlite, None)  # under the lock: any
+    assert not tracking._is_stale(run(here, os.getpid()), sqlite, "r")  # but the writer's own

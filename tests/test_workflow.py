@@ -2,6 +2,8 @@
 audit on a copy of the session's shared tiny run (tests/conftest.py)."""
 
 import json
+import os
+import re
 import subprocess
 import sys
 
@@ -41,12 +43,25 @@ def flynn_rerun(workdir, model, *flags, configs=(), timeout=900):
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
-def test_a_bad_config_key_fails_before_any_job(tmp_path):
+@pytest.mark.parametrize(
+    ("overlay", "message"),
+    [
+        (
+            {"connectome": {"synthetic": {"n_neuron": 900}}},
+            "config key 'connectome.synthetic.n_neuron': unknown key",
+        ),
+        (
+            {"dagger": {"models": ["flynn", "flynn", "mobilenet"]}},
+            "config key 'dagger.models': \"flynn\" is listed more than once",
+        ),
+    ],
+)
+def test_a_bad_config_key_fails_before_any_job(tmp_path, overlay, message):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(yaml.safe_dump({"connectome": {"synthetic": {"n_neuron": 900}}}))
+    bad.write_text(yaml.safe_dump(overlay))
     done = snakemake(tmp_path, targets=[CONNECTOME_TARGET], configs=[bad])
     assert done.returncode != 0
-    assert "config key 'connectome.synthetic.n_neuron': unknown key" in done.stderr
+    assert message in done.stderr
     assert not (tmp_path / "results").exists()
 
 
@@ -142,6 +157,46 @@ def test_the_audit_names_a_tampered_intermediate(tiny_run, tmp_path):
     )
     tampered.write_bytes(original)
     assert audit("results/table1.tex", work).ok
+
+
+def test_a_broken_checkpoint_is_one_line_and_the_shard_its_job_lost_is_rebuilt(tiny_run, tmp_path):
+    work = copy_of_tiny_run(tiny_run, tmp_path)
+    checkpoint = work / "results/models/flynn/seed0/iter2/checkpoint.pt"
+    shard = "results/eval/flynn/seed0/checker/shard0.parquet"
+    intact, times = checkpoint.read_bytes(), checkpoint.stat()
+    checkpoint.write_bytes(intact[: len(intact) // 2])
+    # A forced re-evaluation reads the truncated checkpoint: one line, in the log too.
+    done = snakemake(work, "--force", targets=[shard])
+    assert done.returncode != 0
+    start = (
+        "flynn error: results/models/flynn/seed0/iter2/checkpoint.pt: not a readable checkpoint "
+        "(a torch archive with a state_dict) (RuntimeError: PytorchStreamReader failed reading "
+        "zip archive: failed finding central directory"
+    )
+    end = (
+        "); rule train_dagger made it; rebuild it with: snakemake --cores 2 --force "
+        "results/models/flynn/seed0/iter2/checkpoint.pt (with the run's --configfile options)"
+    )
+    (line,) = [line for line in done.stderr.splitlines() if line.startswith(start)]
+    assert line.endswith(end)
+    log = (work / "results/logs/evaluate_policy/flynn/seed0/checker/shard0.log").read_text()
+    assert line.removeprefix("flynn error: ") in log
+    # Snakemake removed the failed job's outputs, the shard among them. With the checkpoint
+    # back as it was, a plain run plans that shard again, and what was made from it.
+    assert not (work / shard).exists()
+    checkpoint.write_bytes(intact)
+    os.utime(checkpoint, ns=(times.st_atime_ns, times.st_mtime_ns))
+    plan = snakemake(work, "-n", "--quiet", "rules")
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    planned = dict(re.findall(r"^(\w+)\s+(\d+)$", plan.stdout, re.MULTILINE))
+    assert planned["evaluate_policy"] == "1" and planned["merge_evaluation"] == "1"
+    assert "train_dagger" not in planned and "collect_dagger" not in planned
+    done = snakemake(work)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (work / shard).is_file()
+    report = audit("results/table1.tex", work)
+    assert report.ok, describe_break(report)
+    assert shard in report.order
 
 
 def test_one_training_run_reruns_alone_and_resumes(tiny_run, tmp_path):

@@ -613,6 +613,34 @@ def _add_rerun_command(commands: Commands) -> None:
     sub.set_defaults(run=cmd_rerun)
 
 
+def cmd_tracking_close_stale(args: argparse.Namespace) -> int:
+    from flynn import tracking
+
+    target = tracking.TrackingTarget(args.uri, tracking.EXPERIMENT_PREFIX)
+    closed = tracking.close_stale(target)
+    print(f"{closed} run(s) left RUNNING by killed jobs closed as FAILED in {args.uri}")
+    return 0
+
+
+def _add_tracking_commands(commands: Commands) -> None:
+    """flynn tracking ..."""
+    tracking_commands = commands.add_parser(
+        "tracking", help="the MLflow store of the runs"
+    ).add_subparsers(dest="tracking_command", required=True)
+    sub = tracking_commands.add_parser(
+        "close-stale",
+        help="close the runs that killed jobs left RUNNING as FAILED",
+        description="A job killed while it wrote its MLflow run leaves it RUNNING; the next "
+        "tracked job's write closes it, and so does this command.",
+    )
+    sub.add_argument(
+        "--uri",
+        default="sqlite:///results/mlflow.db",
+        help="the MLflow store (default: the embedded store of the run in ./results)",
+    )
+    sub.set_defaults(run=cmd_tracking_close_stale)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flynn`` command: each command group adds its commands."""
     parser = argparse.ArgumentParser(prog="flynn", description=__doc__.splitlines()[0])
@@ -626,6 +654,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_provenance_commands,
         _add_protocol_command,
         _add_rerun_command,
+        _add_tracking_commands,
     ):
         add_commands(commands)
     return parser

@@ -327,6 +327,13 @@ def _describe(error: jsonschema.ValidationError) -> str:
         detail = f"expected one of [{options}], got {json.dumps(error.instance)}"
     elif error.validator in {"minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"}:
         detail = f"expected {error.validator} {error.validator_value}, got {error.instance}"
+    elif error.validator == "uniqueItems":
+        items = list(error.instance)
+        twice = next(item for k, item in enumerate(items) if item in items[:k])
+        detail = (
+            f"{json.dumps(twice)} is listed more than once in {json.dumps(items)} "
+            "(each entry names one thing: list it once)"
+        )
     line = f"config key '{key}': {detail}"
     if expected and error.validator in {"pattern", "minItems"}:
         line += f" ({expected.strip()})"

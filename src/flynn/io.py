@@ -27,24 +27,29 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 import scipy.sparse as sp
 
-from flynn.errors import InputError, OutputError
+from flynn.errors import FlynnError, InputError, OutputError
 
 CONNECTOME_FORMAT_VERSION = 1
+
+# Every output's provenance sidecar is <file>.prov.json (flynn.provenance writes them); read
+# here too, to name the rule that rebuilds a file that cannot be read.
+SIDECAR_SUFFIX = ".prov.json"
 
 # mkstemp creates files 0600; final files get the usual umask-based mode instead.
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-# How a full disk (or quota) shows: the errno of Python's own writes, or the text of Arrow's.
+# How a full disk (or quota) shows: the errno of Python's own writes, the text of Arrow's, or
+# NumPy's short write ("50000 requested and 8176 written", no errno).
 _NO_SPACE_ERRNOS = {errno.ENOSPC, errno.EDQUOT}
-_NO_SPACE_TEXT = "No space left on device"
+_NO_SPACE_TEXT = re.compile(r"no space left on device|\d+ requested and \d+ written", re.I)
 
 
 def is_no_space(error: BaseException) -> bool:
     """Whether ``error`` is a write that failed for want of disk space."""
     return isinstance(error, OSError) and (
-        error.errno in _NO_SPACE_ERRNOS or _NO_SPACE_TEXT.lower() in str(error).lower()
+        error.errno in _NO_SPACE_ERRNOS or bool(_NO_SPACE_TEXT.search(str(error)))
     )
 
 
@@ -102,6 +107,38 @@ def write_bytes(target: str | Path, data: bytes) -> None:
         os.fsync(stream.fileno())
 
 
+def rebuild_hint(path: str | Path) -> str:
+    """How to make ``path`` again: the rule its provenance sidecar names, and the command."""
+    try:
+        record = json.loads(Path(f"{path}{SIDECAR_SUFFIX}").read_text(encoding="utf-8"))
+        rule = record.get("rule") if isinstance(record, dict) else None
+    except (OSError, ValueError):
+        rule = None
+    made = f"rule {rule} made it" if rule else "no provenance sidecar names the rule that made it"
+    return (
+        f"{made}; rebuild it with: snakemake --cores 2 --force {path} "
+        "(with the run's --configfile options)"
+    )
+
+
+@contextlib.contextmanager
+def reading(path: str | Path, what: str) -> Iterator[None]:
+    """Turn a failure to read ``path`` inside the block (truncated, corrupt, the wrong format)
+    into one InputError: the file, what it should be, and the rule and command that rebuild
+    it. A FlynnError raised inside passes unchanged; so does MemoryError."""
+    try:
+        yield
+    except (FlynnError, MemoryError):
+        raise
+    except FileNotFoundError as error:
+        raise InputError(f"{path}: file not found ({rebuild_hint(path)})") from error
+    except Exception as error:  # whatever the reader raised, the user needs the file's name
+        raise InputError(
+            f"{path}: not a readable {what} ({type(error).__name__}: {_first_line(error)}); "
+            f"{rebuild_hint(path)}"
+        ) from error
+
+
 def write_text(target: str | Path, text: str) -> None:
     """Write UTF-8 text atomically."""
     with atomic_path(target) as temp:
@@ -129,6 +166,13 @@ def write_parquet(target: str | Path, frame: pd.DataFrame) -> None:
     table = pa.Table.from_pandas(frame, preserve_index=False)
     with atomic_path(target) as temp:
         pq.write_table(table, temp)
+
+
+def read_parquet(path: str | Path, what: str = "parquet file", **options: Any) -> pd.DataFrame:
+    """``pd.read_parquet(path, **options)``; a file that cannot be read is one line naming it
+    and the rule that rebuilds it (:func:`reading`)."""
+    with reading(path, what):
+        return pd.read_parquet(path, **options)
 
 
 def write_npy(target: str | Path, array: np.ndarray) -> None:
@@ -275,13 +319,8 @@ def write_weights(
 def read_weights(path: str | Path) -> tuple[sp.csr_matrix, sp.csr_matrix, dict[str, float]]:
     """Read ``weights.npz``: (syn_count CSR int32, weight CSR float32, scalar metadata)."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            arrays = {key: archive[key] for key in archive.files}
-    except FileNotFoundError as error:
-        raise InputError(f"{path}: file not found") from error
-    except (ValueError, OSError) as error:
-        raise InputError(f"{path}: not a weights archive ({_first_line(error)})") from error
+    with reading(path, "weights archive (npz)"), np.load(path, allow_pickle=False) as archive:
+        arrays = {key: archive[key] for key in archive.files}
     needed = ["shape", "indptr", "indices", "syn_count", "weight"]
     missing = [key for key in needed if key not in arrays]
     if missing:
@@ -322,9 +361,9 @@ def read_connectome(folder: str | Path) -> Connectome:
             raise InputError(f"{folder / name}: file not found (run prepare_connectome first)")
     syn, weight, _ = read_weights(folder / "weights.npz")
     return Connectome(
-        neurons=pd.read_parquet(folder / "neurons.parquet"),
+        neurons=read_parquet(folder / "neurons.parquet", "neuron table (parquet)"),
         syn_count=syn,
         weight=weight,
-        ports=pd.read_parquet(folder / "ports.parquet"),
+        ports=read_parquet(folder / "ports.parquet", "port table (parquet)"),
         stats=read_json(folder / "stats.json"),
     )

@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import Any
 
 import flynn
-from flynn.io import read_json, sha256_file, write_json
+from flynn.io import SIDECAR_SUFFIX, read_json, sha256_file, write_json
 from flynn.numerics import fingerprint_sha256
 
-SIDECAR_SUFFIX = ".prov.json"
+__all__ = ["SIDECAR_SUFFIX"]  # defined in flynn.io, which reads sidecars for its error hints
 # 2: the numerical environment (numerics, numerics_sha256); 3: started_utc, output_size.
 # Readers take every version: a field a version lacks reads as absent (flynn.crate).
 SIDECAR_VERSION = 3
@@ -276,6 +276,8 @@ def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> d
             "jobs": len(tracked),
             "recorded": sum(1 for e in tracked.values() if e.get("run_id")),
             "failures": sum(int(e.get("failures") or 0) for e in tracked.values()),
+            # Runs that killed jobs left RUNNING, closed as FAILED by a later job's write.
+            "stale_closed": sum(int(e.get("stale_closed") or 0) for e in tracked.values()),
             "experiments": sorted({str(e.get("experiment")) for e in tracked.values()}),
         },
         "files": files,

@@ -27,8 +27,8 @@ from typing import Any
 
 from flynn import allocator, numerics, provenance, tracking
 from flynn.config import config_sha256
-from flynn.errors import FlynnError
-from flynn.io import write_json
+from flynn.errors import FlynnError, OutputError
+from flynn.io import is_no_space, no_space_error, write_json
 from flynn.jobs import RECORD_READS_VARIABLE, RecordingConfig, leaf_keys
 
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
@@ -237,12 +237,23 @@ def run_rule(
             # The run's tags come from the record (one git query and config hash per job).
             record["extra"]["tracking"] = _track(job, record)
         provenance.write_sidecars(job.output_paths, record)
-    except FlynnError as error:
-        job.logger.error("%s", error)
-        if not exit_on_error:
+    except (FlynnError, OSError) as error:
+        problem = _one_line(job, error)
+        if problem is None:  # an OSError that is not a full disk: a bug, with its traceback
+            job.logger.exception("rule %s failed", job.rule)
             raise
-        print(f"flynn error: {error}", file=sys.stderr)
+        job.logger.error("%s", problem)
+        if not exit_on_error:
+            if problem is error:
+                raise
+            raise problem from error
+        print(f"flynn error: {problem}", file=sys.stderr)
         sys.exit(1)
+    except Exception:
+        # Not one of the pipeline's own errors: its traceback goes to the rule's log as well as
+        # to the console, so that the log says why the job failed.
+        job.logger.exception("rule %s failed", job.rule)
+        raise
     # CPU-seconds of the whole process, imports included: what the job cost however busy
     # the machine was (Snakemake's benchmark samples CPU time, and undercounts short jobs).
     job.logger.info(
@@ -253,6 +264,19 @@ def run_rule(
     )
     if smk is not None and exit_on_error:
         _exit_now()
+
+
+def _one_line(job: Job, error: BaseException) -> FlynnError | None:
+    """The error a user sees for ``error``: a FlynnError as it is, a write on a full disk as
+    one OutputError; an output not written also names the rule that writes it. None for any
+    other OSError."""
+    if isinstance(error, OSError):
+        if not is_no_space(error):
+            return None
+        error = no_space_error(error.filename or "an output")
+    if isinstance(error, OutputError):
+        return OutputError(f"{error}; rule {job.rule} writes it: free some space, then rerun")
+    return error if isinstance(error, FlynnError) else None
 
 
 def _exit_now() -> None:

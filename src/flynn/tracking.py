@@ -12,6 +12,14 @@ missing) is one warning in the job's log and a count in its provenance sidecar (
 manifest), never a failed job. Several jobs share the SQLite file: each write holds an
 exclusive lock on ``<db>.lock`` (MLflow's first write creates the schema, which two processes
 must not do at once).
+
+A job killed while it writes leaves its run RUNNING. Every write first closes such runs as
+FAILED (tag ``flynn.closed_stale``), and ``flynn tracking close-stale`` does so on demand; the
+job's sidecar counts them and the manifest sums the counts. With the SQLite store a write holds
+the lock from the run's creation to its end, so any run still RUNNING when the lock is taken
+was left by a killed job. A server has no such lock: there a run is stale only when it was
+started on this host by a process that no longer exists (the ``flynn.host`` and ``flynn.pid``
+tags every run carries).
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ import fcntl
 import json
 import logging
 import os
+import socket
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -33,6 +42,8 @@ _PARAMS_PER_BATCH = 100
 _PARAM_VALUE_LIMIT = 6000
 ATTEMPTS = 4
 LOCK_WAIT_S = 60.0
+STALE_TAG = "flynn.closed_stale"
+EXPERIMENT_PREFIX = "flynn"  # experiment_name's, and the default experiment's
 
 
 @dataclass(frozen=True)
@@ -131,11 +142,13 @@ def log_evaluation(recorder: RunRecorder, episodes: Any) -> None:
 
 @dataclass(frozen=True)
 class TrackingOutcome:
-    """What became of a job's tracking: its MLflow run id, or the failure."""
+    """What became of a job's tracking: its MLflow run id, or the failure; and how many runs
+    left RUNNING by killed jobs its write closed as FAILED."""
 
     run_id: str | None
     failures: int
     error: str | None = None
+    stale_closed: int = 0
 
     def record(self, target: TrackingTarget) -> dict[str, Any]:
         """The entry for the job's provenance sidecar."""
@@ -145,7 +158,56 @@ class TrackingOutcome:
             "run_id": self.run_id,
             "failures": self.failures,
             "error": self.error,
+            "stale_closed": self.stale_closed,
         }
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def _is_stale(run: Any, target: TrackingTarget, keep: str | None) -> bool:
+    """Whether ``run`` (RUNNING) was left by a killed job: under the SQLite store's lock every
+    RUNNING run but ``keep`` is; on a server only one whose process on this host is gone."""
+    if run.info.run_id == keep:
+        return False
+    if target.sqlite_file() is not None:
+        return True
+    tags = run.data.tags
+    pid = tags.get("flynn.pid", "")
+    return (
+        tags.get("flynn.host") == socket.gethostname()
+        and pid.isdigit()
+        and not (_process_alive(int(pid)))
+    )
+
+
+def close_stale_runs(client: Any, target: TrackingTarget, keep: str | None = None) -> int:
+    """Close the runs of flynn's experiments left RUNNING by killed jobs as FAILED, tagged
+    ``flynn.closed_stale``; how many. For the SQLite store, call it holding the store's lock."""
+    from mlflow.entities import RunStatus
+
+    experiments = [
+        e.experiment_id
+        for e in client.search_experiments()
+        if e.name == EXPERIMENT_PREFIX or e.name.startswith(f"{EXPERIMENT_PREFIX}/")
+    ]
+    if not experiments:
+        return 0
+    running = client.search_runs(experiments, filter_string="attributes.status = 'RUNNING'")
+    closed = 0
+    for run in running:
+        if _is_stale(run, target, keep):
+            client.set_tag(run.info.run_id, STALE_TAG, "left RUNNING by a killed job")
+            client.set_terminated(run.info.run_id, RunStatus.to_string(RunStatus.FAILED))
+            closed += 1
+    return closed
 
 
 @contextlib.contextmanager
@@ -191,12 +253,15 @@ def _write(
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=target.uri)
+    if "stale_closed" not in progress:
+        progress["stale_closed"] = close_stale_runs(client, target)
     if "run_id" not in progress:
         experiment = client.get_experiment_by_name(target.experiment)
         experiment_id = (
             experiment.experiment_id if experiment else client.create_experiment(target.experiment)
         )
-        run = client.create_run(experiment_id, run_name=run_name, tags=recorder.tags)
+        owner = {"flynn.host": socket.gethostname(), "flynn.pid": str(os.getpid())}
+        run = client.create_run(experiment_id, run_name=run_name, tags={**recorder.tags, **owner})
         progress.update(run_id=run.info.run_id, params=0, metrics=0)
     run_id = progress["run_id"]
     now = int(time.time() * 1000)
@@ -226,6 +291,19 @@ def _mark_failed(target: TrackingTarget, run_id: str) -> None:
             )
 
 
+def close_stale(target: TrackingTarget) -> int:
+    """:func:`close_stale_runs` on ``target``'s store, holding its lock (``flynn tracking
+    close-stale``); a store that does not exist yet holds none."""
+    database = target.sqlite_file()
+    if database is not None and not database.exists():
+        return 0
+    _quiet_mlflow()
+    from mlflow.tracking import MlflowClient
+
+    with _store_lock(target):
+        return close_stale_runs(MlflowClient(tracking_uri=target.uri), target)
+
+
 def flush(
     target: TrackingTarget,
     run_name: str,
@@ -251,7 +329,10 @@ def flush(
             with _store_lock(target):
                 run_id = write(target, run_name, recorder, progress)
             log.info("tracking: MLflow run %s in %s (%s)", run_id, target.experiment, target.uri)
-            return TrackingOutcome(run_id, 0)
+            stale = int(progress.get("stale_closed", 0))
+            if stale:
+                log.warning("tracking: %d run(s) left RUNNING by killed jobs now FAILED", stale)
+            return TrackingOutcome(run_id, 0, stale_closed=stale)
         except Exception as exc:  # tracking must never fail the job, whatever went wrong
             error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
             if attempt + 1 < attempts:
@@ -264,4 +345,4 @@ def flush(
         attempts,
         error,
     )
-    return TrackingOutcome(None, 1, error)
+    return TrackingOutcome(None, 1, error, stale_closed=int(progress.get("stale_closed", 0)))

@@ -11,6 +11,7 @@ from flynn.dagger.collect import collect_shard
 from flynn.dagger.data import ChunkPool, Episode, read_episodes
 from flynn.dagger.settings import TrainSettings, dagger_settings
 from flynn.dagger.train import apply_camera_dropout, dropout_masks, train_iteration
+from flynn.errors import InputError
 from flynn.models.checkpoint import load_checkpoint
 from flynn.models.registry import build_policy
 
@@ -154,3 +155,21 @@ def test_same_seed_same_checkpoint(tiny, wirings_root, tmp_path):
     again = build_policy("mobilenet", tiny, wirings_root)
     load_checkpoint(again, tmp_path / "ck1.pt")
     assert all(torch.equal(again.state_dict()[k], weights[0][k]) for k in weights[0])
+    # The same training gives the same checkpoint bytes, whatever its temp file was called.
+    assert (tmp_path / "ck1.pt").read_bytes() == (tmp_path / "ck2.pt").read_bytes()
+    # Truncated to half (a job killed mid-copy, a full disk elsewhere): one line naming it.
+    broken = tmp_path / "ck1.pt"
+    broken.write_bytes(broken.read_bytes()[: broken.stat().st_size // 2])
+    (tmp_path / "ck1.pt.prov.json").write_text('{"rule": "train_dagger"}')
+    with pytest.raises(InputError) as error:
+        load_checkpoint(again, broken)
+    text = str(error.value)
+    assert text.startswith(
+        f"{broken}: not a readable checkpoint (a torch archive with a state_dict) "
+        "(RuntimeError: PytorchStreamReader failed reading zip archive: failed finding "
+        "central directory"
+    )
+    assert text.endswith(
+        f"); rule train_dagger made it; rebuild it with: snakemake --cores 2 --force {broken} "
+        "(with the run's --configfile options)"
+    )

@@ -22,6 +22,6 @@ def test_shards_are_concatenated_in_file_order_with_a_fresh_index(tmp_path):
 def test_an_unreadable_file_is_named_in_one_line(tmp_path):
     bad = tmp_path / "bad.parquet"
     bad.write_text("not parquet")
-    with pytest.raises(FlynnError, match=r"bad\.parquet: not a readable parquet file") as error:
+    with pytest.raises(FlynnError, match=r"bad\.parquet: not a readable table of") as error:
         read_frames([bad])
     assert "\n" not in str(error.value)

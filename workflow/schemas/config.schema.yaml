@@ -253,6 +253,7 @@ properties:
             type: array
             items: {type: string}
             minItems: 1
+            uniqueItems: true
             default: [L1, L2, L3]
             description: column_assignment types fed by the cameras (one population per type and eye).
           jo_sub_class:
@@ -262,6 +263,7 @@ properties:
           jo_type_prefixes:
             type: array
             items: {type: string}
+            uniqueItems: true
             default: [JO-C, JO-E]
             description: >-
               Keep JO neurons whose primary_type starts with one of these; empty = the whole
@@ -279,6 +281,7 @@ properties:
           bristle_types:
             type: array
             items: {type: string}
+            uniqueItems: true
             default: [BM_Ant, BM_Fr, BM_FrOr, BM_Or, BM_Vib]
             description: >-
               Keep head-bristle neurons whose primary_type is one of these (or one of these
@@ -394,6 +397,7 @@ properties:
         type: array
         items: {type: string, enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
         minItems: 1
+        uniqueItems: true
         default: [flynn, smallworld, rewired, efficientnet, mobilenet]
         description: Models trained (and later evaluated) by this run.
       training_seeds:

@@ -18,10 +18,12 @@ def body(job):
     job.logger.info("manifest of %d files: %s", len(manifest["files"]), manifest["files_per_rule"])
     tracked = manifest["tracking"]
     job.logger.info(
-        "MLflow: %d jobs tracked, %d recorded, %d failures; experiment(s) %s",
+        "MLflow: %d jobs tracked, %d recorded, %d failures, %d runs of killed jobs closed; "
+        "experiment(s) %s",
         tracked["jobs"],
         tracked["recorded"],
         tracked["failures"],
+        tracked["stale_closed"],
         ", ".join(tracked["experiments"]) or "-",
     )
 

@@ -3,11 +3,10 @@ flynn.analysis.film.write_examples."""
 
 from pathlib import Path
 
-import pandas as pd
-
 from flynn.analysis.film import example_seeds, pose_deviation, write_examples
 from flynn.evaluate.replay import EpisodePlan, drive_and_film
 from flynn.evaluate.settings import shard_settings
+from flynn.io import read_parquet
 from flynn.models.checkpoint import policy_for_iteration
 from flynn.rulekit import run_rule
 
@@ -16,7 +15,7 @@ def body(job):
     model, condition = job.wildcards["model"], job.wildcards["condition"]
     training_seed = int(job.config["training_seed"])
     settings = shard_settings(job.config, condition, job.params.state_stride)
-    chosen = example_seeds(pd.read_parquet(job.input.episodes))
+    chosen = example_seeds(read_parquet(job.input.episodes, "table of episodes (parquet)"))
     seeds = [seed for seed in chosen.values() if seed is not None]
     policy = policy_for_iteration(model, job.config, job.input.checkpoint, job.input.wiring)
     plan = EpisodePlan(
@@ -35,7 +34,7 @@ def body(job):
     # with the record to the last bits of arithmetic, not bit for bit (flynn episode --model
     # replays the shard and is exact); the log says how far each one is.
     films = drive_and_film(policy, plan, seeds, seeds, job.logger.info, blind_twin=False)
-    record = pd.read_parquet(job.input.trajectories)
+    record = read_parquet(job.input.trajectories, "table of steps (parquet)")
     deviations = {}
     for film in films:
         own = record[record["seed"] == film.plan.seed].reset_index(drop=True)

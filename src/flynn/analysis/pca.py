@@ -31,6 +31,7 @@ from flynn import roster
 from flynn.analysis.table import MODEL_LABELS
 from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
+from flynn.io import read_parquet, reading
 
 FULL, LEFT, RIGHT, BLIND = VISION_STUDY
 # float32 bytes of one IncrementalPCA batch. Each partial_fit costs O(units x (batch + k)^2),
@@ -61,8 +62,13 @@ def open_sources(
         )
     sources = []
     for states_path, steps_path in zip(states_files, trajectory_files, strict=True):
-        states = np.load(states_path, mmap_mode="r", allow_pickle=False)
-        steps = pd.read_parquet(steps_path, columns=["condition", "seed", "step", "state_row"])
+        with reading(states_path, "hidden-state array (npy)"):
+            states = np.load(states_path, mmap_mode="r", allow_pickle=False)
+        steps = read_parquet(
+            steps_path,
+            "trajectory table (parquet)",
+            columns=["condition", "seed", "step", "state_row"],
+        )
         kept = steps[steps["state_row"] >= 0].sort_values("state_row")
         if len(kept) != len(states) or (
             len(kept) and not np.array_equal(kept["state_row"], np.arange(len(states)))

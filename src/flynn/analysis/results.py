@@ -26,7 +26,7 @@ from flynn.errors import FlynnError
 from flynn.evaluate.frames import read_frames
 from flynn.evaluate.settings import EvaluationSettings
 from flynn.evaluate.stats import smallest_mcnemar_difference, widest_wilson_half_width
-from flynn.io import atomic_path, read_json, write_json, write_text
+from flynn.io import atomic_path, read_json, reading, write_json, write_text
 from flynn.provenance import figure_metadata
 
 SOURCE_LABELS = {
@@ -325,7 +325,8 @@ def build_performance_figure(
     table_csv: str | Path, stamp: Mapping[str, str], out_pdf: str | Path, out_png: str | Path
 ) -> None:
     """Fig. 6 from table1.csv (so the bars and the table cannot disagree)."""
-    summary = pd.read_csv(table_csv)
+    with reading(table_csv, "Table 1 (csv)"):
+        summary = pd.read_csv(table_csv)
     fig = figures.performance_figure(summary, MODEL_LABELS, PLAIN_CONDITION_LABELS)
     figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN Fig. 6"))
 
@@ -483,7 +484,7 @@ def build_pca_figure(
     """Fig. 8 for the analysed models side by side."""
     panels = []
     for model, path in zip(models, npz_files, strict=True):
-        with np.load(path, allow_pickle=False) as arrays:
+        with reading(path, "PCA arrays (npz)"), np.load(path, allow_pickle=False) as arrays:
             panels.append((MODEL_LABELS.get(model, model), dict(arrays)))
     fig = figures.pca_figure(panels)
     figures.save_pdf_png(fig, out_pdf, out_png, figure_metadata(stamp, "FLYNN Fig. 8"))

@@ -33,7 +33,7 @@ from flynn.evaluate.seed_stats import (
     probability_of_improvement_interval,
     stratified_bootstrap_interval,
 )
-from flynn.io import read_json
+from flynn.io import read_json, read_parquet
 
 MODEL_COLOURS = {model.name: model.colour for model in roster.ROSTER}
 _RUN_FILE = re.compile(r"(?P<model>[^/]+)/seed(?P<run>\d+)/iter(?P<iteration>\d+)/[^/]+$")
@@ -158,7 +158,7 @@ def read_training_curves(
     losses = []
     for path in train_logs:
         model, run, iteration = _run_of(path)
-        log = pd.read_parquet(path, columns=["step", "loss"])
+        log = read_parquet(path, "training log (parquet)", columns=["step", "loss"])
         losses.append(log.assign(model=model, training_seed=run, iteration=iteration))
     loss = pd.concat(losses, ignore_index=True) if losses else pd.DataFrame()
     if not loss.empty:

@@ -20,7 +20,7 @@ import torch
 from flynn.dagger.segment import segment_chunks
 from flynn.dagger.settings import CATEGORIES, TrainSettings
 from flynn.errors import InputError
-from flynn.io import atomic_path
+from flynn.io import atomic_path, reading
 
 
 def write_shard(path: str | Path, steps: pd.DataFrame, compact: np.ndarray) -> None:
@@ -50,10 +50,8 @@ def read_episodes(paths: Sequence[str | Path]) -> list[Episode]:
     """Episodes of the shards, in shard order then episode order."""
     episodes = []
     for path in paths:
-        try:
+        with reading(path, "DAgger shard (parquet)"):
             table = pq.read_table(path)
-        except (OSError, pa.ArrowInvalid) as error:
-            raise InputError(f"{path}: not a readable DAgger shard ({error})") from error
         frame = table.drop(["compact"]).to_pandas()
         column = table.column("compact").combine_chunks()
         width = column.type.list_size

@@ -93,6 +93,16 @@ def _rate(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.2f}"
 
 
+def write_checkpoint(target: str | Path, checkpoint: dict[str, Any]) -> None:
+    """Save ``checkpoint`` (torch.save) to ``target`` atomically; on a full disk, one line
+    naming the file (flynn.io.write_bytes)."""
+    # Serialised in memory first: torch's own file writer reports a full disk as a bare
+    # "iostream error" naming no file, and the bytes would depend on the temp file's name.
+    buffer = io.BytesIO()
+    torch.save(checkpoint, buffer)
+    write_bytes(target, buffer.getvalue())
+
+
 def train_iteration(
     policy: Policy,
     settings: DaggerSettings,
@@ -185,12 +195,7 @@ def train_iteration(
         "training_seed": settings.training_seed,
         "data_sha256": {str(Path(p)): sha256_file(p) for p in shards},
     }
-    # Serialised in memory first: torch's own file writer reports a full disk as a bare
-    # "iostream error"; a plain write says ENOSPC, and the checkpoint's bytes do not depend
-    # on a temp file's name.
-    buffer = io.BytesIO()
-    torch.save(checkpoint, buffer)
-    write_bytes(out_checkpoint, buffer.getvalue())
+    write_checkpoint(out_checkpoint, checkpoint)
     summary["success_after"], summary["validation_success"] = success_rate(
         policy, validation, settings.max_steps, log
     )

@@ -10,16 +10,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from flynn.errors import FlynnError
+from flynn.io import read_parquet
 
 
 def read_frames(paths: Sequence[str | Path]) -> pd.DataFrame:
     """Concatenate parquet files (episodes or trajectories), rows in file order with a fresh
     index; an empty frame for no files; a one-line error names a file that cannot be read."""
-    frames = []
-    for path in paths:
-        try:
-            frames.append(pd.read_parquet(path))
-        except (OSError, ValueError) as error:
-            raise FlynnError(f"{path}: not a readable parquet file ({error})") from None
+    frames = [read_parquet(path, "table of episodes or steps (parquet)") for path in paths]
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()

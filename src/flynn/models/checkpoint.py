@@ -10,6 +10,7 @@ from typing import Any
 import torch
 
 from flynn.devices import resolve_device
+from flynn.io import reading
 from flynn.models.policy import Policy
 from flynn.models.registry import build_policy, connectome_root_of
 
@@ -17,8 +18,10 @@ from flynn.models.registry import build_policy, connectome_root_of
 def load_checkpoint(policy: Policy, path: str | Path) -> dict[str, Any]:
     """Load weights saved by :func:`flynn.dagger.train.train_iteration` into ``policy``;
     returns the checkpoint."""
-    checkpoint = torch.load(path, map_location=policy.device, weights_only=True)
-    policy.load_state_dict(checkpoint["state_dict"])
+    with reading(path, "checkpoint (a torch archive with a state_dict)"):
+        checkpoint = torch.load(path, map_location=policy.device, weights_only=True)
+        state = checkpoint["state_dict"]
+    policy.load_state_dict(state)
     return checkpoint
 
 

@@ -23,6 +23,7 @@ from torch import nn
 
 from flynn.config import schema_defaults, typed
 from flynn.errors import InputError
+from flynn.io import reading
 from flynn.models.policy import Policy, State
 
 # cuDNN wants the GRU's four tensors in one flat buffer; gru_sequence hands it the cell's own,
@@ -115,7 +116,8 @@ class VisionGRU(Policy):
                 f"{path}: ImageNet backbone weights not found (models.vision.pretrained: "
                 "imagenet; rule download_imagenet_weights fetches them)"
             )
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        with reading(path, "ImageNet state dict (torchvision .pth)"):
+            state = torch.load(path, map_location="cpu", weights_only=True)
         missing, unexpected = network.load_state_dict(state, strict=False)
         if unexpected or any(not k.startswith("classifier") for k in missing):
             raise InputError(
