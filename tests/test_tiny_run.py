@@ -54,6 +54,22 @@ def test_every_published_output_has_its_provenance(tiny_run):
         assert record["preset"] == "tiny", name
 
 
+def test_the_manifest_is_made_from_every_file_of_the_run(tiny_run):
+    # Its rule takes each as input, so that a missing one is rebuilt by a plain run.
+    results = tiny_run / "results"
+    manifest = results / "provenance/manifest.json"
+    written = {
+        str(sidecar.relative_to(tiny_run))[: -len(".prov.json")]
+        for sidecar in results.rglob("*.prov.json")
+    }
+    inputs = set(json.loads(sidecar_path(manifest).read_text())["inputs"])
+    assert written - inputs == {
+        "results/provenance/manifest.json",
+        "results/ro-crate-metadata.json",
+    }
+    assert inputs <= written
+
+
 def test_the_run_reproduces_the_published_reference(tiny_run):
     done = subprocess.run(
         [
@@ -117,8 +133,10 @@ def test_every_training_and_evaluation_job_is_one_mlflow_run(tiny_run):
         "jobs": len(runs),
         "recorded": len(runs),
         "failures": 0,
+        "stale_closed": 0,
         "experiments": [experiment.name],
     }
+    assert all(run.info.status == "FINISHED" for run in runs)
 
 
 def test_table1_averages_the_training_runs(tiny_run):

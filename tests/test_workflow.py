@@ -188,7 +188,7 @@ def test_a_broken_checkpoint_is_one_line_and_the_shard_its_job_lost_is_rebuilt(t
     os.utime(checkpoint, ns=(times.st_atime_ns, times.st_mtime_ns))
     plan = snakemake(work, "-n", "--quiet", "rules")
     assert plan.returncode == 0, plan.stderr[-3000:]
-    planned = dict(re.findall(r"^(\w+)\s+(\d+)$", plan.stdout, re.MULTILINE))
+    planned = dict(re.findall(r"^(\w+)\s+(\d+)$", plan.stdout + plan.stderr, re.MULTILINE))
     assert planned["evaluate_policy"] == "1" and planned["merge_evaluation"] == "1"
     assert "train_dagger" not in planned and "collect_dagger" not in planned
     done = snakemake(work)
