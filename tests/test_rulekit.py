@@ -140,3 +140,15 @@ def test_an_unexpected_error_leaves_its_traceback_in_the_rule_log(tmp_path):
     log = (tmp_path / "logs" / "demo.log").read_text()
     assert "rule demo failed" in log and "Traceback" in log
     assert "ValueError: a bug, not a bad input" in log
+
+
+def test_a_bug_in_a_script_exits_1_with_its_traceback_once(tmp_path, capsys):
+    def body(job):
+        raise KeyError("no such column")
+
+    with pytest.raises(SystemExit) as code:
+        run_rule(None, body, job=_job(tmp_path, [tmp_path / "a.txt"]))
+    assert code.value.code == 1
+    err = capsys.readouterr().err
+    assert err.count("Traceback") == 1 and "KeyError: 'no such column'" in err
+    assert "KeyError: 'no such column'" in (tmp_path / "logs" / "demo.log").read_text()

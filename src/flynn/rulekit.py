@@ -237,11 +237,15 @@ def run_rule(
             # The run's tags come from the record (one git query and config hash per job).
             record["extra"]["tracking"] = _track(job, record)
         provenance.write_sidecars(job.output_paths, record)
-    except (FlynnError, OSError) as error:
+    except Exception as error:
         problem = _one_line(job, error)
-        if problem is None:  # an OSError that is not a full disk: a bug, with its traceback
+        if problem is None:
+            # Not one of the pipeline's own errors (a bug): its traceback goes to the rule's
+            # log as well as to the console, so that the log says why the job failed.
             job.logger.exception("rule %s failed", job.rule)
-            raise
+            if not exit_on_error:
+                raise
+            sys.exit(1)  # the traceback is on the console already, once
         job.logger.error("%s", problem)
         if not exit_on_error:
             if problem is error:
@@ -249,11 +253,6 @@ def run_rule(
             raise problem from error
         print(f"flynn error: {problem}", file=sys.stderr)
         sys.exit(1)
-    except Exception:
-        # Not one of the pipeline's own errors: its traceback goes to the rule's log as well as
-        # to the console, so that the log says why the job failed.
-        job.logger.exception("rule %s failed", job.rule)
-        raise
     # CPU-seconds of the whole process, imports included: what the job cost however busy
     # the machine was (Snakemake's benchmark samples CPU time, and undercounts short jobs).
     job.logger.info(
@@ -267,9 +266,9 @@ def run_rule(
 
 
 def _one_line(job: Job, error: BaseException) -> FlynnError | None:
-    """The error a user sees for ``error``: a FlynnError as it is, a write on a full disk as
-    one OutputError; an output not written also names the rule that writes it. None for any
-    other OSError."""
+    """The one-line error a user sees for ``error``: a FlynnError as it is, a write on a full
+    disk as an OutputError; an output not written also names the rule that writes it. None
+    for anything else (a bug, shown with its traceback)."""
     if isinstance(error, OSError):
         if not is_no_space(error):
             return None
