@@ -6,7 +6,6 @@
 # one thread: a two-thread job only starts when both cores are free at once, and on two cores
 # a stream of one-thread DAgger jobs kept it (and both connectome chains) waiting for 28 min
 # of a 50 min run. Clusters and workstations give them more threads (profiles/*: set-threads).
-from flynn.connectome.synthetic import FILE_NAMES as SYNTHETIC_FILES
 
 # Above every model chain's priority (common.smk: seconds of work left, < 2,000).
 CONNECTOME_STAGE_PRIORITY = 10_000
