@@ -368,10 +368,11 @@ NULL_TARGETS = (
 
 
 def intermediate_files():
-    """Every file the run's jobs write on the way to its results. The manifest records each
-    one, and naming them here makes a missing one (its job failed and Snakemake removed it,
-    or it was deleted) a file a plain run rebuilds, with what was made from it; otherwise
-    Snakemake rebuilds a missing intermediate only when something downstream must rerun.
+    """Every file the run's jobs write on the way to its results, besides the targets. The
+    manifest records each one, and as targets of rule all a missing one (its job failed and
+    Snakemake removed it, or it was deleted) is rebuilt by a plain run, with what was made
+    from it; otherwise Snakemake treats it as a temporary file, rebuilt only when something
+    downstream must rerun.
     """
     if CONNECTOME["source"] == "synthetic":
         raw = [
@@ -409,6 +410,11 @@ def intermediate_files():
                 for s in range(EVALUATION["shards"])
                 for suffix in (".parquet", ".trajectories.parquet", ".states.npy")
             ]
+    # The tables beside the figures and Table 1's LaTeX.
+    files += [
+        f"{RESULTS}/{name}"
+        for name in ("table1.csv", "table1_seeds.csv", "aggregate.csv")
+    ]
     files += expand(
         f"{RESULTS}/analysis/{RUN}/pca.{{kind}}",
         model=PCA_MODELS,
