@@ -21,7 +21,6 @@ import flynn
 from flynn.io import SIDECAR_SUFFIX, read_json, sha256_file, write_json
 from flynn.numerics import fingerprint_sha256
 
-__all__ = ["SIDECAR_SUFFIX"]  # defined in flynn.io, which reads sidecars for its error hints
 # 2: the numerical environment (numerics, numerics_sha256); 3: started_utc, output_size.
 # Readers take every version: a field a version lacks reads as absent (flynn.crate).
 SIDECAR_VERSION = 3
