@@ -422,3 +422,6 @@ def intermediate_files():
         kind=("json", "npz"),
     )
     return list(dict.fromkeys(files))
+
+
+INTERMEDIATE_FILES = intermediate_files()

@@ -10,7 +10,7 @@ rule collect_provenance:
         PCA_TARGETS,
         NULL_TARGETS,
         EPISODE_FILMS,
-        intermediate_files(),
+        INTERMEDIATE_FILES,
     output:
         f"{RESULTS}/provenance/manifest.json",
     log:
