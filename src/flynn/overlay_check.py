@@ -3,9 +3,11 @@
 Snakemake parses ``--configfile`` files in its command-line layer, before any code of the
 workflow runs, and reports a YAML mistake as "Config file is not valid JSON or YAML" without
 the file or the line. ``scripts/bootstrap.sh install`` therefore puts a one-line ``.pth`` file
-(:data:`PTH_LINE`) into the environment's site-packages, which calls :func:`at_startup` as
-every Python process of the environment starts. It costs nothing outside Snakemake's command
-line: it reads ``sys.orig_argv`` and returns unless the process is ``snakemake`` (or
+(:data:`PTH_LINE`) into the environment's site-packages, which every Python process of the
+environment runs as it starts. Unless the command line names Snakemake, the line only tests a
+string and imports nothing (``python -c pass``: 30 ms with it, 33 ms without, 85 ms when it
+imported this module every time; 20 starts each, 2-core AMD EPYC). Otherwise it calls
+:func:`at_startup`, which returns unless the process is ``snakemake`` (or
 ``python -m snakemake``) with a ``--configfile`` option. Then it parses each named file as
 ``flynn config`` does and, on a mistake, prints one ``flynn error:`` line and ends the process
 with status 1 before Snakemake starts.
@@ -19,7 +21,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 PTH_NAME = "flynn-overlay-check.pth"
-PTH_LINE = "import flynn.overlay_check; flynn.overlay_check.at_startup()\n"
+# Every Python of the environment runs this line as it starts: it imports nothing (importing
+# this module costs some 50 ms a process) unless the command line names Snakemake.
+PTH_LINE = (
+    "import sys; 'snakemake' in ' '.join(getattr(sys, 'orig_argv', sys.argv)) and "
+    "__import__('flynn.overlay_check').overlay_check.at_startup()\n"
+)
 _OPTIONS = ("--configfile", "--configfiles")
 _done = False  # site.py may read the .pth twice (lib and its lib64 link)
 
