@@ -105,3 +105,78 @@ def test_expert_reaches_the_goal_and_its_path_is_no_shorter_than_the_optimum(see
     optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
     assert optimal <= result.path_length + 1e-6
     assert result.path_length < 1.6 * optimal
+
+
+@pytest.fixture(scope="module")
+def per_sector_planner():
+    from ..conftest import REPO, load_script
+
+    return load_script(REPO / "benchmarks/_baselines.py").PerSectorVFHStar()
+
+
+def _situations(count: int, seed: int):
+    """Random positions and layouts, a third with an obstacle overlapping the robot's enlarged
+    disc and a third hugging a wall, where arcs and wall windows meet sector edges."""
+    rng = np.random.default_rng(seed)
+    for index in range(count):
+        position = rng.uniform(-arena.WALL_INNER, arena.WALL_INNER, 2)
+        obstacles = rng.uniform(-arena.OBSTACLE_AREA_HALF, arena.OBSTACLE_AREA_HALF, (20, 2))
+        if index % 3 == 0:
+            obstacles[0] = position + rng.normal(0.0, 0.3, 2)
+        elif index % 3 == 1:
+            position[index % 2] = math.copysign(rng.uniform(5.5, 6.9), position[index % 2])
+        yield position, obstacles, rng.uniform(-math.pi, math.pi)
+
+
+def test_histogram_and_candidates_are_the_per_sector_formulation_bit_for_bit(
+    per_sector_planner,
+):
+    planner = VFHStar()
+    for position, obstacles, goal_angle in _situations(1500, seed=5):
+        free = planner.free_sectors(position, obstacles)
+        assert np.array_equal(free, per_sector_planner.free_sectors(position, obstacles))
+        assert planner.candidates(free, goal_angle) == per_sector_planner.candidates(
+            free, goal_angle
+        )
+    # Arcs whose edges fall on sector centres, where only the exact angular test decides:
+    # obstacles straight along a sector's centre at the distances that make the half-width a
+    # whole number of sectors.
+    start = np.zeros(2)
+    for sector in (0, 37, 90, 179):
+        bearing = planner.angles[sector]
+        for sectors_wide in range(3, 45):
+            distance = planner.cfg.enlarged_radius / math.sin(sectors_wide * planner.resolution)
+            obstacle = distance * np.array([[math.cos(bearing), math.sin(bearing)]])
+            assert np.array_equal(
+                planner.free_sectors(start, obstacle),
+                per_sector_planner.free_sectors(start, obstacle),
+            ), (sector, sectors_wide)
+
+
+def test_plans_are_the_per_sector_formulation_bit_for_bit_along_expert_episodes(
+    per_sector_planner,
+):
+    """Every plan of two expert episodes, with the headings the episodes planned before, as
+    the collection's teacher meets them."""
+    from flynn.env.robot_env import NavigationEnv
+    from flynn.expert.policy import ExpertPolicy
+
+    planner, env, planned = VFHStar(), NavigationEnv(render_eyes=False), 0
+    for seed in (3, 8):
+        expert = ExpertPolicy()
+        obs, info = env.reset(seed=seed)
+        done = cut = False
+        while not (done or cut):
+            arguments = (info["pose"], info["goal"], info["obstacles"], expert.last_heading)
+            fast = planner.plan(*arguments)
+            assert fast == per_sector_planner.plan(*arguments), (seed, info["step"])
+            planned += 1
+            obs, _, done, cut, info = env.step(expert.act(info, obs["collision"]))
+    assert planned > 200
+    for position, obstacles, goal_angle in _situations(300, seed=6):
+        pose = np.array([*position, goal_angle])
+        goal = -position
+        for previous in (None, goal_angle + 0.4):
+            assert planner.plan(pose, goal, obstacles, previous) == per_sector_planner.plan(
+                pose, goal, obstacles, previous
+            )

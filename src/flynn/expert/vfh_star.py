@@ -3,6 +3,13 @@
 A binary polar histogram of the directions blocked by the enlarged obstacles within the
 active window, candidate directions from the free valleys, and an A* look-ahead over headings
 projected a fixed step ahead: the first heading of the cheapest look-ahead path is the answer.
+
+The histogram is a Python integer, one bit per sector (bit s = sector s free), built from
+each near obstacle's blocked arc by index arithmetic; only the sectors within 1e-9 of an
+arc's edge are decided by the exact per-sector test the histogram defines
+(:meth:`VFHStar.free_sectors`). The valleys are runs of set bits. A plan costs a few
+microseconds of Python per look-ahead node instead of dozens of NumPy calls, and gives the
+same headings to the bit (tested against the per-sector formulation on recorded situations).
 """
 
 from __future__ import annotations
@@ -15,6 +22,11 @@ import numpy as np
 
 from flynn.env import arena
 from flynn.env.sensors import wrap_angle
+
+TWO_PI = 2 * math.pi
+# How close (in sectors) to an arc's edge a sector centre must lie to be decided by the exact
+# angular test rather than by index arithmetic: index rounding errors are about 1e-13.
+EDGE_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -49,6 +61,16 @@ class VFHConfig:
         return self.wall_inner - self.robot_radius - self.safety_margin
 
 
+def _inside(angle: float, phi: float, half: float) -> bool:
+    """The histogram's exact test: ``angle`` within ``half`` of ``phi`` (wrap-around)."""
+    return abs(((angle - phi) + math.pi) % TWO_PI - math.pi) <= half
+
+
+def _lowest_bit(mask: int) -> int:
+    """Index of the lowest set bit of ``mask`` (> 0)."""
+    return (mask & -mask).bit_length() - 1
+
+
 class VFHStar:
     """Plans a heading from a position to a goal among disc obstacles inside the walls."""
 
@@ -58,72 +80,136 @@ class VFHStar:
         self.resolution = resolution
         self.angles = -math.pi + resolution * (np.arange(self.cfg.sectors) + 0.5)
         self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
+        self._angle_list = self.angles.tolist()
+        self._all = (1 << self.cfg.sectors) - 1
 
     def sector(self, angle: float) -> int:
         """Index of the sector holding ``angle``."""
         return int(((angle + math.pi) % (2 * math.pi)) // self.resolution) % self.cfg.sectors
 
+    # -- the histogram -------------------------------------------------------------------------
     def free_sectors(self, position: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-        """(sectors,) bool: directions with no enlarged obstacle and no near wall ahead."""
+        """(sectors,) bool: directions with no enlarged obstacle and no near wall ahead.
+
+        Sector s is blocked by an obstacle at distance d and bearing phi when
+        |wrap(angle_s - phi)| <= asin(enlarged / d) (pi / 2 inside the enlarged disc), for
+        obstacles with d - enlarged < window; and by a wall when the ray along angle_s meets
+        the wall limit within ``wall_window``."""
+        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 2)
+        x, y = float(position[0]), float(position[1])
+        mask = self._free_mask(x, y, obstacles[:, 0], obstacles[:, 1])
+        bits = np.frombuffer(mask.to_bytes((self.cfg.sectors + 7) // 8, "little"), np.uint8)
+        return np.unpackbits(bits, bitorder="little")[: self.cfg.sectors].astype(bool)
+
+    def _free_mask(self, x: float, y: float, obstacle_x: np.ndarray, obstacle_y: np.ndarray) -> int:
+        """The free sectors at (x, y) as bits of an integer (bit s set = sector s free)."""
+        return self._all & ~(
+            self._obstacle_mask(x, y, obstacle_x, obstacle_y) | self._wall_mask(x, y)
+        )
+
+    def _obstacle_mask(
+        self, x: float, y: float, obstacle_x: np.ndarray, obstacle_y: np.ndarray
+    ) -> int:
+        """Bits of the sectors blocked by the enlarged obstacles (K,) within the window."""
         cfg = self.cfg
-        rel = obstacles - position
-        distance = np.hypot(rel[:, 0], rel[:, 1])
-        near = distance - cfg.enlarged_radius < cfg.window
-        blocked = np.zeros(cfg.sectors, dtype=bool)
-        if near.any():
-            d = distance[near]
-            phi = np.arctan2(rel[near, 1], rel[near, 0])
-            half = np.where(
-                d > cfg.enlarged_radius,
-                np.arcsin(np.minimum(1.0, cfg.enlarged_radius / np.maximum(d, 1e-9))),
-                math.pi / 2,
+        if not len(obstacle_x):
+            return 0
+        rel_x, rel_y = obstacle_x - x, obstacle_y - y
+        distances = np.hypot(rel_x, rel_y).tolist()
+        bearings = np.arctan2(rel_y, rel_x).tolist()
+        radius, window, per_radian = cfg.enlarged_radius, cfg.window, 1.0 / self.resolution
+        sectors, angles = cfg.sectors, self._angle_list
+        blocked = 0
+        for distance, phi in zip(distances, bearings, strict=True):
+            if not distance - radius < window:
+                continue
+            half = (
+                math.asin(min(1.0, radius / max(distance, 1e-9)))
+                if distance > radius
+                else math.pi / 2
             )
-            blocked = (
-                np.abs(wrap_angle(self.angles[:, None] - phi[None, :])) <= half[None, :]
-            ).any(axis=1)
+            # The arc [phi - half, phi + half] in fractional sector indices (sector s's centre
+            # is at index s); only an estimate, so the sectors within EDGE_TOLERANCE of its
+            # edges are decided by the exact test of free_sectors.
+            centre = (phi + math.pi) * per_radian - 0.5
+            width = half * per_radian
+            low = math.ceil(centre - width - EDGE_TOLERANCE)
+            high = math.floor(centre + width + EDGE_TOLERANCE)
+            if centre - low > width - EDGE_TOLERANCE and not _inside(
+                angles[low % sectors], phi, half
+            ):
+                low += 1
+            if high - centre > width - EDGE_TOLERANCE and not _inside(
+                angles[high % sectors], phi, half
+            ):
+                high -= 1
+            if high < low:
+                continue
+            run = ((1 << (high - low + 1)) - 1) << (low % sectors)
+            blocked |= run | (run >> sectors)
+        return blocked & self._all
+
+    def _wall_mask(self, x: float, y: float) -> int:
+        """Bits of the sectors whose ray meets the wall limit within ``wall_window``."""
+        cfg = self.cfg
         limit = cfg.wall_limit
+        # Along a unit ray the distance to a wall is at least the gap to it, so walls whose
+        # gap is the window or more block nothing (and the exact test below agrees bit for bit:
+        # dividing by |cos| <= 1 never makes the quotient smaller).
+        if min(limit - x, limit + x, limit - y, limit + y) >= cfg.wall_window:
+            return 0
         with np.errstate(divide="ignore", invalid="ignore"):
             tx = np.where(
                 self._cos > 1e-9,
-                (limit - position[0]) / self._cos,
-                np.where(self._cos < -1e-9, (-limit - position[0]) / self._cos, np.inf),
+                (limit - x) / self._cos,
+                np.where(self._cos < -1e-9, (-limit - x) / self._cos, np.inf),
             )
             ty = np.where(
                 self._sin > 1e-9,
-                (limit - position[1]) / self._sin,
-                np.where(self._sin < -1e-9, (-limit - position[1]) / self._sin, np.inf),
+                (limit - y) / self._sin,
+                np.where(self._sin < -1e-9, (-limit - y) / self._sin, np.inf),
             )
-        blocked |= np.minimum(tx, ty) < cfg.wall_window
-        return ~blocked
+        blocked = np.packbits(np.minimum(tx, ty) < cfg.wall_window, bitorder="little")
+        return int.from_bytes(blocked.tobytes(), "little")
 
+    # -- candidate directions ------------------------------------------------------------------
     def candidates(self, free: np.ndarray, goal_angle: float) -> list[float]:
         """Candidate headings: valley edges (wide valleys) or centres, plus the goal if free."""
+        bits = np.packbits(np.asarray(free, dtype=bool), bitorder="little")
+        return self._candidates(int.from_bytes(bits.tobytes(), "little"), goal_angle)
+
+    def _candidates(self, free: int, goal_angle: float) -> list[float]:
+        """:meth:`candidates` of a free-sector mask."""
         cfg = self.cfg
-        if free.all():
+        sectors = cfg.sectors
+        if free == self._all:
             return [goal_angle]
-        if not free.any():
+        if not free:
             return []
-        # Rotate so that index 0 is blocked: runs of free sectors then never wrap around.
-        offset = int(np.flatnonzero(~free)[0])
-        rolled = np.roll(free, -offset)
-        edges = np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]]))
-        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        # Rotate so that bit 0 is blocked: runs of free sectors then never wrap around.
+        offset = _lowest_bit(self._all & ~free)
+        rolled = ((free >> offset) | (free << (sectors - offset))) & self._all
+        starts = rolled & ~(rolled << 1)
+        ends = rolled & ~(rolled >> 1)  # the last sector of each run
+        first_angle, resolution = float(self.angles[0]), self.resolution
         chosen: list[float] = []
-        for start, end in zip(starts, ends, strict=True):
+        while starts:
+            start, last = _lowest_bit(starts), _lowest_bit(ends)
+            starts &= starts - 1
+            ends &= ends - 1
+            end = last + 1
             width = end - start
             if width > cfg.wide_valley:
                 shift = min(width // 2, cfg.edge_shift)
                 picks = [start + shift, end - 1 - shift]
             else:
                 picks = [start + (width - 1) / 2]
-            chosen.extend(
-                float(self.angles[0] + ((p + offset) % cfg.sectors) * self.resolution)
-                for p in picks
-            )
-        if free[self.sector(goal_angle)]:
+            chosen.extend(first_angle + ((p + offset) % sectors) * resolution for p in picks)
+        if free >> self.sector(goal_angle) & 1:
             chosen.append(goal_angle)
         return chosen
 
+    # -- the look-ahead ------------------------------------------------------------------------
     def segment_clear(self, start: np.ndarray, end: np.ndarray, obstacles: np.ndarray) -> bool:
         """True when the straight segment keeps the robot off every enlarged disc and wall."""
         limit = self.cfg.wall_limit
@@ -151,52 +237,66 @@ class VFHStar:
         cfg = self.cfg
         position = np.asarray(pose[:2], dtype=np.float64)
         goal = np.asarray(goal, dtype=np.float64)
+        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 2)
         to_goal = goal - position
         distance = float(np.hypot(*to_goal))
         goal_angle = math.atan2(to_goal[1], to_goal[0])
         if self.segment_clear(position, goal, obstacles):
             return goal_angle
         depth_limit = max(1, min(cfg.max_depth, int(min(cfg.window, distance) // cfg.step)))
+        # No look-ahead node lies farther than depth_limit steps from the start, so obstacles
+        # beyond the window from all of them never enter a histogram.
+        reach = cfg.window + cfg.enlarged_radius + depth_limit * cfg.step + 1e-6
+        near = np.hypot(*(obstacles - position).T) < reach
+        obstacle_x, obstacle_y = obstacles[near, 0].copy(), obstacles[near, 1].copy()
+        goal_x, goal_y = float(goal[0]), float(goal[1])
+        step_length, max_candidates = cfg.step, cfg.max_candidates
+        goal_weight, turn_weight = cfg.goal_weight, cfg.turn_weight
+        previous_weight = cfg.previous_weight
         counter = 0
-        # heap entries: (f, tie, g, depth, x, y, heading, first heading)
-        heap = [(distance, counter, 0.0, 0, position[0], position[1], float(pose[2]), None)]
+        # heap entries: (f, tie, g, depth, x, y, heading, first heading, distance to goal)
+        x0, y0 = float(position[0]), float(position[1])
+        heap = [(distance, counter, 0.0, 0, x0, y0, float(pose[2]), None, distance)]
         expansions = 0
         best: tuple[float, float | None] = (math.inf, None)
         while heap and expansions < cfg.max_expansions:
-            _, _, g, depth, x, y, heading, first = heapq.heappop(heap)
-            here = np.array([x, y])
-            remaining = float(np.hypot(*(goal - here)))
-            if depth == depth_limit or remaining < cfg.step:
+            _, _, g, depth, x, y, heading, first, remaining = heapq.heappop(heap)
+            if depth == depth_limit or remaining < step_length:
                 if first is not None:
                     return first
                 continue
             expansions += 1
-            local_goal = math.atan2(goal[1] - y, goal[0] - x)
-            options = self.candidates(self.free_sectors(here, obstacles), local_goal)
+            local_goal = math.atan2(goal_y - y, goal_x - x)
+            options = self._candidates(self._free_mask(x, y, obstacle_x, obstacle_y), local_goal)
             if not options:
                 continue
+            with_previous = depth == 0 and previous is not None
             penalties = [
-                cfg.goal_weight * abs(wrap_angle(c - local_goal))
-                + cfg.turn_weight * abs(wrap_angle(c - heading))
+                goal_weight * abs((c - local_goal + math.pi) % TWO_PI - math.pi)
+                + turn_weight * abs((c - heading + math.pi) % TWO_PI - math.pi)
                 + (
-                    cfg.previous_weight * abs(wrap_angle(c - previous))
-                    if depth == 0 and previous is not None
+                    previous_weight * abs((c - previous + math.pi) % TWO_PI - math.pi)
+                    if with_previous
                     else 0.0
                 )
                 for c in options
             ]
-            order = np.argsort(penalties)[: cfg.max_candidates]
-            for k in order:
-                angle = options[k]
-                step = min(cfg.step, remaining)
-                nxt = here + step * np.array([math.cos(angle), math.sin(angle)])
+            # NumPy's argsort of so few values is an insertion sort, which keeps ties in order,
+            # as Python's sort does.
+            if len(penalties) <= 16:
+                order = sorted(range(len(penalties)), key=penalties.__getitem__)[:max_candidates]
+            else:
+                order = np.argsort(penalties)[:max_candidates].tolist()
+            step = min(step_length, remaining)
+            angles = [options[k] for k in order]
+            next_x = [x + step * math.cos(angle) for angle in angles]
+            next_y = [y + step * math.sin(angle) for angle in angles]
+            to_go = np.hypot(goal_x - np.array(next_x), goal_y - np.array(next_y)).tolist()
+            for k, angle, nx, ny, h in zip(order, angles, next_x, next_y, to_go, strict=True):
                 cost = g + step + penalties[k]
-                h = float(np.hypot(*(goal - nxt)))
                 counter += 1
                 root = angle if first is None else first
                 if cost + h < best[0]:
                     best = (cost + h, root)
-                heapq.heappush(
-                    heap, (cost + h, counter, cost, depth + 1, nxt[0], nxt[1], angle, root)
-                )
+                heapq.heappush(heap, (cost + h, counter, cost, depth + 1, nx, ny, angle, root, h))
         return best[1]
