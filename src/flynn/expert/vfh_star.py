@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from flynn.env import arena
-from flynn.env.sensors import wrap_angle
 
 TWO_PI = 2 * math.pi
 # How close (in sectors) to an arc's edge a sector centre must lie to be decided by the exact
