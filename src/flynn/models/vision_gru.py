@@ -24,6 +24,7 @@ from torch import nn
 from flynn.config import schema_defaults, typed
 from flynn.errors import InputError
 from flynn.io import reading
+from flynn.models.depthwise import use_tap_backward
 from flynn.models.policy import Policy, State
 
 # cuDNN wants the GRU's four tensors in one flat buffer; gru_sequence hands it the cell's own,
@@ -99,6 +100,9 @@ class VisionGRU(Policy):
         # this CPU (benchmarks/policies.py, NCHW vs channels_last with the GRUCell loop), the
         # same results to float tolerance.
         self.features = network.features.to(memory_format=torch.channels_last)
+        # The depthwise layers on maps smaller than their kernel: a 3.6x faster EfficientNet
+        # training step here (flynn.models.depthwise, benchmarks/hot_paths.py).
+        use_tap_backward(self.features)
         self.pool = nn.AdaptiveAvgPool2d(1)
         self.gru = nn.GRUCell(features + 4, cfg.gru_hidden)
         self.head = nn.Sequential(
