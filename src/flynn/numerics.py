@@ -130,6 +130,10 @@ def pinned_environment(cpu_flags: list[str] | tuple[str, ...]) -> dict[str, str]
         "ARROW_USER_SIMD_LEVEL": "AVX2",
         "OPENCV_IPP": "avx2",
         "GALLIUM_OVERRIDE_CPU_CAPS": LLVMPIPE_CPU_CAPS,
+        # llvmpipe rasterises in the rendering thread instead of handing each frame to a pool
+        # of one thread per core: the same pixels, a 1.4x cheaper render of the lockstep's
+        # eyes here, and no rasteriser threads contending with the job beside it.
+        "LP_NUM_THREADS": "0",
         "NPY_DISABLE_CPU_FEATURES": " ".join(NUMPY_DISPATCH_OFF),
         # Parallel reductions split the work by thread count: one thread, one order.
         **dict.fromkeys(THREAD_VARIABLES, "1"),

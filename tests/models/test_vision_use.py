@@ -131,3 +131,38 @@ def test_table1_reports_vision_use_and_the_caption_flags_models_without_it():
     assert vision_sentence({"flynn": 0.6, "mobilenet": math.nan}, 0.05) == ""
     two = vision_sentence({"efficientnet": 0.01, "mobilenet": 0.02}, 0.05)
     assert two.startswith("EfficientNet and MobileNet do not use vision") and "their" in two
+
+
+def test_a_cnn_twin_with_its_black_features_kept_commands_the_same_bits(base_config):
+    """The CNN twin keeps each batch size's black-frame features for the rollout: as the
+    batch shrinks, its commands are those of the twin that runs the CNN on every blanked
+    frame, and a rollout with seen frames (not black) takes the full path."""
+    policy = build_policy("mobilenet", base_config).eval()
+    generator = np.random.default_rng(3)
+
+    def twin_commands(kept: bool) -> list[np.ndarray]:
+        policy.track_blind_twin()
+        policy.reset(4)
+        commands, batch = [], 4
+        for step in range(9):
+            if step in (3, 6):
+                batch -= 1
+                policy.keep(np.arange(batch))
+            blanked = np.zeros((batch, policy.encoded_size), dtype=np.float32)
+            blanked[:, -4:] = generator.uniform(-1, 1, (batch, 4)) if kept else tails[step]
+            tails[step] = blanked[:, -4:].copy()
+            act = policy.act_blind_twin if kept else lambda b: Policy.act_blind_twin(policy, b)
+            commands.append(act(blanked))
+        return commands
+
+    tails: dict[int, np.ndarray] = {}
+    kept = twin_commands(kept=True)
+    assert sorted(policy._black_features) == [2, 3, 4]
+    recomputed = twin_commands(kept=False)
+    assert all(np.array_equal(a, b) for a, b in zip(kept, recomputed, strict=True))
+    policy.track_blind_twin()  # a new rollout: the weights may differ, nothing is kept
+    assert not policy._black_features
+    policy.reset(2)
+    seen = np.full((2, policy.encoded_size), 40.0, dtype=np.float32)
+    policy.act_blind_twin(seen)
+    assert not policy._black_features

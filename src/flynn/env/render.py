@@ -128,11 +128,26 @@ class MultiCameraRenderer:
             mujoco.mjr_render(
                 mujoco.MjrRect(slot * size, 0, size, size), self._scene, self._context
             )
-        width = size * len(cameras)
-        pixels = np.empty((size, width, 3), dtype=np.uint8)
-        mujoco.mjr_readPixels(pixels, None, mujoco.MjrRect(0, 0, width, size), self._context)
-        pixels = pixels[::-1]  # OpenGL rows run bottom-up
+        pixels = self._read(size * len(cameras), size)[::-1]  # OpenGL rows run bottom-up
         return [pixels[:, slot * size : (slot + 1) * size] for slot in range(len(cameras))]
+
+    def _read(self, width: int, height: int) -> np.ndarray:
+        """The buffer's (height, width, 3) RGB pixels, bottom row first.
+
+        Read as BGRA, the renderbuffer's own layout, which llvmpipe copies as it is: 0.9 ms of
+        the 3.4 ms that two eyes cost a step here (``benchmarks/hot_paths.py``), against
+        ``mjr_readPixels``'s RGB, which it converts pixel by pixel. The same bytes (tested). A
+        multisampled buffer is left to ``mjr_readPixels``, which resolves it first."""
+        if self._context.offSamples:
+            pixels = np.empty((height, width, 3), dtype=np.uint8)
+            mujoco.mjr_readPixels(pixels, None, mujoco.MjrRect(0, 0, width, height), self._context)
+            return pixels
+        from OpenGL import GL
+
+        bgra = np.empty((height, width, 4), dtype=np.uint8)
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._context.offFBO)
+        GL.glReadPixels(0, 0, width, height, GL.GL_BGRA, GL.GL_UNSIGNED_BYTE, bgra)
+        return bgra[:, :, 2::-1]
 
     def close(self) -> None:
         """Release the GL resources (also done when the object is garbage collected); shared

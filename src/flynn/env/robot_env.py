@@ -125,10 +125,8 @@ class NavigationEnv(gym.Env):
         walls = [
             name(mujoco.mjtObj.mjOBJ_GEOM, f"wall_{s}") for s in ("north", "south", "east", "west")
         ]
-        self._is_robot = np.zeros(self.model.ngeom, dtype=bool)
-        self._is_robot[robot_geoms] = True
-        self._is_solid = np.zeros(self.model.ngeom, dtype=bool)
-        self._is_solid[[*self._obstacle_geoms, *walls]] = True
+        self._robot_geoms = frozenset(robot_geoms)
+        self._solid_geoms = frozenset([*self._obstacle_geoms.tolist(), *walls])
         self._eyes = [
             name(mujoco.mjtObj.mjOBJ_CAMERA, "eye_left"),
             name(mujoco.mjtObj.mjOBJ_CAMERA, "eye_right"),
@@ -212,12 +210,14 @@ class NavigationEnv(gym.Env):
         n = self.data.ncon
         if n == 0:
             return np.zeros(2, dtype=np.float32), None
-        geoms = self.data.contact.geom[:n]
-        robot_a, robot_b = self._is_robot[geoms[:, 0]], self._is_robot[geoms[:, 1]]
-        solid_a, solid_b = self._is_solid[geoms[:, 0]], self._is_solid[geoms[:, 1]]
-        hits = (robot_a & solid_b) | (robot_b & solid_a)
-        if not hits.any():
+        # The wheels and casters touch the floor at every substep: a few pairs, looked up in
+        # Python sets before any array is built (a third of a step's physics time otherwise).
+        pairs = self.data.contact.geom[:n].tolist()
+        robot, solid = self._robot_geoms, self._solid_geoms
+        hits = [(a in robot and b in solid) or (b in robot and a in solid) for a, b in pairs]
+        if not any(hits):
             return np.zeros(2, dtype=np.float32), None
+        hits = np.array(hits)
         pose = self.pose()
         where = self.data.contact.pos[:n][hits, :2] - pose[:2]
         bearings = sensors.wrap_angle(np.arctan2(where[:, 1], where[:, 0]) - pose[2])

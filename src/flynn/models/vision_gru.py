@@ -110,6 +110,8 @@ class VisionGRU(Policy):
         )
         self.pixels = cfg.image_side * cfg.image_side * 2
         self.encoded_size = self.pixels + 4
+        # The blind twin's black frames' CNN features per batch size (act_blind_twin).
+        self._black_features: dict[int, torch.Tensor] = {}
 
     @staticmethod
     def _load_pretrained(network: nn.Module, path: Path) -> None:
@@ -154,8 +156,34 @@ class VisionGRU(Policy):
         return torch.cat([features, compact[:, self.pixels :]], dim=1)
 
     def step(self, compact: torch.Tensor, state: State) -> tuple[torch.Tensor, State]:
-        h = self.gru(self._embed(compact.to(torch.float32)), state["h"])
+        return self._recur(self._embed(compact.to(torch.float32)), state)
+
+    def _recur(self, embedded: torch.Tensor, state: State) -> tuple[torch.Tensor, State]:
+        """The GRU and the head on embedded inputs (B, features + 4)."""
+        h = self.gru(embedded, state["h"])
         return torch.tanh(self.head(h)), {"h": h}
+
+    def track_blind_twin(self, enabled: bool = True) -> None:
+        super().track_blind_twin(enabled)
+        self._black_features.clear()  # the weights may have changed since the last rollout
+
+    @torch.no_grad()
+    def act_blind_twin(self, blanked: np.ndarray) -> np.ndarray:
+        """The twin's commands, its black frames' CNN features computed once per batch size.
+
+        Two black frames are the same input, and the CNN in eval mode computes a batch of
+        them to the same bits every time, so each batch size's features are kept for the
+        rollout: the same commands to the bit (tested), without the twin's CNN pass, half of
+        a CNN's evaluation step."""
+        compact = torch.as_tensor(blanked, device=self.device).to(torch.float32)
+        if self._twin is None or self.training or bool(compact[:, : self.pixels].any()):
+            return super().act_blind_twin(blanked)
+        batch = compact.shape[0]
+        if batch not in self._black_features:
+            self._black_features[batch] = self._embed(torch.zeros_like(compact))[:, :-4]
+        embedded = torch.cat([self._black_features[batch], compact[:, self.pixels :]], dim=1)
+        command, self._twin = self._recur(embedded, self._twin)
+        return command.float().cpu().numpy()
 
     def forward_sequence(self, compact: torch.Tensor) -> torch.Tensor:
         """(B, T, D) -> (B, T, 2); the CNN runs once over all B * T frames."""
