@@ -108,3 +108,23 @@ def test_the_last_user_frees_a_shared_context():
     assert render._SHARED[key].users == 1
     env.close()
     assert key not in render._SHARED
+
+
+@pytest.mark.parametrize("texture", ["checker", "realistic"])
+def test_the_bgra_read_back_gives_the_bytes_of_mujocos_rgb_read(texture):
+    """The eyes are read as BGRA: along a drive, the same pixels as mjr_readPixels' RGB."""
+    import mujoco
+
+    env = NavigationEnv(texture)
+    env.reset(seed=3)
+    renderer = None
+    for step in range(12):
+        env.step(np.array([0.7, 0.4 if step < 6 else -0.3]))
+        renderer = env._renderer
+        views = renderer.render(env.data, env._eyes)
+        size = env.image_size
+        rgb = np.empty((size, 2 * size, 3), dtype=np.uint8)
+        mujoco.mjr_readPixels(rgb, None, mujoco.MjrRect(0, 0, 2 * size, size), renderer._context)
+        assert np.array_equal(np.concatenate(views, axis=1), rgb[::-1]), step
+    assert renderer._context.offSamples == 0  # the BGRA path, not mjr_readPixels' own
+    env.close()
