@@ -128,3 +128,39 @@ def test_the_bgra_read_back_gives_the_bytes_of_mujocos_rgb_read(texture):
         assert np.array_equal(np.concatenate(views, axis=1), rgb[::-1]), step
     assert renderer._context.offSamples == 0  # the BGRA path, not mjr_readPixels' own
     env.close()
+
+
+_DIGEST_OF_EYES = """
+import hashlib, numpy as np
+import flynn.env
+from flynn.env.robot_env import NavigationEnv
+digest = hashlib.sha256()
+for texture in ("checker", "realistic"):
+    env = NavigationEnv(texture)
+    obs, _ = env.reset(seed=2)
+    for k in range(10):
+        obs, *_ = env.step(np.array([0.8, 0.5 + 0.02 * k]))
+        digest.update(obs["left"].tobytes() + obs["right"].tobytes())
+    env.close()
+print(digest.hexdigest())
+"""
+
+
+def test_rasterising_in_the_rendering_thread_gives_the_thread_pools_pixels():
+    """Portable mode sets LP_NUM_THREADS=0 (llvmpipe without its rasteriser threads): the
+    eyes' bytes are those of the default pool, in fresh processes (llvmpipe reads it once)."""
+    import os
+    import subprocess
+    import sys
+
+    digests = {}
+    for threads in ("0", None):
+        environ = {k: v for k, v in os.environ.items() if k != "LP_NUM_THREADS"}
+        if threads is not None:
+            environ["LP_NUM_THREADS"] = threads
+        done = subprocess.run(
+            [sys.executable, "-c", _DIGEST_OF_EYES], env=environ, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        digests[threads] = done.stdout.strip()
+    assert len(digests["0"]) == 64 and digests["0"] == digests[None]
