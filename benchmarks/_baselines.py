@@ -166,3 +166,11 @@ class PerSectorVFHStar:
                     heap, (cost + h, counter, cost, depth + 1, nxt[0], nxt[1], angle, root)
                 )
         return best[1]
+
+
+def luma_by_product(rgb: np.ndarray) -> np.ndarray:
+    """(..., H, W, 3) uint8 RGB -> (..., H, W) uint8 luma as first written: the channels
+    converted to float32 and multiplied with the weights as one product, then clipped."""
+    from flynn.env.sensors import GRAY_WEIGHTS
+
+    return np.clip(rgb.astype(np.float32) @ GRAY_WEIGHTS + 0.5, 0, 255).astype(np.uint8)

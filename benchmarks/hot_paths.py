@@ -16,9 +16,10 @@ preset's sizes:
 4. **An episode-step of collection** (a 12-episode shard at iteration 1: the expert labels and
    drives, FLYNN encodes) and **of evaluation** (12 episodes, checkerboard, the blind twin on;
    FLYNN and EfficientNet), split into physics (``mj_step`` and the contact check), rendering
-   (scene and draw calls), read-back (the pixels' read, which waits for the rasteriser), the
-   expert, the policy (encoding, acting, the blind twin) and the rest. Before: the per-sector
-   planner, ``mjr_readPixels``' RGB read, llvmpipe's thread pool and a blind twin that runs the
+   (scene, draw calls and the luma), read-back (the pixels' read, which waits for the
+   rasteriser), the expert, the policy (encoding, acting, the blind twin) and the rest.
+   Before: the per-sector planner, ``mjr_readPixels``' RGB read and the luma as one float32
+   product of the reordered RGB views, llvmpipe's thread pool and a blind twin that runs the
    CNN on every black frame; after: today's code.
 
 5. With ``--run DIR`` (a finished run's folder, the one holding ``results/``): the job-seconds
@@ -200,22 +201,25 @@ def _instrument(timers: dict[str, float], variant: str, policy) -> None:
 
     if variant == "before":
         sys.path.insert(0, str(HERE))
-        from _baselines import PerSectorVFHStar
+        import numpy as np
+        from _baselines import PerSectorVFHStar, luma_by_product
 
         expert_module.VFHStar = PerSectorVFHStar
 
         def rgb_read(self, width: int, height: int):
-            import numpy as np
-
             pixels = np.empty((height, width, 3), dtype=np.uint8)
             mujoco.mjr_readPixels(pixels, None, mujoco.MjrRect(0, 0, width, height), self._context)
             return pixels
 
+        def gray_of_rgb_views(self, data, cameras):
+            return luma_by_product(np.stack(self.render(data, cameras)))
+
         timed(render.MultiCameraRenderer, "_read", "read_back", rgb_read)
+        timed(render.MultiCameraRenderer, "render_gray", "render", gray_of_rgb_views)
         type(policy).act_blind_twin = Policy.act_blind_twin
     else:
-        timed(render.MultiCameraRenderer, "_read", "read_back")
-    timed(render.MultiCameraRenderer, "render", "render")
+        timed(render.MultiCameraRenderer, "_read_bgra", "read_back")
+        timed(render.MultiCameraRenderer, "render_gray", "render")
     timed(mujoco, "mj_step", "physics")
     timed(robot_env.NavigationEnv, "_contacts", "physics")
     timed(expert_module.ExpertPolicy, "act", "expert")

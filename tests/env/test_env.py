@@ -88,6 +88,26 @@ def test_collision_side_comes_from_the_contact_bearing(bearing, flags, where):
     ]
 
 
+def _luma_by_product(rgb: np.ndarray) -> np.ndarray:
+    """The luma as first written: one float32 product of the channels with the weights."""
+    return np.clip(rgb.astype(np.float32) @ sensors.GRAY_WEIGHTS + 0.5, 0, 255).astype(np.uint8)
+
+
+def test_the_luma_equals_the_weighted_product_for_every_colour():
+    """All 2^24 colours: the channel-by-channel luma (RGB and BGRA) gives the product's bytes."""
+    colours = np.arange(1 << 24, dtype=np.uint32)
+    rgb = np.stack([colours >> 16, (colours >> 8) & 255, colours & 255], -1).astype(np.uint8)
+    expected = _luma_by_product(rgb)
+    assert np.array_equal(sensors.to_gray(rgb), expected)
+    bgra = np.concatenate([rgb[:, ::-1], np.full((len(rgb), 1), 255, np.uint8)], axis=1)
+    assert np.array_equal(sensors.bgra_to_gray(bgra), expected)
+    # a mutant (the sum in the other order) differs on some colours: the test can tell
+    red, green, blue = (rgb[:, k].astype(np.float32) for k in range(3))
+    weights = sensors.GRAY_WEIGHTS
+    other = (red * weights[0] + (green * weights[1] + blue * weights[2]) + 0.5).astype(np.uint8)
+    assert (other != expected).sum() > 0
+
+
 def test_touch_flags_overlap_within_10_degrees():
     assert sensors.touch_flags(np.radians([5.0])).tolist() == [1.0, 1.0]
     assert sensors.touch_flags(np.radians([-9.0])).tolist() == [1.0, 1.0]

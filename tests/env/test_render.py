@@ -7,7 +7,7 @@ import pytest
 
 from flynn.env.robot_env import NavigationEnv
 
-from .test_env import clear_arena
+from .test_env import _luma_by_product, clear_arena
 
 DISTANCE = 6.0  # the 0.25 m sphere then spans +-2.4 degrees
 
@@ -111,8 +111,9 @@ def test_the_last_user_frees_a_shared_context():
 
 
 @pytest.mark.parametrize("texture", ["checker", "realistic"])
-def test_the_bgra_read_back_gives_the_bytes_of_mujocos_rgb_read(texture):
-    """The eyes are read as BGRA: along a drive, the same pixels as mjr_readPixels' RGB."""
+def test_the_bgra_read_back_gives_mujocos_rgb_bytes_and_their_luma(texture):
+    """The eyes are read as BGRA: along a drive, the same pixels as mjr_readPixels' RGB, and
+    the observation's luma is theirs."""
     import mujoco
 
     env = NavigationEnv(texture)
@@ -126,6 +127,13 @@ def test_the_bgra_read_back_gives_the_bytes_of_mujocos_rgb_read(texture):
         rgb = np.empty((size, 2 * size, 3), dtype=np.uint8)
         mujoco.mjr_readPixels(rgb, None, mujoco.MjrRect(0, 0, 2 * size, size), renderer._context)
         assert np.array_equal(np.concatenate(views, axis=1), rgb[::-1]), step
+        # the eyes' luma, converted from the BGRA bytes, is that of these RGB views
+        expected = _luma_by_product(np.stack(views))
+        assert np.array_equal(renderer.render_gray(env.data, env._eyes), expected), step
+        left = renderer.render_gray(env.data, env._eyes[:1])
+        assert np.array_equal(left, expected[:1]), step
+        obs = env._observation()
+        assert np.array_equal(np.stack([obs["left"], obs["right"]]), expected), step
     assert renderer._context.offSamples == 0  # the BGRA path, not mjr_readPixels' own
     env.close()
 

@@ -3,7 +3,8 @@
 A plain ``mujoco.Renderer`` loop pays, per camera, a full scene update, a render and a
 framebuffer read. Here the scene is updated once per step; each further camera only moves the
 scene's viewpoint (``mjv_updateCamera``) and draws into its own viewport of one offscreen
-buffer; a single ``mjr_readPixels`` returns all views. Disabled cameras are skipped entirely.
+buffer; a single read returns all views (as BGRA bytes, converted to luma for the eyes).
+Disabled cameras are skipped entirely.
 
 Renderers of models compiled from the same MJCF and assets (``share_key``) share one GL
 context and one ``MjrContext`` in a process: building the context (fonts, textures) costs
@@ -20,6 +21,8 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+
+from flynn.env import sensors
 
 
 def _load_triton_first() -> None:
@@ -107,6 +110,29 @@ class MultiCameraRenderer:
         """RGB views (size, size, 3) uint8 of the camera ids, in order."""
         if not cameras:
             return []
+        self._draw(data, cameras)
+        size = self.size
+        pixels = self._read(size * len(cameras), size)[::-1]  # OpenGL rows run bottom-up
+        return [pixels[:, slot * size : (slot + 1) * size] for slot in range(len(cameras))]
+
+    def render_gray(self, data: mujoco.MjData, cameras: Sequence[int]) -> np.ndarray:
+        """(len(cameras), size, size) uint8 luma of the camera ids' views, in order: the values
+        of ``sensors.to_gray`` of :meth:`render`'s views (tested), converted straight from the
+        buffer's BGRA bytes rather than from a reordered RGB copy (0.28 -> 0.08 ms for two
+        eyes here)."""
+        size, views = self.size, len(cameras)
+        if not cameras:
+            return np.zeros((0, size, size), dtype=np.uint8)
+        self._draw(data, cameras)
+        if self._context.offSamples:
+            gray = sensors.to_gray(self._read(size * views, size))
+        else:
+            gray = sensors.bgra_to_gray(self._read_bgra(size * views, size))
+        # Rows bottom-up, views side by side -> (views, size, size), top row first.
+        return np.ascontiguousarray(gray[::-1].reshape(size, views, size).swapaxes(0, 1))
+
+    def _draw(self, data: mujoco.MjData, cameras: Sequence[int]) -> None:
+        """Draw the cameras' views side by side into the offscreen buffer."""
         if len(cameras) > self.max_views:
             raise ValueError(f"at most {self.max_views} cameras per call, got {len(cameras)}")
         self._gl.make_current()
@@ -128,8 +154,6 @@ class MultiCameraRenderer:
             mujoco.mjr_render(
                 mujoco.MjrRect(slot * size, 0, size, size), self._scene, self._context
             )
-        pixels = self._read(size * len(cameras), size)[::-1]  # OpenGL rows run bottom-up
-        return [pixels[:, slot * size : (slot + 1) * size] for slot in range(len(cameras))]
 
     def _read(self, width: int, height: int) -> np.ndarray:
         """The buffer's (height, width, 3) RGB pixels, bottom row first.
@@ -142,12 +166,16 @@ class MultiCameraRenderer:
             pixels = np.empty((height, width, 3), dtype=np.uint8)
             mujoco.mjr_readPixels(pixels, None, mujoco.MjrRect(0, 0, width, height), self._context)
             return pixels
+        return self._read_bgra(width, height)[:, :, 2::-1]
+
+    def _read_bgra(self, width: int, height: int) -> np.ndarray:
+        """The (not multisampled) buffer's (height, width, 4) BGRA bytes, bottom row first."""
         from OpenGL import GL
 
         bgra = np.empty((height, width, 4), dtype=np.uint8)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._context.offFBO)
         GL.glReadPixels(0, 0, width, height, GL.GL_BGRA, GL.GL_UNSIGNED_BYTE, bgra)
-        return bgra[:, :, 2::-1]
+        return bgra
 
     def close(self) -> None:
         """Release the GL resources (also done when the object is garbage collected); shared

@@ -254,7 +254,7 @@ class NavigationEnv(gym.Env):
             self._renderer = MultiCameraRenderer(
                 self.model, self.image_size, max_views=2, share_key=self._render_key
             )
-        views = iter(sensors.to_gray(np.stack(self._renderer.render(self.data, wanted))))
+        views = iter(self._renderer.render_gray(self.data, wanted))
         left = next(views) if self.eye_mask[0] else blank
         right = next(views) if self.eye_mask[1] else blank.copy()
         return left, right

@@ -13,7 +13,24 @@ TOUCH_OVERLAP_RAD = math.radians(10.0)
 
 def to_gray(rgb: np.ndarray) -> np.ndarray:
     """(..., H, W, 3) uint8 RGB -> (..., H, W) uint8 luma."""
-    return np.clip(rgb.astype(np.float32) @ GRAY_WEIGHTS + 0.5, 0, 255).astype(np.uint8)
+    return luma(rgb[..., 0], rgb[..., 1], rgb[..., 2])
+
+
+def bgra_to_gray(bgra: np.ndarray) -> np.ndarray:
+    """(..., H, W, 4) uint8 BGRA (the renderbuffer's layout) -> (..., H, W) uint8 luma."""
+    return luma(bgra[..., 2], bgra[..., 1], bgra[..., 0])
+
+
+def luma(red: np.ndarray, green: np.ndarray, blue: np.ndarray) -> np.ndarray:
+    """uint8 luma of uint8 channels: w_r R + w_g G + w_b B in float32, summed left to right,
+    plus 0.5, truncated. Equal, for all 2^24 colours, to the float32 product with
+    ``GRAY_WEIGHTS`` (tested), without converting and copying the three channels first. The
+    weights sum to 0.9999, so the result lies in [0.5, 255.5) and needs no clipping."""
+    gray = np.multiply(red, GRAY_WEIGHTS[0], dtype=np.float32)
+    gray += np.multiply(green, GRAY_WEIGHTS[1], dtype=np.float32)
+    gray += np.multiply(blue, GRAY_WEIGHTS[2], dtype=np.float32)
+    gray += np.float32(0.5)
+    return gray.astype(np.uint8)
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
