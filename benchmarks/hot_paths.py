@@ -5,11 +5,12 @@ unless ``--native``; one torch thread, freed memory kept, as a job has them), at
 preset's sizes:
 
 1. **CNN training step** (EfficientNet-B0 and MobileNetV3 + GRU; 8 chunks x 72 frames of
-   30 x 60, forward + backward + Adam): the stock depthwise backward against the per-tap weight
-   gradient (``flynn.models.depthwise``); the loss and the largest relative difference of any
-   weight gradient after one step.
-2. **FLYNN-family training step** (16 chunks x 130 steps on the 4,000-neuron synthetic fly):
-   its cost, the scale the CNN steps compare with (nothing in it changed).
+   30 x 60, forward + backward + Adam): the stock depthwise backward and deterministic mode's
+   NaN fill of new tensors against the per-tap weight gradient (``flynn.models.depthwise``)
+   without the fill; the loss and the largest relative difference of any weight gradient
+   after one step.
+2. **FLYNN-family training step** (16 chunks x 130 steps on the 4,000-neuron synthetic fly),
+   with and without the NaN fill (the same bits).
 3. **The expert's planning**: the plans of ``--expert-episodes`` expert episodes, replanned by
    the per-sector VFH* (``benchmarks/_baselines.py``) and by today's bit-mask VFH*; the plans
    must be equal.
@@ -19,8 +20,8 @@ preset's sizes:
    (scene, draw calls and the luma), read-back (the pixels' read, which waits for the
    rasteriser), the expert, the policy (encoding, acting, the blind twin) and the rest.
    Before: the per-sector planner, ``mjr_readPixels``' RGB read and the luma as one float32
-   product of the reordered RGB views, llvmpipe's thread pool and a blind twin that runs the
-   CNN on every black frame; after: today's code.
+   product of the reordered RGB views, llvmpipe's thread pool, a blind twin that runs the
+   CNN on every black frame and the NaN fill of new tensors; after: today's code.
 
 5. With ``--run DIR`` (a finished run's folder, the one holding ``results/``): the job-seconds
    of each rule family, and of each model within the model rules, from the run's Snakemake
@@ -68,8 +69,9 @@ def _job_environment(native: bool, thread_pool: bool = False) -> dict[str, str]:
 
 def _prepare_child() -> None:
     """What a job does before it computes: freed memory kept, one torch and BLAS thread,
-    deterministic algorithms. (Not ``numerics.prepare_job``, which would refuse the earlier
-    llvmpipe setting of the "before" rollouts.)"""
+    deterministic algorithms without the NaN fill of new tensors. (Not
+    ``numerics.prepare_job``, which would refuse the earlier llvmpipe setting of the "before"
+    rollouts.) A "before" child turns the fill back on (:func:`_fill_new_tensors`)."""
     import threadpoolctl
     import torch
 
@@ -79,7 +81,14 @@ def _prepare_child() -> None:
     keep_freed_memory()
     torch.set_num_threads(1)
     threadpoolctl.threadpool_limits(limits=1)
-    numerics.deterministic_algorithms(torch, warn_only=False)
+    numerics.deterministic_algorithms(torch, warn_only=False, fill_uninitialized_memory=False)
+
+
+def _fill_new_tensors() -> None:
+    """The earlier setting: deterministic mode's NaN fill of every new tensor."""
+    import torch
+
+    torch._C._set_deterministic_fill_uninitialized_memory(True)
 
 
 # -- children ------------------------------------------------------------------------------------
@@ -93,6 +102,7 @@ def _child_cnn(backbone: str, path: str, repeats: int, gradients: str) -> dict:
     torch.manual_seed(0)
     policy = VisionGRU(backbone).train()
     if path == "stock":
+        _fill_new_tensors()
         for layer in policy.features.modules():
             if isinstance(layer, TapDepthwiseConv2d):
                 layer.__class__ = nn.Conv2d
@@ -123,8 +133,11 @@ def _child_cnn(backbone: str, path: str, repeats: int, gradients: str) -> dict:
     return {"seconds": statistics.median(seconds), "all": seconds, "loss": loss}
 
 
-def _child_flynn(wiring: str, repeats: int) -> dict:
+def _child_flynn(wiring: str, repeats: int, variant: str) -> dict:
     import torch
+
+    if variant == "before":
+        _fill_new_tensors()
 
     from flynn import config
     from flynn.models.registry import build_policy
@@ -200,6 +213,7 @@ def _instrument(timers: dict[str, float], variant: str, policy) -> None:
         setattr(owner, name, wrapper)
 
     if variant == "before":
+        _fill_new_tensors()
         sys.path.insert(0, str(HERE))
         import numpy as np
         from _baselines import PerSectorVFHStar, luma_by_product
@@ -368,9 +382,16 @@ def main() -> None:
         wiring_root = Path(folder) / "connectome"
         full_size_fly(wiring_root, synthetic["n_neurons"], synthetic["mean_out_degree"])
         wiring = str(wiring_root)
-        flynn = _run("flynn", wiring, args.repeats, environ=environ)
-        result["flynn_step_s"] = flynn["seconds"]
-        print(f"FLYNN training step ({FLYNN_CHUNKS} x {FLYNN_STEPS}): {flynn['seconds']:.2f} s")
+        flynn = {
+            variant: _run("flynn", wiring, args.repeats, variant, environ=environ)["seconds"]
+            for variant in ("before", "after")
+        }
+        flynn["ratio"] = flynn["before"] / flynn["after"]
+        result["flynn_step_s"] = flynn
+        print(
+            f"FLYNN training step ({FLYNN_CHUNKS} x {FLYNN_STEPS}): {flynn['before']:.2f} -> "
+            f"{flynn['after']:.2f} s: {flynn['ratio']:.2f}x"
+        )
         expert = _run("expert", args.expert_episodes, args.repeats, environ=environ)
         expert["ratio"] = expert["before_ms_per_plan"] / expert["after_ms_per_plan"]
         result["expert"] = expert

@@ -125,6 +125,7 @@ def test_a_portable_job_records_its_pins_one_thread_and_deterministic_torch(tmp_
     assert fingerprint["torch"]["cpu_capability"] == "AVX2"
     assert fingerprint["torch"]["threads"] == 1
     assert fingerprint["torch"]["deterministic_algorithms"] is True
+    assert fingerprint["torch"]["fill_uninitialized_memory"] is False
     assert fingerprint["environment"]["MKL_CBWR"] == "COMPATIBLE"
     assert "X86_V3" not in fingerprint["numpy"]["cpu_features"]
     openblas = [lib for lib in fingerprint["blas"] if lib["internal_api"] == "openblas"]
@@ -159,3 +160,40 @@ def test_deterministic_algorithms_is_what_the_public_call_sets(compiler_loaded):
     assert result["seen"] == [[True, False], [True, True]]
     # Not loaded for the flag alone; set where it was loaded.
     assert result["compiler"] == (True if compiler_loaded else None)
+
+
+@pytest.mark.parametrize("backbone", ["efficientnet", "mobilenet"])
+def test_training_without_the_nan_fill_of_new_tensors_gives_the_same_bits(backbone):
+    """Portable jobs turn off deterministic mode's NaN fill of new tensors: no kernel of a CNN
+    training step (forward, backward, Adam) reads memory it has not written."""
+    import torch
+
+    from flynn.models.vision_gru import VisionGRU
+
+    def train() -> list[torch.Tensor]:
+        torch.manual_seed(0)
+        policy = VisionGRU(backbone).train()
+        generator = torch.Generator().manual_seed(1)
+        compact = torch.randint(0, 256, (2, 6, policy.encoded_size), generator=generator)
+        target = torch.rand(2, 6, 2, generator=generator)
+        optimizer = torch.optim.Adam(policy.parameters(), 1e-3)
+        for _ in range(2):
+            optimizer.zero_grad(set_to_none=True)
+            (policy.forward_sequence(compact.float()) - target).pow(2).mean().backward()
+            optimizer.step()
+        return [value.clone() for value in policy.state_dict().values()]
+
+    saved = (
+        torch.are_deterministic_algorithms_enabled(),
+        torch.is_deterministic_algorithms_warn_only_enabled(),
+        torch._C._get_deterministic_fill_uninitialized_memory(),
+    )
+    try:
+        numerics.deterministic_algorithms(torch, warn_only=False, fill_uninitialized_memory=True)
+        filled = train()
+        numerics.deterministic_algorithms(torch, warn_only=False, fill_uninitialized_memory=False)
+        unfilled = train()
+    finally:
+        torch._C._set_deterministic_algorithms(saved[0], warn_only=saved[1])
+        torch._C._set_deterministic_fill_uninitialized_memory(saved[2])
+    assert all(torch.equal(a, b) for a, b in zip(filled, unfilled, strict=True))

@@ -171,15 +171,24 @@ def apply(mode: str, environ: MutableMapping[str, str] | None = None) -> dict[st
     return pins
 
 
-def deterministic_algorithms(torch: Any, *, warn_only: bool) -> None:
+def deterministic_algorithms(
+    torch: Any, *, warn_only: bool, fill_uninitialized_memory: bool = True
+) -> None:
     """What ``torch.use_deterministic_algorithms(True)`` does, without importing the compiler
     only to set its flag: that import (torch._inductor, dynamo, sympy) took a tiny-preset
     collection job from 4.4 s to 6.0 s here, and no flynn job compiles. Where the compiler is
-    already loaded, its flag is set too, as the public call would."""
+    already loaded, its flag is set too, as the public call would.
+
+    ``fill_uninitialized_memory`` False stops deterministic mode from writing NaN into every
+    tensor ``torch.empty`` returns, a guard against kernels that read memory they have not
+    written: no CPU kernel flynn uses does (a training step gives the same bits either way,
+    tested, and so does the tiny preset's whole run), and the fill was 10 % of a CNN training
+    step here (``aten::fill_``, 2,795 calls a step)."""
     inductor_config = sys.modules.get("torch._inductor.config")
     if inductor_config is not None:
         inductor_config.deterministic = True
     torch._C._set_deterministic_algorithms(True, warn_only=warn_only)
+    torch._C._set_deterministic_fill_uninitialized_memory(fill_uninitialized_memory)
 
 
 def prepare_job(
@@ -228,8 +237,10 @@ def prepare_job(
             )
         torch.set_num_threads(1)
         # warn_only where a GPU is visible: an op with no deterministic CUDA kernel logs a
-        # warning there rather than failing the job (every CPU op used here has one).
-        deterministic_algorithms(torch, warn_only=torch.cuda.is_available())
+        # warning there rather than failing the job (every CPU op used here has one). The
+        # NaN fill of new tensors stays on there: the CUDA kernels are untested here.
+        on_gpu = torch.cuda.is_available()
+        deterministic_algorithms(torch, warn_only=on_gpu, fill_uninitialized_memory=on_gpu)
         if _is_x86_64():
             capability = torch.backends.cpu.get_cpu_capability()
             if capability != "AVX2":
@@ -267,6 +278,7 @@ def _torch_fingerprint(device: str) -> dict[str, Any] | None:
         "onednn": line(r"MKL-DNN (v[0-9.]+)"),
         "threads": torch.get_num_threads(),
         "deterministic_algorithms": torch.are_deterministic_algorithms_enabled(),
+        "fill_uninitialized_memory": torch._C._get_deterministic_fill_uninitialized_memory(),
         "device": device,
     }
     if device.startswith("cuda") and torch.cuda.is_available():
