@@ -9,10 +9,12 @@ holds them) and renders both 128 x 128 eyes of every arena each step, timing:
 * **copy**: ``glReadPixels`` of the finished buffer (BGRA, as the renderer reads);
 * **gray**: the luma of the views, as the renderer converts the BGRA bytes.
 
-Two layouts: today's (each arena's two eyes side by side in one framebuffer, one read per
-arena) and all 24 views of the step in one framebuffer with one read, whose pixels are
-compared with today's (the share that differ, the largest difference). The job's numerical
-environment applies (portable unless ``--native``), one process.
+Three layouts: today's (each arena's two eyes side by side in one framebuffer, one read per
+arena); all 24 views of the step in one framebuffer with one read, whose pixels are compared
+with today's (the share that differ, the largest difference); and today's with every geom
+taken out of the scene before drawing ("empty"): what MuJoCo's renderer costs a view on
+llvmpipe before it draws anything (clearing, lights, state), the floor of two rendered eyes.
+The job's numerical environment applies (portable unless ``--native``), one process.
 
     python benchmarks/eyes.py [--steps 200] [--texture checker] [--json OUT]
 """
@@ -87,7 +89,7 @@ def main() -> None:
         parts[part] += now - started
         return now
 
-    def draw_arena(index: int, slot0: int) -> float:
+    def draw_arena(index: int, slot0: int, empty: bool = False) -> float:
         env = arenas[index][0]
         started = time.perf_counter()
         for eye, camera_id in enumerate(env._eyes):
@@ -99,6 +101,8 @@ def main() -> None:
                 )  # fmt: skip
             else:
                 mujoco.mjv_updateCamera(env.model, env.data, camera, scenes[index])
+            if empty:
+                scenes[index].ngeom = 0
             started = timed("scene", started)
             rect = mujoco.MjrRect((slot0 + eye) * SIZE, 0, SIZE, SIZE)
             mujoco.mjr_render(rect, scenes[index], context)
@@ -121,7 +125,7 @@ def main() -> None:
 
     result: dict = {"cpu": numerics.cpu_info()["model"], "arenas": ARENAS, "steps": args.steps}
     frames: dict[str, list] = {"per_arena": [], "one_read": []}
-    for layout in ("per_arena", "one_read", "per_arena", "one_read"):
+    for layout in ("per_arena", "one_read", "empty", "per_arena", "one_read", "empty"):
         parts.update(dict.fromkeys(parts, 0.0))
         began = time.perf_counter()
         for step in range(args.steps):
@@ -129,12 +133,13 @@ def main() -> None:
                 env.data.qpos[:] = states[step]
                 mujoco.mj_kinematics(env.model, env.data)
                 mujoco.mj_camlight(env.model, env.data)
-            if layout == "per_arena":
+            if layout in ("per_arena", "empty"):
                 for index in range(ARENAS):
-                    started = draw_arena(index, 0)
+                    started = draw_arena(index, 0, empty=layout == "empty")
                     bgra, started = read(2, started)
                     views, _ = gray(bgra, started)
-                    frames[layout].append(views)
+                    if layout == "per_arena":
+                        frames[layout].append(views)
             else:
                 started = time.perf_counter()
                 for index in range(ARENAS):
@@ -153,7 +158,7 @@ def main() -> None:
     result["one_read_pixels_differing"] = float(differ.mean())
     result["one_read_largest_difference"] = int(np.abs(per_arena.astype(np.int16) - one_read).max())
     print(f"CPU {result['cpu']}; {ARENAS} arenas x {args.steps} steps, both eyes at {SIZE}")
-    for layout in ("per_arena", "one_read"):
+    for layout in ("per_arena", "one_read", "empty"):
         entry = result[layout]
         split = ", ".join(f"{part} {value:.3f}" for part, value in entry["parts_ms"].items())
         print(f"{layout:<10} {entry['ms_per_episode_step']:.3f} ms an episode-step ({split})")
