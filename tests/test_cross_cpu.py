@@ -1,6 +1,8 @@
 """The same jobs on another CPU: portable mode gives the same bytes, native mode does not.
 
-The tiny preset's first training job and one evaluation shard run natively through Snakemake,
+The tiny preset's first training jobs of FLYNN and of MobileNetV3 + GRU (the CNNs' own
+kernels, the per-tap depthwise weight gradient among them) and one evaluation shard run
+natively through Snakemake,
 then the very same job scripts (Snakemake's, kept with --skip-script-cleanup) run again under
 qemu-user emulating an Intel Haswell: another vendor, no VAES or VPCLMULQDQ, and exact
 results from the approximate reciprocal instructions that real CPUs round each their own way.
@@ -52,6 +54,8 @@ print(vendor, hex(out[0]))
 """
 RUN = "results/models/flynn/seed0"
 TRAIN_OUTPUT = f"{RUN}/iter1/checkpoint.pt"
+CNN_RUN = "results/models/mobilenet/seed0"
+CNN_TRAIN_OUTPUT = f"{CNN_RUN}/iter1/checkpoint.pt"
 SHARD_OUTPUT = "results/eval/flynn/seed0/checker/shard0.parquet"
 
 
@@ -67,7 +71,9 @@ def _job_script(workdir: Path, rule: str, marker: str) -> Path:
 
 
 def _native_then_emulated(
-    tmp_path: Path, mode: str, emulate: tuple[str, ...] = (TRAIN_OUTPUT, SHARD_OUTPUT)
+    tmp_path: Path,
+    mode: str,
+    emulate: tuple[str, ...] = (TRAIN_OUTPUT, CNN_TRAIN_OUTPUT, SHARD_OUTPUT),
 ) -> dict[str, tuple]:
     """Run the jobs making ``emulate`` natively in ``mode``, then again under qemu; per output,
     (native, emulated) as (sha256, state dict or None, sidecar)."""
@@ -109,6 +115,7 @@ def _native_then_emulated(
     environment.update(MUJOCO_GL="egl", **dict.fromkeys(numerics.THREAD_VARIABLES, "1"))
     scripts = {
         TRAIN_OUTPUT: ("train_dagger", f"{RUN}/iter1/train_log.parquet"),
+        CNN_TRAIN_OUTPUT: ("train_dagger", f"{CNN_RUN}/iter1/train_log.parquet"),
         SHARD_OUTPUT: ("evaluate_policy", SHARD_OUTPUT),
     }
     for output in emulate:
@@ -151,6 +158,7 @@ def _tensors(value, prefix: str = "") -> dict[str, torch.Tensor]:
 def test_portable_mode_gives_the_same_bytes_on_another_cpu(tmp_path):
     results = _native_then_emulated(tmp_path, "portable")
     (native_ckpt, emulated_ckpt) = results[TRAIN_OUTPUT]
+    (native_cnn, emulated_cnn) = results[CNN_TRAIN_OUTPUT]
     (native_shard, emulated_shard) = results[SHARD_OUTPUT]
     # It really ran on another CPU: CPUID answers with another vendor or processor there. (The
     # sidecars' NumPy features differ too on a CPU with features a Haswell lacks, AVX-512 say,
@@ -160,6 +168,7 @@ def test_portable_mode_gives_the_same_bytes_on_another_cpu(tmp_path):
     assert there.startswith("GenuineIntel ")
     assert emulated_shard[2]["numerics"]["mujoco"]["gl"]["renderer"].startswith("llvmpipe")
     assert _same_weights(native_ckpt[1], emulated_ckpt[1]) == []
+    assert _same_weights(native_cnn[1], emulated_cnn[1]) == []
     assert native_shard[0] == emulated_shard[0], "evaluation shard bytes differ"
 
 
