@@ -1,4 +1,7 @@
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -107,11 +110,29 @@ def test_expert_reaches_the_goal_and_its_path_is_no_shorter_than_the_optimum(see
     assert result.path_length < 1.6 * optimal
 
 
-@pytest.fixture(scope="module")
-def per_sector_planner():
+def _per_sector_planner():
     from ..conftest import REPO, load_script
 
     return load_script(REPO / "benchmarks/_baselines.py").PerSectorVFHStar()
+
+
+def _in_portable_process(check: str) -> None:
+    """Run the check ``check`` of this module in a fresh process with a job's portable pins.
+
+    The per-sector oracle computes its arcs with NumPy's ``arcsin``, whose AVX-512 kernel
+    rounds 1 ulp away from the C library's ``asin`` that the bit-mask planner calls; the pins
+    keep NumPy off those kernels in every job, so that is where the two must agree.
+    """
+    from flynn import numerics
+
+    from ..conftest import REPO
+
+    environment = numerics.apply("portable", dict(os.environ))
+    done = subprocess.run(
+        [sys.executable, "-c", f"from tests.expert import test_expert; test_expert.{check}()"],
+        cwd=REPO, env=environment, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
 
 
 def _situations(count: int, seed: int):
@@ -128,10 +149,12 @@ def _situations(count: int, seed: int):
         yield position, obstacles, rng.uniform(-math.pi, math.pi)
 
 
-def test_histogram_and_candidates_are_the_per_sector_formulation_bit_for_bit(
-    per_sector_planner,
-):
-    planner = VFHStar()
+def test_histogram_and_candidates_are_the_per_sector_formulation_bit_for_bit():
+    _in_portable_process("check_histogram_and_candidates")
+
+
+def check_histogram_and_candidates() -> None:
+    planner, per_sector_planner = VFHStar(), _per_sector_planner()
     for position, obstacles, goal_angle in _situations(1500, seed=5):
         free = planner.free_sectors(position, obstacles)
         assert np.array_equal(free, per_sector_planner.free_sectors(position, obstacles))
@@ -153,15 +176,18 @@ def test_histogram_and_candidates_are_the_per_sector_formulation_bit_for_bit(
             ), (sector, sectors_wide)
 
 
-def test_plans_are_the_per_sector_formulation_bit_for_bit_along_expert_episodes(
-    per_sector_planner,
-):
+def test_plans_are_the_per_sector_formulation_bit_for_bit_along_expert_episodes():
     """Every plan of two expert episodes, with the headings the episodes planned before, as
-    the collection's teacher meets them."""
+    the collection's teacher meets them, and plans in random situations."""
+    _in_portable_process("check_plans")
+
+
+def check_plans() -> None:
     from flynn.env.robot_env import NavigationEnv
     from flynn.expert.policy import ExpertPolicy
 
     planner, env, planned = VFHStar(), NavigationEnv(render_eyes=False), 0
+    per_sector_planner = _per_sector_planner()
     for seed in (3, 8):
         expert = ExpertPolicy()
         obs, info = env.reset(seed=seed)

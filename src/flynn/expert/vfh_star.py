@@ -9,7 +9,10 @@ each near obstacle's blocked arc by index arithmetic; only the sectors within 1e
 arc's edge are decided by the exact per-sector test the histogram defines
 (:meth:`VFHStar.free_sectors`). The valleys are runs of set bits. A plan costs a few
 microseconds of Python per look-ahead node instead of dozens of NumPy calls, and gives the
-same headings to the bit (tested against the per-sector formulation on recorded situations).
+same headings to the bit as the per-sector formulation in a job's portable environment (tested
+on recorded situations). Natively on an AVX-512 CPU the two can differ at an arc's edge: the
+per-sector test took its half-widths from NumPy's ``arcsin``, whose AVX-512 kernel rounds 1 ulp
+away from the C library's ``asin`` used here.
 """
 
 from __future__ import annotations
