@@ -10,24 +10,14 @@ import math
 import numpy as np
 
 from flynn.env.sensors import wrap_angle
-from flynn.expert.vfh_star import VFHConfig
+from flynn.expert.vfh_star import VFHStar
 
 
-class PerSectorVFHStar:
+class PerSectorVFHStar(VFHStar):
     """VFH* as first written: the histogram by one angular test per sector and obstacle in
-    NumPy arrays, the valleys by rolling and differencing it (``flynn.expert.vfh_star`` plans the
-    same headings with integer bit masks)."""
-
-    def __init__(self, cfg: VFHConfig | None = None) -> None:
-        self.cfg = cfg or VFHConfig()
-        resolution = 2 * math.pi / self.cfg.sectors
-        self.resolution = resolution
-        self.angles = -math.pi + resolution * (np.arange(self.cfg.sectors) + 0.5)
-        self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
-
-    def sector(self, angle: float) -> int:
-        """Index of the sector holding ``angle``."""
-        return int(((angle + math.pi) % (2 * math.pi)) // self.resolution) % self.cfg.sectors
+    NumPy arrays, the valleys by rolling and differencing it, the look-ahead on NumPy points
+    (``flynn.expert.vfh_star`` plans the same headings with integer bit masks). The sector
+    lookup and the straight-line check are unchanged and inherited."""
 
     def free_sectors(self, position: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
         """(sectors,) bool: directions with no enlarged obstacle and no near wall ahead."""
@@ -89,19 +79,6 @@ class PerSectorVFHStar:
         if free[self.sector(goal_angle)]:
             chosen.append(goal_angle)
         return chosen
-
-    def segment_clear(self, start: np.ndarray, end: np.ndarray, obstacles: np.ndarray) -> bool:
-        """True when the straight segment keeps the robot off every enlarged disc and wall."""
-        limit = self.cfg.wall_limit
-        if np.abs(end).max() > limit:
-            return False
-        seg = end - start
-        length2 = float(seg @ seg)
-        if length2 < 1e-12:
-            return True
-        t = np.clip(((obstacles - start) @ seg) / length2, 0.0, 1.0)
-        closest = start + t[:, None] * seg
-        return bool((np.hypot(*(obstacles - closest).T) >= self.cfg.enlarged_radius).all())
 
     def plan(
         self,
