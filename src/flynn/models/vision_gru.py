@@ -100,8 +100,10 @@ class VisionGRU(Policy):
         # this CPU (benchmarks/policies.py, NCHW vs channels_last with the GRUCell loop), the
         # same results to float tolerance.
         self.features = network.features.to(memory_format=torch.channels_last)
-        # The depthwise layers on maps smaller than their kernel: a 3.6x faster EfficientNet
-        # training step here (flynn.models.depthwise, benchmarks/hot_paths.py).
+        # The depthwise layers on maps smaller than their kernel take their weight gradient per
+        # kernel tap: with portable mode's unfilled new tensors, 1.6-2.0x faster EfficientNet
+        # and 2.0-2.4x faster MobileNet training steps here (flynn.models.depthwise,
+        # benchmarks/hot_paths.py, docs/performance.md).
         use_tap_backward(self.features)
         self.pool = nn.AdaptiveAvgPool2d(1)
         self.gru = nn.GRUCell(features + 4, cfg.gru_hidden)
