@@ -15,7 +15,7 @@ import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 
-from flynn.io import sha256_file
+from flynn.io import SIDECAR_SUFFIX, sha256_file
 from flynn.provenance import sidecar_path
 
 from .conftest import REPO
@@ -137,6 +137,17 @@ def test_every_training_and_evaluation_job_is_one_mlflow_run(tiny_run):
         "experiments": [experiment.name],
     }
     assert all(run.info.status == "FINISHED" for run in runs)
+
+
+def test_only_training_and_the_tracking_writer_import_mlflow(tiny_run):
+    # Each sidecar names the libraries its job's process had loaded when it ended.
+    loaded = {}
+    for sidecar in (tiny_run / "results").rglob(f"*{SIDECAR_SUFFIX}"):
+        record = json.loads(sidecar.read_text())
+        loaded.setdefault(record["rule"], set()).update(record["extra"]["libraries_loaded"])
+    with_mlflow = {rule for rule, libraries in loaded.items() if "mlflow" in libraries}
+    assert with_mlflow == {"train_dagger", "track_evaluations"}
+    assert {"torch", "mujoco"} <= loaded["evaluate_policy"]
 
 
 def test_table1_averages_the_training_runs(tiny_run):
@@ -317,6 +328,7 @@ def test_flynn_is_set_against_the_null_draws_and_a_new_draw_plans_only_its_own_j
         "train_dagger",
         "evaluate_policy",
         "merge_evaluation",
+        "track_evaluations",
         "compare_nulls",
         "collect_provenance",
         "write_crate",

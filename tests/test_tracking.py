@@ -180,6 +180,94 @@ def test_a_tracked_job_records_its_run_in_the_sidecar_and_the_manifest(tmp_path)
     }
 
 
+def _evaluation_job(tmp_path, shard, success):
+    """An evaluation job as the workflow runs it now: no tracking target of its own."""
+    smk, _ = _job(tmp_path, "")
+    output = tmp_path / f"shard{shard}.parquet"
+    smk.output = [str(output)]
+    smk.wildcards = {**smk.wildcards, "shard": str(shard)}
+    smk.log = [str(tmp_path / f"shard{shard}.log")]
+
+    def body(job):
+        frame = pd.DataFrame(
+            {"success": success, "spl": 0.5, "duration_s": 3.0, "collisions": [0, 2]}
+        )
+        frame.to_parquet(job.output_paths[0], index=False)
+
+    rulekit.run_rule(smk, body, exit_on_error=False)
+    return output
+
+
+def _finished(outputs):
+    from flynn.provenance import read_sidecar
+
+    return [
+        tracking.FinishedJob(
+            str(path),
+            read_sidecar(path),
+            tracking.evaluation_metrics(pd.read_parquet(path)),
+            ("model", "training_seed", "condition", "shard"),
+        )
+        for path in outputs
+    ]
+
+
+def test_one_writer_logs_each_evaluation_job_as_the_job_would_have_once(tmp_path):
+    outputs = [_evaluation_job(tmp_path, 0, [True, False]), _evaluation_job(tmp_path, 1, True)]
+    record = json.loads(sidecar_path(outputs[0]).read_text())
+    assert "tracking" not in record["extra"]  # the job wrote no run of its own
+    target = _target(tmp_path, "flynn/tiny/abc")
+    writer, _ = _job(tmp_path, target.uri)
+    writer.rule, writer.wildcards = "track_evaluations", {}
+    writer.output = [str(tmp_path / "evaluations.csv")]
+
+    def body(job):
+        job.output_paths[0].write_text("table")
+        job.extra["tracked_jobs"] = tracking.log_finished_jobs(
+            job.tracking_target, _finished(outputs), job.logger
+        )
+
+    rulekit.run_rule(writer, body, exit_on_error=False, own_run=False)
+    _client, runs = _runs(target)
+    by_name = {run.info.run_name: run for run in runs}
+    assert sorted(by_name) == [
+        f"evaluate_policy model=flynn training_seed=1 condition=blind shard={k}" for k in (0, 1)
+    ]  # the writer has no run of its own
+    run = by_name["evaluate_policy model=flynn training_seed=1 condition=blind shard=0"]
+    assert run.data.metrics["success_rate"] == 0.5 and run.data.metrics["collisions_mean"] == 1
+    assert run.data.metrics["episodes"] == 2 and run.data.params["preset"] == "tiny"
+    tags = run.data.tags
+    assert tags["flynn.rule"] == "evaluate_policy" and tags["flynn.shard"] == "0"
+    assert tags["flynn.sidecar"] == str(sidecar_path(outputs[0]))
+    assert tags["flynn.commit"] == (record["git"]["commit"] or "unknown")
+    assert tags[tracking.OUTPUT_TAG] == record["output_sha256"]
+    assert json.loads(tags["flynn.wildcards"])["condition"] == "blind"
+    assert build_manifest(tmp_path)["tracking"] == {
+        "jobs": 2,
+        "recorded": 2,
+        "failures": 0,
+        "stale_closed": 0,
+        "experiments": ["flynn/tiny/abc"],
+    }
+    # Written again (the writer reruns when any evaluation does): the runs already there for
+    # the same bytes are reused; a shard whose episodes changed gets a run of its new bytes.
+    first = {e["wildcards"]["shard"]: e["run_id"] for e in _tracked(tmp_path / "evaluations.csv")}
+    again = tracking.log_finished_jobs(target, _finished(outputs), logging.getLogger())
+    assert {e["wildcards"]["shard"]: e["run_id"] for e in again} == first
+    assert len(_runs(target)[1]) == 2
+    _evaluation_job(tmp_path, 1, False)
+    third = tracking.log_finished_jobs(target, _finished(outputs), logging.getLogger())
+    assert third[0]["run_id"] == first["0"] and third[1]["run_id"] != first["1"]
+    assert len(_runs(target)[1]) == 3
+    # Tracking off: nothing written, nothing to record.
+    off = tracking.TrackingTarget("", "flynn/tiny/abc")
+    assert tracking.log_finished_jobs(off, _finished(outputs), logging.getLogger()) == []
+
+
+def _tracked(output):
+    return json.loads(sidecar_path(output).read_text())["extra"]["tracked_jobs"]
+
+
 def test_a_store_that_cannot_be_written_leaves_the_job_and_its_output_alone(tmp_path):
     blocker = tmp_path / "not_a_folder"
     blocker.write_text("")

@@ -17,13 +17,15 @@ import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
-import jsonschema
 import yaml
 
 from flynn import roster
 from flynn.errors import ConfigError
+
+if TYPE_CHECKING:  # imported where a schema is checked: a job never does
+    import jsonschema
 
 SCHEMA_RELATIVE_PATH = Path("workflow/schemas/config.schema.yaml")
 T = TypeVar("T")
@@ -61,6 +63,8 @@ def load_yaml(path: str | Path) -> Any:
 def load_schema(schema_path: str | Path | None = None) -> dict[str, Any]:
     """The config JSON Schema (from the repository unless a path is given)."""
     path = Path(schema_path) if schema_path else find_repo_root() / SCHEMA_RELATIVE_PATH
+    import jsonschema
+
     schema = load_yaml(path)
     jsonschema.Draft202012Validator.check_schema(schema)
     return schema
@@ -355,6 +359,8 @@ def resolve(config: Mapping[str, Any], schema: Mapping[str, Any] | None = None) 
         )
     coerced = coerce_strings(json.loads(json.dumps(config)), schema)
     filled = _fill_defaults(coerced, schema)
+    import jsonschema
+
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(filled), key=lambda e: (len(e.absolute_path), e.path))
     if errors:

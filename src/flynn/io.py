@@ -18,16 +18,18 @@ import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.csv as pa_csv
-import pyarrow.parquet as pq
-import scipy.sparse as sp
+from typing import TYPE_CHECKING, Any
 
 from flynn.errors import FlynnError, InputError, OutputError
+
+# NumPy, pandas, Arrow and SciPy are imported by the functions that use them: every job
+# imports this module (sidecars, atomic writes), and a job that writes no table should not pay
+# for them at start-up.
+if TYPE_CHECKING:
+    import numpy as np
+    import pandas as pd
+    import pyarrow as pa
+    import scipy.sparse as sp
 
 CONNECTOME_FORMAT_VERSION = 1
 
@@ -163,6 +165,9 @@ def read_json(path: str | Path) -> Any:
 
 def write_parquet(target: str | Path, frame: pd.DataFrame) -> None:
     """Write a DataFrame to parquet atomically (no index column)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     table = pa.Table.from_pandas(frame, preserve_index=False)
     with atomic_path(target) as temp:
         pq.write_table(table, temp)
@@ -171,12 +176,16 @@ def write_parquet(target: str | Path, frame: pd.DataFrame) -> None:
 def read_parquet(path: str | Path, what: str = "parquet file", **options: Any) -> pd.DataFrame:
     """``pd.read_parquet(path, **options)``; a file that cannot be read is one line naming it
     and the rule that rebuilds it (:func:`reading`)."""
+    import pandas as pd
+
     with reading(path, what):
         return pd.read_parquet(path, **options)
 
 
 def write_npy(target: str | Path, array: np.ndarray) -> None:
     """Write one array as .npy atomically (memory-mappable on reading)."""
+    import numpy as np
+
     with atomic_path(target) as temp, open(temp, "wb") as stream:
         np.save(stream, np.ascontiguousarray(array), allow_pickle=False)
 
@@ -197,6 +206,9 @@ def write_csv_gz(target: str | Path, table: pa.Table, rows_per_block: int = 1 <<
     1 with no name and mtime 0 in the header: these files are regenerated, not archived (level
     9 is 6x slower), and the same table must give the same bytes.
     """
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
     with (
         atomic_path(target) as temp,
         open(temp, "wb") as raw,
@@ -223,6 +235,9 @@ def read_csv_table(
     ``required`` columns must be present; ``optional`` ones are read when present. Only the
     named columns are read. ``expected_meaning`` words the type error per column.
     """
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
     path = Path(path)
     optional = dict(optional or {})
     meaning = dict(expected_meaning or {})
@@ -286,6 +301,8 @@ class Connectome:
 
     def population(self, name: str) -> np.ndarray:
         """Neuron indices (int64) of one port population, in file order."""
+        import numpy as np
+
         rows = self.ports[self.ports["population"] == name]
         if rows.empty:
             raise KeyError(f"no port population {name!r}")
@@ -299,6 +316,8 @@ def write_weights(
     target: str | Path, syn_count: sp.csr_matrix, scale: float, **meta: float
 ) -> None:
     """Write the CSR weight matrix (post x pre): synapse counts and the scaled float32 weights."""
+    import numpy as np
+
     csr = syn_count.tocsr()
     csr.sort_indices()
     weight = (csr.data.astype(np.float64) * scale).astype(np.float32)
@@ -318,6 +337,9 @@ def write_weights(
 
 def read_weights(path: str | Path) -> tuple[sp.csr_matrix, sp.csr_matrix, dict[str, float]]:
     """Read ``weights.npz``: (syn_count CSR int32, weight CSR float32, scalar metadata)."""
+    import numpy as np
+    import scipy.sparse as sp
+
     path = Path(path)
     with reading(path, "weights archive (npz)"), np.load(path, allow_pickle=False) as archive:
         arrays = {key: archive[key] for key in archive.files}

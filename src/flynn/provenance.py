@@ -13,6 +13,7 @@ import importlib.metadata
 import json
 import platform
 import subprocess
+import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,26 @@ TRACKED_PACKAGES = (
     "jsonschema",
     "pyyaml",
 )
+
+
+# Libraries whose presence in a job's process the sidecar records (``extra.libraries_loaded``):
+# what the job could have computed with, and what its start-up paid for.
+LOADED_LIBRARIES = (
+    "matplotlib",
+    "mlflow",
+    "mujoco",
+    "numpy",
+    "pandas",
+    "pyarrow",
+    "scipy",
+    "sklearn",
+    "torch",
+)
+
+
+def libraries_loaded(names: Iterable[str] = LOADED_LIBRARIES) -> list[str]:
+    """Which of ``names`` this process has imported."""
+    return [name for name in names if name in sys.modules]
 
 
 def sidecar_path(path: str | Path) -> Path:
@@ -262,10 +283,15 @@ def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> d
     tracked: dict[tuple[str, str], Mapping[str, Any]] = {}
     for record in files.values():
         rules[record.get("rule", "?")] = rules.get(record.get("rule", "?"), 0) + 1
-        entry = (record.get("extra") or {}).get("tracking")
+        extra = record.get("extra") or {}
+        entry = extra.get("tracking")
         if entry is not None:  # one per job, however many outputs carry it
             job = (record.get("rule", "?"), json.dumps(record.get("wildcards"), sort_keys=True))
             tracked[job] = entry
+        # The runs a tracking writer wrote for other jobs (flynn.tracking.log_finished_jobs).
+        for written in extra.get("tracked_jobs") or ():
+            job = (written.get("rule", "?"), json.dumps(written.get("wildcards"), sort_keys=True))
+            tracked[job] = written
     return {
         "manifest_version": 1,
         "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),

@@ -15,7 +15,6 @@ An adapter is ~20 lines::
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import sys
@@ -56,6 +55,9 @@ class Job:
     )
     recorder: tracking.RunRecorder = field(default_factory=tracking.RunRecorder)
     tracking_errors: list[str] = field(default_factory=list)
+    # What the body adds to the sidecars' ``extra`` entry (the evaluation runs the tracking
+    # writer wrote, for instance).
+    extra: dict[str, Any] = field(default_factory=dict)
 
     def track(self, record: Callable[[tracking.RunRecorder], None]) -> None:
         """Let ``record`` log to the job's MLflow run, only when the job is tracked; an error
@@ -165,28 +167,15 @@ def _job_device(job: Job) -> str:
         return "cpu"
 
 
-def _standard_tags(job: Job, record: Mapping[str, Any]) -> dict[str, str]:
-    """Tags every tracked run carries (what made it, and where its provenance is), from the
-    job's provenance ``record``."""
-    outputs = job.output_paths
-    return {
-        "flynn.rule": job.rule,
-        "flynn.wildcards": json.dumps(dict(job.wildcards), sort_keys=True),
-        "flynn.commit": record["git"].get("commit") or "unknown",
-        "flynn.config_sha256": record["config_sha256"] or "",
-        "flynn.preset": str(record["preset"] or ""),
-        "flynn.sidecar": str(provenance.sidecar_path(outputs[0])) if outputs else "",
-        **{f"flynn.{k}": str(v) for k, v in job.wildcards.items()},
-    }
-
-
 def _track(job: Job, record: Mapping[str, Any]) -> dict[str, Any]:
     """Write the job's MLflow run (its config as params, the standard tags, what the body
     logged); the sidecar's ``tracking`` entry. Never raises."""
     target = job.tracking_target
     job.track(lambda recorder: recorder.log_params(job.config))
-    job.track(lambda recorder: recorder.set_tags(_standard_tags(job, record)))
-    name = " ".join([job.rule, *(f"{k}={v}" for k, v in job.wildcards.items())])
+    outputs = job.output_paths
+    sidecar = str(provenance.sidecar_path(outputs[0])) if outputs else ""
+    job.track(lambda recorder: recorder.set_tags(tracking.standard_tags(record, sidecar)))
+    name = tracking.run_name(job.rule, job.wildcards)
     outcome = tracking.flush(target, name, job.recorder, job.logger)
     entry = outcome.record(target)
     if job.tracking_errors:
@@ -201,12 +190,15 @@ def run_rule(
     *,
     job: Job | None = None,
     exit_on_error: bool = True,
+    own_run: bool = True,
 ) -> None:
     """Run ``body`` for one Snakemake job: log set-up, one-line errors, sidecars for outputs.
 
     ``body`` returns the seeds it used (recorded in the sidecars) or None. With
     ``exit_on_error`` (the process is the job's own, a Snakemake script) a FlynnError exits
-    with status 1 and a job of ``smk`` that succeeded ends its process at once.
+    with status 1 and a job of ``smk`` that succeeded ends its process at once. A job whose
+    rule passes a tracking target gets an MLflow run of its own unless ``own_run`` is false
+    (the tracking writer, which writes other jobs' runs).
     """
     job = job or job_from_snakemake(smk)
     job.logger = configure_logging(job.log[0] if job.log else None)
@@ -232,10 +224,13 @@ def run_rule(
             preset=job.config.get("preset") if job.config else None,
             device=device,
             numerics=numerics.fingerprint(mode, device),
+            extra=job.extra,
         )
-        if job.tracking_target.enabled:
+        if job.tracking_target.enabled and own_run:
             # The run's tags come from the record (one git query and config hash per job).
             record["extra"]["tracking"] = _track(job, record)
+        # After the tracking write, which may have imported MLflow.
+        record["extra"]["libraries_loaded"] = provenance.libraries_loaded()
         provenance.write_sidecars(job.output_paths, record)
     except Exception as error:
         problem = _one_line(job, error)

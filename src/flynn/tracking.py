@@ -1,10 +1,17 @@
 """Experiment tracking with MLflow: every training and evaluation job becomes one MLflow run.
 
 By default the store is embedded, a SQLite file ``results/mlflow.db`` (no server); ``tracking.uri``
-points the jobs at a team's MLflow server instead. One MLflow experiment per configuration (the
-hash of the whole resolved configuration), so runs of one configuration sit together and two
-configurations never mix; tags carry the commit, preset, model, training run, rule, wildcards
-and the path of the job's provenance sidecar.
+points the jobs at a team's MLflow server instead, which is what a cluster needs: SQLite's
+locking is not safe on a shared (network) file system. One MLflow experiment per configuration
+(the hash of the whole resolved configuration), so runs of one configuration sit together and
+two configurations never mix; tags carry the commit, preset, model, training run, rule,
+wildcards and the path of the job's provenance sidecar.
+
+Who writes: a training job writes its own run when it ends (it imports MLflow only then).
+Evaluation jobs import no MLflow: each leaves its episodes and their provenance sidecar, and one
+later job (rule ``track_evaluations``, :func:`log_evaluation_jobs`) writes every evaluation
+job's run from them, with the params, tags and metrics the job itself would have logged. So the
+store has one writer for the evaluations, and a short job does not pay MLflow's import.
 
 Tracking never changes results: a job records what it logs in memory and writes it in one go
 after its outputs exist, and any failure (store locked past the retries, server down, MLflow
@@ -43,6 +50,9 @@ _PARAM_VALUE_LIMIT = 6000
 ATTEMPTS = 4
 LOCK_WAIT_S = 60.0
 STALE_TAG = "flynn.closed_stale"
+# The hash of the output a run was written from (the evaluation jobs' episodes): a run already
+# in the store for the same bytes is not written twice.
+OUTPUT_TAG = "flynn.output_sha256"
 EXPERIMENT_PREFIX = "flynn"  # experiment_name's, and the default experiment's
 
 
@@ -126,18 +136,42 @@ def log_training(recorder: RunRecorder, train_log: Any, summary: Mapping[str, An
             recorder.log_metric(name or "validation_success", value, iteration)
 
 
-def log_evaluation(recorder: RunRecorder, episodes: Any) -> None:
-    """An evaluation job's metrics over its episodes (one condition, one shard)."""
+def evaluation_metrics(episodes: Any) -> dict[str, float]:
+    """An evaluation job's metrics over its episodes (one condition, one shard; a DataFrame
+    with ``success``, ``spl``, ``duration_s`` and ``collisions`` per episode)."""
     solved = episodes["success"].astype(bool)
-    recorder.log_metrics(
-        {
-            "episodes": len(episodes),
-            "success_rate": float(solved.mean()) if len(episodes) else float("nan"),
-            "spl_mean": float(episodes["spl"].mean()),
-            "duration_mean_s": float(episodes["duration_s"].mean()),
-            "collisions_mean": float(episodes["collisions"].mean()),
-        }
-    )
+    return {
+        "episodes": len(episodes),
+        "success_rate": float(solved.mean()) if len(episodes) else float("nan"),
+        "spl_mean": float(episodes["spl"].mean()),
+        "duration_mean_s": float(episodes["duration_s"].mean()),
+        "collisions_mean": float(episodes["collisions"].mean()),
+    }
+
+
+def log_evaluation(recorder: RunRecorder, episodes: Any) -> None:
+    """An evaluation job's metrics (:func:`evaluation_metrics`) into its run."""
+    recorder.log_metrics(evaluation_metrics(episodes))
+
+
+def run_name(rule: str, wildcards: Mapping[str, Any]) -> str:
+    """A job's run name: the rule and its wildcards, ``evaluate_policy model=flynn ...``."""
+    return " ".join([rule, *(f"{k}={v}" for k, v in wildcards.items())])
+
+
+def standard_tags(record: Mapping[str, Any], sidecar: str) -> dict[str, str]:
+    """Tags every tracked run carries (what made it, and where its provenance is), from the
+    job's provenance ``record`` and the path of its first output's sidecar."""
+    wildcards = dict(record.get("wildcards") or {})
+    return {
+        "flynn.rule": str(record["rule"]),
+        "flynn.wildcards": json.dumps(wildcards, sort_keys=True),
+        "flynn.commit": (record.get("git") or {}).get("commit") or "unknown",
+        "flynn.config_sha256": record.get("config_sha256") or "",
+        "flynn.preset": str(record.get("preset") or ""),
+        "flynn.sidecar": sidecar,
+        **{f"flynn.{k}": str(v) for k, v in wildcards.items()},
+    }
 
 
 @dataclass(frozen=True)
@@ -346,3 +380,93 @@ def flush(
         error,
     )
     return TrackingOutcome(None, 1, error, stale_closed=int(progress.get("stale_closed", 0)))
+
+
+@dataclass(frozen=True)
+class FinishedJob:
+    """What a finished job left for its MLflow run: the path of its first output, that
+    output's provenance record (its sidecar), the metrics of the output, and the order of the
+    job's wildcards in its rule (the sidecar keeps them sorted; the run's name lists them as
+    Snakemake gave them to the job)."""
+
+    output: str
+    record: Mapping[str, Any]
+    metrics: Mapping[str, float]
+    wildcard_order: tuple[str, ...] = ()
+
+    @property
+    def wildcards(self) -> dict[str, Any]:
+        recorded = dict(self.record.get("wildcards") or {})
+        first = [key for key in self.wildcard_order if key in recorded]
+        return {key: recorded[key] for key in [*first, *sorted(set(recorded) - set(first))]}
+
+    @property
+    def sidecar(self) -> str:
+        from flynn.provenance import sidecar_path
+
+        return str(sidecar_path(self.output))
+
+
+def _written_outputs(target: TrackingTarget) -> dict[tuple[str, str], str]:
+    """(sidecar, output sha256) -> run id, for the FINISHED runs of ``target``'s experiment
+    that were written from a job's output (:data:`OUTPUT_TAG`); empty for a new experiment."""
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=target.uri)
+    experiment = client.get_experiment_by_name(target.experiment)
+    if experiment is None:
+        return {}
+    written: dict[tuple[str, str], str] = {}
+    token = None
+    while True:
+        page = client.search_runs(
+            [experiment.experiment_id],
+            filter_string="attributes.status = 'FINISHED'",
+            max_results=5000,
+            page_token=token,
+        )
+        for run in page:
+            tags = run.data.tags
+            if OUTPUT_TAG in tags:
+                written[(tags.get("flynn.sidecar", ""), tags[OUTPUT_TAG])] = run.info.run_id
+        token = page.token
+        if not token:
+            return written
+
+
+def log_finished_jobs(
+    target: TrackingTarget, jobs: list[FinishedJob], log: logging.Logger
+) -> list[dict[str, Any]]:
+    """Write the MLflow run of each finished job in ``jobs`` as the job would have written it
+    itself (its configuration as params, :func:`standard_tags`, its metrics) plus the hash of
+    its output (:data:`OUTPUT_TAG`). A job whose run for the same output bytes is already in
+    the store is not written again. Returns one entry per job for the writer's sidecar (the
+    job's rule and wildcards and :meth:`TrackingOutcome.record`); never raises."""
+    if not target.enabled:
+        return []
+    try:
+        _quiet_mlflow()
+        import mlflow  # noqa: F401  (outside the lock: importing takes seconds)
+
+        with _store_lock(target):
+            written = _written_outputs(target)
+    except Exception as exc:  # the runs are then written again: a duplicate, not a loss
+        log.warning("tracking: could not list the runs already in %s (%s)", target.uri, exc)
+        written = {}
+    entries = []
+    for job in jobs:
+        record = job.record
+        identity = {"rule": record["rule"], "wildcards": job.wildcards}
+        known = written.get((job.sidecar, str(record.get("output_sha256"))))
+        if known is not None:
+            entries.append({**identity, **TrackingOutcome(known, 0).record(target)})
+            continue
+        recorder = RunRecorder()
+        recorder.log_params((record.get("params") or {}).get("config") or {})
+        recorder.set_tags(
+            {**standard_tags(record, job.sidecar), OUTPUT_TAG: str(record.get("output_sha256"))}
+        )
+        recorder.log_metrics(job.metrics)
+        outcome = flush(target, run_name(record["rule"], identity["wildcards"]), recorder, log)
+        entries.append({**identity, **outcome.record(target)})
+    return entries

@@ -367,6 +367,19 @@ NULL_TARGETS = (
 )
 
 
+# Every training run the DAG trains and evaluates, (model, training seed), null draws included.
+TRAINING_RUNS = [
+    (model, seed) for model in DAGGER["models"] for seed in TRAINING_SEEDS
+] + [(draw.model, seed) for draw in NULL_DRAWS for seed in draw.training_seeds]
+# Every evaluation job's episodes (its first output): what track_evaluations reads.
+EVALUATION_JOB_FILES = [
+    f"{RESULTS}/eval/{model}/seed{seed}/{condition}/shard{shard}.parquet"
+    for model, seed in TRAINING_RUNS
+    for condition in EVALUATION["conditions"]
+    for shard in range(EVALUATION["shards"])
+]
+
+
 def intermediate_files():
     """Every file the run's jobs write on the way to its results, besides the targets. The
     manifest records each one, and as targets of rule all a missing one (its job failed and
@@ -390,9 +403,7 @@ def intermediate_files():
             name=CONNECTOME_FILES,
         ),
     ]
-    runs = [(model, seed) for model in DAGGER["models"] for seed in TRAINING_SEEDS]
-    runs += [(draw.model, seed) for draw in NULL_DRAWS for seed in draw.training_seeds]
-    for model, seed in runs:
+    for model, seed in TRAINING_RUNS:
         folder = f"{model}/seed{seed}"
         files += backbone_weights(SimpleNamespace(model=model))
         for iteration in range(1, FINAL_ITERATION + 1):

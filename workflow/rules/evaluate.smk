@@ -19,7 +19,6 @@ rule evaluate_policy:
     conda:
         ENV
     resources:
-        **TRACKING_RESOURCES,
         mem_mb=4000,
         gpu=evaluation_gpus,
     params:
@@ -46,6 +45,28 @@ rule merge_evaluation:
         config=job_config("merge_evaluation"),
     script:
         "../scripts/merge_evaluation.py"
+
+
+# The evaluation jobs' MLflow runs, written by one job from their episodes and sidecars
+# (flynn.tracking.log_finished_jobs): an evaluation job imports no MLflow, and the store has
+# one writer for them. Its table lists every evaluation job's metrics.
+rule track_evaluations:
+    input:
+        EVALUATION_JOB_FILES,
+    output:
+        f"{RESULTS}/tracking/evaluations.csv",
+    log:
+        log_path("track_evaluations"),
+    benchmark:
+        benchmark_path("track_evaluations")
+    conda:
+        ENV
+    resources:
+        **TRACKING_RESOURCES,
+    params:
+        config=job_config("track_evaluations"),
+    script:
+        "../scripts/track_evaluations.py"
 
 
 rule make_table1:

@@ -11,6 +11,7 @@ rule collect_provenance:
         NULL_TARGETS,
         EPISODE_FILMS,
         INTERMEDIATE_FILES,
+        f"{RESULTS}/tracking/evaluations.csv",
     output:
         f"{RESULTS}/provenance/manifest.json",
     log:

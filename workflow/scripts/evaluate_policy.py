@@ -5,7 +5,6 @@ from flynn.evaluate.settings import shard_settings
 from flynn.io import write_npy, write_parquet
 from flynn.models.checkpoint import policy_for_iteration
 from flynn.rulekit import run_rule
-from flynn.tracking import log_evaluation
 
 
 def body(job):
@@ -25,7 +24,6 @@ def body(job):
     write_npy(job.output.states, states)
     write_parquet(job.output.trajectories, trajectories)
     write_parquet(job.output.episodes, episodes)
-    job.track(lambda run: log_evaluation(run, episodes))
     return {"episode_seeds": [seeds[0], seeds[-1]]}
 
 
