@@ -11,8 +11,15 @@ connectome:
       draws: 2
       seed: 0
 dagger:
-  # Two independent training runs, so that CI goes through Table 1's statistics over runs.
+  # Two independent training runs of FLYNN, so that CI goes through Table 1's statistics over
+  # runs (with rows of one run beside rows of two); a second run of every model would test
+  # nothing more.
   training_seeds: [0, 1]
+  model_training_seeds:
+    smallworld: [0]
+    rewired: [0]
+    efficientnet: [0]
+    mobilenet: [0]
   iterations: 2
   episodes_per_iteration: 2
   shards: 1
@@ -29,6 +36,13 @@ dagger:
     batch_chunks: 4
 evaluation:
   episodes: 2
+  # Films of FLYNN in every condition, of the others in the checkerboard: every film the
+  # report can hold, at 9 jobs rather than 25.
+  film_conditions:
+    smallworld: [checker]
+    rewired: [checker]
+    efficientnet: [checker]
+    mobilenet: [checker]
   max_steps: 150
   bootstrap_samples: 200
   example_episodes: 2

@@ -331,8 +331,8 @@ def tiny_snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
 # The tiny preset's whole DAG, run once per session and shared by the end-to-end tests (each
 # used to run its own). It starts in the background when collection ends, so that the unit
 # tests run while it does; the slow tests go last and wait for it. A failed run is kept. Its
-# 217 jobs took about 25 min alone on a 2-core AMD EPYC; beside the unit tests on the same two
-# cores, a run of 160 jobs once passed 40 min.
+# 217 jobs once took about 25 min alone on a 2-core AMD EPYC (before the jobs' start-up was
+# cut); beside the unit tests on the same two cores, a run of 160 jobs once passed 40 min.
 TINY_RUN_TIMEOUT_S = 3600
 
 

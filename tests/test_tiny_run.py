@@ -40,9 +40,10 @@ PUBLISHED = (
     "results/figures/pca_kde.png",
     "results/analysis/pca_summary.tex",
 )
-# The tiny preset: five models, two training runs each, two DAgger iterations, and two draws
-# of the rewired null family trained as FLYNN's first run.
+# The tiny preset: five models, FLYNN trained twice and the others once, two DAgger iterations,
+# and two draws of the rewired null family trained as FLYNN's first run.
 MODELS, TRAINING_RUNS, ITERATIONS, NULL_DRAWS = 5, 2, 2, 2
+SINGLE_RUN_MODELS = {"smallworld", "rewired", "efficientnet", "mobilenet"}
 
 
 def test_every_published_output_has_its_provenance(tiny_run):
@@ -112,7 +113,7 @@ def test_every_training_and_evaluation_job_is_one_mlflow_run(tiny_run):
     runs = client.search_runs([experiment.experiment_id], max_results=5000)
     trained = len(list(models.glob("*/seed*/iter*/checkpoint.pt")))
     evaluated = len(list((tiny_run / "results/eval").glob("*/seed*/*/shard*.states.npy")))
-    assert trained == (MODELS * TRAINING_RUNS + NULL_DRAWS) * ITERATIONS
+    assert trained == (TRAINING_RUNS + len(SINGLE_RUN_MODELS) + NULL_DRAWS) * ITERATIONS
     # None lost with two jobs writing to one store at a time.
     assert len(runs) == trained + evaluated
     by_rule = {}
@@ -150,14 +151,22 @@ def test_only_training_and_the_tracking_writer_import_mlflow(tiny_run):
     assert {"torch", "mujoco"} <= loaded["evaluate_policy"]
 
 
-def test_table1_averages_the_training_runs(tiny_run):
+def test_table1_averages_each_models_own_training_runs(tiny_run):
     per_run = pd.read_csv(tiny_run / "results/table1_seeds.csv")
     assert sorted(per_run["training_seed"].unique()) == list(range(TRAINING_RUNS))
     table = pd.read_csv(tiny_run / "results/table1.csv")
-    assert set(table["runs"]) == {TRAINING_RUNS} and len(per_run) == TRAINING_RUNS * len(table)
-    assert "mcnemar_p_holm" in table
+    single = table["model"].isin(SINGLE_RUN_MODELS)
+    assert set(table.loc[single, "runs"]) == {1}
+    assert set(table.loc[~single, "runs"]) == {TRAINING_RUNS}
+    assert len(per_run) == table["runs"].sum() and "mcnemar_p_holm" in table
+    # A row of one run has no spread across runs, and the LaTeX shows none.
+    assert table.loc[single, "success_std"].isna().all()
+    assert table.loc[~single, "success_std"].notna().all()
+    latex = (tiny_run / "results/table1.tex").read_text()
+    assert "runs per model: FLYNN 2" in " ".join(latex.split())
     for seed in range(TRAINING_RUNS):
         assert (tiny_run / f"results/analysis/flynn/seed{seed}/pca.json").is_file()
+    assert not (tiny_run / "results/models/smallworld/seed1").exists()
 
 
 def test_the_three_wirings_have_provenance_and_rerun_only_what_changed(tiny_run, tmp_path):
@@ -366,10 +375,21 @@ def test_a_filmed_episode_is_the_evaluations_record_step_for_step(
         assert gif.size == (960, 540) and gif.n_frames == -(-poses // 25) + (poses % 25 != 1)
 
 
-def test_the_report_films_a_success_and_a_failure_of_every_model_and_condition(tiny_run):
+def test_the_report_films_a_success_and_a_failure_of_every_model_and_condition_asked(tiny_run):
     results = tiny_run / "results"
     films = sorted(results.glob("figures/episodes/*/seed0/*.gif"))
-    assert len(films) == MODELS * 5  # every condition of the first training run
+    # evaluation.film_conditions: FLYNN in all five conditions, the others on the checkerboard.
+    filmed = {(gif.parts[-3], gif.stem) for gif in films}
+    assert {condition for model, condition in filmed if model == "flynn"} == {
+        "checker",
+        "realistic",
+        "left_eye",
+        "right_eye",
+        "blind",
+    }
+    assert {pair for pair in filmed if pair[0] != "flynn"} == {
+        (model, "checker") for model in SINGLE_RUN_MODELS
+    }
     from PIL import Image
 
     for gif in films:

@@ -216,6 +216,13 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
             "config keys 'evaluation.state_conditions' and 'evaluation.conditions': "
             f"{', '.join(extra)} not evaluated (expected a subset of evaluation.conditions)"
         )
+    for model, filmed in evaluation["film_conditions"].items():
+        extra = [c for c in filmed if c not in evaluation["conditions"]]
+        if extra:
+            problems.append(
+                f"config keys 'evaluation.film_conditions.{model}' and 'evaluation.conditions': "
+                f"{', '.join(extra)} not evaluated (expected a subset of evaluation.conditions)"
+            )
     if dagger["noise_hold_steps"] > dagger["noise_period_steps"]:
         problems.append(
             "config keys 'dagger.noise_hold_steps' and 'dagger.noise_period_steps': a noise "
@@ -244,6 +251,7 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
             f"config key 'dagger.connectome.camera_dropout': {list(dropout)} (the connectome "
             "models train without camera dropout; expected [0.0, 0.0, 0.0])"
         )
+    problems.extend(_model_runs_problems(dagger))
     problems.extend(_null_problems(config))
     if problems:
         raise ConfigError(problems[0])
@@ -259,7 +267,7 @@ def _null_problems(config: Mapping[str, Any]) -> list[str]:
             f"config key 'connectome.nulls': family {', '.join(repeated)} listed more than once "
             "(expected each family once, with all its draws)"
         )
-    runs = config["dagger"]["training_seeds"]
+    runs = list(training_seeds_of(config, roster.NULL_BASE_MODEL))
     for position, entry in enumerate(config["connectome"]["nulls"]):
         missing = [seed for seed in entry["training_seeds"] if seed not in runs]
         if missing:
@@ -269,6 +277,37 @@ def _null_problems(config: Mapping[str, Any]) -> list[str]:
                 "(expected a subset: a draw's run k is compared with FLYNN's run k)"
             )
     return problems
+
+
+def _model_runs_problems(dagger: Mapping[str, Any]) -> list[str]:
+    """dagger.model_training_seeds: each list a subset of dagger.training_seeds keeping its
+    first run, for a model this run trains."""
+    runs = list(dagger["training_seeds"])
+    problems = []
+    for model, seeds in dagger["model_training_seeds"].items():
+        key = f"config key 'dagger.model_training_seeds.{model}'"
+        outside = [seed for seed in seeds if seed not in runs]
+        if model not in dagger["models"]:
+            problems.append(f"{key}: {model} is not trained (expected one of dagger.models)")
+        elif outside:
+            problems.append(
+                f"{key}: {outside} not among dagger.training_seeds {runs} (expected a subset)"
+            )
+        elif runs[0] not in seeds:
+            problems.append(
+                f"{key}: {list(seeds)} leaves out run {runs[0]}, the first of "
+                "dagger.training_seeds (expected it kept: the figures and films show it)"
+            )
+    return problems
+
+
+def training_seeds_of(config: Mapping[str, Any], model: str) -> tuple[int, ...]:
+    """The training runs of ``model`` (one of dagger.models): its own list in
+    dagger.model_training_seeds, else dagger.training_seeds, in dagger.training_seeds' order."""
+    dagger = config["dagger"]
+    runs = dagger["training_seeds"]
+    own = dagger.get("model_training_seeds", {}).get(model)
+    return tuple(runs) if own is None else tuple(seed for seed in runs if seed in own)
 
 
 @dataclass(frozen=True)

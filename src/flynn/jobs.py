@@ -108,8 +108,8 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     "write_crate": (),
 }
 # DAgger keys a model job does not read: the other family's sections, the run's model list and
-# its list of training runs.
-_DAGGER_NOT_READ = ("connectome", "vision", "models", "training_seeds")
+# its lists of training runs.
+_DAGGER_NOT_READ = ("connectome", "vision", "models", "training_seeds", "model_training_seeds")
 # Evaluation keys one evaluation job reads; the rule passes its condition's state stride
 # derived (EvaluationSettings.state_stride_for).
 _EVALUATE_KEYS = ("episodes", "shards", "max_steps", "collision_merge_steps")

@@ -53,11 +53,11 @@ rule plot_pca:
 
 rule summarise_pca:
     input:
-        expand(
-            f"{RESULTS}/analysis/{RUN}/pca.json",
-            model=PCA_MODELS,
-            training_seed=TRAINING_SEEDS,
-        ),
+        [
+            f"{RESULTS}/analysis/{model}/seed{seed}/pca.json"
+            for model, seed in MODEL_RUNS
+            if model in PCA_MODELS
+        ],
     output:
         report(
             f"{RESULTS}/analysis/pca_summary.tex",

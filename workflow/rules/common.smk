@@ -75,9 +75,15 @@ TRACKING_RESOURCES = {
 CONNECTOME = config["connectome"]
 ENV = "../envs/flynn.yaml"
 DAGGER = config["dagger"]
-# Independent training runs of every model: results/models/<model>/seed<k>/ and
-# results/eval/<model>/seed<k>/.
+# Independent training runs: results/models/<model>/seed<k>/ and results/eval/<model>/seed<k>/.
+# Every model has the first (the figures' run); dagger.model_training_seeds may give a model
+# fewer than the others.
 TRAINING_SEEDS = DAGGER["training_seeds"]
+MODEL_SEEDS = {
+    model: flynn.config.training_seeds_of(config, model) for model in DAGGER["models"]
+}
+# (model, training seed) of every trained model's runs, null draws aside.
+MODEL_RUNS = [(model, seed) for model in DAGGER["models"] for seed in MODEL_SEEDS[model]]
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
 # A local run schedules against this machine's memory unless --resources mem_mb says
@@ -267,26 +273,25 @@ def evaluation_shards(suffix):
     return files
 
 
-def merged_evaluations(kind, training_seeds=TRAINING_SEEDS):
+def merged_evaluations(kind, first_run_only=False):
     """Merged per-(model, training run, condition) files of every evaluated model ("" or
-    ".trajectories")."""
-    return expand(
-        f"{RESULTS}/eval/{RUN}/{{condition}}{kind}.parquet",
-        model=DAGGER["models"],
-        training_seed=training_seeds,
-        condition=EVALUATION["conditions"],
-    )
+    ".trajectories"): of all its runs, or of the first run only."""
+    return [
+        f"{RESULTS}/eval/{model}/seed{seed}/{condition}{kind}.parquet"
+        for model, seed in MODEL_RUNS
+        if not first_run_only or seed == TRAINING_SEEDS[0]
+        for condition in EVALUATION["conditions"]
+    ]
 
 
 def training_run_files(name):
     """``name`` (train_log.parquet, validation.json) of every iteration of every model's
     training runs."""
-    return expand(
-        f"{RESULTS}/models/{RUN}/iter{{iteration}}/{name}",
-        model=DAGGER["models"],
-        training_seed=TRAINING_SEEDS,
-        iteration=range(1, FINAL_ITERATION + 1),
-    )
+    return [
+        f"{RESULTS}/models/{model}/seed{seed}/iter{iteration}/{name}"
+        for model, seed in MODEL_RUNS
+        for iteration in range(1, FINAL_ITERATION + 1)
+    ]
 
 
 def figure_pair(name):
@@ -294,13 +299,15 @@ def figure_pair(name):
     return multiext(f"{FIGURES}/{name}", ".pdf", ".png")
 
 
-# One GIF per model and condition, of the first training run (rule film_examples).
-EPISODE_FILMS = expand(
-    f"{FIGURES}/episodes/{RUN}/{{condition}}.gif",
-    model=DAGGER["models"],
-    training_seed=TRAINING_SEEDS[:1],
-    condition=EVALUATION["conditions"],
-)
+# One GIF per model and condition filmed (evaluation.film_conditions: every condition unless
+# it says otherwise), of the first training run (rule film_examples).
+EPISODE_FILMS = [
+    f"{FIGURES}/episodes/{model}/seed{TRAINING_SEEDS[0]}/{condition}.gif"
+    for model in DAGGER["models"]
+    for condition in EVALUATION["conditions"]
+    if condition
+    in EVALUATION["film_conditions"].get(model, EVALUATION["conditions"])
+]
 
 
 EVALUATION_FIGURES = [
@@ -368,9 +375,9 @@ NULL_TARGETS = (
 
 
 # Every training run the DAG trains and evaluates, (model, training seed), null draws included.
-TRAINING_RUNS = [
-    (model, seed) for model in DAGGER["models"] for seed in TRAINING_SEEDS
-] + [(draw.model, seed) for draw in NULL_DRAWS for seed in draw.training_seeds]
+TRAINING_RUNS = MODEL_RUNS + [
+    (draw.model, seed) for draw in NULL_DRAWS for seed in draw.training_seeds
+]
 # Every evaluation job's episodes (its first output): what track_evaluations reads.
 EVALUATION_JOB_FILES = [
     f"{RESULTS}/eval/{model}/seed{seed}/{condition}/shard{shard}.parquet"
@@ -426,12 +433,12 @@ def intermediate_files():
         f"{RESULTS}/{name}"
         for name in ("table1.csv", "table1_seeds.csv", "aggregate.csv")
     ]
-    files += expand(
-        f"{RESULTS}/analysis/{RUN}/pca.{{kind}}",
-        model=PCA_MODELS,
-        training_seed=TRAINING_SEEDS,
-        kind=("json", "npz"),
-    )
+    files += [
+        f"{RESULTS}/analysis/{model}/seed{seed}/pca.{kind}"
+        for model, seed in MODEL_RUNS
+        if model in PCA_MODELS
+        for kind in ("json", "npz")
+    ]
     return list(dict.fromkeys(files))
 
 

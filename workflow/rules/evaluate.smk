@@ -126,8 +126,8 @@ rule plot_performance:
 # The trajectory figures show the first training run of each model (the same episodes).
 rule plot_trajectories:
     input:
-        episodes=merged_evaluations("", TRAINING_SEEDS[:1]),
-        trajectories=merged_evaluations(".trajectories", TRAINING_SEEDS[:1]),
+        episodes=merged_evaluations("", first_run_only=True),
+        trajectories=merged_evaluations(".trajectories", first_run_only=True),
     output:
         flynn=report(
             figure_pair("trajectories_flynn"),

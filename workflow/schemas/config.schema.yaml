@@ -411,6 +411,21 @@ properties:
           its own DAgger layouts, noise, sampling and initial weights; all are evaluated on the
           same episodes. Seed 0 is the single run of earlier versions, number for number. With
           several, Table 1 gives means over the runs (config/seeds.yaml).
+      model_training_seeds:
+        type: object
+        default: {}
+        description: >-
+          A model's own training runs, in place of dagger.training_seeds for it: each a subset
+          of dagger.training_seeds that keeps its first run (the one the figures and films
+          show), so that run k of every model still shares its layouts and seeds. Runs a costly
+          model fewer times than FLYNN; Table 1 then counts each row's runs (a one-run row has
+          no spread across runs), and the McNemar test pairs the runs both models have.
+        propertyNames: {enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
+        additionalProperties:
+          type: array
+          items: {type: integer, minimum: 0}
+          minItems: 1
+          uniqueItems: true
       iterations:
         type: integer
         minimum: 1
@@ -644,6 +659,17 @@ properties:
         description: >-
           Evaluation conditions: checker and realistic arenas with full vision; left eye
           only, right eye only and blind in the checker arena.
+      film_conditions:
+        type: object
+        default: {}
+        description: >-
+          The conditions a model's example episodes are filmed in (rule film_examples), per
+          model; a model not named here is filmed in every evaluated condition.
+        propertyNames: {enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
+        additionalProperties:
+          type: array
+          items: {type: string, enum: [checker, realistic, left_eye, right_eye, blind]}
+          uniqueItems: true
       max_steps:
         type: integer
         minimum: 1

@@ -18,8 +18,8 @@ from flynn.analysis.table import (
     REFERENCE_MODEL,
     ordered,
     render_latex,
+    runs_per_model,
     summarise_runs,
-    training_seeds,
 )
 from flynn.env.conditions import VISION_STUDY
 from flynn.errors import FlynnError
@@ -46,7 +46,7 @@ CONTROL_SENTENCES = {
 def table_caption(
     stamp: Mapping[str, Any],
     episodes_per_condition: int,
-    training_runs: int = 1,
+    training_runs: int | Mapping[str, int] = 1,
     models: Sequence[str] = (),
     confidence: float = 0.95,
     significance: float = 0.05,
@@ -58,18 +58,32 @@ def table_caption(
     each model trained on (``stamp["budgets"]``: chunks per iteration per family), which
     models do not use vision (``vision_use`` on the checkerboard per model), what the
     episode count can resolve, how far training runs spread (``run_spread``, from
-    :func:`largest_run_spread`), and which preset, connectome and commit made it."""
+    :func:`largest_run_spread`), and which preset, connectome and commit made it.
+    ``training_runs``: the runs of every model, or each model's where they differ."""
     source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
-    if training_runs == 1:
+    by_model = dict(training_runs) if isinstance(training_runs, Mapping) else {}
+    distinct = set(by_model.values())
+    most = max(distinct) if by_model else int(training_runs)  # type: ignore[arg-type]
+    if most == 1:
         counts, spread = f"$n={episodes_per_condition}$ per condition", "Mean$\\pm$std. "
     else:
-        counts = (
-            f"$n={episodes_per_condition}$ per condition for each of {training_runs} "
-            "independently trained runs of every model"
-        )
+        if len(distinct) > 1:
+            each = ", ".join(
+                f"{MODEL_LABELS.get(m, m)} {by_model[m]}" for m in ordered(by_model, MODEL_LABELS)
+            )
+            counts = (
+                f"$n={episodes_per_condition}$ per condition for each independently trained "
+                f"run (runs per model: {each})"
+            )
+        else:
+            counts = (
+                f"$n={episodes_per_condition}$ per condition for each of {most} "
+                "independently trained runs of every model"
+            )
+        single = "none for a model of one run; " if 1 in distinct else ""
         spread = (
             "Mean over the training runs$\\pm$standard deviation across runs "
-            "(every run's rows in table1\\_seeds.csv); $^{*}$: McNemar test over the "
+            f"({single}every run's rows in table1\\_seeds.csv); $^{{*}}$: McNemar test over the "
             "(training run, episode) pairs with episodes as clusters, Holm-corrected. "
         )
     return (
@@ -86,7 +100,7 @@ def table_caption(
         + budget_sentence(stamp.get("budgets") or {}, models)
         + vision_sentence(vision_use or {}, no_vision_use_below)
         + precision_sentence(episodes_per_condition, confidence, significance)
-        + runs_sentence(training_runs, run_spread)
+        + runs_sentence(most, run_spread)
         + spread
         + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
@@ -254,7 +268,7 @@ def build_table1(
     caption = table_caption(
         stamp,
         int(counts.max()),
-        len(training_seeds(episodes)),
+        runs_per_model(episodes),
         list(summary["model"].unique()),
         confidence=settings.confidence,
         significance=settings.significance,

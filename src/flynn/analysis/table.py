@@ -89,6 +89,12 @@ def _std(values: np.ndarray) -> float:
     return float(values.std(ddof=1)) if values.size > 1 else (0.0 if values.size else math.nan)
 
 
+def _run_std(values: np.ndarray) -> float:
+    """The spread across training runs: none (nan) for a row of one run, which shows no
+    spread rather than a zero one."""
+    return float(values.std(ddof=1)) if values.size > 1 else math.nan
+
+
 def _collisions_failed_share(group: pd.DataFrame) -> float:
     """The share of a cell's collisions that happened in failed episodes (0 without any)."""
     collisions = group["collisions"].to_numpy(dtype=np.float64)
@@ -162,6 +168,14 @@ def training_seeds(episodes: pd.DataFrame) -> list[int]:
     return sorted(int(s) for s in episodes["training_seed"].unique())
 
 
+def runs_per_model(episodes: pd.DataFrame) -> dict[str, int]:
+    """{model: its number of training runs} in per-episode rows."""
+    if "training_seed" not in episodes:
+        return {str(model): 1 for model in episodes["model"].unique()}
+    counts = episodes.groupby("model")["training_seed"].nunique()
+    return {str(model): int(count) for model, count in counts.items()}
+
+
 def summarise_runs(
     episodes: pd.DataFrame,
     *,
@@ -175,13 +189,14 @@ def summarise_runs(
     per_run: :func:`summarise` of each training run alone (its McNemar against FLYNN's run of
     the same training seed), with a ``training_seed`` column.
     table: with one training run, that run's rows (the single-run table). With several, one row
-    per (condition, model): each value the mean over the runs of the run's value, ``*_std`` the
-    standard deviation across runs, intervals from a two-level bootstrap (runs, then episodes;
-    one draw of episodes for all drawn runs, since every run drove the same episodes),
-    ``episodes`` per run and ``episodes_total`` over the runs, and a McNemar test against FLYNN
-    over the (run, episode) pairs with the episodes as clusters (Durkalski et al. 2003), with
-    Holm's correction over all the table's tests (``mcnemar_p_holm``, which ``differs``
-    reads)."""
+    per (condition, model) over that model's own runs (``runs``; models may have fewer runs
+    than others): each value the mean over the runs of the run's value, ``*_std`` the
+    standard deviation across runs (nan for a row of one run), intervals from a two-level
+    bootstrap (runs, then episodes; one draw of episodes for all drawn runs, since every run
+    drove the same episodes), ``episodes`` per run and ``episodes_total`` over the runs, and a
+    McNemar test against FLYNN over the (run, episode) pairs of the runs both have, with the
+    episodes as clusters (Durkalski et al. 2003), with Holm's correction over all the table's
+    tests (``mcnemar_p_holm``, which ``differs`` reads)."""
     runs = training_seeds(episodes)
     if "training_seed" not in episodes:
         episodes = episodes.assign(training_seed=0)
@@ -235,8 +250,9 @@ def _summarise_over_runs(
             if group.empty:
                 continue
             own = per_run[(per_run["condition"] == condition) & (per_run["model"] == model)]
+            model_runs = [run for run in runs if run in set(own["training_seed"])]
             rng = seeding.rng(seed, "table1_run_bootstrap", ci, mi)
-            success = _run_matrix(group, runs, "success") > 0.5
+            success = _run_matrix(group, model_runs, "success") > 0.5
             everywhere = np.ones_like(success)
             rates = success.mean(axis=1)
             low, high = crossed_bootstrap_interval(
@@ -250,7 +266,7 @@ def _summarise_over_runs(
                 "episodes_total": int(own["episodes"].sum()),
                 "successes": int(own["successes"].sum()),
                 "success_rate": float(rates.mean()),
-                "success_std": _std(rates),
+                "success_std": _run_std(rates),
                 "success_low": low,
                 "success_high": high,
                 # What one training run can hide: the lowest and highest run.
@@ -258,13 +274,13 @@ def _summarise_over_runs(
                 "success_run_max": float(rates.max()),
             }
             for prefix, column, successes_only in MEANS:
-                values = _run_matrix(group, runs, column)
+                values = _run_matrix(group, model_runs, column)
                 included = success if successes_only else everywhere
                 run_means = own[f"{prefix}_mean"].to_numpy(np.float64)
                 row[f"{prefix}_mean"] = mean_of_seed_means(
                     [v[m] for v, m in zip(values, included, strict=True)]
                 )
-                row[f"{prefix}_std"] = _std(run_means[~np.isnan(run_means)])
+                row[f"{prefix}_std"] = _run_std(run_means[~np.isnan(run_means)])
                 row[f"{prefix}_low"], row[f"{prefix}_high"] = crossed_bootstrap_interval(
                     values, included, rng, bootstrap_samples, confidence
                 )
@@ -273,8 +289,8 @@ def _summarise_over_runs(
             run_vision = own["vision_use"].to_numpy(np.float64)
             run_vision = run_vision[~np.isnan(run_vision)]
             row["vision_use"] = float(run_vision.mean()) if run_vision.size else math.nan
-            row["vision_use_std"] = _std(run_vision)
-            row.update(_clustered_test(reference, group, model, runs))
+            row["vision_use_std"] = _run_std(run_vision)
+            row.update(_clustered_test(reference, group, model, model_runs))
             rows.append(row)
     table = pd.DataFrame(rows)
     table["mcnemar_p_holm"] = holm_adjust(table["mcnemar_p"].tolist())
@@ -285,10 +301,14 @@ def _summarise_over_runs(
 def _clustered_test(
     reference: pd.DataFrame, group: pd.DataFrame, model: str, runs: Sequence[int]
 ) -> dict[str, float | int | None]:
-    """McNemar of ``model`` against FLYNN over the (training run, episode) pairs both ran,
-    episodes as clusters (seed_stats.clustered_mcnemar)."""
+    """McNemar of ``model`` against FLYNN over the (training run, episode) pairs both ran (of
+    ``runs``, the model's, those FLYNN has too), episodes as clusters
+    (seed_stats.clustered_mcnemar)."""
     empty = {"mcnemar_p": None, "only_flynn": None, "only_model": None}
     if model == REFERENCE_MODEL or reference.empty:
+        return empty
+    runs = [run for run in runs if run in set(reference["training_seed"])]
+    if not runs:
         return empty
     both = pd.concat([reference.assign(side=0), group.assign(side=1)])
     table = both.pivot_table(
@@ -372,7 +392,8 @@ def _cell(row: pd.Series, column: Column, mark: str | None) -> str:
     if math.isnan(mean):
         return "N.A."
     text = f"{mean * column.scale:.{column.digits}f}"
-    if column.std is not None:
+    # A row of one training run in a table over several has no spread across runs to show.
+    if column.std is not None and not math.isnan(row[column.std]):
         text += rf"$\pm${row[column.std] * column.scale:.{column.digits}f}"
     if column.mean == "success_rate" and row.get("differs"):
         text += r"$^{*}$"

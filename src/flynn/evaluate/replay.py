@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from flynn import jobs, roster
-from flynn.config import null_draws
+from flynn.config import null_draws, training_seeds_of
 from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings, evaluation_settings, shard_settings
 from flynn.io import CONNECTOME_FILES
@@ -58,7 +58,7 @@ def _trained_runs(config: Mapping[str, Any], model: str) -> tuple[int, ...]:
     """The training runs of ``model`` this configuration trains (none: it trains no such
     model)."""
     if model in config["dagger"]["models"]:
-        return tuple(config["dagger"]["training_seeds"])
+        return training_seeds_of(config, model)
     draws = {draw.model: draw for draw in null_draws(config)}
     return draws[model].training_seeds if model in draws else ()
 
