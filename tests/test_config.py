@@ -92,6 +92,62 @@ def test_a_connectome_camera_dropout_is_refused_in_one_line(schema):
     )
 
 
+def test_a_models_own_training_runs_keep_the_order_and_first_of_every_models(schema):
+    resolved = cfg.resolve(
+        {"dagger": {"training_seeds": [3, 1, 2], "model_training_seeds": {"mobilenet": [2, 3]}}},
+        schema,
+    )
+    assert cfg.training_seeds_of(resolved, "mobilenet") == (3, 2)
+    assert cfg.training_seeds_of(resolved, "flynn") == (3, 1, 2)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            {"dagger": {"training_seeds": [0, 1], "model_training_seeds": {"mobilenet": [2]}}},
+            "config key 'dagger.model_training_seeds.mobilenet': [2] not among "
+            "dagger.training_seeds [0, 1] (expected a subset)",
+        ),
+        (
+            {"dagger": {"training_seeds": [0, 1], "model_training_seeds": {"mobilenet": [1]}}},
+            "config key 'dagger.model_training_seeds.mobilenet': [1] leaves out run 0, the first "
+            "of dagger.training_seeds (expected it kept: the figures and films show it)",
+        ),
+        (
+            {"dagger": {"models": ["flynn"], "model_training_seeds": {"mobilenet": [0]}}},
+            "config key 'dagger.model_training_seeds.mobilenet': mobilenet is not trained "
+            "(expected one of dagger.models)",
+        ),
+        (
+            {
+                "dagger": {"training_seeds": [0, 1], "model_training_seeds": {"flynn": [0]}},
+                "connectome": {"nulls": [{"family": "rewired", "draws": 1, "training_seeds": [1]}]},
+            },
+            "config keys 'connectome.nulls.0.training_seeds' and 'dagger.training_seeds': [1] not "
+            "among FLYNN's training runs [0]",
+        ),
+        (
+            {
+                "evaluation": {
+                    "conditions": ["checker"],
+                    "state_conditions": ["checker"],
+                    "film_conditions": {"flynn": ["blind"]},
+                }
+            },
+            "config keys 'evaluation.film_conditions.flynn' and 'evaluation.conditions': blind "
+            "not evaluated (expected a subset of evaluation.conditions)",
+        ),
+    ],
+)
+def test_a_models_runs_or_films_outside_the_runs_configured_are_refused_in_one_line(
+    schema, override, message
+):
+    with pytest.raises(ConfigError) as caught:
+        cfg.resolve(override, schema)
+    assert message in str(caught.value) and "\n" not in str(caught.value)
+
+
 def test_unequal_training_budgets_are_refused_unless_the_preset_allows_them(schema):
     unequal = {"dagger": {"connectome": {"train_steps": 160}, "vision": {"batch_chunks": 8}}}
     with pytest.raises(ConfigError) as caught:

@@ -59,6 +59,35 @@ def test_one_run_gives_the_single_run_table():
     )
 
 
+def test_a_model_of_fewer_runs_is_averaged_over_its_own_and_paired_on_the_shared_ones():
+    # MobileNet trained once (run 0) beside FLYNN's three runs.
+    uneven = _episodes()
+    uneven = uneven[(uneven["model"] == "flynn") | (uneven["training_seed"] == 0)]
+    table, per_run = summarise_runs(uneven, seed=0, bootstrap_samples=200, **STATISTICS)
+    assert len(per_run) == 3 * 2 + 2
+    rows = table.set_index(["condition", "model"])
+    mobilenet, flynn = rows.loc[("checker", "mobilenet")], rows.loc[("checker", "flynn")]
+    assert mobilenet["runs"] == 1 and flynn["runs"] == 3
+    assert mobilenet["success_rate"] == pytest.approx(4 / EPISODES)
+    assert mobilenet["successes"] == 4 and mobilenet["episodes_total"] == EPISODES
+    assert np.isnan(mobilenet["success_std"]) and flynn["success_std"] > 0
+    assert mobilenet["success_low"] < 4 / EPISODES < mobilenet["success_high"]
+    # The McNemar test pairs run 0 of both: the discordant episodes of that run only.
+    both = uneven[(uneven["training_seed"] == 0) & (uneven["condition"] == "checker")]
+    ours = both[both["model"] == "mobilenet"].sort_values("seed")["success"].to_numpy()
+    theirs = both[both["model"] == "flynn"].sort_values("seed")["success"].to_numpy()
+    assert mobilenet["only_flynn"] == int((theirs & ~ours).sum())
+    assert mobilenet["only_model"] == int((~theirs & ours).sum())
+    latex = render_latex(table, caption="c", near_zero_success=0.05, significance=0.05)
+    mobilenet_line = next(line for line in latex.splitlines() if "MobileNet" in line)
+    assert "MobileNet & 20.0$^{*}$ & 0.16 &" in mobilenet_line
+    assert r"$\pm$" not in mobilenet_line
+    assert r"$\pm$" in next(line for line in latex.splitlines() if "& FLYNN &" in line)
+    caption = table_caption({}, EPISODES, {"flynn": 3, "mobilenet": 1}, ["flynn", "mobilenet"])
+    assert "runs per model: FLYNN 3, MobileNet 1" in caption
+    assert "none for a model of one run" in caption
+
+
 def test_several_runs_average_over_runs_with_run_level_spread():
     table, per_run = summarise_runs(_episodes(), seed=0, bootstrap_samples=400, **STATISTICS)
     assert len(per_run) == 12 and sorted(per_run["training_seed"].unique()) == [0, 1, 2]

@@ -83,7 +83,9 @@ MODEL_SEEDS = {
     model: flynn.config.training_seeds_of(config, model) for model in DAGGER["models"]
 }
 # (model, training seed) of every trained model's runs, null draws aside.
-MODEL_RUNS = [(model, seed) for model in DAGGER["models"] for seed in MODEL_SEEDS[model]]
+MODEL_RUNS = [
+    (model, seed) for model in DAGGER["models"] for seed in MODEL_SEEDS[model]
+]
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
 # A local run schedules against this machine's memory unless --resources mem_mb says
@@ -305,8 +307,7 @@ EPISODE_FILMS = [
     f"{FIGURES}/episodes/{model}/seed{TRAINING_SEEDS[0]}/{condition}.gif"
     for model in DAGGER["models"]
     for condition in EVALUATION["conditions"]
-    if condition
-    in EVALUATION["film_conditions"].get(model, EVALUATION["conditions"])
+    if condition in EVALUATION["film_conditions"].get(model, EVALUATION["conditions"])
 ]
 
 
