@@ -99,6 +99,10 @@ def test_a_models_own_training_runs_keep_the_order_and_first_of_every_models(sch
     )
     assert cfg.training_seeds_of(resolved, "mobilenet") == (3, 2)
     assert cfg.training_seeds_of(resolved, "flynn") == (3, 1, 2)
+    # An entry of a model the run does not train is no error: a preset's runs stay valid for
+    # an overlay that trains fewer models.
+    fewer = {"models": ["flynn"], "model_training_seeds": {"mobilenet": [0]}}
+    assert cfg.training_seeds_of(cfg.resolve({"dagger": fewer}, schema), "flynn") == (0,)
 
 
 @pytest.mark.parametrize(
@@ -113,11 +117,6 @@ def test_a_models_own_training_runs_keep_the_order_and_first_of_every_models(sch
             {"dagger": {"training_seeds": [0, 1], "model_training_seeds": {"mobilenet": [1]}}},
             "config key 'dagger.model_training_seeds.mobilenet': [1] leaves out run 0, the first "
             "of dagger.training_seeds (expected it kept: the figures and films show it)",
-        ),
-        (
-            {"dagger": {"models": ["flynn"], "model_training_seeds": {"mobilenet": [0]}}},
-            "config key 'dagger.model_training_seeds.mobilenet': mobilenet is not trained "
-            "(expected one of dagger.models)",
         ),
         (
             {

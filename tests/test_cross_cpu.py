@@ -85,6 +85,13 @@ def _native_then_emulated(
                 "reproducibility": mode,
                 "evaluation": {"max_steps": 60},
                 "tracking": {"enabled": False},
+                # One Adam step on one chunk still runs every CNN kernel forward and backward
+                # (the per-tap depthwise weight gradient too); under qemu the tiny preset's
+                # 3 x 4 chunks took MobileNet's job past 15 minutes on a Zen 2 EPYC host.
+                "dagger": {
+                    "unequal_budgets": True,
+                    "vision": {"train_steps": 1, "batch_chunks": 1},
+                },
             }
         )
     )
@@ -118,13 +125,31 @@ def _native_then_emulated(
         CNN_TRAIN_OUTPUT: ("train_dagger", f"{CNN_RUN}/iter1/train_log.parquet"),
         SHARD_OUTPUT: ("evaluate_policy", SHARD_OUTPUT),
     }
-    for output in emulate:
-        script = _job_script(tmp_path, *scripts[output])
-        emulated = subprocess.run(
-            [QEMU, "-cpu", HASWELL, sys.executable, str(script)],
-            cwd=tmp_path, env=environment, capture_output=True, text=True, timeout=900,
-        )  # fmt: skip
-        assert emulated.returncode == 0, emulated.stderr[-3000:]
+    # The emulated jobs write disjoint files: side by side they take the machine's cores
+    # (each is one thread, and under qemu each takes minutes). Their stderr goes to files, which
+    # a pipe waited on after another process could fill and block.
+    emulated = {}
+    for k, output in enumerate(emulate):
+        command = [
+            QEMU,
+            "-cpu",
+            HASWELL,
+            sys.executable,
+            str(_job_script(tmp_path, *scripts[output])),
+        ]
+        errors = tmp_path / f"emulated{k}.stderr"
+        with errors.open("w") as stream:
+            process = subprocess.Popen(
+                command, cwd=tmp_path, env=environment, stdout=subprocess.DEVNULL, stderr=stream
+            )
+        emulated[output] = (process, errors)
+    try:
+        for output, (process, errors) in emulated.items():
+            process.wait(timeout=900)
+            assert process.returncode == 0, f"{output} under qemu: {errors.read_text()[-3000:]}"
+    finally:
+        for process, _ in emulated.values():
+            process.kill()
     return {output: (native[output], snapshot(output)) for output in native}
 
 

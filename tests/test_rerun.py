@@ -341,9 +341,10 @@ def test_the_branch_of_the_real_workflow(tmp_path):
     extra = ["-s", str(REPO / "workflow/Snakefile"), "-d", str(tmp_path)]
     extra += ["--configfile", str(REPO / "config/tiny.yaml")]
     jobs = parse_dry_run(rerun_module.dry_run(plan_command(extra)))
-    branch = rerun_module.branch_jobs(jobs, "smallworld", training_seed=1)
+    branch = rerun_module.branch_jobs(jobs, "flynn", training_seed=1)
     rules = [jobs[k].rule for k in sorted(branch, key=branch.get)]
-    # config/tiny.yaml: 2 iterations of 1 shard, 5 conditions of 1 shard, runs 0 and 1.
+    # config/tiny.yaml: 2 iterations of 1 shard, 5 conditions of 1 shard; FLYNN has runs 0 and 1,
+    # the other models run 0 alone.
     assert (
         rules
         == ["collect_dagger", "train_dagger"] * 2
@@ -351,8 +352,9 @@ def test_the_branch_of_the_real_workflow(tmp_path):
         + ["merge_evaluation"] * 5
     )
     assert {jobs[k].wildcards["training_seed"] for k in branch} == {"1"}
-    assert rerun_module.model_runs(jobs, "smallworld") == [0, 1]
+    assert rerun_module.model_runs(jobs, "flynn") == [0, 1]
+    assert rerun_module.model_runs(jobs, "smallworld") == [0]
     outputs = {path for k in branch for path in jobs[k].outputs}
-    assert "results/models/smallworld/seed1/iter2/validation.json" in outputs
-    assert "results/eval/smallworld/seed1/blind/shard0.states.npy" in outputs
+    assert "results/models/flynn/seed1/iter2/validation.json" in outputs
+    assert "results/eval/flynn/seed1/blind/shard0.states.npy" in outputs
     assert not {p for p in outputs if p.startswith(("results/analysis", "results/connectome"))}

@@ -281,15 +281,14 @@ def _null_problems(config: Mapping[str, Any]) -> list[str]:
 
 def _model_runs_problems(dagger: Mapping[str, Any]) -> list[str]:
     """dagger.model_training_seeds: each list a subset of dagger.training_seeds keeping its
-    first run, for a model this run trains."""
+    first run (an entry of a model this run does not train is checked too, so that a preset
+    stays valid for an overlay that trains it)."""
     runs = list(dagger["training_seeds"])
     problems = []
     for model, seeds in dagger["model_training_seeds"].items():
         key = f"config key 'dagger.model_training_seeds.{model}'"
         outside = [seed for seed in seeds if seed not in runs]
-        if model not in dagger["models"]:
-            problems.append(f"{key}: {model} is not trained (expected one of dagger.models)")
-        elif outside:
+        if outside:
             problems.append(
                 f"{key}: {outside} not among dagger.training_seeds {runs} (expected a subset)"
             )

@@ -419,7 +419,8 @@ properties:
           of dagger.training_seeds that keeps its first run (the one the figures and films
           show), so that run k of every model still shares its layouts and seeds. Runs a costly
           model fewer times than FLYNN; Table 1 then counts each row's runs (a one-run row has
-          no spread across runs), and the McNemar test pairs the runs both models have.
+          no spread across runs), and the McNemar test pairs the runs both models have. An entry
+          of a model the run does not train has no effect.
         propertyNames: {enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
         additionalProperties:
           type: array
