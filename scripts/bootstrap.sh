@@ -45,7 +45,9 @@ install_venv() {
   rm -rf "$venv"
   "$python" -m venv "$venv"
   "$venv/bin/python" -m pip install --quiet --upgrade pip
-  "$venv/bin/python" -m pip install --quiet --requirement environment.lock
+  # No .pyc for the 19,000 modules installed (about 80 s here): Python writes one for each
+  # module a job imports, the first time it does.
+  "$venv/bin/python" -m pip install --quiet --no-compile --requirement environment.lock
   "$venv/bin/python" -m pip install --quiet --no-deps --no-build-isolation --editable .
   echo "$stamp" > "$venv/.flynn-stamp"
   log "environment ready"

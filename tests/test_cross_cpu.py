@@ -70,15 +70,21 @@ def _job_script(workdir: Path, rule: str, marker: str) -> Path:
     return found[0]
 
 
-def _native_then_emulated(
-    tmp_path: Path,
-    mode: str,
-    emulate: tuple[str, ...] = (TRAIN_OUTPUT, CNN_TRAIN_OUTPUT, SHARD_OUTPUT),
-) -> dict[str, tuple]:
-    """Run the jobs making ``emulate`` natively in ``mode``, then again under qemu; per output,
-    (native, emulated) as (sha256, state dict or None, sidecar)."""
-    assert QEMU is not None, "FLYNN_REQUIRE_QEMU is set but qemu-x86_64 is not installed"
-    overlay = tmp_path / "mode.yaml"
+# What each mode runs: portable mode must give the same bytes for a FLYNN and a CNN training job
+# and an evaluation shard; native mode's training job alone shows that the check can fail.
+EMULATED = {
+    "portable": (TRAIN_OUTPUT, CNN_TRAIN_OUTPUT, SHARD_OUTPUT),
+    "native": (TRAIN_OUTPUT,),
+}
+SCRIPTS = {
+    TRAIN_OUTPUT: ("train_dagger", f"{RUN}/iter1/train_log.parquet"),
+    CNN_TRAIN_OUTPUT: ("train_dagger", f"{CNN_RUN}/iter1/train_log.parquet"),
+    SHARD_OUTPUT: ("evaluate_policy", SHARD_OUTPUT),
+}
+
+
+def _overlay(workdir: Path, mode: str) -> Path:
+    overlay = workdir / "mode.yaml"
     overlay.write_text(
         yaml.safe_dump(
             {
@@ -95,62 +101,87 @@ def _native_then_emulated(
             }
         )
     )
-    done = subprocess.run(
-        [
-            sys.executable, "-m", "snakemake", "-s",
-            str(REPO / "workflow/Snakefile"), "-d", str(tmp_path),
-            "--cores", "2", "--skip-script-cleanup", *emulate,
-            "--configfile", str(REPO / "config/tiny.yaml"), str(overlay),
-        ],
-        capture_output=True, text=True, timeout=900,
-    )  # fmt: skip
-    assert done.returncode == 0, done.stderr[-3000:]
+    return overlay
 
-    def state(path: Path):
-        if path.suffix != ".pt":
-            return None
-        return torch.load(path, map_location="cpu", weights_only=True)
 
-    def snapshot(output: str) -> tuple:
-        path = tmp_path / output
-        return sha256_file(path), state(path), read_sidecar(path)
-
-    native = {output: snapshot(output) for output in emulate}
-    # The job's environment as Snakemake gave it: the mode's pins, one thread per job.
-    environment = {k: v for k, v in os.environ.items() if not numerics.RECORDED_VARIABLE.match(k)}
-    numerics.apply(mode, environment)
-    environment.update(MUJOCO_GL="egl", **dict.fromkeys(numerics.THREAD_VARIABLES, "1"))
-    scripts = {
-        TRAIN_OUTPUT: ("train_dagger", f"{RUN}/iter1/train_log.parquet"),
-        CNN_TRAIN_OUTPUT: ("train_dagger", f"{CNN_RUN}/iter1/train_log.parquet"),
-        SHARD_OUTPUT: ("evaluate_policy", SHARD_OUTPUT),
-    }
-    # The emulated jobs write disjoint files: side by side they take the machine's cores
-    # (each is one thread, and under qemu each takes minutes). Their stderr goes to files, which
-    # a pipe waited on after another process could fill and block.
-    emulated = {}
-    for k, output in enumerate(emulate):
-        command = [
-            QEMU,
-            "-cpu",
-            HASWELL,
-            sys.executable,
-            str(_job_script(tmp_path, *scripts[output])),
-        ]
-        errors = tmp_path / f"emulated{k}.stderr"
-        with errors.open("w") as stream:
-            process = subprocess.Popen(
-                command, cwd=tmp_path, env=environment, stdout=subprocess.DEVNULL, stderr=stream
-            )
-        emulated[output] = (process, errors)
+def _wait_all(processes: dict[str, tuple[subprocess.Popen, Path]]) -> None:
+    """Wait for every process; each one's stderr (a file: a pipe waited on after another
+    process could fill and block) names a failure."""
     try:
-        for output, (process, errors) in emulated.items():
+        for name, (process, errors) in processes.items():
             process.wait(timeout=900)
-            assert process.returncode == 0, f"{output} under qemu: {errors.read_text()[-3000:]}"
+            assert process.returncode == 0, f"{name}: {errors.read_text()[-3000:]}"
     finally:
-        for process, _ in emulated.values():
+        for process, _ in processes.values():
             process.kill()
-    return {output: (native[output], snapshot(output)) for output in native}
+
+
+def _start(
+    command: list[str], workdir: Path, name: str, **options
+) -> tuple[subprocess.Popen, Path]:
+    errors = workdir / f"{name}.stderr"
+    with errors.open("w") as stream:
+        process = subprocess.Popen(
+            command, cwd=workdir, stdout=subprocess.DEVNULL, stderr=stream, **options
+        )
+    return process, errors
+
+
+def _snapshot(workdir: Path, output: str) -> tuple:
+    """(sha256, state dict or None, sidecar) of one output."""
+    path = workdir / output
+    state = (
+        torch.load(path, map_location="cpu", weights_only=True) if path.suffix == ".pt" else None
+    )
+    return sha256_file(path), state, read_sidecar(path)
+
+
+def _native_then_emulated(workdirs: dict[str, Path]) -> dict[str, dict[str, tuple]]:
+    """Per mode (a folder each), run the jobs making EMULATED[mode] natively through Snakemake,
+    then the very same job scripts under qemu; per mode and output, (native, emulated)
+    snapshots. Both modes' runs go side by side: every job is one thread, and under qemu each
+    takes minutes."""
+    assert QEMU is not None, "FLYNN_REQUIRE_QEMU is set but qemu-x86_64 is not installed"
+    natives = {}
+    for mode, workdir in workdirs.items():
+        command = [
+            sys.executable, "-m", "snakemake", "-s",
+            str(REPO / "workflow/Snakefile"), "-d", str(workdir),
+            "--cores", "2", "--skip-script-cleanup", *EMULATED[mode],
+            "--configfile", str(REPO / "config/tiny.yaml"), str(_overlay(workdir, mode)),
+        ]  # fmt: skip
+        natives[f"{mode} mode's Snakemake run"] = _start(command, workdir, "snakemake")
+    _wait_all(natives)
+    native = {
+        mode: {output: _snapshot(workdir, output) for output in EMULATED[mode]}
+        for mode, workdir in workdirs.items()
+    }
+    emulated = {}
+    for mode, workdir in workdirs.items():
+        # The job's environment as Snakemake gave it: the mode's pins, one thread per job.
+        environment = {
+            k: v for k, v in os.environ.items() if not numerics.RECORDED_VARIABLE.match(k)
+        }
+        numerics.apply(mode, environment)
+        environment.update(MUJOCO_GL="egl", **dict.fromkeys(numerics.THREAD_VARIABLES, "1"))
+        for k, output in enumerate(EMULATED[mode]):
+            script = _job_script(workdir, *SCRIPTS[output])
+            command = [QEMU, "-cpu", HASWELL, sys.executable, str(script)]
+            emulated[f"{mode} {output} under qemu"] = _start(
+                command, workdir, f"emulated{k}", env=environment
+            )
+    _wait_all(emulated)
+    return {
+        mode: {
+            output: (native[mode][output], _snapshot(workdir, output)) for output in EMULATED[mode]
+        }
+        for mode, workdir in workdirs.items()
+    }
+
+
+@pytest.fixture(scope="module")
+def both_modes(tmp_path_factory) -> dict[str, dict[str, tuple]]:
+    return _native_then_emulated({mode: tmp_path_factory.mktemp(mode) for mode in EMULATED})
 
 
 def _cpuid(*emulator: str) -> str:
@@ -180,8 +211,8 @@ def _tensors(value, prefix: str = "") -> dict[str, torch.Tensor]:
     return {}
 
 
-def test_portable_mode_gives_the_same_bytes_on_another_cpu(tmp_path):
-    results = _native_then_emulated(tmp_path, "portable")
+def test_portable_mode_gives_the_same_bytes_on_another_cpu(both_modes):
+    results = both_modes["portable"]
     (native_ckpt, emulated_ckpt) = results[TRAIN_OUTPUT]
     (native_cnn, emulated_cnn) = results[CNN_TRAIN_OUTPUT]
     (native_shard, emulated_shard) = results[SHARD_OUTPUT]
@@ -197,9 +228,9 @@ def test_portable_mode_gives_the_same_bytes_on_another_cpu(tmp_path):
     assert native_shard[0] == emulated_shard[0], "evaluation shard bytes differ"
 
 
-def test_native_mode_differs_on_another_cpu(tmp_path):
+def test_native_mode_differs_on_another_cpu(both_modes):
     # The training job alone: emulating the evaluation too would double the test's time.
-    results = _native_then_emulated(tmp_path, "native", emulate=(TRAIN_OUTPUT,))
+    results = both_modes["native"]
     (native_ckpt, emulated_ckpt) = results[TRAIN_OUTPUT]
     # The check above can fail: without the pins, the same job gives other weights there.
     assert _same_weights(native_ckpt[1], emulated_ckpt[1]) != []
