@@ -9,7 +9,7 @@ wildcards and the path of the job's provenance sidecar.
 
 Who writes: a training job writes its own run when it ends (it imports MLflow only then).
 Evaluation jobs import no MLflow: each leaves its episodes and their provenance sidecar, and one
-later job (rule ``track_evaluations``, :func:`log_evaluation_jobs`) writes every evaluation
+later job (rule ``track_evaluations``, :func:`log_finished_jobs`) writes every evaluation
 job's run from them, with the params, tags and metrics the job itself would have logged. So the
 store has one writer for the evaluations, and a short job does not pay MLflow's import.
 
@@ -147,11 +147,6 @@ def evaluation_metrics(episodes: Any) -> dict[str, float]:
         "duration_mean_s": float(episodes["duration_s"].mean()),
         "collisions_mean": float(episodes["collisions"].mean()),
     }
-
-
-def log_evaluation(recorder: RunRecorder, episodes: Any) -> None:
-    """An evaluation job's metrics (:func:`evaluation_metrics`) into its run."""
-    recorder.log_metrics(evaluation_metrics(episodes))
 
 
 def run_name(rule: str, wildcards: Mapping[str, Any]) -> str:

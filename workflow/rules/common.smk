@@ -79,12 +79,11 @@ DAGGER = config["dagger"]
 # Every model has the first (the figures' run); dagger.model_training_seeds may give a model
 # fewer than the others.
 TRAINING_SEEDS = DAGGER["training_seeds"]
-MODEL_SEEDS = {
-    model: flynn.config.training_seeds_of(config, model) for model in DAGGER["models"]
-}
 # (model, training seed) of every trained model's runs, null draws aside.
 MODEL_RUNS = [
-    (model, seed) for model in DAGGER["models"] for seed in MODEL_SEEDS[model]
+    (model, seed)
+    for model in DAGGER["models"]
+    for seed in flynn.config.training_seeds_of(config, model)
 ]
 FLYWIRE_FILES = required_files(CONNECTOME["flywire"]["connections_file"])
 
