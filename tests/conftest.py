@@ -7,6 +7,7 @@ import gzip
 import http.server
 import importlib.util
 import os
+import shlex
 import shutil
 import signal
 import socket
@@ -328,12 +329,14 @@ def tiny_snakemake(workdir, *flags, targets=(), configs=(), timeout=900):
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
 
 
-# The tiny preset's whole DAG, run once per session and shared by the end-to-end tests (each
-# used to run its own). It starts in the background when collection ends, so that the unit
-# tests run while it does; the slow tests go last and wait for it. A failed run is kept. Its
-# 217 jobs once took about 25 min alone on a 2-core AMD EPYC (before the jobs' start-up was
-# cut); beside the unit tests on the same two cores, a run of 160 jobs once passed 40 min.
+# The tiny preset's whole DAG, run once per test session and shared by the end-to-end tests
+# (each used to run its own). It starts in the background when collection ends, so that the
+# unit tests run while it does; the slow tests go last and wait for it. A failed run is kept.
+# Under pytest-xdist (pyproject.toml runs two workers) every worker collects the same tests: the
+# first to take the lock starts the run, in a folder that the controller chose and handed down
+# in the environment, and each worker waits for the exit status the run writes there.
 TINY_RUN_TIMEOUT_S = 3600
+TINY_RUN_FOLDER_VARIABLE = "FLYNN_TESTS_TINY_RUN"
 
 
 @dataclass
@@ -341,8 +344,6 @@ class TinyRun:
     """The session's tiny-preset run: ``workdir`` holds its results/ and .snakemake/."""
 
     workdir: Path
-    process: subprocess.Popen | None = None
-    started: float = 0.0
 
     @property
     def log_path(self) -> Path:
@@ -352,47 +353,81 @@ class TinyRun:
     def reads_folder(self) -> Path:
         return self.workdir / "config-reads"
 
-    def start(self) -> None:
+    @property
+    def _status_path(self) -> Path:
+        return self.workdir / "tiny-run.returncode"
+
+    @property
+    def _pid_path(self) -> Path:
+        return self.workdir / "tiny-run.pid"
+
+    def start_once(self) -> None:
+        """Start the run unless another process of this test session has."""
+        import fcntl
+
         self.workdir.mkdir(parents=True, exist_ok=True)
-        command = [
-            sys.executable, "-m", "snakemake", "-s", str(REPO / "workflow/Snakefile"),
-            "-d", str(self.workdir), "--cores", "2",
-            "--configfile", str(REPO / "config/tiny.yaml"),
-        ]  # fmt: skip
-        # Every job notes the keys of its configuration it read (tests/test_tiny_run.py).
-        environment = {**os.environ, RECORD_READS_VARIABLE: str(self.reads_folder)}
-        with open(self.log_path, "w") as log:
-            # Its own session: the whole job tree can be stopped with the run.
-            self.process = subprocess.Popen(
-                command,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-                env=environment,
-            )
-        self.started = time.monotonic()
+        with open(self.workdir / "tiny-run.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if self._pid_path.exists():
+                return
+            command = [
+                sys.executable, "-m", "snakemake", "-s", str(REPO / "workflow/Snakefile"),
+                "-d", str(self.workdir), "--cores", "2",
+                "--configfile", str(REPO / "config/tiny.yaml"),
+            ]  # fmt: skip
+            # The exit status goes to a file (written whole, then renamed): the process that
+            # started the run may not be the one that waits for it.
+            status = shlex.quote(str(self._status_path))
+            wrapper = f'"$@"; echo $? > {status}.part && mv {status}.part {status}'
+            # Every job notes the keys of its configuration it read (tests/test_tiny_run.py).
+            environment = {**os.environ, RECORD_READS_VARIABLE: str(self.reads_folder)}
+            with open(self.log_path, "w") as log:
+                # Its own session: the whole job tree can be stopped with the run.
+                process = subprocess.Popen(
+                    ["sh", "-c", wrapper, "sh", *command],
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                    env=environment,
+                )
+            self._pid_path.write_text(f"{process.pid} {time.time()}\n")
+
+    def returncode(self) -> int | None:
+        """The run's exit status; None while it runs (or if it never started)."""
+        try:
+            return int(self._status_path.read_text())
+        except FileNotFoundError:
+            return None
 
     def wait(self) -> Path:
         """The run's workdir once the run has finished; fails the test if the run did."""
-        assert self.process is not None
-        left = TINY_RUN_TIMEOUT_S - (time.monotonic() - self.started)
-        try:
-            returncode = self.process.wait(timeout=max(1.0, left))
-        except subprocess.TimeoutExpired:
-            self.stop()
-            pytest.fail(f"the shared tiny run took over {TINY_RUN_TIMEOUT_S} s ({self.log_path})")
+        _, started = self._pid_path.read_text().split()
+        deadline = float(started) + TINY_RUN_TIMEOUT_S
+        while (returncode := self.returncode()) is None:
+            if time.time() > deadline:
+                self.stop()
+                pytest.fail(
+                    f"the shared tiny run took over {TINY_RUN_TIMEOUT_S} s ({self.log_path})"
+                )
+            time.sleep(1.0)
         if returncode != 0:
             tail = self.log_path.read_text()[-3000:]
             pytest.fail(f"the shared tiny run failed (rc {returncode}, {self.log_path}):\n{tail}")
         return self.workdir
 
     def stop(self) -> None:
-        if self.process is not None and self.process.poll() is None:
-            os.killpg(self.process.pid, signal.SIGTERM)
-            try:
-                self.process.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.process.pid, signal.SIGKILL)
+        """Stop the run's whole process tree if it still runs."""
+        if not self._pid_path.exists() or self.returncode() is not None:
+            return
+        group = int(self._pid_path.read_text().split()[0])
+        try:
+            os.killpg(group, signal.SIGTERM)
+            for _ in range(60):
+                time.sleep(1.0)
+                os.killpg(group, 0)
+            os.killpg(group, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
 
 
 # The PATH the session started with, for the SLURM test (tests/test_slurm.py): the other
@@ -405,6 +440,10 @@ class TinyRun:
 SESSION_PATH = os.environ.get("PATH", "")
 
 
+def _is_xdist_worker(config) -> bool:
+    return hasattr(config, "workerinput")
+
+
 def pytest_configure(config) -> None:
     stand_in = Path(tempfile.mkdtemp(prefix="flynn-no-slurm-"))
     script = stand_in / "scontrol"
@@ -412,25 +451,29 @@ def pytest_configure(config) -> None:
     script.chmod(0o755)
     os.environ["PATH"] = f"{stand_in}{os.pathsep}{SESSION_PATH}"
     config.stash[_STAND_IN] = stand_in
+    if not _is_xdist_worker(config):
+        # The controller (or a run without workers) owns the shared run's folder; workers,
+        # started after this, inherit its name.
+        os.environ[TINY_RUN_FOLDER_VARIABLE] = tempfile.mkdtemp(prefix="flynn-tiny-run-")
 
 
 def pytest_collection_modifyitems(config, items) -> None:
     # The unit tests first, then the end-to-end tests that run their own jobs, and last those
     # that read the shared run (each group in its order): the unit tests' answer comes first,
-    # and the shared run has all that time to finish beside them.
+    # and the shared run has all that time to finish beside them. Among the last, the SLURM
+    # test goes first: its cluster's set-up (a minute of apt and daemons) overlaps the run.
     items.sort(
         key=lambda item: (
             item.get_closest_marker("slow") is not None,
             "tiny_run" in getattr(item, "fixturenames", ()),
+            "slurm_cluster" not in getattr(item, "fixturenames", ()),
         )
     )
 
 
 def pytest_collection_finish(session) -> None:
     if any("tiny_run" in getattr(item, "fixturenames", ()) for item in session.items):
-        workdir = Path(tempfile.mkdtemp(prefix="flynn-tiny-run-"))
-        session.config.stash[_TINY_RUN] = TinyRun(workdir)
-        session.config.stash[_TINY_RUN].start()
+        TinyRun(Path(os.environ[TINY_RUN_FOLDER_VARIABLE])).start_once()
 
 
 def pytest_unconfigure(config) -> None:
@@ -438,15 +481,14 @@ def pytest_unconfigure(config) -> None:
     if stand_in is not None:
         os.environ["PATH"] = SESSION_PATH
         shutil.rmtree(stand_in, ignore_errors=True)
-    run = config.stash.get(_TINY_RUN, None)
-    if run is None:
+    if _is_xdist_worker(config) or TINY_RUN_FOLDER_VARIABLE not in os.environ:
         return
+    run = TinyRun(Path(os.environ.pop(TINY_RUN_FOLDER_VARIABLE)))
     run.stop()
-    if run.process is not None and run.process.returncode == 0:
+    if run.returncode() in (0, None):
         shutil.rmtree(run.workdir, ignore_errors=True)
 
 
-_TINY_RUN = pytest.StashKey[TinyRun]()
 _STAND_IN = pytest.StashKey[Path]()
 
 
@@ -454,7 +496,7 @@ _STAND_IN = pytest.StashKey[Path]()
 def tiny_run(request) -> Path:
     """The workdir of the session's tiny-preset run (``snakemake --cores 2 --configfile
     config/tiny.yaml``), finished. Tests that change files work on :func:`copy_of_tiny_run`."""
-    return request.config.stash[_TINY_RUN].wait()
+    return TinyRun(Path(os.environ[TINY_RUN_FOLDER_VARIABLE])).wait()
 
 
 def copy_of_tiny_run(tiny_run: Path, destination: Path) -> Path:

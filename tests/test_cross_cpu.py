@@ -32,6 +32,8 @@ QEMU = shutil.which("qemu-x86_64")
 HASWELL = "Haswell,-pcid,-x2apic,-tsc-deadline,-hle,-invpcid,-rtm"
 pytestmark = [
     pytest.mark.slow,
+    # One worker for both tests: they share the emulated jobs (both_modes).
+    pytest.mark.xdist_group("cross_cpu"),
     pytest.mark.skipif(
         QEMU is None and not os.environ.get("FLYNN_REQUIRE_QEMU"),
         reason="qemu-user is not installed (apt-get install qemu-user; CI installs it)",
@@ -94,7 +96,10 @@ def _overlay(workdir: Path, mode: str) -> Path:
                 # One Adam step on one chunk still runs every CNN kernel forward and backward
                 # (the per-tap depthwise weight gradient too); under qemu the tiny preset's
                 # 3 x 4 chunks took MobileNet's job past 15 minutes on a Zen 2 EPYC host.
+                # The first iteration's policy is the one evaluated: the jobs emulated are the
+                # same, and the native runs skip a collection and a training job per model.
                 "dagger": {
+                    "iterations": 1,
                     "unequal_budgets": True,
                     "vision": {"train_steps": 1, "batch_chunks": 1},
                 },
@@ -109,7 +114,7 @@ def _wait_all(processes: dict[str, tuple[subprocess.Popen, Path]]) -> None:
     process could fill and block) names a failure."""
     try:
         for name, (process, errors) in processes.items():
-            process.wait(timeout=900)
+            process.wait(timeout=1800)
             assert process.returncode == 0, f"{name}: {errors.read_text()[-3000:]}"
     finally:
         for process, _ in processes.values():

@@ -73,7 +73,11 @@ def test_read_csv_table_checks_header_and_types(tmp_path):
         io.read_csv_table(path, required={"b": pa.int64()}, expected_meaning={"b": "numbers"})
 
 
-@pytest.mark.parametrize("content", [b"", gzip.compress(b""), gzip.compress(b"a,b\n")])
+@pytest.mark.parametrize(
+    "content",
+    [b"", gzip.compress(b"", mtime=0), gzip.compress(b"a,b\n", mtime=0)],
+    ids=["empty", "empty-gzip", "header-only-gzip"],
+)
 def test_read_csv_table_rejects_empty_files(tmp_path, content):
     path = tmp_path / "empty.csv.gz"
     path.write_bytes(content)

@@ -5,6 +5,9 @@ import pytest
 
 from .conftest import REPO, load_script
 
+# One worker for the module: its dry run of the paper preset is built once.
+pytestmark = pytest.mark.xdist_group("slurm_requests")
+
 BENCHMARK_HEADER = (
     "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
 )
