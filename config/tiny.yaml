@@ -22,6 +22,9 @@ dagger:
     mobilenet: [0]
   iterations: 2
   episodes_per_iteration: 2
+  # Collection episodes as long as the evaluation's: at the default's 600 steps a collection
+  # job's two episodes took 952 steps, most of them past the 150th.
+  max_steps: 150
   shards: 1
   train_steps: 3
   batch_chunks: 4

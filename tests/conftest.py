@@ -437,7 +437,9 @@ class TinyRun:
 # nothing in each of the suite's dozens of Snakemake calls. The stand-in fails at once, as a
 # machine without SLURM does. It goes on PATH even where there is no scontrol yet: the SLURM
 # test installs SLURM mid-session, and every Snakemake call after it would wait.
-SESSION_PATH = os.environ.get("PATH", "")
+# Under xdist the controller, whose configuration puts the stand-in first, starts the workers:
+# they take the PATH it started with from the environment.
+SESSION_PATH = os.environ.setdefault("FLYNN_TESTS_SESSION_PATH", os.environ.get("PATH", ""))
 
 
 def _is_xdist_worker(config) -> bool:
@@ -457,6 +459,10 @@ def pytest_configure(config) -> None:
         os.environ[TINY_RUN_FOLDER_VARIABLE] = tempfile.mkdtemp(prefix="flynn-tiny-run-")
 
 
+# Modules whose slow tests share an expensive fixture with their unit tests: one worker for all.
+_UNIT_GROUP_MODULES = ("test_slurm_requests.py",)
+
+
 def pytest_collection_modifyitems(config, items) -> None:
     # The unit tests first, then the end-to-end tests that run their own jobs, and last those
     # that read the shared run (each group in its order): the unit tests' answer comes first,
@@ -469,6 +475,13 @@ def pytest_collection_modifyitems(config, items) -> None:
             "slurm_cluster" not in getattr(item, "fixturenames", ()),
         )
     )
+    # Under xdist (--dist=loadgroup) one worker runs every unit test, in one process as
+    # without workers: their session fixtures are built once, and the shared run gets the
+    # same share of the cores as without workers. The other worker starts on the end-to-end
+    # tests at once, and the tests that read the shared run go to whichever worker is free.
+    for item in items:
+        if item.get_closest_marker("slow") is None or item.path.name in _UNIT_GROUP_MODULES:
+            item.add_marker(pytest.mark.xdist_group("unit"))
 
 
 def pytest_collection_finish(session) -> None:

@@ -114,7 +114,7 @@ def _wait_all(processes: dict[str, tuple[subprocess.Popen, Path]]) -> None:
     process could fill and block) names a failure."""
     try:
         for name, (process, errors) in processes.items():
-            process.wait(timeout=1800)
+            process.wait(timeout=900)
             assert process.returncode == 0, f"{name}: {errors.read_text()[-3000:]}"
     finally:
         for process, _ in processes.values():
