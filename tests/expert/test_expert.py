@@ -174,6 +174,29 @@ def check_histogram_and_candidates() -> None:
                 planner.free_sectors(start, obstacle),
                 per_sector_planner.free_sectors(start, obstacle),
             ), (sector, sectors_wide)
+    # Wall windows whose edge falls on a sector's ray: positions within a few ulps of the one
+    # where the gap to a wall divided by that ray's component towards it is the window, so
+    # only the exact division decides; and positions past the wall limit.
+    limit, window, no_obstacles = planner.cfg.wall_limit, planner.cfg.wall_window, np.zeros((0, 2))
+    for sector in (0, 20, 44, 89, 90, 133, 179):
+        for axis, sign in ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)):
+            component = sign * (planner._cos if axis == 0 else planner._sin)[sector]
+            coordinate = sign * (limit - window * component)
+            for _ in range(40):
+                coordinate = np.nextafter(coordinate, -math.inf)
+            for step in range(-40, 41):
+                position = np.full(2, 0.3)
+                position[axis] = coordinate
+                assert np.array_equal(
+                    planner.free_sectors(position, no_obstacles),
+                    per_sector_planner.free_sectors(position, no_obstacles),
+                ), (sector, axis, sign, step)
+                coordinate = np.nextafter(coordinate, math.inf)
+            position[axis] = sign * (limit + 0.05)
+            assert np.array_equal(
+                planner.free_sectors(position, no_obstacles),
+                per_sector_planner.free_sectors(position, no_obstacles),
+            )
 
 
 def test_plans_are_the_per_sector_formulation_bit_for_bit_along_expert_episodes():

@@ -7,8 +7,9 @@ projected a fixed step ahead: the first heading of the cheapest look-ahead path 
 The histogram is a Python integer, one bit per sector (bit s = sector s free), built from
 each near obstacle's blocked arc by index arithmetic; only the sectors within 1e-9 of an
 arc's edge are decided by the exact per-sector test the histogram defines
-(:meth:`VFHStar.free_sectors`). The valleys are runs of set bits. A plan costs a few
-microseconds of Python per look-ahead node instead of dozens of NumPy calls, and gives the
+(:meth:`VFHStar.free_sectors`); a near wall blocks a leading run of the sectors facing it,
+found by bisection with the same exact test. The valleys are runs of set bits. A plan costs a
+few microseconds of Python per look-ahead node instead of dozens of NumPy calls, and gives the
 same headings to the bit as the per-sector formulation in a job's portable environment (tested
 on recorded situations). Natively on an AVX-512 CPU the two can differ at an arc's edge: the
 per-sector test took its half-widths from NumPy's ``arcsin``, whose AVX-512 kernel rounds 1 ulp
@@ -84,6 +85,24 @@ class VFHStar:
         self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
         self._angle_list = self.angles.tolist()
         self._all = (1 << self.cfg.sectors) - 1
+        # The walls at +x, -x, +y and -y: the rays' components towards each.
+        self._walls = [
+            self._facing(sign * along) for along in (self._cos, self._sin) for sign in (1.0, -1.0)
+        ]
+
+    def _facing(self, components: np.ndarray) -> tuple[list[float], list[int]]:
+        """The sectors facing a wall, from the most head-on: their rays' ``components``
+        (sectors,) towards it where > 1e-9, descending, and the bits of each leading run of
+        them (entry k: the first k sectors). Negating is exact, so a component is the very
+        value the per-sector test divides by."""
+        values = components.tolist()
+        facing = sorted(
+            (s for s in range(self.cfg.sectors) if values[s] > 1e-9), key=lambda s: -values[s]
+        )
+        masks = [0]
+        for s in facing:
+            masks.append(masks[-1] | 1 << s)
+        return [values[s] for s in facing], masks
 
     def sector(self, angle: float) -> int:
         """Index of the sector holding ``angle``."""
@@ -152,27 +171,30 @@ class VFHStar:
         return blocked & self._all
 
     def _wall_mask(self, x: float, y: float) -> int:
-        """Bits of the sectors whose ray meets the wall limit within ``wall_window``."""
+        """Bits of the sectors whose ray meets the wall limit within ``wall_window``.
+
+        A ray whose component towards a wall is c > 0 meets it after gap / c; the gap is
+        the same for every ray, so the blocked sectors of one wall are the leading run of its
+        sectors sorted by c, found by bisection with the exact test (gap / c < window, the
+        division the per-sector formulation makes; -limit - x is -(limit + x) exactly)."""
         cfg = self.cfg
-        limit = cfg.wall_limit
-        # Along a unit ray the distance to a wall is at least the gap to it, so walls whose
-        # gap is the window or more block nothing (and the exact test below agrees bit for bit:
-        # dividing by |cos| <= 1 never makes the quotient smaller).
-        if min(limit - x, limit + x, limit - y, limit + y) >= cfg.wall_window:
-            return 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tx = np.where(
-                self._cos > 1e-9,
-                (limit - x) / self._cos,
-                np.where(self._cos < -1e-9, (-limit - x) / self._cos, np.inf),
-            )
-            ty = np.where(
-                self._sin > 1e-9,
-                (limit - y) / self._sin,
-                np.where(self._sin < -1e-9, (-limit - y) / self._sin, np.inf),
-            )
-        blocked = np.packbits(np.minimum(tx, ty) < cfg.wall_window, bitorder="little")
-        return int.from_bytes(blocked.tobytes(), "little")
+        limit, window = cfg.wall_limit, cfg.wall_window
+        blocked = 0
+        # A wall whose gap is the window or more blocks nothing: c <= 1 never shortens it.
+        for gap, (components, masks) in zip(
+            (limit - x, limit + x, limit - y, limit + y), self._walls, strict=True
+        ):
+            if gap >= window:
+                continue
+            low, high = 0, len(components)
+            while low < high:
+                middle = (low + high) // 2
+                if gap / components[middle] < window:
+                    low = middle + 1
+                else:
+                    high = middle
+            blocked |= masks[low]
+        return blocked
 
     # -- candidate directions ------------------------------------------------------------------
     def candidates(self, free: np.ndarray, goal_angle: float) -> list[float]:
@@ -193,20 +215,23 @@ class VFHStar:
         rolled = ((free >> offset) | (free << (sectors - offset))) & self._all
         starts = rolled & ~(rolled << 1)
         ends = rolled & ~(rolled >> 1)  # the last sector of each run
-        first_angle, resolution = float(self.angles[0]), self.resolution
+        first_angle, resolution = self._angle_list[0], self.resolution
+        wide_valley, edge_shift = cfg.wide_valley, cfg.edge_shift
         chosen: list[float] = []
         while starts:
-            start, last = _lowest_bit(starts), _lowest_bit(ends)
-            starts &= starts - 1
-            ends &= ends - 1
-            end = last + 1
+            # The lowest set bits (x & -x isolates one), cleared as they are taken.
+            start_bit, end_bit = starts & -starts, ends & -ends
+            starts ^= start_bit
+            ends ^= end_bit
+            start, end = start_bit.bit_length() - 1, end_bit.bit_length()
             width = end - start
-            if width > cfg.wide_valley:
-                shift = min(width // 2, cfg.edge_shift)
-                picks = [start + shift, end - 1 - shift]
+            if width > wide_valley:
+                shift = min(width // 2, edge_shift)
+                chosen.append(first_angle + ((start + shift + offset) % sectors) * resolution)
+                chosen.append(first_angle + ((end - 1 - shift + offset) % sectors) * resolution)
             else:
-                picks = [start + (width - 1) / 2]
-            chosen.extend(first_angle + ((p + offset) % sectors) * resolution for p in picks)
+                middle = start + (width - 1) / 2
+                chosen.append(first_angle + ((middle + offset) % sectors) * resolution)
         if free >> self.sector(goal_angle) & 1:
             chosen.append(goal_angle)
         return chosen
