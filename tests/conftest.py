@@ -459,10 +459,6 @@ def pytest_configure(config) -> None:
         os.environ[TINY_RUN_FOLDER_VARIABLE] = tempfile.mkdtemp(prefix="flynn-tiny-run-")
 
 
-# Modules whose slow tests share an expensive fixture with their unit tests: one worker for all.
-_UNIT_GROUP_MODULES = ("test_slurm_requests.py",)
-
-
 def pytest_collection_modifyitems(config, items) -> None:
     # The unit tests first, then the end-to-end tests that run their own jobs, and last those
     # that read the shared run (each group in its order): the unit tests' answer comes first,
@@ -479,8 +475,9 @@ def pytest_collection_modifyitems(config, items) -> None:
     # without workers: their session fixtures are built once, and the shared run gets the
     # same share of the cores as without workers. The other worker starts on the end-to-end
     # tests at once, and the tests that read the shared run go to whichever worker is free.
+    # A slow test that shares a module fixture with unit tests carries xdist_group("unit").
     for item in items:
-        if item.get_closest_marker("slow") is None or item.path.name in _UNIT_GROUP_MODULES:
+        if item.get_closest_marker("slow") is None and not item.get_closest_marker("xdist_group"):
             item.add_marker(pytest.mark.xdist_group("unit"))
 
 

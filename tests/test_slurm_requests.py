@@ -5,8 +5,9 @@ import pytest
 
 from .conftest import REPO, load_script
 
-# One worker for the module: its dry run of the paper preset is built once.
-pytestmark = pytest.mark.xdist_group("slurm_requests")
+# With the unit tests, on one worker: its slow and unit tests share one dry run of the paper
+# preset, built once.
+pytestmark = pytest.mark.xdist_group("unit")
 
 BENCHMARK_HEADER = (
     "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"

@@ -180,7 +180,7 @@ def check_histogram_and_candidates() -> None:
     limit, window, no_obstacles = planner.cfg.wall_limit, planner.cfg.wall_window, np.zeros((0, 2))
     for sector in (0, 20, 44, 89, 90, 133, 179):
         for axis, sign in ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)):
-            component = sign * (planner._cos if axis == 0 else planner._sin)[sector]
+            component = sign * (np.cos if axis == 0 else np.sin)(planner.angles)[sector]
             coordinate = sign * (limit - window * component)
             for _ in range(40):
                 coordinate = np.nextafter(coordinate, -math.inf)
