@@ -28,11 +28,14 @@ DEFAULT_DEVIATIONS = {
 
 # Where every preset, the paper's included, differs on purpose: the protocol gives each reason.
 DELIBERATE = {
-    "models.connectome.alpha_min",
+    "open.bristle_types",
     "open.spl_optimal_length",
-    "code.flynn.expert.recovery.RecoveryConfig.turn_steps",
+    "code.flynn.env.arena.TORQUE_CTRL_PER_COMMAND",
+    "code.flynn.env.arena.WHEEL_OFFSET",
+    "open.robot_contacts",
+    "open.smallworld_weights",
+    "open.vfh_look_ahead",
     "open.realistic_scene",
-    "open.checkerboard_sky",
 }
 
 
@@ -56,11 +59,27 @@ def test_the_paper_preset_follows_every_value_it_gives_no_reason_for(capsys):
     assert cli.main(["protocol", "--configfile", str(REPO / "config/paper.yaml")]) == 0
     out = capsys.readouterr().out
     assert "DEVIATES" not in out
-    same = len(rows) - len(DELIBERATE)
+    counts = {
+        basis: (
+            sum(row.basis == basis for row in rows),
+            sum(row.basis == basis and row.same for row in rows),
+            sum(row.basis == basis and row.key in DELIBERATE for row in rows),
+        )
+        for basis in protocol.BASES
+    }
+    assert sum(total for total, _, _ in counts.values()) == len(rows)
+    assert all(total == same + deliberate for total, same, deliberate in counts.values())
+    paper, authors, beyond = counts["paper"], counts["authors"], counts["beyond"]
     assert (
-        f"# preset paper: {same} of {len(rows)} protocol values as the paper, "
-        f"{len(DELIBERATE)} deliberate deviation(s) (reasons above), 0 deviate"
+        f"# preset paper: {len(rows)} protocol values: "
+        f"{paper[0]} the paper states ({paper[1]} same, {paper[2]} deliberate, 0 deviate); "
+        f"{authors[0]} from the authors' code alone ({authors[1]} same, {authors[2]} "
+        f"deliberate, 0 deviate); {beyond[0]} beyond the paper ({beyond[1]} same, 0 "
+        f"deliberate, 0 deviate); {len(DELIBERATE)} deliberate deviation(s) in all (reasons "
+        "above), 0 deviate"
     ) in out
+    # The rewired control's settings are this project's, never counted as the paper's.
+    assert all(row.basis == "beyond" for row in rows if ".rewired." in row.key)
     # docs/paper-scale.md quotes this line: it goes stale with the protocol.
     summary = next(line for line in out.splitlines() if line.startswith("# preset paper:"))
     assert summary in (REPO / "docs/paper-scale.md").read_text().splitlines()
@@ -70,9 +89,9 @@ def test_the_paper_preset_follows_every_value_it_gives_no_reason_for(capsys):
     for key in DELIBERATE:
         assert f"#   {key}: {by_key[key].deviation}" in out.splitlines()
     row = next(line for line in out.splitlines() if line.startswith("code.flynn.env.arena.WHEEL"))
-    assert row.split()[1:4] == ["torque", "torque", "same"]
+    assert row.split()[1:5] == ["authors", "torque", "torque", "same"]
     row = next(line for line in out.splitlines() if line.startswith("code.flynn.env.arena.OBST"))
-    assert "8" in row and row.split()[3] == "same"
+    assert "8" in row and row.split()[4] == "same"
 
 
 def test_the_default_preset_deviates_exactly_where_it_says():
@@ -147,7 +166,7 @@ def test_a_paper_preset_that_deviates_exits_1_naming_the_key(tmp_path, capsys):
 def test_a_non_paper_preset_lists_its_deviations_and_exits_0(capsys):
     assert cli.main(["protocol"]) == 0
     out = capsys.readouterr().out
-    assert f"{len(DELIBERATE)} deliberate deviation(s) (reasons above), " in out
+    assert f"{len(DELIBERATE)} deliberate deviation(s) in all (reasons above), " in out
     assert f", {len(DEFAULT_DEVIATIONS)} deviate\n" in out
     assert out.count("DEVIATES") == len(DEFAULT_DEVIATIONS)
 
@@ -162,7 +181,7 @@ def test_values_compare_by_kind():
 def test_a_bad_protocol_file_is_a_one_line_error(tmp_path):
     bad = tmp_path / "protocol.yaml"
     bad.write_text("protocol:\n  - {key: dagger.iterations, paper: 4}\n")
-    with pytest.raises(ConfigError, match="entry 0: expected exactly key, paper, source"):
+    with pytest.raises(ConfigError, match="entry 0: expected exactly basis, key, paper, source"):
         protocol.load_protocol(bad)
     unknown = [protocol.Entry("dagger.iteration", 4, "x")]
     with pytest.raises(ConfigError, match=r"'dagger\.iteration': not a configuration value"):
@@ -178,34 +197,80 @@ def _write(tmp_path, *lines):
 def test_an_entry_may_carry_a_deviation_and_nothing_else(tmp_path):
     path = _write(
         tmp_path,
-        '{key: dagger.iterations, paper: 5, source: "P11", deviation: "a reason"}',
-        '{key: open.thing, paper: a, here: b, source: "P1", deviation: "another"}',
+        '{key: dagger.iterations, basis: paper, paper: 5, source: "P11", deviation: "a reason"}',
+        '{key: open.thing, basis: paper, paper: a, here: b, source: "P1", deviation: "another"}',
     )
     entries = protocol.load_protocol(path)
     assert [e.deviation for e in entries] == ["a reason", "another"]
-    unknown = _write(tmp_path, '{key: dagger.iterations, paper: 4, source: "P11", reason: "x"}')
+    unknown = _write(
+        tmp_path, '{key: dagger.iterations, basis: paper, paper: 4, source: "P11", reason: "x"}'
+    )
     with pytest.raises(ConfigError) as error:
         protocol.load_protocol(unknown)
     assert str(error.value) == (
-        f"{unknown}: protocol entry 0: expected exactly key, paper, source "
+        f"{unknown}: protocol entry 0: expected exactly basis, key, paper, source "
         "(and optionally deviation)"
     )
     for empty in ('""', '"  "', "null", "[x]"):
         bad = _write(
-            tmp_path, f'{{key: dagger.iterations, paper: 5, source: "P11", deviation: {empty}}}'
+            tmp_path,
+            f'{{key: dagger.iterations, basis: paper, paper: 5, source: "P11", '
+            f"deviation: {empty}}}",
         )
         with pytest.raises(ConfigError) as error:
             protocol.load_protocol(bad)
         assert str(error.value) == (
             f"{bad}: protocol key 'dagger.iterations': deviation must be a non-empty reason"
         )
-    same = _write(tmp_path, '{key: open.thing, paper: a, here: a, source: "P1", deviation: "x"}')
+    same = _write(
+        tmp_path,
+        '{key: open.thing, basis: paper, paper: a, here: a, source: "P1", deviation: "x"}',
+    )
     with pytest.raises(ConfigError, match=r"'open\.thing': an open entry's here equals its paper"):
         protocol.load_protocol(same)
 
 
+def test_an_entry_says_where_its_value_comes_from_and_cites_that_source_first(tmp_path):
+    line = '{{key: dagger.iterations, basis: {basis}, paper: 4, source: "{source}"}}'
+    good = [("paper", "P11: four"), ("authors", "C5, P11: four"), ("authors", "D3: counts")]
+    good.append(("beyond", "beyond the paper: a control of this project's"))
+    for basis, source in good:
+        (entry,) = protocol.load_protocol(_write(tmp_path, line.format(basis=basis, source=source)))
+        assert entry.basis == basis
+    # A value of this project's own in the paper column: it cites no paper or code entry.
+    bad = {
+        ("paper", "C5, P11: the code's"): "basis paper: its source must cite the paper entry",
+        ("paper", "this project's types"): "basis paper: its source must cite the paper entry",
+        ("authors", "P6: only 'the anterior head'"): "basis authors: its source must cite the",
+        ("authors", "this project's types"): "basis authors: its source must cite the",
+        ("beyond", "P11: four"): "basis beyond: its source must begin 'beyond the paper'",
+        ("unknown", "P11"): "basis 'unknown': expected one of paper, authors, beyond",
+    }
+    for (basis, source), message in bad.items():
+        path = _write(tmp_path, line.format(basis=basis, source=source))
+        with pytest.raises(ConfigError) as error:
+            protocol.load_protocol(path)
+        assert str(error.value).startswith(f"{path}: protocol key 'dagger.iterations': {message}")
+
+
+def test_the_summary_counts_each_basis_by_outcome():
+    rows = [
+        protocol.Comparison("a", 1, 1, "P1", basis="paper"),
+        protocol.Comparison("b", 1, 2, "P1", deviation="why", basis="paper"),
+        protocol.Comparison("c", 1, 2, "C1", basis="authors"),
+        protocol.Comparison("d", 1, 1, "beyond the paper", basis="beyond"),
+    ]
+    assert protocol.summary(rows) == (
+        "2 the paper states (1 same, 1 deliberate, 0 deviate); 1 from the authors' code alone "
+        "(0 same, 0 deliberate, 1 deviate); 1 beyond the paper (1 same, 0 deliberate, 0 deviate)"
+    )
+
+
 def test_a_deliberate_deviation_is_reported_and_does_not_fail_the_paper_preset(tmp_path):
-    path = _write(tmp_path, '{key: dagger.iterations, paper: 5, source: "P11", deviation: "why"}')
+    path = _write(
+        tmp_path,
+        '{key: dagger.iterations, basis: paper, paper: 5, source: "P11", deviation: "why"}',
+    )
     (row,) = protocol.compare(_resolved("config/paper.yaml"), protocol.load_protocol(path))
     assert (row.paper, row.ours, row.same, row.deliberate) == (5, 4, False, True)
     assert protocol.undeclared([row]) == [] and protocol.deliberate([row]) == [row]
@@ -271,6 +336,10 @@ def test_derived_values_follow_the_code():
     assert protocol.DERIVED["derived.smallworld.graph"]() == {"neurons": 139_255, "mean_degree": 78}
     assert even_degree(5_342_445, 139_255) == 78  # round(76.73) = 77, made even
     assert protocol.DERIVED["derived.expert.parts"]() == {"planner": "VFH*", "follower": "PID"}
+    recovery = protocol.DERIVED["derived.expert.recovery"]()
+    assert recovery["back_steps"] == 45 and recovery["turn_steps"] == 0
+    assert recovery["speed"] == pytest.approx(0.35) and recovery["turn"] == pytest.approx(0.05)
+    assert protocol.DERIVED["derived.scene.checker_skybox"]() is False
 
 
 def test_the_training_objective_the_protocol_reads_is_the_one_train_builds():
@@ -309,10 +378,22 @@ def test_the_open_entries_describe_the_code_as_it_is():
     assert arena.WHEEL_ACTUATION == "torque"
     assert by_key["code.flynn.env.arena.WHEEL_ACTUATION"].deviation is None
     assert by_key["code.flynn.expert.vfh_star.VFHConfig.safety_margin"].deviation is None
-    assert by_key["code.flynn.expert.recovery.RecoveryConfig.back_steps"].deviation is None
+    assert by_key["derived.expert.recovery"].deviation is None
     assert "grass.png" in by_key["open.realistic_scene"].here
     assert "gradient skybox" in by_key["open.realistic_scene"].here
-    assert by_key["open.checkerboard_sky"].here.startswith("no skybox")
+    assert by_key["derived.scene.checker_skybox"].paper is False
+    # The bristle types the open entry names are the ones the schema selects.
+    types = cfg.resolve({}, cfg.load_schema())["connectome"]["ports"]["bristle_types"]
+    here = by_key["open.bristle_types"].here
+    assert re.findall(r"\bBM_\w+", here) == types
+    # The VFH* constants the open entry says are shared with the authors' are the planner's.
+    from flynn.expert.vfh_star import VFHConfig
+
+    vfh = VFHConfig()
+    assert (vfh.sectors, vfh.window, vfh.step, vfh.max_depth) == (180, 3.0, 0.6, 5)
+    assert (vfh.max_expansions, vfh.max_candidates) == (300, 5)
+    assert (vfh.wide_valley, vfh.edge_shift, vfh.wall_window) == (8, 3, 0.8)
+    assert (vfh.goal_weight, vfh.turn_weight, vfh.previous_weight) == (0.6, 0.3, 0.5)
 
 
 def test_the_cost_model_prices_the_protocol_it_checks(monkeypatch):

@@ -31,31 +31,6 @@ UNREADABLE = re.compile(
     ),
     re.IGNORECASE,
 )
-# The keys whose value the paper states: their sources cite the paper, not only the code.
-PAPER_STATED = (
-    "code.flynn.env.arena.GOAL_RADIUS",
-    "code.flynn.env.arena.N_OBSTACLES",
-    "code.flynn.env.arena.OBSTACLE_RADIUS",
-    "code.flynn.env.arena.ARENA_HALF",
-    "code.flynn.env.arena.CONTROL_DT",
-    "code.flynn.env.arena.IMAGE_SIZE",
-    "code.flynn.env.arena.CAMERA_FOV_DEG",
-    "dagger.max_steps",
-    "dagger.accumulation",
-    "dagger.beta",
-    "dagger.noise",
-    "evaluation.max_steps",
-    "code.flynn.connectome.prepare.PAPER_V783",
-    "code.flynn.dagger.settings.CATEGORIES",
-    "code.flynn.env.sensors.GRAY_WEIGHTS",
-    "derived.eyes.binocular_overlap_deg",
-    "derived.smallworld.graph",
-    "code.flynn.dagger.settings.OPTIMIZER",
-    "code.flynn.dagger.settings.LOSS",
-    "derived.expert.parts",
-    "open.realistic_scene",
-    "open.spl_optimal_length",
-)
 
 
 def anchors(page: str) -> set[str]:
@@ -169,11 +144,18 @@ def test_every_deviation_gives_its_reason(entries):
     assert all(e.deviation for e in entries if e.key.startswith("open."))
 
 
-def test_values_the_paper_states_cite_the_paper(entries):
-    by_key = {entry.key: entry for entry in entries}
-    for key in PAPER_STATED:
-        cited = protocol.cited(by_key[key].source)
-        assert cited and cited[0].startswith("p"), (key, by_key[key].source)
+def test_each_basis_is_counted_where_its_sources_say(entries):
+    """The three counts of ``flynn protocol`` rest on each entry's basis: the paper's values cite
+    the paper first, the rewired control's settings are this project's."""
+    bases = {entry.basis for entry in entries}
+    assert bases == set(protocol.BASES)
+    for entry in entries:
+        first = protocol.cited(entry.source)[:1]
+        if entry.basis == "paper":
+            assert first and first[0].startswith("p"), (entry.key, entry.source)
+        elif entry.basis == "authors":
+            assert first and first[0][0] in "cd", (entry.key, entry.source)
+    assert all(e.basis == "beyond" for e in entries if ".rewired." in e.key)
 
 
 def test_every_entry_is_cited(page, texts, entries):
@@ -243,6 +225,17 @@ def _numbers(value) -> list[float]:
     return []
 
 
+def _strings(value) -> list[str]:
+    """The strings of a protocol value (a string, or a list or mapping's values)."""
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, (list, tuple)):
+        return [text for item in value for text in _strings(item)]
+    if isinstance(value, dict):
+        return [text for item in value.values() for text in _strings(item)]
+    return []
+
+
 def _stated(number: float, text: str) -> bool:
     """Whether ``text`` states ``number``: written in any format, as a percentage, or a zero as
     "without" or "no"."""
@@ -253,9 +246,16 @@ def _stated(number: float, text: str) -> bool:
     return any(abs(number - w) <= 1e-9 * max(1.0, abs(number)) for w in written | percent)
 
 
+def _words(text: str) -> str:
+    """``text`` lower case with its separators as spaces: "left_eye" and "Left-eye" alike."""
+    return re.sub(r"[\s_-]+", " ", text.lower())
+
+
 def value_problems(entries: list[protocol.Entry], page: str) -> list[str]:
     """One line per number of a protocol value that none of the entries its source cites
-    states: a citation of an entry that exists but says something else."""
+    states (a citation of an entry that says something else), and per name in a configuration
+    key's value that none states (a choice of this project's written into the paper column).
+    The code's identifiers and the open entries' descriptions are not names of the sources."""
     texts = _entry_texts(page)
     problems = []
     for entry in entries:
@@ -263,11 +263,18 @@ def value_problems(entries: list[protocol.Entry], page: str) -> list[str]:
         if not cited:
             continue
         body = "\n".join(texts.get(anchor, "") for anchor in cited)
+        where = ", ".join(a.upper() for a in cited)
         problems += [
-            f"{entry.key}: {number:g} is in none of {', '.join(a.upper() for a in cited)}"
+            f"{entry.key}: {number:g} is in none of {where}"
             for number in _numbers(entry.paper)
             if not _stated(number, body)
         ]
+        if not entry.key.startswith(("open.", "code.", "derived.")):
+            problems += [
+                f"{entry.key}: {text!r} is in none of {where}"
+                for text in _strings(entry.paper)
+                if _words(text) not in _words(body)
+            ]
     return problems
 
 

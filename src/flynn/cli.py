@@ -17,7 +17,7 @@ from typing import TypeAlias
 import yaml
 
 from flynn import __version__, allocator, roster
-from flynn.errors import FlynnError
+from flynn.errors import FlynnError, InputError
 
 
 def _config(args: argparse.Namespace) -> dict:
@@ -230,7 +230,22 @@ def cmd_expert_eval(args: argparse.Namespace) -> int:
     from flynn.evaluate.expert_assessment import evaluate_expert
 
     seeds = range(args.first_seed, args.first_seed + args.episodes)
-    summary = evaluate_expert(seeds, log=print, wheel_actuation=args.wheel_actuation)
+    noise = None
+    if args.noise < 0:
+        raise InputError(f"--noise {args.noise:g}: expected an amplitude of 0 or more")
+    if args.noise:
+        from flynn import config
+        from flynn.evaluate.expert_episode import SteeringNoise
+
+        dagger = config.resolve({}, config.load_schema())["dagger"]
+        noise = SteeringNoise(args.noise, dagger["noise_hold_steps"], dagger["noise_period_steps"])
+    summary = evaluate_expert(
+        seeds,
+        log=print,
+        wheel_actuation=args.wheel_actuation,
+        recovery=args.recovery,
+        noise=noise,
+    )
     print(json.dumps(summary, indent=2))
     if args.json:
         from flynn.io import write_json
@@ -251,9 +266,9 @@ def cmd_protocol(args: argparse.Namespace) -> int:
     deliberate, undeclared = protocol.deliberate(rows), protocol.undeclared(rows)
     preset = resolved.get("preset")
     print(
-        f"# preset {preset}: {len(rows) - len(deliberate) - len(undeclared)} of {len(rows)} "
-        f"protocol values as the paper, {len(deliberate)} deliberate deviation(s) (reasons "
-        f"above), {len(undeclared)} deviate"
+        f"# preset {preset}: {len(rows)} protocol values: {protocol.summary(rows)}; "
+        f"{len(deliberate)} deliberate deviation(s) in all (reasons above), "
+        f"{len(undeclared)} deviate"
     )
     if undeclared and protocol.claims_paper(resolved):
         print(
@@ -473,6 +488,20 @@ def _add_expert_commands(commands: Commands) -> None:
         choices=["velocity", "torque"],
         default=None,
         help="the wheels' actuators (default: the arena's, flynn.env.arena.WHEEL_ACTUATION)",
+    )
+    sub.add_argument(
+        "--recovery",
+        default="authors",
+        help="the teacher's collision recovery: authors (the default) or turn "
+        "(flynn.expert.recovery.RECOVERIES)",
+    )
+    sub.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        metavar="AMPLITUDE",
+        help="DAgger's held steering noise of this mean amplitude (x the maximum wheel speed; "
+        "hold and period the default preset's), which makes the recovery act",
     )
     sub.add_argument("--json", type=Path)
     sub.set_defaults(run=cmd_expert_eval)

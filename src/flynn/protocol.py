@@ -38,6 +38,16 @@ SOURCES_RELATIVE_PATH = Path("docs/sources.md")
 CITATION = re.compile(r"\b([PCD])([1-9][0-9]*)\b")
 
 
+# Where an entry's value comes from: the paper states it; the paper is silent and the authors'
+# code (or the FlyWire data) fixes it; or a setting of this project beyond the paper (its own
+# controls and checks), which the paper column then holds as this project's own contract.
+BASES = {
+    "paper": "the paper states",
+    "authors": "from the authors' code alone",
+    "beyond": "beyond the paper",
+}
+
+
 @dataclass(frozen=True)
 class Entry:
     """One value the protocol fixes."""
@@ -47,6 +57,7 @@ class Entry:
     source: str
     here: Any = None  # open.* entries: what the pipeline does instead
     deviation: str | None = None  # why this project differs from ``paper`` on purpose
+    basis: str = "paper"  # a key of BASES
 
 
 @dataclass(frozen=True)
@@ -58,6 +69,7 @@ class Comparison:
     ours: Any
     source: str
     deviation: str | None = None
+    basis: str = "paper"
 
     @property
     def same(self) -> bool:
@@ -75,7 +87,7 @@ def cited(source: str) -> list[str]:
     return [f"{series.lower()}{number}" for series, number in CITATION.findall(source)]
 
 
-REQUIRED_FIELDS = ("key", "paper", "source")
+REQUIRED_FIELDS = ("key", "basis", "paper", "source")
 OPTIONAL_FIELDS = ("deviation",)
 
 
@@ -96,14 +108,45 @@ def load_protocol(path: str | Path | None = None) -> list[Entry]:
                 f" (and optionally {', '.join(OPTIONAL_FIELDS)})"
             )
         key, deviation = str(item["key"]), item.get("deviation")
+        basis_problem = _basis_problem(item["basis"], str(item["source"]))
+        if basis_problem:
+            raise ConfigError(f"{path}: protocol key {key!r}: {basis_problem}")
         if "deviation" in keys and not (isinstance(deviation, str) and deviation.strip()):
             raise ConfigError(f"{path}: protocol key {key!r}: deviation must be a non-empty reason")
         if is_open and _same(item["paper"], item["here"]):
             raise ConfigError(
                 f"{path}: protocol key {key!r}: an open entry's here equals its paper value"
             )
-        entries.append(Entry(key, item["paper"], str(item["source"]), item.get("here"), deviation))
+        entries.append(
+            Entry(
+                key,
+                item["paper"],
+                str(item["source"]),
+                item.get("here"),
+                deviation,
+                item["basis"],
+            )
+        )
     return entries
+
+
+def _basis_problem(basis: Any, source: str) -> str | None:
+    """Why ``basis`` does not fit ``source`` (None when it does): a value the paper states
+    cites a paper entry (P) first; one from the authors' code cites their code or the data (C,
+    D) first; a setting beyond the paper says so and cites no paper entry for its value."""
+    if basis not in BASES:
+        return f"basis {basis!r}: expected one of {', '.join(BASES)}"
+    first = CITATION.search(source)
+    series = first.group(1) if first else None
+    if basis == "paper" and series != "P":
+        return "basis paper: its source must cite the paper entry that states it first (P...)"
+    if basis == "authors" and series not in ("C", "D"):
+        return (
+            "basis authors: its source must cite the authors' code or the data first (C..., D...)"
+        )
+    if basis == "beyond" and not source.startswith("beyond the paper"):
+        return "basis beyond: its source must begin 'beyond the paper'"
+    return None
 
 
 def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
@@ -200,12 +243,37 @@ def _expert_parts() -> dict[str, str]:
     }
 
 
+def _expert_recovery() -> dict[str, float]:
+    """The teacher's collision recovery in the authors' command units: its back-up's steps,
+    speed and per-wheel turn (this project's wheel units x 0.7, the authors' command for the
+    same 1.25 m/s), and its steps turning on the spot after it."""
+    from flynn.expert.policy import ExpertPolicy
+    from flynn.expert.recovery import AUTHORS_COMMAND_PER_UNIT
+
+    cfg = ExpertPolicy().recovery.cfg
+    return {
+        "back_steps": cfg.back_steps,
+        "speed": cfg.back_speed * AUTHORS_COMMAND_PER_UNIT,
+        "turn": cfg.back_turn * AUTHORS_COMMAND_PER_UNIT,
+        "turn_steps": cfg.turn_steps,
+    }
+
+
+def _checker_skybox() -> bool:
+    """Whether the checkerboard scene's model has a skybox texture."""
+    from flynn.env import arena
+
+    return 'type="skybox"' in arena.build_mjcf("checker")
+
+
 # derived.<name>: a value the protocol computes from the code (the function's docstring says
 # how), where the paper states a consequence rather than the constant itself.
 DERIVED: dict[str, Callable[[], Any]] = {
     "derived.eyes.binocular_overlap_deg": _binocular_overlap_deg,
     "derived.smallworld.graph": _smallworld_graph,
     "derived.expert.parts": _expert_parts,
+    "derived.expert.recovery": _expert_recovery,
+    "derived.scene.checker_skybox": _checker_skybox,
 }
 
 
@@ -257,7 +325,7 @@ def compare(config: Mapping[str, Any], entries: Sequence[Entry] | None = None) -
             ours = values[entry.key]
         else:
             raise ConfigError(f"protocol key {entry.key!r}: not a configuration value")
-        row = Comparison(entry.key, entry.paper, ours, entry.source, entry.deviation)
+        row = Comparison(entry.key, entry.paper, ours, entry.source, entry.deviation, entry.basis)
         stale = row.same and row.deviation is not None
         if stale and (_config_independent(row.key) or claims_paper(config)):
             raise ConfigError(
@@ -302,18 +370,21 @@ def _show(value: Any) -> str:
 
 
 def render(rows: Sequence[Comparison]) -> str:
-    """A plain-text table: key | paper | this configuration | same/deliberate/DEVIATES |
-    source."""
+    """A plain-text table: key | basis | paper | this configuration |
+    same/deliberate/DEVIATES | source."""
 
     def cell(value: Any, same: bool) -> str:
         # A long value that matches is abridged; a deviating one is shown whole.
         text = _show(value)
         return text if not same or len(text) <= CELL_WIDTH else text[: CELL_WIDTH - 3] + "..."
 
-    table = [("key", "paper", "this configuration", "", f"source ({SOURCES_RELATIVE_PATH})")]
+    table = [
+        ("key", "basis", "paper", "this configuration", "", f"source ({SOURCES_RELATIVE_PATH})")
+    ]
     table += [
         (
             r.key,
+            r.basis,
             cell(r.paper, r.same),
             cell(r.ours, r.same),
             "same" if r.same else "deliberate" if r.deliberate else "DEVIATES",
@@ -321,14 +392,29 @@ def render(rows: Sequence[Comparison]) -> str:
         )
         for r in rows
     ]
-    widths = [min(CELL_WIDTH, max(len(row[i]) for row in table)) for i in range(4)]
+    widths = [min(CELL_WIDTH, max(len(row[i]) for row in table)) for i in range(5)]
     lines = [
-        "  ".join(cell.ljust(width) for cell, width in zip(row[:4], widths, strict=True))
+        "  ".join(cell.ljust(width) for cell, width in zip(row[:5], widths, strict=True))
         + "  "
-        + row[4]
+        + row[5]
         for row in table
     ]
     return "\n".join(line.rstrip() for line in lines)
+
+
+def summary(rows: Sequence[Comparison]) -> str:
+    """The counts by basis, each split into same / deliberate / deviates:
+    "57 the paper states (53 same, 4 deliberate, 0 deviate); ..."."""
+    parts = []
+    for basis, label in BASES.items():
+        chosen = [row for row in rows if row.basis == basis]
+        same = sum(row.same for row in chosen)
+        chosen_deliberate = sum(row.deliberate for row in chosen)
+        parts.append(
+            f"{len(chosen)} {label} ({same} same, {chosen_deliberate} deliberate, "
+            f"{len(chosen) - same - chosen_deliberate} deviate)"
+        )
+    return "; ".join(parts)
 
 
 def render_deliberate(rows: Sequence[Comparison]) -> str:

@@ -10,7 +10,8 @@ import pytest
 import torch
 
 from flynn.dagger import collect
-from flynn.dagger.collect import STEP_COLUMNS, StepRow, executed_command
+from flynn.dagger.collect import STEP_COLUMNS, StepRow
+from flynn.dagger.noise import executed_command
 from flynn.dagger.settings import dagger_settings
 
 from ..conftest import BearingPolicy

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flynn import config as C
-from flynn.dagger.collect import add_steering, steering_noise
+from flynn.dagger.noise import add_steering, steering_noise
 from flynn.dagger.segment import collision_points, segment_chunks, straight_mask
 from flynn.dagger.settings import TRAIN_SEED_BASE, dagger_settings
 from flynn.models.registry import MODELS

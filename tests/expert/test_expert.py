@@ -11,7 +11,7 @@ from flynn.env.optimal_path import shortest_path_length
 from flynn.evaluate.expert_episode import run_expert_episode
 from flynn.evaluate.metrics import collision_count
 from flynn.expert.follower import HeadingFollower, wheels
-from flynn.expert.recovery import CollisionRecovery, RecoveryConfig
+from flynn.expert.recovery import RECOVERIES, CollisionRecovery, RecoveryConfig
 from flynn.expert.vfh_star import VFHStar
 
 
@@ -60,32 +60,72 @@ def test_recovery_backs_up_then_turns_away_from_the_contact():
     assert recovery.update(np.array([0.0, 0.0]), 0.0) is None  # done: planner again
 
 
+def _authors_wheels(v: float, angle: float) -> np.ndarray:
+    """The authors' command mapping (their vel_angle_to_action): turn = 0.5 x angle, each
+    wheel v -+ turn, scaled down together beyond 1; in m/s, their 0.7 being 1.25 m/s."""
+    turn = 0.5 * angle
+    left, right = v - turn, v + turn
+    scale = max(1.0, abs(left), abs(right))
+    return np.array([left, right]) / scale / 0.7 * arena.MAX_WHEEL_SPEED
+
+
+@pytest.mark.parametrize(("touch", "authors_direction"), [((1.0, 0.0), -1.0), ((0.0, 1.0), 1.0)])
+def test_the_default_recovery_is_the_authors_back_up_then_the_planner(touch, authors_direction):
+    """45 steps of the authors' (v, angle) = (-0.35, 0.1 x dir), dir -1 for a contact on the
+    left, in m/s on the ground: 0.625 m/s backwards, each wheel 0.089 m/s off; no turn after."""
+    assert RECOVERIES["authors"] == RecoveryConfig()
+    recovery = CollisionRecovery()
+    commands = [recovery.update(np.array(touch), 0.0)]
+    while commands[-1] is not None:
+        commands.append(recovery.update(np.zeros(2), 0.0))
+    assert len(commands) == 45 + 1  # then the planner again
+    expected = _authors_wheels(-0.35, 0.1 * authors_direction)
+    for command in commands[:-1]:
+        np.testing.assert_allclose(command * arena.MAX_WHEEL_SPEED, expected, rtol=1e-12)
+    assert expected.mean() == pytest.approx(-0.625)
+    assert abs(expected[1] - expected[0]) / 2 == pytest.approx(0.0893, abs=1e-4)
+    # Bumping something while backing ends the back-up: the planner steers from there.
+    recovery = CollisionRecovery()
+    recovery.update(np.array(touch), 0.0)
+    recovery.update(np.zeros(2), 0.0)
+    assert recovery.update(np.array(touch), 0.0) is None and not recovery.active
+
+
 @pytest.mark.parametrize("actuation", ["velocity", "torque"])
+@pytest.mark.parametrize("name", sorted(RECOVERIES))
 @pytest.mark.parametrize(("touch", "away"), [((1.0, 0.0), -1.0), ((0.0, 1.0), 1.0)])
-def test_recovery_turns_the_nose_away_from_the_contact_in_both_phases(touch, away, actuation):
+def test_recovery_turns_the_nose_away_from_the_contact_in_both_phases(touch, away, name, actuation):
     """Drive the recovery's own commands in the arena: after a left contact the heading must
-    turn right (negative) while backing up and again while turning, and the mirror image."""
+    turn right (negative) while backing up and again while turning on the spot (where the
+    recovery has that phase), and the mirror image; the back-up reaches its speed."""
     from flynn.env.robot_env import NavigationEnv
 
     from ..env.test_env import clear_arena
 
-    cfg = RecoveryConfig()
+    cfg = RECOVERIES[name]
     env = NavigationEnv(render_eyes=False, max_steps=10**6, wheel_actuation=actuation)
     env.reset(seed=1)
     clear_arena(env, (0.0, 0.0, 0.0))
     recovery = CollisionRecovery(cfg)
-    yaws = [env.pose()[2]]
+    poses = [env.pose()]
     command = recovery.update(np.array(touch), 0.0)
     while command is not None:
         env.step(command)
-        yaws.append(env.pose()[2])
+        poses.append(env.pose())
         command = recovery.update(np.zeros(2), 0.0)
-    yaws = np.unwrap(yaws)
+    poses = np.array(poses)
+    yaws = np.unwrap(poses[:, 2])
     assert len(yaws) == cfg.back_steps + cfg.turn_steps + 1
     backing = yaws[cfg.back_steps] - yaws[0]
-    turning = yaws[-1] - yaws[cfg.back_steps]
     assert away * backing > math.radians(10), math.degrees(backing)
-    assert away * turning > math.radians(10), math.degrees(turning)
+    if cfg.turn_steps:
+        turning = yaws[-1] - yaws[cfg.back_steps]
+        assert away * turning > math.radians(10), math.degrees(turning)
+    # The back-up's speed over its last 10 steps: the commanded one (1.0 = 1.25 m/s), within
+    # the lag of the wheels' dynamics.
+    last = poses[cfg.back_steps - 10 : cfg.back_steps + 1, :2]
+    speed = np.hypot(*np.diff(last, axis=0).T).sum() / (10 * arena.CONTROL_DT)
+    assert speed == pytest.approx(cfg.back_speed * arena.MAX_WHEEL_SPEED, rel=0.1)
 
 
 def test_collision_count_merges_contacts_within_10_steps():

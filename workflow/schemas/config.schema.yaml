@@ -318,8 +318,11 @@ properties:
             type: number
             minimum: 0
             exclusiveMaximum: 1
-            default: 0.01
-            description: Lower bound of alpha (alpha = min + (max - min) * sigmoid(logit)).
+            default: 0.0
+            description: >-
+              Lower bound of alpha (alpha = min + (max - min) * sigmoid(logit)); 0 with
+              alpha_max 0.99 is the authors' parameterisation (update rate 0.01 + 0.99
+              sigmoid).
           alpha_max:
             type: number
             exclusiveMinimum: 0

@@ -3,6 +3,7 @@ random layouts."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterable
 
@@ -10,21 +11,26 @@ import numpy as np
 
 from flynn.env.arena import check_actuation, sample_layout
 from flynn.env.optimal_path import shortest_path_length
-from flynn.evaluate.expert_episode import run_expert_episode
+from flynn.evaluate.expert_episode import SteeringNoise, run_expert_episode
 
 
 def evaluate_expert(
     seeds: Iterable[int],
     log: Callable[[str], None] = print,
     wheel_actuation: str | None = None,
+    recovery: str = "authors",
+    noise: SteeringNoise | None = None,
 ) -> dict:
     """Run the expert (no rendering) on each layout seed; success rate, collisions, SPL.
-    ``wheel_actuation``: the env's (None: the arena's default)."""
+    ``wheel_actuation``: the env's (None: the arena's default); ``recovery`` and ``noise`` as
+    :func:`run_expert_episode` takes them."""
     seeds = list(seeds)
     started = time.monotonic()
     rows = []
     for k, seed in enumerate(seeds, start=1):
-        result = run_expert_episode(seed, wheel_actuation=wheel_actuation)
+        result = run_expert_episode(
+            seed, wheel_actuation=wheel_actuation, recovery=recovery, noise=noise
+        )
         layout = sample_layout(seed)
         optimal = shortest_path_length(layout.start, layout.goal, layout.obstacles)
         spl = float(result.success) * optimal / max(optimal, result.path_length)
@@ -41,6 +47,8 @@ def evaluate_expert(
             )
     success = np.array([r[1] for r in rows], dtype=bool)
     collisions = np.array([r[2] for r in rows], dtype=float)
+    # The recovery's share: how the episodes that met an obstacle ended.
+    collided = collisions > 0
     return {
         "episodes": len(rows),
         "seeds": [seeds[0], seeds[-1]] if seeds else [],
@@ -52,5 +60,11 @@ def evaluate_expert(
         # Closest the robot's disc came to an obstacle or wall surface (m; < 0 = contact).
         "min_clearance": float(min(r[5] for r in rows)),
         "failed_seeds": [r[0] for r in rows if not r[1]],
+        "success_rate_with_collision": float(success[collided].mean()) if collided.any() else None,
+        "collisions_per_colliding_episode": (
+            float(collisions[collided].mean()) if collided.any() else None
+        ),
         "wheel_actuation": check_actuation(wheel_actuation),
+        "recovery": recovery,
+        "noise": None if noise is None else dataclasses.asdict(noise),
     }
