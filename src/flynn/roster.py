@@ -64,6 +64,12 @@ class Model:
         """Whether the model is built on a wiring."""
         return self.family == FAMILY_CONNECTOME
 
+    @property
+    def in_paper(self) -> bool:
+        """One of the paper's four models (a control beyond it says so in its caption note);
+        Table 1 marks the best among these, and the controls get a table of their own."""
+        return not self.caption_note
+
 
 # SmallWorldNet and the rewired wiring have FLYNN's size and sparsity: FLYNN's costs.
 _CONNECTOME_COSTS = Costs(160, 330, 1_315, None)

@@ -221,19 +221,38 @@ def test_the_rewired_control_gets_its_own_rows_and_a_caption_sentence(tmp_path, 
     )
     assert list(summary["model"]) == ["flynn", "rewired"]
     text = (tmp_path / "t.tex").read_text()
-    assert "& Rewired fly &" in text
-    assert "Rewired fly: a control beyond the paper" in text
-    assert r"\small" in text  # two rows: the paper's font size
+    performance, controls = text.split(r"\end{table*}")[:2]
+    assert "& Rewired fly &" in controls and "Rewired fly" not in performance
+    assert "Rewired fly: a control beyond the paper" in controls
+    assert r"\small" in text  # few rows: the paper's font size
     assert "control beyond the paper" not in table_caption(stamp, 20, 1, ["flynn", "smallworld"])
 
 
-def test_a_table_longer_than_the_papers_drops_to_a_smaller_font():
+def test_the_papers_models_fill_table_1_and_the_controls_get_a_table_of_their_own():
     models = ("flynn", "efficientnet", "mobilenet", "smallworld", "rewired")
-    plan = {(c, m): (1, 1) for c in PLAIN_CONDITION_LABELS for m in models}
+    # The rewired control succeeds best everywhere: it must take no bold mark from the paper's.
+    plan = {(c, m): (1, 3) for c in PLAIN_CONDITION_LABELS for m in models}
+    plan.update({(c, "rewired"): (4, 0) for c in PLAIN_CONDITION_LABELS})
     summary = summarise(_episodes(plan), seed=0, bootstrap_samples=20, **STATISTICS)
     assert len(summary) == 25
-    latex = render_latex(summary, caption="cap", near_zero_success=0.05, significance=0.05)
-    assert "\\footnotesize\n\\begin{tabular}" in latex
+    latex = render_latex(
+        summary, caption="cap", near_zero_success=0.05, significance=0.05, controls_caption="ctl"
+    )
+    performance, controls = latex.split(r"\end{table*}")[:2]
+    rows = [line for line in performance.splitlines() if line.endswith(r"\\")][1:]
+    assert len(rows) == 20 and not any("Rewired" in row for row in rows)
+    assert r"\label{tab:performance}" in performance and r"\small" in performance
+    success = [row.split(" & ")[2] for row in rows]
+    assert all(cell.startswith(r"\textbf{") for cell in success)  # the four tie: all bold
+    rows = [line for line in controls.splitlines() if line.endswith(r"\\")][1:]
+    assert len(rows) == 10 and sum("& Rewired fly &" in row for row in rows) == 5
+    assert sum("& FLYNN &" in row for row in rows) == 5
+    assert r"\label{tab:controls}" in controls and r"\caption[ctl]" in controls
+    assert r"\textbf{" not in "".join(row.split(" & ", 2)[2] for row in rows)  # unmarked
+    # Without a control there is one table.
+    paper_only = summary[summary["model"] != "rewired"]
+    latex = render_latex(paper_only, caption="cap", near_zero_success=0.05, significance=0.05)
+    assert latex.count(r"\begin{table*}") == 1 and "tab:controls" not in latex
 
 
 def test_the_caption_names_the_training_budgets_and_what_n_resolves():

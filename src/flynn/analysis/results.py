@@ -108,6 +108,23 @@ def table_caption(
     )
 
 
+def controls_caption(stamp: Mapping[str, Any], controls: Sequence[str]) -> str:
+    """The caption of the controls' table: what each control beyond the paper is, that FLYNN's
+    rows are Table 1's, and which preset, connectome and commit made it ("" without
+    controls)."""
+    if not controls:
+        return ""
+    source = SOURCE_LABELS.get(stamp.get("connectome_source", ""), stamp.get("connectome_source"))
+    return (
+        "Controls beyond the paper beside FLYNN, on the same episodes and conditions as "
+        "Table~\\ref{tab:performance}. "
+        + "".join(CONTROL_SENTENCES[m] for m in ordered(controls, MODEL_LABELS))
+        + budget_sentence(stamp.get("budgets") or {}, ["flynn", *controls])
+        + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
+        f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}."
+    )
+
+
 def budget_sentence(budgets: Mapping[str, int], models: Sequence[str]) -> str:
     """What the caption says about training: the chunks per DAgger iteration that every model
     among ``models`` trained on, or each one's where the families' ``budgets`` differ."""
@@ -265,11 +282,13 @@ def build_table1(
     )
     counts = summary["episodes"].unique()
     checker = summary[summary["condition"] == "checker"]
+    models = list(summary["model"].unique())
+    paper_models = [m for m in models if roster.by_name(m).in_paper]
     caption = table_caption(
         stamp,
         int(counts.max()),
         runs_per_model(episodes),
-        list(summary["model"].unique()),
+        paper_models,
         confidence=settings.confidence,
         significance=settings.significance,
         vision_use=dict(zip(checker["model"], checker["vision_use"], strict=True)),
@@ -286,6 +305,7 @@ def build_table1(
         near_zero_success=settings.near_zero_success,
         significance=settings.significance,
         header_comment=comment,
+        controls_caption=controls_caption(stamp, [m for m in models if m not in paper_models]),
     )
     with atomic_path(out_csv) as temp:
         summary.to_csv(temp, index=False, float_format="%.6g")

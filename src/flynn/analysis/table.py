@@ -415,6 +415,10 @@ def _test_note(summary: pd.DataFrame) -> str:
     )
 
 
+def _is_paper_model(name: str) -> bool:
+    return roster.by_name(name).in_paper
+
+
 def render_latex(
     summary: pd.DataFrame,
     *,
@@ -422,49 +426,79 @@ def render_latex(
     near_zero_success: float,
     significance: float,
     header_comment: str = "",
+    controls_caption: str = "",
 ) -> str:
-    """The table as a ``table*`` fragment (needs booktabs and multirow) for ``\\input``."""
-    marks = cell_marks(summary, near_zero_success)
+    """The table as ``table*`` fragments (need booktabs and multirow) for ``\\input``: Table 1
+    of the paper's models, the best marked among them alone, then, where the run has controls
+    beyond the paper, a table of FLYNN's rows beside theirs (``controls_caption``), unmarked."""
+    paper = summary[summary["model"].map(_is_paper_model)]
+    controls = summary[~summary["model"].map(_is_paper_model)]
+    lines = [f"% {line}" for line in header_comment.splitlines()] if header_comment else []
+    lines += ["% Needs \\usepackage{booktabs} and \\usepackage{multirow}."]
+    lines += _table_lines(
+        paper,
+        cell_marks(paper, near_zero_success),
+        caption=caption,
+        label="tab:performance",
+        footnote=(
+            r"{\footnotesize $^{\dagger}$Low collision counts for models with near-zero success "
+            r"rates (at most "
+            rf"{near_zero_success * 100:.0f}\,\%) reflect stalling rather than effective "
+            r"navigation, and are therefore not highlighted in bold. "
+            rf"$^{{*}}$Success differs from FLYNN's on the same episodes ({_test_note(summary)}, "
+            rf"$p<{significance:g}$). 95\,\% intervals of every value are in table1.csv.}}"
+        ),
+    )
+    if not controls.empty:
+        beside = summary[summary["model"].isin(["flynn", *controls["model"].unique()])]
+        lines += _table_lines(
+            beside,
+            {},
+            caption=controls_caption,
+            label="tab:controls",
+            footnote=(
+                r"{\footnotesize FLYNN's rows repeat Table~\ref{tab:performance}'s; no value is "
+                r"marked (the best are chosen among the paper's models). "
+                rf"$^{{*}}$Success differs from FLYNN's on the same episodes "
+                rf"({_test_note(summary)}, $p<{significance:g}$).}}"
+            ),
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _table_lines(
+    rows: pd.DataFrame,
+    marks: Mapping[tuple[int, str], str],
+    *,
+    caption: str,
+    label: str,
+    footnote: str,
+) -> list[str]:
+    """One ``table*`` of ``rows`` (grouped by condition, in their order)."""
     headers = " & ".join(rf"\textbf{{{c.header}}}" for c in COLUMNS)
-    lines = []
-    if header_comment:
-        lines += [f"% {line}" for line in header_comment.splitlines()]
-    font = r"\small" if len(summary) <= SMALL_FONT_MAX_ROWS else r"\footnotesize"
-    lines += [
-        "% Needs \\usepackage{booktabs} and \\usepackage{multirow}.",
+    font = r"\small" if len(rows) <= SMALL_FONT_MAX_ROWS else r"\footnotesize"
+    lines = [
         r"\begin{table*}[t]",
         r"\centering",
-        # The paper's 20 rows fit a page at \small; with the rewired control's five more they
-        # (and a caption over several runs) outgrow it. The caption takes the same size (inside
-        # its argument: \caption sets its text apart): it says what the run can and cannot
-        # show, and grows with what it flags.
+        # The paper's 20 rows fit a page at \small; more rows (and a caption over several runs)
+        # outgrow it. The caption takes the same size (inside its argument: \caption sets its
+        # text apart): it says what the run can and cannot show, and grows with what it flags.
         rf"\caption[{caption.split('. ', 1)[0]}]{{{font}{{}}{caption}}}",
-        r"\label{tab:performance}",
+        rf"\label{{{label}}}",
         font,
         r"\begin{tabular}{ll" + " c" * len(COLUMNS) + "}",
         r"\toprule",
         rf"\textbf{{Condition}} & \textbf{{Model}} & {headers} \\",
     ]
-    for condition, group in summary.groupby("condition", sort=False):
+    for condition, group in rows.groupby("condition", sort=False):
         lines.append(r"\midrule")
-        label = CONDITION_LABELS.get(condition, condition.replace("_", r"\_"))
-        if r"\\" in label:
-            label = rf"\shortstack[l]{{{label}}}"
+        name = CONDITION_LABELS.get(condition, condition.replace("_", r"\_"))
+        if r"\\" in name:
+            name = rf"\shortstack[l]{{{name}}}"
         for k, (index, row) in enumerate(group.iterrows()):
-            first = rf"\multirow{{{len(group)}}}{{*}}{{{label}}}" if k == 0 else ""
+            first = rf"\multirow{{{len(group)}}}{{*}}{{{name}}}" if k == 0 else ""
             cells = [_cell(row, column, marks.get((index, column.mean))) for column in COLUMNS]
-            name = MODEL_LABELS.get(row["model"], row["model"])
-            lines.append(f"{first} & {name} & " + " & ".join(cells) + r" \\")
-    lines += [
-        r"\bottomrule",
-        r"\end{tabular}",
-        r"\\[2pt]",
-        r"{\footnotesize $^{\dagger}$Low collision counts for models with near-zero success "
-        r"rates (at most "
-        rf"{near_zero_success * 100:.0f}\,\%) reflect stalling rather than effective navigation, "
-        r"and are therefore not highlighted in bold. "
-        rf"$^{{*}}$Success differs from FLYNN's on the same episodes ({_test_note(summary)}, "
-        rf"$p<{significance:g}$). 95\,\% intervals of every value are in table1.csv.}}",
-        r"\end{table*}",
-    ]
-    return "\n".join(lines) + "\n"
+            model = MODEL_LABELS.get(row["model"], row["model"])
+            lines.append(f"{first} & {model} & " + " & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}", r"\\[2pt]", footnote, r"\end{table*}"]
+    return lines
