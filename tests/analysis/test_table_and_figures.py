@@ -38,6 +38,7 @@ def _episodes(plan, n=20):
                     "spl": 0.5 + 0.02 * seed if success else 0.0,
                     "duration_s": 6.0 + 0.1 * seed if success else 12.0,
                     "collisions": collisions,
+                    "path_length": 8.0 + 0.1 * seed,
                 }
             )
     return pd.DataFrame(rows)
@@ -162,6 +163,17 @@ def test_build_table1_writes_csv_and_tex_with_caption(tmp_path, default_config):
     per_run = pd.read_csv(tmp_path / "s.csv")
     assert list(per_run["training_seed"]) == [0] * 4
     pd.testing.assert_frame_equal(per_run.drop(columns="training_seed"), table)
+
+
+def test_the_performance_figure_sets_a_control_apart_after_the_papers_models():
+    plan = {("checker", m): (2, 1) for m in ("rewired", "mobilenet", "flynn")}
+    summary = summarise(_episodes(plan), seed=0, bootstrap_samples=20, **STATISTICS)
+    fig = figures.performance_figure(summary, MODEL_LABELS, PLAIN_CONDITION_LABELS)
+    labels = [tick.get_text() for tick in fig.axes[-1].get_xticklabels()]
+    assert labels == ["FLYNN", "MobileNet", "Rewired fly\n(control)"]
+    bands = [p for p in fig.axes[0].patches if p.get_width() == 1.0]  # the grey axvspan
+    assert len(bands) == 1 and bands[0].get_x() == 1.5
+    plt.close("all")
 
 
 def test_figure_functions_return_figures(tmp_path):

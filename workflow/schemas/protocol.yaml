@@ -135,7 +135,7 @@ protocol:
     paper: "L* by the A* algorithm"
     here: "L* exact: the shortest path among the discs of radius 0.4 + 0.2 m (obstacle plus robot) inside the walls, a visibility graph of tangent segments and arcs, ending at the 0.8 m goal region (flynn.env.optimal_path)"
     source: "P27: SPL with L* the optimal path length calculated by A*; C17: the authors' A* (0.1 m grid, obstacles inflated to 0.5 m, minus the 0.8 m goal radius) with a heuristic in grid cells, inadmissible"
-    deviation: "the optimal length is what A* approximates: the exact one needs no grid, and the authors' A*, with its inadmissible heuristic, need not find the shortest path"
+    deviation: "the optimal length is what A* approximates: the exact one needs no grid, and the authors' A*, with its inadmissible heuristic, need not find the shortest path; it also inflates the obstacles by the robot's 0.2 m (0.6 m against the authors' 0.5 m), so table1.csv carries SPL with the authors' recipe too (spl_authors, flynn.env.grid_path), which compares like with like with the paper's SPL values"
   - {key: analysis.components, basis: paper, paper: 10, source: "P24: 10 principal components"}
   # Arena and robot (paper §II-C and §III; constants of the code)
   - {key: code.flynn.env.arena.GOAL_RADIUS, basis: paper, paper: 0.8, source: "P22: success within 0.8 m (C10 the same)"}

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from flynn import roster
 from flynn.env import arena
 from flynn.env.conditions import VISION_STUDY
 from flynn.io import atomic_path
@@ -135,10 +136,14 @@ def performance_figure(
 ) -> plt.Figure:
     """Fig. 6: one panel per metric, bars per model grouped by condition, 95 % intervals as
     error bars (Wilson for success, bootstrap for means); in (e) the hatched part of each bar
-    is the share of collisions that happened in failed episodes; (f) is the vision use.
+    is the share of collisions that happened in failed episodes; (f) is the vision use. The
+    paper's models come first; controls beyond the paper stand apart on a grey band.
 
     summary: rows of :func:`flynn.analysis.table.summarise`."""
-    models = [m for m in model_labels if m in set(summary["model"])]
+    present = set(summary["model"])
+    paper = [m for m in model_labels if m in present and roster.by_name(m).in_paper]
+    controls = [m for m in model_labels if m in present and not roster.by_name(m).in_paper]
+    models = paper + controls
     conditions = [c for c in condition_labels if c in set(summary["condition"])]
     fig, axes = plt.subplots(
         len(PERFORMANCE_PANELS), 1, figsize=(6.5, 2.4 * len(PERFORMANCE_PANELS)), sharex=True
@@ -181,7 +186,13 @@ def performance_figure(
         ax.set_ylabel(title, fontsize=8)
         ax.set_title(f"({letter})", loc="left", fontsize=9)
         ax.grid(axis="y", lw=0.3, alpha=0.6)
-    axes[-1].set_xticks(np.arange(len(models)), [model_labels[m] for m in models])
+        if controls:
+            # The paper's models first; the controls beyond the paper apart, on grey.
+            ax.axvspan(len(models) - len(controls) - 0.5, len(models) - 0.5, color="0.92", zorder=0)
+    axes[-1].set_xticks(
+        np.arange(len(models)),
+        [model_labels[m] + ("\n(control)" if m in controls else "") for m in models],
+    )
     handles, labels = axes[0].get_legend_handles_labels()
     handles.append(plt.Rectangle((0, 0), 1, 1, fc="white", ec="0.15", hatch="///"))
     labels.append("collisions in failed episodes")

@@ -273,6 +273,7 @@ def build_table1(
     episodes = read_frames(episode_files)
     if episodes.empty:
         raise FlynnError("table1: no evaluation episodes among the inputs")
+    episodes = with_authors_spl(episodes)
     summary, per_run = summarise_runs(
         episodes,
         seed=settings.seed,
@@ -313,6 +314,28 @@ def build_table1(
         per_run.to_csv(temp, index=False, float_format="%.6g")
     write_text(out_tex, latex)
     return summary
+
+
+def with_authors_spl(episodes: pd.DataFrame) -> pd.DataFrame:
+    """``episodes`` with ``optimal_length_authors`` and ``spl_authors``: SPL with the authors'
+    L* (flynn.env.grid_path), one A* per layout, so the paper's SPL values compare like with
+    like; ``spl`` stays the exact one."""
+    from flynn.env.arena import sample_layout
+    from flynn.env.grid_path import authors_optimal_length
+    from flynn.evaluate.metrics import spl
+
+    lengths = {}
+    for seed in sorted(episodes["seed"].unique()):
+        layout = sample_layout(int(seed))
+        lengths[seed] = authors_optimal_length(layout.start, layout.goal, layout.obstacles)
+    optimal = episodes["seed"].map(lengths).to_numpy(dtype=np.float64)
+    scores = [
+        spl(bool(success), length, float(path))
+        for success, length, path in zip(
+            episodes["success"], optimal, episodes["path_length"], strict=True
+        )
+    ]
+    return episodes.assign(optimal_length_authors=optimal, spl_authors=scores)
 
 
 def build_aggregate(
@@ -412,6 +435,10 @@ def build_trajectory_figures(
 
     seeds = _choose(episodes, REFERENCE_MODEL, "realistic", 1)
     chosen["realistic"] = seeds
+    # The paper's layout: a row of the paper's models per layout; controls beyond the paper
+    # on rows of their own below.
+    paper = [m for m in models if roster.by_name(m).in_paper]
+    controls = [m for m in models if m not in paper]
     panels = [
         (
             s,
@@ -424,10 +451,12 @@ def build_trajectory_figures(
                 )
             ],
         )
+        for group in (paper, controls)
         for s in seeds
-        for m in models
+        for m in group
     ]
-    _save_grid(paths, panels, min(len(panels), 4), outputs["realistic"], stamp, "FLYNN Fig. 5")
+    columns = min(len(panels), len(paper) or 4)
+    _save_grid(paths, panels, columns, outputs["realistic"], stamp, "FLYNN Fig. 5")
 
     seeds = _choose(episodes, REFERENCE_MODEL, "blind", 1)
     chosen["vision_loss"] = seeds

@@ -76,6 +76,10 @@ MEANS = (
     ("duration", "duration_s", False),
     ("collisions", "collisions", False),
     ("collisions_succ", "collisions", True),
+    # The paper's SPL recipe (flynn.env.grid_path), beside the exact one; last, so that the
+    # bootstrap streams of the columns before it stay as they were.
+    ("spl_authors", "spl_authors", False),
+    ("spl_authors_succ", "spl_authors", True),
 )
 
 
@@ -146,6 +150,8 @@ def summarise(
             }
             rng = seeding.rng(seed, "table1_bootstrap", ci, mi)
             for prefix, column, successes_only in MEANS:
+                if column not in group:  # episodes summarised without the authors' SPL
+                    continue
                 values = group[column].to_numpy(dtype=np.float64)
                 if successes_only:
                     values = values[success]
@@ -274,6 +280,8 @@ def _summarise_over_runs(
                 "success_run_max": float(rates.max()),
             }
             for prefix, column, successes_only in MEANS:
+                if column not in group:
+                    continue
                 values = _run_matrix(group, model_runs, column)
                 included = success if successes_only else everywhere
                 run_means = own[f"{prefix}_mean"].to_numpy(np.float64)
