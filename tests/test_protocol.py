@@ -34,6 +34,7 @@ DELIBERATE = {
     "code.flynn.env.arena.WHEEL_OFFSET",
     "open.robot_contacts",
     "open.smallworld_weights",
+    "open.follower",
     "open.vfh_look_ahead",
     "open.realistic_scene",
 }
@@ -394,6 +395,11 @@ def test_the_open_entries_describe_the_code_as_it_is():
     assert (vfh.max_expansions, vfh.max_candidates) == (300, 5)
     assert (vfh.wide_valley, vfh.edge_shift, vfh.wall_window) == (8, 3, 0.8)
     assert (vfh.goal_weight, vfh.turn_weight, vfh.previous_weight) == (0.6, 0.3, 0.5)
+    from flynn.expert.follower import FollowerConfig
+
+    follower = FollowerConfig()
+    assert (follower.kp, follower.ki, follower.kd, follower.cruise) == (1.2, 0.0, 0.06, 1.0)
+    assert "kp 1.2, ki 0, kd 0.06 s" in by_key["open.follower"].here
 
 
 def test_the_cost_model_prices_the_protocol_it_checks(monkeypatch):

@@ -173,6 +173,12 @@ protocol:
     here: "each edge's synapse count drawn from the fly's counts, adjusted to the fly's total, then the same spectral-radius scaling (flynn.connectome.smallworld.resample_counts)"
     source: "C12: the authors' SmallWorldNet edges get weights from U(0, 1); the paper states none (P18)"
     deviation: "SmallWorldNet is to differ from the fly in its wiring alone: with the fly's own weight distribution (heavy-tailed synapse counts) a difference in Table 1 cannot come from U(0, 1) weights instead; the alternative is the authors' uniform weights"
+  - key: open.follower
+    basis: authors
+    paper: "a constant 1.25 m/s (their command 0.7) towards the first VFH* waypoint, steering by the bearing error plus a Stanley cross-track term; the PID gains commented out"
+    here: "a PID on the heading error (kp 1.2, ki 0, kd 0.06 s, the turn within +-1), at 1.25 m/s x max(0, cos error), so it turns on the spot beyond 90 degrees (flynn.expert.follower)"
+    source: "C16: the authors' follower drives at a constant speed towards the first VFH* waypoint with a Stanley-style term, no PID term acting; P25 names a PID controller"
+    deviation: "a PID controller, as the paper describes (P25), its speed falling with the heading error; with it the expert reaches 299 of 300 layouts without a contact (docs/arena.md); the authors' constant-speed follower was not run here"
   - key: open.vfh_look_ahead
     basis: authors
     paper: "valleys wider than 5 sectors give their edges shifted min(width / 2, 2) inward; walls block within the 3 m window; A* edge cost 0.6 + 0.1 (10 |target| + 4 |yaw| + 10 |parent| + 15 |previous|) from a smoothed heading (EMA 0.3, at most 5 degrees a call)"
