@@ -89,6 +89,31 @@ def test_expert_eval_reports_success(tmp_path, capsys):
     assert 0.5 < summary["mean_spl"] <= 1.0
 
 
+def test_expert_eval_with_noise_drives_the_recovery_it_names(tmp_path, capsys):
+    """DAgger's steering noise pushes the expert into an obstacle on layout 10,000,002: the
+    recovery acts, the two recoveries drive differently from there, and the summary says
+    which ran."""
+    summaries = {}
+    for recovery in ("authors", "turn"):
+        out = tmp_path / f"{recovery}.json"
+        arguments = ["expert-eval", "--episodes", "1", "--first-seed", "10000002"]
+        arguments += ["--noise", "0.5", "--recovery", recovery, "--json", str(out)]
+        assert cli.main(arguments) == 0
+        summaries[recovery] = json.loads(out.read_text())
+    authors, turn = summaries["authors"], summaries["turn"]
+    assert authors["recovery"] == "authors" and turn["recovery"] == "turn"
+    assert authors["noise"] == {"amplitude": 0.5, "hold": 50, "period": 60}
+    assert authors["episodes_with_collision"] == 1 == turn["episodes_with_collision"]
+    assert authors["collisions_per_episode"] != turn["collisions_per_episode"]
+    capsys.readouterr()
+    for bad, message in (
+        (["--noise", "-1"], "flynn: error: --noise -1: expected an amplitude of 0 or more"),
+        (["--recovery", "spin"], "flynn: error: recovery 'spin': expected one of authors, turn"),
+    ):
+        assert cli.main(["expert-eval", "--episodes", "1", *bad]) == 2
+        assert capsys.readouterr().err.strip() == message
+
+
 def test_episode_through_a_ghost_obstacle_is_a_one_line_error(tmp_path, capsys, monkeypatch):
     from flynn.env.robot_env import NavigationEnv
     from flynn.evaluate import expert_episode
