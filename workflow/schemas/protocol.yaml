@@ -15,6 +15,12 @@
 #   open.<name>                 a part of the protocol the pipeline does not implement as the
 #                               paper (or the authors) did; `here` says what it does instead
 #                               (always a deviation)
+# basis (every entry) says where the value comes from, and the source cites that first:
+#   paper     the paper states it (a P entry)
+#   authors   the paper is silent; the authors' code or the FlyWire data fixes it (C, D)
+#   beyond    a setting of this project beyond the paper (its controls and checks); the
+#             source begins "beyond the paper" and the paper column is this project's contract
+# `flynn protocol` counts each basis apart (same / deliberate / deviates).
 # Values: a number matches within 1e-9 relative; lists element-wise.
 # deviation: "<reason>" (any entry) marks a difference this project makes on purpose, and why.
 # `flynn protocol` lists these as deliberate; the paper preset passes when every value it does
