@@ -125,6 +125,9 @@ def test_episode_through_a_ghost_obstacle_is_a_one_line_error(tmp_path, capsys, 
             self.model.geom_conaffinity[self._obstacle_geoms] = 0
 
     class FullAhead:
+        def __init__(self, recovery=None):
+            self.recovery = recovery
+
         def act(self, info, touch):
             return np.array([1.0, 1.0])
 

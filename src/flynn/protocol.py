@@ -10,8 +10,9 @@ Each entry's ``source`` names the entries of docs/sources.md the value rests on,
 Each entry's ``basis`` says where its value comes from (``BASES``: the paper states it, the
 authors' code alone fixes it, or it is a setting beyond the paper), and its source cites that
 first; ``summary`` counts each basis apart. An entry may carry ``deviation: "<reason>"``: this
-project differs from that value on purpose, and says why. Such an entry is reported as a deliberate deviation and does not fail the paper
-preset; one whose values match is stale, an error (``compare``).
+project differs from that value on purpose, and says why. Such an entry is reported as a
+deliberate deviation and does not fail the paper preset; one whose values match is stale, an
+error (``compare``).
 """
 
 from __future__ import annotations

@@ -37,8 +37,12 @@ CONDITION_LABELS = {
 # The same labels on one line (figure legends).
 PLAIN_CONDITION_LABELS = {k: v.replace("\\\\ ", " ") for k, v in CONDITION_LABELS.items()}
 REFERENCE_MODEL = "flynn"
-# Table 1 rows (condition x model) that still fit one page at \small.
+# Table 1 rows (condition x model) that still fit one page at \small, and the rows plus
+# caption lines (at about 95 characters a line of a page's text width) that do: a caption over
+# several training runs, with what it flags, can take a third of the page.
 SMALL_FONT_MAX_ROWS = 20
+SMALL_FONT_MAX_LINES = 36
+CAPTION_CHARACTERS_PER_LINE = 95
 
 
 @dataclass(frozen=True)
@@ -484,13 +488,14 @@ def _table_lines(
 ) -> list[str]:
     """One ``table*`` of ``rows`` (grouped by condition, in their order)."""
     headers = " & ".join(rf"\textbf{{{c.header}}}" for c in COLUMNS)
-    font = r"\small" if len(rows) <= SMALL_FONT_MAX_ROWS else r"\footnotesize"
+    lines_needed = len(rows) + len(caption) / CAPTION_CHARACTERS_PER_LINE
+    fits = len(rows) <= SMALL_FONT_MAX_ROWS and lines_needed <= SMALL_FONT_MAX_LINES
+    font = r"\small" if fits else r"\footnotesize"
     lines = [
         r"\begin{table*}[t]",
         r"\centering",
-        # The paper's 20 rows fit a page at \small; more rows (and a caption over several runs)
-        # outgrow it. The caption takes the same size (inside its argument: \caption sets its
-        # text apart): it says what the run can and cannot show, and grows with what it flags.
+        # The caption takes the table's size (inside its argument: \caption sets its text
+        # apart): it says what the run can and cannot show, and grows with what it flags.
         rf"\caption[{caption.split('. ', 1)[0]}]{{{font}{{}}{caption}}}",
         rf"\label{{{label}}}",
         font,
