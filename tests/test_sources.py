@@ -289,6 +289,17 @@ def test_the_value_check_catches_an_entry_that_says_something_else(page, entries
     # P8 exists (the arena and its obstacles) but does not state the goal's 0.8 m.
     moved = protocol.Entry(radius.key, radius.paper, "P8: success within 0.8 m")
     assert value_problems([moved], page) == [f"{radius.key}: 0.8 is in none of P8"]
+    # A choice of this project's in the paper column of a configuration key: the bristle types,
+    # which neither the paper nor the authors' lists name.
+    chosen = protocol.Entry(
+        "connectome.ports.bristle_types", ["BM_Ant", "BM_Fr"], "C3, D3: the types", basis="authors"
+    )
+    assert value_problems([chosen], page) == [
+        "connectome.ports.bristle_types: 'BM_Ant' is in none of C3, D3",
+        "connectome.ports.bristle_types: 'BM_Fr' is in none of C3, D3",
+    ]
+    named = protocol.Entry("evaluation.conditions", ["left_eye", "blind"], "P23", basis="paper")
+    assert value_problems([named], page) == []  # "left eye" and "left_eye" alike
     assert _stated(0.0003, "learning rate 3e-4") and _stated(0.2, "each with probability 20 %")
     assert _stated(139255, "139,255 neurons") and _stated(0.2, "straight 0.20")
     assert _stated(0, "trained without camera dropout") and not _stated(0.25, "0.2 and 2.5")
