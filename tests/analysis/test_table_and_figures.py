@@ -165,6 +165,32 @@ def test_build_table1_writes_csv_and_tex_with_caption(tmp_path, default_config):
     pd.testing.assert_frame_equal(per_run.drop(columns="training_seed"), table)
 
 
+def test_table1_csv_counts_stalls_and_recoveries_beside_the_papers_columns():
+    episodes = _episodes({("checker", "flynn"): (2, 1), ("checker", "mobilenet"): (0, 2)}, n=4)
+    # FLYNN: seeds 1-2 succeed; seed 3 fails stalled at the end, seed 4 stalled on the way.
+    # MobileNet (no success): seed 1 ends stalled, the others do not stall.
+    episodes["stalled"] = [False, False, True, True, True, False, False, False]
+    episodes["ends_stalled"] = [False, False, True, False, True, False, False, False]
+    episodes["collisions_recovered"] = [1, 1, 0, 1, 0, 1, 2, 0]
+    episodes["recovery_time_s"] = [0.5, 1.5, np.nan, 1.0, np.nan, 2.0, 3.0, np.nan]
+    summary = summarise(episodes, seed=0, bootstrap_samples=20, **STATISTICS)
+    flynn, mobilenet = summary.iloc[0], summary.iloc[1]
+    assert flynn["stalled_share"] == 0.5 and flynn["failures_ending_stalled_share"] == 0.5
+    assert flynn["collisions_recovered_share"] == 3 / 4
+    assert flynn["recovery_time_mean"] == pytest.approx(1.0)
+    assert mobilenet["stalled_share"] == 0.25 and mobilenet["failures_ending_stalled_share"] == 0.25
+    assert mobilenet["collisions_recovered_share"] == 3 / 8
+    assert mobilenet["recovery_time_mean"] == pytest.approx(2.5)
+    # Not in the paper-layout table.
+    latex = render_latex(summary, caption="cap", near_zero_success=0.05, significance=0.05)
+    header = next(line for line in latex.splitlines() if line.startswith(r"\textbf{Condition}"))
+    assert header.count("&") == 7 and "recover" not in latex.lower()  # the paper's 6 columns
+    # Episodes without the columns (older files) give none of them.
+    assert "stalled_share" not in summarise(
+        _episodes({("checker", "flynn"): (2, 1)}), seed=0, bootstrap_samples=20, **STATISTICS
+    )
+
+
 def test_the_performance_figure_sets_a_control_apart_after_the_papers_models():
     plan = {("checker", m): (2, 1) for m in ("rewired", "mobilenet", "flynn")}
     summary = summarise(_episodes(plan), seed=0, bootstrap_samples=20, **STATISTICS)

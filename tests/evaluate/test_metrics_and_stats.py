@@ -9,7 +9,14 @@ from scipy import stats
 
 from flynn.env import arena
 from flynn.env.optimal_path import shortest_path_length
-from flynn.evaluate.metrics import collision_count, collision_events, episode_metrics, spl
+from flynn.evaluate.metrics import (
+    collision_count,
+    collision_events,
+    episode_metrics,
+    spl,
+    stall_and_recovery,
+    stall_runs,
+)
 from flynn.evaluate.settings import evaluation_settings
 from flynn.evaluate.stats import (
     bootstrap_mean_interval,
@@ -34,6 +41,8 @@ def _steps(touch_steps, length=60):
             "x": np.linspace(0, 1, length),
             "y": np.zeros(length),
             "yaw": np.zeros(length),
+            "command_left": np.ones(length),
+            "command_right": np.ones(length),
             "collision_left": touch[:, 0],
             "collision_right": touch[:, 1],
             # Closing in on something, touching it (-2 mm) at the last step.
@@ -83,6 +92,56 @@ def test_episode_metrics_of_a_hand_made_episode():
     failed = episode_metrics(7, False, _steps([], length=600), path_length=3.0, merge_gap=10)
     assert failed["spl"] == 0.0 and failed["duration_s"] == pytest.approx(12.0)
     assert failed["first_collision_step"] == -1
+
+
+def _drive(points, command=(1.0, 1.0), touch_steps=()):
+    """A scripted trajectory frame through ``points`` (T, 2), one pose per step."""
+    points = np.asarray(points, dtype=float)
+    frame = _steps(touch_steps, length=len(points))
+    frame["x"], frame["y"] = points[:, 0], points[:, 1]
+    frame["command_left"], frame["command_right"] = command
+    return frame
+
+
+def test_a_robot_parked_against_an_obstacle_is_stalled_and_never_recovers():
+    # 20 steps driving in at 2 cm a step, a contact, then 80 steps pushing without moving.
+    path = [(0.02 * k, 0.0) for k in range(20)] + [(0.4, 0.0)] * 80
+    frame = _drive(path, touch_steps=[(20, 0), (50, 0), (90, 1)])
+    assert stall_runs(frame).tolist() == [[20, 99]]
+    row = stall_and_recovery(frame, merge_gap=10)
+    assert row["stalled"] and row["ends_stalled"]
+    assert row["collisions_recovered"] == 0 and math.isnan(row["recovery_time_s"])
+    # 49 steps stuck is not yet a stall; the authors' 50 are.
+    assert stall_runs(_drive([(0.0, 0.0)] * 50)).tolist() == []
+    assert stall_runs(_drive([(0.0, 0.0)] * 51)).tolist() == [[0, 50]]
+    # Turning on the spot asks for no linear speed: no stall.
+    assert stall_runs(_drive([(0.0, 0.0)] * 80, command=(-1.0, 1.0))).tolist() == []
+
+
+def test_a_robot_that_backs_up_and_drives_around_recovers():
+    contact = [(0.02 * k, 0.0) for k in range(11)]  # reaches (0.2, 0) at step 10
+    back = [(0.2 - 0.02 * k, 0.0) for k in range(1, 16)]  # 0.3 m back over 15 steps
+    around = [(-0.1, 0.03 * k) for k in range(1, 31)]  # then sideways, 0.03 m a step
+    frame = _drive(contact + back + around, touch_steps=[(10, 0)])
+    row = stall_and_recovery(frame, merge_gap=10)
+    assert not row["stalled"] and not row["ends_stalled"]
+    assert row["collisions_recovered"] == 1
+    # The first pose 0.5 m from (0.2, 0): (-0.1, 0.03 k) with 0.09 + 0.0009 k^2 >= 0.25, k = 14.
+    assert row["recovery_time_s"] == pytest.approx((15 + 14) * arena.CONTROL_DT)
+    # A second contact before it got away: that event is not recovered, the next one is.
+    frame = _drive(contact + back + around, touch_steps=[(10, 0), (22, 1)])
+    assert stall_and_recovery(frame, merge_gap=10)["collisions_recovered"] == 1
+
+
+def test_a_robot_that_never_touches_has_nothing_to_recover():
+    row = stall_and_recovery(_drive([(0.02 * k, 0.0) for k in range(100)]), merge_gap=10)
+    assert row == {
+        "stalled": False,
+        "ends_stalled": False,
+        "collisions_recovered": 0,
+        "recovery_time_s": row["recovery_time_s"],
+    }
+    assert math.isnan(row["recovery_time_s"])
 
 
 def test_wilson_interval_matches_the_closed_form():

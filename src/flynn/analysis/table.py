@@ -111,6 +111,32 @@ def _collisions_failed_share(group: pd.DataFrame) -> float:
     return float(collisions[failed].sum() / total) if total > 0 else 0.0
 
 
+# Per-episode flags and counts of stalls and recoveries (flynn.evaluate.metrics), where the
+# episodes carry them: Table 1's companion columns in table1.csv, not in its paper layout.
+BEHAVIOUR_COLUMNS = ("stalled", "ends_stalled", "collisions_recovered", "recovery_time_s")
+
+
+def _behaviour(group: pd.DataFrame) -> dict[str, float]:
+    """Over ``group``'s episodes (every run's, pooled): the share that stalled, the share of
+    failures that ended stalled, the share of collisions recovered, and the mean time to
+    recover (s, over the episodes that recovered one); {} without the columns."""
+    if not set(BEHAVIOUR_COLUMNS) <= set(group.columns):
+        return {}
+    success = group["success"].to_numpy(dtype=bool)
+    ends = group["ends_stalled"].to_numpy(dtype=bool)[~success]
+    collisions = float(group["collisions"].sum())
+    times = group["recovery_time_s"].to_numpy(dtype=np.float64)
+    times = times[~np.isnan(times)]
+    return {
+        "stalled_share": float(group["stalled"].to_numpy(dtype=bool).mean()),
+        "failures_ending_stalled_share": float(ends.mean()) if ends.size else math.nan,
+        "collisions_recovered_share": (
+            float(group["collisions_recovered"].sum()) / collisions if collisions else math.nan
+        ),
+        "recovery_time_mean": float(times.mean()) if times.size else math.nan,
+    }
+
+
 def _vision_use(group: pd.DataFrame) -> float:
     """The cell's vision use (flynn.evaluate.metrics.vision_use); NaN for episode files
     written before the blind twin was measured."""
@@ -165,6 +191,7 @@ def summarise(
                     values, rng, bootstrap_samples, confidence
                 )
             row["collisions_failed_share"] = _collisions_failed_share(group)
+            row.update(_behaviour(group))
             row["vision_use"] = _vision_use(group)
             row.update(_paired_test(reference, group, model, significance))
             rows.append(row)
@@ -297,6 +324,7 @@ def _summarise_over_runs(
                     values, included, rng, bootstrap_samples, confidence
                 )
             row["collisions_failed_share"] = _collisions_failed_share(group)
+            row.update(_behaviour(group))
             # The mean over runs of each run's vision use, and its spread.
             run_vision = own["vision_use"].to_numpy(np.float64)
             run_vision = run_vision[~np.isnan(run_vision)]

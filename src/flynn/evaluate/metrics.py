@@ -20,7 +20,22 @@ EPISODE_COLUMNS = (
     "collisions",
     "first_collision_step",
     "min_clearance",
+    # Beyond the paper: what its explanations of the collision counts rest on (stall_and_recovery).
+    "stalled",
+    "ends_stalled",
+    "collisions_recovered",
+    "recovery_time_s",
 )
+# A stall is the authors' rule for ending an episode early (docs/sources.md#c10): the robot
+# moves less than 2 mm in each of 50 consecutive steps while its command asks for a linear speed
+# above 0.05 of theirs (0.05 / 0.7 of this project's wheel unit, 0.089 m/s).
+STALL_STEPS = 50
+STALL_MOVE = 0.002  # m per step
+STALL_COMMAND = 0.05 / 0.7  # mean wheel command (1 = 1.25 m/s)
+# A collision is recovered when the robot gets this far from where the contact began before
+# the next contact or the episode's end: a robot's length and more, so a bounce or a pivot on
+# the spot is not one.
+RECOVERY_DISTANCE = 0.5  # m
 # Beside them, from the policy's blind twin (flynn.lockstep.run_policy_alone): per step, the
 # mean over the wheels of |command - the command with both eyes blanked| and of |command|.
 VISION_COLUMNS = ("vision_change", "command_magnitude")
@@ -49,6 +64,47 @@ def collision_events(touch: np.ndarray, merge_gap: int) -> np.ndarray:
         return hit
     starts = np.concatenate([[True], np.diff(hit) >= merge_gap])
     return hit[starts]
+
+
+def stall_runs(steps: pd.DataFrame) -> np.ndarray:
+    """(K, 2) [first, end) step ranges of the stalls in a trajectory frame (columns x, y,
+    command_left, command_right): at least STALL_STEPS consecutive steps that each move the
+    robot less than STALL_MOVE while the mean wheel command exceeds STALL_COMMAND in size. A
+    step's move is to the next step's pose, so the last step has none and never counts."""
+    xy = steps[["x", "y"]].to_numpy(dtype=np.float64)
+    command = steps[["command_left", "command_right"]].to_numpy(dtype=np.float64).mean(axis=1)
+    moved = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(0)
+    stuck = (moved < STALL_MOVE) & (np.abs(command[:-1]) > STALL_COMMAND)
+    edges = np.diff(np.concatenate([[0], stuck.astype(np.int8), [0]]))
+    first, end = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    long = end - first >= STALL_STEPS
+    return np.stack([first[long], end[long]], axis=1)
+
+
+def stall_and_recovery(steps: pd.DataFrame, merge_gap: int) -> dict[str, float | int | bool]:
+    """The episode's stalls (:func:`stall_runs`) and its recovered collisions.
+
+    ``stalled``: any stall; ``ends_stalled``: a stall runs into the last step that has a move
+    (the episode ended stuck); ``collisions_recovered``: collision events (:func:`collision_events`)
+    after which the robot gets RECOVERY_DISTANCE from where the event began before the next
+    event or the end; ``recovery_time_s``: their mean time to get that far (NaN with none)."""
+    runs = stall_runs(steps)
+    moves = max(len(steps) - 1, 0)
+    touch = steps[["collision_left", "collision_right"]].to_numpy(dtype=bool)
+    events = collision_events(touch, merge_gap)
+    xy = steps[["x", "y"]].to_numpy(dtype=np.float64)
+    times = []
+    for k, start in enumerate(events):
+        stop = events[k + 1] if k + 1 < len(events) else len(xy)
+        away = np.hypot(*(xy[start:stop] - xy[start]).T) >= RECOVERY_DISTANCE
+        if away.any():
+            times.append(int(np.argmax(away)) * arena.CONTROL_DT)
+    return {
+        "stalled": bool(len(runs)),
+        "ends_stalled": bool(len(runs)) and int(runs[-1, 1]) == moves,
+        "collisions_recovered": len(times),
+        "recovery_time_s": float(np.mean(times)) if times else float("nan"),
+    }
 
 
 def collision_count(steps: pd.DataFrame, merge_gap: int | None = None) -> int:
@@ -97,4 +153,5 @@ def episode_metrics(
         "first_collision_step": int(events[0]) if events.size else -1,
         # The env raises past arena.MAX_PENETRATION; this keeps the margin on record.
         "min_clearance": float(steps["clearance"].min()) if len(steps) else float("inf"),
+        **stall_and_recovery(steps, merge_gap),
     }
