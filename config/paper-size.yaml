@@ -39,4 +39,3 @@ dagger:
 evaluation:
   episodes: 2
   shards: 1
-  example_episodes: 2

@@ -48,6 +48,5 @@ evaluation:
     mobilenet: [checker]
   max_steps: 150
   bootstrap_samples: 200
-  example_episodes: 2
 analysis:
   bootstrap_samples: 20

@@ -406,10 +406,6 @@ def test_strings_from_the_command_line_are_read_by_the_schema_type(schema):
             r"'evaluation.shards' and 'evaluation.episodes'",
         ),
         (
-            {"evaluation": {"episodes": 2, "example_episodes": 3}},
-            r"'evaluation.example_episodes' and 'evaluation.episodes'",
-        ),
-        (
             {"evaluation": {"conditions": ["checker"], "state_conditions": ["checker", "blind"]}},
             r"'evaluation.state_conditions' and 'evaluation.conditions': blind not evaluated",
         ),

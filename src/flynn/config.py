@@ -204,12 +204,6 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
                 f"{shards} shards of {episodes} episodes leave a shard with none (each holds "
                 f"ceil(episodes / shards); expected at most {fits} shards)"
             )
-    if evaluation["example_episodes"] > evaluation["episodes"]:
-        problems.append(
-            "config keys 'evaluation.example_episodes' and 'evaluation.episodes': "
-            f"{evaluation['example_episodes']} example layouts drawn from {evaluation['episodes']} "
-            "episodes (expected at most as many as there are episodes)"
-        )
     extra = [c for c in evaluation["state_conditions"] if c not in evaluation["conditions"]]
     if extra:
         problems.append(

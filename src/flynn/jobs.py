@@ -42,7 +42,6 @@ _EVALUATION = tuple(
         "significance",
         "dagger_near_zero_success",
         "no_vision_use_below",
-        "example_episodes",
         "state_stride",
         "state_conditions",
     )

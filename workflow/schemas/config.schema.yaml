@@ -720,11 +720,6 @@ properties:
           Vision use (table1.csv's vision_use: mean change of the command when both eyes are
           blanked, over the mean command) on the checkerboard below which Table 1's caption
           says that a model does not use vision.
-      example_episodes:
-        type: integer
-        minimum: 1
-        default: 3
-        description: Layouts drawn in each example-trajectory figure (Figs. 4, 5, 7).
       connectome_gpus:
         type: integer
         minimum: 0

@@ -210,11 +210,12 @@ def _steps_of(trajectories: pd.DataFrame, **match: Any) -> pd.DataFrame:
 
 def trajectory_grid(
     trajectories: pd.DataFrame,
-    panels: Sequence[tuple[int, str, Sequence[tuple[str, dict[str, Any], str]]]],
+    panels: Sequence[tuple[int | None, str, Sequence[tuple[str, dict[str, Any], str]]]],
     columns: int,
 ) -> plt.Figure:
     """Top views in a grid. Each panel: (layout seed, title, [(label, match, colour)]), where
-    ``match`` selects a trajectory by column values (e.g. model, condition, seed).
+    ``match`` selects a trajectory by column values (e.g. model, condition, seed); a seed of
+    None is a panel that says there is no such episode.
 
     trajectories: per-step rows (model, condition, seed, step, x, y, collision_left/right)."""
     rows = -(-len(panels) // columns)
@@ -222,6 +223,11 @@ def trajectory_grid(
     for ax in axes.flat[len(panels) :]:
         ax.axis("off")
     for ax, (seed, title, runs) in zip(list(axes.flat)[: len(panels)], panels, strict=True):
+        if seed is None:  # a case the run does not have: said, not drawn
+            ax.axis("off")
+            ax.set_title(title, fontsize=8)
+            ax.text(0.5, 0.5, "none in this run", ha="center", va="center", fontsize=9)
+            continue
         draw_arena(ax, arena.sample_layout(seed))
         for label, match, colour in runs:
             steps = _steps_of(trajectories, seed=seed, **match)

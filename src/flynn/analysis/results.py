@@ -397,6 +397,31 @@ def _first_seeds(episodes: pd.DataFrame, count: int, prefer: pd.Series | None = 
     return [int(s) for s in seeds[:count]]
 
 
+# Fig. 4's three cases, as the paper's panels (a)-(c) show them: a success without a collision,
+# a success after exactly one collision (the Z-shaped recovery), a failure with several.
+FIG4_CASES = {
+    "success, no collision": lambda success, collisions: success & (collisions == 0),
+    "success after one collision": lambda success, collisions: success & (collisions == 1),
+    "failure, 2 or more collisions": lambda success, collisions: ~success & (collisions >= 2),
+}
+
+
+def fig4_cases(episodes: pd.DataFrame) -> dict[str, tuple[int | None, int]]:
+    """{case: (the lowest layout seed of FLYNN's checkerboard episodes in that case, or None;
+    how many episodes are in it)} over the first training run's episodes (the one filmed)."""
+    mine = episodes[(episodes["model"] == REFERENCE_MODEL) & (episodes["condition"] == "checker")]
+    if "training_seed" in mine and not mine.empty:
+        mine = mine[mine["training_seed"] == mine["training_seed"].min()]
+    success = mine["success"].to_numpy(dtype=bool)
+    collisions = mine["collisions"].to_numpy(dtype=np.int64)
+    seeds = mine["seed"].to_numpy(dtype=np.int64)
+    found = {}
+    for case, rule in FIG4_CASES.items():
+        matching = np.sort(seeds[rule(success, collisions)])
+        found[case] = (int(matching[0]) if matching.size else None, int(matching.size))
+    return found
+
+
 def _choose(episodes: pd.DataFrame, model: str, condition: str, count: int) -> list[int]:
     """Layouts for an example figure: where ``model`` succeeded under ``condition`` first."""
     mine = episodes[(episodes["model"] == model) & (episodes["condition"] == condition)]
@@ -413,25 +438,28 @@ def build_trajectory_figures(
     outputs: Mapping[str, tuple[str | Path, str | Path]],
 ) -> dict[str, list[int]]:
     """Figs. 4, 5 and 7 (keys ``flynn``, ``realistic``, ``vision_loss`` of ``outputs``: (pdf,
-    png)). Layouts: the lowest seeds where FLYNN succeeded under the figure's condition
-    (checker; realistic; blind), then the lowest others. Returns the seeds drawn."""
+    png)). Fig. 4: the paper's three cases (:func:`fig4_cases`), a panel saying so where a case
+    did not occur. Figs. 5 and 7: the lowest seed where FLYNN succeeded under the figure's
+    condition (realistic; blind), else the lowest. Returns the seeds drawn (None: none)."""
     episodes = read_frames(episode_files)
     paths = read_frames(trajectory_files)
     models = ordered(episodes["model"], MODEL_LABELS)
     colours = figures.CONDITION_COLOURS
     chosen: dict[str, list[int]] = {}
 
-    seeds = _choose(episodes, REFERENCE_MODEL, "checker", settings.example_episodes)
-    chosen["flynn"] = seeds
+    cases = fig4_cases(episodes)
+    chosen["flynn"] = [seed for seed, _ in cases.values()]
     panels = [
         (
-            s,
-            f"FLYNN, checkerboard, layout {s}",
+            seed,
+            f"FLYNN, checkerboard: {case}, layout {seed}"
+            if seed is not None
+            else f"FLYNN, checkerboard: {case}: none in this run",
             [("FLYNN", {"model": "flynn", "condition": "checker"}, colours["checker"])],
         )
-        for s in seeds
+        for case, (seed, _) in cases.items()
     ]
-    _save_grid(paths, panels, min(len(panels), 3), outputs["flynn"], stamp, "FLYNN Fig. 4")
+    _save_grid(paths, panels, len(panels), outputs["flynn"], stamp, "FLYNN Fig. 4")
 
     seeds = _choose(episodes, REFERENCE_MODEL, "realistic", 1)
     chosen["realistic"] = seeds

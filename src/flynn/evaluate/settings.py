@@ -16,7 +16,6 @@ _STATISTICS_KEYS = (
     "significance",
     "dagger_near_zero_success",
     "no_vision_use_below",
-    "example_episodes",
 )
 
 
@@ -43,7 +42,6 @@ class EvaluationSettings:
     near_zero_success: float | None = field(
         default=None, metadata={"key": "dagger_near_zero_success"}
     )
-    example_episodes: int | None = None
     no_vision_use_below: float | None = None
 
     def state_stride_for(self, condition: str) -> int:
