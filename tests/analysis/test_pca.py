@@ -208,3 +208,28 @@ def test_the_rewired_control_has_letter_only_macros_and_its_label_in_the_table()
     text = pca.summary_latex([_summary("rewired", 0, 2.0, 1.9, 0.98, 0.9)])
     assert r"\providecommand{\pcaRewiredFlyBF}{2.00}" in text
     assert "Rewired fly & 2.00 [1.90, 2.10]" in text
+
+
+def test_fig8_draws_bl_plus_br_dashed_from_the_blind_peak():
+    import matplotlib.pyplot as plt
+
+    from flynn.analysis import figures
+
+    grid = np.linspace(-3, 3, 5)
+    arrays = {"grid_x": grid, "grid_y": grid, "explained_variance_ratio": np.array([0.5, 0.2])}
+    peaks = {"blind": (0.0, 0.0), "left_eye": (1.0, 0.5), "right_eye": (0.5, 1.0)}
+    peaks["checker"] = (1.4, 1.6)
+    for condition, peak in peaks.items():
+        arrays[f"{condition}_peak"] = np.array(peak)
+        centre = np.array(peak)[:, None, None]
+        mesh = np.stack(np.meshgrid(grid, grid))
+        arrays[f"{condition}_density"] = np.exp(-((mesh - centre) ** 2).sum(axis=0))
+    fig = figures.pca_figure([("FLYNN", arrays)])
+    (ax,) = fig.axes
+    arrows = [(a.xy, a.xyann, a.arrow_patch.get_linestyle()) for a in ax.texts]
+    assert len(arrows) == 4  # BL, BR, BF and their sum
+    tip, tail, style = arrows[-1]
+    assert np.allclose(tip, (1.5, 1.5)) and np.allclose(tail, (0.0, 0.0))  # L + R - B
+    assert style == "--" and all(s != "--" for _, _, s in arrows[:3])
+    assert "BL + BR" in [text.get_text() for text in ax.get_legend().get_texts()]
+    plt.close(fig)

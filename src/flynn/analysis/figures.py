@@ -262,7 +262,8 @@ def arena_figure(
 
 def pca_figure(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]]) -> plt.Figure:
     """Fig. 8: per model, KDE contours of PC1-PC2 per vision condition (6 levels) with the
-    arrows from the blind peak B to the left-only, right-only and full-vision peaks.
+    arrows from the blind peak B to the left-only, right-only and full-vision peaks, and BL +
+    BR dashed from B (where it ends near F, the vision-loss states superpose).
 
     panels: (title, arrays of :func:`flynn.analysis.pca.analyse`)."""
     labels = {
@@ -289,6 +290,15 @@ def pca_figure(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]]) -> plt.Fi
                 xytext=blind,
                 arrowprops={"arrowstyle": "-|>", "color": CONDITION_COLOURS[condition], "lw": 1.6},
             )
+        # The paper's point: BF is about BL + BR. The sum, dashed, from the same blind peak.
+        total = arrays["left_eye_peak"] + arrays["right_eye_peak"] - blind
+        ax.annotate(
+            "",
+            xy=total,
+            xytext=blind,
+            arrowprops={"arrowstyle": "-|>", "color": "0.2", "lw": 1.4, "linestyle": "--"},
+        )
+        ax.plot([], [], color="0.2", linestyle="--", label="BL + BR")
         variance = 100 * arrays["explained_variance_ratio"]
         ax.set_xlabel(f"PC1 ({variance[0]:.1f} % variance)")
         ax.set_ylabel(f"PC2 ({variance[1]:.1f} % variance)" if len(variance) > 1 else "PC2")
