@@ -161,6 +161,14 @@ def test_outputs_json_npz_figure_and_latex(tmp_path):
     text = tex.read_text()
     cosine = summary["superposition"]["cosine"]
     assert rf"\providecommand{{\pcaFLYNNCosine}}{{{cosine:.4f}}}" in text
+    # Beyond the paper's four: the norm ratio and the full-blind overlap, with intervals.
+    ratio = summary["superposition"]["BL_plus_BR_norm"] / summary["superposition"]["BF_norm"]
+    assert rf"\providecommand{{\pcaFLYNNRatio}}{{{ratio:.3f}}}" in text
+    overlap = summary["distinctness"]["overlap"]["checker|blind"]
+    assert rf"\providecommand{{\pcaFLYNNOverlapBF}}{{{overlap:.2f}}}" in text
+    low, high = summary["distinctness"]["intervals"]["overlap"]["checker|blind"]
+    assert f"{overlap:.2f} [{low:.2f}, {high:.2f}]" in text
+    assert set(summary["distinctness"]["entropy"]) == {"checker", "left_eye", "right_eye", "blind"}
     assert r"\pcaSmallWorldNetBF" in text and r"\begin{tabular}" in text
     assert text.startswith("% flynn PCA summary; commit abc")
 
@@ -233,3 +241,45 @@ def test_fig8_draws_bl_plus_br_dashed_from_the_blind_peak():
     assert style == "--" and all(s != "--" for _, _, s in arrows[:3])
     assert "BL + BR" in [text.get_text() for text in ax.get_legend().get_texts()]
     plt.close(fig)
+
+
+def test_distinctness_tells_one_distribution_from_two_far_apart():
+    rng = np.random.default_rng(0)
+    same = rng.normal(size=(2000, 2))
+    points = {
+        "checker": same,
+        "left_eye": rng.normal(size=(2000, 2)),  # the same distribution, other draws
+        "right_eye": rng.normal(size=(2000, 2)) + np.array([12.0, 0.0]),  # far away
+        "blind": 0.5 * rng.normal(size=(2000, 2)),  # narrower, inside the first
+    }
+    result = pca.distinctness(points, (-6.0, 16.0, -6.0, 6.0))
+    overlap, entropy = result["overlap"], result["entropy"]
+    assert set(overlap) == {
+        "checker|left_eye", "checker|right_eye", "checker|blind",
+        "left_eye|right_eye", "left_eye|blind", "right_eye|blind",
+    }  # fmt: skip
+    assert overlap["checker|left_eye"] > 0.97 and overlap["checker|right_eye"] < 1e-3
+    assert 0.6 < overlap["checker|blind"] < 0.97
+    # N(0, I) in 2-D has entropy log(2 pi e) = 2.84 nats; the KDE's bandwidth widens it a bit.
+    assert 2.84 < entropy["checker"] < 3.1
+    assert entropy["blind"] < entropy["checker"] - 1.0  # half the width: log 4 = 1.39 less
+
+
+def test_distinctness_intervals_cover_the_estimate_and_repeat_with_the_seed():
+    rng = np.random.default_rng(1)
+    rows = []
+    for condition, shift in (("checker", 0.0), ("left_eye", 1.0), ("right_eye", 2.0)):
+        for seed in range(8):
+            for xy in rng.normal(size=(30, 2)) + shift:
+                rows.append({"condition": condition, "seed": seed, "pc1": xy[0], "pc2": xy[1]})
+    scores = pd.DataFrame(rows)
+    bounds = (-4.0, 6.0, -4.0, 4.0)
+    points = {c: g[["pc1", "pc2"]].to_numpy() for c, g in scores.groupby("condition")}
+    estimate = pca.distinctness(points, bounds)
+    first = pca.bootstrap_distinctness(scores, bounds, np.random.default_rng(5), 40, 0.9)
+    again = pca.bootstrap_distinctness(scores, bounds, np.random.default_rng(5), 40, 0.9)
+    assert first == again
+    for kind in ("overlap", "entropy"):
+        for key, (low, high) in first[kind].items():
+            assert low <= estimate[kind][key] <= high, (kind, key)
+    assert first["overlap"]["checker|right_eye"][1] < first["overlap"]["checker|left_eye"][0]

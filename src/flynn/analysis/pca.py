@@ -197,6 +197,75 @@ def superposition(peaks: Mapping[str, np.ndarray]) -> dict[str, float]:
     }
 
 
+# The grid the distributions' overlap and entropy are integrated on: coarse, as their bootstrap
+# evaluates four KDEs on it per draw; the figure's grid is finer.
+DISTINCTNESS_GRID = 48
+
+
+def distinctness(
+    points: Mapping[str, np.ndarray], bounds: tuple[float, float, float, float]
+) -> dict[str, dict[str, float]]:
+    """How distinct the conditions' PC1-PC2 distributions are: ``overlap`` per pair "a|b",
+    the Bhattacharyya coefficient of their KDEs (sum of sqrt(p_a p_b) dA: 1 for the same
+    distribution, 0 for disjoint ones), and ``entropy`` per condition, the differential
+    entropy -sum(p log p) dA of its KDE (nats; lower: more concentrated). points: {condition:
+    (N, 2) PC1-PC2 scores}; each KDE is normalised on the common grid over ``bounds``."""
+    xs = np.linspace(bounds[0], bounds[1], DISTINCTNESS_GRID)
+    ys = np.linspace(bounds[2], bounds[3], DISTINCTNESS_GRID)
+    area = (xs[1] - xs[0]) * (ys[1] - ys[0])
+    grid = np.vstack([g.ravel() for g in np.meshgrid(xs, ys)])
+    densities = {}
+    for condition, xy in points.items():
+        density = stats.gaussian_kde(np.asarray(xy, dtype=np.float64).T)(grid)
+        densities[condition] = density / (density.sum() * area)
+    conditions = [c for c in VISION_STUDY if c in densities]
+    overlap = {
+        f"{a}|{b}": float(np.sqrt(densities[a] * densities[b]).sum() * area)
+        for i, a in enumerate(conditions)
+        for b in conditions[i + 1 :]
+    }
+    entropy = {}
+    for condition in conditions:
+        p = densities[condition]
+        positive = p > 0
+        entropy[condition] = float(-(p[positive] * np.log(p[positive])).sum() * area)
+    return {"overlap": overlap, "entropy": entropy}
+
+
+def bootstrap_distinctness(
+    scores: pd.DataFrame,
+    bounds: tuple[float, float, float, float],
+    rng: np.random.Generator,
+    samples: int,
+    confidence: float,
+) -> dict[str, dict[str, list[float]]]:
+    """Percentile intervals of :func:`distinctness` over episodes resampled with replacement
+    (the same episodes in every condition)."""
+    seeds = np.array(
+        sorted(set.intersection(*(set(g["seed"]) for _, g in scores.groupby("condition"))))
+    )
+    by_condition = {
+        condition: {seed: rows[["pc1", "pc2"]].to_numpy() for seed, rows in group.groupby("seed")}
+        for condition, group in scores.groupby("condition")
+    }
+    draws = []
+    for _ in range(samples):
+        chosen = rng.choice(seeds, size=len(seeds), replace=True)
+        points = {c: np.concatenate([rows[s] for s in chosen]) for c, rows in by_condition.items()}
+        draws.append(distinctness(points, bounds))
+    tail = (1 - confidence) / 2
+    return {
+        kind: {
+            key: [
+                float(np.quantile([d[kind][key] for d in draws], tail)),
+                float(np.quantile([d[kind][key] for d in draws], 1 - tail)),
+            ]
+            for key in draws[0][kind]
+        }
+        for kind in draws[0]
+    }
+
+
 def _peaks(scores: pd.DataFrame, columns: list[str]) -> dict[str, np.ndarray]:
     return {
         condition: kde_mode(group[columns].to_numpy())
@@ -295,6 +364,12 @@ def analyse(
         arrays["grid_x"], arrays["grid_y"] = xs, ys
         peaks_2d[condition] = peak.tolist()
         factors[condition] = factor
+    points_2d = {c: g[["pc1", "pc2"]].to_numpy() for c, g in scores.groupby("condition")}
+    distinct = distinctness(points_2d, bounds)
+    if bootstrap_samples:
+        distinct["intervals"] = bootstrap_distinctness(
+            scores, bounds, rng, bootstrap_samples, confidence
+        )
     summary = {
         "model": model,
         "units": int(sources[0].states.shape[1]),
@@ -318,6 +393,8 @@ def analyse(
         "peaks": {c: p.tolist() for c, p in peaks.items()},
         "superposition": result,
         "superposition_2d": superposition({c: np.asarray(p) for c, p in peaks_2d.items()}),
+        # Beyond the paper: its "distinct clusters" and "broad, overlapping distributions".
+        "distinctness": distinct,
         "bootstrap": {
             "samples": bootstrap_samples,
             "confidence": confidence,
@@ -338,27 +415,51 @@ def _interval(intervals: Mapping[str, Sequence[float]], key: str, digits: int) -
 MACRO_NAMES = {model.name: model.macro for model in roster.ROSTER}
 
 
+# The pair whose overlap the summary quotes: full vision against blindness, the two ends.
+OVERLAP_PAIR = f"{FULL}|{BLIND}"
+
+
 def _run_values(summary: Mapping[str, Any]) -> dict[str, float]:
-    """The four quoted numbers of one training run's analysis."""
+    """The quoted numbers of one training run's analysis: the paper's four, then the norm
+    ratio |BL+BR| / |BF| and the full-blind overlap (NaN in an analysis from before it)."""
     result = summary["superposition"]
+    overlap = summary.get("distinctness", {}).get("overlap", {}).get(OVERLAP_PAIR, float("nan"))
     return {
         "BF": result["BF_norm"],
         "BLBR": result["BL_plus_BR_norm"],
         "Cosine": result["cosine"],
         "Variance": 100 * summary["pca"]["explained_variance_total"],
+        "Ratio": (
+            result["BL_plus_BR_norm"] / result["BF_norm"] if result["BF_norm"] > 0 else float("nan")
+        ),
+        "OverlapBF": overlap,
     }
 
 
-DIGITS = {"BF": 2, "BLBR": 2, "Cosine": 4, "Variance": 1}
-INTERVAL_KEYS = {"BF": "BF_norm", "BLBR": "BL_plus_BR_norm", "Cosine": "cosine"}
+DIGITS = {"BF": 2, "BLBR": 2, "Cosine": 4, "Variance": 1, "Ratio": 3, "OverlapBF": 2}
+INTERVAL_KEYS = {
+    "BF": "BF_norm",
+    "BLBR": "BL_plus_BR_norm",
+    "Cosine": "cosine",
+    "Ratio": "norm_ratio",
+    "OverlapBF": "overlap_BF",
+}
+
+
+def _run_intervals(summary: Mapping[str, Any]) -> dict[str, list[float]]:
+    """One run's bootstrap intervals, the full-blind overlap's among them."""
+    intervals = dict(summary.get("bootstrap", {}).get("intervals", {}))
+    overlap = summary.get("distinctness", {}).get("intervals", {}).get("overlap", {})
+    if OVERLAP_PAIR in overlap:
+        intervals["overlap_BF"] = overlap[OVERLAP_PAIR]
+    return intervals
 
 
 def _over_runs(summaries: Sequence[Mapping[str, Any]]) -> tuple[dict[str, float], dict]:
     """(values, intervals) of one model: its run's, or with several training runs the mean
     over the runs and, in place of the bootstrap interval, the range across runs."""
     if len(summaries) == 1:
-        values = _run_values(summaries[0])
-        return values, summaries[0].get("bootstrap", {}).get("intervals", {})
+        return _run_values(summaries[0]), _run_intervals(summaries[0])
     per_run = [_run_values(s) for s in summaries]
     values = {key: float(np.mean([v[key] for v in per_run])) for key in DIGITS}
     ranges = {
@@ -399,7 +500,10 @@ def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> 
         rows.append(
             f"{label} & {values['BF']}{_interval(intervals, 'BF_norm', 2)} & "
             f"{values['BLBR']}{_interval(intervals, 'BL_plus_BR_norm', 2)} & "
-            f"{values['Cosine']}{_interval(intervals, 'cosine', 4)} & {values['Variance']} \\\\"
+            f"{values['Ratio']}{_interval(intervals, 'norm_ratio', 3)} & "
+            f"{values['Cosine']}{_interval(intervals, 'cosine', 4)} & "
+            f"{values['OverlapBF']}{_interval(intervals, 'overlap_BF', 2)} & "
+            f"{values['Variance']} \\\\"
         )
     if runs > 1:
         lines.append(
@@ -408,10 +512,10 @@ def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> 
     # The components the runs fitted: analysis.components, fewer where the states have fewer.
     fitted = "/".join(str(k) for k in sorted({int(s["pca"]["components"]) for s in summaries}))
     lines += [
-        r"\begin{tabular}{l c c c c}",
+        r"\begin{tabular}{l c c c c c c}",
         r"\toprule",
-        r"Model & $\vert\vec{BF}\vert$ & $\vert\vec{BL}+\vec{BR}\vert$ & cosine & "
-        rf"variance of {fitted or 'the'} PCs (\%) \\",
+        r"Model & $\vert\vec{BF}\vert$ & $\vert\vec{BL}+\vec{BR}\vert$ & ratio & cosine & "
+        rf"overlap F--B & variance of {fitted or 'the'} PCs (\%) \\",
         r"\midrule",
         *rows,
         r"\bottomrule",
