@@ -169,6 +169,9 @@ def test_outputs_json_npz_figure_and_latex(tmp_path):
     low, high = summary["distinctness"]["intervals"]["overlap"]["checker|blind"]
     assert f"{overlap:.2f} [{low:.2f}, {high:.2f}]" in text
     assert set(summary["distinctness"]["entropy"]) == {"checker", "left_eye", "right_eye", "blind"}
+    chance = summary["cosine_chance"]
+    assert chance["samples"] == 5 and 0 < chance["p_value"] <= 1
+    assert rf"\providecommand{{\pcaFLYNNCosineChance}}{{{chance['quantile_95']:.4f}}}" in text
     assert r"\pcaSmallWorldNetBF" in text and r"\begin{tabular}" in text
     assert text.startswith("% flynn PCA summary; commit abc")
 
@@ -283,3 +286,23 @@ def test_distinctness_intervals_cover_the_estimate_and_repeat_with_the_seed():
         for key, (low, high) in first[kind].items():
             assert low <= estimate[kind][key] <= high, (kind, key)
     assert first["overlap"]["checker|right_eye"][1] < first["overlap"]["checker|left_eye"][0]
+
+
+def test_the_cosines_chance_level_comes_from_shuffled_conditions():
+    rng = np.random.default_rng(2)
+    centres = {"blind": (0, 0), "left_eye": (3, 0), "right_eye": (0, 3), "checker": (3, 3)}
+    rows = []
+    for seed in range(10):
+        for condition, (x, y) in centres.items():
+            for point in rng.normal(scale=0.4, size=(25, 3)) + np.array([x, y, 0.0]):
+                rows.append({"condition": condition, "seed": seed, "pc1": point[0],
+                             "pc2": point[1], "pc3": point[2]})  # fmt: skip
+    scores = pd.DataFrame(rows)
+    columns = ["pc1", "pc2", "pc3"]
+    observed = pca.superposition(pca._peaks(scores, columns))["cosine"]
+    assert observed > 0.99  # BF = BL + BR by construction
+    chance = pca.cosine_chance(scores, columns, np.random.default_rng(3), 30, observed)
+    assert chance["samples"] == 30 and chance["quantile_95"] < observed
+    assert chance["p_value"] <= 0.2
+    # Every null cosine is at least -1: the smallest cosine has p = 1.
+    assert pca.cosine_chance(scores, columns, np.random.default_rng(3), 5, -1.0)["p_value"] == 1.0

@@ -197,6 +197,43 @@ def superposition(peaks: Mapping[str, np.ndarray]) -> dict[str, float]:
     }
 
 
+def cosine_chance(
+    scores: pd.DataFrame,
+    columns: list[str],
+    rng: np.random.Generator,
+    samples: int,
+    observed: float,
+) -> dict[str, float]:
+    """The cosine's chance level: the cosine of BF and BL + BR when each episode's four state
+    sets get the four condition labels in a random order (the pairing by episode kept, what
+    the condition did to the states destroyed), ``samples`` times. Returns the null's 95th
+    percentile and the share of null cosines at least ``observed`` (+1 smoothing: never 0)."""
+    by_episode = {
+        seed: {
+            condition: rows[columns].to_numpy() for condition, rows in group.groupby("condition")
+        }
+        for seed, group in scores.groupby("seed")
+    }
+    episodes = [sets for sets in by_episode.values() if set(sets) == set(VISION_STUDY)]
+    conditions = list(VISION_STUDY)
+    null = []
+    for _ in range(samples):
+        pooled: dict[str, list[np.ndarray]] = {c: [] for c in conditions}
+        for sets in episodes:
+            for condition, source in zip(conditions, rng.permutation(conditions), strict=True):
+                pooled[condition].append(sets[source])
+        peaks = {c: kde_mode(np.concatenate(parts)) for c, parts in pooled.items()}
+        null.append(superposition(peaks)["cosine"])
+    null = np.array([c for c in null if not np.isnan(c)])
+    if not null.size:
+        return {"samples": samples, "quantile_95": float("nan"), "p_value": float("nan")}
+    return {
+        "samples": samples,
+        "quantile_95": float(np.quantile(null, 0.95)),
+        "p_value": float((1 + (null >= observed).sum()) / (1 + null.size)),
+    }
+
+
 # The grid the distributions' overlap and entropy are integrated on: coarse, as their bootstrap
 # evaluates four KDEs on it per draw; the figure's grid is finer.
 DISTINCTNESS_GRID = 48
@@ -364,6 +401,11 @@ def analyse(
         arrays["grid_x"], arrays["grid_y"] = xs, ys
         peaks_2d[condition] = peak.tolist()
         factors[condition] = factor
+    chance = (
+        cosine_chance(scores, columns, rng, bootstrap_samples, result["cosine"])
+        if bootstrap_samples
+        else {}
+    )
     points_2d = {c: g[["pc1", "pc2"]].to_numpy() for c, g in scores.groupby("condition")}
     distinct = distinctness(points_2d, bounds)
     if bootstrap_samples:
@@ -393,8 +435,10 @@ def analyse(
         "peaks": {c: p.tolist() for c, p in peaks.items()},
         "superposition": result,
         "superposition_2d": superposition({c: np.asarray(p) for c, p in peaks_2d.items()}),
-        # Beyond the paper: its "distinct clusters" and "broad, overlapping distributions".
+        # Beyond the paper: its "distinct clusters" and "broad, overlapping distributions",
+        # and what cosine shuffled conditions give.
         "distinctness": distinct,
+        "cosine_chance": chance,
         "bootstrap": {
             "samples": bootstrap_samples,
             "confidence": confidence,
@@ -433,10 +477,19 @@ def _run_values(summary: Mapping[str, Any]) -> dict[str, float]:
             result["BL_plus_BR_norm"] / result["BF_norm"] if result["BF_norm"] > 0 else float("nan")
         ),
         "OverlapBF": overlap,
+        "CosineChance": summary.get("cosine_chance", {}).get("quantile_95", float("nan")),
     }
 
 
-DIGITS = {"BF": 2, "BLBR": 2, "Cosine": 4, "Variance": 1, "Ratio": 3, "OverlapBF": 2}
+DIGITS = {
+    "BF": 2,
+    "BLBR": 2,
+    "Cosine": 4,
+    "Variance": 1,
+    "Ratio": 3,
+    "OverlapBF": 2,
+    "CosineChance": 4,
+}
 INTERVAL_KEYS = {
     "BF": "BF_norm",
     "BLBR": "BL_plus_BR_norm",
@@ -502,6 +555,7 @@ def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> 
             f"{values['BLBR']}{_interval(intervals, 'BL_plus_BR_norm', 2)} & "
             f"{values['Ratio']}{_interval(intervals, 'norm_ratio', 3)} & "
             f"{values['Cosine']}{_interval(intervals, 'cosine', 4)} & "
+            f"{values['CosineChance']} & "
             f"{values['OverlapBF']}{_interval(intervals, 'overlap_BF', 2)} & "
             f"{values['Variance']} \\\\"
         )
@@ -512,9 +566,10 @@ def summary_latex(summaries: Sequence[Mapping[str, Any]], comment: str = "") -> 
     # The components the runs fitted: analysis.components, fewer where the states have fewer.
     fitted = "/".join(str(k) for k in sorted({int(s["pca"]["components"]) for s in summaries}))
     lines += [
-        r"\begin{tabular}{l c c c c c c}",
+        r"\begin{tabular}{l c c c c c c c}",
         r"\toprule",
         r"Model & $\vert\vec{BF}\vert$ & $\vert\vec{BL}+\vec{BR}\vert$ & ratio & cosine & "
+        r"chance (95\,\%) & "
         rf"overlap F--B & variance of {fitted or 'the'} PCs (\%) \\",
         r"\midrule",
         *rows,
