@@ -234,10 +234,10 @@ def cmd_expert_eval(args: argparse.Namespace) -> int:
     if args.noise < 0:
         raise InputError(f"--noise {args.noise:g}: expected an amplitude of 0 or more")
     if args.noise:
-        from flynn import config
+        from flynn.config import schema_defaults
         from flynn.evaluate.expert_episode import SteeringNoise
 
-        dagger = config.resolve({}, config.load_schema())["dagger"]
+        dagger = schema_defaults()["dagger"]
         noise = SteeringNoise(args.noise, dagger["noise_hold_steps"], dagger["noise_period_steps"])
     summary = evaluate_expert(
         seeds,

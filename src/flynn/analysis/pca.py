@@ -269,6 +269,29 @@ def distinctness(
     return {"overlap": overlap, "entropy": entropy}
 
 
+def _resampled_episodes(
+    scores: pd.DataFrame, columns: list[str], rng: np.random.Generator, samples: int
+) -> Iterator[dict[str, np.ndarray]]:
+    """``samples`` bootstrap draws of the episodes every condition has, with replacement and
+    the same episodes in every condition: per draw, {condition: the drawn episodes' rows of
+    ``columns``}."""
+    seeds = np.array(
+        sorted(set.intersection(*(set(g["seed"]) for _, g in scores.groupby("condition"))))
+    )
+    by_condition = {
+        condition: {seed: rows[columns].to_numpy() for seed, rows in group.groupby("seed")}
+        for condition, group in scores.groupby("condition")
+    }
+    for _ in range(samples):
+        chosen = rng.choice(seeds, size=len(seeds), replace=True)
+        yield {c: np.concatenate([rows[s] for s in chosen]) for c, rows in by_condition.items()}
+
+
+def _percentile_interval(values: Sequence[float], confidence: float) -> list[float]:
+    tail = (1 - confidence) / 2
+    return [float(np.quantile(values, tail)), float(np.quantile(values, 1 - tail))]
+
+
 def bootstrap_distinctness(
     scores: pd.DataFrame,
     bounds: tuple[float, float, float, float],
@@ -278,25 +301,13 @@ def bootstrap_distinctness(
 ) -> dict[str, dict[str, list[float]]]:
     """Percentile intervals of :func:`distinctness` over episodes resampled with replacement
     (the same episodes in every condition)."""
-    seeds = np.array(
-        sorted(set.intersection(*(set(g["seed"]) for _, g in scores.groupby("condition"))))
-    )
-    by_condition = {
-        condition: {seed: rows[["pc1", "pc2"]].to_numpy() for seed, rows in group.groupby("seed")}
-        for condition, group in scores.groupby("condition")
-    }
-    draws = []
-    for _ in range(samples):
-        chosen = rng.choice(seeds, size=len(seeds), replace=True)
-        points = {c: np.concatenate([rows[s] for s in chosen]) for c, rows in by_condition.items()}
-        draws.append(distinctness(points, bounds))
-    tail = (1 - confidence) / 2
+    draws = [
+        distinctness(points, bounds)
+        for points in _resampled_episodes(scores, ["pc1", "pc2"], rng, samples)
+    ]
     return {
         kind: {
-            key: [
-                float(np.quantile([d[kind][key] for d in draws], tail)),
-                float(np.quantile([d[kind][key] for d in draws], 1 - tail)),
-            ]
+            key: _percentile_interval([d[kind][key] for d in draws], confidence)
             for key in draws[0][kind]
         }
         for kind in draws[0]
@@ -319,29 +330,11 @@ def bootstrap_superposition(
 ) -> dict[str, list[float]]:
     """Percentile intervals of :func:`superposition` over episodes resampled with replacement
     (the same resampled episodes in all four conditions)."""
-    seeds = np.array(
-        sorted(set.intersection(*(set(g["seed"]) for _, g in scores.groupby("condition"))))
-    )
-    by_condition = {
-        condition: {seed: rows[columns].to_numpy() for seed, rows in group.groupby("seed")}
-        for condition, group in scores.groupby("condition")
-    }
-    draws = []
-    for _ in range(samples):
-        chosen = rng.choice(seeds, size=len(seeds), replace=True)
-        peaks = {
-            condition: kde_mode(np.concatenate([rows[s] for s in chosen]))
-            for condition, rows in by_condition.items()
-        }
-        draws.append(superposition(peaks))
-    tail = (1 - confidence) / 2
-    return {
-        key: [
-            float(np.quantile([d[key] for d in draws], tail)),
-            float(np.quantile([d[key] for d in draws], 1 - tail)),
-        ]
-        for key in draws[0]
-    }
+    draws = [
+        superposition({condition: kde_mode(rows) for condition, rows in points.items()})
+        for points in _resampled_episodes(scores, columns, rng, samples)
+    ]
+    return {key: _percentile_interval([d[key] for d in draws], confidence) for key in draws[0]}
 
 
 def analyse(

@@ -119,7 +119,7 @@ def controls_caption(stamp: Mapping[str, Any], controls: Sequence[str]) -> str:
         "Controls beyond the paper beside FLYNN, on the same episodes and conditions as "
         "Table~\\ref{tab:performance}. "
         + "".join(CONTROL_SENTENCES[m] for m in ordered(controls, MODEL_LABELS))
-        + budget_sentence(stamp.get("budgets") or {}, ["flynn", *controls])
+        + budget_sentence(stamp.get("budgets") or {}, [REFERENCE_MODEL, *controls])
         + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}."
     )

@@ -490,7 +490,7 @@ def render_latex(
         ),
     )
     if not controls.empty:
-        beside = summary[summary["model"].isin(["flynn", *controls["model"].unique()])]
+        beside = summary[summary["model"].isin([REFERENCE_MODEL, *controls["model"].unique()])]
         lines += _table_lines(
             beside,
             {},
