@@ -125,7 +125,8 @@ def paper_hours(costs: dict) -> dict:
     hours = {}
     for model in dagger["models"]:
         # SmallWorldNet and the rewired wiring have FLYNN's size and sparsity: FLYNN's costs.
-        measured = "flynn" if model_family(model) == "connectome" else model
+        # A CNN's variant (no dropout) has its base model's costs.
+        measured = "flynn" if model_family(model) == "connectome" else roster.base_name(model)
         act_key = f"{measured}_act_per_episode_step_s"
         train_key = f"{measured}_train_chunk_s"
         steps = iterations * dagger["episodes_per_iteration"] * MEAN_STEPS
@@ -158,11 +159,13 @@ def paper_hours_from_run(run: dict) -> dict:
     per_rule = run["per_rule"]
     hours = {}
     for model in dagger["models"]:
-        mean_steps = run["pool"][model]["steps_per_episode"]
+        # A variant the run did not train costs what its base model did.
+        measured = model if model in run["pool"] else roster.base_name(model)
+        mean_steps = run["pool"][measured]["steps_per_episode"]
         settings = dagger_settings(paper, model)
-        collect = per_rule["collect_dagger"]["per_model"][model]["seconds_per_unit"]
-        train = per_rule["train_dagger"]["per_model"][model]["seconds_per_unit"]
-        evaluate = per_rule["evaluate_policy"]["per_model"][model]["seconds_per_unit"]
+        collect = per_rule["collect_dagger"]["per_model"][measured]["seconds_per_unit"]
+        train = per_rule["train_dagger"]["per_model"][measured]["seconds_per_unit"]
+        evaluate = per_rule["evaluate_policy"]["per_model"][measured]["seconds_per_unit"]
         iterations = dagger["iterations"]
         collected = iterations * dagger["episodes_per_iteration"] * mean_steps
         validated = iterations * dagger["validation_episodes"] * mean_steps

@@ -14,6 +14,9 @@ models:
   vision:
     pretrained: imagenet  # the authors' torchvision DEFAULT weights (stem re-initialised)
 dagger:
+  # The paper's four models, the rewired control, and the CNNs trained without camera dropout
+  # (the paper's statement that they then fail with one eye or none; results/controls.csv).
+  models: [flynn, smallworld, rewired, efficientnet, mobilenet, efficientnet-nodrop, mobilenet-nodrop]
   # The paper trains every model once. Independent training runs (Henderson et al. 2018;
   # Agarwal et al. 2021) put the spread over trainings into Table 1; five are the usual choice,
   # at five times the training and evaluation cost: training_seeds: [0, 1, 2, 3, 4]

@@ -138,7 +138,10 @@ def test_a_family_key_reruns_that_familys_models_only():
     assert changed_models(connectome) == {"flynn", "smallworld", "rewired"}
     assert _rules(connectome) == {"collect_dagger", "train_dagger"}
     vision = _changed_jobs({"models": {"vision": {"gru_hidden": 64}}})
-    assert changed_models(vision) == {"efficientnet", "mobilenet"}
+    # The CNNs trained without camera dropout are CNNs too.
+    assert changed_models(vision) == {
+        "efficientnet", "mobilenet", "efficientnet-nodrop", "mobilenet-nodrop"
+    }  # fmt: skip
     assert _rules(vision) == {"collect_dagger", "train_dagger", "evaluate_policy", "film_examples"}
 
 

@@ -157,8 +157,9 @@ def test_a_paper_preset_that_deviates_exits_1_naming_the_key(tmp_path, capsys):
     )
     captured = capsys.readouterr()
     assert code == 1
-    # Both CNNs train with dagger.vision, and the budgets may differ only by saying so.
-    assert "in 3 value(s)" in captured.err
+    # Both CNNs and their no-dropout variants train with dagger.vision, and the budgets may
+    # differ only by saying so.
+    assert "in 5 value(s)" in captured.err
     assert "first dagger.unequal_budgets" in captured.err
     row = next(line for line in captured.out.splitlines() if "efficientnet.train_steps" in line)
     assert "300" in row and "40" in row and "DEVIATES" in row

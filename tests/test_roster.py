@@ -25,7 +25,12 @@ def test_the_roster_keeps_the_order_that_seeds_the_weights():
     # A model's position seeds its initial weights (registry.build_policy): moving a row
     # would change every trained model, so new rows only ever go last.
     assert roster.names()[:5] == ("flynn", "smallworld", "efficientnet", "mobilenet", "rewired")
-    assert [roster.index(name) for name in roster.names()] == list(range(len(roster.ROSTER)))
+    # A variant starts from its base model's weights; every other row from its own position.
+    assert [roster.index(name) for name in roster.names()] == [
+        roster.names().index(model.variant_of) if model.variant_of else k
+        for k, model in enumerate(roster.ROSTER)
+    ]
+    assert roster.index("efficientnet-nodrop") == roster.index("efficientnet")
 
 
 def test_every_row_is_complete_and_consistent():
@@ -48,16 +53,24 @@ def test_every_row_is_complete_and_consistent():
 def test_the_lookups():
     assert roster.by_name("rewired").wiring == "rewired" and roster.family("mobilenet") == "vision"
     assert roster.connectome_models() == ("flynn", "smallworld", "rewired")
-    assert roster.vision_models() == ("efficientnet", "mobilenet")
-    assert roster.by_family() == ("flynn", "smallworld", "rewired", "efficientnet", "mobilenet")
+    nodrop = ("efficientnet-nodrop", "mobilenet-nodrop")
+    assert roster.vision_models() == ("efficientnet", "mobilenet", *nodrop)
+    assert roster.by_family() == (
+        "flynn", "smallworld", "rewired", "efficientnet", "mobilenet", *nodrop
+    )  # fmt: skip
+    assert roster.variants() == nodrop
+    assert roster.base_name("mobilenet-nodrop") == "mobilenet"
+    assert roster.base_name("rewired-draw1") == "rewired-draw1"
     assert roster.families() == ("connectome", "vision")
     assert roster.wirings() == ("fly", "smallworld", "rewired")
-    assert roster.table_order() == ("flynn", "efficientnet", "mobilenet", "smallworld", "rewired")
+    assert roster.table_order() == (
+        "flynn", "efficientnet", "mobilenet", "smallworld", "rewired", *nodrop
+    )  # fmt: skip
     with pytest.raises(FlynnError) as error:
         roster.by_name("resnet")
     assert str(error.value) == (
         "unknown model 'resnet' (expected one of flynn, smallworld, efficientnet, mobilenet, "
-        "rewired, or a null draw such as rewired-draw1)"
+        "rewired, efficientnet-nodrop, mobilenet-nodrop, or a null draw such as rewired-draw1)"
     )
     with pytest.raises(ValueError, match="unknown model 'resnet'"):
         config_module.model_family("resnet")
@@ -69,7 +82,7 @@ def test_what_reads_the_roster_lists_every_model():
     assert tuple(table.MODEL_LABELS) == roster.table_order()
     assert table.MODEL_LABELS["smallworld"] == "SmallWorldNet"
     assert set(runs.MODEL_COLOURS) == set(pca.MACRO_NAMES) == set(roster.names())
-    assert set(results.CONTROL_SENTENCES) == {"rewired"}
+    assert set(results.CONTROL_SENTENCES) == {"rewired", *roster.variants()}
     assert results.CONTROL_SENTENCES["rewired"].startswith("Rewired fly: a control beyond")
 
 

@@ -195,17 +195,23 @@ def null_wiring_job_config(
 def job_config(
     config: Mapping[str, Any], rule: str, wildcards: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
-    """The configuration a job of ``rule`` with ``wildcards`` reads (see the module doc)."""
+    """The configuration a job of ``rule`` with ``wildcards`` reads (see the module doc). A
+    named run's jobs also carry ``run`` (their tables and figures say which run made them); the
+    default run's carry none, so naming runs changed none of its jobs."""
     wildcards = wildcards or {}
     if rule == "make_null_wiring":
-        return null_wiring_job_config(config, str(wildcards["null_family"]), int(wildcards["draw"]))
-    if rule in ("collect_dagger", "train_dagger"):
-        return model_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
-    if rule in ("evaluate_policy", "film_examples"):
-        return evaluate_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
-    if rule not in RULE_KEYS:
+        own = null_wiring_job_config(config, str(wildcards["null_family"]), int(wildcards["draw"]))
+    elif rule in ("collect_dagger", "train_dagger"):
+        own = model_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
+    elif rule in ("evaluate_policy", "film_examples"):
+        own = evaluate_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
+    elif rule in RULE_KEYS:
+        own = subset(config, ("preset", "reproducibility", *RULE_KEYS[rule]))
+    else:
         raise KeyError(f"rule {rule!r} has no entry in flynn.jobs.RULE_KEYS")
-    return subset(config, ("preset", "reproducibility", *RULE_KEYS[rule]))
+    if config.get("run"):
+        own["run"] = config["run"]
+    return own
 
 
 def machine_memory_mb() -> int:

@@ -130,7 +130,39 @@ def load_protocol(path: str | Path | None = None) -> list[Entry]:
                 item["basis"],
             )
         )
-    return entries
+    return entries + _variant_entries(entries, path)
+
+
+def _variant_entries(entries: Sequence[Entry], path: Path) -> list[Entry]:
+    """A variant model's entries (roster.Model.variant_of): its base model's, but for the
+    fields it overrides, which the protocol must state itself (one-line error otherwise)."""
+    keys = {entry.key for entry in entries}
+    derived = []
+    for name in roster.variants():
+        model = roster.by_name(name)
+        base = f"dagger.{model.variant_of}."
+        if not any(key.startswith(base) for key in keys):  # a protocol without that model
+            continue
+        overridden = {field for field, _ in model.dagger_overrides}
+        missing = sorted(
+            f"dagger.{name}.{f}" for f in overridden if f"dagger.{name}.{f}" not in keys
+        )
+        if missing:
+            raise ConfigError(
+                f"{path}: {name} overrides {', '.join(sorted(overridden))}: expected protocol "
+                f"key(s) {', '.join(missing)}"
+            )
+        for entry in entries:
+            field = entry.key[len(base) :]
+            if entry.key.startswith(base) and field not in overridden:
+                derived.append(
+                    dataclasses.replace(
+                        entry,
+                        key=f"dagger.{name}.{field}",
+                        source=f"{entry.source} (as {model.variant_of})",
+                    )
+                )
+    return derived
 
 
 def _basis_problem(basis: Any, source: str) -> str | None:

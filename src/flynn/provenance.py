@@ -243,7 +243,8 @@ def remove_stale_sidecars(outputs: Iterable[str | Path]) -> None:
 
 def run_stamp(config: Mapping[str, Any], repo: str | Path | None = None) -> dict[str, str]:
     """What a figure or table carries about the run that made it: commit, the hash of the
-    configuration its job read (``config``, its params' subset), preset and connectome source."""
+    configuration its job read (``config``, its params' subset), preset, run name ("default"
+    for the default run) and connectome source."""
     from flynn.config import config_sha256  # flynn.config stays free of provenance imports
 
     state = git_state(Path(repo) if repo is not None else code_root())
@@ -254,6 +255,7 @@ def run_stamp(config: Mapping[str, Any], repo: str | Path | None = None) -> dict
         "commit": commit,
         "config_sha256": config_sha256(config),
         "preset": str(config.get("preset", "")),
+        "run": str(config.get("run") or "default"),
         "connectome_source": str(config.get("connectome", {}).get("source", "")),
     }
 
@@ -270,15 +272,27 @@ def figure_metadata(stamp: Mapping[str, str], title: str) -> dict[str, dict[str,
 
 
 def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> dict[str, Any]:
-    """Every sidecar under ``results`` whose file still exists, keyed by the file's path."""
+    """Every sidecar under ``results`` whose file still exists, keyed by the file's path, and
+    those of the files outside it they were made from (a named run's inputs from the default
+    run, flynn.variants), so that every file traces back to its raw data. The default run's
+    manifest leaves out the named runs under ``results/runs/``."""
     results = Path(results)
     skipped = {str(Path(p)) for p in exclude}
+    named_runs = results / "runs"
     files = {}
     for sidecar in sorted(results.rglob(f"*{SIDECAR_SUFFIX}")):
         data = Path(str(sidecar)[: -len(SIDECAR_SUFFIX)])
-        if str(data) in skipped or not data.is_file():
+        if str(data) in skipped or not data.is_file() or named_runs in data.parents:
             continue
         files[str(data)] = read_json(sidecar)
+    upstream = [p for record in files.values() for p in record.get("inputs") or {}]
+    while upstream:
+        path = upstream.pop()
+        if path in files or not Path(path).is_file() or not sidecar_path(path).is_file():
+            continue
+        files[path] = read_json(sidecar_path(path))
+        upstream += list(files[path].get("inputs") or {})
+    files = dict(sorted(files.items()))
     rules: dict[str, int] = {}
     tracked: dict[tuple[str, str], Mapping[str, Any]] = {}
     for record in files.values():

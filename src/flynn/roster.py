@@ -58,6 +58,11 @@ class Model:
     paper_parameters: str  # the paper's parameter count, beside ours (flynn models summary)
     costs: Costs
     caption_note: str = ""  # what Table 1's caption says of a model beyond the paper's
+    # A variant of another model: trained exactly as that one (its initial weights, layouts
+    # and training draws) but for ``dagger_overrides``, its family section's values it
+    # replaces (flynn.dagger.settings.dagger_settings applies them, the protocol checks them).
+    variant_of: str | None = None
+    dagger_overrides: tuple[tuple[str, object], ...] = ()
 
     @property
     def is_connectome(self) -> bool:
@@ -137,6 +142,41 @@ ROSTER: tuple[Model, ...] = (
             "trained as FLYNN."
         ),
     ),
+    # The paper's no-dropout CNNs (it states their vision-loss success, 0 %, and no table).
+    Model(
+        name="efficientnet-nodrop",
+        family=FAMILY_VISION,
+        wiring=None,
+        label="EfficientNet, no dropout",
+        table_rank=5,
+        colour="tab:cyan",
+        macro="efficientnetNoDrop",
+        paper_parameters="as EfficientNet",
+        costs=Costs(330, 375, 1_925, 4.26),
+        caption_note=(
+            "EfficientNet trained exactly as above but without camera dropout (the paper's "
+            "statement that it then fails with one eye or none)."
+        ),
+        variant_of="efficientnet",
+        dagger_overrides=(("camera_dropout", (0.0, 0.0, 0.0)),),
+    ),
+    Model(
+        name="mobilenet-nodrop",
+        family=FAMILY_VISION,
+        wiring=None,
+        label="MobileNet, no dropout",
+        table_rank=6,
+        colour="tab:olive",
+        macro="mobilenetNoDrop",
+        paper_parameters="as MobileNet",
+        costs=Costs(215, 320, 1_610, 2.37),
+        caption_note=(
+            "MobileNet trained exactly as above but without camera dropout (the paper's "
+            "statement that it then fails with one eye or none)."
+        ),
+        variant_of="mobilenet",
+        dagger_overrides=(("camera_dropout", (0.0, 0.0, 0.0)),),
+    ),
 )
 
 _BY_NAME = {model.name: model for model in ROSTER}
@@ -208,10 +248,24 @@ def by_name(name: str) -> Model:
 
 def index(name: str) -> int:
     """``name``'s position in the roster (part of the seed of its initial weights); a null
-    draw has FLYNN's, so it starts from FLYNN's initial weights wherever the shapes allow."""
+    draw has FLYNN's, so it starts from FLYNN's initial weights wherever the shapes allow, and
+    a variant its base model's."""
     if parse_null_draw(name) is not None:
         return ROSTER.index(_BY_NAME[NULL_BASE_MODEL])
-    return ROSTER.index(by_name(name))
+    return ROSTER.index(by_name(base_name(name)))
+
+
+def base_name(name: str) -> str:
+    """The model ``name`` is built and trained as: its base model for a variant (the same
+    backbone, initial weights and training draws, so that it differs in its overrides alone),
+    else itself."""
+    model = by_name(name)
+    return model.variant_of or model.name
+
+
+def variants() -> tuple[str, ...]:
+    """The models that are variants of another, in roster order."""
+    return tuple(model.name for model in ROSTER if model.variant_of)
 
 
 def family(name: str) -> str:

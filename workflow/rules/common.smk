@@ -1,6 +1,8 @@
 # Shared by the rule files (validated config, wildcard constraints, path helpers).
+import functools
 import os
 import re
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -13,6 +15,7 @@ import flynn.numerics
 import flynn.protocol
 import flynn.roster
 import flynn.tracking
+import flynn.variants
 from flynn.connectome.flywire import required_files
 from flynn.connectome.prepare import PAPER_V783
 from flynn.connectome.synthetic import FILE_NAMES as SYNTHETIC_FILES
@@ -54,7 +57,11 @@ PROTOCOL_DEVIATIONS = {
     "deliberate": [row.key for row in flynn.protocol.deliberate(_PROTOCOL_ROWS)],
 }
 
-RESULTS = "results"
+# This run's folder: results/ for the default run, results/runs/<run>/ for a named one
+# (flynn.variants), which reads the default run's files where they are exactly its own.
+RUN_NAME = config["run"]
+DEFAULT_RESULTS = flynn.variants.DEFAULT_RESULTS
+RESULTS = flynn.variants.results_folder(RUN_NAME)
 # MLflow (flynn.tracking): where the training and evaluation jobs log, passed as resources
 # (not params) so that where runs are logged never reruns a job. One experiment per
 # configuration, named by the hash of everything but the tracking section itself.
@@ -141,7 +148,7 @@ wildcard_constraints:
 
 def raw_fafb(name):
     """Path of one FAFB-format input file for the configured connectome source."""
-    return f"{RESULTS}/raw/{CONNECTOME['source']}/{name}"
+    return f"{raw_root()}/raw/{CONNECTOME['source']}/{name}"
 
 
 def log_path(rule_name, *parts):
@@ -160,7 +167,19 @@ def wiring_files(wildcards):
     wiring = flynn.roster.by_name(wildcards.model).wiring
     if wiring is None:
         return []
-    return expand(f"{RESULTS}/connectome/{wiring}/{{name}}", name=CONNECTOME_FILES)
+    return wiring_folder_files(wiring)
+
+
+def wiring_folder_files(wiring):
+    """The prepared files of ``wiring`` (fly, smallworld, rewired, <null family>/draw<k>)."""
+    return expand(
+        f"{wiring_root(wiring)}/connectome/{wiring}/{{name}}", name=CONNECTOME_FILES
+    )
+
+
+# torchvision's files, checked against their published (or first-recorded) sha256: one copy
+# for every run, the default's and the named ones' (the models read them from here).
+IMAGENET_FOLDER = f"{DEFAULT_RESULTS}/raw/imagenet"
 
 
 def backbone_weights(wildcards):
@@ -173,7 +192,7 @@ def backbone_weights(wildcards):
     return [
         str(
             flynn.models.imagenet.weights_path(
-                wildcards.model, f"{RESULTS}/raw/imagenet"
+                flynn.roster.base_name(wildcards.model), IMAGENET_FOLDER
             )
         )
     ]
@@ -185,7 +204,27 @@ RUN = "{model}/seed{training_seed}"
 
 def run_folder(kind, wildcards):
     """results/<kind>/<model>/seed<k> of the job's training run (kind: models or eval)."""
-    return f"{RESULTS}/{kind}/{wildcards.model}/seed{wildcards.training_seed}"
+    return training_run_folder(kind, wildcards.model, wildcards.training_seed)
+
+
+def training_run_folder(kind, model, seed):
+    """<results>/<kind>/<model>/seed<seed> (kind: models or eval): the default run's where
+    this named run reuses that training run's files of ``kind``, else this run's."""
+    return f"{training_run_root(kind, model, int(seed))}/{kind}/{model}/seed{seed}"
+
+
+def final_checkpoint(wildcards):
+    """The training run's last checkpoint (what its evaluations and films drive)."""
+    return f"{run_folder('models', wildcards)}/iter{FINAL_ITERATION}/checkpoint.pt"
+
+
+def merged_evaluation(kind):
+    """The training run's merged evaluation of the job's condition ("" or ".trajectories")."""
+
+    def path(wildcards):
+        return f"{run_folder('eval', wildcards)}/{wildcards.condition}{kind}.parquet"
+
+    return path
 
 
 def previous_checkpoint(wildcards):
@@ -278,7 +317,7 @@ def merged_evaluations(kind, first_run_only=False):
     """Merged per-(model, training run, condition) files of every evaluated model ("" or
     ".trajectories"): of all its runs, or of the first run only."""
     return [
-        f"{RESULTS}/eval/{model}/seed{seed}/{condition}{kind}.parquet"
+        f"{training_run_folder('eval', model, seed)}/{condition}{kind}.parquet"
         for model, seed in MODEL_RUNS
         if not first_run_only or seed == TRAINING_SEEDS[0]
         for condition in EVALUATION["conditions"]
@@ -289,7 +328,7 @@ def training_run_files(name):
     """``name`` (train_log.parquet, validation.json) of every iteration of every model's
     training runs."""
     return [
-        f"{RESULTS}/models/{model}/seed{seed}/iter{iteration}/{name}"
+        f"{training_run_folder('models', model, seed)}/iter{iteration}/{name}"
         for model, seed in MODEL_RUNS
         for iteration in range(1, FINAL_ITERATION + 1)
     ]
@@ -358,12 +397,12 @@ def null_comparison_inputs():
             flynn.roster.NULL_BASE_MODEL,
             *(d.model for d in NULL_DRAWS if d.family == entry["family"]),
         ]
-        files += expand(
-            f"{RESULTS}/eval/{RUN}/{{condition}}.parquet",
-            model=models,
-            training_seed=entry["training_seeds"],
-            condition=EVALUATION["conditions"],
-        )
+        files += [
+            f"{training_run_folder('eval', model, seed)}/{condition}.parquet"
+            for model in models
+            for seed in entry["training_seeds"]
+            for condition in EVALUATION["conditions"]
+        ]
     return list(dict.fromkeys(files))
 
 
@@ -374,13 +413,103 @@ NULL_TARGETS = (
 )
 
 
+def raw_files(root):
+    """The FAFB-format files of the configured source under ``root``."""
+    if CONNECTOME["source"] == "synthetic":
+        return [
+            *expand(f"{root}/raw/synthetic/{{name}}", name=SYNTHETIC_FILES),
+            f"{root}/raw/synthetic/metadata.json",
+        ]
+    return [f"{root}/raw/flywire/{name}" for name in FLYWIRE_FILES]
+
+
+def run_files_of(kind, model, seed, root):
+    """The files of training run (model, seed) of ``kind`` under ``root``: "models" (every
+    iteration's shards, checkpoint, loss log and validation), or "eval" (every condition's
+    shards, with the states, and merged files)."""
+    files = []
+    if kind == "models":
+        for iteration in range(1, FINAL_ITERATION + 1):
+            folder = f"{root}/models/{model}/seed{seed}/iter{iteration}"
+            files += [
+                f"{folder}/data/shard{s}.parquet" for s in range(DAGGER["shards"])
+            ]
+            files += [
+                f"{folder}/{name}"
+                for name in ("checkpoint.pt", "train_log.parquet", "validation.json")
+            ]
+        return files
+    for condition in EVALUATION["conditions"]:
+        folder = f"{root}/eval/{model}/seed{seed}/{condition}"
+        files += [f"{folder}.parquet", f"{folder}.trajectories.parquet"]
+        files += [
+            f"{folder}/shard{s}{suffix}"
+            for s in range(EVALUATION["shards"])
+            for suffix in (".parquet", ".trajectories.parquet", ".states.npy")
+        ]
+    return files
+
+
+# What a named run reads from the default run (flynn.variants): a stage's files where the
+# whole lineage was made by the jobs this run would run, else it builds its own. Decided once,
+# when the Snakefile is read; the default run reads its own folder throughout.
+REUSE = (
+    flynn.variants.Reuse(
+        config=config,
+        code=flynn.variants.current_code(),
+        repo=Path(REPO_ROOT),
+        extra_params={"evaluate_policy": {"state_stride": condition_state_stride}},
+    )
+    if RUN_NAME
+    else None
+)
+
+
+@functools.cache
+def _root_of(files):
+    """The default run's folder when every one of ``files`` (a tuple of its paths) may be
+    reused, else this run's."""
+    if not REUSE.all_reusable(files):
+        return RESULTS
+    return DEFAULT_RESULTS
+
+
+def raw_root():
+    """Where this run's FAFB-format files are."""
+    if REUSE is None:
+        return RESULTS
+    return _root_of(tuple(raw_files(DEFAULT_RESULTS)))
+
+
+def wiring_root(wiring):
+    """Where this run's prepared ``wiring`` is."""
+    if REUSE is None:
+        return RESULTS
+    return _root_of(
+        tuple(
+            f"{DEFAULT_RESULTS}/connectome/{wiring}/{name}" for name in CONNECTOME_FILES
+        )
+    )
+
+
+def training_run_root(kind, model, seed):
+    """Where training run (model, seed)'s files of ``kind`` (models, eval) are; its
+    evaluations are reused only with its training."""
+    if REUSE is None:
+        return RESULTS
+    own = run_files_of(kind, model, seed, DEFAULT_RESULTS)
+    if kind == "eval":
+        own = [*run_files_of("models", model, seed, DEFAULT_RESULTS), *own]
+    return _root_of(tuple(own))
+
+
 # Every training run the DAG trains and evaluates, (model, training seed), null draws included.
 TRAINING_RUNS = MODEL_RUNS + [
     (draw.model, seed) for draw in NULL_DRAWS for seed in draw.training_seeds
 ]
 # Every evaluation job's episodes (its first output): what track_evaluations reads.
 EVALUATION_JOB_FILES = [
-    f"{RESULTS}/eval/{model}/seed{seed}/{condition}/shard{shard}.parquet"
+    f"{training_run_folder('eval', model, seed)}/{condition}/shard{shard}.parquet"
     for model, seed in TRAINING_RUNS
     for condition in EVALUATION["conditions"]
     for shard in range(EVALUATION["shards"])
@@ -392,42 +521,21 @@ def intermediate_files():
     manifest records each one, and as targets of rule all a missing one (its job failed and
     Snakemake removed it, or it was deleted) is rebuilt by a plain run, with what was made
     from it; otherwise Snakemake treats it as a temporary file, rebuilt only when something
-    downstream must rerun.
+    downstream must rerun. A named run's list leaves out the default run's files it reuses.
     """
-    if CONNECTOME["source"] == "synthetic":
-        raw = [
-            *expand(f"{RESULTS}/raw/synthetic/{{name}}", name=SYNTHETIC_FILES),
-            f"{RESULTS}/raw/synthetic/metadata.json",
-        ]
-    else:
-        raw = [raw_fafb(name) for name in FLYWIRE_FILES]
-    wirings = [*flynn.roster.wirings(), *(draw.wiring for draw in NULL_DRAWS)]
-    files = [
-        *raw,
-        *expand(
-            f"{RESULTS}/connectome/{{wiring}}/{{name}}",
-            wiring=wirings,
-            name=CONNECTOME_FILES,
-        ),
-    ]
+    files = raw_files(RESULTS) if raw_root() == RESULTS else []
+    for wiring in [*flynn.roster.wirings(), *(draw.wiring for draw in NULL_DRAWS)]:
+        if wiring_root(wiring) == RESULTS:
+            files += wiring_folder_files(wiring)
     for model, seed in TRAINING_RUNS:
-        folder = f"{model}/seed{seed}"
-        files += backbone_weights(SimpleNamespace(model=model))
-        for iteration in range(1, FINAL_ITERATION + 1):
-            root = f"{RESULTS}/models/{folder}/iter{iteration}"
-            files += [f"{root}/data/shard{s}.parquet" for s in range(DAGGER["shards"])]
-            files += [
-                f"{root}/{name}"
-                for name in ("checkpoint.pt", "train_log.parquet", "validation.json")
-            ]
-        for condition in EVALUATION["conditions"]:
-            root = f"{RESULTS}/eval/{folder}/{condition}"
-            files += [f"{root}.parquet", f"{root}.trajectories.parquet"]
-            files += [
-                f"{root}/shard{s}{suffix}"
-                for s in range(EVALUATION["shards"])
-                for suffix in (".parquet", ".trajectories.parquet", ".states.npy")
-            ]
+        files += [
+            weights
+            for weights in backbone_weights(SimpleNamespace(model=model))
+            if weights.startswith(f"{RESULTS}/")
+        ]
+        for kind in ("models", "eval"):
+            if training_run_root(kind, model, seed) == RESULTS:
+                files += run_files_of(kind, model, seed, RESULTS)
     # The tables beside the figures and Table 1's LaTeX.
     files += [
         f"{RESULTS}/{name}"
@@ -443,3 +551,32 @@ def intermediate_files():
 
 
 INTERMEDIATE_FILES = intermediate_files()
+
+# A named run says what it reads from the default run, and why it builds the rest itself.
+if REUSE is not None:
+    _stages = [
+        *(
+            ("wiring", wiring, wiring_root(wiring), wiring_folder_files(wiring))
+            for wiring in flynn.roster.wirings()
+        ),
+        *(
+            (
+                kind,
+                f"{model}/seed{seed}",
+                training_run_root(kind, model, seed),
+                run_files_of(kind, model, seed, DEFAULT_RESULTS),
+            )
+            for model, seed in TRAINING_RUNS
+            for kind in ("models", "eval")
+        ),
+    ]
+    for _kind, _name, _root, _files in _stages:
+        if _root == DEFAULT_RESULTS:
+            print(
+                f"run {RUN_NAME}: {_kind} {_name}: the default run's", file=sys.stderr
+            )
+        else:
+            _reason = next((r for r in map(REUSE.why_not, _files) if r), "")
+            print(
+                f"run {RUN_NAME}: {_kind} {_name}: its own ({_reason})", file=sys.stderr
+            )

@@ -77,7 +77,7 @@ rule prepare_connectome:
 
 rule make_smallworld:
     input:
-        fly=expand(f"{RESULTS}/connectome/fly/{{name}}", name=CONNECTOME_FILES),
+        fly=wiring_folder_files("fly"),
     output:
         neurons=f"{RESULTS}/connectome/smallworld/neurons.parquet",
         weights=f"{RESULTS}/connectome/smallworld/weights.npz",
@@ -101,7 +101,7 @@ rule make_smallworld:
 
 rule make_rewired:
     input:
-        fly=expand(f"{RESULTS}/connectome/fly/{{name}}", name=CONNECTOME_FILES),
+        fly=wiring_folder_files("fly"),
     output:
         neurons=f"{RESULTS}/connectome/rewired/neurons.parquet",
         weights=f"{RESULTS}/connectome/rewired/weights.npz",

@@ -4,7 +4,7 @@
 
 rule download_imagenet_weights:
     output:
-        f"{RESULTS}/raw/imagenet/{{backbone}}.pth",
+        f"{IMAGENET_FOLDER}/{{backbone}}.pth",
     log:
         log_path("download_imagenet_weights", "{backbone}"),
     benchmark:

@@ -4,7 +4,7 @@
 
 rule evaluate_policy:
     input:
-        checkpoint=f"{RESULTS}/models/{RUN}/iter{FINAL_ITERATION}/checkpoint.pt",
+        checkpoint=final_checkpoint,
         wiring=wiring_files,
         weights=backbone_weights,
     output:
@@ -209,9 +209,9 @@ rule plot_aggregate:
 # training run, its lowest-seed success and lowest-seed failure, driven again and filmed.
 rule film_examples:
     input:
-        episodes=f"{RESULTS}/eval/{RUN}/{{condition}}.parquet",
-        trajectories=f"{RESULTS}/eval/{RUN}/{{condition}}.trajectories.parquet",
-        checkpoint=f"{RESULTS}/models/{RUN}/iter{FINAL_ITERATION}/checkpoint.pt",
+        episodes=merged_evaluation(""),
+        trajectories=merged_evaluation(".trajectories"),
+        checkpoint=final_checkpoint,
         wiring=wiring_files,
         weights=backbone_weights,
     output:

@@ -6,7 +6,7 @@
 
 rule make_null_wiring:
     input:
-        fly=expand(f"{RESULTS}/connectome/fly/{{name}}", name=CONNECTOME_FILES),
+        fly=wiring_folder_files("fly"),
     output:
         neurons=f"{RESULTS}/connectome/{{null_family}}/draw{{draw}}/neurons.parquet",
         weights=f"{RESULTS}/connectome/{{null_family}}/draw{{draw}}/weights.npz",

@@ -11,6 +11,16 @@ properties:
     enum: [default, tiny, paper, paper-size, seeds, spread, nulls]
     default: default
     description: Name of the preset this run follows; recorded in provenance and table captions.
+  run:
+    type: string
+    pattern: "^([a-z0-9][a-z0-9_-]*)?$"
+    default: ""
+    description: >-
+      Name of this run: "" is the default run, under results/; a named run writes under
+      results/runs/<run>/ only, so that a control or an overlay never overwrites the default's
+      files, and reads the default run's files where its job would write the same
+      (flynn.variants: the whole lineage made by the same job configuration and code).
+      Recorded beside the preset in every table and figure.
   seed:
     type: integer
     minimum: 0
@@ -398,7 +408,7 @@ properties:
     properties:
       models:
         type: array
-        items: {type: string, enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
+        items: {type: string, enum: [flynn, smallworld, rewired, efficientnet, mobilenet, efficientnet-nodrop, mobilenet-nodrop]}
         minItems: 1
         uniqueItems: true
         default: [flynn, smallworld, rewired, efficientnet, mobilenet]
@@ -424,7 +434,7 @@ properties:
           model fewer times than FLYNN; Table 1 then counts each row's runs (a one-run row has
           no spread across runs), and the McNemar test pairs the runs both models have. An entry
           of a model the run does not train has no effect.
-        propertyNames: {enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
+        propertyNames: {enum: [flynn, smallworld, rewired, efficientnet, mobilenet, efficientnet-nodrop, mobilenet-nodrop]}
         additionalProperties:
           type: array
           items: {type: integer, minimum: 0}
@@ -669,7 +679,7 @@ properties:
         description: >-
           The conditions a model's example episodes are filmed in (rule film_examples), per
           model; a model not named here is filmed in every evaluated condition.
-        propertyNames: {enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
+        propertyNames: {enum: [flynn, smallworld, rewired, efficientnet, mobilenet, efficientnet-nodrop, mobilenet-nodrop]}
         additionalProperties:
           type: array
           items: {type: string, enum: [checker, realistic, left_eye, right_eye, blind]}
@@ -749,7 +759,7 @@ properties:
     properties:
       models:
         type: array
-        items: {type: string, enum: [flynn, smallworld, rewired, efficientnet, mobilenet]}
+        items: {type: string, enum: [flynn, smallworld, rewired, efficientnet, mobilenet, efficientnet-nodrop, mobilenet-nodrop]}
         uniqueItems: true
         default: [flynn, smallworld, rewired]
         description: >-

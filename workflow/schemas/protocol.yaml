@@ -132,6 +132,9 @@ protocol:
   - {key: dagger.mobilenet.grad_clip, basis: authors, paper: 1.0, source: "C7: gradient clip 1.0"}
   - {key: dagger.mobilenet.ratios, basis: authors, paper: {straight: 0.25, turn: 0.25, collision: 0.2, pre_collision: 0.2, start: 0.1}, source: "C7: the CNN trainer's ratios"}
   - {key: dagger.mobilenet.camera_dropout, basis: paper, paper: [0.2, 0.2, 0.2], source: "P17"}
+  # The no-dropout CNNs: their other values are their base model's entries (flynn.protocol).
+  - {key: dagger.efficientnet-nodrop.camera_dropout, basis: paper, paper: [0.0, 0.0, 0.0], source: "P28: EfficientNet trained without dropout"}
+  - {key: dagger.mobilenet-nodrop.camera_dropout, basis: paper, paper: [0.0, 0.0, 0.0], source: "P28: MobileNet trained without dropout"}
   # Evaluation (paper §III)
   - {key: evaluation.episodes, basis: paper, paper: 300, source: "P20: the same 300 randomized episodes (the authors' scripts ran 500: C14)"}
   - {key: evaluation.conditions, basis: paper, paper: [checker, realistic, left_eye, right_eye, blind], source: "P23, P10: Table I rows"}

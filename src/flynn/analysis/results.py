@@ -102,7 +102,7 @@ def table_caption(
         + precision_sentence(episodes_per_condition, confidence, significance)
         + runs_sentence(most, run_spread)
         + spread
-        + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
+        + f"{run_phrase(stamp)}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}. "
         + protocol_sentence(stamp.get("protocol_deviations"))
     )
@@ -120,8 +120,25 @@ def controls_caption(stamp: Mapping[str, Any], controls: Sequence[str]) -> str:
         "Table~\\ref{tab:performance}. "
         + "".join(CONTROL_SENTENCES[m] for m in ordered(controls, MODEL_LABELS))
         + budget_sentence(stamp.get("budgets") or {}, [REFERENCE_MODEL, *controls])
-        + f"Preset \\texttt{{{stamp.get('preset', '')}}}, {source}, "
+        + f"{run_phrase(stamp)}, {source}, "
         f"commit \\texttt{{{stamp.get('commit', 'unknown')[:12]}}}."
+    )
+
+
+def run_phrase(stamp: Mapping[str, Any]) -> str:
+    """How a caption names the run that made it: its preset, and its name where it is a named
+    run (flynn.variants)."""
+    phrase = f"Preset \\texttt{{{stamp.get('preset', '')}}}"
+    run = stamp.get("run", "default")
+    return phrase if run == "default" else f"{phrase}, run \\texttt{{{run}}}"
+
+
+def stamp_comment(what: str, stamp: Mapping[str, Any]) -> str:
+    """The header comment of a LaTeX file: what it is, and the run that made it."""
+    return (
+        f"flynn {what}; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"
+        f"; preset {stamp.get('preset')}; run {stamp.get('run', 'default')}; connectome "
+        f"{stamp.get('connectome_source')}"
     )
 
 
@@ -296,10 +313,7 @@ def build_table1(
         no_vision_use_below=settings.no_vision_use_below,
         run_spread=largest_run_spread(summary),
     )
-    comment = (
-        f"flynn Table 1; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"
-        f"; preset {stamp.get('preset')}; connectome {stamp.get('connectome_source')}"
-    )
+    comment = stamp_comment("Table 1", stamp)
     latex = render_latex(
         summary,
         caption=caption,
@@ -586,9 +600,5 @@ def build_pca_summary(
 ) -> None:
     """results/analysis/pca_summary.tex from every training run's pca.json."""
     summaries = [read_json(path) for path in json_files]
-    comment = (
-        f"flynn PCA summary; commit {stamp.get('commit')}; config sha256 "
-        f"{stamp.get('config_sha256')}; preset {stamp.get('preset')}; connectome "
-        f"{stamp.get('connectome_source')}"
-    )
+    comment = stamp_comment("PCA summary", stamp)
     write_text(out_tex, pca.summary_latex(summaries, comment))

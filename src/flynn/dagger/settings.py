@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from flynn import seeding
+from flynn import roster, seeding
 from flynn.config import family_value, model_family, typed
 
 CATEGORIES = ("start", "pre_collision", "collision", "straight", "turn")
@@ -111,7 +111,10 @@ def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
     section = config["dagger"]
     name = model_family(model)
     family = section[name]
-    # The connectome family's dropout is zero by then (flynn.config.check_cross_keys).
+    # The connectome family's dropout is zero by then (flynn.config.check_cross_keys). A
+    # variant's overrides replace its family's values here, the one place every job and the
+    # protocol check read them from.
+    family = {**family, **dict(roster.by_name(model).dagger_overrides)}
     train = typed(TrainSettings, family, f"dagger.{name}")
     values = {
         **section,

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from flynn import seeding
+from flynn import roster, seeding
 from flynn.dagger.data import ChunkPool, read_episodes
 from flynn.dagger.settings import LOSS, OPTIMIZER, DaggerSettings
 from flynn.io import sha256_file, write_bytes, write_parquet
@@ -120,10 +120,16 @@ def train_iteration(
     # seed, the model, the training run and the iteration: one iteration reruns alike alone.
     torch.manual_seed(
         seeding.derived_seed(
-            settings.seed, settings.stream(f"dagger_train/{settings.model}"), iteration
+            settings.seed,
+            settings.stream(f"dagger_train/{roster.base_name(settings.model)}"),
+            iteration,
         )
     )
-    rng = seeding.rng(settings.seed, settings.stream(f"dagger_sampler/{settings.model}"), iteration)
+    rng = seeding.rng(
+        settings.seed,
+        settings.stream(f"dagger_sampler/{roster.base_name(settings.model)}"),
+        iteration,
+    )
     validation = settings.validation_seeds()
     summary: dict[str, Any] = {
         "model": settings.model,

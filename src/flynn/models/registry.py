@@ -85,7 +85,9 @@ def build_policy(
         if model.wiring is not None:
             wiring = read_connectome(Path(connectome_root) / model.wiring)
             return ConnectomeRNN(wiring, connectome_model_config(config), name=name)
-        return VisionGRU(name, vision_model_config(config, name))
+        return VisionGRU(
+            roster.base_name(name), vision_model_config(config, roster.base_name(name))
+        )
 
 
 def summary(config: Mapping[str, Any], connectome_root: str | Path) -> list[dict[str, Any]]:

@@ -1,0 +1,178 @@
+"""Named runs side by side: a run's results folder, and the default run's files it may reuse.
+
+The configuration's ``run`` names a run. The default run (``run: ""``) writes under
+``results/``; a named run writes under ``results/runs/<run>/`` and never into ``results/``, so
+a control or an overlay cannot overwrite the default's files.
+
+A named run reads a file of the default run instead of making its own copy when that is
+exact: when every file in the file's lineage (its provenance sidecar's inputs, and theirs,
+down to the raw data) was made by the job this run would run for it. For each sidecar in the
+lineage the check asks for the same rule and wildcards giving the same job configuration
+(:func:`flynn.jobs.job_config`) and the same other params, the same ``src/flynn`` tree and
+``environment.lock``, the rule adapters in ``workflow/`` unchanged since the sidecar's commit,
+and the file still of the size it was written at. The labels ``preset`` and ``run`` are left
+out of the comparison: they name a run and change no number. Whatever fails the check, the
+named run builds in its own folder; a reused file is an input of the named run's DAG, which
+has no rule that writes it, so Snakemake never rebuilds it from there.
+
+This module imports nothing heavier than the standard library and flynn.jobs, so that the
+Snakefile reads it without loading torch.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from flynn import jobs
+from flynn.io import read_json
+
+DEFAULT_RESULTS = "results"
+RUNS_FOLDER = "runs"
+# A run's name is a folder name: lower-case letters, digits, '-' and '_'.
+RUN_NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
+# Keys of a job's configuration that label the run and change no number.
+LABEL_KEYS = ("preset", "run")
+SIDECAR_SUFFIX = ".prov.json"
+# Rules whose files a named run may reuse: the chain from the raw data to a training run's
+# evaluation. The tables, figures and analyses are the run's own.
+REUSABLE_RULES = (
+    "make_synthetic",
+    "download_flywire",
+    "prepare_connectome",
+    "make_smallworld",
+    "make_rewired",
+    "make_null_wiring",
+    "download_imagenet_weights",
+    "collect_dagger",
+    "train_dagger",
+    "evaluate_policy",
+    "merge_evaluation",
+)
+# Where the rule adapters and their environment live: a change there since a sidecar's commit
+# may change what its job writes, which the src/flynn tree hash does not see.
+ADAPTER_PATHS = ("workflow/scripts", "workflow/envs")
+
+
+def results_folder(run: str) -> str:
+    """The results folder of run ``run`` ("" is the default run): ``results`` or
+    ``results/runs/<run>``; a one-line error for a name that is not a folder name."""
+    if not run:
+        return DEFAULT_RESULTS
+    if not RUN_NAME.match(run):
+        raise ValueError(
+            f"config key 'run': {run!r} is not a run name (expected lower-case letters, digits, "
+            "'-' and '_', starting with a letter or digit)"
+        )
+    return f"{DEFAULT_RESULTS}/{RUNS_FOLDER}/{run}"
+
+
+def current_code() -> dict[str, str | None]:
+    """This checkout's ``src_flynn_sha256`` and ``environment_lock_sha256``, as the sidecars
+    record them (flynn.provenance.code_identity)."""
+    from flynn import provenance
+
+    lock = provenance.code_root() / "environment.lock"
+    return {
+        "src_flynn_sha256": provenance.tree_sha256(provenance.package_dir()),
+        "environment_lock_sha256": provenance.sha256_file(lock) if lock.is_file() else None,
+    }
+
+
+def without_labels(job_config: Mapping[str, Any]) -> dict[str, Any]:
+    """A job's configuration without the keys that only name its run."""
+    return {key: value for key, value in job_config.items() if key not in LABEL_KEYS}
+
+
+@dataclass
+class Reuse:
+    """Which of the default run's files a named run with ``config`` may read as its own.
+
+    ``extra_params``: per rule, the params besides ``config`` its jobs get, as functions of the
+    wildcards (they must match the sidecar's too). ``code``: the current ``src_flynn_sha256``
+    and ``environment_lock_sha256``. ``repo``: the checkout, for the adapters' git history.
+    """
+
+    config: Mapping[str, Any]
+    code: Mapping[str, str | None]
+    repo: Path
+    extra_params: Mapping[str, Mapping[str, Callable[[Any], Any]]] = field(default_factory=dict)
+    _verdicts: dict[str, str | None] = field(default_factory=dict)
+    _adapters_unchanged: dict[str, bool] = field(default_factory=dict)
+
+    def why_not(self, path: str | Path) -> str | None:
+        """None when ``path`` (a file of the default run) and its whole lineage may be reused;
+        otherwise the first reason found, naming the file."""
+        key = str(Path(path))
+        if key not in self._verdicts:
+            self._verdicts[key] = None  # a cycle cannot occur; this stops one anyway
+            self._verdicts[key] = self._check(key)
+        return self._verdicts[key]
+
+    def all_reusable(self, paths: Iterable[str | Path]) -> bool:
+        """Whether every one of ``paths`` may be reused."""
+        return all(self.why_not(path) is None for path in paths)
+
+    def _check(self, path: str) -> str | None:
+        data = Path(path)
+        sidecar = Path(path + SIDECAR_SUFFIX)
+        if not data.is_file() or not sidecar.is_file():
+            return f"{path}: not built by the default run"
+        try:
+            record = read_json(sidecar)
+        except (OSError, ValueError) as error:
+            return f"{sidecar}: unreadable ({error})"
+        rule = record.get("rule")
+        if rule not in REUSABLE_RULES:
+            return f"{path}: made by rule {rule!r}, which a named run does not reuse"
+        if record.get("output_size") != data.stat().st_size:
+            return f"{path}: changed since its job wrote it"
+        for name in ("src_flynn_sha256", "environment_lock_sha256"):
+            if record.get(name) != self.code.get(name):
+                return f"{path}: made by other code ({name})"
+        if not self._adapters_unchanged_since(record.get("git") or {}):
+            return f"{path}: the rule adapters changed since the commit that made it"
+        wildcards = record.get("wildcards") or {}
+        params = record.get("params") or {}
+        try:
+            ours = jobs.job_config(self.config, rule, wildcards)
+        except KeyError as error:
+            return f"{path}: this run has no such job ({error})"
+        if without_labels(ours) != without_labels(params.get("config") or {}):
+            return f"{path}: this run configures rule {rule} otherwise"
+        for name, of in self.extra_params.get(rule, {}).items():
+            if of(_Wildcards(wildcards)) != params.get(name):
+                return f"{path}: this run gives rule {rule} another {name}"
+        for upstream in record.get("inputs") or {}:
+            reason = self.why_not(upstream)
+            if reason is not None:
+                return reason
+        return None
+
+    def _adapters_unchanged_since(self, git: Mapping[str, Any]) -> bool:
+        commit = git.get("commit")
+        if not commit or git.get("dirty") is not False:
+            return False
+        if commit not in self._adapters_unchanged:
+            done = subprocess.run(
+                ["git", "-C", str(self.repo), "diff", "--quiet", commit, "--", *ADAPTER_PATHS],
+                capture_output=True,
+                timeout=60,
+                check=False,
+            )
+            self._adapters_unchanged[commit] = done.returncode == 0
+        return self._adapters_unchanged[commit]
+
+
+class _Wildcards(dict):
+    """A sidecar's wildcards with the attribute access of Snakemake's."""
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
