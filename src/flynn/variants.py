@@ -168,6 +168,15 @@ class Reuse:
         return self._adapters_unchanged[commit]
 
 
+def describe(run: str, what: str, files: Iterable[str | Path], reuse: Reuse) -> str:
+    """One line of a named run's start: whether it reads ``what`` (its ``files``) from the
+    default run, or why it makes its own."""
+    reason = next((r for r in map(reuse.why_not, files) if r), None)
+    if reason is None:
+        return f"run {run}: {what}: read from the default run"
+    return f"run {run}: {what}: made in this run ({reason})"
+
+
 class _Wildcards(dict):
     """A sidecar's wildcards with the attribute access of Snakemake's."""
 

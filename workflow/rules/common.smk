@@ -406,6 +406,25 @@ def null_comparison_inputs():
     return list(dict.fromkeys(files))
 
 
+# The variants beside their base models (flynn.analysis.controls): in a run that trains one.
+VARIANT_MODELS = [m for m in DAGGER["models"] if flynn.roster.by_name(m).variant_of]
+VARIANT_TARGETS = (
+    [f"{RESULTS}/controls.csv", f"{RESULTS}/controls.tex"] if VARIANT_MODELS else []
+)
+
+
+def variant_comparison_inputs():
+    """The merged evaluations the variants' table reads: FLYNN's, every variant's and its base
+    model's, of all their training runs."""
+    compared = {"flynn", *VARIANT_MODELS}
+    compared |= {flynn.roster.by_name(m).variant_of for m in VARIANT_MODELS}
+    return [
+        path
+        for path in merged_evaluations("")
+        if path.split("/eval/")[1].split("/")[0] in compared
+    ]
+
+
 NULL_TARGETS = (
     [f"{RESULTS}/nulls.csv", f"{RESULTS}/nulls.tex", *figure_pair("nulls")]
     if NULL_DRAWS
@@ -552,31 +571,21 @@ def intermediate_files():
 
 INTERMEDIATE_FILES = intermediate_files()
 
+
 # A named run says what it reads from the default run, and why it builds the rest itself.
 if REUSE is not None:
-    _stages = [
-        *(
-            ("wiring", wiring, wiring_root(wiring), wiring_folder_files(wiring))
-            for wiring in flynn.roster.wirings()
-        ),
-        *(
-            (
-                kind,
-                f"{model}/seed{seed}",
-                training_run_root(kind, model, seed),
-                run_files_of(kind, model, seed, DEFAULT_RESULTS),
-            )
-            for model, seed in TRAINING_RUNS
-            for kind in ("models", "eval")
-        ),
-    ]
-    for _kind, _name, _root, _files in _stages:
-        if _root == DEFAULT_RESULTS:
+    for _name in [*flynn.roster.wirings(), *(draw.wiring for draw in NULL_DRAWS)]:
+        _files = [
+            f"{DEFAULT_RESULTS}/connectome/{_name}/{name}" for name in CONNECTOME_FILES
+        ]
+        print(
+            flynn.variants.describe(RUN_NAME, f"wiring {_name}", _files, REUSE),
+            file=sys.stderr,
+        )
+    for _model, _seed in TRAINING_RUNS:
+        for _kind in ("models", "eval"):
+            _files = run_files_of(_kind, _model, _seed, DEFAULT_RESULTS)
+            _what = f"{_kind} of {_model}/seed{_seed}"
             print(
-                f"run {RUN_NAME}: {_kind} {_name}: the default run's", file=sys.stderr
-            )
-        else:
-            _reason = next((r for r in map(REUSE.why_not, _files) if r), "")
-            print(
-                f"run {RUN_NAME}: {_kind} {_name}: its own ({_reason})", file=sys.stderr
+                flynn.variants.describe(RUN_NAME, _what, _files, REUSE), file=sys.stderr
             )

@@ -101,6 +101,30 @@ rule make_table1:
         "../scripts/make_table1.py"
 
 
+# The CNNs trained without camera dropout beside the same CNNs with it and FLYNN (the paper's
+# statement that they then fail with one eye or none): in a run that trains a variant.
+rule make_controls:
+    input:
+        variant_comparison_inputs(),
+    output:
+        csv=report(
+            f"{RESULTS}/controls.csv",
+            caption="../report/controls.rst",
+            category="Table 1",
+        ),
+        tex=f"{RESULTS}/controls.tex",
+    log:
+        log_path("make_controls"),
+    benchmark:
+        benchmark_path("make_controls")
+    conda:
+        ENV
+    params:
+        config=job_config("make_controls"),
+    script:
+        "../scripts/make_controls.py"
+
+
 rule plot_performance:
     input:
         f"{RESULTS}/table1.csv",

@@ -9,6 +9,7 @@ rule collect_provenance:
         EVALUATION_FIGURES,
         PCA_TARGETS,
         NULL_TARGETS,
+        VARIANT_TARGETS,
         EPISODE_FILMS,
         INTERMEDIATE_FILES,
         f"{RESULTS}/tracking/evaluations.csv",

@@ -8,7 +8,7 @@ additionalProperties: false
 properties:
   preset:
     type: string
-    enum: [default, tiny, paper, paper-size, seeds, spread, nulls]
+    enum: [default, tiny, paper, paper-size, seeds, spread, nulls, controls]
     default: default
     description: Name of the preset this run follows; recorded in provenance and table captions.
   run:

@@ -330,6 +330,33 @@ def build_table1(
     return summary
 
 
+def build_variants_table(
+    episode_files: Sequence[str | Path],
+    settings: EvaluationSettings,
+    stamp: Mapping[str, str],
+    out_tex: str | Path,
+    out_csv: str | Path,
+) -> pd.DataFrame:
+    """results/controls.csv and .tex: every variant beside its base model and FLYNN
+    (flynn.analysis.controls); returns the summary."""
+    from flynn.analysis import controls
+
+    episodes = read_frames(episode_files)
+    summary = controls.summarise_variants(
+        episodes, confidence=settings.confidence, significance=settings.significance
+    )
+    latex = controls.render_latex(
+        summary,
+        caption=controls.caption(summary, run_phrase(stamp), stamp.get("commit", "unknown")),
+        significance=settings.significance,
+        header_comment=stamp_comment("variants' table", stamp),
+    )
+    with atomic_path(out_csv) as temp:
+        summary.to_csv(temp, index=False, float_format="%.6g")
+    write_text(out_tex, latex)
+    return summary
+
+
 def with_authors_spl(episodes: pd.DataFrame) -> pd.DataFrame:
     """``episodes`` with ``optimal_length_authors`` and ``spl_authors``: SPL with the authors'
     L* (flynn.env.grid_path), one A* per layout, so the paper's SPL values compare like with

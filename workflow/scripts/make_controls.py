@@ -1,0 +1,33 @@
+"""Adapter: rule make_controls -> flynn.analysis.results.build_variants_table."""
+
+from flynn.analysis.results import build_variants_table
+from flynn.evaluate.settings import evaluation_settings
+from flynn.provenance import run_stamp
+from flynn.rulekit import run_rule
+
+
+def body(job):
+    summary = build_variants_table(
+        list(job.input),
+        evaluation_settings(job.config),
+        run_stamp(job.config),
+        job.output.tex,
+        job.output.csv,
+    )
+    for row in summary.to_dict("records"):
+        versus = (
+            f"; against {row['base_model']}: McNemar p {row['mcnemar_p']:.3g}"
+            if row["base_model"]
+            else ""
+        )
+        job.logger.info(
+            "%s / %s: success %d/%d%s",
+            row["condition"],
+            row["model"],
+            row["successes"],
+            row["episodes"],
+            versus,
+        )
+
+
+run_rule(snakemake, body)
