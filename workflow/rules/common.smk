@@ -419,9 +419,10 @@ def variant_comparison_inputs():
     compared = {"flynn", *VARIANT_MODELS}
     compared |= {flynn.roster.by_name(m).variant_of for m in VARIANT_MODELS}
     return [
-        path
-        for path in merged_evaluations("")
-        if path.split("/eval/")[1].split("/")[0] in compared
+        f"{training_run_folder('eval', model, seed)}/{condition}.parquet"
+        for model, seed in MODEL_RUNS
+        if model in compared
+        for condition in EVALUATION["conditions"]
     ]
 
 
