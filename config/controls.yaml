@@ -5,8 +5,8 @@
 # A named run: it writes under results/runs/controls/ only, and reads the default run's wiring,
 # training and evaluations of FLYNN and the two CNNs where the default run has made them with
 # this run's job configuration (flynn.variants; the run's first lines say what it reads). So
-# after the default run it trains and evaluates the two no-dropout CNNs alone (about 20 min on
-# two cores); from nothing it trains all five.
+# after the default run it trains and evaluates the two no-dropout CNNs alone (not measured;
+# about 25 min on two cores by estimate); from nothing it trains all five.
 preset: controls
 run: controls
 dagger:

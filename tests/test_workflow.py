@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 
+import pandas as pd
 import pytest
 import yaml
 from mlflow.tracking import MlflowClient
@@ -291,3 +292,72 @@ def test_imagenet_weights_are_fetched_before_the_cnns_start_and_checked(tmp_path
     assert "does not start with 5c1a4163" in log.read_text()
     assert not (tmp_path / target).exists()
     assert not (tmp_path / (target + ".sha256")).exists()
+
+
+def _planned(plan_output):
+    """(rule, model) of every job a dry run plans (model "" for a job without one)."""
+    jobs = set()
+    for block in ("\n" + plan_output).split("\nrule ")[1:]:
+        rule = block.split(":", 1)[0].strip()
+        model = re.search(r"wildcards:.*\bmodel=([\w-]+)", block)
+        jobs.add((rule, model.group(1) if model else ""))
+    return jobs
+
+
+CHAIN_RULES = {"make_synthetic", "prepare_connectome", "collect_dagger", "train_dagger"}
+CHAIN_RULES |= {"evaluate_policy", "merge_evaluation"}
+
+
+def test_a_named_run_reads_the_default_runs_files_and_changes_none_of_them(tiny_run, tmp_path):
+    work = copy_of_tiny_run(tiny_run, tmp_path / "work")
+    default = work / "results"
+    before = _hashes(default)
+    # The same configuration under a name: every wiring, training and evaluation is read
+    # from the default run; only the tables, figures and analyses are the run's own.
+    same = tmp_path / "same.yaml"
+    same.write_text(yaml.safe_dump({"run": "same"}))
+    plan = snakemake(work, "-n", configs=[same])
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    assert "run same: models of flynn/seed1: read from the default run" in plan.stderr
+    assert "made in this run" not in plan.stderr
+    assert not {rule for rule, _ in _planned(plan.stdout)} & CHAIN_RULES
+    made = snakemake(work, targets=["results/runs/same/table1.csv"], configs=[same])
+    assert made.returncode == 0, made.stderr[-3000:]
+    assert (default / "runs/same/table1.csv").read_bytes() == (default / "table1.csv").read_bytes()
+    # A change to the CNNs' training: their chains are the run's own, the rest still read.
+    cnn = tmp_path / "cnn.yaml"
+    cnn.write_text(yaml.safe_dump({"run": "cnn", "dagger": {"vision": {"learning_rate": 2e-4}}}))
+    plan = snakemake(work, "-n", configs=[cnn])
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    trained = {model for rule, model in _planned(plan.stdout) if rule == "train_dagger"}
+    assert trained == {"efficientnet", "mobilenet"}
+    assert "run cnn: models of efficientnet/seed0: made in this run (results/models/" in (
+        plan.stderr
+    )
+    # The no-dropout control as a user runs it: the tiny preset plus config/controls.yaml.
+    controls = snakemake(
+        work,
+        targets=["results/runs/controls/controls.csv", "results/runs/controls/paper_claims.csv"],
+        configs=[REPO / "config/controls.yaml"],
+    )
+    assert controls.returncode == 0, controls.stderr[-3000:]
+    trained = {
+        m for rule, m in _planned(controls.stdout + controls.stderr) if rule == "train_dagger"
+    }
+    assert trained == {"efficientnet-nodrop", "mobilenet-nodrop"}
+    table = pd.read_csv(default / "runs/controls/controls.csv", keep_default_na=False)
+    variants = table[table["base_model"] != ""]
+    assert set(variants["model"]) == {"efficientnet-nodrop", "mobilenet-nodrop"}
+    assert set(variants["condition"]) == {"checker", "left_eye", "right_eye", "blind"}
+    assert (variants["mcnemar_p"].astype(float) <= 1).all()
+    claims = pd.read_csv(default / "runs/controls/paper_claims.csv")
+    assert list(claims["claim"]) == ["ood", "one_eye", "blind", "internal_states"]
+    assert "no dropout" in claims.set_index("claim").loc["one_eye", "detail"]
+    # Nothing of the default run changed, and each run's Table 1 traces back to its raw data,
+    # across the two folders for the named one.
+    after = {k: v for k, v in _hashes(default).items() if not k.startswith("runs/")}
+    assert after == before
+    assert audit("results/table1.tex", work).ok
+    report = audit("results/runs/controls/controls.tex", work)
+    assert report.ok, describe_break(report)
+    assert "results/models/efficientnet/seed0/iter1/checkpoint.pt" in report.order

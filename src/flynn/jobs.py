@@ -75,6 +75,7 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     "download_imagenet_weights": ("models.vision.imagenet_base_url",),
     "merge_evaluation": (),
     "track_evaluations": (),
+    "compare_with_paper": (),
     "make_controls": ("seed", "connectome.source", *_EVALUATION),
     "make_table1": (
         "seed",

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
+import flynn.analysis.paper_table
 import flynn.config
 import flynn.dagger.memory
 import flynn.errors
@@ -424,6 +425,18 @@ def variant_comparison_inputs():
         if model in compared
         for condition in EVALUATION["conditions"]
     ]
+
+
+# This run against the paper's Table I and claims (flynn.analysis.paper_comparison).
+PAPER_TABLE_ROWS = flynn.analysis.paper_table.read_paper_table(
+    Path(REPO_ROOT) / flynn.analysis.paper_table.PAPER_TABLE_RELATIVE_PATH
+)
+PAPER_COMPARISON_TARGETS = [
+    f"{RESULTS}/paper_comparison.csv",
+    f"{RESULTS}/paper_claims.csv",
+]
+# The internal-state claim compares FLYNN's first training run with SmallWorldNet's.
+PAPER_STATE_MODELS = [m for m in ("flynn", "smallworld") if m in PCA_MODELS]
 
 
 NULL_TARGETS = (

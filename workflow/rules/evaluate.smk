@@ -125,6 +125,40 @@ rule make_controls:
         "../scripts/make_controls.py"
 
 
+# Every cell of the paper's Table I beside this run's value and interval, and a verdict on each
+# of its claims (docs/evaluation.md).
+rule compare_with_paper:
+    input:
+        table1=f"{RESULTS}/table1.csv",
+        pca=[
+            f"{RESULTS}/analysis/{model}/seed{TRAINING_SEEDS[0]}/pca.json"
+            for model in PAPER_STATE_MODELS
+        ],
+        controls=VARIANT_TARGETS[:1],
+    output:
+        cells=report(
+            f"{RESULTS}/paper_comparison.csv",
+            caption="../report/paper_comparison.rst",
+            category="Against the paper",
+        ),
+        claims=report(
+            f"{RESULTS}/paper_claims.csv",
+            caption="../report/paper_claims.rst",
+            category="Against the paper",
+        ),
+    log:
+        log_path("compare_with_paper"),
+    benchmark:
+        benchmark_path("compare_with_paper")
+    conda:
+        ENV
+    params:
+        config=job_config("compare_with_paper"),
+        paper=PAPER_TABLE_ROWS,
+    script:
+        "../scripts/compare_with_paper.py"
+
+
 rule plot_performance:
     input:
         f"{RESULTS}/table1.csv",

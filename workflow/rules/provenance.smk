@@ -10,6 +10,7 @@ rule collect_provenance:
         PCA_TARGETS,
         NULL_TARGETS,
         VARIANT_TARGETS,
+        PAPER_COMPARISON_TARGETS,
         EPISODE_FILMS,
         INTERMEDIATE_FILES,
         f"{RESULTS}/tracking/evaluations.csv",

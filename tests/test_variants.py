@@ -1,0 +1,120 @@
+"""Named runs (flynn.variants): the results folder a run name gives, and when a named run may
+read a default run's file as its own, on planted sidecars."""
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from flynn import config as config_module
+from flynn import jobs, variants
+
+from .conftest import REPO
+
+CODE = {"src_flynn_sha256": "a" * 64, "environment_lock_sha256": "b" * 64}
+
+
+def test_a_run_name_is_a_folder_of_its_own():
+    assert variants.results_folder("") == "results"
+    assert variants.results_folder("nodrop") == "results/runs/nodrop"
+    with pytest.raises(ValueError, match=r"config key 'run': '\.\./x' is not a run name"):
+        variants.results_folder("../x")
+
+
+def _adapters_repo(folder: Path) -> tuple[Path, str]:
+    """A git checkout with one rule adapter committed: (its folder, the commit)."""
+    (folder / "workflow/scripts").mkdir(parents=True)
+    (folder / "workflow/scripts/adapter.py").write_text("x = 1\n")
+
+    def git(*args):
+        return subprocess.run(
+            ["git", "-C", str(folder), *args], capture_output=True, text=True, check=True
+        ).stdout.strip()
+
+    git("init", "-q")
+    git("add", "-A")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "adapters")
+    return folder, git("rev-parse", "HEAD")
+
+
+def _made(path: Path, rule, config, wildcards, inputs, commit, **record):
+    """``path`` with the sidecar of a job of ``rule`` under ``config``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(f"{rule} output\n")
+    sidecar = {
+        "rule": rule,
+        "wildcards": wildcards,
+        "params": {"config": jobs.job_config(config, rule, wildcards)},
+        "inputs": {str(p): "0" * 64 for p in inputs},
+        "output_size": path.stat().st_size,
+        "git": {"commit": commit, "dirty": False},
+        **CODE,
+        **record,
+    }
+    Path(f"{path}.prov.json").write_text(json.dumps(sidecar))
+
+
+@pytest.fixture
+def default_run(tmp_path, monkeypatch):
+    """A default run's synthetic connection list and a merged evaluation made from it."""
+    repo, commit = _adapters_repo(tmp_path / "checkout")
+    monkeypatch.chdir(tmp_path)
+    config = config_module.load(REPO / "config.yaml")
+    raw = Path("results/raw/synthetic/connections.csv.gz")
+    merged = Path("results/eval/flynn/seed0/checker.parquet")
+    _made(raw, "make_synthetic", config, {}, [], commit)
+    wildcards = {"model": "flynn", "training_seed": "0", "condition": "checker"}
+    _made(merged, "merge_evaluation", config, wildcards, [raw], commit)
+    return config, repo, raw, merged
+
+
+def _reuse(config, repo, **overrides):
+    named = config_module.merge(config, {"run": "nodrop", **overrides})
+    return variants.Reuse(config=named, code=CODE, repo=repo)
+
+
+def test_a_file_whose_whole_lineage_is_this_runs_jobs_is_reused(default_run):
+    config, repo, raw, merged = default_run
+    # The preset and the run's name are labels: they change no job's numbers.
+    assert _reuse(config, repo, preset="controls").why_not(merged) is None
+    assert _reuse(config, repo).all_reusable([merged, raw])
+
+
+def test_a_changed_upstream_job_stops_the_reuse_of_what_was_made_from_it(default_run):
+    config, repo, raw, merged = default_run
+    # merge_evaluation reads no seed, but the connection list it comes from does.
+    reason = _reuse(config, repo, seed=1).why_not(merged)
+    assert reason == f"{raw}: this run configures rule make_synthetic otherwise"
+
+
+def test_other_code_a_changed_file_or_a_missing_one_are_not_reused(default_run):
+    config, repo, raw, merged = default_run
+    other = variants.Reuse(
+        config=config_module.merge(config, {"run": "x"}),
+        code={**CODE, "src_flynn_sha256": "c" * 64},
+        repo=repo,
+    )
+    assert other.why_not(merged) == f"{merged}: made by other code (src_flynn_sha256)"
+    raw.write_text("tampered, and longer than before\n")
+    assert _reuse(config, repo).why_not(merged) == f"{raw}: changed since its job wrote it"
+    assert _reuse(config, repo).why_not("results/eval/none.parquet") == (
+        "results/eval/none.parquet: not built by the default run"
+    )
+
+
+def test_a_rule_adapter_changed_since_the_files_commit_stops_the_reuse(default_run):
+    config, repo, _, merged = default_run
+    (repo / "workflow/scripts/adapter.py").write_text("x = 2\n")
+    reason = _reuse(config, repo).why_not(merged)
+    assert reason.endswith("the rule adapters changed since the commit that made it")
+
+
+def test_a_named_runs_jobs_carry_its_name_and_the_default_runs_none():
+    config = config_module.load(REPO / "config.yaml")
+    assert "run" not in jobs.job_config(config, "make_table1")
+    named = config_module.merge(config, {"run": "nodrop"})
+    assert jobs.job_config(named, "make_table1")["run"] == "nodrop"
+    assert variants.without_labels(jobs.job_config(named, "make_table1")) == (
+        variants.without_labels(jobs.job_config(config, "make_table1"))
+    )
