@@ -39,6 +39,8 @@ PUBLISHED = (
     "results/figures/trajectories_vision_loss.png",
     "results/figures/pca_kde.png",
     "results/analysis/pca_summary.tex",
+    "results/paper_comparison.csv",
+    "results/paper_claims.csv",
 )
 # The tiny preset: five models, FLYNN trained twice and the others once, two DAgger iterations,
 # and two draws of the rewired null family trained as FLYNN's first run.
@@ -235,8 +237,9 @@ READ_ELSEWHERE = {
     # Which Codex edge list to read; the tiny run prepares the synthetic brain's files.
     "prepare_connectome": {"connectome.flywire.connections_file"},
 }
-# Rules the tiny run has no job of (it downloads nothing).
-NOT_IN_THE_TINY_RUN = {"download_flywire", "download_imagenet_weights"}
+# Rules the tiny run has no job of: it downloads nothing, and trains no variant model (the
+# variants' table runs in tests/test_workflow.py, on config/controls.yaml).
+NOT_IN_THE_TINY_RUN = {"download_flywire", "download_imagenet_weights", "make_controls"}
 
 
 def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
@@ -412,3 +415,23 @@ def test_the_report_films_a_success_and_a_failure_of_every_model_and_condition_a
             assert image.size == (480, 270) and image.n_frames > 1
         log = results / f"logs/film_examples/{model}/seed0/{condition}.log"
         assert "largest distance from the evaluation's path" in log.read_text()
+
+
+def test_the_run_is_set_against_every_cell_and_claim_of_the_paper(tiny_run):
+    cells = pd.read_csv(tiny_run / "results/paper_comparison.csv", keep_default_na=False)
+    # 5 conditions x 4 models x 6 columns, each with the paper's value as printed.
+    assert len(cells) == 120 and cells.groupby(["condition", "model"]).ngroups == 20
+    checker = cells.set_index(["condition", "model", "measure"]).loc[
+        ("checker", "flynn", "success_pct")
+    ]
+    assert float(checker["paper"]) == 92.9 and float(checker["paper_rounding"]) == 0.05
+    assert set(cells["inside"]) <= {"yes", "no", ""}
+    table = pd.read_csv(tiny_run / "results/table1.csv").set_index(["condition", "model"])
+    assert float(checker["run"]) == pytest.approx(
+        100 * table.loc[("checker", "flynn"), "success_rate"]
+    )
+    claims = pd.read_csv(tiny_run / "results/paper_claims.csv")
+    assert list(claims["claim"]) == ["ood", "one_eye", "blind", "internal_states"]
+    # A few episodes per condition resolve next to nothing, and the lines say so.
+    assert set(claims["verdict"]) <= {"supports", "contradicts", "cannot tell"}
+    assert "cannot be resolved" in claims.set_index("claim").loc["ood", "detail"]
