@@ -89,3 +89,37 @@ def test_read_sidecar_of_unrecorded_file_is_a_clear_error(tmp_path):
 
     with pytest.raises(InputError, match=r"x.bin.prov.json: file not found"):
         provenance.read_sidecar(tmp_path / "x.bin")
+
+
+def test_a_named_runs_manifest_reaches_into_the_default_run_and_the_default_leaves_it_out(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+
+    def made(path, rule, inputs=()):
+        path = tmp_path / path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(rule)
+        record = {"rule": rule, "inputs": {str(p): "0" * 64 for p in inputs}}
+        provenance.sidecar_path(path).write_text(json.dumps(record))
+
+    made("results/raw/synthetic/connections.csv.gz", "make_synthetic")
+    made(
+        "results/eval/flynn/seed0/checker.parquet",
+        "merge_evaluation",
+        ["results/raw/synthetic/connections.csv.gz"],
+    )
+    made(
+        "results/runs/nodrop/table1.csv",
+        "make_table1",
+        ["results/eval/flynn/seed0/checker.parquet"],
+    )
+    named = provenance.build_manifest("results/runs/nodrop")
+    assert list(named["files"]) == [
+        "results/eval/flynn/seed0/checker.parquet",
+        "results/raw/synthetic/connections.csv.gz",
+        "results/runs/nodrop/table1.csv",
+    ]
+    default = provenance.build_manifest("results")
+    assert "results/runs/nodrop/table1.csv" not in default["files"]
+    assert default["files_per_rule"] == {"make_synthetic": 1, "merge_evaluation": 1}

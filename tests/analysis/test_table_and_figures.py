@@ -149,6 +149,10 @@ def test_build_table1_writes_csv_and_tex_with_caption(tmp_path, default_config):
     table = pd.read_csv(tmp_path / "t.csv")
     assert len(table) == 4 and {"success_low", "mcnemar_p", "spl_succ_high"} <= set(table)
     assert "FlyWire FAFB v783" in table_caption({**stamp, "connectome_source": "flywire"}, 300)
+    # A named run's tables say which run made them; the default run's say the preset alone.
+    assert "; run default; " in text.splitlines()[0] and ", run " not in text
+    named = table_caption({**stamp, "run": "nodrop"}, 300)
+    assert r"Preset \texttt{default}, run \texttt{nodrop}, synthetic" in named
     # The CNNs' start is said when it is not the paper's (ImageNet weights).
     models = ["flynn", "efficientnet", "mobilenet"]
     random_start = table_caption({**stamp, "cnn_init": "random"}, 300, models=models)
