@@ -99,6 +99,10 @@ def test_a_models_own_training_runs_keep_the_order_and_first_of_every_models(sch
     )
     assert cfg.training_seeds_of(resolved, "mobilenet") == (3, 2)
     assert cfg.training_seeds_of(resolved, "flynn") == (3, 1, 2)
+    # A variant is trained as its base, its runs included, unless it has its own entry.
+    assert cfg.training_seeds_of(resolved, "mobilenet-nodrop") == (3, 2)
+    own = cfg.merge(resolved, {"dagger": {"model_training_seeds": {"mobilenet-nodrop": [1]}}})
+    assert cfg.training_seeds_of(own, "mobilenet-nodrop") == (1,)
     # An entry of a model the run does not train is no error: a preset's runs stay valid for
     # an overlay that trains fewer models.
     fewer = {"models": ["flynn"], "model_training_seeds": {"mobilenet": [0]}}

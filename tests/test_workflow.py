@@ -335,16 +335,13 @@ def test_a_named_run_reads_the_default_runs_files_and_changes_none_of_them(tiny_
         plan.stderr
     )
     # The no-dropout control as a user runs it: the tiny preset plus config/controls.yaml.
-    controls = snakemake(
-        work,
-        targets=["results/runs/controls/controls.csv", "results/runs/controls/paper_claims.csv"],
-        configs=[REPO / "config/controls.yaml"],
-    )
-    assert controls.returncode == 0, controls.stderr[-3000:]
-    trained = {
-        m for rule, m in _planned(controls.stdout + controls.stderr) if rule == "train_dagger"
-    }
+    targets = ["results/runs/controls/controls.csv", "results/runs/controls/paper_claims.csv"]
+    plan = snakemake(work, "-n", targets=targets, configs=[REPO / "config/controls.yaml"])
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    trained = {model for rule, model in _planned(plan.stdout) if rule == "train_dagger"}
     assert trained == {"efficientnet-nodrop", "mobilenet-nodrop"}
+    controls = snakemake(work, targets=targets, configs=[REPO / "config/controls.yaml"])
+    assert controls.returncode == 0, controls.stderr[-3000:]
     table = pd.read_csv(default / "runs/controls/controls.csv", keep_default_na=False)
     variants = table[table["base_model"] != ""]
     assert set(variants["model"]) == {"efficientnet-nodrop", "mobilenet-nodrop"}

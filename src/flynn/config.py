@@ -296,10 +296,13 @@ def _model_runs_problems(dagger: Mapping[str, Any]) -> list[str]:
 
 def training_seeds_of(config: Mapping[str, Any], model: str) -> tuple[int, ...]:
     """The training runs of ``model`` (one of dagger.models): its own list in
-    dagger.model_training_seeds, else dagger.training_seeds, in dagger.training_seeds' order."""
+    dagger.model_training_seeds, else its base model's there (a variant is trained as its
+    base, roster.Model.variant_of), else dagger.training_seeds, in dagger.training_seeds'
+    order."""
     dagger = config["dagger"]
     runs = dagger["training_seeds"]
-    own = dagger.get("model_training_seeds", {}).get(model)
+    per_model = dagger.get("model_training_seeds", {})
+    own = per_model.get(model, per_model.get(roster.base_name(model)))
     return tuple(runs) if own is None else tuple(seed for seed in runs if seed in own)
 
 
