@@ -159,6 +159,9 @@ def test_evaluation_keys_rerun_episodes_or_statistics_not_both():
         "plot_aggregate",
         "compare_nulls",
     }
+    # The variants' table reads only the confidence and significance of the statistics.
+    significance = _changed_jobs({"evaluation": {"significance": 0.01}})
+    assert "make_controls" in _rules(significance)
     statistics = _changed_jobs({"evaluation": {"bootstrap_samples": 999}})
     assert _rules(statistics) == {
         "make_table1",

@@ -35,6 +35,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.compare",
             "flynn.rulekit",
             "flynn.jobs",
+            "flynn.variants",
             "flynn.roster",
             "flynn.download",
             "flynn.overlay_check",

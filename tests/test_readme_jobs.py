@@ -42,13 +42,15 @@ def test_the_job_table_is_the_dry_runs(dry_run_jobs, tmp_path, page_name, name, 
     )
 
 
-def test_the_paper_preset_runs_five_models(dry_run_jobs):
-    # Parsed from the page's table: 5 models x 4 iterations x 50 shards, x 5 conditions x 10.
+def test_the_paper_preset_runs_seven_models(dry_run_jobs):
+    # Parsed from the page's table: the paper's four, the rewired control and the two CNNs
+    # without dropout, 7 models x 4 iterations x 50 shards, x 5 conditions x 10.
     text = (REPO / PAGE).read_text()
     block = text.split("<!-- jobs:paper -->\n", 1)[1].split("<!-- /jobs -->", 1)[0]
     rows = dict(line.strip("|").replace(" ", "").split("|") for line in block.splitlines()[2:])
-    assert rows["collect_dagger"] == "1,000" and rows["train_dagger"] == "20"
-    assert rows["evaluate_policy"] == "250" and rows["merge_evaluation"] == "25"
+    assert rows["collect_dagger"] == "1,400" and rows["train_dagger"] == "28"
+    assert rows["evaluate_policy"] == "350" and rows["merge_evaluation"] == "35"
+    assert rows["make_controls"] == "1" and rows["compare_with_paper"] == "1"
 
 
 def test_update_replaces_only_its_own_block(dry_run_jobs, tmp_path):

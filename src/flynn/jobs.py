@@ -76,7 +76,7 @@ RULE_KEYS: dict[str, tuple[str, ...]] = {
     "merge_evaluation": (),
     "track_evaluations": (),
     "compare_with_paper": (),
-    "make_controls": ("seed", "connectome.source", *_EVALUATION),
+    "make_controls": ("connectome.source", "evaluation.confidence", "evaluation.significance"),
     "make_table1": (
         "seed",
         "connectome.source",

@@ -1,4 +1,4 @@
-from flynn import cli
+from flynn import cli, roster
 
 
 def test_models_summary_prints_every_model(wirings, capsys):
@@ -8,7 +8,7 @@ def test_models_summary_prints_every_model(wirings, capsys):
     # here: one row each under a header, counts with thousands separators.
     assert lines[0].split()[:5] == ["model", "parameters", "neurons", "edges", "input"]
     rows = {line.split()[0]: line for line in lines[1:]}
-    assert len(rows) == len(lines) - 1 == 5
+    assert len(rows) == len(lines) - 1 == len(roster.ROSTER)
     assert "5,224,382" in rows["efficientnet"] and "1,200" in rows["flynn"]
 
 

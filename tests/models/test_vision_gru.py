@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 import torch
 
+from flynn import roster
 from flynn.errors import InputError
 from flynn.models.registry import build_policy, summary
 from flynn.models.vision_gru import (
@@ -70,7 +71,9 @@ def test_unknown_backbone():
 
 def test_summary_lists_every_model(wirings, base_config):
     rows = {row["model"]: row for row in summary(base_config, wirings)}
-    assert list(rows) == ["flynn", "smallworld", "efficientnet", "mobilenet", "rewired"]
+    assert list(rows) == list(roster.names())
+    # A variant is its base model with other training: the same network.
+    assert rows["efficientnet-nodrop"]["parameters"] == rows["efficientnet"]["parameters"]
     # The rewired fly has FLYNN's neurons, connections and leak classes: the same parameters.
     for key in ("neurons", "edges", "parameters", "encoded_input"):
         assert rows["rewired"][key] == rows["flynn"][key]

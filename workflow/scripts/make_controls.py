@@ -1,18 +1,19 @@
 """Adapter: rule make_controls -> flynn.analysis.results.build_variants_table."""
 
 from flynn.analysis.results import build_variants_table
-from flynn.evaluate.settings import evaluation_settings
 from flynn.provenance import run_stamp
 from flynn.rulekit import run_rule
 
 
 def body(job):
+    evaluation = job.config["evaluation"]
     summary = build_variants_table(
         list(job.input),
-        evaluation_settings(job.config),
         run_stamp(job.config),
         job.output.tex,
         job.output.csv,
+        confidence=evaluation["confidence"],
+        significance=evaluation["significance"],
     )
     for row in summary.to_dict("records"):
         versus = (

@@ -332,10 +332,12 @@ def build_table1(
 
 def build_variants_table(
     episode_files: Sequence[str | Path],
-    settings: EvaluationSettings,
     stamp: Mapping[str, str],
     out_tex: str | Path,
     out_csv: str | Path,
+    *,
+    confidence: float,
+    significance: float,
 ) -> pd.DataFrame:
     """results/controls.csv and .tex: every variant beside its base model and FLYNN
     (flynn.analysis.controls); returns the summary."""
@@ -343,12 +345,12 @@ def build_variants_table(
 
     episodes = read_frames(episode_files)
     summary = controls.summarise_variants(
-        episodes, confidence=settings.confidence, significance=settings.significance
+        episodes, confidence=confidence, significance=significance
     )
     latex = controls.render_latex(
         summary,
         caption=controls.caption(summary, run_phrase(stamp), stamp.get("commit", "unknown")),
-        significance=settings.significance,
+        significance=significance,
         header_comment=stamp_comment("variants' table", stamp),
     )
     with atomic_path(out_csv) as temp:
