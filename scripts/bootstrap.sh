@@ -53,20 +53,20 @@ install_venv() {
   log "environment ready"
 }
 
-# Snakemake names neither the file nor the line of a broken --configfile overlay: a .pth file
-# has each start of the environment's snakemake check the overlays first
-# (src/flynn/overlay_check.py). Written on every run, so an existing environment gets it too.
-install_overlay_check() {
+# Earlier versions put a .pth file into site-packages that ran at every start of this Python
+# to pre-check --configfile overlays; nothing runs at interpreter start now (a broken overlay:
+# `flynn config --configfile FILE` names its line). An environment from then loses it here.
+remove_startup_hook() {
   local site_packages
   site_packages=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
-  "$venv/bin/python" -m flynn.overlay_check "$site_packages" >/dev/null
+  rm -f "$site_packages/flynn-overlay-check.pth"
 }
 
 command=${1:-pipeline}
 [ $# -gt 0 ] && shift
 install_debian_packages
 install_venv
-install_overlay_check
+remove_startup_hook
 export PATH="$venv/bin:$PATH"
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 case "$command" in

@@ -38,7 +38,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.variants",
             "flynn.roster",
             "flynn.download",
-            "flynn.overlay_check",
         ),
     ),
     ("connectome", ("flynn.connectome",)),
