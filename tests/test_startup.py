@@ -35,7 +35,7 @@ def test_a_broken_overlay_stops_snakemake_and_flynn_config_names_its_line(tmp_pa
             str(tmp_path),
             "--configfile",
             str(broken),
-        ],  # fmt: skip
+        ],
         capture_output=True,
         text=True,
         timeout=300,
