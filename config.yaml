@@ -3,11 +3,12 @@
 # every key has its type, default and description (docs/configuration.md lists them).
 dagger:
   # Laptop budget (the paper: 500 episodes, 300 steps x 128 chunks per iteration, see
-  # config/paper.yaml). The CNNs cost ~20x more per chunk on a CPU, so they take fewer.
+  # config/paper.yaml). A CNN chunk costs more on a CPU, so the CNNs take fewer.
   episodes_per_iteration: 24
   # The budgets below differ: FLYNN's family trains on 160 x 16 = 2,560 chunks per iteration,
-  # the CNNs on 80 x 8 = 640, a quarter, because a CNN chunk costs ~20x more here. The paper
-  # trains every model alike; Table 1's caption names each model's budget while they differ.
+  # the CNNs on 80 x 8 = 640, a quarter: per chunk an EfficientNet step cost 17x FLYNN's and a
+  # MobileNet step 10x in the reference run of a5b9d85 (docs/training.md). The paper trains
+  # every model alike; Table 1's caption names each model's budget while they differ.
   unequal_budgets: true
   connectome:
     # In the arena with ghost obstacles 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from
@@ -23,6 +24,7 @@ dagger:
     batch_chunks: 8
     learning_rate: 0.001
 evaluation:
-  # The paper evaluates 300 episodes per condition (config/paper.yaml); 30 keep the whole
-  # default DAG within the hour on two cores. Intervals in table1.csv show what 30 buys.
+  # The paper evaluates 300 episodes per condition (config/paper.yaml); 30 keep the default
+  # DAG's evaluations to about a quarter of its job-seconds (docs/performance.md).
+  # Intervals in table1.csv show what 30 buys.
   episodes: 30

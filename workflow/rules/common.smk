@@ -40,7 +40,7 @@ config.update(_resolved)
 # and MKL read them once, when a job's process loads them; every job inherits them and checks
 # them (flynn.numerics). Native mode sets none.
 try:
-    NUMERICS_PINS = flynn.numerics.apply(config["reproducibility"])
+    flynn.numerics.apply(config["reproducibility"])
 except flynn.errors.FlynnError as error:
     raise WorkflowError(f"invalid configuration: {error}") from None
 
