@@ -5,9 +5,9 @@ when the vision condition disables that eye; ``wind`` (cos, sin) of the goal bea
 ``collision`` (left, right) touch flags. Action: the wheel command (left, right) in [-1, 1].
 ``info`` carries the privileged state (pose, goal, obstacles) for the expert and the metrics.
 
-Registered with Gymnasium as ``flynn/Navigation-v0`` when this module is imported:
-``gymnasium.make("flynn/Navigation-v0", vision="blind")`` after ``import flynn.env.robot_env``,
-or ``gymnasium.make("flynn.env.robot_env:flynn/Navigation-v0")``, which imports it.
+Registered with Gymnasium as ``flynn/Navigation-v1`` when this module is imported:
+``gymnasium.make("flynn/Navigation-v1", vision="blind")`` after ``import flynn.env.robot_env``,
+or ``gymnasium.make("flynn.env.robot_env:flynn/Navigation-v1")``, which imports it.
 """
 
 from __future__ import annotations
@@ -342,7 +342,11 @@ class NavigationEnv(gym.Env):
         self._renderer = self._top_renderer = None
 
 
-ENV_ID = "flynn/Navigation-v0"
+# The version goes up whenever the environment's behaviour changes, so that two results under
+# one id are comparable (Gymnasium's convention). Its changes, one line each:
+#   v0: velocity-servo wheels, obstacle friction 1 (the first published default run's arena).
+#   v1: torque-controlled wheels, the authors' obstacle friction 8 (docs/arena.md).
+ENV_ID = "flynn/Navigation-v1"
 # Here rather than in flynn/env/__init__.py: every job that only reads the conditions or the
 # arena's constants would import Gymnasium for it. The guard keeps a reimport quiet.
 if ENV_ID not in gym.registry:
