@@ -10,7 +10,7 @@ import pytest
 import torch
 import torchvision
 
-from flynn.errors import DownloadError
+from flynn.errors import DownloadError, FlynnError
 from flynn.models import imagenet
 from flynn.models.vision_gru import BACKBONES, VisionGRU, default_model_config
 
@@ -125,12 +125,15 @@ def test_build_policy_uses_the_dags_weights_file(tmp_path, monkeypatch, base_con
     from flynn.models.registry import build_policy
 
     monkeypatch.chdir(tmp_path)
-    path = imagenet.weights_path("mobilenet")
+    path = imagenet.weights_path("mobilenet", "results/raw/imagenet")
     path.parent.mkdir(parents=True)
     path.write_bytes(_state_dict_bytes("mobilenet_v3_large", 4))
     config = {**base_config, "models": {**base_config["models"]}}
     config["models"]["vision"] = {**config["models"]["vision"], "pretrained": "imagenet"}
-    policy = build_policy("mobilenet", config)
+    # The file the job is given, and nothing else: without it, one line naming it.
+    with pytest.raises(FlynnError, match=r"none were given \(expected mobilenet_v3_large-5c1a4163"):
+        build_policy("mobilenet", config)
+    policy = build_policy("mobilenet", config, weights=path)
     reference = torch.load(path, weights_only=True)
     torch.testing.assert_close(
         policy.features[1].block[0][0].weight, reference["features.1.block.0.0.weight"]

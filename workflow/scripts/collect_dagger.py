@@ -9,7 +9,9 @@ from flynn.rulekit import run_rule
 def body(job):
     model, iteration = job.wildcards["model"], int(job.wildcards["iteration"])
     settings = dagger_settings(job.config, model)
-    policy = policy_for_iteration(model, job.config, job.input.checkpoint, job.input.wiring)
+    policy = policy_for_iteration(
+        model, job.config, job.input.checkpoint, job.input.wiring, job.input.weights
+    )
     summary = collect_shard(
         settings, iteration, int(job.wildcards["shard"]), policy, job.output[0], job.logger.info
     )

@@ -11,7 +11,9 @@ def body(job):
     model, condition = job.wildcards["model"], job.wildcards["condition"]
     settings = shard_settings(job.config, condition, job.params.state_stride)
     seeds = settings.shard_seeds(int(job.wildcards["shard"]))
-    policy = policy_for_iteration(model, job.config, job.input.checkpoint, job.input.wiring)
+    policy = policy_for_iteration(
+        model, job.config, job.input.checkpoint, job.input.wiring, job.input.weights
+    )
     episodes, trajectories, states = evaluate_episodes(
         policy,
         model,

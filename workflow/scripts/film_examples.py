@@ -17,7 +17,9 @@ def body(job):
     settings = shard_settings(job.config, condition, job.params.state_stride)
     chosen = example_seeds(read_parquet(job.input.episodes, "table of episodes (parquet)"))
     seeds = [seed for seed in chosen.values() if seed is not None]
-    policy = policy_for_iteration(model, job.config, job.input.checkpoint, job.input.wiring)
+    policy = policy_for_iteration(
+        model, job.config, job.input.checkpoint, job.input.wiring, job.input.weights
+    )
     plan = EpisodePlan(
         model,
         training_seed,
@@ -29,6 +31,7 @@ def body(job):
         tuple(Path(path) for path in job.input.wiring),
         job.config,
         settings,
+        tuple(Path(path) for path in job.input.weights),
     )
     # The chosen episodes alone, not their whole shard: a replay in a smaller batch agrees
     # with the record to the last bits of arithmetic, not bit for bit (flynn episode --model

@@ -14,7 +14,9 @@ from flynn.tracking import log_training
 def body(job):
     model, iteration = job.wildcards["model"], int(job.wildcards["iteration"])
     settings = dagger_settings(job.config, model)
-    policy = policy_for_iteration(model, job.config, job.input.checkpoint, job.input.wiring)
+    policy = policy_for_iteration(
+        model, job.config, job.input.checkpoint, job.input.wiring, job.input.weights
+    )
     summary = train_iteration(
         policy,
         settings,

@@ -28,6 +28,7 @@ from flynn.config import null_draws, training_seeds_of
 from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings, evaluation_settings, shard_settings
 from flynn.io import CONNECTOME_FILES
+from flynn.models import imagenet
 
 # The rule that writes each wiring folder, for the error that names a missing one (a null
 # draw's folder is make_null_wiring's).
@@ -52,6 +53,7 @@ class EpisodePlan:
     wiring: tuple[Path, ...]
     job_config: Mapping[str, Any] = field(repr=False)
     settings: EvaluationSettings = field(repr=False)
+    weights: tuple[Path, ...] = ()  # a CNN's ImageNet file, where it starts from one
 
 
 def _trained_runs(config: Mapping[str, Any], model: str) -> tuple[int, ...]:
@@ -128,6 +130,10 @@ def plan_episode(
         rule = WIRING_RULES.get(row.wiring, "make_null_wiring")
         for path in wiring:
             _require(path, rule, rebuild_hint)
+    weights: tuple[Path, ...] = ()
+    if not row.is_connectome and config["models"]["vision"]["pretrained"] == "imagenet":
+        weights = (imagenet.weights_path(roster.base_name(model), results / "raw/imagenet"),)
+        _require(weights[0], "download_imagenet_weights", rebuild_hint)
     wildcards = {"model": model, "training_seed": training_seed, "condition": condition}
     job_config = jobs.job_config(config, "evaluate_policy", wildcards)
     settings = shard_settings(job_config, condition, run_settings.state_stride_for(condition))
@@ -142,6 +148,7 @@ def plan_episode(
         wiring,
         job_config,
         settings,
+        weights,
     )
 
 
@@ -177,7 +184,11 @@ def replay(plan: EpisodePlan, log: Callable[[str], None] | None = None) -> Episo
 
     torch.set_num_threads(1)  # the evaluation rule's one thread
     policy = policy_for_iteration(
-        plan.model, plan.job_config, plan.checkpoint, [str(p) for p in plan.wiring]
+        plan.model,
+        plan.job_config,
+        plan.checkpoint,
+        [str(p) for p in plan.wiring],
+        [str(p) for p in plan.weights],
     )
     (film,) = drive_and_film(policy, plan, list(plan.shard_seeds), [plan.seed], log)
     return film

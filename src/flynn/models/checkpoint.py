@@ -30,17 +30,19 @@ def policy_for_iteration(
     config: Mapping[str, Any],
     checkpoint: str | Path | None,
     wiring: Sequence[str | Path],
+    weights: Sequence[str | Path] = (),
 ) -> Policy:
     """The model as it enters an iteration: freshly initialised for the job's training run
     (on the CPU, so the weights do not depend on the device), or iteration i - 1's weights;
     then moved to ``config['device']``. ``config`` is the job's (flynn.jobs); ``wiring`` the
     files of the model's wiring among the job's inputs (none for the CNNs), which the model is
-    built from."""
+    built from; ``weights`` a CNN's ImageNet file among them (none without ImageNet)."""
     initial = build_policy(
         model,
         config,
         connectome_root_of(model, wiring),
         training_seed=int(config["training_seed"]),
+        weights=weights[0] if weights else None,
     )
     policy = initial.to(resolve_device(config["device"]))
     if checkpoint:

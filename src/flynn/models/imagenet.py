@@ -32,11 +32,11 @@ PINNED_SHA256 = {
         "7f5810bc96def8f7552d5b7e68d53c4786f81167d28291b21c0d90e1fca14934"
     ),
 }
-DEFAULT_ROOT = Path("results/raw/imagenet")
 
 
-def weights_path(backbone: str, root: str | Path = DEFAULT_ROOT) -> Path:
-    """Where the DAG keeps ``backbone``'s ImageNet weights."""
+def weights_path(backbone: str, root: str | Path) -> Path:
+    """Where ``backbone``'s ImageNet weights are in the folder ``root`` (the DAG's:
+    results/raw/imagenet)."""
     if backbone not in FILES:
         raise ValueError(f"no ImageNet weights for {backbone!r} (expected {', '.join(FILES)})")
     return Path(root) / FILES[backbone]

@@ -27,17 +27,23 @@ def connectome_model_config(config: Mapping[str, Any]) -> ConnectomeModelConfig:
 
 
 def vision_model_config(
-    config: Mapping[str, Any], backbone: str, weights_root: str | Path = imagenet.DEFAULT_ROOT
+    config: Mapping[str, Any], backbone: str, weights: str | Path | None = None
 ) -> VisionModelConfig:
-    """Typed view of ``models.vision`` for ``backbone``; with ``pretrained: imagenet`` the
-    weights are the file rule download_imagenet_weights puts under ``weights_root``."""
+    """Typed view of ``models.vision`` for ``backbone``; with ``pretrained: imagenet``,
+    ``weights`` is its ImageNet file, the one a job is given (rule download_imagenet_weights'
+    output); a one-line error without it."""
     section = config["models"]["vision"]
-    weights = (
-        str(imagenet.weights_path(backbone, weights_root))
-        if section["pretrained"] == "imagenet"
-        else ""
+    if section["pretrained"] != "imagenet":
+        return typed(VisionModelConfig, {**section, "pretrained_weights": ""}, "models.vision")
+    if not weights:
+        raise FlynnError(
+            f"models.vision.pretrained is imagenet: {backbone} starts from its ImageNet weights, "
+            f"and none were given (expected {imagenet.FILES[backbone]}, rule "
+            "download_imagenet_weights' output)"
+        )
+    return typed(
+        VisionModelConfig, {**section, "pretrained_weights": str(weights)}, "models.vision"
     )
-    return typed(VisionModelConfig, {**section, "pretrained_weights": weights}, "models.vision")
 
 
 def connectome_root_of(model: str, wiring_files: Sequence[str | Path]) -> Path | None:
@@ -62,13 +68,15 @@ def build_policy(
     config: Mapping[str, Any],
     connectome_root: str | Path | None = None,
     training_seed: int = 0,
+    weights: str | Path | None = None,
 ) -> Policy:
     """A freshly initialised model; the initial weights follow from ``config['seed']`` and the
     training run (``training_seed``: each independent run starts from its own weights).
 
     ``connectome_root``: the folder holding the prepared wirings (``fly/``, ``smallworld/``,
     ...), needed by the connectome models only; a job passes the one its wiring inputs are in
-    (:func:`connectome_root_of`)."""
+    (:func:`connectome_root_of`). ``weights``: a CNN's ImageNet file where the configuration
+    starts it from ImageNet (the job's input)."""
     model = roster.by_name(name)
     if model.wiring is not None and connectome_root is None:
         raise FlynnError(
@@ -85,9 +93,8 @@ def build_policy(
         if model.wiring is not None:
             wiring = read_connectome(Path(connectome_root) / model.wiring)
             return ConnectomeRNN(wiring, connectome_model_config(config), name=name)
-        return VisionGRU(
-            roster.base_name(name), vision_model_config(config, roster.base_name(name))
-        )
+        backbone = roster.base_name(name)
+        return VisionGRU(backbone, vision_model_config(config, backbone, weights))
 
 
 def summary(config: Mapping[str, Any], connectome_root: str | Path) -> list[dict[str, Any]]:
