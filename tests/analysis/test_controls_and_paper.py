@@ -168,7 +168,12 @@ def test_each_claim_supports_contradicts_or_cannot_tell():
     mixed = {"efficientnet": (0.1, True), "mobilenet": (0.45, False), "smallworld": (0.1, True)}
     above = {"efficientnet": (0.9, True), "mobilenet": (0.45, False), "smallworld": (0.1, False)}
     cnns_below = {"efficientnet": (0.4, False), "mobilenet": (0.45, False)}
-    verdicts = paper_comparison.claims(_claims_run(below, mixed, cnns_below)).set_index("claim")
+    run = _claims_run(below, mixed, cnns_below)
+    # One training run: table1.csv has the per-comparison p alone, and the lines give it.
+    single = run.drop(columns="mcnemar_p_holm").assign(mcnemar_p=run["mcnemar_p_holm"])
+    line = paper_comparison.claims(single).set_index("claim").loc["ood", "detail"]
+    assert "EfficientNet 10.0 % (p=0.001)" in line and "no test" not in line
+    verdicts = paper_comparison.claims(run).set_index("claim")
     assert verdicts.loc["ood", "verdict"] == "supports"
     assert verdicts.loc["blind", "verdict"] == "cannot tell"  # MobileNet not resolved
     assert verdicts.loc["one_eye", "verdict"] == "cannot tell"  # similarity, no variants

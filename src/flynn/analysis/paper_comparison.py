@@ -8,11 +8,11 @@ paper rounds), meets this run's interval. The paper's SPL is compared with this 
 computed the authors' way (an A* path length on their grid, ``spl_authors``), like with like.
 
 A claim is *supported* when the direction the paper states holds with significance in every
-comparison it makes (McNemar, Holm-corrected, as Table 1 marks it; for the internal states,
-bootstrap intervals that do not overlap), *contradicted* when the opposite direction holds
-with significance in at least one comparison and the stated direction in none, and *cannot
-tell* otherwise; each line gives its numbers and, for success rates, the smallest difference
-this run's number of episodes resolves.
+comparison it makes (McNemar as Table 1 marks it, Holm-corrected where there are several
+training runs; for the internal states, bootstrap intervals that do not overlap),
+*contradicted* when the opposite direction holds with significance in at least one comparison
+and the stated direction in none, and *cannot tell* otherwise; each line gives its numbers and,
+for success rates, the smallest difference this run's number of episodes resolves.
 """
 
 from __future__ import annotations
@@ -130,7 +130,9 @@ def _beats(run: pd.DataFrame, condition: str, others: Sequence[str]) -> tuple[st
         higher = float(rows.loc[REFERENCE_MODEL, "success_rate"]) > float(row["success_rate"])
         stated += significant and higher
         opposite += significant and not higher
-        p = row.get("mcnemar_p_holm")
+        # Holm-corrected over training runs where there are several (table1.csv has it then);
+        # with one run Table 1 marks the per-comparison p.
+        p = row.get("mcnemar_p_holm", row.get("mcnemar_p"))
         p_text = f"p={float(p):.2g}" if p is not None and not pd.isna(p) else "no test"
         parts.append(f"{_label(model)} {_rate(row)} ({p_text})")
     return _verdict(stated, opposite, len(present)), "; ".join(parts)
