@@ -444,3 +444,31 @@ def test_a_citation_file_without_a_title_is_one_line(tmp_path):
     with pytest.raises(FlynnError, match=r"CITATION.cff: not a CITATION.cff with a title"):
         citation_entities(tmp_path / "CITATION.cff")
     assert citation_entities(tmp_path / "absent.cff") == ([], "")
+
+
+def test_a_named_runs_crate_holds_the_default_runs_files_it_read(tmp_path, monkeypatch):
+    # Snakemake's paths are relative to where it runs: the crate is built from there.
+    monkeypatch.chdir(tmp_path)
+    _run(tmp_path)
+    _job(
+        tmp_path,
+        "make_controls",
+        ["results/models/flynn/checkpoint.pt"],
+        {"results/runs/nodrop/controls.csv": "c\n"},
+    )
+    named = Path("results/runs/nodrop")
+    write_crate(named)
+    entities = _entities(named)
+    # The default run's checkpoint and its raw file, relative to the named run's folder.
+    assert "../../models/flynn/checkpoint.pt" in entities
+    assert "../../raw/a.csv" in entities
+    assert "controls.csv" in entities
+    action = next(
+        e
+        for e in entities.values()
+        if "CreateAction" in _types(e) and "controls" in e.get("name", "")
+    )
+    assert {"@id": "../../models/flynn/checkpoint.pt"} in action["object"]
+    # The default run's crate leaves the named run out.
+    write_crate(Path("results"))
+    assert not any("nodrop" in key for key in _entities(Path("results")))

@@ -133,16 +133,17 @@ def _check_record(sidecar: Path, record: Any) -> dict[str, Any]:
 
 
 def read_sidecars(results: str | Path) -> dict[str, dict[str, Any]]:
-    """Every sidecar under ``results`` (but the crate's own), keyed by the file's path inside
-    ``results``; one-line FlynnError naming a sidecar that is unreadable or not a sidecar, or
-    missing while the run's manifest lists its file."""
+    """Every sidecar under ``results`` (but the crate's own), and those of the files outside
+    it the run read (a named run's from the default run), keyed by the file's path relative to
+    ``results`` ("../../connectome/..." for those); one-line FlynnError naming a sidecar that
+    is unreadable or not a sidecar, or missing while the run's manifest lists its file."""
     results = Path(results)
     if not results.is_dir():
         raise FlynnError(f"{results}: no such results folder")
     files = build_manifest(results, exclude=[results / CRATE_NAME])["files"]
     records = {}
     for data, record in files.items():
-        relative = Path(data).relative_to(results).as_posix()
+        relative = Path(os.path.relpath(data, results)).as_posix()
         records[relative] = _check_record(sidecar_path(data), record)
     if not records:
         raise FlynnError(f"{results}: no provenance sidecars (*{SIDECAR_SUFFIX}) under it")
@@ -163,10 +164,12 @@ def read_sidecars(results: str | Path) -> dict[str, dict[str, Any]]:
 
 
 def _inside(path: str, results: Path, prefix: str) -> str:
-    """A path as the manifest names it -> its path inside ``results``."""
+    """A path as the manifest names it -> its path relative to ``results``."""
     if os.path.isabs(path) and Path(path).is_relative_to(results.resolve()):
         return Path(path).relative_to(results.resolve()).as_posix()
-    return path[len(prefix) :] if prefix and path.startswith(prefix) else path
+    if prefix and path.startswith(prefix):
+        return path[len(prefix) :]
+    return Path(os.path.relpath(path, prefix.rstrip("/"))).as_posix() if prefix else path
 
 
 def _prefix(records: Mapping[str, Mapping[str, Any]]) -> str:
@@ -186,7 +189,8 @@ def _crate_id(path: str, prefix: str) -> str:
     elif os.path.isabs(path):
         return Path(path).as_uri()
     elif prefix:
-        path = "../" * prefix.rstrip("/").count("/") + "../" + path
+        # Outside the run's folder (a named run's input from the default run): relative to it.
+        path = Path(os.path.relpath(path, prefix.rstrip("/"))).as_posix()
     return quote(path, safe="/")
 
 

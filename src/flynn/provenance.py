@@ -285,11 +285,15 @@ def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> d
         if str(data) in skipped or not data.is_file() or named_runs in data.parents:
             continue
         files[str(data)] = read_json(sidecar)
+    seen = {Path(p).resolve() for p in files}
     upstream = [p for record in files.values() for p in record.get("inputs") or {}]
     while upstream:
         path = upstream.pop()
-        if path in files or not Path(path).is_file() or not sidecar_path(path).is_file():
+        if Path(path).resolve() in seen or not Path(path).is_file():
             continue
+        if not sidecar_path(path).is_file():
+            continue
+        seen.add(Path(path).resolve())
         files[path] = read_json(sidecar_path(path))
         upstream += list(files[path].get("inputs") or {})
     files = dict(sorted(files.items()))
