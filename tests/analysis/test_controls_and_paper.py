@@ -186,7 +186,7 @@ def test_each_claim_supports_contradicts_or_cannot_tell():
     assert verdicts.loc["one_eye", "verdict"] == "contradicts"
 
 
-def test_the_one_eye_claim_reads_the_no_dropout_variants():
+def test_the_one_eye_claim_reads_the_no_dropout_variants(tmp_path):
     run = _claims_run({}, {}, {"efficientnet": (0.5, False), "mobilenet": (0.5, False)})
     plan = {}
     for condition in ("left_eye", "right_eye", "blind"):
@@ -194,9 +194,14 @@ def test_the_one_eye_claim_reads_the_no_dropout_variants():
         plan[(condition, "efficientnet")] = set(range(30))
         plan[(condition, "efficientnet-nodrop")] = set()
     variants = controls.summarise_variants(_episodes(plan), confidence=0.95, significance=0.05)
+    # As the rule reads it: controls.csv from disk, empty cells NaN.
+    path = tmp_path / "controls.csv"
+    variants.to_csv(path, index=False)
+    variants = pd.read_csv(path)
     verdict = paper_comparison.claims(run, (), variants).set_index("claim").loc["one_eye"]
     assert verdict["verdict"] == "supports"
     assert "EfficientNet, no dropout Left eye only 0.0 %" in verdict["detail"]
+    assert "nan" not in verdict["detail"] and "Without the no-dropout CNNs" not in verdict["detail"]
     # A variant as good as its base with one eye is against the paper.
     for condition in ("left_eye", "right_eye"):
         plan[(condition, "efficientnet-nodrop")] = set(range(40))

@@ -176,7 +176,12 @@ def claims(
     detail = " | ".join(one_eye)
     if variants is not None and len(variants):
         verdict, variant_detail = _no_dropout_verdict(variants, lower)
-        detail += " | " + variant_detail
+        detail += " | " + variant_detail + "."
+    else:
+        detail += (
+            ". Without the no-dropout CNNs (config/controls.yaml) only a CNN above FLYNN could "
+            "decide it (it contradicts)."
+        )
     rows.append(
         {
             "claim": "one_eye",
@@ -184,9 +189,7 @@ def claims(
             "as well as the CNNs trained with it (77.4 / 69.6 % against 78.6 / 46.6 and "
             "73.5 / 58.3 %), and the CNNs without dropout fail (0 %)",
             "verdict": verdict,
-            "detail": detail
-            + ". Without the no-dropout CNNs (config/controls.yaml) only a CNN above FLYNN "
-            "could decide it (it contradicts)." + resolves,
+            "detail": detail + resolves,
         }
     )
     verdict, detail = _beats(run, "blind", others)
@@ -233,8 +236,9 @@ def _no_dropout_verdict(variants: pd.DataFrame, flynn_lower: Sequence[str]) -> t
     """The one-eye claim with the no-dropout CNNs: each variant's success with one eye or none
     significantly below its base model's (McNemar), and FLYNN below no dropout CNN."""
     # One eye: the base CNNs' blind success is near zero already (3.9 and 16.5 % in the paper).
-    one_eye = variants["condition"].isin(("left_eye", "right_eye"))
-    loss = variants[(variants["base_model"] != "") & one_eye]
+    # controls.csv read back has NaN where a row has no base model.
+    is_variant = variants["base_model"].fillna("").astype(str) != ""
+    loss = variants[is_variant & variants["condition"].isin(("left_eye", "right_eye"))]
     if loss.empty:
         return "cannot tell", "the variants' table has no one-eye rows"
     below = loss[loss["differs"].astype(bool) & (loss["only_base"] > loss["only_variant"])]
