@@ -142,43 +142,35 @@ ROSTER: tuple[Model, ...] = (
             "trained as FLYNN."
         ),
     ),
-    # The paper's no-dropout CNNs (it states their vision-loss success, 0 %, and no table).
-    Model(
-        name="efficientnet-nodrop",
-        family=FAMILY_VISION,
-        wiring=None,
-        label="EfficientNet, no dropout",
-        table_rank=5,
-        colour="tab:cyan",
-        macro="efficientnetNoDrop",
-        paper_parameters="as EfficientNet",
-        costs=Costs(330, 375, 1_925, 4.26),
-        caption_note=(
-            "EfficientNet trained exactly as above but without camera dropout (the paper's "
-            "statement that it then fails with one eye or none)."
-        ),
-        variant_of="efficientnet",
-        dagger_overrides=(("camera_dropout", (0.0, 0.0, 0.0)),),
-    ),
-    Model(
-        name="mobilenet-nodrop",
-        family=FAMILY_VISION,
-        wiring=None,
-        label="MobileNet, no dropout",
-        table_rank=6,
-        colour="tab:olive",
-        macro="mobilenetNoDrop",
-        paper_parameters="as MobileNet",
-        costs=Costs(215, 320, 1_610, 2.37),
-        caption_note=(
-            "MobileNet trained exactly as above but without camera dropout (the paper's "
-            "statement that it then fails with one eye or none)."
-        ),
-        variant_of="mobilenet",
-        dagger_overrides=(("camera_dropout", (0.0, 0.0, 0.0)),),
-    ),
 )
 
+
+def _without_dropout(base: Model, table_rank: int, colour: str) -> Model:
+    """``base`` (a CNN) trained exactly as it is but without camera dropout: the paper's
+    statement that such a CNN fails with one eye or none (it gives no table). Its costs are
+    its base's."""
+    return replace(
+        base,
+        name=f"{base.name}-nodrop",
+        label=f"{base.label}, no dropout",
+        table_rank=table_rank,
+        colour=colour,
+        macro=f"{base.macro}NoDrop",
+        paper_parameters=f"as {base.label}",
+        caption_note=(
+            f"{base.label} trained exactly as above but without camera dropout (the paper's "
+            "statement that it then fails with one eye or none)."
+        ),
+        variant_of=base.name,
+        dagger_overrides=(("camera_dropout", (0.0, 0.0, 0.0)),),
+    )
+
+
+_BASES = {model.name: model for model in ROSTER}
+ROSTER += (
+    _without_dropout(_BASES["efficientnet"], table_rank=5, colour="tab:cyan"),
+    _without_dropout(_BASES["mobilenet"], table_rank=6, colour="tab:olive"),
+)
 _BY_NAME = {model.name: model for model in ROSTER}
 
 # Null wirings (connectome.nulls): families of control wirings drawn several times. Each draw

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from flynn import jobs
-from flynn.io import read_json
+from flynn.io import SIDECAR_SUFFIX, read_json
 
 DEFAULT_RESULTS = "results"
 RUNS_FOLDER = "runs"
@@ -37,7 +37,6 @@ RUNS_FOLDER = "runs"
 RUN_NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
 # Keys of a job's configuration that label the run and change no number.
 LABEL_KEYS = ("preset", "run")
-SIDECAR_SUFFIX = ".prov.json"
 # Rules whose files a named run may reuse: the chain from the raw data to a training run's
 # evaluation. The tables, figures and analyses are the run's own.
 REUSABLE_RULES = (

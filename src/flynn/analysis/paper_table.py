@@ -10,7 +10,6 @@ from pathlib import Path
 from flynn.errors import FlynnError
 
 PAPER_TABLE_RELATIVE_PATH = Path("resources/paper/table1.csv")
-PAPER_EPISODES = 300
 PAPER_MODELS = ("flynn", "efficientnet", "mobilenet", "smallworld")
 PAPER_CONDITIONS = ("checker", "realistic", "left_eye", "right_eye", "blind")
 
