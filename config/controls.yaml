@@ -5,8 +5,9 @@
 # A named run: it writes under results/runs/controls/ only, and reads the default run's wiring,
 # training and evaluations of FLYNN and the two CNNs where the default run has made them with
 # this run's job configuration (flynn.variants; the run's first lines say what it reads). So
-# after the default run it trains and evaluates the two no-dropout CNNs alone (not measured;
-# about 25 min on two cores by estimate); from nothing it trains all five.
+# after the default run it trains and evaluates the two no-dropout CNNs alone (17 min 51 s on
+# two cores at commit 1c0a9ad, docs/reference/runs/default-and-controls-1c0a9ad); from nothing
+# it trains all five.
 preset: controls
 run: controls
 dagger:
