@@ -64,8 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     stride = run_settings.state_stride_for(args.condition)
     results = {}
     for model in args.models:
-        wildcards = {"model": model, "training_seed": 0, "condition": args.condition}
-        job_config = jobs.job_config(config, "evaluate_policy", wildcards)
+        job_config = jobs.evaluation_job_config(config, model, 0)
         if config["models"]["vision"]["pretrained"] == "imagenet":
             job_config["models"].get("vision", {})["pretrained"] = "none"  # no download here
         settings = shard_settings(job_config, args.condition, stride)

@@ -15,6 +15,7 @@ from flynn.dagger.settings import TRAIN_SEED_BASE, dagger_settings
 from flynn.evaluate.settings import evaluation_settings, shard_settings
 from flynn.models.registry import MODELS
 
+from . import rule_params
 from .conftest import REPO
 
 CONDITIONS = ("checker", "realistic", "left_eye", "right_eye", "blind")
@@ -30,8 +31,6 @@ def _resolved(*overlays):
 
 
 MODEL_RULES = ("collect_dagger", "train_dagger")
-# The other rules whose params depend on their wildcards (flynn.jobs.job_config).
-WILDCARD_RULES = ("evaluate_policy", "film_examples", "make_null_wiring")
 
 
 TRAINING_SEEDS = (0, 1)
@@ -53,38 +52,57 @@ def _wildcards(rule, config):
 
 
 def _jobs(config):
-    """(rule, wildcards) -> the job's config, for one job per distinct params."""
-    rules = (*jobs.RULE_KEYS, *MODEL_RULES, *WILDCARD_RULES)
+    """(rule, wildcards) -> the job's config, as the rules declare it, for one job per
+    distinct params."""
     return {
-        (rule, tuple(sorted(w.items()))): jobs.job_config(config, rule, w)
-        for rule in rules
+        (rule, tuple(sorted(w.items()))): rule_params.job_config(config, rule, w)
+        for rule in rule_params.DECLARATIONS
         for w in _wildcards(rule, config)
     }
 
 
-def test_the_snakefile_passes_every_rule_its_job_config():
+def test_every_rule_names_what_its_jobs_read():
     # What each adapter reads of it is checked on the tiny run's jobs themselves
     # (tests/test_tiny_run.py: every job runs on a recording configuration).
-    rules = {*jobs.RULE_KEYS, *MODEL_RULES, *WILDCARD_RULES}
     text = "".join(p.read_text() for p in (REPO / "workflow/rules").glob("*.smk"))
     declared = set(re.findall(r"^rule (\w+):", text, flags=re.MULTILINE))
-    assert declared - {"all"} == rules
-    for rule in rules:
-        block = text.split(f"rule {rule}:", 1)[1].split("\nrule ", 1)[0]
-        assert f'config=job_config("{rule}")' in block, rule
+    assert set(rule_params.DECLARATIONS) == declared - {"all"}
+    assert rule_params.rules_of_wildcards() == {
+        *MODEL_RULES,
+        "evaluate_policy",
+        "film_examples",
+        "make_null_wiring",
+    }
+    keys = rule_params.DECLARATIONS["make_smallworld"]
+    assert keys == (
+        "seed",
+        "connectome.smallworld",
+        "connectome.spectral_radius",
+        "connectome.graph_metrics",
+    )
+    assert set(jobs.EVALUATION_PROTOCOL) <= set(rule_params.DECLARATIONS["make_table1"])
+
+
+def test_a_rule_declaration_the_tests_cannot_read_is_an_error(tmp_path, monkeypatch):
+    (tmp_path / "x.smk").write_text(
+        'rule odd:\n    params:\n        config=job_config(KEYS),\n    script:\n        "x.py"\n'
+    )
+    monkeypatch.setattr(rule_params, "RULES", tmp_path)
+    with pytest.raises(ValueError, match="rule odd: job_config takes strings"):
+        rule_params.declarations()
 
 
 @pytest.mark.parametrize("preset", [(), ("config/tiny.yaml",), ("config/paper.yaml",)])
 def test_the_typed_settings_build_from_a_job_config_and_note_what_they_read(preset):
     config = _resolved(*preset)
     wildcards = {"model": "flynn", "training_seed": 1, "condition": "blind"}
-    recording = jobs.RecordingConfig(jobs.job_config(config, "train_dagger", wildcards))
+    recording = jobs.RecordingConfig(rule_params.job_config(config, "train_dagger", wildcards))
     settings = dagger_settings(recording, "flynn")
     assert settings.training_seed == 1 and settings.train.ratios["pre_collision"] == 0.25
     # The family's section is read key by key; the other family's is not there at all.
     assert "dagger.connectome.ratios.pre_collision" in recording.reads
     assert not any(key.startswith("dagger.vision") for key in recording.reads)
-    plain = jobs.job_config(config, "evaluate_policy", wildcards)
+    plain = rule_params.job_config(config, "evaluate_policy", wildcards)
     evaluation = jobs.RecordingConfig(plain)
     shard_settings(evaluation, "blind", 10)
     assert "evaluation.max_steps" in evaluation.reads
@@ -105,9 +123,7 @@ def test_a_missing_key_is_a_key_error_naming_it():
     config = _resolved()
     del config["connectome"]["graph_metrics"]
     with pytest.raises(KeyError, match=r"connectome\.graph_metrics"):
-        jobs.job_config(config, "prepare_connectome")
-    with pytest.raises(KeyError, match="no entry"):
-        jobs.job_config(config, "no_such_rule")
+        rule_params.job_config(config, "prepare_connectome")
 
 
 def _changed_jobs(overlay, *overlays):
@@ -277,7 +293,7 @@ def test_a_new_training_run_reruns_no_existing_job_and_runs_differ():
 
 def test_rulekit_hands_the_script_its_params_config_not_snakemakes():
     full = _resolved()
-    subset = jobs.job_config(full, "make_smallworld")
+    subset = rule_params.job_config(full, "make_smallworld")
     smk = SimpleNamespace(
         rule="make_smallworld",
         input=[],

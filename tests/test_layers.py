@@ -35,6 +35,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "flynn.compare",
             "flynn.rulekit",
             "flynn.jobs",
+            "flynn.layout",
             "flynn.variants",
             "flynn.roster",
             "flynn.download",
@@ -51,7 +52,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # flynn.protocol compares the resolved config with the paper's values per model and per
     # DAgger family (models.registry, dagger.settings), and only the CLI uses it: so it sits
     # up here, not among the core utilities.
-    ("cli", ("flynn.cli", "flynn.rerun", "flynn.protocol")),
+    # flynn.runplan is the workflow's view of a whole run (targets, reuse, the protocol's
+    # deviations for Table 1's caption), beside the CLI.
+    ("cli", ("flynn.cli", "flynn.rerun", "flynn.protocol", "flynn.runplan")),
 )
 RANK = {name: rank for rank, (_, names) in enumerate(LAYERS) for name in names}
 

@@ -245,22 +245,14 @@ NOT_IN_THE_TINY_RUN = {"download_flywire", "download_imagenet_weights", "make_co
 def test_every_rule_reads_exactly_the_keys_its_params_pass(tiny_run):
     # Every adapter ran on a RecordingConfig (flynn.jobs): the keys it read are what the rule's
     # params must carry, no fewer (a KeyError) and no more (a rerun for nothing).
-    from flynn.jobs import RULE_KEYS
+    from .rule_params import DECLARATIONS
 
     passed, read = {}, {}
     for path in (tiny_run / "config-reads").rglob("*.json"):
         record = json.loads(path.read_text())
         passed.setdefault(record["rule"], set()).update(record["passed"])
         read.setdefault(record["rule"], set()).update(record["read"])
-    expected = {
-        *RULE_KEYS,
-        "collect_dagger",
-        "train_dagger",
-        "evaluate_policy",
-        "film_examples",
-        "make_null_wiring",
-    }
-    assert set(passed) == expected - NOT_IN_THE_TINY_RUN
+    assert set(passed) == set(DECLARATIONS) - NOT_IN_THE_TINY_RUN
     unread = {
         rule: sorted(keys - read[rule] - READ_BY_RULEKIT - READ_ELSEWHERE.get(rule, set()))
         for rule, keys in passed.items()

@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 
 from flynn import config as config_module
-from flynn import jobs, variants
+from flynn import variants
 
+from . import rule_params
 from .conftest import REPO
 
 CODE = {"src_flynn_sha256": "a" * 64, "environment_lock_sha256": "b" * 64}
@@ -45,7 +46,7 @@ def _made(path: Path, rule, config, wildcards, inputs, commit, **record):
     sidecar = {
         "rule": rule,
         "wildcards": wildcards,
-        "params": {"config": jobs.job_config(config, rule, wildcards)},
+        "params": _params_of(config)(rule, wildcards),
         "inputs": {str(p): "0" * 64 for p in inputs},
         "output_size": path.stat().st_size,
         "git": {"commit": commit, "dirty": False},
@@ -69,9 +70,19 @@ def default_run(tmp_path, monkeypatch):
     return config, repo, raw, merged
 
 
+def _params_of(config, **other_params):
+    """What the rules give a job under ``config``, as the workflow's rule params would, with
+    ``other_params`` besides the configuration."""
+
+    def params_of(rule, wildcards):
+        return {"config": rule_params.job_config(config, rule, wildcards), **other_params}
+
+    return params_of
+
+
 def _reuse(config, repo, **overrides):
     named = config_module.merge(config, {"run": "nodrop", **overrides})
-    return variants.Reuse(config=named, code=CODE, repo=repo)
+    return variants.Reuse(params_of=_params_of(named), code=CODE, repo=repo)
 
 
 def test_a_file_whose_whole_lineage_is_this_runs_jobs_is_reused(default_run):
@@ -88,10 +99,25 @@ def test_a_changed_upstream_job_stops_the_reuse_of_what_was_made_from_it(default
     assert reason == f"{raw}: this run configures rule make_synthetic otherwise"
 
 
+def test_another_params_entry_or_a_rule_this_run_lacks_stops_the_reuse(default_run):
+    config, repo, raw, merged = default_run
+    named = config_module.merge(config, {"run": "x"})
+    strided = variants.Reuse(params_of=_params_of(named, state_stride=5), code=CODE, repo=repo)
+    assert strided.why_not(merged) == (
+        f"{merged}: this run gives rule merge_evaluation another state_stride"
+    )
+
+    def no_rules(rule, wildcards):
+        raise AttributeError(rule)
+
+    lacking = variants.Reuse(params_of=no_rules, code=CODE, repo=repo)
+    assert lacking.why_not(merged) == f"{merged}: this run has no such job (merge_evaluation)"
+
+
 def test_other_code_a_changed_file_or_a_missing_one_are_not_reused(default_run):
     config, repo, raw, merged = default_run
     other = variants.Reuse(
-        config=config_module.merge(config, {"run": "x"}),
+        params_of=_params_of(config_module.merge(config, {"run": "x"})),
         code={**CODE, "src_flynn_sha256": "c" * 64},
         repo=repo,
     )
@@ -112,9 +138,15 @@ def test_a_rule_adapter_changed_since_the_files_commit_stops_the_reuse(default_r
 
 def test_a_named_runs_jobs_carry_its_name_and_the_default_runs_none():
     config = config_module.load(REPO / "config.yaml")
-    assert "run" not in jobs.job_config(config, "make_table1")
+    assert "run" not in rule_params.job_config(config, "make_table1")
     named = config_module.merge(config, {"run": "nodrop"})
-    assert jobs.job_config(named, "make_table1")["run"] == "nodrop"
-    assert variants.without_labels(jobs.job_config(named, "make_table1")) == (
-        variants.without_labels(jobs.job_config(config, "make_table1"))
-    )
+    for rule, wildcards in (
+        ("make_table1", {}),
+        ("train_dagger", {"model": "flynn", "training_seed": 0}),
+        ("evaluate_policy", {"model": "mobilenet", "training_seed": 1}),
+    ):
+        own = rule_params.job_config(named, rule, wildcards)
+        assert own["run"] == "nodrop", rule
+        assert variants.without_labels(own) == variants.without_labels(
+            rule_params.job_config(config, rule, wildcards)
+        )

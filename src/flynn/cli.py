@@ -16,7 +16,7 @@ from typing import TypeAlias
 
 import yaml
 
-from flynn import __version__, allocator, roster
+from flynn import __version__, allocator, layout, roster
 from flynn.errors import FlynnError, InputError
 
 
@@ -428,9 +428,10 @@ def _model_episode(args: argparse.Namespace) -> int:
         print(f"the trajectory equals the evaluation's record, all {len(record)} poses")
     else:
         raise FlynnError(
-            f"the replayed trajectory differs from the evaluation's record in {args.results}/"
-            f"eval/{plan.model}/seed{plan.training_seed}/{plan.condition} (rerun the "
-            "evaluation with this code and configuration: flynn rerun)"
+            "the replayed trajectory differs from the evaluation's record in "
+            f"{layout.training_run(args.results, 'eval', plan.model, plan.training_seed)}/"
+            f"{plan.condition} (rerun the evaluation with this code and configuration: "
+            "flynn rerun)"
         )
     print(
         f"wrote {out}: {written} frames (driving {driven:.1f} s with the "

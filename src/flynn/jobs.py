@@ -3,10 +3,14 @@
 Snakemake reruns a job when its params change. A script that read the whole config could
 depend on keys its params leave out and go stale silently (``prepare_connectome`` once read
 ``connectome.graph_metrics`` that way). So every rule passes one params entry, ``config``:
-:func:`job_config`, the subset of the resolved configuration that job reads, with the same
-nesting, and its adapter builds typed settings from that subset alone (``rulekit.Job.config``
-is the subset; the full config is not handed to scripts). What triggers a rerun is what the job
-reads, by construction, and a key the subset lacks is a KeyError in the job, not a stale file.
+the subset of the resolved configuration that job reads, with the same nesting. A rule names
+its keys itself (``params: config=job_config("seed", "connectome.synthetic")`` in the
+workflow, built by :func:`rule_job_config`); the rules whose jobs read by their wildcards name
+one of the builders below (:func:`training_job_config`, :func:`evaluation_job_config`,
+:func:`null_wiring_job_config`). Its adapter builds typed settings from that subset alone
+(``rulekit.Job.config`` is the subset; the full config is not handed to scripts). What
+triggers a rerun is what the job reads, by construction, and a key the subset lacks is a
+KeyError in the job, not a stale file.
 
 Every subset carries ``preset`` (provenance records it) and ``reproducibility`` (which CPU
 kernels the job may use changes its numbers, so switching the mode reruns every job). Model
@@ -28,8 +32,8 @@ from typing import Any
 from flynn.config import FAMILIES, model_family
 
 # The evaluation protocol as the table and figures read it (evaluation.connectome_gpus, a
-# resource, is not part of it).
-_EVALUATION = tuple(
+# resource, is not part of it): what a rule names with ``*EVALUATION_PROTOCOL``.
+EVALUATION_PROTOCOL = tuple(
     f"evaluation.{key}"
     for key in (
         "episodes",
@@ -46,68 +50,12 @@ _EVALUATION = tuple(
         "state_conditions",
     )
 )
-# Keys per rule whose jobs read the same subset whatever their wildcards.
-RULE_KEYS: dict[str, tuple[str, ...]] = {
-    "make_synthetic": ("seed", "connectome.synthetic", "connectome.min_synapses"),
-    "download_flywire": ("connectome.flywire",),
-    "prepare_connectome": (
-        "seed",
-        "connectome.source",
-        "connectome.min_synapses",
-        "connectome.spectral_radius",
-        "connectome.ports",
-        "connectome.flywire.connections_file",
-        "connectome.flywire.allow_count_mismatch",
-        "connectome.graph_metrics",
-    ),
-    "make_smallworld": (
-        "seed",
-        "connectome.smallworld",
-        "connectome.spectral_radius",
-        "connectome.graph_metrics",
-    ),
-    "make_rewired": (
-        "seed",
-        "connectome.rewired",
-        "connectome.spectral_radius",
-        "connectome.graph_metrics",
-    ),
-    "download_imagenet_weights": ("models.vision.imagenet_base_url",),
-    "merge_evaluation": (),
-    "track_evaluations": (),
-    "compare_with_paper": (),
-    "make_controls": ("connectome.source", "evaluation.confidence", "evaluation.significance"),
-    "make_table1": (
-        "seed",
-        "connectome.source",
-        "models.vision.pretrained",
-        *_EVALUATION,
-        # The caption names what each family trained on (chunks per iteration).
-        *(f"dagger.{key}" for key in ("train_steps", "batch_chunks")),
-        *(
-            f"dagger.{family}.{key}"
-            for family in FAMILIES
-            for key in ("train_steps", "batch_chunks")
-        ),
-    ),
-    "plot_performance": ("connectome.source",),
-    "plot_trajectories": ("seed", "connectome.source", *_EVALUATION),
-    "plot_arena": ("connectome.source",),
-    "plot_aggregate": ("seed", "connectome.source", *_EVALUATION),
-    "plot_training": ("connectome.source",),
-    "analyse_pca": (
-        "seed",
-        "analysis.components",
-        "analysis.bootstrap_samples",
-        "analysis.confidence",
-    ),
-    "plot_pca": ("connectome.source",),
-    "summarise_pca": ("connectome.source",),
-    # Every draw's numbers (connectome.nulls): adding a draw reruns the comparison.
-    "compare_nulls": ("seed", "connectome.source", "connectome.nulls", *_EVALUATION),
-    "collect_provenance": (),
-    "write_crate": (),
-}
+# What each family trains on per DAgger iteration (train_steps x batch_chunks, with the shared
+# defaults): what Table 1's caption names.
+TRAINING_BUDGET = (
+    *(f"dagger.{key}" for key in ("train_steps", "batch_chunks")),
+    *(f"dagger.{family}.{key}" for family in FAMILIES for key in ("train_steps", "batch_chunks")),
+)
 # DAgger keys a model job does not read: the other family's sections, the run's model list and
 # its lists of training runs.
 _DAGGER_NOT_READ = ("connectome", "vision", "models", "training_seeds", "model_training_seeds")
@@ -136,25 +84,30 @@ def subset(config: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
     return result
 
 
-def model_job_config(config: Mapping[str, Any], model: str, training_seed: int) -> dict[str, Any]:
+def training_job_config(
+    config: Mapping[str, Any], model: str, training_seed: int
+) -> dict[str, Any]:
     """What a collection or training job of ``model``'s training run ``training_seed`` reads."""
     own = model_family(model)
     dagger = config["dagger"]
-    return {
-        "preset": config["preset"],
-        "reproducibility": config["reproducibility"],
-        "seed": config["seed"],
-        "training_seed": training_seed,
-        "device": config["device"],
-        "dagger": {
-            **{k: copy.deepcopy(v) for k, v in dagger.items() if k not in _DAGGER_NOT_READ},
-            own: copy.deepcopy(dagger[own]),
+    return labelled(
+        config,
+        {
+            "preset": config["preset"],
+            "reproducibility": config["reproducibility"],
+            "seed": config["seed"],
+            "training_seed": training_seed,
+            "device": config["device"],
+            "dagger": {
+                **{k: copy.deepcopy(v) for k, v in dagger.items() if k not in _DAGGER_NOT_READ},
+                own: copy.deepcopy(dagger[own]),
+            },
+            "models": {own: copy.deepcopy(config["models"][own])},
         },
-        "models": {own: copy.deepcopy(config["models"][own])},
-    }
+    )
 
 
-def evaluate_job_config(
+def evaluation_job_config(
     config: Mapping[str, Any], model: str, training_seed: int
 ) -> dict[str, Any]:
     """What an evaluation job of ``model``'s training run ``training_seed`` reads (its
@@ -168,7 +121,7 @@ def evaluate_job_config(
         *evaluation,
         f"models.{model_family(model)}",
     )
-    return {**subset(config, keys), "training_seed": training_seed}
+    return labelled(config, {**subset(config, keys), "training_seed": training_seed})
 
 
 def null_wiring_job_config(
@@ -188,29 +141,25 @@ def null_wiring_job_config(
         "connectome.graph_metrics",
         *own,
     )
-    return {
-        **subset(config, keys),
-        "null_draw": {"family": null_family, "draw": draw, "seed": entries[0]["seed"]},
-    }
+    return labelled(
+        config,
+        {
+            **subset(config, keys),
+            "null_draw": {"family": null_family, "draw": draw, "seed": entries[0]["seed"]},
+        },
+    )
 
 
-def job_config(
-    config: Mapping[str, Any], rule: str, wildcards: Mapping[str, Any] | None = None
-) -> dict[str, Any]:
-    """The configuration a job of ``rule`` with ``wildcards`` reads (see the module doc). A
-    named run's jobs also carry ``run`` (their tables and figures say which run made them); the
-    default run's carry none, so naming runs changed none of its jobs."""
-    wildcards = wildcards or {}
-    if rule == "make_null_wiring":
-        own = null_wiring_job_config(config, str(wildcards["null_family"]), int(wildcards["draw"]))
-    elif rule in ("collect_dagger", "train_dagger"):
-        own = model_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
-    elif rule in ("evaluate_policy", "film_examples"):
-        own = evaluate_job_config(config, str(wildcards["model"]), int(wildcards["training_seed"]))
-    elif rule in RULE_KEYS:
-        own = subset(config, ("preset", "reproducibility", *RULE_KEYS[rule]))
-    else:
-        raise KeyError(f"rule {rule!r} has no entry in flynn.jobs.RULE_KEYS")
+def rule_job_config(config: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
+    """The configuration of a job that reads the dotted ``keys`` whatever its wildcards: those
+    entries, with ``preset`` and ``reproducibility`` (and a named run's ``run``)."""
+    return labelled(config, subset(config, ("preset", "reproducibility", *keys)))
+
+
+def labelled(config: Mapping[str, Any], own: dict[str, Any]) -> dict[str, Any]:
+    """``own`` (a job's configuration) with a named run's ``run``: its tables and figures say
+    which run made them. The default run's jobs carry none, so naming runs changed none of its
+    jobs."""
     if config.get("run"):
         own["run"] = config["run"]
     return own

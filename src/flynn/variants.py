@@ -7,20 +7,21 @@ a control or an overlay cannot overwrite the default's files.
 A named run reads a file of the default run instead of making its own copy when that is
 exact: when every file in the file's lineage (its provenance sidecar's inputs, and theirs,
 down to the raw data) was made by the job this run would run for it. For each sidecar in the
-lineage the check asks for the same rule and wildcards giving the same job configuration
-(:func:`flynn.jobs.job_config`) and the same other params, the same ``src/flynn`` tree and
+lineage the check asks for the same rule and wildcards giving the same params (the job
+configuration, ``config``, and the rest) under this run's rules, the same ``src/flynn`` tree and
 ``environment.lock``, the rule adapters in ``workflow/`` unchanged since the sidecar's commit,
 and the file still of the size it was written at. The labels ``preset`` and ``run`` are left
 out of the comparison: they name a run and change no number. Whatever fails the check, the
 named run builds in its own folder; a reused file is an input of the named run's DAG, which
 has no rule that writes it, so Snakemake never rebuilds it from there.
 
-This module imports nothing heavier than the standard library and flynn.jobs, so that the
+This module imports nothing heavier than the standard library and flynn.io, so that the
 Snakefile reads it without loading torch.
 """
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 from collections.abc import Callable, Iterable, Mapping
@@ -28,7 +29,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from flynn import jobs
 from flynn.io import SIDECAR_SUFFIX, read_json
 
 DEFAULT_RESULTS = "results"
@@ -89,17 +89,17 @@ def without_labels(job_config: Mapping[str, Any]) -> dict[str, Any]:
 
 @dataclass
 class Reuse:
-    """Which of the default run's files a named run with ``config`` may read as its own.
+    """Which of the default run's files a named run may read as its own.
 
-    ``extra_params``: per rule, the params besides ``config`` its jobs get, as functions of the
-    wildcards (they must match the sidecar's too). ``code``: the current ``src_flynn_sha256``
+    ``params_of(rule, wildcards)``: the params this run's ``rule`` gives its job with those
+    wildcards (a mapping with attribute access), ``config`` included; KeyError or
+    AttributeError when the run has no such rule. ``code``: the current ``src_flynn_sha256``
     and ``environment_lock_sha256``. ``repo``: the checkout, for the adapters' git history.
     """
 
-    config: Mapping[str, Any]
+    params_of: Callable[[str, Any], Mapping[str, Any]]
     code: Mapping[str, str | None]
     repo: Path
-    extra_params: Mapping[str, Mapping[str, Callable[[Any], Any]]] = field(default_factory=dict)
     _verdicts: dict[str, str | None] = field(default_factory=dict)
     _adapters_unchanged: dict[str, bool] = field(default_factory=dict)
 
@@ -136,15 +136,15 @@ class Reuse:
         if not self._adapters_unchanged_since(record.get("git") or {}):
             return f"{path}: the rule adapters changed since the commit that made it"
         wildcards = record.get("wildcards") or {}
-        params = record.get("params") or {}
+        recorded = dict(record.get("params") or {})
         try:
-            ours = jobs.job_config(self.config, rule, wildcards)
-        except KeyError as error:
+            ours = json.loads(json.dumps(dict(self.params_of(rule, _Wildcards(wildcards)))))
+        except (KeyError, AttributeError) as error:
             return f"{path}: this run has no such job ({error})"
-        if without_labels(ours) != without_labels(params.get("config") or {}):
+        if without_labels(ours.pop("config", {})) != without_labels(recorded.pop("config", {})):
             return f"{path}: this run configures rule {rule} otherwise"
-        for name, of in self.extra_params.get(rule, {}).items():
-            if of(_Wildcards(wildcards)) != params.get(name):
+        for name in sorted({*ours, *recorded}):
+            if ours.get(name) != recorded.get(name):
                 return f"{path}: this run gives rule {rule} another {name}"
         for upstream in record.get("inputs") or {}:
             reason = self.why_not(upstream)

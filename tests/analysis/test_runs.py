@@ -73,13 +73,19 @@ def test_training_curves_read_every_run_in_order(tmp_path):
             pd.DataFrame({"step": [0, 1, 2], "loss": [1.0, 0.5, 0.25 + run]}).to_parquet(
                 folder / "train_log.parquet"
             )
-            summary = {"success_after": 0.5 * iteration}
+            summary = {
+                "model": "flynn",
+                "training_seed": run,
+                "iteration": iteration,
+                "success_after": 0.5 * iteration,
+            }
             if iteration == 1:
                 summary["success_before"] = 0.0
             (folder / "validation.json").write_text(json.dumps(summary))
             logs.append(folder / "train_log.parquet")
             validations.append(folder / "validation.json")
-    loss, validation = runs.read_training_curves(logs[::-1], validations)
+    # The pairs in any order: each job's validation record says which run and iteration it was.
+    loss, validation = runs.read_training_curves(logs[::-1], validations[::-1])
     first = loss[loss["training_seed"] == 0]
     assert list(first["cumulative_step"]) == list(range(6))
     assert list(first["iteration"]) == [1, 1, 1, 2, 2, 2]
@@ -87,8 +93,11 @@ def test_training_curves_read_every_run_in_order(tmp_path):
     assert list(validation[validation["training_seed"] == 1]["success"]) == [0.0, 0.5, 1.0]
     fig = runs.training_figure(loss, validation)
     assert len(fig.axes) == 2 and len(fig.axes[0].lines) == 2 and len(fig.axes[1].lines) == 2
-    with pytest.raises(FlynnError, match="not a file of results/models"):
+    with pytest.raises(FlynnError, match="1 training logs against 0 validation records"):
         runs.read_training_curves([tmp_path / "x.parquet"], [])
+    (tmp_path / "bare.json").write_text("{}")
+    with pytest.raises(FlynnError, match=r"bare\.json: not a training job's validation record"):
+        runs.read_training_curves([logs[0]], [tmp_path / "bare.json"])
 
 
 def test_aggregate_figure_draws_one_point_per_model_and_panel():

@@ -34,9 +34,7 @@ def draws(fly, tmp_path_factory):
     config = _config()
     built = {}
     for draw in config_module.null_draws(config):
-        job = jobs.job_config(
-            config, "make_null_wiring", {"null_family": draw.family, "draw": draw.draw}
-        )
+        job = jobs.null_wiring_job_config(config, draw.family, draw.draw)
         prepared = nulls.build(fly, nulls.null_draw_of(job), job, log=lambda _: None)
         out = tmp_path_factory.mktemp(draw.family) / draw.wiring
         write_prepared(prepared, out, job["connectome"]["spectral_radius"])
@@ -116,15 +114,14 @@ def test_adding_a_draw_leaves_every_earlier_draws_job_as_it_was():
     before, after = _config(draws=2), _config(draws=3)
     for family in ("rewired", "weight_shuffle", "smallworld"):
         for draw in (1, 2):
-            wildcards = {"null_family": family, "draw": draw}
-            assert jobs.job_config(before, "make_null_wiring", wildcards) == jobs.job_config(
-                after, "make_null_wiring", wildcards
+            assert jobs.null_wiring_job_config(before, family, draw) == jobs.null_wiring_job_config(
+                after, family, draw
             )
     # What a draw's job reads is the family's own section, not the other families'.
-    job = jobs.job_config(after, "make_null_wiring", {"null_family": "weight_shuffle", "draw": 3})
+    job = jobs.null_wiring_job_config(after, "weight_shuffle", 3)
     assert set(job["connectome"]) == {"spectral_radius", "graph_metrics"}
     with pytest.raises(KeyError, match="no draw 4 of 'rewired'"):
-        jobs.job_config(after, "make_null_wiring", {"null_family": "rewired", "draw": 4})
+        jobs.null_wiring_job_config(after, "rewired", 4)
 
 
 def test_the_rewired_family_is_the_single_controls_builder_on_the_draws_seed(fly, draws):

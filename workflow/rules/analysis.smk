@@ -5,11 +5,11 @@
 
 rule analyse_pca:
     input:
-        states=state_shards(".states.npy"),
-        trajectories=state_shards(".trajectories.parquet"),
+        states=evaluation_shards(".states.npy", PLAN.pca_conditions()),
+        trajectories=evaluation_shards(".trajectories.parquet", PLAN.pca_conditions()),
     output:
-        summary=f"{RESULTS}/analysis/{RUN}/pca.json",
-        arrays=f"{RESULTS}/analysis/{RUN}/pca.npz",
+        summary=flynn.layout.pca_file(RESULTS, "{model}", "{training_seed}", "json"),
+        arrays=flynn.layout.pca_file(RESULTS, "{model}", "{training_seed}", "npz"),
     log:
         log_path("analyse_pca", RUN),
     benchmark:
@@ -19,18 +19,19 @@ rule analyse_pca:
     resources:
         mem_mb=8000,
     params:
-        config=job_config("analyse_pca"),
+        config=job_config(
+            "seed",
+            "analysis.components",
+            "analysis.bootstrap_samples",
+            "analysis.confidence",
+        ),
     script:
         "../scripts/analyse_pca.py"
 
 
 rule plot_pca:
     input:
-        expand(
-            f"{RESULTS}/analysis/{RUN}/pca.npz",
-            model=PCA_MODELS,
-            training_seed=TRAINING_SEEDS[0],
-        ),
+        [flynn.layout.pca_file(RESULTS, m, FIRST_SEED, "npz") for m in PLAN.pca_models],
     output:
         report(
             figure_pair("pca_kde"),
@@ -45,8 +46,8 @@ rule plot_pca:
     conda:
         ENV
     params:
-        config=job_config("plot_pca"),
-        models=PCA_MODELS,
+        config=job_config("connectome.source"),
+        models=PLAN.pca_models,
     script:
         "../scripts/plot_pca.py"
 
@@ -54,13 +55,13 @@ rule plot_pca:
 rule summarise_pca:
     input:
         [
-            f"{RESULTS}/analysis/{model}/seed{seed}/pca.json"
-            for model, seed in MODEL_RUNS
-            if model in PCA_MODELS
+            flynn.layout.pca_file(RESULTS, model, seed, "json")
+            for model, seed in PLAN.model_runs
+            if model in PLAN.pca_models
         ],
     output:
         report(
-            f"{RESULTS}/analysis/pca_summary.tex",
+            flynn.layout.table(RESULTS, "analysis/pca_summary.tex"),
             caption="../report/pca_summary.rst",
             category="Internal states",
         ),
@@ -71,6 +72,6 @@ rule summarise_pca:
     conda:
         ENV
     params:
-        config=job_config("summarise_pca"),
+        config=job_config("connectome.source"),
     script:
         "../scripts/summarise_pca.py"

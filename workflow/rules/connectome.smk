@@ -13,8 +13,8 @@ CONNECTOME_STAGE_PRIORITY = 10_000
 
 rule make_synthetic:
     output:
-        files=expand(f"{RESULTS}/raw/synthetic/{{name}}", name=SYNTHETIC_FILES),
-        metadata=f"{RESULTS}/raw/synthetic/metadata.json",
+        files=[flynn.layout.raw_file(RESULTS, "synthetic", n) for n in SYNTHETIC_FILES],
+        metadata=flynn.layout.raw_file(RESULTS, "synthetic", "metadata.json"),
     log:
         log_path("make_synthetic"),
     benchmark:
@@ -23,14 +23,14 @@ rule make_synthetic:
     conda:
         ENV
     params:
-        config=job_config("make_synthetic"),
+        config=job_config("seed", "connectome.synthetic", "connectome.min_synapses"),
     script:
         "../scripts/make_synthetic.py"
 
 
 rule download_flywire:
     output:
-        f"{RESULTS}/raw/flywire/{{fafb_file}}",
+        flynn.layout.raw_file(RESULTS, "flywire", "{fafb_file}"),
     log:
         log_path("download_flywire", "{fafb_file}"),
     benchmark:
@@ -39,26 +39,29 @@ rule download_flywire:
     conda:
         ENV
     params:
-        config=job_config("download_flywire"),
+        config=job_config("connectome.flywire"),
     script:
         "../scripts/download_flywire.py"
 
 
 rule prepare_connectome:
     input:
-        connections=raw_fafb(
-            CONNECTOME["flywire"]["connections_file"]
-            if CONNECTOME["source"] == "flywire"
-            else "connections.csv.gz"
+        connections=planned(
+            PLAN.raw_file,
+            (
+                CONNECTOME["flywire"]["connections_file"]
+                if CONNECTOME["source"] == "flywire"
+                else "connections.csv.gz"
+            ),
         ),
-        classification=raw_fafb("classification.csv.gz"),
-        cell_types=raw_fafb("consolidated_cell_types.csv.gz"),
-        column_assignment=raw_fafb("column_assignment.csv.gz"),
+        classification=planned(PLAN.raw_file, "classification.csv.gz"),
+        cell_types=planned(PLAN.raw_file, "consolidated_cell_types.csv.gz"),
+        column_assignment=planned(PLAN.raw_file, "column_assignment.csv.gz"),
     output:
-        neurons=f"{RESULTS}/connectome/fly/neurons.parquet",
-        weights=f"{RESULTS}/connectome/fly/weights.npz",
-        ports=f"{RESULTS}/connectome/fly/ports.parquet",
-        stats=f"{RESULTS}/connectome/fly/stats.json",
+        neurons=flynn.layout.wiring_file(RESULTS, "fly", "neurons.parquet"),
+        weights=flynn.layout.wiring_file(RESULTS, "fly", "weights.npz"),
+        ports=flynn.layout.wiring_file(RESULTS, "fly", "ports.parquet"),
+        stats=flynn.layout.wiring_file(RESULTS, "fly", "stats.json"),
     log:
         log_path("prepare_connectome"),
     benchmark:
@@ -70,19 +73,28 @@ rule prepare_connectome:
     resources:
         mem_mb=8000,
     params:
-        config=job_config("prepare_connectome"),
+        config=job_config(
+            "seed",
+            "connectome.source",
+            "connectome.min_synapses",
+            "connectome.spectral_radius",
+            "connectome.ports",
+            "connectome.flywire.connections_file",
+            "connectome.flywire.allow_count_mismatch",
+            "connectome.graph_metrics",
+        ),
     script:
         "../scripts/prepare_connectome.py"
 
 
 rule make_smallworld:
     input:
-        fly=wiring_folder_files("fly"),
+        fly=planned(PLAN.wiring_files, "fly"),
     output:
-        neurons=f"{RESULTS}/connectome/smallworld/neurons.parquet",
-        weights=f"{RESULTS}/connectome/smallworld/weights.npz",
-        ports=f"{RESULTS}/connectome/smallworld/ports.parquet",
-        stats=f"{RESULTS}/connectome/smallworld/stats.json",
+        neurons=flynn.layout.wiring_file(RESULTS, "smallworld", "neurons.parquet"),
+        weights=flynn.layout.wiring_file(RESULTS, "smallworld", "weights.npz"),
+        ports=flynn.layout.wiring_file(RESULTS, "smallworld", "ports.parquet"),
+        stats=flynn.layout.wiring_file(RESULTS, "smallworld", "stats.json"),
     log:
         log_path("make_smallworld"),
     benchmark:
@@ -94,19 +106,24 @@ rule make_smallworld:
     resources:
         mem_mb=8000,
     params:
-        config=job_config("make_smallworld"),
+        config=job_config(
+            "seed",
+            "connectome.smallworld",
+            "connectome.spectral_radius",
+            "connectome.graph_metrics",
+        ),
     script:
         "../scripts/make_smallworld.py"
 
 
 rule make_rewired:
     input:
-        fly=wiring_folder_files("fly"),
+        fly=planned(PLAN.wiring_files, "fly"),
     output:
-        neurons=f"{RESULTS}/connectome/rewired/neurons.parquet",
-        weights=f"{RESULTS}/connectome/rewired/weights.npz",
-        ports=f"{RESULTS}/connectome/rewired/ports.parquet",
-        stats=f"{RESULTS}/connectome/rewired/stats.json",
+        neurons=flynn.layout.wiring_file(RESULTS, "rewired", "neurons.parquet"),
+        weights=flynn.layout.wiring_file(RESULTS, "rewired", "weights.npz"),
+        ports=flynn.layout.wiring_file(RESULTS, "rewired", "ports.parquet"),
+        stats=flynn.layout.wiring_file(RESULTS, "rewired", "stats.json"),
     log:
         log_path("make_rewired"),
     benchmark:
@@ -118,6 +135,11 @@ rule make_rewired:
     resources:
         mem_mb=8000,
     params:
-        config=job_config("make_rewired"),
+        config=job_config(
+            "seed",
+            "connectome.rewired",
+            "connectome.spectral_radius",
+            "connectome.graph_metrics",
+        ),
     script:
         "../scripts/make_rewired.py"

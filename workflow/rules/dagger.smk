@@ -4,7 +4,7 @@
 
 rule download_imagenet_weights:
     output:
-        f"{IMAGENET_FOLDER}/{{backbone}}.pth",
+        f"{flynn.layout.imagenet_folder(flynn.variants.DEFAULT_RESULTS)}/{{backbone}}.pth",
     log:
         log_path("download_imagenet_weights", "{backbone}"),
     benchmark:
@@ -12,7 +12,7 @@ rule download_imagenet_weights:
     conda:
         ENV
     params:
-        config=job_config("download_imagenet_weights"),
+        config=job_config("models.vision.imagenet_base_url"),
     script:
         "../scripts/download_imagenet_weights.py"
 
@@ -23,7 +23,9 @@ rule collect_dagger:
         wiring=wiring_files,
         weights=backbone_weights,
     output:
-        f"{RESULTS}/models/{RUN}/iter{{iteration}}/data/shard{{shard}}.parquet",
+        flynn.layout.dagger_shard(
+            RESULTS, "{model}", "{training_seed}", "{iteration}", "{shard}"
+        ),
     log:
         log_path("collect_dagger", RUN, "iter{iteration}", "shard{shard}"),
     benchmark:
@@ -34,7 +36,7 @@ rule collect_dagger:
     resources:
         mem_mb=4000,
     params:
-        config=job_config("collect_dagger"),
+        config=training_job_config,
     script:
         "../scripts/collect_dagger.py"
 
@@ -46,9 +48,15 @@ rule train_dagger:
         wiring=wiring_files,
         weights=backbone_weights,
     output:
-        checkpoint=f"{RESULTS}/models/{RUN}/iter{{iteration}}/checkpoint.pt",
-        train_log=f"{RESULTS}/models/{RUN}/iter{{iteration}}/train_log.parquet",
-        validation=f"{RESULTS}/models/{RUN}/iter{{iteration}}/validation.json",
+        checkpoint=flynn.layout.checkpoint(
+            RESULTS, "{model}", "{training_seed}", "{iteration}"
+        ),
+        train_log=flynn.layout.iteration_file(
+            RESULTS, "{model}", "{training_seed}", "{iteration}", "train_log.parquet"
+        ),
+        validation=flynn.layout.iteration_file(
+            RESULTS, "{model}", "{training_seed}", "{iteration}", "validation.json"
+        ),
     log:
         log_path("train_dagger", RUN, "iter{iteration}"),
     benchmark:
@@ -65,23 +73,23 @@ rule train_dagger:
         mem_mb=training_mem_mb,
         gpu=0,
     params:
-        config=job_config("train_dagger"),
+        config=training_job_config,
     script:
         "../scripts/train_dagger.py"
 
 
 rule plot_training:
     input:
-        train_logs=training_run_files("train_log.parquet"),
-        validations=training_run_files("validation.json"),
+        train_logs=planned(PLAN.training_run_files, "train_log.parquet"),
+        validations=planned(PLAN.training_run_files, "validation.json"),
     output:
         pdf=report(
-            f"{FIGURES}/training.pdf",
+            flynn.layout.figure(RESULTS, "training.pdf"),
             caption="../report/training.rst",
             category="Figures",
             subcategory="Training curves",
         ),
-        png=f"{FIGURES}/training.png",
+        png=flynn.layout.figure(RESULTS, "training.png"),
     log:
         log_path("plot_training"),
     benchmark:
@@ -89,6 +97,6 @@ rule plot_training:
     conda:
         ENV
     params:
-        config=job_config("plot_training"),
+        config=job_config("connectome.source"),
     script:
         "../scripts/plot_training.py"

@@ -8,9 +8,25 @@ rule evaluate_policy:
         wiring=wiring_files,
         weights=backbone_weights,
     output:
-        episodes=f"{RESULTS}/eval/{RUN}/{{condition}}/shard{{shard}}.parquet",
-        trajectories=f"{RESULTS}/eval/{RUN}/{{condition}}/shard{{shard}}.trajectories.parquet",
-        states=f"{RESULTS}/eval/{RUN}/{{condition}}/shard{{shard}}.states.npy",
+        episodes=flynn.layout.evaluation_shard(
+            RESULTS, "{model}", "{training_seed}", "{condition}", "{shard}", ".parquet"
+        ),
+        trajectories=flynn.layout.evaluation_shard(
+            RESULTS,
+            "{model}",
+            "{training_seed}",
+            "{condition}",
+            "{shard}",
+            ".trajectories.parquet",
+        ),
+        states=flynn.layout.evaluation_shard(
+            RESULTS,
+            "{model}",
+            "{training_seed}",
+            "{condition}",
+            "{shard}",
+            ".states.npy",
+        ),
     log:
         log_path("evaluate_policy", RUN, "{condition}", "shard{shard}"),
     benchmark:
@@ -22,7 +38,7 @@ rule evaluate_policy:
         mem_mb=4000,
         gpu=evaluation_gpus,
     params:
-        config=job_config("evaluate_policy"),
+        config=evaluation_job_config,
         state_stride=condition_state_stride,
     script:
         "../scripts/evaluate_policy.py"
@@ -33,8 +49,12 @@ rule merge_evaluation:
         episodes=evaluation_shards(".parquet"),
         trajectories=evaluation_shards(".trajectories.parquet"),
     output:
-        episodes=f"{RESULTS}/eval/{RUN}/{{condition}}.parquet",
-        trajectories=f"{RESULTS}/eval/{RUN}/{{condition}}.trajectories.parquet",
+        episodes=flynn.layout.merged_evaluation(
+            RESULTS, "{model}", "{training_seed}", "{condition}", ""
+        ),
+        trajectories=flynn.layout.merged_evaluation(
+            RESULTS, "{model}", "{training_seed}", "{condition}", ".trajectories"
+        ),
     log:
         log_path("merge_evaluation", RUN, "{condition}"),
     benchmark:
@@ -42,7 +62,7 @@ rule merge_evaluation:
     conda:
         ENV
     params:
-        config=job_config("merge_evaluation"),
+        config=job_config(),
     script:
         "../scripts/merge_evaluation.py"
 
@@ -52,9 +72,9 @@ rule merge_evaluation:
 # one writer for them. Its table lists every evaluation job's metrics.
 rule track_evaluations:
     input:
-        EVALUATION_JOB_FILES,
+        planned(PLAN.evaluation_job_files),
     output:
-        f"{RESULTS}/tracking/evaluations.csv",
+        flynn.layout.table(RESULTS, "tracking/evaluations.csv"),
     log:
         log_path("track_evaluations"),
     benchmark:
@@ -64,27 +84,27 @@ rule track_evaluations:
     resources:
         **TRACKING_RESOURCES,
     params:
-        config=job_config("track_evaluations"),
+        config=job_config(),
     script:
         "../scripts/track_evaluations.py"
 
 
 rule make_table1:
     input:
-        merged_evaluations(""),
+        planned(PLAN.merged_evaluations, ""),
     output:
         tex=report(
-            f"{RESULTS}/table1.tex",
+            flynn.layout.table(RESULTS, "table1.tex"),
             caption="../report/table1.rst",
             category="Table 1",
         ),
         csv=report(
-            f"{RESULTS}/table1.csv",
+            flynn.layout.table(RESULTS, "table1.csv"),
             caption="../report/table1_csv.rst",
             category="Table 1",
         ),
         seeds_csv=report(
-            f"{RESULTS}/table1_seeds.csv",
+            flynn.layout.table(RESULTS, "table1_seeds.csv"),
             caption="../report/table1_seeds.rst",
             category="Table 1",
         ),
@@ -95,7 +115,14 @@ rule make_table1:
     conda:
         ENV
     params:
-        config=job_config("make_table1"),
+        config=job_config(
+            "seed",
+            "connectome.source",
+            "models.vision.pretrained",
+            *flynn.jobs.EVALUATION_PROTOCOL,
+            # The caption names what each family trained on.
+            *flynn.jobs.TRAINING_BUDGET,
+        ),
         protocol_deviations=PROTOCOL_DEVIATIONS,
     script:
         "../scripts/make_table1.py"
@@ -105,14 +132,14 @@ rule make_table1:
 # statement that they then fail with one eye or none): in a run that trains a variant.
 rule make_controls:
     input:
-        variant_comparison_inputs(),
+        planned(PLAN.variant_comparison_inputs),
     output:
         csv=report(
-            f"{RESULTS}/controls.csv",
+            flynn.layout.table(RESULTS, "controls.csv"),
             caption="../report/controls.rst",
             category="Table 1",
         ),
-        tex=f"{RESULTS}/controls.tex",
+        tex=flynn.layout.table(RESULTS, "controls.tex"),
     log:
         log_path("make_controls"),
     benchmark:
@@ -120,7 +147,9 @@ rule make_controls:
     conda:
         ENV
     params:
-        config=job_config("make_controls"),
+        config=job_config(
+            "connectome.source", "evaluation.confidence", "evaluation.significance"
+        ),
     script:
         "../scripts/make_controls.py"
 
@@ -129,20 +158,20 @@ rule make_controls:
 # of its claims (docs/evaluation.md).
 rule compare_with_paper:
     input:
-        table1=f"{RESULTS}/table1.csv",
+        table1=flynn.layout.table(RESULTS, "table1.csv"),
         pca=[
-            f"{RESULTS}/analysis/{model}/seed{TRAINING_SEEDS[0]}/pca.json"
-            for model in PAPER_STATE_MODELS
+            flynn.layout.pca_file(RESULTS, model, FIRST_SEED, "json")
+            for model in PLAN.paper_state_models()
         ],
-        controls=VARIANT_TARGETS[:1],
+        controls=PLAN.variant_targets()[:1],
     output:
         cells=report(
-            f"{RESULTS}/paper_comparison.csv",
+            flynn.layout.table(RESULTS, "paper_comparison.csv"),
             caption="../report/paper_comparison.rst",
             category="Against the paper",
         ),
         claims=report(
-            f"{RESULTS}/paper_claims.csv",
+            flynn.layout.table(RESULTS, "paper_claims.csv"),
             caption="../report/paper_claims.rst",
             category="Against the paper",
         ),
@@ -153,7 +182,7 @@ rule compare_with_paper:
     conda:
         ENV
     params:
-        config=job_config("compare_with_paper"),
+        config=job_config(),
         paper=PAPER_TABLE_ROWS,
     script:
         "../scripts/compare_with_paper.py"
@@ -161,7 +190,7 @@ rule compare_with_paper:
 
 rule plot_performance:
     input:
-        f"{RESULTS}/table1.csv",
+        flynn.layout.table(RESULTS, "table1.csv"),
     output:
         report(
             figure_pair("performance"),
@@ -176,7 +205,7 @@ rule plot_performance:
     conda:
         ENV
     params:
-        config=job_config("plot_performance"),
+        config=job_config("connectome.source"),
     script:
         "../scripts/plot_performance.py"
 
@@ -184,8 +213,10 @@ rule plot_performance:
 # The trajectory figures show the first training run of each model (the same episodes).
 rule plot_trajectories:
     input:
-        episodes=merged_evaluations("", first_run_only=True),
-        trajectories=merged_evaluations(".trajectories", first_run_only=True),
+        episodes=planned(PLAN.merged_evaluations, "", first_run_only=True),
+        trajectories=planned(
+            PLAN.merged_evaluations, ".trajectories", first_run_only=True
+        ),
     output:
         flynn=report(
             figure_pair("trajectories_flynn"),
@@ -212,7 +243,7 @@ rule plot_trajectories:
     conda:
         ENV
     params:
-        config=job_config("plot_trajectories"),
+        config=job_config("seed", "connectome.source", *flynn.jobs.EVALUATION_PROTOCOL),
     script:
         "../scripts/plot_trajectories.py"
 
@@ -232,7 +263,7 @@ rule plot_arena:
     conda:
         ENV
     params:
-        config=job_config("plot_arena"),
+        config=job_config("connectome.source"),
         layout_seed=1,
     script:
         "../scripts/plot_arena.py"
@@ -241,16 +272,16 @@ rule plot_arena:
 # Over training runs (rliable's metrics): IQM and P(model > FLYNN), with their numbers.
 rule plot_aggregate:
     input:
-        merged_evaluations(""),
+        planned(PLAN.merged_evaluations, ""),
     output:
         pdf=report(
-            f"{FIGURES}/aggregate.pdf",
+            flynn.layout.figure(RESULTS, "aggregate.pdf"),
             caption="../report/aggregate.rst",
             category="Figures",
             subcategory="Over training runs",
         ),
-        png=f"{FIGURES}/aggregate.png",
-        csv=f"{RESULTS}/aggregate.csv",
+        png=flynn.layout.figure(RESULTS, "aggregate.png"),
+        csv=flynn.layout.table(RESULTS, "aggregate.csv"),
     log:
         log_path("plot_aggregate"),
     benchmark:
@@ -258,7 +289,7 @@ rule plot_aggregate:
     conda:
         ENV
     params:
-        config=job_config("plot_aggregate"),
+        config=job_config("seed", "connectome.source", *flynn.jobs.EVALUATION_PROTOCOL),
     script:
         "../scripts/plot_aggregate.py"
 
@@ -274,7 +305,7 @@ rule film_examples:
         weights=backbone_weights,
     output:
         report(
-            f"{FIGURES}/episodes/{RUN}/{{condition}}.gif",
+            flynn.layout.film(RESULTS, "{model}", "{training_seed}", "{condition}"),
             caption="../report/episodes.rst",
             category="Example episodes",
             subcategory="{model}",
@@ -289,7 +320,7 @@ rule film_examples:
     resources:
         mem_mb=4000,
     params:
-        config=job_config("film_examples"),
+        config=evaluation_job_config,
         state_stride=condition_state_stride,
         iteration=FINAL_ITERATION,
     script:

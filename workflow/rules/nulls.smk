@@ -6,12 +6,20 @@
 
 rule make_null_wiring:
     input:
-        fly=wiring_folder_files("fly"),
+        fly=planned(PLAN.wiring_files, "fly"),
     output:
-        neurons=f"{RESULTS}/connectome/{{null_family}}/draw{{draw}}/neurons.parquet",
-        weights=f"{RESULTS}/connectome/{{null_family}}/draw{{draw}}/weights.npz",
-        ports=f"{RESULTS}/connectome/{{null_family}}/draw{{draw}}/ports.parquet",
-        stats=f"{RESULTS}/connectome/{{null_family}}/draw{{draw}}/stats.json",
+        neurons=flynn.layout.wiring_file(
+            RESULTS, "{null_family}/draw{draw}", "neurons.parquet"
+        ),
+        weights=flynn.layout.wiring_file(
+            RESULTS, "{null_family}/draw{draw}", "weights.npz"
+        ),
+        ports=flynn.layout.wiring_file(
+            RESULTS, "{null_family}/draw{draw}", "ports.parquet"
+        ),
+        stats=flynn.layout.wiring_file(
+            RESULTS, "{null_family}/draw{draw}", "stats.json"
+        ),
     log:
         log_path("make_null_wiring", "{null_family}", "draw{draw}"),
     benchmark:
@@ -23,31 +31,31 @@ rule make_null_wiring:
     resources:
         mem_mb=8000,
     params:
-        config=job_config("make_null_wiring"),
+        config=null_wiring_job_config,
     script:
         "../scripts/make_null_wiring.py"
 
 
 rule compare_nulls:
     input:
-        null_comparison_inputs(),
+        planned(PLAN.null_comparison_inputs),
     output:
         csv=report(
-            f"{RESULTS}/nulls.csv",
+            flynn.layout.table(RESULTS, "nulls.csv"),
             caption="../report/nulls_table.rst",
             category="Null wirings",
         ),
         tex=report(
-            f"{RESULTS}/nulls.tex",
+            flynn.layout.table(RESULTS, "nulls.tex"),
             caption="../report/nulls_table.rst",
             category="Null wirings",
         ),
         pdf=report(
-            f"{FIGURES}/nulls.pdf",
+            flynn.layout.figure(RESULTS, "nulls.pdf"),
             caption="../report/nulls.rst",
             category="Null wirings",
         ),
-        png=f"{FIGURES}/nulls.png",
+        png=flynn.layout.figure(RESULTS, "nulls.png"),
     log:
         log_path("compare_nulls"),
     benchmark:
@@ -55,6 +63,12 @@ rule compare_nulls:
     conda:
         ENV
     params:
-        config=job_config("compare_nulls"),
+        config=job_config(
+            "seed",
+            "connectome.source",
+            # Every draw's numbers: adding a draw reruns the comparison.
+            "connectome.nulls",
+            *flynn.jobs.EVALUATION_PROTOCOL,
+        ),
     script:
         "../scripts/compare_nulls.py"

@@ -1,21 +1,11 @@
-from types import SimpleNamespace
-
 # Every sidecar of the run in one file, built after everything else.
 
 
 rule collect_provenance:
     input:
-        f"{RESULTS}/table1.tex",
-        EVALUATION_FIGURES,
-        PCA_TARGETS,
-        NULL_TARGETS,
-        VARIANT_TARGETS,
-        PAPER_COMPARISON_TARGETS,
-        EPISODE_FILMS,
-        INTERMEDIATE_FILES,
-        f"{RESULTS}/tracking/evaluations.csv",
+        planned(PLAN.results_targets),
     output:
-        f"{RESULTS}/provenance/manifest.json",
+        flynn.layout.table(RESULTS, "provenance/manifest.json"),
     log:
         log_path("collect_provenance"),
     benchmark:
@@ -23,7 +13,7 @@ rule collect_provenance:
     conda:
         ENV
     params:
-        config=job_config("collect_provenance"),
+        config=job_config(),
     script:
         "../scripts/collect_provenance.py"
 
@@ -31,9 +21,9 @@ rule collect_provenance:
 # The run as a Provenance Run Crate (flynn.crate), from the same sidecars as the manifest.
 rule write_crate:
     input:
-        f"{RESULTS}/provenance/manifest.json",
+        flynn.layout.table(RESULTS, "provenance/manifest.json"),
     output:
-        f"{RESULTS}/ro-crate-metadata.json",
+        flynn.layout.table(RESULTS, "ro-crate-metadata.json"),
     log:
         log_path("write_crate"),
     benchmark:
@@ -41,6 +31,6 @@ rule write_crate:
     conda:
         ENV
     params:
-        config=job_config("write_crate"),
+        config=job_config(),
     script:
         "../scripts/write_crate.py"

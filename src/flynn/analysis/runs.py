@@ -13,7 +13,6 @@ than a zero-width interval that would look certain.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -36,7 +35,6 @@ from flynn.evaluate.seed_stats import (
 from flynn.io import read_json, read_parquet
 
 MODEL_COLOURS = {model.name: model.colour for model in roster.ROSTER}
-_RUN_FILE = re.compile(r"(?P<model>[^/]+)/seed(?P<run>\d+)/iter(?P<iteration>\d+)/[^/]+$")
 
 
 def success_scores(episodes: pd.DataFrame, model: str, conditions: Sequence[str]) -> np.ndarray:
@@ -153,33 +151,39 @@ def read_training_curves(
 
     losses: model, training_seed, iteration, step, loss, cumulative step over the iterations.
     validation: model, training_seed, iteration, held-out success rate after the iteration
-    (before training, iteration 0, where it was measured). Paths are
-    ``.../<model>/seed<k>/iter<i>/{train_log.parquet,validation.json}``."""
-    losses = []
-    for path in train_logs:
-        model, run, iteration = _run_of(path)
-        log = read_parquet(path, "training log (parquet)", columns=["step", "loss"])
+    (before training, iteration 0, where it was measured). ``train_logs[i]`` and
+    ``validations[i]`` are one training job's files; which model, run and iteration that was
+    is read from its validation record, which the job wrote."""
+    if len(train_logs) != len(validations):
+        raise FlynnError(
+            f"training curves: {len(train_logs)} training logs against {len(validations)} "
+            "validation records (expected one of each per training job)"
+        )
+    losses, rows = [], []
+    for train_log, path in zip(train_logs, validations, strict=True):
+        summary = read_json(path)
+        try:
+            model, run, iteration = (
+                str(summary["model"]),
+                int(summary["training_seed"]),
+                int(summary["iteration"]),
+            )
+        except (KeyError, TypeError, ValueError):
+            raise FlynnError(
+                f"{path}: not a training job's validation record (expected model, "
+                "training_seed and iteration)"
+            ) from None
+        log = read_parquet(train_log, "training log (parquet)", columns=["step", "loss"])
         losses.append(log.assign(model=model, training_seed=run, iteration=iteration))
+        if iteration == 1 and summary.get("success_before") is not None:
+            rows.append((model, run, 0, summary["success_before"]))
+        rows.append((model, run, iteration, summary.get("success_after")))
     loss = pd.concat(losses, ignore_index=True) if losses else pd.DataFrame()
     if not loss.empty:
         loss = loss.sort_values(["model", "training_seed", "iteration", "step"], ignore_index=True)
         loss["cumulative_step"] = loss.groupby(["model", "training_seed"]).cumcount()
-    rows = []
-    for path in validations:
-        model, run, iteration = _run_of(path)
-        summary = read_json(path)
-        if iteration == 1 and summary.get("success_before") is not None:
-            rows.append((model, run, 0, summary["success_before"]))
-        rows.append((model, run, iteration, summary.get("success_after")))
     validation = pd.DataFrame(rows, columns=["model", "training_seed", "iteration", "success"])
     return loss, validation.sort_values(["model", "training_seed", "iteration"], ignore_index=True)
-
-
-def _run_of(path: str | Path) -> tuple[str, int, int]:
-    match = _RUN_FILE.search(Path(path).as_posix())
-    if not match:
-        raise FlynnError(f"{path}: not a file of results/models/<model>/seed<k>/iter<i>/")
-    return match["model"], int(match["run"]), int(match["iteration"])
 
 
 def training_figure(

@@ -23,11 +23,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from flynn import jobs, roster
+from flynn import jobs, layout, roster
 from flynn.config import null_draws, training_seeds_of
 from flynn.errors import FlynnError
 from flynn.evaluate.settings import EvaluationSettings, evaluation_settings, shard_settings
-from flynn.io import CONNECTOME_FILES
 from flynn.models import imagenet
 
 # The rule that writes each wiring folder, for the error that names a missing one (a null
@@ -122,20 +121,20 @@ def plan_episode(
             f"{episodes[0]}..{episodes[-1]}, evaluation.episodes)"
         )
     shard = next(k for k in range(run_settings.shards) if seed in run_settings.shard_seeds(k))
-    checkpoint = results / f"models/{model}/seed{training_seed}/iter{iteration}/checkpoint.pt"
+    checkpoint = Path(layout.checkpoint(results, model, training_seed, iteration))
     _require(checkpoint, "train_dagger", rebuild_hint)
     wiring: tuple[Path, ...] = ()
     if row.wiring is not None:
-        wiring = tuple(results / "connectome" / row.wiring / name for name in CONNECTOME_FILES)
+        wiring = tuple(Path(p) for p in layout.wiring_files(results, row.wiring))
         rule = WIRING_RULES.get(row.wiring, "make_null_wiring")
         for path in wiring:
             _require(path, rule, rebuild_hint)
     weights: tuple[Path, ...] = ()
     if not row.is_connectome and config["models"]["vision"]["pretrained"] == "imagenet":
-        weights = (imagenet.weights_path(roster.base_name(model), results / "raw/imagenet"),)
+        folder = layout.imagenet_folder(results)
+        weights = (imagenet.weights_path(roster.base_name(model), folder),)
         _require(weights[0], "download_imagenet_weights", rebuild_hint)
-    wildcards = {"model": model, "training_seed": training_seed, "condition": condition}
-    job_config = jobs.job_config(config, "evaluate_policy", wildcards)
+    job_config = jobs.evaluation_job_config(config, model, training_seed)
     settings = shard_settings(job_config, condition, run_settings.state_stride_for(condition))
     return EpisodePlan(
         model,
