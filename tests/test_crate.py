@@ -246,26 +246,18 @@ def test_the_same_sidecars_give_the_same_bytes(tmp_path):
     assert list(results.glob(".tmp-*")) == []
 
 
-def test_old_sidecars_take_their_start_from_the_jobs_log(tmp_path):
+def test_a_sidecar_without_its_start_or_size_is_a_one_line_error_naming_it(tmp_path):
     results = _run(tmp_path)
     sidecar = provenance.sidecar_path(results / "table1.tex")
-    for path in (sidecar, provenance.sidecar_path(results / "figures/perf.png")):
-        record = json.loads(path.read_text())
-        del record["started_utc"], record["output_size"]
-        record["created_utc"] = "2026-01-02T03:04:10+00:00"
-        path.write_text(json.dumps(record))
-    log = results / "logs/make_table1.log"
-    log.parent.mkdir(parents=True)
-    log.write_text(
-        "2026-01-02 03:03:00,000 INFO flynn: rule make_table1  started\n"
-        "2026-01-02 03:04:09,000 INFO flynn: rule make_table1 done in 70.4 s, 9.0 CPU-s\n"
+    record = json.loads(sidecar.read_text())
+    del record["started_utc"], record["output_size"]
+    sidecar.write_text(json.dumps(record))
+    with pytest.raises(FlynnError) as error:
+        build_crate(results)
+    assert str(error.value) == (
+        f"{sidecar}: no started_utc or output_size (a sidecar of an unreleased flynn): rerun "
+        "the job that made it"
     )
-    entities = build_crate(results)["@graph"]
-    job = next(e for e in entities if e["@id"] == "#job/make_table1")
-    assert job["startTime"] == "2026-01-02T03:03:00+00:00"
-    assert job["endTime"] == "2026-01-02T03:04:10+00:00"
-    # Their size: the file's, on disk.
-    assert next(e for e in entities if e["@id"] == "table1.tex")["contentSize"] == "2"
 
 
 def test_a_corrupt_or_missing_sidecar_is_one_line_naming_it(tmp_path):

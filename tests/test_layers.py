@@ -169,3 +169,20 @@ def test_an_upward_import_is_found(tmp_path, monkeypatch):
     upward, unplaced = upward_imports()
     assert upward == [("flynn.io", "flynn.cli")] and unplaced == []
     assert "flynn.io (core) imports flynn.cli (cli)" in _describe(upward)
+
+
+# Functions that are one data template (an MJCF document spelled out), exempt from the limit.
+DATA_TEMPLATES = {"flynn.env.arena.build_mjcf"}
+MAX_FUNCTION_LINES = 80
+
+
+def test_no_function_is_longer_than_a_screen_unless_it_is_a_data_template():
+    long = {}
+    for path in sorted((SRC / "flynn").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                name = f"{module_name(path)}.{node.name}"
+                if lines > MAX_FUNCTION_LINES and name not in DATA_TEMPLATES:
+                    long[name] = lines
+    assert long == {}

@@ -100,7 +100,7 @@ def test_a_changed_upstream_job_stops_the_reuse_of_what_was_made_from_it(default
 
 
 def test_another_params_entry_or_a_rule_this_run_lacks_stops_the_reuse(default_run):
-    config, repo, raw, merged = default_run
+    config, repo, _, merged = default_run
     named = config_module.merge(config, {"run": "x"})
     strided = variants.Reuse(params_of=_params_of(named, state_stride=5), code=CODE, repo=repo)
     assert strided.why_not(merged) == (

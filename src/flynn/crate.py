@@ -21,12 +21,9 @@ for what is one JSON document.
 
 from __future__ import annotations
 
-import ast
-import datetime as dt
 import hashlib
 import json
 import os
-import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -81,8 +78,6 @@ ENCODING_FORMATS = (
 REQUIRED_KEYS = {"rule": str, "output": str, "output_sha256": str, "inputs": dict}
 # What a job's code and environment is (flynn.provenance.code_identity).
 CODE_KEYS = ("git", "src_flynn_sha256", "environment_lock_sha256", "packages", "python", "platform")
-_STARTED = re.compile(r"flynn: rule (\S+) (.*) started$")
-_DONE = re.compile(r"flynn: rule (\S+) done in ([0-9.]+) s")
 
 
 @dataclass
@@ -239,39 +234,6 @@ def _value_id(rule: str, key: str, value: Any) -> str:
     return f"#rule/{rule}/value/{quote(key, safe='')}=" + (short or f"sha256-{digest}")
 
 
-def _log_times(results: Path) -> dict[tuple[str, str], float]:
-    """(rule, wildcards) -> seconds the job ran, from its log (rulekit.run_rule writes a start
-    line naming the wildcards and a last line with the duration): for sidecars older than
-    ``started_utc``."""
-    durations: dict[tuple[str, str], float] = {}
-    for log in sorted((results / "logs").rglob("*.log")):
-        try:
-            lines = log.read_text(encoding="utf-8", errors="replace").splitlines()
-        except OSError:
-            continue
-        started = next((m for m in map(_STARTED.search, lines[:5]) if m), None)
-        done = next((m for m in map(_DONE.search, reversed(lines[-5:])) if m), None)
-        if started is None or done is None or started[1] != done[1]:
-            continue
-        try:
-            wildcards = ast.literal_eval(started[2].strip()) if started[2].strip() else {}
-        except (ValueError, SyntaxError):
-            continue
-        if isinstance(wildcards, dict):
-            durations[(started[1], json.dumps(wildcards, sort_keys=True))] = float(done[2])
-    return durations
-
-
-def _started(job: Job, durations: Mapping[tuple[str, str], float]) -> str | None:
-    if job.record.get("started_utc"):
-        return str(job.record["started_utc"])
-    ended, seconds = job.record.get("created_utc"), durations.get(job.key)
-    if not ended or seconds is None:
-        return None
-    start = dt.datetime.fromisoformat(str(ended)) - dt.timedelta(seconds=round(seconds))
-    return start.isoformat(timespec="seconds")
-
-
 def _jobs(records: Mapping[str, Mapping[str, Any]]) -> list[Job]:
     jobs: dict[tuple[str, str], Job] = {}
     for relative, record in sorted(records.items()):
@@ -373,28 +335,52 @@ def build_crate(results: str | Path, workflow: str | None = None) -> dict[str, A
     """The crate of the run in ``results``, as a dict, from its sidecars alone.
 
     ``workflow`` is the Snakefile's @id (default: this checkout's workflow/Snakefile, relative
-    to ``results``)."""
+    to ``results``). One-line FlynnError naming a sidecar without the fields the crate reads
+    (``started_utc``, ``output_size``: every sidecar flynn has written since its first
+    release)."""
     results = Path(results)
     records = read_sidecars(results)
-    prefix = _prefix(records)
+    for relative, record in sorted(records.items()):
+        missing = [key for key in ("started_utc", "output_size") if record.get(key) is None]
+        if missing:
+            raise FlynnError(
+                f"{results / relative}{SIDECAR_SUFFIX}: no {' or '.join(missing)} (a sidecar "
+                "of an unreleased flynn): rerun the job that made it"
+            )
     jobs = _jobs(records)
-    durations = _log_times(results) if any(not j.record.get("started_utc") for j in jobs) else {}
-    if workflow is None:
-        workflow = default_workflow_id(results)
+    workflow = default_workflow_id(results) if workflow is None else workflow
     graph = _Graph()
+    produced = _add_outputs(graph, jobs)
+    canonical = {file_id: digest for file_id, (digest, _) in produced.items()}
+    job_inputs = _add_inputs(graph, jobs, _prefix(records), canonical, produced)
+    rules = sorted({job.rule for job in jobs}, key=lambda r: _rule_order(r, jobs))
+    for position, rule in enumerate(rules, start=1):
+        _add_rule(graph, rule, position, [j for j in jobs if j.rule == rule], job_inputs)
+    run_name, ended = _add_run(graph, jobs, job_inputs, produced, canonical, workflow)
+    _add_workflow(graph, jobs, workflow, rules)
+    _add_dataset(graph, run_name, ended, workflow)
+    return {"@context": [CONTEXT, LOCAL_TERMS], "@graph": graph.sorted()}
 
-    # Files: each output with its own record; each input with the hash its consumer recorded
-    # (an input whose file was made anew since gets an entity of its own for that content).
+
+def _add_outputs(graph: _Graph, jobs: list[Job]) -> dict[str, tuple[str, Job]]:
+    """Each output with its own record: file id -> (its sha256, the job that made it)."""
     produced: dict[str, tuple[str, Job]] = {}
     for job in jobs:
         for file_id, record in job.outputs.items():
             produced[file_id] = (record["output_sha256"], job)
-            size = record.get("output_size")
-            if size is None:
-                on_disk = results / unquote(file_id)
-                size = on_disk.stat().st_size if on_disk.is_file() else None
-            graph.add(_file(file_id, record["output_sha256"], size))
-    canonical = {file_id: digest for file_id, (digest, _) in produced.items()}
+            graph.add(_file(file_id, record["output_sha256"], record["output_size"]))
+    return produced
+
+
+def _add_inputs(
+    graph: _Graph,
+    jobs: list[Job],
+    prefix: str,
+    canonical: dict[str, str],
+    produced: Mapping[str, tuple[str, Job]],
+) -> dict[str, list[str]]:
+    """Each job's inputs with the hash its job recorded: job id -> the input entities. An input
+    whose file was made anew since gets an entity of its own for the content that was read."""
     job_inputs: dict[str, list[str]] = {}
     for job in jobs:
         ids = []
@@ -418,87 +404,107 @@ def build_crate(results: str | Path, workflow: str | None = None) -> dict[str, A
             )
             ids.append(earlier)
         job_inputs[job.id] = ids
+    return job_inputs
 
-    rules = sorted({job.rule for job in jobs}, key=lambda r: _rule_order(r, jobs))
-    for position, rule in enumerate(rules, start=1):
-        mine = [j for j in jobs if j.rule == rule]
-        tool = f"#rule/{rule}"
-        inputs = [i for j in mine for i in job_inputs[j.id]]
-        outputs = [o for j in mine for o in j.outputs]
-        parameters: dict[str, dict[str, Any]] = {}
-        for job in mine:
-            for key, value in job_parameters(job.record).items():
-                parameters.setdefault(key, {})[_value_id(rule, key, value)] = value
-        formal = []
-        for kind, files in (("input", inputs), ("output", outputs)):
-            if files:
-                formal.append(f"{tool}/{kind}")
-                graph.add(
-                    {
-                        "@id": f"{tool}/{kind}",
-                        "@type": "FormalParameter",
-                        "additionalType": "File",
-                        "multipleValues": True,
-                        "name": f"{rule} {kind} files",
-                        "workExample": _refs(files),
-                    }
-                )
-                for file_id in files:
-                    graph.add({"@id": file_id, "exampleOfWork": [_ref(f"{tool}/{kind}")]})
-        param_ids = []
-        for key, values in sorted(parameters.items()):
-            param = f"{tool}/param/{quote(key, safe='')}"
-            param_ids.append(param)
-            kinds = {_value_type(v) for v in values.values()}
+
+def _add_rule(
+    graph: _Graph, rule: str, position: int, mine: list[Job], job_inputs: Mapping[str, list[str]]
+) -> None:
+    """One rule as a tool (its formal inputs, outputs and parameters), a step of the workflow,
+    and each of its jobs."""
+    tool = f"#rule/{rule}"
+    inputs = [i for j in mine for i in job_inputs[j.id]]
+    outputs = [o for j in mine for o in j.outputs]
+    formal = []
+    for kind, files in (("input", inputs), ("output", outputs)):
+        if files:
+            formal.append(f"{tool}/{kind}")
             graph.add(
                 {
-                    "@id": param,
+                    "@id": f"{tool}/{kind}",
                     "@type": "FormalParameter",
-                    "name": key,
-                    "additionalType": kinds.pop() if len(kinds) == 1 else "Text",
-                    "valueRequired": True,
-                    "workExample": _refs(values),
+                    "additionalType": "File",
+                    "multipleValues": True,
+                    "name": f"{rule} {kind} files",
+                    "workExample": _refs(files),
                 }
             )
-            for value_id, value in values.items():
-                graph.add(
-                    {
-                        "@id": value_id,
-                        "@type": "PropertyValue",
-                        "name": key,
-                        "value": _property_value(value),
-                        "exampleOfWork": _ref(param),
-                    }
-                )
-        codes = sorted({_code_id(j.record) for j in mine})
-        graph.add(
-            {
-                "@id": tool,
-                "@type": "SoftwareApplication",
-                "name": rule,
-                "description": f"Snakemake rule {rule} of the flynn workflow",
-                "input": _refs([*(i for i in formal if i.endswith("/input")), *param_ids]),
-                "output": _refs(i for i in formal if i.endswith("/output")),
-                "softwareRequirements": _refs(codes),
-            }
-        )
-        graph.add(
-            {
-                "@id": f"#step/{rule}",
-                "@type": "HowToStep",
-                "name": rule,
-                "position": position,
-                "workExample": _ref(tool),
-            }
-        )
-        for job in mine:
-            for entity in _code_entities(job.record):
-                graph.add(entity)
-            _add_job(graph, job, job_inputs[job.id], _started(job, durations))
+            for file_id in files:
+                graph.add({"@id": file_id, "exampleOfWork": [_ref(f"{tool}/{kind}")]})
+    param_ids = _add_parameters(graph, rule, mine)
+    codes = sorted({_code_id(j.record) for j in mine})
+    graph.add(
+        {
+            "@id": tool,
+            "@type": "SoftwareApplication",
+            "name": rule,
+            "description": f"Snakemake rule {rule} of the flynn workflow",
+            "input": _refs([*(i for i in formal if i.endswith("/input")), *param_ids]),
+            "output": _refs(i for i in formal if i.endswith("/output")),
+            "softwareRequirements": _refs(codes),
+        }
+    )
+    graph.add(
+        {
+            "@id": f"#step/{rule}",
+            "@type": "HowToStep",
+            "name": rule,
+            "position": position,
+            "workExample": _ref(tool),
+        }
+    )
+    for job in mine:
+        for entity in _code_entities(job.record):
+            graph.add(entity)
+        _add_job(graph, job, job_inputs[job.id], str(job.record["started_utc"]))
 
-    # The run: what the engine did (OrganizeAction), the workflow's execution (CreateAction)
-    # and the run's results: the figures and tables collect_provenance gathers (rule all's
-    # targets), else the files no job read.
+
+def _add_parameters(graph: _Graph, rule: str, mine: list[Job]) -> list[str]:
+    """The rule's parameters (formal) and each value its jobs were given; their ids."""
+    tool = f"#rule/{rule}"
+    parameters: dict[str, dict[str, Any]] = {}
+    for job in mine:
+        for key, value in job_parameters(job.record).items():
+            parameters.setdefault(key, {})[_value_id(rule, key, value)] = value
+    param_ids = []
+    for key, values in sorted(parameters.items()):
+        param = f"{tool}/param/{quote(key, safe='')}"
+        param_ids.append(param)
+        kinds = {_value_type(v) for v in values.values()}
+        graph.add(
+            {
+                "@id": param,
+                "@type": "FormalParameter",
+                "name": key,
+                "additionalType": kinds.pop() if len(kinds) == 1 else "Text",
+                "valueRequired": True,
+                "workExample": _refs(values),
+            }
+        )
+        for value_id, value in values.items():
+            graph.add(
+                {
+                    "@id": value_id,
+                    "@type": "PropertyValue",
+                    "name": key,
+                    "value": _property_value(value),
+                    "exampleOfWork": _ref(param),
+                }
+            )
+    return param_ids
+
+
+def _add_run(
+    graph: _Graph,
+    jobs: list[Job],
+    job_inputs: Mapping[str, list[str]],
+    produced: Mapping[str, tuple[str, Job]],
+    canonical: Mapping[str, str],
+    workflow: str,
+) -> tuple[str, str]:
+    """The run: what the engine did (OrganizeAction), the workflow's execution (CreateAction)
+    and the run's results: the figures and tables collect_provenance gathers (rule all's
+    targets), else the files no job read. Returns the run's name and when it ended."""
     starts = [e["startTime"] for e in graph.entities.values() if "startTime" in e]
     ends = [str(j.record.get("created_utc")) for j in jobs if j.record.get("created_utc")]
     ended = max(ends) if ends else "1970-01-01T00:00:00+00:00"
@@ -507,7 +513,6 @@ def build_crate(results: str | Path, workflow: str | None = None) -> dict[str, A
     published = set(gathered) if gathered else set(produced) - read
     run_inputs = sorted(k for k in canonical if k not in produced)
     presets = sorted({str(j.record.get("preset")) for j in jobs if j.record.get("preset")})
-    commits = sorted({_code_id(j.record) for j in jobs})
     snakemake = sorted({str((j.record.get("packages") or {}).get("snakemake")) for j in jobs})
     run_name = f"flynn run{' (preset ' + ', '.join(presets) + ')' if presets else ''}"
     run = {
@@ -546,6 +551,11 @@ def build_crate(results: str | Path, workflow: str | None = None) -> dict[str, A
             "version": ", ".join(snakemake),
         }
     )
+    return run_name, ended
+
+
+def _add_workflow(graph: _Graph, jobs: list[Job], workflow: str, rules: list[str]) -> None:
+    """The workflow (the Snakefile, its rules as parts and steps) and its language."""
     graph.add(
         {
             "@id": SNAKEMAKE_LANGUAGE,
@@ -555,8 +565,8 @@ def build_crate(results: str | Path, workflow: str | None = None) -> dict[str, A
             "url": _ref("https://snakemake.readthedocs.io/"),
         }
     )
-    codes_of_run = sorted({_code_id(j.record) for j in jobs})
-    versions = sorted({str(graph.entities[c]["version"]) for c in codes_of_run})
+    commits = sorted({_code_id(j.record) for j in jobs})
+    versions = sorted({str(graph.entities[c]["version"]) for c in commits})
     graph.add(
         {
             "@id": workflow,
@@ -571,6 +581,10 @@ def build_crate(results: str | Path, workflow: str | None = None) -> dict[str, A
             "encodingFormat": "text/x-snakemake",
         }
     )
+
+
+def _add_dataset(graph: _Graph, run_name: str, ended: str, workflow: str) -> None:
+    """The crate's root: the run's files with their licence, citation and profiles."""
     graph.add({"@id": LICENSE, "@type": "CreativeWork", "name": "MIT License", "identifier": "MIT"})
     papers, credit = citation_entities(code_root() / CITATION_FILE)
     for entity in papers:
@@ -607,7 +621,6 @@ def build_crate(results: str | Path, workflow: str | None = None) -> dict[str, A
             "hasPart": _refs([workflow, *files]),
         }
     )
-    return {"@context": [CONTEXT, LOCAL_TERMS], "@graph": graph.sorted()}
 
 
 def citation_entities(citation_file: Path) -> tuple[list[dict[str, Any]], str]:

@@ -379,21 +379,9 @@ def analyse(
         else {}
     )
 
-    xy = scores[["pc1", "pc2"]].to_numpy()
-    span = xy.max(axis=0) - xy.min(axis=0)
-    low, high = xy.min(axis=0) - 0.1 * span, xy.max(axis=0) + 0.1 * span
-    bounds = (low[0], high[0], low[1], high[1])
-    arrays: dict[str, np.ndarray] = {
-        "explained_variance_ratio": pca.explained_variance_ratio_,
-    }
-    peaks_2d, factors = {}, {}
-    for condition, group in scores.groupby("condition"):
-        xs, ys, density, peak, factor = kde_grid(group[["pc1", "pc2"]].to_numpy(), bounds)
-        arrays[f"{condition}_density"] = density
-        arrays[f"{condition}_peak"] = peak
-        arrays["grid_x"], arrays["grid_y"] = xs, ys
-        peaks_2d[condition] = peak.tolist()
-        factors[condition] = factor
+    bounds = _plane_bounds(scores)
+    arrays: dict[str, np.ndarray] = {"explained_variance_ratio": pca.explained_variance_ratio_}
+    peaks_2d, factors = _densities(scores, bounds, arrays)
     chance = (
         cosine_chance(scores, columns, rng, bootstrap_samples, result["cosine"])
         if bootstrap_samples
@@ -405,7 +393,58 @@ def analyse(
         distinct["intervals"] = bootstrap_distinctness(
             scores, bounds, rng, bootstrap_samples, confidence
         )
-    summary = {
+    summary = _summary(model, sources, scores, pca, peaks, result, arrays, peaks_2d, factors)
+    summary["distinctness"] = distinct
+    summary["cosine_chance"] = chance
+    summary["bootstrap"] = {
+        "samples": bootstrap_samples,
+        "confidence": confidence,
+        "intervals": intervals,
+    }
+    return summary, arrays
+
+
+def _plane_bounds(scores: pd.DataFrame) -> tuple[float, float, float, float]:
+    """(x low, x high, y low, y high) of the PC1-PC2 plane the densities are drawn on: the
+    scores' range with a tenth of it added each side."""
+    xy = scores[["pc1", "pc2"]].to_numpy()
+    span = xy.max(axis=0) - xy.min(axis=0)
+    low, high = xy.min(axis=0) - 0.1 * span, xy.max(axis=0) + 0.1 * span
+    return (low[0], high[0], low[1], high[1])
+
+
+def _densities(
+    scores: pd.DataFrame,
+    bounds: tuple[float, float, float, float],
+    arrays: dict[str, np.ndarray],
+) -> tuple[dict[str, list[float]], dict[str, float]]:
+    """Each condition's KDE on the plane's grid, its density and peak added to ``arrays`` (the
+    figure's): (peaks, bandwidth factors) per condition."""
+    peaks_2d, factors = {}, {}
+    for condition, group in scores.groupby("condition"):
+        xs, ys, density, peak, factor = kde_grid(group[["pc1", "pc2"]].to_numpy(), bounds)
+        arrays[f"{condition}_density"] = density
+        arrays[f"{condition}_peak"] = peak
+        arrays["grid_x"], arrays["grid_y"] = xs, ys
+        peaks_2d[condition] = peak.tolist()
+        factors[condition] = factor
+    return peaks_2d, factors
+
+
+def _summary(
+    model: str,
+    sources: Sequence[StateSource],
+    scores: pd.DataFrame,
+    pca: Any,
+    peaks: Mapping[str, np.ndarray],
+    result: dict[str, Any],
+    arrays: Mapping[str, np.ndarray],
+    peaks_2d: Mapping[str, list[float]],
+    factors: Mapping[str, float],
+) -> dict[str, Any]:
+    """pca.json's record of the analysis (its bootstrap sections are added by the caller)."""
+    rows = sum(len(s.states) for s in sources)
+    return {
         "model": model,
         "units": int(sources[0].states.shape[1]),
         "states": int(rows),
@@ -428,17 +467,9 @@ def analyse(
         "peaks": {c: p.tolist() for c, p in peaks.items()},
         "superposition": result,
         "superposition_2d": superposition({c: np.asarray(p) for c, p in peaks_2d.items()}),
-        # Beyond the paper: its "distinct clusters" and "broad, overlapping distributions",
-        # and what cosine shuffled conditions give.
-        "distinctness": distinct,
-        "cosine_chance": chance,
-        "bootstrap": {
-            "samples": bootstrap_samples,
-            "confidence": confidence,
-            "intervals": intervals,
-        },
+        # Beyond the paper (added by the caller): its "distinct clusters" and "broad,
+        # overlapping distributions" (distinctness), and what cosine shuffled conditions give.
     }
-    return summary, arrays
 
 
 def _interval(intervals: Mapping[str, Sequence[float]], key: str, digits: int) -> str:

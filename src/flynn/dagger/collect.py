@@ -7,8 +7,8 @@ the policy's compact input of that step (``flynn.dagger.data.write_shard``)."""
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +54,106 @@ def steps_frame(rows: list[StepRow]) -> pd.DataFrame:
     return pd.DataFrame(values, columns=list(STEP_COLUMNS)).astype(STEP_DTYPES)
 
 
+@dataclass
+class _ShardRecorder:
+    """One shard's episodes as they run: each step's teacher label and executed command per
+    episode (``choose``, the lockstep loop's chooser), and what the noise did."""
+
+    settings: DaggerSettings
+    iteration: int
+    seeds: Sequence[int]
+    policy: Policy
+    experts: list[ExpertPolicy] = field(init=False)
+    rngs: list[np.random.Generator] = field(init=False)
+    noise: list[float] = field(init=False)
+    rows: list[StepRow] = field(default_factory=list)
+    compacts: list[np.ndarray] = field(default_factory=list)
+    # What the noise did on the steps that carried it (at beta = 1: executed - teacher).
+    noisy_wheels: list[float] = field(default_factory=list)  # mean of the two wheels' |change|
+    noisy_steering: list[float] = field(default_factory=list)  # |change of (right - left) / 2|
+
+    def __post_init__(self) -> None:
+        settings, seeds = self.settings, self.seeds
+        self.beta = settings.beta_at(self.iteration)
+        self.amplitude = settings.noise_at(self.iteration)
+        self.experts = [ExpertPolicy() for _ in seeds]
+        self.rngs = [
+            seeding.rng(
+                settings.seed, settings.stream("dagger_noise"), self.iteration, int(s) % 2**31
+            )
+            for s in seeds
+        ]
+        self.noise = [0.0] * len(seeds)
+
+    def choose(self, batch: LockstepBatch) -> np.ndarray:
+        """Label every row with the teacher, record it, and return the executed commands."""
+        student = self.policy.act_encoded(batch.compact) if self.beta < 1.0 else None
+        executed_rows = []
+        for row, index in enumerate(batch.episodes):
+            own = None if student is None else student[row]
+            executed_rows.append(self._step(batch, row, index, own))
+        return np.stack(executed_rows)
+
+    def _step(self, batch: LockstepBatch, row: int, index: int, own: np.ndarray | None):
+        """One episode's step: the teacher's label, the executed command (the pure teacher
+        while it recovers from a contact, as the authors' did), and its record."""
+        expert, info = self.experts[index], batch.infos[row]
+        touch = batch.observations[row]["collision"]
+        teacher = expert.act(info, touch)
+        if expert.recovering:
+            executed = np.clip(teacher, -1.0, 1.0)
+        else:
+            settings = self.settings
+            self.noise[index] = steering_noise(
+                self.rngs[index],
+                batch.step,
+                self.amplitude,
+                settings.noise_hold,
+                settings.noise_period,
+                self.noise[index],
+            )
+            executed = executed_command(teacher, own, self.beta, self.noise[index])
+            if self.noise[index]:
+                change = executed - executed_command(teacher, own, self.beta, 0.0)
+                self.noisy_wheels.append(float(np.abs(change).mean()))
+                self.noisy_steering.append(float(abs(change[1] - change[0]) / 2))
+        x, y, yaw = info["pose"]
+        self.rows.append(
+            StepRow(
+                episode=int(self.seeds[index]),
+                step=batch.step,
+                teacher_left=teacher[0],
+                teacher_right=teacher[1],
+                executed_left=executed[0],
+                executed_right=executed[1],
+                collision_left=bool(touch[0]),
+                collision_right=bool(touch[1]),
+                x=x,
+                y=y,
+                yaw=yaw,
+                beta=self.beta,
+                noise=self.noise[index],
+            )
+        )
+        self.compacts.append(batch.compact[row])
+        return executed
+
+    def summary(self) -> dict:
+        """What the shard holds and what its noise did (the paper's "average amplitude" is
+        measured over the steps that carried noise)."""
+        steering, wheels = self.noisy_steering, self.noisy_wheels
+        return {
+            "episodes": len(self.seeds),
+            "steps": len(self.rows),
+            "beta": self.beta,
+            "noise": self.amplitude,
+            "noisy_steps": len(steering),
+            "mean_abs_noise_steering": float(np.mean(steering)) if steering else 0.0,
+            "mean_abs_noise_per_wheel": float(np.mean(wheels)) if wheels else 0.0,
+            "seeds": [int(s) for s in self.seeds],
+        }
+
+
 def collect_shard(
     settings: DaggerSettings,
     iteration: int,
@@ -65,89 +165,17 @@ def collect_shard(
     """Run the shard's episodes and write the parquet shard. ``policy`` encodes every step's
     observation (what is stored) and, when beta < 1, acts as the student."""
     seeds = settings.shard_episodes(iteration, shard)
-    beta, amplitude = settings.beta_at(iteration), settings.noise_at(iteration)
     label = f"collect {settings.model} iter {iteration} shard {shard}"
     envs = [NavigationEnv("checker", "full", max_steps=settings.max_steps) for _ in seeds]
-    experts = [ExpertPolicy() for _ in seeds]
-    rngs = [
-        seeding.rng(
-            settings.seed,
-            settings.stream("dagger_noise"),
-            iteration,
-            int(s) % 2**31,
-        )
-        for s in seeds
-    ]
-    noise = [0.0] * len(seeds)
-    rows: list[StepRow] = []
-    compacts: list[np.ndarray] = []
-    # What the noise did on the steps that carried it (at beta = 1: executed - teacher).
-    noisy_wheels: list[float] = []  # mean over the two wheels of |change|
-    noisy_steering: list[float] = []  # |change of (right - left) / 2|
-
-    def choose(batch: LockstepBatch) -> np.ndarray:
-        """Label every row with the teacher, record it, and return the executed commands."""
-        student = policy.act_encoded(batch.compact) if beta < 1.0 else None
-        executed_rows = []
-        for row, index in enumerate(batch.episodes):
-            expert, info = experts[index], batch.infos[row]
-            touch = batch.observations[row]["collision"]
-            teacher = expert.act(info, touch)
-            if expert.recovering:  # recovery runs the pure teacher, as the authors did
-                executed = np.clip(teacher, -1.0, 1.0)
-            else:
-                noise[index] = steering_noise(
-                    rngs[index],
-                    batch.step,
-                    amplitude,
-                    settings.noise_hold,
-                    settings.noise_period,
-                    noise[index],
-                )
-                own = None if student is None else student[row]
-                executed = executed_command(teacher, own, beta, noise[index])
-                if noise[index]:
-                    change = executed - executed_command(teacher, own, beta, 0.0)
-                    noisy_wheels.append(float(np.abs(change).mean()))
-                    noisy_steering.append(float(abs(change[1] - change[0]) / 2))
-            x, y, yaw = info["pose"]
-            rows.append(
-                StepRow(
-                    episode=int(seeds[index]),
-                    step=batch.step,
-                    teacher_left=teacher[0],
-                    teacher_right=teacher[1],
-                    executed_left=executed[0],
-                    executed_right=executed[1],
-                    collision_left=bool(touch[0]),
-                    collision_right=bool(touch[1]),
-                    x=x,
-                    y=y,
-                    yaw=yaw,
-                    beta=beta,
-                    noise=noise[index],
-                )
-            )
-            compacts.append(batch.compact[row])
-            executed_rows.append(executed)
-        return np.stack(executed_rows)
-
-    run_lockstep(policy, envs, seeds, choose, log=log, label=label)
-    write_shard(out_path, steps_frame(rows), np.stack(compacts))
-    if noisy_steering:
+    recorder = _ShardRecorder(settings, iteration, seeds, policy)
+    run_lockstep(policy, envs, seeds, recorder.choose, log=log, label=label)
+    write_shard(out_path, steps_frame(recorder.rows), np.stack(recorder.compacts))
+    summary = recorder.summary()
+    if summary["noisy_steps"]:
         log(
-            f"{label}: noise {amplitude} x max wheel speed; measured over "
-            f"{len(noisy_steering)} noisy steps: mean |steering change| "
-            f"{np.mean(noisy_steering):.3f}, mean |wheel change| {np.mean(noisy_wheels):.3f}"
+            f"{label}: noise {recorder.amplitude} x max wheel speed; measured over "
+            f"{summary['noisy_steps']} noisy steps: mean |steering change| "
+            f"{summary['mean_abs_noise_steering']:.3f}, mean |wheel change| "
+            f"{summary['mean_abs_noise_per_wheel']:.3f}"
         )
-    return {
-        "episodes": len(seeds),
-        "steps": len(rows),
-        "beta": beta,
-        "noise": amplitude,
-        # Measured over the steps that carried noise: the paper's "average amplitude".
-        "noisy_steps": len(noisy_steering),
-        "mean_abs_noise_steering": float(np.mean(noisy_steering)) if noisy_steering else 0.0,
-        "mean_abs_noise_per_wheel": float(np.mean(noisy_wheels)) if noisy_wheels else 0.0,
-        "seeds": [int(s) for s in seeds],
-    }
+    return summary

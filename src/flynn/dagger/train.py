@@ -115,21 +115,7 @@ def train_iteration(
 ) -> dict[str, Any]:
     """Train ``policy`` (already holding iteration - 1's weights) on the shards; write the
     checkpoint and the loss log; return the validation summary."""
-    train = settings.train
-    # torch's draws and the chunk sampler's (chunks, camera dropout) are seeded from the run's
-    # seed, the model, the training run and the iteration: one iteration reruns alike alone.
-    torch.manual_seed(
-        seeding.derived_seed(
-            settings.seed,
-            settings.stream(f"dagger_train/{roster.base_name(settings.model)}"),
-            iteration,
-        )
-    )
-    rng = seeding.rng(
-        settings.seed,
-        settings.stream(f"dagger_sampler/{roster.base_name(settings.model)}"),
-        iteration,
-    )
+    rng = _seeded_streams(settings, iteration)
     validation = settings.validation_seeds()
     summary: dict[str, Any] = {
         "model": settings.model,
@@ -142,26 +128,73 @@ def train_iteration(
             f"{settings.model}: untrained success on {len(validation)} held-out layouts: "
             f"{_rate(summary['success_before'])}"
         )
-
-    pool = ChunkPool(read_episodes(shards), train, settings.buffer_capacity)
+    pool = ChunkPool(read_episodes(shards), settings.train, settings.buffer_capacity)
     log(
         f"{settings.model} iter {iteration}: {len(pool.episodes)} episodes, "
         f"chunks per category {pool.sizes()}"
     )
+    rows = _optimise(policy, settings, pool, rng, f"train {settings.model} iter {iteration}", log)
+    write_parquet(out_log, pd.DataFrame(rows))
+    write_checkpoint(
+        out_checkpoint, _checkpoint_record(policy, settings, iteration, shards, model_config)
+    )
+    summary["success_after"], summary["validation_success"] = success_rate(
+        policy, validation, settings.max_steps, log
+    )
+    summary.update(
+        first_loss=rows[0]["loss"],
+        last_loss=rows[-1]["loss"],
+        chunks=pool.sizes(),
+        validation_seeds=validation,
+    )
+    log(
+        f"{settings.model} iter {iteration}: loss {rows[0]['loss']:.4f} -> "
+        f"{rows[-1]['loss']:.4f}; held-out success {_rate(summary['success_after'])}"
+    )
+    return summary
+
+
+def _seeded_streams(settings: DaggerSettings, iteration: int) -> np.random.Generator:
+    """Seed torch's draws and return the chunk sampler's (chunks, camera dropout), both from
+    the run's seed, the model, the training run and the iteration: one iteration reruns alike
+    alone."""
+    base = roster.base_name(settings.model)
+    torch.manual_seed(
+        seeding.derived_seed(settings.seed, settings.stream(f"dagger_train/{base}"), iteration)
+    )
+    return seeding.rng(settings.seed, settings.stream(f"dagger_sampler/{base}"), iteration)
+
+
+def _optimizer(policy: Policy, learning_rate: float) -> torch.optim.Optimizer:
+    """The optimiser of every parameter; the time constants learn 10x slower, as the authors
+    trained them."""
     slow = [p for n, p in policy.named_parameters() if n.startswith(SLOW_PARAMETERS)]
     fast = [p for n, p in policy.named_parameters() if not n.startswith(SLOW_PARAMETERS)]
-    groups = [{"params": fast, "lr": train.learning_rate}]
+    groups = [{"params": fast, "lr": learning_rate}]
     if slow:
-        # The time constants learn 10x slower, as the authors trained them.
-        groups.append({"params": slow, "lr": 0.1 * train.learning_rate})
-    optimizer = OPTIMIZERS[OPTIMIZER](groups)
+        groups.append({"params": slow, "lr": 0.1 * learning_rate})
+    return OPTIMIZERS[OPTIMIZER](groups)
+
+
+def _optimise(
+    policy: Policy,
+    settings: DaggerSettings,
+    pool: ChunkPool,
+    rng: np.random.Generator,
+    label: str,
+    log: Callable[[str], None],
+) -> list[dict[str, float]]:
+    """``settings.train_steps`` optimiser steps on batches sampled from ``pool``; one row per
+    step (step, loss, gradient norm before clipping, seconds since the first)."""
+    train = settings.train
+    optimizer = _optimizer(policy, train.learning_rate)
     # Accumulation splits a batch into micro-batches that fit in memory; at least one chunk each.
     micro = max(1, settings.batch_chunks // settings.accumulation)
     side = getattr(policy.cfg, "image_side", 0)
     rows = []
     policy.train()
     started = time.monotonic()
-    progress = Progress(log, f"train {settings.model} iter {iteration}", total=settings.train_steps)
+    progress = Progress(log, label, total=settings.train_steps)
     for step in range(settings.train_steps):
         optimizer.zero_grad(set_to_none=True)
         total = 0.0
@@ -188,31 +221,26 @@ def train_iteration(
         elapsed = time.monotonic() - started
         rows.append({"step": step, "loss": total, "grad_norm": norm, "seconds": elapsed})
         progress.update(step + 1, f"loss {total:.4f} grad {norm:.3f}")
-    write_parquet(out_log, pd.DataFrame(rows))
-    checkpoint = {
+    return rows
+
+
+def _checkpoint_record(
+    policy: Policy,
+    settings: DaggerSettings,
+    iteration: int,
+    shards: Sequence[str | Path],
+    model_config: dict[str, Any],
+) -> dict[str, Any]:
+    """What a checkpoint holds: the weights and everything that made them."""
+    return {
         "version": CHECKPOINT_VERSION,
         "model": settings.model,
         "iteration": iteration,
         # CPU tensors: a checkpoint made on a GPU loads anywhere, and hashes alike.
         "state_dict": {k: v.detach().cpu() for k, v in policy.state_dict().items()},
         "model_config": model_config,
-        "train_config": {**asdict(settings), "train": asdict(train)},
+        "train_config": {**asdict(settings), "train": asdict(settings.train)},
         "seed": settings.seed,
         "training_seed": settings.training_seed,
         "data_sha256": {str(Path(p)): sha256_file(p) for p in shards},
     }
-    write_checkpoint(out_checkpoint, checkpoint)
-    summary["success_after"], summary["validation_success"] = success_rate(
-        policy, validation, settings.max_steps, log
-    )
-    summary.update(
-        first_loss=rows[0]["loss"],
-        last_loss=rows[-1]["loss"],
-        chunks=pool.sizes(),
-        validation_seeds=validation,
-    )
-    log(
-        f"{settings.model} iter {iteration}: loss {rows[0]['loss']:.4f} -> "
-        f"{rows[-1]['loss']:.4f}; held-out success {_rate(summary['success_after'])}"
-    )
-    return summary

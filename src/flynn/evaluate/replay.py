@@ -105,21 +105,7 @@ def plan_episode(
             f"--condition {condition}: expected one of {', '.join(run_settings.conditions)} "
             "(evaluation.conditions)"
         )
-    episodes = run_settings.seeds()
-    if seed is not None and eval_episode is not None:
-        raise FlynnError("--seed and --eval-episode: give one of them")
-    if eval_episode is not None:
-        if not 1 <= eval_episode <= len(episodes):
-            raise FlynnError(
-                f"--eval-episode {eval_episode}: expected 1..{len(episodes)} (evaluation.episodes)"
-            )
-        seed = episodes[eval_episode - 1]
-    seed = episodes[0] if seed is None else seed
-    if seed not in episodes:
-        raise FlynnError(
-            f"--seed {seed}: not an evaluation episode (the layout seeds are "
-            f"{episodes[0]}..{episodes[-1]}, evaluation.episodes)"
-        )
+    seed = _episode_seed(run_settings.seeds(), seed, eval_episode)
     shard = next(k for k in range(run_settings.shards) if seed in run_settings.shard_seeds(k))
     checkpoint = Path(layout.checkpoint(results, model, training_seed, iteration))
     _require(checkpoint, "train_dagger", rebuild_hint)
@@ -149,6 +135,26 @@ def plan_episode(
         settings,
         weights,
     )
+
+
+def _episode_seed(episodes: Sequence[int], seed: int | None, eval_episode: int | None) -> int:
+    """The layout seed of ``--seed`` or ``--eval-episode`` (1-based) among the evaluation's
+    ``episodes``, else the first; a one-line FlynnError naming the option otherwise."""
+    if seed is not None and eval_episode is not None:
+        raise FlynnError("--seed and --eval-episode: give one of them")
+    if eval_episode is not None:
+        if not 1 <= eval_episode <= len(episodes):
+            raise FlynnError(
+                f"--eval-episode {eval_episode}: expected 1..{len(episodes)} (evaluation.episodes)"
+            )
+        seed = episodes[eval_episode - 1]
+    seed = episodes[0] if seed is None else seed
+    if seed not in episodes:
+        raise FlynnError(
+            f"--seed {seed}: not an evaluation episode (the layout seeds are "
+            f"{episodes[0]}..{episodes[-1]}, evaluation.episodes)"
+        )
+    return seed
 
 
 def _require(path: Path, rule: str, hint: str) -> None:
