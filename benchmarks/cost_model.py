@@ -42,16 +42,16 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     import numpy as np
     import torch
 
-    from flynn.allocator import keep_freed_memory
     from flynn.config import model_family
     from flynn.dagger.settings import dagger_settings
     from flynn.env.robot_env import NavigationEnv
     from flynn.expert.policy import ExpertPolicy
+    from flynn.jobrun.allocator import keep_freed_memory
     from flynn.models.policy import observation_batch
     from flynn.models.registry import build_policy
 
     torch.set_num_threads(threads)
-    keep_freed_memory()  # as every job does (flynn.rulekit)
+    keep_freed_memory()  # as every job does (flynn.jobrun.rulekit)
     costs: dict[str, float] = {}
     command = np.array([0.3, 0.35])
     for name, render in (("physics_s", False), ("physics_and_eyes_s", True)):

@@ -66,8 +66,8 @@ def main() -> None:
     import numpy as np
     from OpenGL import GL
 
-    from flynn.allocator import keep_freed_memory
     from flynn.env import sensors
+    from flynn.jobrun.allocator import keep_freed_memory
 
     keep_freed_memory()
     arenas = _states(args.steps, args.texture)

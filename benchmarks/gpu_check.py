@@ -307,7 +307,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from flynn import config as config_module
-    from flynn.allocator import keep_freed_memory
+    from flynn.jobrun.allocator import keep_freed_memory
 
     keep_freed_memory()
     device = torch.device(args.device)

@@ -76,7 +76,7 @@ def _prepare_child() -> None:
     import torch
 
     from flynn import numerics
-    from flynn.allocator import keep_freed_memory
+    from flynn.jobrun.allocator import keep_freed_memory
 
     keep_freed_memory()
     torch.set_num_threads(1)

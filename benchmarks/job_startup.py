@@ -2,7 +2,7 @@
 
 A job of the DAG is a Python process of its own (Snakemake's ``script:``): the interpreter
 starts, Snakemake's preamble unpickles the job, the adapter imports what it uses, and
-``flynn.rulekit.run_rule`` checks the numerical environment, writes the provenance sidecars
+``flynn.jobrun.rulekit.run_rule`` checks the numerical environment, writes the provenance sidecars
 and, for a tracked job, its MLflow run. For ``--before REF`` (a commit, checked out in a
 temporary clone) and for this working tree, each measured ``--repeats`` times in fresh
 processes with a job's environment (portable pins, ``MUJOCO_GL=egl``):
@@ -68,7 +68,7 @@ rule noop:
 NOOP_SCRIPT = """\
 from pathlib import Path
 
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

@@ -130,8 +130,9 @@ CPU_LINE = re.compile(r"rule \w+ done in [\d.]+ s, ([\d.]+) CPU-s")
 
 
 def _cpu_seconds(folder: Path) -> dict[str, float]:
-    """CPU-seconds of every finished job, from the last line its log ends with (flynn.rulekit),
-    by log name relative to results/logs; jobs whose logs predate that line are left out."""
+    """CPU-seconds of every finished job, from the last line its log ends with
+    (flynn.jobrun.rulekit), by log name relative to results/logs; jobs whose logs predate that
+    line are left out."""
     seconds = {}
     root = folder / "results/logs"
     for path in sorted(root.rglob("*.log")):

@@ -255,10 +255,11 @@ def child(family: str, mode: str, work: Path, out: Path) -> None:
     """One measurement in this fresh process; prints its JSON line last."""
     started = time.perf_counter()
     _import_family(family)
-    from flynn import allocator, numerics
+    from flynn import numerics
+    from flynn.jobrun import allocator
 
     imports = time.perf_counter() - started
-    # As flynn.rulekit.run_rule sets up every job, in its order.
+    # As flynn.jobrun.rulekit.run_rule sets up every job, in its order.
     allocator.keep_freed_memory()
     decided = numerics.prepare_job(mode, 1)
     resolved = _config()

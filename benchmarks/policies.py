@@ -209,7 +209,7 @@ def _cnn_training(backbone: str, path: str, chunks: int, repeats: int) -> dict:
 def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
     import torch
 
-    from flynn.allocator import keep_freed_memory
+    from flynn.jobrun.allocator import keep_freed_memory
 
     # FLYNN_KEEP_FREED_MEMORY=0 in the environment gives glibc's defaults (the earlier path).
     kept = keep_freed_memory()

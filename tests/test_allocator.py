@@ -3,11 +3,11 @@ import sys
 
 import pytest
 
-from flynn import allocator
+from flynn.jobrun import allocator
 
 PROBE = """
 import ctypes, ctypes.util
-from flynn.allocator import keep_freed_memory
+from flynn.jobrun.allocator import keep_freed_memory
 
 class MallInfo2(ctypes.Structure):
     _fields_ = [(name, ctypes.c_size_t) for name in (

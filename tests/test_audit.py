@@ -3,8 +3,8 @@
 import json
 
 from flynn import provenance
-from flynn.audit import audit, describe_break
 from flynn.cli import main
+from flynn.provenance.audit import audit, describe_break
 
 
 def _job(root, rule, inputs, output, text):

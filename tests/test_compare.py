@@ -9,9 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from flynn import cli, compare, numerics, provenance
+from flynn import cli, numerics, provenance
 from flynn.config import config_sha256
 from flynn.errors import FlynnError
+from flynn.provenance import compare
 
 # A three-step chain: raw -> mid -> table, and a side file made from raw alone.
 CHAIN = (

@@ -1,4 +1,5 @@
-"""flynn.crate: a synthetic run's sidecars as a Provenance Run Crate, read back and audited."""
+"""flynn.provenance.crate: a synthetic run's sidecars as a Provenance Run Crate, read back and
+audited."""
 
 import json
 import os
@@ -9,9 +10,11 @@ from pathlib import Path
 import pytest
 
 from flynn import provenance
-from flynn.audit import audit, describe_break
 from flynn.cli import main
-from flynn.crate import (
+from flynn.errors import FlynnError
+from flynn.io import sha256_file
+from flynn.provenance.audit import audit, describe_break
+from flynn.provenance.crate import (
     CRATE_NAME,
     build_crate,
     default_workflow_id,
@@ -19,8 +22,6 @@ from flynn.crate import (
     read_crate,
     write_crate,
 )
-from flynn.errors import FlynnError
-from flynn.io import sha256_file
 
 from .conftest import REPO
 
@@ -430,7 +431,7 @@ def test_the_crate_names_the_licence_and_cites_the_paper(tmp_path):
 
 
 def test_a_citation_file_without_a_title_is_one_line(tmp_path):
-    from flynn.crate import citation_entities
+    from flynn.provenance.crate import citation_entities
 
     (tmp_path / "CITATION.cff").write_text("cff-version: 1.2.0\n")
     with pytest.raises(FlynnError, match=r"CITATION.cff: not a CITATION.cff with a title"):

@@ -10,9 +10,10 @@ import pytest
 import yaml
 
 from flynn import config as cfg
-from flynn import jobs, rulekit, seeding
+from flynn import jobs, seeding
 from flynn.dagger.settings import TRAIN_SEED_BASE, dagger_settings
 from flynn.evaluate.settings import evaluation_settings, shard_settings
+from flynn.jobrun import rulekit
 from flynn.models.registry import MODELS
 
 from . import rule_params

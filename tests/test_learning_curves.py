@@ -123,7 +123,7 @@ def test_the_figure_has_a_panel_per_model_and_the_checkerboard_and_cost(curves, 
 
 
 def _write_job(folder, name, seconds, cpu):
-    """A finished job as Snakemake and flynn.rulekit leave it: benchmark and log."""
+    """A finished job as Snakemake and flynn.jobrun.rulekit leave it: benchmark and log."""
     tsv = folder / "results/benchmarks" / f"{name}.tsv"
     tsv.parent.mkdir(parents=True, exist_ok=True)
     tsv.write_text(f"s\th:m:s\tmax_rss\tcpu_time\n{seconds}\t0:00:01\t100\t1.0\n")

@@ -77,7 +77,7 @@ def _job_in_subprocess(tmp_path, mode: str, environ: dict[str, str]) -> dict:
         f"""
         import torch
         from pathlib import Path
-        from flynn.rulekit import Job, run_rule
+        from flynn.jobrun.rulekit import Job, run_rule
 
         out = Path({str(tmp_path / "out.txt")!r})
 

@@ -1,6 +1,6 @@
 """The progress reporter: values of rate and ETA, how often it writes, known and unknown totals."""
 
-from flynn.progress import Progress
+from flynn.jobrun.progress import Progress
 
 
 class Clock:

@@ -3,8 +3,8 @@
 The branch comes from the workflow's DAG as ``snakemake --dry-run`` lists it; the tests hand
 over listings written in Snakemake's format (and one real dry run, marked slow)."""
 
+import json
 import os
-import sys
 import time
 
 import pytest
@@ -12,9 +12,10 @@ import pytest
 from flynn import rerun as rerun_module
 from flynn.errors import FlynnError
 from flynn.rerun import (
+    PlannedJob,
     branch_files,
     files_to_force,
-    parse_dry_run,
+    parse_plan,
     plan_command,
     rerun,
     snakemake_command,
@@ -38,14 +39,9 @@ WIRING = [f"results/connectome/fly/{name}" for name in ("neurons.parquet", "weig
 
 
 def _job(rule, output, input=(), **wildcards):
-    lines = [f"rule {rule}:"]
-    if input:
-        lines.append(f"    input: {', '.join(input)}")
-    lines += [f"    output: {', '.join(output)}", f"    log: results/logs/{rule}.log"]
-    if wildcards:
-        lines.append(f"    wildcards: {', '.join(f'{k}={v}' for k, v in wildcards.items())}")
-    lines.append("    resources: tmpdir=/tmp")
-    return "[Thu Dec 17 11:30:03 2026]\n" + "\n".join(lines)
+    """One planned job as Snakemake's job_info record carries it (print_planned_jobs)."""
+    job = {"rule": rule, "input": list(input), "output": list(output), "wildcards": wildcards}
+    return json.dumps(job)
 
 
 def _dry_run(models=("flynn", "mobilenet"), seeds=(0,), iterations=2, shards=2):
@@ -122,9 +118,7 @@ def _dry_run(models=("flynn", "mobilenet"), seeds=(0,), iterations=2, shards=2):
             )
     jobs.append(_job("make_table1", ["results/table1.tex", "results/table1.csv"], merged))
     jobs.append(_job("all", [], ["results/table1.tex"]))
-    header = "Building DAG of jobs...\nJob stats:\njob      count\n-----  -------\nall          1\n"
-    footer = "This was a dry-run (flag -n). The order of jobs does not reflect the order."
-    return "\n".join([header, *jobs, footer]) + "\n"
+    return "\n".join(jobs) + "\n"
 
 
 def _make(root, paths, mtime):
@@ -137,40 +131,25 @@ def _make(root, paths, mtime):
 
 @pytest.fixture
 def dag():
-    return parse_dry_run(_dry_run())
+    return parse_plan(_dry_run())
 
 
-def test_the_dry_run_listing_is_read_job_by_job():
-    text = (
-        "Building DAG of jobs...\n"
-        "Job stats:\njob                   count\n------------------  -------\n"
-        "collect_dagger           20\n\n"
-        "[Thu Dec 17 11:28:31 2026]\n"
-        "rule train_dagger:\n"
-        "    input: results/models/flynn/seed1/iter1/data/shard0.parquet, "
-        "results/connectome/fly/weights.npz\n"
-        "    output: results/models/flynn/seed1/iter1/checkpoint.pt, "
-        "results/models/flynn/seed1/iter1/train_log.parquet, "
-        "results/models/flynn/seed1/iter1/validation.json\n"
-        "    log: results/logs/train_dagger/flynn/seed1/iter1.log\n"
-        "    jobid: 36\n"
-        "    reason: Forced execution\n"
-        "    wildcards: model=flynn, training_seed=1, iteration=1\n"
-        "    priority: 1035\n"
-        "    resources: tmpdir=/tmp, gpu=0, mem_mb=4000, mem=4 GB, mem_mib=3815\n"
-        "[Thu Dec 17 11:28:31 2026]\n"
-        "localrule make_table1:\n"
-        "    input: results/eval/flynn/seed1/blind.parquet\n"
-        "    output: results/table1.tex, results/table1.csv, results/table1_seeds.csv\n"
-        "    jobid: 45\n"
-        "Job stats:\njob      count\n"
+def test_snakemakes_planned_jobs_are_read_from_its_job_records(tmp_path):
+    # A real dry run of a two-rule workflow: the jobs come from Snakemake's structured records
+    # (rule, wildcards, inputs, outputs), whatever it prints.
+    (tmp_path / "Snakefile").write_text(
+        'rule all:\n    input: "out/a.txt"\n\n'
+        'rule make:\n    input: "in/{name}.raw"\n    output: "out/{name}.txt"\n'
+        '    shell: "cp {input} {output}"\n'
     )
-    train, table = parse_dry_run(text)
-    assert train.rule == "train_dagger" and table.rule == "make_table1"
-    assert train.wildcards == {"model": "flynn", "training_seed": "1", "iteration": "1"}
-    assert train.inputs[1] == "results/connectome/fly/weights.npz"
-    assert train.outputs[2] == "results/models/flynn/seed1/iter1/validation.json"
-    assert table.wildcards == {} and table.outputs[0] == "results/table1.tex"
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in/a.raw").write_text("x")
+    args = plan_command(["-d", str(tmp_path), "-s", str(tmp_path / "Snakefile"), "-n"])
+    make, everything = parse_plan(rerun_module.dry_run(args))
+    assert make == PlannedJob("make", {"name": "a"}, ("in/a.raw",), ("out/a.txt",))
+    assert everything.rule == "all" and everything.inputs == ("out/a.txt",)
+    with pytest.raises(FlynnError, match="line 2 of the planned jobs is not a job"):
+        parse_plan('{"rule": "a"}\n[1, 2]\n')
 
 
 def test_branch_files_come_in_dag_order_without_sidecars_or_other_jobs(tmp_path, dag):
@@ -204,7 +183,7 @@ def test_after_an_interruption_it_forces_where_the_branch_stopped(tmp_path, dag)
 
 
 def test_one_training_run_is_a_branch_of_its_own(tmp_path):
-    dag = parse_dry_run(_dry_run(seeds=(0, 1)))
+    dag = parse_plan(_dry_run(seeds=(0, 1)))
     second = [p.replace("/seed0/", "/seed1/") for p in BRANCH]
     _make(tmp_path, BRANCH + second, 1000.0)
     assert [f.path for f in branch_files(tmp_path, dag, "flynn", 1)] == sorted(
@@ -235,19 +214,17 @@ def test_runs_and_models_outside_the_workflow_are_not_part_of_the_branch(tmp_pat
     assert not (tmp_path / "results/.rerun").exists()  # refused before it started
 
 
-def test_the_dry_run_takes_the_users_workflow_and_config_and_fails_in_one_line():
+def test_the_dry_run_takes_the_users_workflow_and_config_and_fails_in_one_line(tmp_path):
     extra = ["-d", "work", "--configfile", "a.yaml", "b.yaml", "--omit-from", "evaluate_policy"]
     extra += ["-n", "--config", "seed=3", "--cores", "2", "--profile=profiles/slurm", "-R", "x"]
     command = plan_command(extra)
-    assert command[1:6] == ["-m", "snakemake", "--dry-run", "--forceall", "--rerun-incomplete"]
+    assert command[:3] == ["--dry-run", "--forceall", "--rerun-incomplete"]
     # What runs may be cut short (--omit-from, targets); the branch is the whole DAG's.
     kept = ["-d", "work", "--configfile", "a.yaml", "b.yaml", "--config", "seed=3"]
-    assert command[6:] == [*kept, "--profile=profiles/slurm"]
-    failing = [sys.executable, "-c", "import sys; print('bad config key', file=sys.stderr); 1/0"]
-    with pytest.raises(FlynnError, match="snakemake --dry-run exited with 1: ZeroDivisionError"):
-        rerun_module.dry_run(failing)
-    echo = [sys.executable, "-c", "print('rule all:')"]
-    assert rerun_module.dry_run(echo) == "rule all:\n"
+    assert command[3:] == [*kept, "--profile=profiles/slurm"]
+    (tmp_path / "Snakefile").write_text('rule all:\n    input: "missing.txt"\n')
+    with pytest.raises(FlynnError, match=r"snakemake --dry-run exited with 1: .*missing\.txt"):
+        rerun_module.dry_run(["-n", "-d", str(tmp_path), "-s", str(tmp_path / "Snakefile")])
 
 
 def test_the_training_seed_option_is_taken_from_the_snakemake_arguments():
@@ -340,7 +317,7 @@ def test_the_branch_of_the_real_workflow(tmp_path):
     """The repository's workflow on the tiny preset, as flynn rerun reads it."""
     extra = ["-s", str(REPO / "workflow/Snakefile"), "-d", str(tmp_path)]
     extra += ["--configfile", str(REPO / "config/tiny.yaml")]
-    jobs = parse_dry_run(rerun_module.dry_run(plan_command(extra)))
+    jobs = parse_plan(rerun_module.dry_run(plan_command(extra)))
     branch = rerun_module.branch_jobs(jobs, "flynn", training_seed=1)
     rules = [jobs[k].rule for k in sorted(branch, key=branch.get)]
     # config/tiny.yaml: 2 iterations of 1 shard, 5 conditions of 1 shard; FLYNN has runs 0 and 1,

@@ -6,7 +6,7 @@ import pytest
 
 from flynn.config import config_sha256
 from flynn.errors import InputError
-from flynn.rulekit import Job, run_rule
+from flynn.jobrun.rulekit import Job, run_rule
 
 
 def _job(tmp_path, outputs):

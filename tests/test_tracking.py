@@ -12,7 +12,8 @@ import pandas as pd
 import pytest
 from mlflow.tracking import MlflowClient
 
-from flynn import rulekit, tracking
+from flynn import tracking
+from flynn.jobrun import rulekit
 from flynn.provenance import build_manifest, sidecar_path
 
 

@@ -12,8 +12,8 @@ import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 
-from flynn.audit import audit, describe_break
 from flynn.io import sha256_file
+from flynn.provenance.audit import audit, describe_break
 
 from .conftest import REPO, copy_of_tiny_run
 from .conftest import tiny_snakemake as snakemake

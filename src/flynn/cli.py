@@ -16,8 +16,9 @@ from typing import TypeAlias
 
 import yaml
 
-from flynn import __version__, allocator, layout, roster
+from flynn import __version__, layout, roster
 from flynn.errors import FlynnError, InputError
+from flynn.jobrun import allocator
 
 
 def _config(args: argparse.Namespace) -> dict:
@@ -102,7 +103,7 @@ def cmd_stats(args: argparse.Namespace) -> int:
 def _audit_targets(args: argparse.Namespace) -> tuple[Path | None, list[str]]:
     """The crate (None: the sidecars) and the files to audit: a crate given first, or with
     --crate, is read instead of the sidecars; a crate alone audits every result of its run."""
-    from flynn.crate import CRATE_NAME, run_results
+    from flynn.provenance.crate import CRATE_NAME, run_results
 
     files = list(args.files)
     crate = args.crate
@@ -118,7 +119,7 @@ def _audit_targets(args: argparse.Namespace) -> tuple[Path | None, list[str]]:
 
 
 def cmd_audit(args: argparse.Namespace) -> int:
-    from flynn.audit import audit, describe_break, render_tree
+    from flynn.provenance.audit import audit, describe_break, render_tree
 
     crate, files = _audit_targets(args)
     reports = [audit(file, args.root, crate=crate) for file in files]
@@ -139,7 +140,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 
 def cmd_crate(args: argparse.Namespace) -> int:
-    from flynn.crate import write_crate
+    from flynn.provenance.crate import write_crate
 
     target = write_crate(args.results, args.out)
     graph = json.loads(target.read_text(encoding="utf-8"))["@graph"]
@@ -151,7 +152,7 @@ def cmd_crate(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from flynn.compare import compare, load_run, render
+    from flynn.provenance.compare import compare, load_run, render
 
     comparison = compare(
         load_run(args.a), load_run(args.b), common_only=args.common, targets=args.lineage
@@ -164,7 +165,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_manifest(args: argparse.Namespace) -> int:
-    from flynn.compare import write_reference
+    from flynn.provenance.compare import write_reference
 
     manifest = write_reference(args.results, args.out, note=args.note)
     print(

@@ -15,8 +15,8 @@ from typing import NamedTuple
 import numpy as np
 
 from flynn.env.robot_env import NavigationEnv
+from flynn.jobrun.progress import Progress
 from flynn.models.policy import Policy, observation_batch
-from flynn.progress import Progress
 
 
 @dataclass(frozen=True)

@@ -4,10 +4,12 @@ interruption, and prove the result with an audit of Table 1's lineage.
 A branch is the part of Table 1's lineage that is a model's own: the jobs with the model's
 wildcard that results/table1.tex is made from (its DAgger collections and trainings, its
 evaluations and their merges), of all its training runs or of one (``--training-seed K``).
-It is read from the workflow itself: ``snakemake --dry-run --forceall``, with the user's
-Snakefile, folder and configuration, lists every job of the DAG with its rule, wildcards,
-inputs and outputs, so the branch follows the rules' outputs and the configuration
-(dagger.models, dagger.training_seeds, ``--config`` values) without restating them.
+It is read from the workflow itself: Snakemake's dry run (``--dry-run --forceall``), with the
+user's Snakefile, folder and configuration, plans every job of the DAG, and this module takes
+each planned job's rule, wildcards, inputs and outputs from Snakemake's structured log records
+(the ``job_info`` events its logger-plugin interface defines), not from the text it prints. So
+the branch follows the rules' outputs and the configuration (dagger.models,
+dagger.training_seeds, ``--config`` values) without restating them.
 
 ``flynn rerun MODEL`` leaves a marker when it starts; a branch output older than the marker
 was not remade by this rerun and is stale. Each call forces the earliest stale stage (on the
@@ -18,29 +20,28 @@ when no stale output is left and the audit passes.
 
 from __future__ import annotations
 
-import re
+import json
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from flynn.audit import audit, describe_break
 from flynn.errors import FlynnError
+from flynn.io import write_text
+from flynn.provenance.audit import audit, describe_break
 
 TABLE = "results/table1.tex"
+# The event of a planned job's log record (snakemake_interface_logger_plugins' LogEvent).
+JOB_INFO = "job_info"
 MARKERS = Path("results/.rerun")
-
-# A job of a dry run: "rule NAME:" ("localrule" on a cluster, "checkpoint" for checkpoint
-# rules), then its properties indented, one "key: value" a line.
-_JOB_START = re.compile(r"^(?:local)?(?:rule|checkpoint) (?P<rule>\S+):$")
-_JOB_FIELD = re.compile(r"^\s+(?P<key>\w+): (?P<value>.*)$")
 
 
 @dataclass(frozen=True)
 class PlannedJob:
-    """One job of the workflow's DAG, as Snakemake's dry run lists it."""
+    """One job of the workflow's DAG, as Snakemake's dry run plans it."""
 
     rule: str
     wildcards: Mapping[str, str]
@@ -58,40 +59,68 @@ class BranchFile:
     mtime: float
 
 
-def _split(value: str) -> tuple[str, ...]:
-    return tuple(item for item in value.split(", ") if item)
-
-
-def parse_dry_run(text: str) -> list[PlannedJob]:
-    """The jobs listed by ``snakemake --dry-run`` output ``text``, in its order."""
-    jobs: list[PlannedJob] = []
-    rule: str | None = None
-    fields: dict[str, str] = {}
-
-    def close() -> None:
-        if rule is not None:
-            wildcards = dict(
-                item.split("=", 1) for item in _split(fields.get("wildcards", "")) if "=" in item
-            )
+def parse_plan(text: str) -> list[PlannedJob]:
+    """The planned jobs in ``text``, one JSON object a line (:func:`print_planned_jobs`), in
+    Snakemake's order."""
+    jobs = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            job = json.loads(line)
             jobs.append(
                 PlannedJob(
-                    rule,
-                    wildcards,
-                    _split(fields.get("input", "")),
-                    _split(fields.get("output", "")),
+                    str(job["rule"]),
+                    {str(k): str(v) for k, v in (job.get("wildcards") or {}).items()},
+                    tuple(str(f) for f in job.get("input") or ()),
+                    tuple(str(f) for f in job.get("output") or ()),
                 )
             )
-
-    for line in text.splitlines():
-        field = _JOB_FIELD.match(line) if rule is not None else None
-        if field:
-            fields[field["key"]] = field["value"]
-            continue
-        close()
-        start = _JOB_START.match(line)
-        rule, fields = (start["rule"] if start else None), {}
-    close()
+        except (ValueError, KeyError, TypeError, AttributeError):
+            raise FlynnError(
+                f"flynn rerun: line {number} of the planned jobs is not a job (expected a JSON "
+                "object with rule, wildcards, input and output)"
+            ) from None
     return jobs
+
+
+def print_planned_jobs(out: str | Path, snakemake_args: Sequence[str]) -> int:
+    """Run Snakemake's dry run of ``snakemake_args`` in this process and write each job it
+    plans to ``out``, one JSON object a line (rule, wildcards, input, output), as Snakemake's
+    ``job_info`` log records carry them; Snakemake's own lines go where they always go. Returns
+    Snakemake's exit status."""
+    import logging
+
+    from snakemake.cli import main as snakemake_main
+
+    planned: list[dict] = []
+
+    class PlannedJobs(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            if str(getattr(record, "event", "")) == JOB_INFO:
+                planned.append(
+                    {
+                        "rule": record.rule_name,
+                        "wildcards": dict(getattr(record, "wildcards", None) or {}),
+                        "input": list(getattr(record, "input", None) or []),
+                        "output": list(getattr(record, "output", None) or []),
+                    }
+                )
+
+    # Snakemake replaces the handlers of its own logger when it starts; its records reach the
+    # parent logger's too.
+    handler = PlannedJobs(level=logging.INFO)
+    parent = logging.getLogger("snakemake")
+    parent.addHandler(handler)
+    try:
+        snakemake_main(list(snakemake_args))
+        status = 0
+    except SystemExit as exit:
+        status = exit.code if isinstance(exit.code, int) else int(exit.code is not None)
+    finally:
+        parent.removeHandler(handler)
+    write_text(out, "".join(json.dumps(job, sort_keys=True) + "\n" for job in planned))
+    return status
 
 
 # The Snakemake options that choose the workflow, its folder and its configuration: one value,
@@ -119,31 +148,27 @@ def _workflow_arguments(extra: Sequence[str]) -> list[str]:
 
 
 def plan_command(extra: Sequence[str]) -> list[str]:
-    """The dry run that lists every job of the DAG: the user's workflow, folder and
-    configuration, and nothing else of their arguments, since a target, --omit-from or
-    --until limits what the rerun runs, not what the branch is. The outputs a killed run
-    left incomplete would stop a plain dry run; the rerun remakes them."""
-    return [
-        sys.executable,
-        "-m",
-        "snakemake",
-        "--dry-run",
-        "--forceall",
-        "--rerun-incomplete",
-        *_workflow_arguments(extra),
-    ]
+    """The Snakemake arguments of the dry run that plans every job of the DAG: the user's
+    workflow, folder and configuration, and nothing else of their arguments, since a target,
+    --omit-from or --until limits what the rerun runs, not what the branch is. The outputs a
+    killed run left incomplete would stop a plain dry run; the rerun remakes them."""
+    return ["--dry-run", "--forceall", "--rerun-incomplete", *_workflow_arguments(extra)]
 
 
-def dry_run(command: list[str]) -> str:
-    """Snakemake's listing of the jobs; a one-line error when it fails."""
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        lines = [line for line in (result.stderr + result.stdout).splitlines() if line.strip()]
-        raise FlynnError(
-            f"flynn rerun: snakemake --dry-run exited with {result.returncode}"
-            + (f": {lines[-1].strip()}" if lines else "")
-        )
-    return result.stdout
+def dry_run(snakemake_args: list[str]) -> str:
+    """The jobs Snakemake's dry run of ``snakemake_args`` plans, one JSON object a line (run in
+    a process of its own, :func:`print_planned_jobs`); a one-line error when it fails."""
+    with tempfile.TemporaryDirectory(prefix="flynn-rerun-") as folder:
+        out = Path(folder) / "planned.jsonl"
+        command = [sys.executable, "-m", "flynn.rerun", str(out), *snakemake_args]
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            lines = [line for line in (result.stderr + result.stdout).splitlines() if line.strip()]
+            raise FlynnError(
+                f"flynn rerun: snakemake --dry-run exited with {result.returncode}"
+                + (f": {lines[-1].strip()}" if lines else "")
+            )
+        return out.read_text()
 
 
 def _producers(jobs: Sequence[PlannedJob]) -> dict[str, int]:
@@ -208,7 +233,7 @@ def branch_files(
 ) -> list[BranchFile]:
     """Outputs of ``model``'s branch (every training run, or only ``training_seed``'s) that
     exist under ``root``, in DAG order (collection of iteration 1 first, merged evaluation
-    last). ``jobs``: the workflow's DAG (:func:`parse_dry_run`); files of runs or models it
+    last). ``jobs``: the workflow's DAG (:func:`parse_plan`); files of runs or models it
     does not hold are not part of any branch."""
     found = []
     for k, order in branch_jobs(jobs, model, training_seed).items():
@@ -313,8 +338,9 @@ def rerun(
     """Rerun ``model``'s branch (all its training runs, or ``training_seed``'s alone) and
     Table 1; 0 when the branch is complete and Table 1's lineage audits clean, 1 otherwise (run
     it again to go on). ``root`` is where Snakemake runs: Snakemake's ``-d/--directory`` in
-    ``extra``, else the current folder. ``plan`` runs the dry run that lists the DAG's jobs
-    (:func:`plan_command`) and returns its output; ``run`` runs the rerun itself."""
+    ``extra``, else the current folder. ``plan`` runs the dry run that plans the DAG's jobs
+    (:func:`plan_command`) and returns them as :func:`parse_plan` reads them; ``run`` runs the
+    rerun itself."""
     root = Path(root or _option(extra, ("-d", "--directory")) or ".")
     has_snakefile = _option(extra, ("-s", "--snakefile")) is not None
     if not has_snakefile and not any((root / name).is_file() for name in SNAKEFILE_LOCATIONS):
@@ -327,7 +353,7 @@ def rerun(
         )
     name = model if training_seed is None else f"{model} --training-seed {training_seed}"
     log(f"rerun {name}: reading its branch from the workflow (snakemake --dry-run)")
-    jobs = parse_dry_run(plan(plan_command(extra)))
+    jobs = parse_plan(plan(plan_command(extra)))
     configured = model_runs(jobs, model)
     if not configured:
         raise FlynnError(
@@ -367,3 +393,7 @@ def rerun(
     marker.unlink()
     log(f"rerun {name}: branch remade and {TABLE} audits clean ({len(report.order)} files)")
     return 0
+
+
+if __name__ == "__main__":
+    sys.exit(print_planned_jobs(sys.argv[1], sys.argv[2:]))

@@ -196,11 +196,11 @@ class RunPlan:
         """Iteration ``iteration``'s checkpoint of training run (model, seed), where read."""
         return layout.checkpoint(self.run_root("models", model, seed), model, seed, iteration)
 
-    def previous_checkpoint(self, model: str, seed: Any, iteration: Any) -> list[str]:
-        """What iteration ``iteration`` collects and trains from: iteration - 1's weights (none
-        for the first)."""
+    def previous_checkpoint(self, model: str, seed: Any, iteration: Any) -> str | None:
+        """What iteration ``iteration`` collects and trains from: iteration - 1's weights (None
+        for the first, which starts from the model's initial weights)."""
         iteration = int(iteration)
-        return [] if iteration == 1 else [self.checkpoint(model, seed, iteration - 1)]
+        return None if iteration == 1 else self.checkpoint(model, seed, iteration - 1)
 
     def cumulative_shards(self, model: str, seed: Any, iteration: Any) -> list[str]:
         """Every shard collected for the training run up to ``iteration`` (the DAgger pool)."""

@@ -130,10 +130,11 @@ def backbone_weights(wildcards):
 
 
 def previous_checkpoint(wildcards):
-    """Iteration i collects and trains starting from iteration i - 1's weights."""
-    return PLAN.previous_checkpoint(
+    """Iteration i collects and trains from iteration i - 1's weights (none for the first)."""
+    previous = PLAN.previous_checkpoint(
         wildcards.model, wildcards.training_seed, wildcards.iteration
     )
+    return previous or []
 
 
 def final_checkpoint(wildcards):

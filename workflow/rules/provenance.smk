@@ -18,7 +18,7 @@ rule collect_provenance:
         "../scripts/collect_provenance.py"
 
 
-# The run as a Provenance Run Crate (flynn.crate), from the same sidecars as the manifest.
+# The run as a Provenance Run Crate (flynn.provenance.crate), from the same sidecars as the manifest.
 rule write_crate:
     input:
         flynn.layout.table(RESULTS, "provenance/manifest.json"),

@@ -1,7 +1,7 @@
 """Adapter: rule analyse_pca -> flynn.analysis.results.build_pca."""
 
 from flynn.analysis.results import build_pca
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 from flynn.seeding import training_purpose
 
 

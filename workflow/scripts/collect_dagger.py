@@ -2,8 +2,8 @@
 
 from flynn.dagger.collect import collect_shard
 from flynn.dagger.settings import dagger_settings
+from flynn.jobrun.rulekit import run_rule
 from flynn.models.checkpoint import policy_for_iteration
-from flynn.rulekit import run_rule
 
 
 def body(job):

@@ -2,10 +2,10 @@
 
 from pathlib import Path
 
-from flynn.crate import CRATE_NAME
 from flynn.io import write_json
+from flynn.jobrun.rulekit import run_rule
 from flynn.provenance import build_manifest
-from flynn.rulekit import run_rule
+from flynn.provenance.crate import CRATE_NAME
 
 
 def body(job):

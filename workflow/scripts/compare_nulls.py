@@ -2,8 +2,8 @@
 
 from flynn.analysis import nulls
 from flynn.evaluate.settings import evaluation_settings
+from flynn.jobrun.rulekit import run_rule
 from flynn.provenance import run_stamp
-from flynn.rulekit import run_rule
 
 
 def body(job):

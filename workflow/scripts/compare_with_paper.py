@@ -4,7 +4,7 @@ import pandas as pd
 
 from flynn.analysis.paper_comparison import claims, compare_cells
 from flynn.io import atomic_path, read_json
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

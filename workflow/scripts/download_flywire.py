@@ -2,7 +2,7 @@
 
 from flynn.config import flywire_config
 from flynn.connectome import flywire
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

@@ -1,7 +1,7 @@
 """Adapter: rule download_imagenet_weights -> flynn.models.imagenet.fetch."""
 
+from flynn.jobrun.rulekit import run_rule
 from flynn.models import imagenet
-from flynn.rulekit import run_rule
 
 
 def body(job):

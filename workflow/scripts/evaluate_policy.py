@@ -3,8 +3,8 @@
 from flynn.evaluate.episodes import evaluate_episodes
 from flynn.evaluate.settings import shard_settings
 from flynn.io import write_npy, write_parquet
+from flynn.jobrun.rulekit import run_rule
 from flynn.models.checkpoint import policy_for_iteration
-from flynn.rulekit import run_rule
 
 
 def body(job):

@@ -7,8 +7,8 @@ from flynn.analysis.film import example_seeds, pose_deviation, write_examples
 from flynn.evaluate.replay import EpisodePlan, drive_and_film
 from flynn.evaluate.settings import shard_settings
 from flynn.io import read_parquet
+from flynn.jobrun.rulekit import run_rule
 from flynn.models.checkpoint import policy_for_iteration
-from flynn.rulekit import run_rule
 
 
 def body(job):

@@ -1,8 +1,8 @@
 """Adapter: rule make_controls -> flynn.analysis.results.build_variants_table."""
 
 from flynn.analysis.results import build_variants_table
+from flynn.jobrun.rulekit import run_rule
 from flynn.provenance import run_stamp
-from flynn.rulekit import run_rule
 
 
 def body(job):

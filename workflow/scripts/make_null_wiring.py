@@ -5,7 +5,7 @@ from pathlib import Path
 from flynn.connectome import nulls
 from flynn.connectome.wiring import write_prepared
 from flynn.io import read_connectome
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

@@ -6,7 +6,7 @@ from flynn.config import rewired_config
 from flynn.connectome import rewired
 from flynn.connectome.wiring import write_prepared
 from flynn.io import read_connectome
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

@@ -6,7 +6,7 @@ from flynn.config import smallworld_config
 from flynn.connectome import smallworld
 from flynn.connectome.wiring import write_prepared
 from flynn.io import read_connectome
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from flynn.config import synthetic_config
 from flynn.connectome import synthetic
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

@@ -3,8 +3,8 @@
 from flynn.analysis.results import build_table1
 from flynn.config import FAMILIES, training_budget
 from flynn.evaluate.settings import evaluation_settings
+from flynn.jobrun.rulekit import run_rule
 from flynn.provenance import run_stamp
-from flynn.rulekit import run_rule
 
 
 def body(job):

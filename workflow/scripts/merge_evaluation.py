@@ -2,7 +2,7 @@
 
 from flynn.evaluate.frames import read_frames
 from flynn.io import write_parquet
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

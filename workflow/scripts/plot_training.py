@@ -1,8 +1,8 @@
 """Adapter: rule plot_training -> flynn.analysis.results.build_training_figure."""
 
 from flynn.analysis.results import build_training_figure
+from flynn.jobrun.rulekit import run_rule
 from flynn.provenance import run_stamp
-from flynn.rulekit import run_rule
 
 
 def body(job):

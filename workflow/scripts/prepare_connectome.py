@@ -4,7 +4,7 @@ from pathlib import Path
 
 from flynn.config import prepare_config
 from flynn.connectome import prepare
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
 
 
 def body(job):

@@ -1,8 +1,8 @@
 """Adapter: rule summarise_pca -> flynn.analysis.results.build_pca_summary."""
 
 from flynn.analysis.results import build_pca_summary
+from flynn.jobrun.rulekit import run_rule
 from flynn.provenance import run_stamp
-from flynn.rulekit import run_rule
 
 
 def body(job):

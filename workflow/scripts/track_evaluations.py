@@ -5,8 +5,8 @@ import pandas as pd
 
 from flynn import tracking
 from flynn.io import atomic_path, read_parquet
+from flynn.jobrun.rulekit import run_rule
 from flynn.provenance import read_sidecar
-from flynn.rulekit import run_rule
 
 # evaluate_policy's wildcards, in its rule's order.
 WILDCARDS = ("model", "training_seed", "condition", "shard")

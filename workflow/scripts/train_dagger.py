@@ -5,9 +5,9 @@ import pandas as pd
 from flynn.dagger.settings import dagger_settings
 from flynn.dagger.train import train_iteration
 from flynn.io import write_json
+from flynn.jobrun.rulekit import run_rule
 from flynn.jobs import plain
 from flynn.models.checkpoint import policy_for_iteration
-from flynn.rulekit import run_rule
 from flynn.tracking import log_training
 
 

@@ -1,9 +1,9 @@
-"""Adapter: rule write_crate -> flynn.crate.write_crate."""
+"""Adapter: rule write_crate -> flynn.provenance.crate.write_crate."""
 
 from pathlib import Path
 
-from flynn.crate import write_crate
-from flynn.rulekit import run_rule
+from flynn.jobrun.rulekit import run_rule
+from flynn.provenance.crate import write_crate
 
 
 def body(job):

@@ -6,7 +6,7 @@ connectome models one state vector of every neuron per step and chunk. So the pe
 (interpreter, libraries, the model and its optimiser, the DAgger pool) plus a cost per
 chunk-step, per neuron for the connectome models. The coefficients are fitted to peaks measured
 by Snakemake's benchmarks at two sizes (docs/paper-scale.md, "The paper's sizes, run here");
-the allocator keeps freed memory in the process (flynn.allocator), which they include.
+the allocator keeps freed memory in the process (flynn.jobrun.allocator), which they include.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from flynn.dagger.settings import dagger_settings
 # 4,000 neurons) and of the paper-size run (micro-batch 64, 139,255 neurons, 5.3 M edges):
 # EfficientNet 4,379 / 21,553 MB, MobileNet 2,979 / 12,546 MB, the connectome models 1,349 /
 # 5,661 MB (the largest of the three), each the largest over the model's jobs: EfficientNet's
-# second iteration peaked 2.8 GB above its first with the same work (flynn.allocator keeps
+# second iteration peaked 2.8 GB above its first with the same work (flynn.jobrun.allocator keeps
 # freed memory in the process, and its heap fragments).
 # Per model, in the roster's costs (flynn.roster.Costs): the MB of the process before its first
 # step (libraries, model, optimiser and pool; the connectome models' shared value, to which

@@ -19,9 +19,9 @@ from flynn import roster, seeding
 from flynn.dagger.data import ChunkPool, read_episodes
 from flynn.dagger.settings import LOSS, OPTIMIZER, DaggerSettings
 from flynn.io import sha256_file, write_bytes, write_parquet
+from flynn.jobrun.progress import Progress
 from flynn.lockstep import run_policy_alone
 from flynn.models.policy import Policy
-from flynn.progress import Progress
 
 # Parameters trained at 0.1 x the learning rate (the authors: every name containing "alpha").
 SLOW_PARAMETERS = ("leak_logit", "retina.rate")

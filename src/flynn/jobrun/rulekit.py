@@ -4,7 +4,7 @@ pass a tracking target in their resources.
 
 An adapter is ~20 lines::
 
-    from flynn.rulekit import run_rule
+    from flynn.jobrun.rulekit import run_rule
 
     def body(job):
         ...  # one call into flynn, returns the seeds it used
@@ -24,10 +24,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from flynn import allocator, numerics, provenance, tracking
+from flynn import numerics, provenance, tracking
 from flynn.config import config_sha256
 from flynn.errors import FlynnError, OutputError
 from flynn.io import is_no_space, no_space_error, write_json
+from flynn.jobrun import allocator
 from flynn.jobs import RECORD_READS_VARIABLE, RecordingConfig, leaf_keys
 
 LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"

@@ -23,7 +23,7 @@ from flynn.io import SIDECAR_SUFFIX, read_json, sha256_file, write_json
 from flynn.numerics import fingerprint_sha256
 
 # 2: the numerical environment (numerics, numerics_sha256); 3: started_utc, output_size.
-# Readers take every version: a field a version lacks reads as absent (flynn.crate).
+# Readers take every version: a field a version lacks reads as absent (flynn.provenance.crate).
 SIDECAR_VERSION = 3
 
 # Distributions whose versions can change a number; read from metadata, nothing is imported.

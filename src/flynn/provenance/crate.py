@@ -760,7 +760,7 @@ def _path(entity_id: str, folder: str) -> str:
 def lineage_records(crate: str | Path, root: str | Path = ".") -> dict[str, dict[str, Any]]:
     """What the crate says made each file, in the shape of a sidecar (rule, wildcards, params,
     git, created_utc, inputs with their recorded sha256, output_sha256), keyed by the file's
-    path relative to ``root`` (where Snakemake ran): what flynn.audit walks."""
+    path relative to ``root`` (where Snakemake ran): what flynn.provenance.audit walks."""
     crate = Path(crate)
     entities = read_crate(crate)
     folder = os.path.relpath(crate.parent, root)

@@ -6,7 +6,7 @@ the file exists, that its content still has the hash its sidecar recorded, and t
 its inputs still has the hash recorded when it was consumed; then it recurses into the inputs.
 
 The records can also come from the run's RO-Crate (``results/ro-crate-metadata.json``,
-flynn.crate): each file's sha256 and the job (CreateAction) that made it from its inputs.
+flynn.provenance.crate): each file's sha256 and the job (CreateAction) that made it from its inputs.
 """
 
 from __future__ import annotations
@@ -113,7 +113,7 @@ def _sidecar_lookup(root: Path) -> Lookup:
 
 
 def _crate_lookup(crate: Path, root: Path) -> Lookup:
-    from flynn.crate import lineage_records
+    from flynn.provenance.crate import lineage_records
 
     records = lineage_records(crate, root)
 

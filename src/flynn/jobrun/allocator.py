@@ -19,7 +19,7 @@ import ctypes.util
 import logging
 import os
 
-LOGGER = logging.getLogger("flynn.allocator")
+LOGGER = logging.getLogger("flynn.jobrun.allocator")
 
 # mallopt parameter numbers from glibc's <malloc.h>.
 M_TRIM_THRESHOLD = -1
