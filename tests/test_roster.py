@@ -42,10 +42,10 @@ def test_every_row_is_complete_and_consistent():
         == len(roster.ROSTER)
     )
     for model in roster.ROSTER:
-        assert model.family in (roster.FAMILY_WIRED, roster.FAMILY_VISION)
+        assert model.family in (roster.FAMILY_CONNECTOME, roster.FAMILY_VISION)
         # A connectome model is built on a wiring and costs memory per neuron; a CNN neither.
-        assert (model.wiring is not None) == model.is_wired
-        assert (model.costs.train_mb_per_chunk_step is None) == model.is_wired
+        assert (model.wiring is not None) == model.is_connectome
+        assert (model.costs.train_mb_per_chunk_step is None) == model.is_connectome
         assert model.macro.isalpha() and model.label and model.paper_parameters
         assert model.costs.seconds_per_iteration > 0 and model.costs.train_base_mb > 0
 
@@ -61,7 +61,7 @@ def test_the_lookups():
     assert roster.variants() == nodrop
     assert roster.base_name("mobilenet-nodrop") == "mobilenet"
     assert roster.base_name("rewired-draw1") == "rewired-draw1"
-    assert roster.families() == ("wired", "vision")
+    assert roster.families() == ("connectome", "vision")
     assert roster.wirings() == ("fly", "smallworld", "rewired")
     assert roster.table_order() == (
         "flynn", "efficientnet", "mobilenet", "smallworld", "rewired", *nodrop
