@@ -10,7 +10,7 @@ dagger:
   # MobileNet step 10x in the reference run of a5b9d85 (docs/training.md). The paper trains
   # every model alike; Table 1's caption names each model's budget while they differ.
   unequal_budgets: true
-  connectome:
+  wired:
     # In the arena with ghost obstacles 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from
     # 0/8 to 7/8 held-out successes; 40 steps at the authors' 3e-4 (the paper states no rate)
     # stayed at 0-1/8. Solid obstacles ask for avoidance and recovery too: 160 steps.

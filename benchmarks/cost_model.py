@@ -80,7 +80,7 @@ def measure(neurons: int, threads: int, batch: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         full_size_fly(root, neurons, 38.4 if neurons > 50_000 else 24.0)
-        # FLYNN stands for the connectome family (its models have FLYNN's size and sparsity).
+        # FLYNN stands for the wired family (its models have FLYNN's size and sparsity).
         for model in ("flynn", *roster.vision_models()):
             policy = build_policy(model, with_random_weights, connectome_root=root)
             policy.reset(batch)
@@ -126,7 +126,7 @@ def paper_hours(costs: dict) -> dict:
     for model in dagger["models"]:
         # SmallWorldNet and the rewired wiring have FLYNN's size and sparsity: FLYNN's costs.
         # A CNN's variant (no dropout) has its base model's costs.
-        measured = "flynn" if model_family(model) == "connectome" else roster.base_name(model)
+        measured = "flynn" if model_family(model) == "wired" else roster.base_name(model)
         act_key = f"{measured}_act_per_episode_step_s"
         train_key = f"{measured}_train_chunk_s"
         steps = iterations * dagger["episodes_per_iteration"] * MEAN_STEPS

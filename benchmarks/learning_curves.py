@@ -70,7 +70,7 @@ def budget_overlay(resolved: Mapping, budget: int) -> dict:
     ``train_steps`` = budget / its ``batch_chunks``."""
     dagger = resolved["dagger"]
     overlay: dict = {"dagger": {"unequal_budgets": False}}
-    for family in ("connectome", "vision"):
+    for family in flynn_config.FAMILIES:
         batch = int(family_value(dagger, family, "batch_chunks"))
         if budget % batch:
             raise SystemExit(

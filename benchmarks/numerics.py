@@ -12,7 +12,7 @@ mean out-degree 24):
 
 * connectome: make_synthetic + prepare_connectome (synthetic.generate, prepare.run) and the
   smallworld wiring (smallworld.build),
-* train_connectome: DAgger training steps of FLYNN (dagger.connectome's chunk and
+* train_connectome: DAgger training steps of FLYNN (dagger.wired's chunk and
   batch_chunks, fused Adam with the slow-parameter group, gradient clipping),
 * train_vision: DAgger training steps of EfficientNet-B0 + GRU (random weights, channels_last,
   dagger.vision's chunk and batch_chunks, camera dropout),

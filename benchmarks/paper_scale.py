@@ -46,7 +46,7 @@ from flynn import roster
 
 REPO = Path(__file__).resolve().parents[1]
 NODE_MEMORY_GB, NODE_SCRATCH_GB = 64.0, 200.0
-CONNECTOME_MODELS = roster.connectome_models()
+WIRED_MODELS = roster.wired_models()
 
 
 def _number(value: str) -> float:

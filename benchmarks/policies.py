@@ -16,7 +16,7 @@ setting is per process):
    (``FLYNN_KEEP_FREED_MEMORY=0``).
 3. ``act`` for 64 episodes at once vs 64 separate batch-1 calls (per environment step), with
    the neurons in the wiring's order and in reverse Cuthill-McKee order inside the model
-   (``models.connectome.neuron_order``); ``--only act`` measures this part alone, each pair
+   (``models.wired.neuron_order``); ``--only act`` measures this part alone, each pair
    interleaved over ``--act-repeats`` rounds (medians).
 4. CNN + GRU baselines: ``act`` cost per step at batch 64, and one DAgger training step (forward
    + backward + Adam over micro-batch x 72 frames of 30 x 60, one torch thread as in the train
@@ -231,7 +231,7 @@ def child(mode: str, wiring: Path, batch: int, steps: int) -> None:
         result["seconds_per_step"] = (time.perf_counter() - started) / steps
         result["seconds_per_chunk_step"] = result["seconds_per_step"] / batch
     elif mode.split(":")[0] in ("act_batched", "act_single"):
-        # act_batched[:ORDER]: ORDER is models.connectome.neuron_order (file by default).
+        # act_batched[:ORDER]: ORDER is models.wired.neuron_order (file by default).
         kind, _, order = mode.partition(":")
         model = _connectome_model(wiring, "ours", order or "file").eval()
         obs = _observations(batch)

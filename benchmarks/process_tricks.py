@@ -1,16 +1,20 @@
 """Benchmark: what each process-level speed setting of a job saves, against a default-run job.
 
-Every job that uses torch runs with two process-level settings that are not plain library
-use:
+Two process-level settings of a job that are not plain library use were measured here:
 
-1. **No interpreter teardown** (``flynn.jobrun.rulekit._exit_now``: ``os._exit(0)`` once every
-   output is written and closed). Measured: a fresh process that imports what an evaluation job
-   imports (torch, MuJoCo with its render context, flynn's environment and policies) and ends
-   normally, against the same process ending through ``os._exit``.
+1. **No interpreter teardown** (``os._exit(0)`` once every output was written and closed).
+   Measured: a fresh process that imports what an evaluation job imports (torch, MuJoCo with
+   its render context, flynn's environment and policies) and ends normally, against the same
+   process ending through ``os._exit``. It saved 0.84 s per job, 1.0 % of the default run's
+   median training job, and was removed: jobs end normally.
 2. **torch's deterministic switch without the compiler import**
    (``flynn.numerics.deterministic_algorithms``): ``torch.use_deterministic_algorithms(True)``
    imports ``torch._inductor``. Measured: a fresh process that imports torch and sets the
-   switch the public way, against the same through flynn's call.
+   switch the public way, against the same through flynn's call. It saves 4.0 s per job (4.7 %
+   of the median training job) and stays.
+
+The numbers are ``docs/reference/benchmarks/process-tricks.json``.
+
 The other two job settings of that kind are per-step, not per-process, and have benchmarks
 of their own: the NaN fill of new tensors that deterministic mode would write
 (``benchmarks/hot_paths.py``) and freed memory kept in the process (``flynn.jobrun.allocator``,
@@ -43,8 +47,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
 DEFAULT_REFERENCE = REPO / "docs/reference/runs/default-and-controls-1c0a9ad/run.json"
-# The rules whose jobs load torch and MuJoCo: every job ends through _exit_now, and these are
-# the ones where teardown and the deterministic switch cost most.
+# The rules whose jobs load torch and MuJoCo: those where teardown and the deterministic
+# switch cost most.
 TORCH_RULES = ("collect_dagger", "train_dagger", "evaluate_policy", "film_examples")
 
 _IMPORTS = """

@@ -34,7 +34,7 @@ dagger:
   # config.yaml's per-family laptop values would win over train_steps / batch_chunks above
   # (they are more specific): null hands both back to them, and the learning rates are the
   # authors' (the paper states none). `flynn protocol --configfile config/paper.yaml` checks it.
-  connectome:
+  wired:
     train_steps: null
     batch_chunks: null
     learning_rate: 0.0003

@@ -32,7 +32,7 @@ dagger:
   # 3 x 4 chunks per iteration for every model (config.yaml's budgets differ).
   unequal_budgets: false
   # config.yaml sets per-family counts for the laptop budget; keep them tiny here too.
-  connectome:
+  wired:
     train_steps: 3
   vision:
     train_steps: 3

@@ -35,7 +35,7 @@ def test_defaults_fill_every_key(schema):
     assert resolved["connectome"]["ports"]["eye_types"] == ["L1", "L2", "L3"]
     assert resolved["connectome"]["flywire"]["base_url"].endswith("/fafb/783/")
     # The two model families have their own training constants.
-    assert resolved["dagger"]["connectome"]["unroll"] == 80
+    assert resolved["dagger"]["wired"]["unroll"] == 80
     assert resolved["dagger"]["vision"]["unroll"] == 40
     assert resolved["dagger"]["vision"]["camera_dropout"] == [0.2, 0.2, 0.2]
     # Setting one key of a family keeps the family's other defaults.
@@ -72,7 +72,7 @@ def test_every_object_default_agrees_with_its_properties_defaults(schema):
     ("family", "expected"),
     [
         # The authors' FLYNN ratios and their CNN ratios.
-        ("connectome", {"straight": 0.2, "turn": 0.25, "collision": 0.2, "pre_collision": 0.25}),
+        ("wired", {"straight": 0.2, "turn": 0.25, "collision": 0.2, "pre_collision": 0.25}),
         ("vision", {"straight": 0.25, "turn": 0.25, "collision": 0.2, "pre_collision": 0.2}),
     ],
 )
@@ -85,9 +85,9 @@ def test_overriding_one_ratio_keeps_the_families_other_ratios(schema, family, ex
 
 def test_a_connectome_camera_dropout_is_refused_in_one_line(schema):
     with pytest.raises(ConfigError) as caught:
-        cfg.resolve({"dagger": {"connectome": {"camera_dropout": [0.0, 0.2, 0.0]}}}, schema)
+        cfg.resolve({"dagger": {"wired": {"camera_dropout": [0.0, 0.2, 0.0]}}}, schema)
     assert str(caught.value) == (
-        "config key 'dagger.connectome.camera_dropout': [0.0, 0.2, 0.0] (the connectome models "
+        "config key 'dagger.wired.camera_dropout': [0.0, 0.2, 0.0] (the connectome models "
         "train without camera dropout; expected [0.0, 0.0, 0.0])"
     )
 
@@ -152,22 +152,22 @@ def test_a_models_runs_or_films_outside_the_runs_configured_are_refused_in_one_l
 
 
 def test_unequal_training_budgets_are_refused_unless_the_preset_allows_them(schema):
-    unequal = {"dagger": {"connectome": {"train_steps": 160}, "vision": {"batch_chunks": 8}}}
+    unequal = {"dagger": {"wired": {"train_steps": 160}, "vision": {"batch_chunks": 8}}}
     with pytest.raises(ConfigError) as caught:
         cfg.resolve(unequal, schema)
     assert str(caught.value) == (
         "config keys 'dagger.<family>.train_steps' and 'dagger.<family>.batch_chunks': the "
-        "models train on different numbers of chunks per iteration (connectome 160 x 16 = "
+        "models train on different numbers of chunks per iteration (wired 160 x 16 = "
         "2,560, vision 40 x 8 = 320); expected the same train_steps x batch_chunks for every "
         "family, or dagger.unequal_budgets: true"
     )
     allowed = cfg.resolve({"dagger": {**unequal["dagger"], "unequal_budgets": True}}, schema)
-    budgets = {f: cfg.training_budget(allowed["dagger"], f) for f in ("connectome", "vision")}
-    assert budgets == {"connectome": 2560, "vision": 320}
+    budgets = {f: cfg.training_budget(allowed["dagger"], f) for f in ("wired", "vision")}
+    assert budgets == {"wired": 2560, "vision": 320}
     # The budget is the product: 80 x 16 and 160 x 8 are the same training.
     same = {
         "dagger": {
-            "connectome": {"train_steps": 80},
+            "wired": {"train_steps": 80},
             "vision": {"train_steps": 160, "batch_chunks": 8},
         }
     }
@@ -186,7 +186,7 @@ def test_each_preset_trains_its_models_alike_or_says_it_does_not(overlays, unequ
     # As a user runs it: config.yaml, then the preset's overlays.
     resolved = cfg.load(REPO / "config.yaml", *(REPO / o for o in overlays))
     dagger = resolved["dagger"]
-    budgets = {f: cfg.training_budget(dagger, f) for f in ("connectome", "vision")}
+    budgets = {f: cfg.training_budget(dagger, f) for f in ("wired", "vision")}
     assert dagger["unequal_budgets"] is unequal
     assert (len(set(budgets.values())) > 1) is unequal, budgets
 
@@ -223,10 +223,10 @@ def _arrays(schema, path=""):
 
 # Lists of values, where a repeat means something (a schedule, widths, probabilities).
 VALUE_LISTS = {
-    "models.connectome.readout_hidden",
+    "models.wired.readout_hidden",
     "dagger.beta",
     "dagger.noise",
-    "dagger.connectome.camera_dropout",
+    "dagger.wired.camera_dropout",
     "dagger.vision.camera_dropout",
 }
 
@@ -455,3 +455,12 @@ def test_the_readme_table_states_the_schema_defaults():
             assert stated == str(value), key
             checked += 1
     assert checked >= 8
+
+
+def test_an_overlay_with_the_old_family_section_name_is_told_its_new_name(schema):
+    with pytest.raises(ConfigError) as error:
+        cfg.resolve({"dagger": {"connectome": {"train_steps": 3}}}, schema)
+    assert str(error.value) == (
+        "config key 'dagger.connectome': unknown key (renamed dagger.wired: the model family of "
+        "FLYNN, SmallWorldNet and the rewired fly; 'connectome' is the wiring stage only)"
+    )

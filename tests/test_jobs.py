@@ -101,7 +101,7 @@ def test_the_typed_settings_build_from_a_job_config_and_note_what_they_read(pres
     settings = dagger_settings(recording, "flynn")
     assert settings.training_seed == 1 and settings.train.ratios["pre_collision"] == 0.25
     # The family's section is read key by key; the other family's is not there at all.
-    assert "dagger.connectome.ratios.pre_collision" in recording.reads
+    assert "dagger.wired.ratios.pre_collision" in recording.reads
     assert not any(key.startswith("dagger.vision") for key in recording.reads)
     plain = rule_params.job_config(config, "evaluate_policy", wildcards)
     evaluation = jobs.RecordingConfig(plain)
@@ -151,7 +151,7 @@ def test_graph_metrics_reruns_the_three_wirings_and_nothing_else():
 
 
 def test_a_family_key_reruns_that_familys_models_only():
-    connectome = _changed_jobs({"dagger": {"connectome": {"learning_rate": 0.002}}})
+    connectome = _changed_jobs({"dagger": {"wired": {"learning_rate": 0.002}}})
     assert changed_models(connectome) == {"flynn", "smallworld", "rewired"}
     assert _rules(connectome) == {"collect_dagger", "train_dagger"}
     vision = _changed_jobs({"models": {"vision": {"gru_hidden": 64}}})
@@ -319,10 +319,10 @@ def test_profiles_name_rules_that_exist():
 
 
 def test_a_section_stored_whole_is_the_jobs_own_mapping_and_counts_as_read():
-    models = {"connectome": {"tau": 2, "gains": [1, 2]}}
+    models = {"wired": {"tau": 2, "gains": [1, 2]}}
     config = {"models": models, "seed": 0}
     recording = jobs.RecordingConfig(config)
     # The very object: a checkpoint pickling it writes the bytes an unrecorded job writes.
     assert jobs.plain(recording["models"]) is models
-    assert recording.reads == {"models.connectome.tau", "models.connectome.gains"}
+    assert recording.reads == {"models.wired.tau", "models.wired.gains"}
     assert jobs.plain(models) is models

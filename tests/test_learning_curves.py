@@ -24,9 +24,9 @@ def test_each_budget_trains_every_model_alike_in_the_default_run(curves, budget,
     # As Snakemake resolves it: config.yaml, then the overlay; the equal-budget check passes.
     run = cfg.load(REPO / "config.yaml", overlay)
     assert run["dagger"]["unequal_budgets"] is False
-    assert {training_budget(run["dagger"], f) for f in ("connectome", "vision")} == {budget}
+    assert {training_budget(run["dagger"], f) for f in ("wired", "vision")} == {budget}
     # Each family keeps its batch; only the steps change.
-    for family in ("connectome", "vision"):
+    for family in ("wired", "vision"):
         assert cfg.family_value(run["dagger"], family, "batch_chunks") == cfg.family_value(
             resolved["dagger"], family, "batch_chunks"
         )

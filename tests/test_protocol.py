@@ -137,7 +137,7 @@ def test_per_family_laptop_values_would_have_won_over_the_paper_preset():
     # (dagger.vision.train_steps: 40 ...) won over dagger.train_steps: 300.
     paper = yaml.safe_load((REPO / "config/paper.yaml").read_text())
     broken = copy.deepcopy(paper)
-    del broken["dagger"]["connectome"], broken["dagger"]["vision"]
+    del broken["dagger"]["wired"], broken["dagger"]["vision"]
     merged = cfg.merge(yaml.safe_load((REPO / "config.yaml").read_text()), broken)
     # Now refused before any job: the laptop's budgets differ between the families.
     with pytest.raises(ConfigError, match="different numbers of chunks per iteration"):
@@ -305,7 +305,7 @@ def test_a_stale_deviation_is_a_one_line_error_naming_the_key(tmp_path):
 
 def test_the_paper_preset_exits_1_naming_an_undeclared_deviation(tmp_path, capsys):
     overlay = tmp_path / "alpha.yaml"
-    overlay.write_text(yaml.safe_dump({"models": {"connectome": {"alpha_max": 0.95}}}))
+    overlay.write_text(yaml.safe_dump({"models": {"wired": {"alpha_max": 0.95}}}))
     code = cli.main(
         ["protocol", "--configfile", str(REPO / "config/paper.yaml"), "--configfile", str(overlay)]
     )
@@ -313,7 +313,7 @@ def test_the_paper_preset_exits_1_naming_an_undeclared_deviation(tmp_path, capsy
     assert code == 1
     assert captured.err.strip() == (
         "flynn protocol: preset 'paper' deviates from the paper's protocol in 1 value(s), "
-        "first models.connectome.alpha_max"
+        "first models.wired.alpha_max"
     )
     assert ", 1 deviate\n" in captured.out
 

@@ -42,17 +42,17 @@ def test_every_row_is_complete_and_consistent():
         == len(roster.ROSTER)
     )
     for model in roster.ROSTER:
-        assert model.family in (roster.FAMILY_CONNECTOME, roster.FAMILY_VISION)
+        assert model.family in (roster.FAMILY_WIRED, roster.FAMILY_VISION)
         # A connectome model is built on a wiring and costs memory per neuron; a CNN neither.
-        assert (model.wiring is not None) == model.is_connectome
-        assert (model.costs.train_mb_per_chunk_step is None) == model.is_connectome
+        assert (model.wiring is not None) == model.is_wired
+        assert (model.costs.train_mb_per_chunk_step is None) == model.is_wired
         assert model.macro.isalpha() and model.label and model.paper_parameters
         assert model.costs.seconds_per_iteration > 0 and model.costs.train_base_mb > 0
 
 
 def test_the_lookups():
     assert roster.by_name("rewired").wiring == "rewired" and roster.family("mobilenet") == "vision"
-    assert roster.connectome_models() == ("flynn", "smallworld", "rewired")
+    assert roster.wired_models() == ("flynn", "smallworld", "rewired")
     nodrop = ("efficientnet-nodrop", "mobilenet-nodrop")
     assert roster.vision_models() == ("efficientnet", "mobilenet", *nodrop)
     assert roster.by_family() == (
@@ -61,7 +61,7 @@ def test_the_lookups():
     assert roster.variants() == nodrop
     assert roster.base_name("mobilenet-nodrop") == "mobilenet"
     assert roster.base_name("rewired-draw1") == "rewired-draw1"
-    assert roster.families() == ("connectome", "vision")
+    assert roster.families() == ("wired", "vision")
     assert roster.wirings() == ("fly", "smallworld", "rewired")
     assert roster.table_order() == (
         "flynn", "efficientnet", "mobilenet", "smallworld", "rewired", *nodrop
@@ -77,7 +77,7 @@ def test_the_lookups():
 
 
 def test_what_reads_the_roster_lists_every_model():
-    assert roster.connectome_models() == config_module.CONNECTOME_MODELS
+    assert roster.wired_models() == config_module.WIRED_MODELS
     assert roster.families() == config_module.FAMILIES
     assert tuple(table.MODEL_LABELS) == roster.table_order()
     assert table.MODEL_LABELS["smallworld"] == "SmallWorldNet"

@@ -222,7 +222,7 @@ def test_the_three_wirings_have_provenance_and_rerun_only_what_changed(tiny_run,
 
 def test_a_change_in_one_familys_training_plans_only_that_family(tiny_run, tmp_path):
     changed = tmp_path / "changed.yaml"
-    changed.write_text(yaml.safe_dump({"dagger": {"connectome": {"learning_rate": 0.002}}}))
+    changed.write_text(yaml.safe_dump({"dagger": {"wired": {"learning_rate": 0.002}}}))
     plan = snakemake(tiny_run, "-n", configs=[changed])
     assert plan.returncode == 0, plan.stderr[-3000:]
     assert "model=flynn" in plan.stdout and "model=rewired" in plan.stdout

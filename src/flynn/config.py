@@ -140,11 +140,11 @@ def coerce_strings(value: Any, schema: Mapping[str, Any]) -> Any:
 
 # The model families (flynn.roster): each has its sections dagger.<family> and models.<family>.
 FAMILIES = roster.families()
-CONNECTOME_MODELS = roster.connectome_models()
+WIRED_MODELS = roster.wired_models()
 
 
 def model_family(model: str) -> str:
-    """The config family of a model: 'connectome' or 'vision' (a one-line error for a name
+    """The config family of a model: 'wired' or 'vision' (a one-line error for a name
     that is not in the roster)."""
     return roster.family(model)
 
@@ -236,13 +236,13 @@ def check_cross_keys(config: Mapping[str, Any]) -> None:
     budget = _budget_problem(dagger)
     if budget:
         problems.append(budget)
-    dropout = dagger["connectome"]["camera_dropout"]
+    dropout = dagger["wired"]["camera_dropout"]
     if any(dropout):
         # The paper trains only the CNNs with eyes switched off; a connectome model trained so
         # would no longer be the paper's FLYNN, and the left/right-eye rows would mean another
         # thing.
         problems.append(
-            f"config key 'dagger.connectome.camera_dropout': {list(dropout)} (the connectome "
+            f"config key 'dagger.wired.camera_dropout': {list(dropout)} (the connectome "
             "models train without camera dropout; expected [0.0, 0.0, 0.0])"
         )
     problems.extend(_model_runs_problems(dagger))
@@ -341,6 +341,11 @@ def null_draws(config: Mapping[str, Any]) -> list[NullDraw]:
     ]
 
 
+# Where the wired family's sections were called ``connectome`` before that name was left to
+# the wiring stage (docs/configuration-guide.md, "Renamed keys").
+RENAMED_FAMILY_SECTIONS = ("dagger.", "models.")
+
+
 def _key_path(path: Any) -> str:
     return ".".join(str(part) for part in path) or "<top level>"
 
@@ -356,6 +361,11 @@ def _describe(error: jsonschema.ValidationError) -> str:
         prefix = "" if key == "<top level>" else key + "."
         names = ", ".join(prefix + name for name in extra) or key
         hint = f" (allowed here: {', '.join(allowed)})" if allowed else ""
+        if prefix in RENAMED_FAMILY_SECTIONS and "connectome" in extra:
+            hint = (
+                f" (renamed {prefix}wired: the model family of FLYNN, SmallWorldNet and the "
+                "rewired fly; 'connectome' is the wiring stage only)"
+            )
         return f"config key '{names}': unknown key{hint}"
     expected = error.schema.get("description", "")
     detail = error.message

@@ -14,8 +14,8 @@ KeyError in the job, not a stale file.
 
 Every subset carries ``preset`` (provenance records it) and ``reproducibility`` (which CPU
 kernels the job may use changes its numbers, so switching the mode reruns every job). Model
-jobs get only their family's sections (``dagger.connectome`` or ``dagger.vision``,
-``models.connectome`` or ``models.vision``) and not the run's model list, so editing one family
+jobs get only their family's sections (``dagger.wired`` or ``dagger.vision``,
+``models.wired`` or ``models.vision``) and not the run's model list, so editing one family
 or adding a model does not rerun the others. Likewise they get their own ``training_seed`` (the
 wildcard) and not the list ``dagger.training_seeds``: adding a training run reruns no existing
 one.
@@ -58,7 +58,7 @@ TRAINING_BUDGET = (
 )
 # DAgger keys a model job does not read: the other family's sections, the run's model list and
 # its lists of training runs.
-_DAGGER_NOT_READ = ("connectome", "vision", "models", "training_seeds", "model_training_seeds")
+_DAGGER_NOT_READ = ("wired", "vision", "models", "training_seeds", "model_training_seeds")
 # Evaluation keys one evaluation job reads; the rule passes its condition's state stride
 # derived (EvaluationSettings.state_stride_for).
 _EVALUATE_KEYS = ("episodes", "shards", "max_steps", "collision_merge_steps")

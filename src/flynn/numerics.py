@@ -175,9 +175,11 @@ def deterministic_algorithms(
     torch: Any, *, warn_only: bool, fill_uninitialized_memory: bool = True
 ) -> None:
     """What ``torch.use_deterministic_algorithms(True)`` does, without importing the compiler
-    only to set its flag: that import (torch._inductor, dynamo, sympy) took a tiny-preset
-    collection job from 4.4 s to 6.0 s here, and no flynn job compiles. Where the compiler is
-    already loaded, its flag is set too, as the public call would.
+    only to set its flag: that import (torch._inductor, dynamo, sympy) costs 4.0 s of every
+    job that loads torch (``benchmarks/process_tricks.py``, fresh processes on a 2-core AMD
+    EPYC: 4.7 % of the default run's median training job, 22 % of its median collection job),
+    and no flynn job compiles. Where the compiler is already loaded, its flag is set too, as
+    the public call would.
 
     ``fill_uninitialized_memory`` False stops deterministic mode from writing NaN into every
     tensor ``torch.empty`` returns, a guard against kernels that read memory they have not

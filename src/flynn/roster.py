@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 from flynn.errors import FlynnError
 
-FAMILY_CONNECTOME = "connectome"
+FAMILY_WIRED = "wired"
 FAMILY_VISION = "vision"
 
 
@@ -40,7 +40,7 @@ class Costs:
     seconds_per_iteration: int  # job-seconds of one DAgger iteration (collection + training)
     seconds_of_evaluation: int  # job-seconds of its evaluations, with the PCA
     train_base_mb: int  # MB of a training process before its first step (flynn.dagger.memory)
-    # MB per chunk-step of one micro-batch; None: the connectome family's cost per neuron.
+    # MB per chunk-step of one micro-batch; None: the wired family's cost per neuron.
     train_mb_per_chunk_step: float | None
 
 
@@ -49,8 +49,8 @@ class Model:
     """One model of the comparison."""
 
     name: str  # as the configuration, the CLI and the result folders spell it
-    family: str  # "connectome" (an RNN on a wiring) or "vision" (a CNN and a GRU)
-    wiring: str | None  # folder of results/connectome/ it is built on (connectome family only)
+    family: str  # "wired" (an RNN on a wiring) or "vision" (a CNN and a GRU)
+    wiring: str | None  # folder of results/connectome/ it is built on (wired family only)
     label: str  # as Table 1 and the figures print it
     table_rank: int  # its row within a condition of Table 1 (the paper's order first)
     colour: str  # matplotlib colour of its curves and bars over training runs
@@ -65,9 +65,9 @@ class Model:
     dagger_overrides: tuple[tuple[str, object], ...] = ()
 
     @property
-    def is_connectome(self) -> bool:
+    def is_wired(self) -> bool:
         """Whether the model is built on a wiring."""
-        return self.family == FAMILY_CONNECTOME
+        return self.family == FAMILY_WIRED
 
     @property
     def in_paper(self) -> bool:
@@ -82,7 +82,7 @@ _CONNECTOME_COSTS = Costs(160, 330, 1_315, None)
 ROSTER: tuple[Model, ...] = (
     Model(
         name="flynn",
-        family=FAMILY_CONNECTOME,
+        family=FAMILY_WIRED,
         wiring="fly",
         label="FLYNN",
         table_rank=0,
@@ -93,7 +93,7 @@ ROSTER: tuple[Model, ...] = (
     ),
     Model(
         name="smallworld",
-        family=FAMILY_CONNECTOME,
+        family=FAMILY_WIRED,
         wiring="smallworld",
         label="SmallWorldNet",
         table_rank=3,
@@ -126,7 +126,7 @@ ROSTER: tuple[Model, ...] = (
     ),
     Model(
         name="rewired",
-        family=FAMILY_CONNECTOME,
+        family=FAMILY_WIRED,
         wiring="rewired",
         label="Rewired fly",
         table_rank=4,
@@ -261,7 +261,7 @@ def variants() -> tuple[str, ...]:
 
 
 def family(name: str) -> str:
-    """The family of ``name``: 'connectome' or 'vision' (its config sections' suffix)."""
+    """The family of ``name``: 'wired' or 'vision' (its config sections' suffix)."""
     return by_name(name).family
 
 
@@ -270,14 +270,14 @@ def families() -> tuple[str, ...]:
     return tuple(dict.fromkeys(model.family for model in ROSTER))
 
 
-def connectome_models() -> tuple[str, ...]:
+def wired_models() -> tuple[str, ...]:
     """The models built on a wiring, in roster order."""
-    return tuple(model.name for model in ROSTER if model.is_connectome)
+    return tuple(model.name for model in ROSTER if model.is_wired)
 
 
 def vision_models() -> tuple[str, ...]:
     """The CNN models, in roster order."""
-    return tuple(model.name for model in ROSTER if not model.is_connectome)
+    return tuple(model.name for model in ROSTER if not model.is_wired)
 
 
 def by_family() -> tuple[str, ...]:

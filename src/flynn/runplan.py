@@ -307,7 +307,7 @@ class RunPlan:
         """torchvision's ImageNet weights a CNN starts from (none for the connectome models and
         with random initialisation): one copy for every run, the default's."""
         if (
-            roster.by_name(model).is_connectome
+            roster.by_name(model).is_wired
             or self.config["models"]["vision"]["pretrained"] != "imagenet"
         ):
             return []

@@ -300,10 +300,10 @@ def test_the_papers_models_fill_table_1_and_the_controls_get_a_table_of_their_ow
 def test_the_caption_names_the_training_budgets_and_what_n_resolves():
     stamp = {"preset": "default", "connectome_source": "synthetic", "commit": "abc"}
     models = ["flynn", "smallworld", "efficientnet", "mobilenet"]
-    alike = table_caption({**stamp, "budgets": {"connectome": 1280, "vision": 1280}}, 30, 1, models)
+    alike = table_caption({**stamp, "budgets": {"wired": 1280, "vision": 1280}}, 30, 1, models)
     assert "Every model trained on 1,280 chunks per DAgger iteration." in alike
     assert "budgets differ" not in alike
-    unlike = table_caption({**stamp, "budgets": {"connectome": 2560, "vision": 640}}, 30, 1, models)
+    unlike = table_caption({**stamp, "budgets": {"wired": 2560, "vision": 640}}, 30, 1, models)
     assert (
         "Training budgets differ: FLYNN and SmallWorldNet on 2,560; EfficientNet and MobileNet "
         "on 640 chunks per DAgger iteration, so rows of models trained on fewer chunks do not "
@@ -316,7 +316,7 @@ def test_the_caption_names_the_training_budgets_and_what_n_resolves():
 
 
 def test_the_caption_counts_the_protocol_deviations():
-    deliberate = ["models.connectome.alpha_min", "open.spl_optimal_length"]
+    deliberate = ["models.wired.alpha_min", "open.spl_optimal_length"]
     # The paper preset: only the deliberate deviations, which the protocol gives reasons for.
     assert protocol_sentence({"preset": [], "deliberate": deliberate}) == (
         r"2 deliberate deviations from the paper's protocol (\texttt{flynn protocol} lists them)."

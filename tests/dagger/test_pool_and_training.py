@@ -85,7 +85,7 @@ def tiny(wirings_root):
                 "train_steps": 12,
                 "batch_chunks": 4,
                 "validation_episodes": 0,
-                "connectome": {"learning_rate": 0.003},
+                "wired": {"learning_rate": 0.003},
             }
         },
         schema,

@@ -171,7 +171,7 @@ def condition_state_stride(wildcards):
 
 def evaluation_gpus(wildcards):
     """GPUs an evaluation job asks for (the CNNs evaluate on the CPU)."""
-    if flynn.roster.by_name(wildcards.model).is_connectome:
+    if flynn.roster.by_name(wildcards.model).is_wired:
         return EVALUATION["connectome_gpus"]
     return 0
 

@@ -308,7 +308,7 @@ properties:
     default: {}
     description: Architecture constants of the policies.
     properties:
-      connectome:
+      wired:
         type: object
         additionalProperties: false
         default: {}
@@ -520,7 +520,7 @@ properties:
         description: >-
           Episode limit of DAgger's collection and validation episodes (600 steps = 12 s, the
           authors' max_episode_steps); evaluation.max_steps is evaluation's own.
-      connectome:
+      wired:
         type: object
         additionalProperties: false
         default: {}

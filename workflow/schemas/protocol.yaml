@@ -7,7 +7,7 @@
 # Keys name resolved values (flynn.protocol.effective_values):
 #   a.b.c                       a key of the resolved config (config.yaml + overlays)
 #   dagger.<model>.<field>      the DAgger setting that model trains with, after the per-family
-#                               sections (dagger.connectome / dagger.vision) are applied
+#                               sections (dagger.wired / dagger.vision) are applied
 #   code.<module>.<NAME>        a constant of the code (not configurable); also
 #                               code.<module>.<Class>.<field>, a dataclass field's default
 #   derived.<name>              a value computed from the code (flynn.protocol.DERIVED, each
@@ -53,11 +53,11 @@ protocol:
   - {key: code.flynn.connectome.smallworld.COMMUNITY_METHOD, basis: paper, paper: louvain, source: "P18, C13: sensory populations from Louvain communities"}
   - {key: code.flynn.connectome.smallworld.DISTANCE_NAMES, basis: paper, paper: [eye_left->descending, eye_right->descending, jo->descending, bristle_left->descending, bristle_right->descending, eye_left->eye_right, eye_left->jo, eye_left->bristle_left, eye_left->bristle_right, eye_right->jo, eye_right->bristle_left, eye_right->bristle_right, jo->bristle_left, jo->bristle_right, bristle_left->bristle_right], source: "P18, C13: 5 sensory -> DN means and the 10 inter-modality means, squared errors summed"}
   # RNN (paper eq. 1; the authors' model)
-  - {key: models.connectome.alpha_init, basis: authors, paper: 0.792, source: "C2: leak logits log(0.2/0.8), update rate 0.208 = 1 - retention (P4: the leak is trained, its start not stated)"}
-  - {key: models.connectome.alpha_min, basis: authors, paper: 0.0, source: "C2: the authors' update rate 0.01 + 0.99 sigmoid(logit) lies in (0.01, 1), so the retention alpha = 1 - rate lies in (0, 0.99): no floor above 0 (alpha = 0.99 sigmoid(-logit), the parameterisation with alpha_min 0)"}
-  - {key: models.connectome.alpha_max, basis: authors, paper: 0.99, source: "C2: update rate at least 0.01, so retention at most 0.99"}
-  - {key: models.connectome.wind_hidden, basis: authors, paper: 128, source: "C4: wind MLP 2 -> 128 -> n_JO (P5: a small MLP)"}
-  - {key: models.connectome.readout_hidden, basis: authors, paper: [128, 64], source: "C4: readout N_DN -> 128 -> 64 -> 2 (P7: a small MLP)"}
+  - {key: models.wired.alpha_init, basis: authors, paper: 0.792, source: "C2: leak logits log(0.2/0.8), update rate 0.208 = 1 - retention (P4: the leak is trained, its start not stated)"}
+  - {key: models.wired.alpha_min, basis: authors, paper: 0.0, source: "C2: the authors' update rate 0.01 + 0.99 sigmoid(logit) lies in (0.01, 1), so the retention alpha = 1 - rate lies in (0, 0.99): no floor above 0 (alpha = 0.99 sigmoid(-logit), the parameterisation with alpha_min 0)"}
+  - {key: models.wired.alpha_max, basis: authors, paper: 0.99, source: "C2: update rate at least 0.01, so retention at most 0.99"}
+  - {key: models.wired.wind_hidden, basis: authors, paper: 128, source: "C4: wind MLP 2 -> 128 -> n_JO (P5: a small MLP)"}
+  - {key: models.wired.readout_hidden, basis: authors, paper: [128, 64], source: "C4: readout N_DN -> 128 -> 64 -> 2 (P7: a small MLP)"}
   # CNN baselines (paper §II-E.1; the authors' vision agent)
   - {key: models.vision.image_side, basis: paper, paper: 30, source: "P16: images down-sampled to 30 x 30 pixels"}
   - {key: models.vision.gru_hidden, basis: authors, paper: 256, source: "C8: GRU(256)"}

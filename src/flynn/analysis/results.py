@@ -240,7 +240,7 @@ def runs_sentence(training_runs: int, run_spread: Mapping[str, Any] | None) -> s
 def cnn_sentence(initialisation: str | None, models: Sequence[str]) -> str:
     """What the caption says about how the CNN baselines among ``models`` started (the
     paper's started from ImageNet weights)."""
-    connectome = roster.connectome_models()
+    connectome = roster.wired_models()
     cnns = [MODEL_LABELS[m] for m in ordered(models, MODEL_LABELS) if m not in connectome]
     if initialisation != "random" or not cnns:
         return ""

@@ -106,12 +106,12 @@ def training_seed_of(config: Mapping[str, Any]) -> int:
 
 def dagger_settings(config: Mapping[str, Any], model: str) -> DaggerSettings:
     """Typed view of ``dagger`` for ``model``: the shared keys, then its family's section
-    (``dagger.connectome`` or ``dagger.vision``), whose train_steps / batch_chunks win when set.
+    (``dagger.wired`` or ``dagger.vision``), whose train_steps / batch_chunks win when set.
     The training run is :func:`training_seed_of` ``config``."""
     section = config["dagger"]
     name = model_family(model)
     family = section[name]
-    # The connectome family's dropout is zero by then (flynn.config.check_cross_keys). A
+    # The wired family's dropout is zero by then (flynn.config.check_cross_keys). A
     # variant's overrides replace its family's values here, the one place every job and the
     # protocol check read them from.
     family = {**family, **dict(roster.by_name(model).dagger_overrides)}

@@ -116,7 +116,7 @@ def plan_episode(
         for path in wiring:
             _require(path, rule, rebuild_hint)
     weights: tuple[Path, ...] = ()
-    if not row.is_connectome and config["models"]["vision"]["pretrained"] == "imagenet":
+    if not row.is_wired and config["models"]["vision"]["pretrained"] == "imagenet":
         folder = layout.imagenet_folder(results)
         weights = (imagenet.weights_path(roster.base_name(model), folder),)
         _require(weights[0], "download_imagenet_weights", rebuild_hint)

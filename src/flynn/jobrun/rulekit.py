@@ -197,9 +197,8 @@ def run_rule(
 
     ``body`` returns the seeds it used (recorded in the sidecars) or None. With
     ``exit_on_error`` (the process is the job's own, a Snakemake script) a FlynnError exits
-    with status 1 and a job of ``smk`` that succeeded ends its process at once. A job whose
-    rule passes a tracking target gets an MLflow run of its own unless ``own_run`` is false
-    (the tracking writer, which writes other jobs' runs).
+    with status 1. A job whose rule passes a tracking target gets an MLflow run of its own
+    unless ``own_run`` is false (the tracking writer, which writes other jobs' runs).
     """
     job = job or job_from_snakemake(smk)
     job.logger = configure_logging(job.log[0] if job.log else None)
@@ -257,8 +256,6 @@ def run_rule(
         time.monotonic() - started,
         time.process_time(),
     )
-    if smk is not None and exit_on_error:
-        _exit_now()
 
 
 def _one_line(job: Job, error: BaseException) -> FlynnError | None:
@@ -272,14 +269,3 @@ def _one_line(job: Job, error: BaseException) -> FlynnError | None:
     if isinstance(error, OutputError):
         return OutputError(f"{error}; rule {job.rule} writes it: free some space, then rerun")
     return error if isinstance(error, FlynnError) else None
-
-
-def _exit_now() -> None:
-    """End a Snakemake job's process without Python's teardown: unloading torch, MuJoCo and
-    MLflow takes 1-2 s per job (a sixth of a tiny-preset evaluation job), and by now every
-    output, sidecar and MLflow write is complete and closed; only the log and the standard
-    streams still need flushing."""
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)

@@ -74,7 +74,7 @@ GAINS = ("L1", "L2", "L3", "touch", "wind")
 
 @dataclass(frozen=True)
 class ConnectomeModelConfig:
-    """Constants of the connectome RNN (``models.connectome``; defaults in the schema only)."""
+    """Constants of the connectome RNN (``models.wired``; defaults in the schema only)."""
 
     alpha_init: float  # retention; the authors' update rate 0.208 = 1 - alpha
     alpha_min: float
@@ -97,13 +97,13 @@ def neuron_order(weight: sp.csr_matrix, method: str) -> np.ndarray | None:
         pattern = (weight != 0).astype(np.float32)
         symmetric = (pattern + pattern.T).tocsr()
         return np.asarray(reverse_cuthill_mckee(symmetric, symmetric_mode=True), dtype=np.int64)
-    raise ValueError(f"models.connectome.neuron_order: {method!r} (expected file or rcm)")
+    raise ValueError(f"models.wired.neuron_order: {method!r} (expected file or rcm)")
 
 
 def default_model_config() -> ConnectomeModelConfig:
-    """``models.connectome`` at its schema defaults."""
-    section = schema_defaults()["models"]["connectome"]
-    return typed(ConnectomeModelConfig, section, "models.connectome")
+    """``models.wired`` at its schema defaults."""
+    section = schema_defaults()["models"]["wired"]
+    return typed(ConnectomeModelConfig, section, "models.wired")
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,8 @@ MODELS = roster.names()
 
 
 def connectome_model_config(config: Mapping[str, Any]) -> ConnectomeModelConfig:
-    """Typed view of ``models.connectome``."""
-    return typed(ConnectomeModelConfig, config["models"]["connectome"], "models.connectome")
+    """Typed view of ``models.wired``."""
+    return typed(ConnectomeModelConfig, config["models"]["wired"], "models.wired")
 
 
 def vision_model_config(
