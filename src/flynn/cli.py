@@ -472,7 +472,7 @@ def _add_expert_commands(commands: Commands) -> None:
     sub.add_argument(
         "--eval-episode", type=int, default=None, help="the N-th evaluation episode (1-based)"
     )
-    sub.add_argument("--results", type=Path, default=Path("results"), help="the run's folder")
+    sub.add_argument("--results", type=Path, default=Path(layout.RESULTS), help="the run's folder")
     sub.add_argument("--frame-stride", type=int, default=1, help="film every N-th step")
     _with_config(sub)
     sub.set_defaults(run=cmd_episode)
@@ -520,7 +520,7 @@ def _add_models_commands(commands: Commands) -> None:
     sub.add_argument(
         "--connectome",
         type=Path,
-        default=Path("results/connectome"),
+        default=Path(layout.wirings_folder(layout.RESULTS)),
         help=f"folder holding the prepared {listed} wirings",
     )
     sub.set_defaults(run=cmd_models_summary)

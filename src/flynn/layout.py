@@ -26,6 +26,9 @@ from typing import Any
 
 from flynn.io import CONNECTOME_FILES
 
+# The default run's folder, relative to the working directory (named runs: results/runs/<name>).
+RESULTS = "results"
+
 # The parts of a DAgger iteration's training job (train_dagger's outputs).
 ITERATION_FILES = ("checkpoint.pt", "train_log.parquet", "validation.json")
 # The per-shard files of an evaluation job (evaluate_policy's outputs).
@@ -45,9 +48,14 @@ def imagenet_folder(root: Any) -> str:
     return f"{root}/{IMAGENET}"
 
 
+def wirings_folder(root: Any) -> str:
+    """The folder of every prepared wiring (one sub-folder each)."""
+    return f"{root}/connectome"
+
+
 def wiring_file(root: Any, wiring: Any, name: Any) -> str:
     """One prepared file of ``wiring`` (fly, smallworld, rewired, <null family>/draw<k>)."""
-    return f"{root}/connectome/{wiring}/{name}"
+    return f"{wirings_folder(root)}/{wiring}/{name}"
 
 
 def wiring_files(root: Any, wiring: Any) -> list[str]:

@@ -29,14 +29,15 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from flynn import layout
 from flynn.errors import FlynnError
 from flynn.io import write_text
 from flynn.provenance.audit import audit, describe_break
 
-TABLE = "results/table1.tex"
+TABLE = layout.table(layout.RESULTS, "table1.tex")
 # The event of a planned job's log record (snakemake_interface_logger_plugins' LogEvent).
 JOB_INFO = "job_info"
-MARKERS = Path("results/.rerun")
+MARKERS = Path(layout.RESULTS, ".rerun")
 
 
 @dataclass(frozen=True)

@@ -140,9 +140,10 @@ class RunPlan:
             return self.results
         return self._root_of(layout.wiring_files(variants.DEFAULT_RESULTS, wiring))
 
-    def training_run_root(self, kind: str, model: str, seed: int) -> str:
+    def run_root(self, kind: str, model: str, seed: int | str) -> str:
         """Where training run (model, seed)'s files of ``kind`` (models, eval) are; its
-        evaluations are reused only with its training."""
+        evaluations are reused only with its training. ``seed`` may be a wildcard's string."""
+        seed = int(seed)
         if self.reuse is None:
             return self.results
         own = self.run_files(kind, model, seed, variants.DEFAULT_RESULTS)
@@ -187,10 +188,6 @@ class RunPlan:
             conditions=self.evaluation["conditions"],
             shards=self.evaluation["shards"],
         )
-
-    def run_root(self, kind: str, model: str, seed: Any) -> str:
-        """The run folder this run reads (model, seed)'s files of ``kind`` from."""
-        return self.training_run_root(kind, model, int(seed))
 
     def checkpoint(self, model: str, seed: Any, iteration: Any) -> str:
         """Iteration ``iteration``'s checkpoint of training run (model, seed), where read."""
@@ -424,7 +421,7 @@ class RunPlan:
         for model, seed in self.training_runs:
             files += [w for w in self.backbone_weights(model) if w.startswith(f"{results}/")]
             for kind in ("models", "eval"):
-                if self.training_run_root(kind, model, seed) == results:
+                if self.run_root(kind, model, seed) == results:
                     files += self.run_files(kind, model, seed, results)
         files += [layout.table(results, name) for name in INTERMEDIATE_TABLES]
         files += [

@@ -29,9 +29,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from flynn import layout
 from flynn.io import SIDECAR_SUFFIX, read_json
 
-DEFAULT_RESULTS = "results"
+DEFAULT_RESULTS = layout.RESULTS
 RUNS_FOLDER = "runs"
 # A run's name is a folder name: lower-case letters, digits, '-' and '_'.
 RUN_NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
