@@ -26,7 +26,8 @@ and the number of jobs per rule of the default DAG (its dry run). A setting whos
 ``--floor-percent`` of such a job is a candidate for removal.
 
     python benchmarks/process_tricks.py [--repeats 5]
-        [--reference docs/reference/runs/default-and-controls-1c0a9ad/run.json] [--json OUT]
+        [--reference docs/reference/runs/default-and-controls-1c0a9ad/run.json]
+        [--json docs/reference/benchmarks/process-tricks.json]
 
 Medians of fresh processes; about 3 minutes on 2 cores. Run it on a quiet machine.
 """
@@ -141,7 +142,14 @@ def measure(repeats: int, reference: Path) -> dict:
     for row in rows.values():
         shares = [100 * row["seconds_per_job"] / jobs[r] for r in row["rules"] if r in jobs]
         row["percent_of_median_job"] = min(shares) if shares else None
-    return {"repeats": repeats, "reference": str(reference), "median_job_seconds": jobs, **rows}
+    return {
+        "repeats": repeats,
+        "job_seconds_reference": str(reference.relative_to(REPO))
+        if reference.is_relative_to(REPO)
+        else str(reference),
+        "median_job_seconds": jobs,
+        **rows,
+    }
 
 
 def main() -> int:
@@ -149,7 +157,7 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--reference", type=Path, default=DEFAULT_REFERENCE)
     parser.add_argument("--floor-percent", type=float, default=2.0)
-    parser.add_argument("--json", type=Path)
+    parser.add_argument("--json", type=Path, help="write the reference record (flynn docs)")
     args = parser.parse_args()
     result = measure(args.repeats, args.reference)
     for name in ("exit_without_teardown", "deterministic_switch_without_compiler"):
@@ -162,7 +170,12 @@ def main() -> int:
             f"{', '.join(row['rules'])} ({verdict} at {args.floor_percent} %)"
         )
     if args.json:
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+        from flynn.provenance import published
+
+        header = published.reference_header(REPO, command=" ".join(["python", *sys.argv]))
+        published.write_reference(
+            args.json, header, {**result, "floor_percent": args.floor_percent}
+        )
     return 0
 
 

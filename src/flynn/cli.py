@@ -281,6 +281,23 @@ def cmd_protocol(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_docs(args: argparse.Namespace) -> int:
+    from flynn.provenance import published
+
+    found = published.blocks(args.repo, published.documentation_files(args.repo))
+    stale = [block for block in found if block.stale]
+    if args.check:
+        for block in stale:
+            print(f"{block.file}: block {block.kind} ({block.source}) is stale", file=sys.stderr)
+        print(f"# {len(found)} generated block(s), {len(stale)} stale")
+        return 1 if stale else 0
+    changed = [file for file in sorted({b.file for b in found}) if published.rewrite(file, found)]
+    print(f"# {len(found)} generated block(s); rewrote {len(changed)} file(s)")
+    for file in changed:
+        print(file)
+    return 0
+
+
 def cmd_rerun(args: argparse.Namespace) -> int:
     from flynn.rerun import rerun, take_training_seed
 
@@ -620,6 +637,21 @@ def _add_protocol_command(commands: Commands) -> None:
     sub.set_defaults(run=cmd_protocol)
 
 
+def _add_docs_command(commands: Commands) -> None:
+    """flynn docs."""
+    sub = commands.add_parser(
+        "docs",
+        help="write the run numbers the README and docs/ quote, from docs/reference/",
+        description="Rewrites every generated block (<!-- generated: KIND RECORD --> ... "
+        "<!-- end generated -->) of README.md, docs/ and config/ from its reference record, "
+        "with the commit and machine that measured it. --check: change nothing, exit 1 "
+        "when a block is stale.",
+    )
+    sub.add_argument("--check", action="store_true", help="only report stale blocks")
+    sub.add_argument("--repo", type=Path, default=Path("."), help="the checkout (default: .)")
+    sub.set_defaults(run=cmd_docs)
+
+
 def _add_rerun_command(commands: Commands) -> None:
     """flynn rerun."""
     sub = commands.add_parser(
@@ -684,6 +716,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_models_commands,
         _add_provenance_commands,
         _add_protocol_command,
+        _add_docs_command,
         _add_rerun_command,
         _add_tracking_commands,
     ):

@@ -1,0 +1,138 @@
+"""Published run numbers: reference records, their headers, and the doc blocks made from them."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from flynn.errors import InputError
+from flynn.provenance import published
+
+from .conftest import REPO
+
+
+def _manifest(**hashes: str) -> dict:
+    """A reference manifest: table1.csv <- eval.parquet <- checkpoint.pt, and an unrelated
+    film.mp4; ``hashes`` overrides a file's output_sha256 (by stem)."""
+    inputs = {"table1.csv": ["eval.parquet"], "eval.parquet": ["checkpoint.pt"]}
+    files = {}
+    for name in ("table1.csv", "eval.parquet", "checkpoint.pt", "film.mp4"):
+        files[name] = {
+            "output_sha256": hashes.get(name.split(".")[0], name),
+            "inputs": {parent: "x" for parent in inputs.get(name, [])},
+        }
+    return {"files": files}
+
+
+def test_the_lineage_digest_follows_table1s_inputs_and_nothing_else():
+    digest = published.lineage_digest(_manifest())
+    assert published.lineage_digest(_manifest(film="other")) == digest
+    assert published.lineage_digest(_manifest(checkpoint="other")) != digest
+    with pytest.raises(InputError, match=r"no 'files' entry for table1\.csv"):
+        published.lineage_digest({"files": {}})
+
+
+def _checkout(root: Path, manifest: dict) -> Path:
+    """A git checkout holding a tiny reference manifest, committed."""
+    (root / "docs/reference").mkdir(parents=True)
+    (root / published.TINY_MANIFEST).write_text(json.dumps(manifest))
+    for command in (
+        ["init", "-q"],
+        ["add", "-A"],
+        ["-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "reference"],
+    ):
+        subprocess.run(["git", "-C", str(root), *command], check=True)
+    return root
+
+
+def _record(root: Path, header: dict, **body) -> str:
+    source = "docs/reference/benchmarks/tricks.json"
+    path = root / source
+    path.parent.mkdir(parents=True, exist_ok=True)
+    published.write_reference(path, header, body)
+    return source
+
+
+TRICKS = {
+    "floor_percent": 2.0,
+    "exit_without_teardown": {"seconds_per_job": 0.5, "percent_of_median_job": 1.25},
+    "deterministic_switch_without_compiler": {
+        "seconds_per_job": 4.0,
+        "percent_of_median_job": 4.75,
+    },
+}
+
+
+def test_a_block_is_written_from_its_record_and_goes_stale_when_the_record_changes(tmp_path):
+    root = _checkout(tmp_path, _manifest())
+    header = published.reference_header(root, date_utc="2026-12-24T00:00:00Z")
+    assert header["tiny_lineage_sha256"] == published.lineage_digest(_manifest())
+    source = _record(root, header, **TRICKS)
+    doc = root / "docs/speed.md"
+    doc.write_text(
+        f"Before.\n<!-- generated: process-tricks {source} -->\nhand-typed\n"
+        "<!-- end generated -->\nAfter.\n"
+    )
+    (block,) = published.blocks(root, [doc])
+    assert block.stale
+    assert published.rewrite(doc, [block])
+    text = doc.read_text()
+    assert text.startswith("Before.\n") and text.endswith("<!-- end generated -->\nAfter.\n")
+    assert f"commit {header['commit'][:7]}" in text and "hand-typed" not in text
+    assert "| 0.50 | 1.2 | removed |" in text and "| 4.00 | 4.8 | kept |" in text
+    assert "no longer makes" not in text
+    assert not any(b.stale for b in published.blocks(root, [doc]))
+    # The measured value changes: the block no longer says what the record does.
+    _record(root, header, **{**TRICKS, "floor_percent": 5.0})
+    assert published.blocks(root, [doc])[0].stale
+
+
+def test_a_block_from_a_commit_whose_tiny_run_differs_from_todays_says_so(tmp_path):
+    root = _checkout(tmp_path, _manifest())
+    header = published.reference_header(root, date_utc="2026-12-24T00:00:00Z")
+    (root / published.TINY_MANIFEST).write_text(json.dumps(_manifest(eval="changed")))
+    source = _record(root, header, **TRICKS)
+    doc = root / "docs/speed.md"
+    doc.write_text(f"<!-- generated: process-tricks {source} -->\n<!-- end generated -->\n")
+    (block,) = published.blocks(root, [doc])
+    assert "Today's code no longer makes that commit's files" in block.expected
+
+
+def test_a_reference_needs_a_committed_checkout_and_a_whole_header(tmp_path):
+    root = _checkout(tmp_path, _manifest())
+    (root / "untracked-is-fine.txt").write_text("x")
+    published.reference_header(root)
+    (root / published.TINY_MANIFEST).write_text("{}")
+    with pytest.raises(InputError, match="uncommitted changes"):
+        published.reference_header(root)
+    # An earlier commit of the checkout is named as such, dirty work tree or not.
+    head = subprocess.run(
+        ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+    assert published.reference_header(root, commit=head[:7])["commit"] == head
+    with pytest.raises(InputError, match="no commit 0000000"):
+        published.reference_header(root, commit="0000000")
+    broken = root / "broken.json"
+    broken.write_text(json.dumps({"reference": {"commit": "abc"}}))
+    with pytest.raises(InputError, match=r"broken.json: reference header lacks machine, date_utc"):
+        published.read_reference(broken)
+
+
+def test_a_block_of_an_unknown_kind_is_a_one_line_error(tmp_path):
+    root = _checkout(tmp_path, _manifest())
+    doc = root / "README.md"
+    doc.write_text("<!-- generated: no-such-kind docs/x.json -->\n<!-- end generated -->\n")
+    with pytest.raises(
+        InputError, match=r"README\.md: generated block of unknown kind 'no-such-kind'"
+    ):
+        published.blocks(root, [doc])
+
+
+def test_every_generated_block_of_the_docs_is_current():
+    found = published.blocks(REPO, published.documentation_files(REPO))
+    assert found, "the docs quote no published run"
+    stale = [f"{b.file.relative_to(REPO)}: {b.kind}" for b in found if b.stale]
+    assert not stale, f"stale blocks (run `flynn docs`): {stale}"
