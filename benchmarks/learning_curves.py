@@ -24,6 +24,13 @@ its wall time; the estimate picks which budget to run.
 
     python benchmarks/learning_curves.py [--budgets 640 1280 2560] [--workdir DIR]
         [--summarise-only | --resummarise] [--figure PDF] [--json OUT]
+        [--publish docs/reference/benchmarks/learning-curves.json [--run-repo CHECKOUT]]
+
+A budget's wall time adds the Snakemake calls that worked on it (a stopped run goes on where
+it was when the command is typed again); where a call went unrecorded (it was stopped, or
+came before calls were counted) the wall time is unknown and the CPU-seconds are the measure.
+``--publish`` writes the reference record that ``flynn docs`` turns into the table of
+docs/training.md.
 
 About 27 min (640), 41 min (1,280) and 70 min (2,560) on 2 cores.
 """
@@ -51,6 +58,8 @@ from flynn.evaluate.stats import wilson_interval  # noqa: E402
 from flynn.io import atomic_path, write_text  # noqa: E402
 
 CONFIDENCE = 0.95
+# Snakemake writes this line once per call at its start: how many calls made a budget's files.
+CALL_LINE = "Building DAG of jobs"
 # What the default DAG runs besides DAgger and the checkerboard evaluation (PCA, Table 1, the
 # figures, provenance, the connectome stage), in job-seconds, and how many cores it keeps busy
 # (docs/performance.md, "The default DAG": at 4d3e25c, a quiet 2-core machine).
@@ -191,7 +200,35 @@ def summarise_budget(
             # Only where every job of the model logged its CPU time.
             "cpu_seconds": _per_rule(cpu, model) if _all_logged(jobs, cpu, model) else None,
         }
-    return {"budget": budget, "wall_seconds": wall_seconds, "models": models}
+    return {
+        "budget": budget,
+        "wall_seconds": wall_seconds,
+        "snakemake_calls": snakemake_calls(folder),
+        "models": models,
+    }
+
+
+def snakemake_calls(folder: Path) -> int:
+    """How many Snakemake calls worked on a budget's folder (its snakemake.log)."""
+    log = folder / "snakemake.log"
+    return log.read_text(errors="replace").count(CALL_LINE) if log.exists() else 0
+
+
+def budget_wall(previous: Mapping | None, call_seconds: float | None, calls: int) -> float | None:
+    """A budget's wall seconds over every Snakemake call that worked on it: the previous
+    summary's plus this call's (``call_seconds``, None where nothing ran now) where that
+    summary covered every call so far; None (unknown) where it did not, as for a summary
+    written before calls were counted, or by a call that was stopped."""
+    earlier_calls = calls - (call_seconds is not None)
+    if earlier_calls == 0:
+        earlier = 0.0
+    elif previous is not None and previous.get("snakemake_calls") == earlier_calls:
+        earlier = previous.get("wall_seconds")
+    else:
+        earlier = None
+    if earlier is None:
+        return None
+    return earlier + (call_seconds or 0.0)
 
 
 def _held_out(validation: Mapping, key: str) -> dict:
@@ -353,6 +390,17 @@ def main() -> None:
         "(keeping the wall time it recorded)",
     )
     parser.add_argument("--json", type=Path)
+    parser.add_argument(
+        "--publish",
+        type=Path,
+        help="write the summaries, the rule and the choice as a reference record (flynn docs)",
+    )
+    parser.add_argument(
+        "--run-repo",
+        type=Path,
+        default=REPO,
+        help="with --publish: the checkout whose code made the budgets' files (default: this)",
+    )
     args = parser.parse_args()
     resolved = default_config()
     for budget in args.budgets:
@@ -361,17 +409,21 @@ def main() -> None:
         for budget in args.budgets:
             path = args.workdir / f"budget-{budget}/summary.json"
             if (path.parent / "results").is_dir():
-                # A summary written earlier keeps the wall time of its run; None: unknown.
-                wall = json.loads(path.read_text())["wall_seconds"] if path.exists() else None
+                # A summary written earlier keeps the wall time of its calls; None: unknown.
+                previous = json.loads(path.read_text()) if path.exists() else None
+                wall = budget_wall(previous, None, snakemake_calls(path.parent))
                 summary = summarise_budget(path.parent, resolved, budget, wall)
                 write_text(path, json.dumps(summary, indent=2) + "\n")
     elif not args.summarise_only:
         for budget in args.budgets:
             folder = args.workdir / f"budget-{budget}"
-            wall = run_budget(folder, resolved, budget, args.cores)
+            path = folder / "summary.json"
+            previous = json.loads(path.read_text()) if path.exists() else None
+            call = run_budget(folder, resolved, budget, args.cores)
+            wall = budget_wall(previous, call, snakemake_calls(folder))
             summary = summarise_budget(folder, resolved, budget, wall)
-            write_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
-            print(f"budget {budget:,}: {wall / 60:.1f} min", flush=True)
+            write_text(path, json.dumps(summary, indent=2) + "\n")
+            print(f"budget {budget:,}: this call {call / 60:.1f} min", flush=True)
     summaries = _load(args.workdir, args.budgets)
     if not summaries:
         raise SystemExit(f"no budget-<N>/summary.json under {args.workdir}")
@@ -399,6 +451,42 @@ def main() -> None:
     print(f"choice: {choice}")
     if args.json:
         write_text(args.json, json.dumps({"summaries": summaries, "choice": choice}, indent=2))
+    if args.publish:
+        publish(args, summaries, choice)
+
+
+def publish(args: argparse.Namespace, summaries: Sequence[Mapping], choice: Mapping | None) -> None:
+    """The reference record of these summaries: the header of the checkout that made them
+    (dated when the last budget's summary was written), the rule, the choice, and per budget
+    its estimate and the models at parity."""
+    from datetime import UTC, datetime
+
+    from flynn.provenance import published
+
+    written = max(
+        (args.workdir / f"budget-{s['budget']}/summary.json").stat().st_mtime for s in summaries
+    )
+    budgets = " ".join(str(s["budget"]) for s in summaries)
+    header = published.reference_header(
+        args.run_repo,
+        date_utc=datetime.fromtimestamp(written, UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        command=f"python benchmarks/learning_curves.py --budgets {budgets}",
+        preset="default",
+    )
+    body = {
+        "parity_points": args.parity_points,
+        "wall_limit_minutes": args.wall_limit_minutes,
+        "choice": choice,
+        "summaries": [
+            {
+                **summary,
+                "estimated_dag_minutes": estimated_dag_minutes(summary),
+                "at_parity": models_at_parity(summary, args.parity_points),
+            }
+            for summary in summaries
+        ],
+    }
+    published.write_reference(args.publish, header, body)
 
 
 if __name__ == "__main__":

@@ -163,3 +163,61 @@ def test_a_budget_is_read_from_the_files_its_jobs_left(curves, tmp_path):
     assert flynn["train_steps"] == 40  # 640 chunks / 16 per batch
     # A job without its CPU line: the model's CPU-seconds are unknown, not undercounted.
     assert summary["models"]["mobilenet"]["cpu_seconds"] is None
+
+
+def test_a_budgets_wall_time_adds_its_calls_and_is_unknown_where_one_went_unrecorded(
+    curves, tmp_path
+):
+    assert curves.snakemake_calls(tmp_path) == 0
+    (tmp_path / "snakemake.log").write_text(f"{curves.CALL_LINE}...\nwork\n{curves.CALL_LINE}\n")
+    assert curves.snakemake_calls(tmp_path) == 2
+    # The first call: its own wall time.
+    assert curves.budget_wall(None, 100.0, 1) == 100.0
+    # A second call after a summary that covered the first: the two added.
+    assert curves.budget_wall({"snakemake_calls": 1, "wall_seconds": 100.0}, 5.0, 2) == 105.0
+    # A call that was stopped before it wrote a summary, or a summary that did not count its
+    # calls: the time of the earlier calls is unknown, and so is the budget's.
+    assert curves.budget_wall({"snakemake_calls": 1, "wall_seconds": 100.0}, 5.0, 3) is None
+    assert curves.budget_wall({"wall_seconds": 14.0}, 5.0, 2) is None
+    # Summarising again (nothing runs) keeps what the summary recorded for the same calls.
+    assert curves.budget_wall({"snakemake_calls": 2, "wall_seconds": 105.0}, None, 2) == 105.0
+    assert curves.budget_wall({"snakemake_calls": 1, "wall_seconds": 100.0}, None, 2) is None
+
+
+def test_the_published_record_renders_the_budgets_and_the_choice(curves):
+    from flynn.provenance import published
+
+    def summary(budget, rates, wall):
+        models = {
+            m: {"checker": {"successes": round(30 * r), "episodes": 30, "rate": r}}
+            for m, r in rates.items()
+        }
+        return {
+            "budget": budget,
+            "wall_seconds": wall,
+            "models": models,
+            "estimated_dag_minutes": budget / 32,
+            "at_parity": curves.models_at_parity({"models": models}, 15),
+        }
+
+    record = {
+        "parity_points": 15.0,
+        "wall_limit_minutes": 50.0,
+        "summaries": [
+            summary(640, {"flynn": 0.5, "mobilenet": 0.2}, None),
+            summary(1280, {"flynn": 0.7, "mobilenet": 0.6}, 2400.0),
+        ],
+        "choice": {"budget": 1280, "below_parity": []},
+    }
+    lines = published.RENDERERS["learning-curves"](record)
+    assert lines[0].startswith("| chunks per iteration | FLYNN | MobileNet |")
+    assert lines[2] == "| 640 | 15/30 (50%) | 6/30 (20%) | 1 | 20 min | - |"
+    assert lines[3] == "| 1,280 | 21/30 (70%) | 18/30 (60%) | 2 | 40 min | 40 min |"
+    assert "picks **1,280** chunks per iteration; every model is at parity." in lines[-1]
+    record["choice"] = {"budget": 640, "below_parity": ["mobilenet"]}
+    assert lines[-1] != published.RENDERERS["learning-curves"](record)[-1]
+    assert "below parity there: MobileNet." in published.RENDERERS["learning-curves"](record)[-1]
+    record["choice"] = None
+    assert published.RENDERERS["learning-curves"](record)[-1] == (
+        "No budget's default DAG is estimated within 50 min."
+    )

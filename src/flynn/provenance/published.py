@@ -261,3 +261,59 @@ def _process_tricks(record: Mapping[str, Any]) -> list[str]:
         ["setting", "seconds saved per job", "% of the largest median job", f"at {floor} %"],
         rows,
     )
+
+
+def _minutes(seconds: float | None) -> str:
+    return "-" if seconds is None else f"{seconds / 60:.0f} min"
+
+
+@renderer("learning-curves")
+def _learning_curves(record: Mapping[str, Any]) -> list[str]:
+    from flynn import roster
+
+    labels = {model.name: model.label for model in roster.ROSTER}
+    summaries = record["summaries"]
+    models = list(summaries[0]["models"])
+    points, limit = record["parity_points"], record["wall_limit_minutes"]
+    rows = []
+    for summary in summaries:
+        cells = []
+        for model in models:
+            checker = summary["models"][model]["checker"]
+            cells.append(f"{checker['successes']}/{checker['episodes']} ({checker['rate']:.0%})")
+        rows.append(
+            [
+                f"{summary['budget']:,}",
+                *cells,
+                len(summary["at_parity"]),
+                f"{summary['estimated_dag_minutes']:.0f} min",
+                _minutes(summary.get("wall_seconds")),
+            ]
+        )
+    lines = _table(
+        [
+            "chunks per iteration",
+            *(labels.get(m, m) for m in models),
+            f"within {points:g} points of the best",
+            "default DAG, estimated",
+            "these chains, wall",
+        ],
+        rows,
+    )
+    choice = record["choice"]
+    lines.append("")
+    if choice is None:
+        lines.append(f"No budget's default DAG is estimated within {limit:g} min.")
+    else:
+        below = [labels.get(m, m) for m in choice["below_parity"]]
+        lines.append(
+            f"The rule (the most models within {points:g} points of the best on the "
+            f"checkerboard, among budgets whose default DAG is estimated within {limit:g} min; "
+            f"ties to the smaller) picks **{choice['budget']:,}** chunks per iteration"
+            + (
+                f"; below parity there: {', '.join(below)}."
+                if below
+                else "; every model is at parity."
+            )
+        )
+    return lines
