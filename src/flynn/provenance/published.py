@@ -148,7 +148,8 @@ def write_reference(path: str | Path, header: Mapping[str, Any], body: Mapping[s
 
 # --- blocks -----------------------------------------------------------------------------------
 
-Renderer = Callable[[Mapping[str, Any]], list[str]]
+# A renderer gets the record and the folder it lies in (for the files published beside it).
+Renderer = Callable[[Mapping[str, Any], Path], list[str]]
 RENDERERS: dict[str, Renderer] = {}
 
 
@@ -211,7 +212,7 @@ def blocks(repo: str | Path, files: Iterable[Path]) -> list[Block]:
             lines = [
                 *provenance_line(record["reference"], source, today),
                 "",
-                *RENDERERS[kind](record),
+                *RENDERERS[kind](record, (repo / source).parent),
             ]
             found.append(Block(file, kind, source, match["body"], "\n".join(lines) + "\n"))
     return found
@@ -246,7 +247,7 @@ def _table(header: list[str], rows: Iterable[list[Any]]) -> list[str]:
 
 
 @renderer("process-tricks")
-def _process_tricks(record: Mapping[str, Any]) -> list[str]:
+def _process_tricks(record: Mapping[str, Any], folder: Path) -> list[str]:
     floor = record["floor_percent"]
     rows = []
     for name, label in (
@@ -268,7 +269,7 @@ def _minutes(seconds: float | None) -> str:
 
 
 @renderer("learning-curves")
-def _learning_curves(record: Mapping[str, Any]) -> list[str]:
+def _learning_curves(record: Mapping[str, Any], folder: Path) -> list[str]:
     from flynn import roster
 
     labels = {model.name: model.label for model in roster.ROSTER}
@@ -316,4 +317,45 @@ def _learning_curves(record: Mapping[str, Any]) -> list[str]:
                 else "; every model is at parity."
             )
         )
+    return lines
+
+
+def _duration(seconds: float) -> str:
+    minutes, second = divmod(round(seconds), 60)
+    hours, minute = divmod(minutes, 60)
+    return f"{hours} h {minute} min {second} s" if hours else f"{minute} min {second} s"
+
+
+@renderer("default-run")
+def _default_run(record: Mapping[str, Any], folder: Path) -> list[str]:
+    """Table 1's successes per condition and model (the ``table1.csv`` published beside the
+    record), then the run's wall time, jobs and job-seconds per rule."""
+    import csv
+
+    from flynn import roster
+
+    table = folder / record["table1_csv"]
+    with open(table, newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    labels = {model.name: model.label for model in roster.ROSTER}
+    models = list(dict.fromkeys(row["model"] for row in rows))
+    conditions = list(dict.fromkeys(row["condition"] for row in rows))
+    cell = {(row["condition"], row["model"]): row for row in rows}
+    body = []
+    for condition in conditions:
+        cells = []
+        for model in models:
+            row = cell.get((condition, model))
+            cells.append("-" if row is None else f"{row['successes']}/{row['episodes']}")
+        body.append([condition, *cells])
+    lines = _table(["successes", *(labels.get(m, m) for m in models)], body)
+    run = record["default"]
+    per_rule = sorted(run["job_seconds_per_rule"].items(), key=lambda item: -item[1])
+    largest = "; ".join(f"{rule} {seconds:,.0f}" for rule, seconds in per_rule[:5])
+    lines += [
+        "",
+        f"`{run['command']}` from a fresh clone: {_duration(run['wall_s'])} of wall time "
+        f"({run['wall_note']}), {run['jobs']} jobs, {run['job_seconds']:,} job-seconds "
+        f"({largest}).",
+    ]
     return lines
