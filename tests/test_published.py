@@ -136,3 +136,31 @@ def test_every_generated_block_of_the_docs_is_current():
     assert found, "the docs quote no published run"
     stale = [f"{b.file.relative_to(REPO)}: {b.kind}" for b in found if b.stale]
     assert not stale, f"stale blocks (run `flynn docs`): {stale}"
+
+
+def test_a_block_of_one_part_of_a_run_record_shows_that_parts_time(tmp_path):
+    root = _checkout(tmp_path, _manifest())
+    header = published.reference_header(root, date_utc="2026-12-24T00:00:00Z")
+    run = {
+        "command": "bash scripts/bootstrap.sh pipeline",
+        "wall_s": 3725,
+        "wall_note": "nothing ran beside it",
+        "jobs": 155,
+        "job_seconds": 4148,
+        "job_seconds_per_rule": {"train_dagger": 1720.9, "make_table1": 3.8},
+    }
+    source = _record(root, header, default=run, controls={**run, "wall_s": 59})
+    doc = root / "docs/run.md"
+    doc.write_text(
+        f"<!-- generated: run-time {source}#default -->\n<!-- end generated -->\n"
+        f"<!-- generated: run-time {source}#controls -->\n<!-- end generated -->\n"
+    )
+    default, controls = published.blocks(root, [doc])
+    assert (
+        "`bash scripts/bootstrap.sh pipeline`: 1 h 2 min 5 s of wall time (nothing ran beside "
+        "it), 155 jobs, 4,148 job-seconds (train_dagger 1,721; make_table1 4)."
+    ) in default.expected
+    assert "0 min 59 s of wall time" in controls.expected
+    doc.write_text(f"<!-- generated: run-time {source}#nulls -->\n<!-- end generated -->\n")
+    with pytest.raises(InputError, match=r"run\.md: .*tricks\.json has no part 'nulls'"):
+        published.blocks(root, [doc])

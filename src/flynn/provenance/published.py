@@ -208,11 +208,17 @@ def blocks(repo: str | Path, files: Iterable[Path]) -> list[Block]:
                     f"{file}: generated block of unknown kind {kind!r} "
                     f"(known: {', '.join(sorted(RENDERERS))})"
                 )
-            record = read_reference(repo / source)
+            # "record.json#part": a block of one part of a record (a run of several).
+            path, _, part = source.partition("#")
+            record = read_reference(repo / path)
+            if part:
+                if not isinstance(record.get(part), Mapping):
+                    raise InputError(f"{file}: {path} has no part {part!r}")
+                record = {**record, "part": part}
             lines = [
-                *provenance_line(record["reference"], source, today),
+                *provenance_line(record["reference"], path, today),
                 "",
-                *RENDERERS[kind](record, (repo / source).parent),
+                *RENDERERS[kind](record, (repo / path).parent),
             ]
             found.append(Block(file, kind, source, match["body"], "\n".join(lines) + "\n"))
     return found
@@ -349,13 +355,19 @@ def _default_run(record: Mapping[str, Any], folder: Path) -> list[str]:
             cells.append("-" if row is None else f"{row['successes']}/{row['episodes']}")
         body.append([condition, *cells])
     lines = _table(["successes", *(labels.get(m, m) for m in models)], body)
-    run = record["default"]
+    return [*lines, "", _run_time_line(record[record.get("part", "run")])]
+
+
+@renderer("run-time")
+def _run_time(record: Mapping[str, Any], folder: Path) -> list[str]:
+    """One run's wall time, jobs and job-seconds per rule."""
+    return [_run_time_line(record[record.get("part", "run")])]
+
+
+def _run_time_line(run: Mapping[str, Any]) -> str:
     per_rule = sorted(run["job_seconds_per_rule"].items(), key=lambda item: -item[1])
     largest = "; ".join(f"{rule} {seconds:,.0f}" for rule, seconds in per_rule[:5])
-    lines += [
-        "",
-        f"`{run['command']}` from a fresh clone: {_duration(run['wall_s'])} of wall time "
-        f"({run['wall_note']}), {run['jobs']} jobs, {run['job_seconds']:,} job-seconds "
-        f"({largest}).",
-    ]
-    return lines
+    return (
+        f"`{run['command']}`: {_duration(run['wall_s'])} of wall time ({run['wall_note']}), "
+        f"{run['jobs']} jobs, {run['job_seconds']:,} job-seconds ({largest})."
+    )

@@ -1,0 +1,134 @@
+"""Run a preset's DAG from an empty ``results/`` and publish it: a reference record and files.
+
+    python benchmarks/published_run.py --out docs/reference/runs/tiny \\
+        [--manifest docs/reference/tiny-manifest.json] [--note TEXT] [--beside TEXT] \\
+        -- bash scripts/bootstrap.sh pipeline --configfile config/tiny.yaml
+
+Runs the command after ``--`` in this checkout (which must be committed: the record names its
+commit), timing it, with Snakemake's output in ``results/published_run.log``. Then writes
+``OUT/run.json``: the reference header (commit, machine, date, the commit's tiny Table 1
+lineage digest, preset, command, jobs, wall time, job-seconds) and the job-seconds per rule
+(Snakemake's benchmark files, the default run's only: named runs under ``results/runs/`` are
+left out), beside copies of the run's ``table1.csv``, ``paper_comparison.csv`` and
+``paper_claims.csv`` where it wrote them. ``--manifest`` also writes the run's reference
+manifest (``flynn manifest``). ``flynn docs`` turns the record into the docs' blocks.
+
+``--beside`` says what ran beside the run (its wall time means little without it); the
+default says nothing did.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+import shutil
+import subprocess
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+
+from flynn.provenance import published  # noqa: E402
+
+RESULTS = REPO / "results"
+LOG = RESULTS / "published_run.log"
+COPIED = ("table1.csv", "paper_comparison.csv", "paper_claims.csv")
+DONE_LINE = re.compile(r"^(\d+) of \1 steps \(100%\) done$", re.M)
+
+
+def job_seconds_per_rule(results: Path) -> dict[str, float]:
+    """Wall seconds of every job Snakemake benchmarked under ``results/benchmarks`` (not the
+    named runs'), summed per rule, largest first."""
+    per_rule: dict[str, float] = {}
+    root = results / "benchmarks"
+    for path in sorted(root.rglob("*.tsv")):
+        relative = path.relative_to(root)
+        with open(path, newline="") as stream:
+            rows = list(csv.DictReader(stream, delimiter="\t"))
+        if not rows:
+            continue
+        rule = relative.parts[0].removesuffix(".tsv")
+        per_rule[rule] = per_rule.get(rule, 0.0) + float(rows[-1]["s"])
+    return {rule: round(s, 1) for rule, s in sorted(per_rule.items(), key=lambda kv: -kv[1])}
+
+
+def jobs_done(log_text: str) -> int:
+    """The job count of Snakemake's last "N of N steps (100%) done" line; an error where the
+    run did not finish."""
+    found = DONE_LINE.findall(log_text)
+    if not found:
+        raise SystemExit(f"{LOG}: no 'N of N steps (100%) done' line: the run did not finish")
+    return int(found[-1])
+
+
+def preset_of(results: Path) -> str | None:
+    """The preset Table 1's sidecar records."""
+    from flynn.provenance import read_sidecar
+
+    sidecar = results / "table1.csv"
+    return read_sidecar(sidecar).get("preset") if sidecar.exists() else None
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True, help="the folder of the record")
+    parser.add_argument("--manifest", type=Path, help="also write the run's reference manifest")
+    parser.add_argument("--note", default="", help="the manifest's note (what the run was)")
+    parser.add_argument("--beside", default="nothing ran beside it", help="what ran beside it")
+    parser.add_argument("command", nargs=argparse.REMAINDER, help="-- the pipeline command")
+    args = parser.parse_args()
+    command = args.command[1:] if args.command[:1] == ["--"] else args.command
+    if not command:
+        raise SystemExit("no command after --")
+    if RESULTS.exists() and any(RESULTS.iterdir()):
+        raise SystemExit(f"{RESULTS}: not empty (a published run starts from an empty results/)")
+    # Refuse a dirty checkout before the hours of work, not after.
+    published.reference_header(REPO)
+    started_utc = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    RESULTS.mkdir(exist_ok=True)
+    started = time.perf_counter()
+    with open(LOG, "w") as log:
+        done = subprocess.run(command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+    wall = time.perf_counter() - started
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(command)}: exit {done.returncode}, see {LOG}")
+    per_rule = job_seconds_per_rule(RESULTS)
+    header = published.reference_header(
+        REPO,
+        date_utc=started_utc,
+        preset=preset_of(RESULTS),
+        command=" ".join(command),
+        jobs=jobs_done(LOG.read_text(errors="replace")),
+        wall_s=round(wall),
+        job_seconds=round(sum(per_rule.values())),
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    copied = [name for name in COPIED if (RESULTS / name).exists()]
+    for name in copied:
+        shutil.copyfile(RESULTS / name, args.out / name)
+    run = {
+        "command": header["command"],
+        "jobs": header["jobs"],
+        "wall_s": header["wall_s"],
+        "wall_note": args.beside,
+        "job_seconds": header["job_seconds"],
+        "job_seconds_per_rule": per_rule,
+    }
+    body = {"run": run, "files": copied}
+    if "table1.csv" in copied:
+        body["table1_csv"] = "table1.csv"
+    published.write_reference(args.out / "run.json", header, body)
+    if args.manifest:
+        from flynn.provenance.compare import write_reference
+
+        write_reference(RESULTS, args.manifest, note=args.note)
+    print(f"{args.out / 'run.json'}: {header['jobs']} jobs, {wall / 60:.1f} min")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
