@@ -56,6 +56,26 @@ def job_seconds_per_rule(results: Path) -> dict[str, float]:
     return {rule: round(s, 1) for rule, s in sorted(per_rule.items(), key=lambda kv: -kv[1])}
 
 
+def job_seconds_per_model(results: Path) -> dict[str, dict[str, float]]:
+    """Per rule, the job-seconds of each model's jobs (a model's name, or a null draw's, is
+    one part of a job's benchmark path); rules of no model are left out."""
+    from flynn import roster
+
+    names = {model.name for model in roster.ROSTER}
+    per: dict[str, dict[str, float]] = {}
+    root = results / "benchmarks"
+    for path in sorted(root.rglob("*.tsv")):
+        parts = path.relative_to(root).with_suffix("").parts
+        models = [p for p in parts[1:] if p in names or roster.parse_null_draw(p) is not None]
+        with open(path, newline="") as stream:
+            rows = list(csv.DictReader(stream, delimiter="\t"))
+        if not models or not rows:
+            continue
+        rule = per.setdefault(parts[0], {})
+        rule[models[0]] = round(rule.get(models[0], 0.0) + float(rows[-1]["s"]), 1)
+    return per
+
+
 def jobs_done(log_text: str) -> int:
     """The job count of Snakemake's last "N of N steps (100%) done" line; an error where the
     run did not finish."""
@@ -117,6 +137,7 @@ def main() -> int:
         "wall_note": args.beside,
         "job_seconds": header["job_seconds"],
         "job_seconds_per_rule": per_rule,
+        "job_seconds_per_model": job_seconds_per_model(RESULTS),
     }
     body = {"run": run, "files": copied}
     if "table1.csv" in copied:

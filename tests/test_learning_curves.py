@@ -209,15 +209,15 @@ def test_the_published_record_renders_the_budgets_and_the_choice(curves):
         ],
         "choice": {"budget": 1280, "below_parity": []},
     }
-    lines = published.RENDERERS["learning-curves"](record, None)
+    lines = published.RENDERERS["learning-curves"](record, None, None)
     assert lines[0].startswith("| chunks per iteration | FLYNN | MobileNet |")
     assert lines[2] == "| 640 | 15/30 (50%) | 6/30 (20%) | 1 | 20 min | - |"
     assert lines[3] == "| 1,280 | 21/30 (70%) | 18/30 (60%) | 2 | 40 min | 40 min |"
     assert "picks **1,280** chunks per iteration; every model is at parity." in lines[-1]
     record["choice"] = {"budget": 640, "below_parity": ["mobilenet"]}
-    assert lines[-1] != published.RENDERERS["learning-curves"](record, None)[-1]
-    assert "below parity there: MobileNet." in published.RENDERERS["learning-curves"](record, None)[-1]
+    assert lines[-1] != published.RENDERERS["learning-curves"](record, None, None)[-1]
+    assert "below parity there: MobileNet." in published.RENDERERS["learning-curves"](record, None, None)[-1]
     record["choice"] = None
-    assert published.RENDERERS["learning-curves"](record, None)[-1] == (
+    assert published.RENDERERS["learning-curves"](record, None, None)[-1] == (
         "No budget's default DAG is estimated within 50 min."
     )

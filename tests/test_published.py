@@ -164,3 +164,25 @@ def test_a_block_of_one_part_of_a_run_record_shows_that_parts_time(tmp_path):
     doc.write_text(f"<!-- generated: run-time {source}#nulls -->\n<!-- end generated -->\n")
     with pytest.raises(InputError, match=r"run\.md: .*tricks\.json has no part 'nulls'"):
         published.blocks(root, [doc])
+
+
+def test_the_nulls_estimate_is_the_presets_draws_times_flynns_chain():
+    run = {
+        "wall_s": 1000,
+        "job_seconds": 2000,
+        "job_seconds_per_model": {
+            "collect_dagger": {"flynn": 100.0, "mobilenet": 999.0},
+            "train_dagger": {"flynn": 200.0},
+            "evaluate_policy": {"flynn": 90.0},
+            "merge_evaluation": {"flynn": 10.0},
+            "analyse_pca": {"flynn": 500.0},  # the draws get no PCA
+        },
+    }
+    (line,) = published.RENDERERS["nulls-estimate"]({"default": run, "part": "default"}, REPO, REPO)
+    # config/nulls.yaml: five draws of each of three families; 15 x 400 job-seconds on the two
+    # cores the run kept busy.
+    assert "took 400 job-seconds, and the run kept 2.00 cores busy" in line
+    assert (
+        "The 15 draws of `config/nulls.yaml` then add about 6,000 job-seconds, 50 min 0 s" in line
+    )
+    assert "(1 h 6 min 40 s for the two together)" in line

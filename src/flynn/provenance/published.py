@@ -148,8 +148,9 @@ def write_reference(path: str | Path, header: Mapping[str, Any], body: Mapping[s
 
 # --- blocks -----------------------------------------------------------------------------------
 
-# A renderer gets the record and the folder it lies in (for the files published beside it).
-Renderer = Callable[[Mapping[str, Any], Path], list[str]]
+# A renderer gets the record, the folder it lies in (for the files published beside it) and
+# the checkout (for its presets).
+Renderer = Callable[[Mapping[str, Any], Path, Path], list[str]]
 RENDERERS: dict[str, Renderer] = {}
 
 
@@ -218,7 +219,7 @@ def blocks(repo: str | Path, files: Iterable[Path]) -> list[Block]:
             lines = [
                 *provenance_line(record["reference"], path, today),
                 "",
-                *RENDERERS[kind](record, (repo / path).parent),
+                *RENDERERS[kind](record, (repo / path).parent, repo),
             ]
             found.append(Block(file, kind, source, match["body"], "\n".join(lines) + "\n"))
     return found
@@ -253,7 +254,7 @@ def _table(header: list[str], rows: Iterable[list[Any]]) -> list[str]:
 
 
 @renderer("process-tricks")
-def _process_tricks(record: Mapping[str, Any], folder: Path) -> list[str]:
+def _process_tricks(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     floor = record["floor_percent"]
     rows = []
     for name, label in (
@@ -275,7 +276,7 @@ def _minutes(seconds: float | None) -> str:
 
 
 @renderer("learning-curves")
-def _learning_curves(record: Mapping[str, Any], folder: Path) -> list[str]:
+def _learning_curves(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     from flynn import roster
 
     labels = {model.name: model.label for model in roster.ROSTER}
@@ -333,7 +334,7 @@ def _duration(seconds: float) -> str:
 
 
 @renderer("default-run")
-def _default_run(record: Mapping[str, Any], folder: Path) -> list[str]:
+def _default_run(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     """Table 1's successes per condition and model (the ``table1.csv`` published beside the
     record), then the run's wall time, jobs and job-seconds per rule."""
     import csv
@@ -359,7 +360,7 @@ def _default_run(record: Mapping[str, Any], folder: Path) -> list[str]:
 
 
 @renderer("run-time")
-def _run_time(record: Mapping[str, Any], folder: Path) -> list[str]:
+def _run_time(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     """One run's wall time, jobs and job-seconds per rule."""
     return [_run_time_line(record[record.get("part", "run")])]
 
@@ -371,3 +372,31 @@ def _run_time_line(run: Mapping[str, Any]) -> str:
         f"`{run['command']}`: {_duration(run['wall_s'])} of wall time ({run['wall_note']}), "
         f"{run['jobs']} jobs, {run['job_seconds']:,} job-seconds ({largest})."
     )
+
+
+# What one null draw runs: FLYNN's chain (the same model on another wiring), without the PCA
+# and films that only the named models get.
+NULL_DRAW_RULES = ("collect_dagger", "train_dagger", "evaluate_policy", "merge_evaluation")
+
+
+@renderer("nulls-estimate")
+def _nulls_estimate(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """The nulls preset's cost, estimated from a default run: each draw of
+    ``config/nulls.yaml`` costs FLYNN's chain in that run, on the cores the run kept busy."""
+    from flynn import config
+
+    run = record[record.get("part", "run")]
+    nulls = config.load(repo / "config.yaml", repo / "config/nulls.yaml")
+    draws = len(config.null_draws(nulls))
+    per_model = run["job_seconds_per_model"]
+    chain = sum(per_model.get(rule, {}).get("flynn", 0.0) for rule in NULL_DRAW_RULES)
+    cores = run["job_seconds"] / run["wall_s"]
+    added = draws * chain
+    return [
+        "*An estimate, not a measurement:* in that run FLYNN's chain ("
+        + ", ".join(NULL_DRAW_RULES)
+        + f") took {chain:,.0f} job-seconds, and the run kept {cores:.2f} cores busy. The "
+        f"{draws} draws of `config/nulls.yaml` then add about {added:,.0f} job-seconds, "
+        f"{_duration(added / cores)} on two cores, to the default run's {run['job_seconds']:,} "
+        f"({_duration((added + run['job_seconds']) / cores)} for the two together)."
+    ]
