@@ -282,7 +282,7 @@ def _learning_curves(record: Mapping[str, Any], folder: Path, repo: Path) -> lis
     labels = {model.name: model.label for model in roster.ROSTER}
     summaries = record["summaries"]
     models = list(summaries[0]["models"])
-    points, limit = record["parity_points"], record["wall_limit_minutes"]
+    points = record["parity_points"]
     rows = []
     for summary in summaries:
         cells = []
@@ -308,23 +308,30 @@ def _learning_curves(record: Mapping[str, Any], folder: Path, repo: Path) -> lis
         ],
         rows,
     )
+    return [*lines, "", _choice_sentence(record)]
+
+
+@renderer("budget-choice")
+def _budget_choice(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """The learning curves' choice of one training budget, as a sentence."""
+    return [_choice_sentence(record)]
+
+
+def _choice_sentence(record: Mapping[str, Any]) -> str:
+    from flynn import roster
+
+    labels = {model.name: model.label for model in roster.ROSTER}
+    points, limit = record["parity_points"], record["wall_limit_minutes"]
     choice = record["choice"]
-    lines.append("")
     if choice is None:
-        lines.append(f"No budget's default DAG is estimated within {limit:g} min.")
-    else:
-        below = [labels.get(m, m) for m in choice["below_parity"]]
-        lines.append(
-            f"The rule (the most models within {points:g} points of the best on the "
-            f"checkerboard, among budgets whose default DAG is estimated within {limit:g} min; "
-            f"ties to the smaller) picks **{choice['budget']:,}** chunks per iteration"
-            + (
-                f"; below parity there: {', '.join(below)}."
-                if below
-                else "; every model is at parity."
-            )
-        )
-    return lines
+        return f"No budget's default DAG is estimated within {limit:g} min."
+    below = [labels.get(m, m) for m in choice["below_parity"]]
+    return (
+        f"The rule (the most models within {points:g} points of the best on the "
+        f"checkerboard, among budgets whose default DAG is estimated within {limit:g} min; "
+        f"ties to the smaller) picks **{choice['budget']:,}** chunks per iteration"
+        + (f"; below parity there: {', '.join(below)}." if below else "; every model is at parity.")
+    )
 
 
 def _duration(seconds: float) -> str:
