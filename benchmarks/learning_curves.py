@@ -16,10 +16,11 @@ Each budget's numbers go to ``budget-<N>/summary.json``; all of them to
 ``<workdir>/learning_curves.csv`` and ``results/figures/learning_curves.pdf`` (``--figure``).
 From them the script names the budget that brings the most models to within
 ``--parity-points`` of the best model on the checkerboard among the budgets whose whole
-default DAG is estimated to fit ``--wall-limit-minutes`` on two cores (the estimate: measured
-CPU-seconds of collection and training at that budget, plus five times the checkerboard
-evaluation for the five conditions, plus the rest of the DAG as the reference run measured it,
-over the 1.95 cores the default DAG keeps busy). Only a run of the default DAG itself measures
+default DAG is estimated to fit ``--wall-limit-minutes`` (45, the speed target of the default
+DAG at one equal budget) on two cores. The estimate: measured CPU-seconds of collection and
+training at that budget, plus five times the checkerboard evaluation for the five conditions,
+plus the rest of the DAG as the published default run measured it (``--rest-from``), over the
+cores that run kept busy. Only a run of the default DAG itself measures
 its wall time; the estimate picks which budget to run.
 
     python benchmarks/learning_curves.py [--budgets 640 1280 2560] [--workdir DIR]
@@ -46,6 +47,7 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import yaml
 
@@ -60,11 +62,28 @@ from flynn.io import atomic_path, write_text  # noqa: E402
 CONFIDENCE = 0.95
 # Snakemake writes this line once per call at its start: how many calls made a budget's files.
 CALL_LINE = "Building DAG of jobs"
-# What the default DAG runs besides DAgger and the checkerboard evaluation (PCA, Table 1, the
-# figures, provenance, the connectome stage), in job-seconds, and how many cores it keeps busy
-# (docs/performance.md, "The default DAG": at 4d3e25c, a quiet 2-core machine).
-REST_OF_DAG_SECONDS = 309 + 120
-CORES_BUSY = 1.95
+# The published default run the estimate takes the rest of the DAG from.
+DEFAULT_RUN_RECORD = REPO / "docs/reference/runs/default-and-controls-1c0a9ad/run.json"
+# The speed target of the default DAG at one equal budget: 45 minutes of wall time on two cores.
+WALL_LIMIT_MINUTES = 45.0
+CHAIN_RULES = ("collect_dagger", "train_dagger", "evaluate_policy")
+
+
+class RestOfDag(NamedTuple):
+    """What the default DAG runs besides the DAgger chains and the evaluations (PCA, films,
+    merges, Table 1, the figures, provenance, the connectome stage), in job-seconds, and how
+    many cores the run kept busy (its job-seconds over its wall time)."""
+
+    seconds: float
+    cores: float
+
+
+def rest_of_dag(record_path: Path) -> RestOfDag:
+    """:class:`RestOfDag` of a published default run's record (its ``default`` part)."""
+    record = json.loads(record_path.read_text())
+    run = record.get("default") or record["run"]
+    chains = sum(run["job_seconds_per_rule"].get(rule, 0.0) for rule in CHAIN_RULES)
+    return RestOfDag(run["job_seconds"] - chains, run["job_seconds"] / run["wall_s"])
 
 
 def default_config() -> dict:
@@ -251,15 +270,15 @@ def _rate(record: Mapping) -> dict:
     }
 
 
-def estimated_dag_minutes(summary: Mapping) -> float:
+def estimated_dag_minutes(summary: Mapping, rest: RestOfDag) -> float:
     """The whole default DAG's wall time at this budget, estimated (module docstring)."""
-    work = REST_OF_DAG_SECONDS
+    work = rest.seconds
     for model in summary["models"].values():
         # CPU-seconds where recorded: one-thread jobs that shared the cores with other work
         # took longer on the clock, not on the CPU.
         seconds = model.get("cpu_seconds") or model["job_seconds"]
         work += seconds["collect"] + seconds["train"] + 5 * seconds["evaluate_checker"]
-    return work / CORES_BUSY / 60
+    return work / rest.cores / 60
 
 
 def models_at_parity(summary: Mapping, points: float) -> list[str]:
@@ -270,11 +289,11 @@ def models_at_parity(summary: Mapping, points: float) -> list[str]:
 
 
 def choose_budget(
-    summaries: Sequence[Mapping], points: float, wall_limit_minutes: float
+    summaries: Sequence[Mapping], points: float, wall_limit_minutes: float, rest: RestOfDag
 ) -> dict | None:
     """The budget with the most models at parity among those estimated within the wall limit
     (ties: the smaller budget); None when no budget fits."""
-    fitting = [s for s in summaries if estimated_dag_minutes(s) <= wall_limit_minutes]
+    fitting = [s for s in summaries if estimated_dag_minutes(s, rest) <= wall_limit_minutes]
     if not fitting:
         return None
     best = max(fitting, key=lambda s: (len(models_at_parity(s, points)), -s["budget"]))
@@ -282,7 +301,7 @@ def choose_budget(
         "budget": best["budget"],
         "at_parity": models_at_parity(best, points),
         "below_parity": sorted(set(best["models"]) - set(models_at_parity(best, points))),
-        "estimated_dag_minutes": estimated_dag_minutes(best),
+        "estimated_dag_minutes": estimated_dag_minutes(best, rest),
     }
 
 
@@ -381,7 +400,13 @@ def main() -> None:
     parser.add_argument("--figure", type=Path, default=REPO / "results/figures/learning_curves.pdf")
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--parity-points", type=float, default=15.0)
-    parser.add_argument("--wall-limit-minutes", type=float, default=50.0)
+    parser.add_argument("--wall-limit-minutes", type=float, default=WALL_LIMIT_MINUTES)
+    parser.add_argument(
+        "--rest-from",
+        type=Path,
+        default=DEFAULT_RUN_RECORD,
+        help="the published default run whose other jobs and busy cores the estimate uses",
+    )
     parser.add_argument("--summarise-only", action="store_true", help="run nothing; gather")
     parser.add_argument(
         "--resummarise",
@@ -425,6 +450,7 @@ def main() -> None:
             write_text(path, json.dumps(summary, indent=2) + "\n")
             print(f"budget {budget:,}: this call {call / 60:.1f} min", flush=True)
     summaries = _load(args.workdir, args.budgets)
+    rest = rest_of_dag(args.rest_from)
     if not summaries:
         raise SystemExit(f"no budget-<N>/summary.json under {args.workdir}")
     table = rows(summaries)
@@ -445,17 +471,22 @@ def main() -> None:
         checker = {m: f"{v['checker']['rate']:.0%}" for m, v in summary["models"].items()}
         print(
             f"budget {summary['budget']:,}: checkerboard {checker}; estimated default DAG "
-            f"{estimated_dag_minutes(summary):.0f} min"
+            f"{estimated_dag_minutes(summary, rest):.0f} min"
         )
-    choice = choose_budget(summaries, args.parity_points, args.wall_limit_minutes)
+    choice = choose_budget(summaries, args.parity_points, args.wall_limit_minutes, rest)
     print(f"choice: {choice}")
     if args.json:
         write_text(args.json, json.dumps({"summaries": summaries, "choice": choice}, indent=2))
     if args.publish:
-        publish(args, summaries, choice)
+        publish(args, summaries, choice, rest)
 
 
-def publish(args: argparse.Namespace, summaries: Sequence[Mapping], choice: Mapping | None) -> None:
+def publish(
+    args: argparse.Namespace,
+    summaries: Sequence[Mapping],
+    choice: Mapping | None,
+    rest: RestOfDag,
+) -> None:
     """The reference record of these summaries: the header of the checkout that made them
     (dated when the last budget's summary was written), the rule, the choice, and per budget
     its estimate and the models at parity."""
@@ -476,11 +507,16 @@ def publish(args: argparse.Namespace, summaries: Sequence[Mapping], choice: Mapp
     body = {
         "parity_points": args.parity_points,
         "wall_limit_minutes": args.wall_limit_minutes,
+        "rest_of_dag": {
+            "record": str(args.rest_from.resolve().relative_to(REPO)),
+            "job_seconds": rest.seconds,
+            "cores_busy": rest.cores,
+        },
         "choice": choice,
         "summaries": [
             {
                 **summary,
-                "estimated_dag_minutes": estimated_dag_minutes(summary),
+                "estimated_dag_minutes": estimated_dag_minutes(summary, rest),
                 "at_parity": models_at_parity(summary, args.parity_points),
             }
             for summary in summaries

@@ -52,6 +52,7 @@ def _summary(budget, checker, seconds):
 
 
 def test_the_choice_is_the_fitting_budget_with_most_models_at_parity(curves):
+    REST = curves.RestOfDag(429.0, 1.95)
     small = _summary(640, {"flynn": 0.9, "efficientnet": 0.5, "mobilenet": 0.3}, 100.0)
     middle = _summary(1280, {"flynn": 0.9, "efficientnet": 0.8, "mobilenet": 0.4}, 200.0)
     large = _summary(2560, {"flynn": 0.9, "efficientnet": 0.85, "mobilenet": 0.8}, 5000.0)
@@ -59,22 +60,22 @@ def test_the_choice_is_the_fitting_budget_with_most_models_at_parity(curves):
     # A difference of exactly 15 points is at parity.
     assert curves.models_at_parity(_summary(1, {"a": 0.95, "b": 0.80}, 1.0), 15) == ["a", "b"]
     # (3 x (200 + 200 + 50) + 429) / 1.95 / 60 = 15.2 minutes; 2,560 is 263 minutes.
-    assert curves.estimated_dag_minutes(middle) == pytest.approx(15.21, abs=0.01)
+    assert curves.estimated_dag_minutes(middle, REST) == pytest.approx(15.21, abs=0.01)
     # CPU-seconds, where recorded, count instead: the clock also ran while a job waited.
     on_cpu = {
         m: {**v, "cpu_seconds": {k: x / 2 for k, x in v["job_seconds"].items()}}
         for m, v in middle["models"].items()
     }
-    assert curves.estimated_dag_minutes({**middle, "models": on_cpu}) == pytest.approx(
+    assert curves.estimated_dag_minutes({**middle, "models": on_cpu}, REST) == pytest.approx(
         (3 * 225 + 429) / 1.95 / 60
     )
-    choice = curves.choose_budget([small, middle, large], 15, 50)
+    choice = curves.choose_budget([small, middle, large], 15, 50, REST)
     assert choice["budget"] == 1280 and choice["below_parity"] == ["mobilenet"]
     # With room for the largest budget it wins; ties go to the smaller budget.
-    assert curves.choose_budget([small, middle, large], 15, 300)["budget"] == 2560
+    assert curves.choose_budget([small, middle, large], 15, 300, REST)["budget"] == 2560
     tie = _summary(2560, {"flynn": 0.9, "efficientnet": 0.8, "mobilenet": 0.4}, 200.0)
-    assert curves.choose_budget([middle, tie], 15, 300)["budget"] == 1280
-    assert curves.choose_budget([large], 15, 50) is None
+    assert curves.choose_budget([middle, tie], 15, 300, REST)["budget"] == 1280
+    assert curves.choose_budget([large], 15, 50, REST) is None
 
 
 def test_the_csv_holds_every_iteration_and_the_checkerboard(curves, tmp_path):
@@ -216,8 +217,23 @@ def test_the_published_record_renders_the_budgets_and_the_choice(curves):
     assert "picks **1,280** chunks per iteration; every model is at parity." in lines[-1]
     record["choice"] = {"budget": 640, "below_parity": ["mobilenet"]}
     assert lines[-1] != published.RENDERERS["learning-curves"](record, None, None)[-1]
-    assert "below parity there: MobileNet." in published.RENDERERS["learning-curves"](record, None, None)[-1]
+    assert (
+        "below parity there: MobileNet."
+        in published.RENDERERS["learning-curves"](record, None, None)[-1]
+    )
     record["choice"] = None
     assert published.RENDERERS["learning-curves"](record, None, None)[-1] == (
         "No budget's default DAG is estimated within 50 min."
     )
+
+
+def test_the_rest_of_the_dag_comes_from_the_published_default_run(curves, tmp_path):
+    record = tmp_path / "run.json"
+    per_rule = {"collect_dagger": 700.0, "train_dagger": 1700.0, "evaluate_policy": 800.0}
+    per_rule["analyse_pca"] = 500.0
+    run = {"job_seconds": 4000, "wall_s": 2000, "job_seconds_per_rule": per_rule}
+    record.write_text(json.dumps({"reference": {}, "default": run}))
+    assert curves.rest_of_dag(record) == (800.0, 2.0)
+    # The record the script reads by default is a published one, and gives a positive rest.
+    rest = curves.rest_of_dag(curves.DEFAULT_RUN_RECORD)
+    assert rest.seconds > 0 and 1 < rest.cores <= 2

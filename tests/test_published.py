@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 from pathlib import Path
 
@@ -186,3 +187,40 @@ def test_the_nulls_estimate_is_the_presets_draws_times_flynns_chain():
         "The 15 draws of `config/nulls.yaml` then add about 6,000 job-seconds, 50 min 0 s" in line
     )
     assert "(1 h 6 min 40 s for the two together)" in line
+
+
+# A run's time or cost, as the docs quote one: "5 min 4 s", "1 h 25 min", "602 job-seconds",
+# "454 steps/s", "35 min of wall time".
+RUN_NUMBER = re.compile(
+    r"\b\d+ min \d+ s\b|\b\d+ h \d+ min\b|\b\d[\d,.]* (?:job|CPU)-seconds\b"
+    r"|\b\d[\d,.]* steps/s\b|\b\d+ min(?:utes)? of wall time\b"
+)
+# Files whose measurements predate the reference records and are still to be made from them
+# (or to go): every other file quotes a run's time only inside a generated block.
+NOT_YET_GENERATED = {"docs/performance.md", "docs/paper-scale.md", "docs/arena.md"}
+
+
+def unrecorded_run_numbers(repo: Path) -> list[str]:
+    """Run times and costs quoted outside generated blocks, as 'file: number'."""
+    found = []
+    for file in published.documentation_files(repo):
+        name = file.relative_to(repo).as_posix()
+        if name in NOT_YET_GENERATED:
+            continue
+        outside = published.BLOCK.sub("", file.read_text())
+        found += [f"{name}: {match.group(0)}" for match in RUN_NUMBER.finditer(outside)]
+    return found
+
+
+def test_no_run_number_in_the_docs_lacks_a_reference_record(tmp_path):
+    assert unrecorded_run_numbers(REPO) == []
+    # The check finds one, and leaves the generated blocks alone.
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text(
+        "It took 5 min 4 s (602 job-seconds).\n"
+        "<!-- generated: run-time x.json -->\n7 min 32 s\n<!-- end generated -->\n"
+    )
+    assert unrecorded_run_numbers(tmp_path) == [
+        "README.md: 5 min 4 s",
+        "README.md: 602 job-seconds",
+    ]
