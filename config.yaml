@@ -3,25 +3,22 @@
 # every key has its type, default and description (docs/configuration.md lists them).
 dagger:
   # Laptop budget (the paper: 500 episodes, 300 steps x 128 chunks per iteration, see
-  # config/paper.yaml). A CNN chunk costs more on a CPU, so the CNNs take fewer.
+  # config/paper.yaml).
   episodes_per_iteration: 24
-  # The budgets below differ: FLYNN's family trains on 160 x 16 = 2,560 chunks per iteration,
-  # the CNNs on 80 x 8 = 640, a quarter: per chunk an EfficientNet step cost 17x FLYNN's and a
-  # MobileNet step 10x in the reference run of a5b9d85 (docs/training.md). The paper trains
-  # every model alike; Table 1's caption names each model's budget while they differ.
-  unequal_budgets: true
+  # One budget for every model, as in the paper: 640 chunks per iteration (40 x 16 for the
+  # wired models, 80 x 8 for the CNNs). The learning curves' rule picks it: the most models
+  # within 15 points of the best on the checkerboard among the budgets whose default DAG is
+  # estimated within 45 minutes on two cores (docs/training.md, the measured table).
   wired:
+    train_steps: 40
     # In the arena with ghost obstacles 120 steps at lr 1e-3 took FLYNN (4,000 neurons) from
     # 0/8 to 7/8 held-out successes; 40 steps at the authors' 3e-4 (the paper states no rate)
-    # stayed at 0-1/8. Solid obstacles ask for avoidance and recovery too: 160 steps.
-    train_steps: 160
+    # stayed at 0-1/8.
     learning_rate: 0.001
   vision:
-    # With solid obstacles 40 steps at lr 1e-3 left the CNNs at 0-2/8 held-out successes
-    # (EfficientNet 0, 1, 0; MobileNet 2, 2, 2, 1 after iterations 1-4); 80 steps cost about what
-    # 40 did before channels_last. At the authors' 1e-4 such short training learns little.
     train_steps: 80
     batch_chunks: 8
+    # At the authors' 1e-4 such short training learns little.
     learning_rate: 0.001
 evaluation:
   # The paper evaluates 300 episodes per condition (config/paper.yaml); 30 keep the default

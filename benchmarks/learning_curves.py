@@ -239,9 +239,14 @@ def budget_wall(previous: Mapping | None, call_seconds: float | None, calls: int
     summary covered every call so far; None (unknown) where it did not, as for a summary
     written before calls were counted, or by a call that was stopped."""
     earlier_calls = calls - (call_seconds is not None)
+    # A summary is written at the end of a call that finished: one that did not count calls
+    # covers every call only where there was one call in all.
+    recorded = (
+        None if previous is None else previous.get("snakemake_calls", 1 if calls == 1 else None)
+    )
     if earlier_calls == 0:
         earlier = 0.0
-    elif previous is not None and previous.get("snakemake_calls") == earlier_calls:
+    elif previous is not None and recorded == earlier_calls:
         earlier = previous.get("wall_seconds")
     else:
         earlier = None

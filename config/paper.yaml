@@ -28,8 +28,7 @@ dagger:
   batch_chunks: 128
   accumulation: 2
   validation_episodes: 50
-  # Every model trains on the same 300 x 128 chunks per iteration (config.yaml's laptop
-  # budgets differ and say so; here a difference is an error).
+  # Every model trains on the same 300 x 128 chunks per iteration; a difference is an error.
   unequal_budgets: false
   # config.yaml's per-family laptop values would win over train_steps / batch_chunks above
   # (they are more specific): null hands both back to them, and the learning rates are the

@@ -29,7 +29,7 @@ dagger:
   train_steps: 3
   batch_chunks: 4
   validation_episodes: 0
-  # 3 x 4 chunks per iteration for every model (config.yaml's budgets differ).
+  # 3 x 4 chunks per iteration for every model, as in every preset.
   unequal_budgets: false
   # config.yaml sets per-family counts for the laptop budget; keep them tiny here too.
   wired:

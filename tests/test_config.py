@@ -1,3 +1,4 @@
+import json
 import re
 from pathlib import Path
 
@@ -178,17 +179,24 @@ def test_unequal_training_budgets_are_refused_unless_the_preset_allows_them(sche
 
 
 @pytest.mark.parametrize(
-    ("overlays", "unequal"),
-    [((), True), (("config/tiny.yaml",), False), (("config/paper.yaml",), False),
-     (("config/paper.yaml", "config/paper-size.yaml"), False)],
+    ("overlays", "budget"),
+    [((), 640), (("config/tiny.yaml",), 12), (("config/paper.yaml",), 300 * 128),
+     (("config/paper.yaml", "config/paper-size.yaml"), 1 * 128)],
 )  # fmt: skip
-def test_each_preset_trains_its_models_alike_or_says_it_does_not(overlays, unequal):
-    # As a user runs it: config.yaml, then the preset's overlays.
+def test_each_preset_trains_its_models_alike(overlays, budget):
+    # As a user runs it: config.yaml, then the preset's overlays. The default's 640 is the
+    # learning curves' choice (docs/reference/benchmarks/learning-curves.json).
     resolved = cfg.load(REPO / "config.yaml", *(REPO / o for o in overlays))
     dagger = resolved["dagger"]
     budgets = {f: cfg.training_budget(dagger, f) for f in ("wired", "vision")}
-    assert dagger["unequal_budgets"] is unequal
-    assert (len(set(budgets.values())) > 1) is unequal, budgets
+    assert dagger["unequal_budgets"] is False
+    assert budgets == {"wired": budget, "vision": budget}
+
+
+def test_the_default_budget_is_the_one_the_published_learning_curves_chose():
+    record = json.loads((REPO / "docs/reference/benchmarks/learning-curves.json").read_text())
+    resolved = cfg.load(REPO / "config.yaml")
+    assert cfg.training_budget(resolved["dagger"], "wired") == record["choice"]["budget"]
 
 
 def test_config_yaml_holds_only_what_differs_from_the_schema(schema):

@@ -180,6 +180,9 @@ def test_a_budgets_wall_time_adds_its_calls_and_is_unknown_where_one_went_unreco
     # calls: the time of the earlier calls is unknown, and so is the budget's.
     assert curves.budget_wall({"snakemake_calls": 1, "wall_seconds": 100.0}, 5.0, 3) is None
     assert curves.budget_wall({"wall_seconds": 14.0}, 5.0, 2) is None
+    assert curves.budget_wall({"wall_seconds": 14.0}, None, 2) is None
+    # ... unless there was one call in all: then the summary is that call's.
+    assert curves.budget_wall({"wall_seconds": 3600.0}, None, 1) == 3600.0
     # Summarising again (nothing runs) keeps what the summary recorded for the same calls.
     assert curves.budget_wall({"snakemake_calls": 2, "wall_seconds": 105.0}, None, 2) == 105.0
     assert curves.budget_wall({"snakemake_calls": 1, "wall_seconds": 100.0}, None, 2) is None

@@ -18,7 +18,6 @@ DEFAULT_DEVIATIONS = {
     "connectome.flywire.connections_file",  # the schema's default; the synthetic wiring reads none
     "dagger.episodes_per_iteration",
     "dagger.accumulation",
-    "dagger.unequal_budgets",
     *(f"dagger.{m}.{k}" for m in protocol.MODELS for k in ("train_steps", "batch_chunks")),
     *(f"dagger.{m}.learning_rate" for m in protocol.MODELS),
     "evaluation.episodes",
