@@ -13,6 +13,9 @@ left out), beside copies of the run's ``table1.csv``, ``paper_comparison.csv`` a
 ``paper_claims.csv`` where it wrote them. ``--manifest`` also writes the run's reference
 manifest (``flynn manifest``). ``flynn docs`` turns the record into the docs' blocks.
 
+``--publish-only`` publishes a finished run in ``results/`` without running it again, where the
+publishing step failed (its wall time is then the log's life, creation to last write).
+
 ``--beside`` says what ran beside the run (its wall time means little without it); the
 default says nothing did.
 """
@@ -85,12 +88,27 @@ def jobs_done(log_text: str) -> int:
     return int(found[-1])
 
 
-def preset_of(results: Path) -> str | None:
-    """The preset Table 1's sidecar records."""
+def table1_record(results: Path) -> dict:
+    """Table 1's sidecar: the preset and the commit that made the run."""
     from flynn.provenance import read_sidecar
 
-    sidecar = results / "table1.csv"
-    return read_sidecar(sidecar).get("preset") if sidecar.exists() else None
+    if not (results / "table1.csv").exists():
+        raise SystemExit(f"{results}/table1.csv: absent (the run did not make Table 1)")
+    return read_sidecar(results / "table1.csv")
+
+
+def logged_wall(log: Path) -> tuple[str, float]:
+    """When the run's log was created and how long it was written to (creation to last write):
+    the wall time of a run whose publishing step failed after it."""
+    status = log.stat()
+    born = getattr(status, "st_birthtime", None)
+    if born is None:
+        done = subprocess.run(["stat", "-c", "%W", str(log)], capture_output=True, text=True)
+        born = float(done.stdout.strip() or 0)
+    if not born:
+        raise SystemExit(f"{log}: this file system does not record when the log was created")
+    started = datetime.fromtimestamp(born, UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    return started, status.st_mtime - born
 
 
 def main() -> int:
@@ -99,28 +117,49 @@ def main() -> int:
     parser.add_argument("--manifest", type=Path, help="also write the run's reference manifest")
     parser.add_argument("--note", default="", help="the manifest's note (what the run was)")
     parser.add_argument("--beside", default="nothing ran beside it", help="what ran beside it")
+    parser.add_argument(
+        "--publish-only",
+        action="store_true",
+        help="run nothing: publish the finished run in results/ (its log gives the wall time)",
+    )
     parser.add_argument("command", nargs=argparse.REMAINDER, help="-- the pipeline command")
     args = parser.parse_args()
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
     if not command:
         raise SystemExit("no command after --")
-    if RESULTS.exists() and any(RESULTS.iterdir()):
-        raise SystemExit(f"{RESULTS}: not empty (a published run starts from an empty results/)")
-    # Refuse a dirty checkout before the hours of work, not after.
-    published.reference_header(REPO)
-    started_utc = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-    RESULTS.mkdir(exist_ok=True)
-    started = time.perf_counter()
-    with open(LOG, "w") as log:
-        done = subprocess.run(command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
-    wall = time.perf_counter() - started
-    if done.returncode != 0:
-        raise SystemExit(f"{' '.join(command)}: exit {done.returncode}, see {LOG}")
+    if args.publish_only:
+        started_utc, wall = logged_wall(LOG)
+    else:
+        if RESULTS.exists() and any(RESULTS.iterdir()):
+            raise SystemExit(
+                f"{RESULTS}: not empty (a published run starts from an empty results/)"
+            )
+        # Refuse a dirty checkout before the hours of work, not after.
+        published.reference_header(REPO)
+        started_utc = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+        RESULTS.mkdir(exist_ok=True)
+        started = time.perf_counter()
+        with open(LOG, "w") as log:
+            done = subprocess.run(command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+        wall = time.perf_counter() - started
+        if done.returncode != 0:
+            raise SystemExit(f"{' '.join(command)}: exit {done.returncode}, see {LOG}")
     per_rule = job_seconds_per_rule(RESULTS)
+    table1 = table1_record(RESULTS)
+    own_digest = None
+    if table1.get("preset") == "tiny":
+        from flynn.provenance.compare import reference_manifest
+
+        own_digest = published.lineage_digest(reference_manifest(RESULTS))
     header = published.reference_header(
         REPO,
+        # The commit the jobs ran (their sidecars say), whatever was edited since.
+        commit=table1["git"]["commit"],
+        tiny_digest=own_digest,
         date_utc=started_utc,
-        preset=preset_of(RESULTS),
+        preset=table1.get("preset"),
+        # Whether the checkout had uncommitted edits while the jobs ran (the docs, say).
+        edited_during_run=bool(table1["git"].get("dirty")),
         command=" ".join(command),
         jobs=jobs_done(LOG.read_text(errors="replace")),
         wall_s=round(wall),

@@ -114,6 +114,9 @@ def test_a_reference_needs_a_committed_checkout_and_a_whole_header(tmp_path):
         ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True
     ).stdout.strip()
     assert published.reference_header(root, commit=head[:7])["commit"] == head
+    # A tiny run's own digest wins over its commit's reference (remade after that commit).
+    own = published.reference_header(root, commit=head, tiny_digest="own")
+    assert own["tiny_lineage_sha256"] == "own"
     with pytest.raises(InputError, match="no commit 0000000"):
         published.reference_header(root, commit="0000000")
     broken = root / "broken.json"

@@ -97,13 +97,15 @@ def reference_header(
     *,
     commit: str | None = None,
     date_utc: str | None = None,
+    tiny_digest: str | None = None,
     **extra: Any,
 ) -> dict[str, Any]:
     """The ``reference`` header of a record measured on this machine with the code of checkout
     ``run_repo`` at its HEAD (a dirty checkout is refused: its numbers would have no commit),
     or at ``commit`` of it where the measurement was made earlier; this CPU, the date (now
-    unless given) and the commit's tiny lineage digest. ``extra`` (preset, command, jobs,
-    wall_s, job_seconds, ...) is added as given."""
+    unless given) and the commit's tiny lineage digest (``tiny_digest``: a tiny run's own, which
+    is what its code makes even where the commit's reference is regenerated after it). ``extra``
+    (preset, command, jobs, wall_s, job_seconds, ...) is added as given."""
     state = git_state(run_repo)
     if state["commit"] is None:
         raise InputError(f"{run_repo}: not a git checkout (a reference needs its commit)")
@@ -122,7 +124,7 @@ def reference_header(
         "commit": state["commit"],
         "machine": machine_description(),
         "date_utc": date_utc or datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        "tiny_lineage_sha256": tiny_digest_at(run_repo, state["commit"]),
+        "tiny_lineage_sha256": tiny_digest or tiny_digest_at(run_repo, state["commit"]),
         **extra,
     }
 
