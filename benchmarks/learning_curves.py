@@ -63,7 +63,7 @@ CONFIDENCE = 0.95
 # Snakemake writes this line once per call at its start: how many calls made a budget's files.
 CALL_LINE = "Building DAG of jobs"
 # The published default run the estimate takes the rest of the DAG from.
-DEFAULT_RUN_RECORD = REPO / "docs/reference/runs/default-and-controls-1c0a9ad/run.json"
+DEFAULT_RUN_RECORD = REPO / "docs/reference/runs/default/run.json"
 # The speed target of the default DAG at one equal budget: 45 minutes of wall time on two cores.
 WALL_LIMIT_MINUTES = 45.0
 CHAIN_RULES = ("collect_dagger", "train_dagger", "evaluate_policy")

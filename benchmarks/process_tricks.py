@@ -47,7 +47,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-DEFAULT_REFERENCE = REPO / "docs/reference/runs/default-and-controls-1c0a9ad/run.json"
+DEFAULT_REFERENCE = REPO / "docs/reference/runs/default/run.json"
 # The rules whose jobs load torch and MuJoCo: those where teardown and the deterministic
 # switch cost most.
 TORCH_RULES = ("collect_dagger", "train_dagger", "evaluate_policy", "film_examples")

@@ -165,6 +165,11 @@ def test_a_block_of_one_part_of_a_run_record_shows_that_parts_time(tmp_path):
         "it), 155 jobs, 4,148 job-seconds (train_dagger 1,721; make_table1 4)."
     ) in default.expected
     assert "0 min 59 s of wall time" in controls.expected
+    doc.write_text(f"<!-- generated: process-tricks {source} -->\n<!-- end generated -->\n")
+    with pytest.raises(
+        InputError, match=r"run\.md: .*tricks\.json is not a record a process-tricks"
+    ):
+        published.blocks(root, [doc])
     doc.write_text(f"<!-- generated: run-time {source}#nulls -->\n<!-- end generated -->\n")
     with pytest.raises(InputError, match=r"run\.md: .*tricks\.json has no part 'nulls'"):
         published.blocks(root, [doc])

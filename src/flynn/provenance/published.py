@@ -218,11 +218,14 @@ def blocks(repo: str | Path, files: Iterable[Path]) -> list[Block]:
                 if not isinstance(record.get(part), Mapping):
                     raise InputError(f"{file}: {path} has no part {part!r}")
                 record = {**record, "part": part}
-            lines = [
-                *provenance_line(record["reference"], path, today),
-                "",
-                *RENDERERS[kind](record, (repo / path).parent, repo),
-            ]
+            try:
+                rendered = RENDERERS[kind](record, (repo / path).parent, repo)
+            except KeyError as missing:
+                raise InputError(
+                    f"{file}: {path} is not a record a {kind} block is made from "
+                    f"(it has no {missing})"
+                ) from None
+            lines = [*provenance_line(record["reference"], path, today), "", *rendered]
             found.append(Block(file, kind, source, match["body"], "\n".join(lines) + "\n"))
     return found
 
