@@ -43,39 +43,42 @@ COPIED = ("table1.csv", "paper_comparison.csv", "paper_claims.csv")
 DONE_LINE = re.compile(r"^(\d+) of \1 steps \(100%\) done$", re.M)
 
 
-def job_seconds_per_rule(results: Path) -> dict[str, float]:
-    """Wall seconds of every job Snakemake benchmarked under ``results/benchmarks`` (not the
-    named runs'), summed per rule, largest first."""
-    per_rule: dict[str, float] = {}
+def benchmarked_jobs(results: Path) -> list[tuple[tuple[str, ...], float]]:
+    """Every job Snakemake benchmarked under ``results/benchmarks`` (the named runs keep their
+    own): its benchmark path's parts (rule first, no suffix) and its wall seconds."""
+    jobs = []
     root = results / "benchmarks"
     for path in sorted(root.rglob("*.tsv")):
-        relative = path.relative_to(root)
         with open(path, newline="") as stream:
             rows = list(csv.DictReader(stream, delimiter="\t"))
-        if not rows:
-            continue
-        rule = relative.parts[0].removesuffix(".tsv")
-        per_rule[rule] = per_rule.get(rule, 0.0) + float(rows[-1]["s"])
+        if rows:
+            jobs.append((path.relative_to(root).with_suffix("").parts, float(rows[-1]["s"])))
+    return jobs
+
+
+def job_seconds_per_rule(jobs: list[tuple[tuple[str, ...], float]]) -> dict[str, float]:
+    """The jobs' seconds summed per rule, largest first."""
+    per_rule: dict[str, float] = {}
+    for parts, seconds in jobs:
+        per_rule[parts[0]] = per_rule.get(parts[0], 0.0) + seconds
     return {rule: round(s, 1) for rule, s in sorted(per_rule.items(), key=lambda kv: -kv[1])}
 
 
-def job_seconds_per_model(results: Path) -> dict[str, dict[str, float]]:
-    """Per rule, the job-seconds of each model's jobs (a model's name, or a null draw's, is
-    one part of a job's benchmark path); rules of no model are left out."""
+def job_seconds_per_model(
+    jobs: list[tuple[tuple[str, ...], float]],
+) -> dict[str, dict[str, float]]:
+    """Per rule, the seconds of each model's jobs (a model's name, or a null draw's, is one
+    part of a job's benchmark path); rules of no model are left out."""
     from flynn import roster
 
     names = {model.name for model in roster.ROSTER}
     per: dict[str, dict[str, float]] = {}
-    root = results / "benchmarks"
-    for path in sorted(root.rglob("*.tsv")):
-        parts = path.relative_to(root).with_suffix("").parts
+    for parts, seconds in jobs:
         models = [p for p in parts[1:] if p in names or roster.parse_null_draw(p) is not None]
-        with open(path, newline="") as stream:
-            rows = list(csv.DictReader(stream, delimiter="\t"))
-        if not models or not rows:
+        if not models:
             continue
         rule = per.setdefault(parts[0], {})
-        rule[models[0]] = round(rule.get(models[0], 0.0) + float(rows[-1]["s"]), 1)
+        rule[models[0]] = round(rule.get(models[0], 0.0) + seconds, 1)
     return per
 
 
@@ -144,7 +147,8 @@ def main() -> int:
         wall = time.perf_counter() - started
         if done.returncode != 0:
             raise SystemExit(f"{' '.join(command)}: exit {done.returncode}, see {LOG}")
-    per_rule = job_seconds_per_rule(RESULTS)
+    jobs = benchmarked_jobs(RESULTS)
+    per_rule = job_seconds_per_rule(jobs)
     table1 = table1_record(RESULTS)
     own_digest = None
     if table1.get("preset") == "tiny":
@@ -176,7 +180,7 @@ def main() -> int:
         "wall_note": args.beside,
         "job_seconds": header["job_seconds"],
         "job_seconds_per_rule": per_rule,
-        "job_seconds_per_model": job_seconds_per_model(RESULTS),
+        "job_seconds_per_model": job_seconds_per_model(jobs),
     }
     body = {"run": run, "files": copied}
     if "table1.csv" in copied:
