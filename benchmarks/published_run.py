@@ -18,6 +18,14 @@ publishing step failed (its wall time is then the log's life, creation to last w
 
 ``--beside`` says what ran beside the run (its wall time means little without it); the
 default says nothing did.
+
+``--run NAME`` publishes a named run (``results/runs/NAME``, the ``run`` key) instead: it starts
+from an absent or empty ``results/runs/NAME`` beside a finished default run in ``results/``,
+whose files it reads where they are exactly its own (flynn.variants). The record then counts
+the named run's jobs and benchmarks only, names the default run's commit, and keeps the run's
+"read from the default run" / "made in this run" lines. ``--checkout DIR`` runs and publishes
+the checkout in DIR (another commit's, say, whose code made the default run's files) while the
+record is written here.
 """
 
 from __future__ import annotations
@@ -37,10 +45,18 @@ sys.path.insert(0, str(REPO / "src"))
 
 from flynn.provenance import published  # noqa: E402
 
-RESULTS = REPO / "results"
-LOG = RESULTS / "published_run.log"
-COPIED = ("table1.csv", "paper_comparison.csv", "paper_claims.csv")
+COPIED = ("table1.csv", "paper_comparison.csv", "paper_claims.csv", "nulls.csv")
 DONE_LINE = re.compile(r"^(\d+) of \1 steps \(100%\) done$", re.M)
+LOG_NAME = "published_run.log"
+
+
+def reuse_lines(log_text: str, run: str) -> list[str]:
+    """A named run's start lines, in order: what it reads from the default run and what it
+    makes itself (flynn.variants.describe); Snakemake prints them once per DAG build, so
+    repeats go."""
+    prefix = f"run {run}: "
+    lines = [line.strip() for line in log_text.splitlines() if line.startswith(prefix)]
+    return list(dict.fromkeys(lines))
 
 
 def benchmarked_jobs(results: Path) -> list[tuple[tuple[str, ...], float]]:
@@ -82,12 +98,12 @@ def job_seconds_per_model(
     return per
 
 
-def jobs_done(log_text: str) -> int:
-    """The job count of Snakemake's last "N of N steps (100%) done" line; an error where the
-    run did not finish."""
+def jobs_done(log_text: str, log: Path) -> int:
+    """The job count of Snakemake's last "N of N steps (100%) done" line; an error naming
+    ``log`` where the run did not finish."""
     found = DONE_LINE.findall(log_text)
     if not found:
-        raise SystemExit(f"{LOG}: no 'N of N steps (100%) done' line: the run did not finish")
+        raise SystemExit(f"{log}: no 'N of N steps (100%) done' line: the run did not finish")
     return int(found[-1])
 
 
@@ -125,38 +141,50 @@ def main() -> int:
         action="store_true",
         help="run nothing: publish the finished run in results/ (its log gives the wall time)",
     )
+    parser.add_argument(
+        "--run", default="", help="publish the named run results/runs/RUN (see above)"
+    )
+    parser.add_argument(
+        "--checkout", type=Path, default=REPO, help="the checkout that runs (default: this one)"
+    )
     parser.add_argument("command", nargs=argparse.REMAINDER, help="-- the pipeline command")
     args = parser.parse_args()
     command = args.command[1:] if args.command[:1] == ["--"] else args.command
     if not command:
         raise SystemExit("no command after --")
+    checkout = args.checkout.resolve()
+    default_results = checkout / "results"
+    results = default_results / "runs" / args.run if args.run else default_results
+    log_path = results / LOG_NAME
+    default_run = None
+    if args.run:
+        default_run = table1_record(default_results)
     if args.publish_only:
-        started_utc, wall = logged_wall(LOG)
+        started_utc, wall = logged_wall(log_path)
     else:
-        if RESULTS.exists() and any(RESULTS.iterdir()):
-            raise SystemExit(
-                f"{RESULTS}: not empty (a published run starts from an empty results/)"
-            )
+        if results.exists() and any(results.iterdir()):
+            raise SystemExit(f"{results}: not empty (a published run starts from an empty folder)")
         # Refuse a dirty checkout before the hours of work, not after.
-        published.reference_header(REPO)
+        published.reference_header(checkout)
         started_utc = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-        RESULTS.mkdir(exist_ok=True)
+        results.mkdir(parents=True, exist_ok=True)
         started = time.perf_counter()
-        with open(LOG, "w") as log:
-            done = subprocess.run(command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+        with open(log_path, "w") as log:
+            done = subprocess.run(command, cwd=checkout, stdout=log, stderr=subprocess.STDOUT)
         wall = time.perf_counter() - started
         if done.returncode != 0:
-            raise SystemExit(f"{' '.join(command)}: exit {done.returncode}, see {LOG}")
-    jobs = benchmarked_jobs(RESULTS)
+            raise SystemExit(f"{' '.join(command)}: exit {done.returncode}, see {log_path}")
+    jobs = benchmarked_jobs(results)
     per_rule = job_seconds_per_rule(jobs)
-    table1 = table1_record(RESULTS)
+    table1 = table1_record(results)
     own_digest = None
     if table1.get("preset") == "tiny":
         from flynn.provenance.compare import reference_manifest
 
-        own_digest = published.lineage_digest(reference_manifest(RESULTS))
+        own_digest = published.lineage_digest(reference_manifest(results))
+    log_text = log_path.read_text(errors="replace")
     header = published.reference_header(
-        REPO,
+        checkout,
         # The commit the jobs ran (their sidecars say), whatever was edited since.
         commit=table1["git"]["commit"],
         tiny_digest=own_digest,
@@ -165,14 +193,14 @@ def main() -> int:
         # Whether the checkout had uncommitted edits while the jobs ran (the docs, say).
         edited_during_run=bool(table1["git"].get("dirty")),
         command=" ".join(command),
-        jobs=jobs_done(LOG.read_text(errors="replace")),
+        jobs=jobs_done(log_text, log_path),
         wall_s=round(wall),
         job_seconds=round(sum(per_rule.values())),
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    copied = [name for name in COPIED if (RESULTS / name).exists()]
+    copied = [name for name in COPIED if (results / name).exists()]
     for name in copied:
-        shutil.copyfile(RESULTS / name, args.out / name)
+        shutil.copyfile(results / name, args.out / name)
     run = {
         "command": header["command"],
         "jobs": header["jobs"],
@@ -182,6 +210,10 @@ def main() -> int:
         "job_seconds_per_rule": per_rule,
         "job_seconds_per_model": job_seconds_per_model(jobs),
     }
+    if default_run is not None:
+        run["named_run"] = args.run
+        run["default_run_commit"] = default_run["git"]["commit"]
+        run["reuse"] = reuse_lines(log_text, args.run)
     body = {"run": run, "files": copied}
     if "table1.csv" in copied:
         body["table1_csv"] = "table1.csv"
@@ -189,7 +221,7 @@ def main() -> int:
     if args.manifest:
         from flynn.provenance.compare import write_reference
 
-        write_reference(RESULTS, args.manifest, note=args.note)
+        write_reference(results, args.manifest, note=args.note)
     print(f"{args.out / 'run.json'}: {header['jobs']} jobs, {wall / 60:.1f} min")
     return 0
 

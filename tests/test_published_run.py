@@ -38,7 +38,23 @@ def test_job_seconds_are_summed_per_rule_and_per_model(run_script, tmp_path):
     }
 
 
-def test_the_job_count_is_snakemakes_last_finished_line(run_script):
-    assert run_script.jobs_done("3 of 5 steps (60%) done\n155 of 155 steps (100%) done\n") == 155
-    with pytest.raises(SystemExit, match="the run did not finish"):
-        run_script.jobs_done("3 of 5 steps (60%) done\n")
+def test_the_job_count_is_snakemakes_last_finished_line(run_script, tmp_path):
+    log = tmp_path / "published_run.log"
+    text = "3 of 5 steps (60%) done\n155 of 155 steps (100%) done\n"
+    assert run_script.jobs_done(text, log) == 155
+    with pytest.raises(SystemExit, match=f"{log}: .*the run did not finish"):
+        run_script.jobs_done("3 of 5 steps (60%) done\n", log)
+
+
+def test_a_named_runs_reuse_lines_are_kept_once_in_order(run_script):
+    text = (
+        "Building DAG of jobs...\n"
+        "run nulls: raw files: read from the default run\n"
+        "run nulls: wiring rewired: made in this run (its sidecar's params differ)\n"
+        "run other: raw files: read from the default run\n"
+        "run nulls: raw files: read from the default run\n"
+    )
+    assert run_script.reuse_lines(text, "nulls") == [
+        "run nulls: raw files: read from the default run",
+        "run nulls: wiring rewired: made in this run (its sidecar's params differ)",
+    ]
