@@ -11,7 +11,12 @@ cores). One far above it fails too: memory above max(4 x peak, peak + 2 GB), run
 max(10 x the longest job, 30 minutes), more CPUs than 2 x the cores the job kept busy plus one.
 
     python benchmarks/slurm_requests.py --results results [--profile profiles/slurm]
-        [--workflow-profile DIR] [--configfile FILE ...] [--json OUT]
+        [--workflow-profile DIR] [--configfile FILE ...] [--json OUT] [--publish OUT]
+
+``--publish OUT`` writes the rows as a reference record: the header names the run's commit (its
+Table 1 sidecar's), this machine and the run's start, and the body the profile and this
+checkout's commit, whose requests were read; ``flynn docs`` makes the docs' table from it
+(``slurm-requests``).
 """
 
 from __future__ import annotations
@@ -146,6 +151,7 @@ def main() -> None:
     parser.add_argument("--workflow-profile", type=Path, help="e.g. profiles/slurm-paper")
     parser.add_argument("--configfile", type=Path, nargs="*", default=[])
     parser.add_argument("--json", type=Path)
+    parser.add_argument("--publish", type=Path, help="write the rows as a reference record")
     args = parser.parse_args()
     peaks = measured_peaks(args.results / "benchmarks")
     requests = planned_requests(args.profile, args.configfile, args.workflow_profile)
@@ -168,7 +174,31 @@ def main() -> None:
     print(f"requests: {'all within bounds' if not problems else f'{len(problems)} problems'}")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n")
+    if args.publish:
+        publish(args.publish, args.results, args.profile, rows)
     sys.exit(1 if problems else 0)
+
+
+def publish(out: Path, results: Path, profile: Path, rows: list[dict]) -> None:
+    """``rows`` as a reference record of the run in ``results`` (its Table 1 sidecar names the
+    commit and preset) and of the profile's requests at this checkout's commit."""
+    sys.path.insert(0, str(REPO / "src"))
+    from flynn.provenance import published, read_sidecar
+
+    table1 = read_sidecar(results / "table1.csv")
+    checkout = published.reference_header(REPO)
+    header = published.reference_header(
+        REPO,
+        commit=table1["git"]["commit"],
+        date_utc=table1.get("created_utc") or checkout["date_utc"],
+        preset=table1.get("preset"),
+    )
+    body = {
+        "profile": profile.resolve().relative_to(REPO).as_posix(),
+        "requests_commit": checkout["commit"],
+        "rows": rows,
+    }
+    published.write_reference(out, header, body)
 
 
 if __name__ == "__main__":

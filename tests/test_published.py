@@ -205,7 +205,7 @@ RUN_NUMBER = re.compile(
 )
 # Files whose measurements predate the reference records and are still to be made from them
 # (or to go): every other file quotes a run's time only inside a generated block.
-NOT_YET_GENERATED = {"docs/performance.md", "docs/paper-scale.md", "docs/arena.md"}
+NOT_YET_GENERATED: set[str] = set()
 
 
 def unrecorded_run_numbers(repo: Path) -> list[str]:
@@ -232,3 +232,151 @@ def test_no_run_number_in_the_docs_lacks_a_reference_record(tmp_path):
         "README.md: 5 min 4 s",
         "README.md: 602 job-seconds",
     ]
+
+
+def _published_beside(tmp_path: Path, name: str, rows: list[dict]) -> Path:
+    import csv
+
+    with open(tmp_path / name, "w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return tmp_path
+
+
+def test_the_job_seconds_table_has_a_column_per_model_and_one_row_for_the_rest(tmp_path):
+    run = {
+        "wall_s": 1000,
+        "wall_note": "nothing ran beside it",
+        "job_seconds": 1900,
+        "job_seconds_per_rule": {"train_dagger": 1500.0, "collect_dagger": 390.0, "x": 10.0},
+        "job_seconds_per_model": {
+            "train_dagger": {"flynn": 400.0, "efficientnet": 1100.0},
+            "collect_dagger": {"flynn": 390.0},
+        },
+    }
+    lines = published.RENDERERS["job-seconds"]({"run": run}, tmp_path, REPO)
+    assert lines[0] == "| rule | FLYNN | EfficientNet | all |"
+    assert "| train_dagger | 400 | 1,100 | 1,500 |" in lines
+    assert "| collect_dagger | 390 | - | 390 |" in lines
+    assert "| the rest |  |  | 10 |" in lines
+    assert lines[-1] == (
+        "1,900 job-seconds in 16 min 40 s of wall time: 1.90 cores kept busy "
+        "(nothing ran beside it)."
+    )
+
+
+def test_the_nulls_table_shows_each_familys_row_from_the_published_csv(tmp_path):
+    row = {
+        "family": "rewired",
+        "condition": "checker",
+        "draws": 5,
+        "flynn_success": 0.5,
+        "null_mean": 0.2,
+        "null_min": 0.1,
+        "null_max": 0.3,
+        "difference": 0.3,
+        "difference_low": 0.1,
+        "difference_high": 0.45,
+        "rank": 1,
+        "p_draws": 1 / 6,
+        "p_episodes_holm": 0.004,
+    }
+    folder = _published_beside(tmp_path, "nulls.csv", [row])
+    lines = published.RENDERERS["nulls-table"]({"files": ["nulls.csv"]}, folder, REPO)
+    assert lines[-1] == (
+        "| rewired | Checkerboard, full vision | 50 % | 20 % (10 %-30 %) | +30 [+10, +45] "
+        "| 1 of 6 | 0.17 | 0.004 |"
+    )
+    # A record that published no nulls.csv is not one a nulls table is made from.
+    with pytest.raises(KeyError):
+        published.RENDERERS["nulls-table"]({"files": ["table1.csv"]}, folder, REPO)
+
+
+def test_the_spread_is_each_cells_lowest_and_highest_run(tmp_path):
+    rows = [
+        {"condition": "checker", "model": "flynn", "success_run_min": 0.4, "success_run_max": 0.6},
+        {"condition": "blind", "model": "flynn", "success_run_min": 0.0, "success_run_max": 0.1},
+    ]
+    folder = _published_beside(tmp_path, "table1.csv", rows)
+    record = {"files": ["table1.csv"], "table1_csv": "table1.csv"}
+    lines = published.RENDERERS["spread"](record, folder, REPO)
+    assert lines == [
+        "| lowest-highest run's success | FLYNN |",
+        "|---|---|",
+        "| Checkerboard, full vision | 40 %-60 % |",
+        "| Total blindness | 0 %-10 % |",
+    ]
+    # A Table 1 of one run per model has no spread to show.
+    _published_beside(tmp_path, "table1.csv", [{**rows[0], "success_run_min": ""}])
+    with pytest.raises(KeyError, match="success_run_min"):
+        published.RENDERERS["spread"](record, folder, REPO)
+
+
+def test_the_slurm_requests_table_shows_peak_request_and_ratio(tmp_path):
+    row = {
+        "rule": "train_dagger",
+        "jobs": 20,
+        "peak_rss_mb": 4476,
+        "mem_mb": 8000,
+        "memory_ratio": 1.79,
+        "longest_s": 234,
+        "runtime_min": 35,
+        "runtime_ratio": 9.0,
+        "cores_busy": 0.93,
+        "cpus": 1,
+        "problems": [],
+    }
+    record = {"profile": "profiles/slurm", "requests_commit": "abcdef0123", "rows": [row]}
+    lines = published.RENDERERS["slurm-requests"](record, tmp_path, REPO)
+    assert lines[0] == "`profiles/slurm` at commit abcdef0: every request within bounds."
+    assert (
+        lines[-1]
+        == "| train_dagger | 20 | 4,476 MB | 8,000 | 1.8x | 234 s | 35 min | 9x | 0.93 | 1 |"
+    )
+    record["rows"] = [
+        {"rule": "plot_arena", "problems": ["measured but not in the dry run's jobs"]}
+    ]
+    lines = published.RENDERERS["slurm-requests"](record, tmp_path, REPO)
+    assert lines[0].endswith(": 1 problems.")
+    assert lines[-1].startswith("| plot_arena | measured but not in the dry run's jobs |")
+
+
+def test_the_paper_size_table_sums_the_light_rules(tmp_path):
+    def rule(jobs, longest, total, **extra):
+        return {
+            "jobs": jobs,
+            "peak_rss_mb": 1000.0,
+            "longest_s": longest,
+            "total_s": total,
+            "written_mb": 1.0,
+            **extra,
+        }
+
+    record = {
+        "reference": {"command": "snakemake", "jobs": 31, "wall_s": 600, "wall_note": "quiet"},
+        "per_rule": {
+            "train_dagger": rule(
+                10,
+                400.0,
+                3000.0,
+                unit="training step",
+                seconds_per_unit=270.0,
+                per_model={"flynn": {"seconds_per_unit": 410.0, "peak_rss_mb": 5400.0}},
+            ),
+            "collect_dagger": rule(20, 40.0, 460.0, unit="episode-step", seconds_per_unit=0.0208),
+            "plot_arena": rule(1, 6.0, 6.0),
+        },
+    }
+    lines = published.RENDERERS["paper-size-rules"](record, tmp_path, REPO)
+    assert lines[0] == "`snakemake`: 31 jobs in 10 min 0 s of wall time (quiet)."
+    assert (
+        "| train_dagger | 10 | 1,000 MB | 400 s | 3,000 s | 270 s / training step | 1.0 MB |"
+        in lines
+    )
+    assert (
+        "| collect_dagger | 20 | 1,000 MB | 40 s | 460 s | 20.8 ms / episode-step | 1.0 MB |"
+        in lines
+    )
+    assert "| the 1 light rules (plot_arena) | 1 | 1,000 MB | 6 s | 6 s |  | 1.0 MB |" in lines
+    assert lines[-1] == "Training per step and the job's peak: FLYNN 410 s, 5.4 GB."

@@ -412,3 +412,250 @@ def _nulls_estimate(record: Mapping[str, Any], folder: Path, repo: Path) -> list
         f"{_duration(added / cores)} on two cores, to the default run's {run['job_seconds']:,} "
         f"({_duration((added + run['job_seconds']) / cores)} for the two together)."
     ]
+
+
+@renderer("job-seconds")
+def _job_seconds(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """A run's job-seconds per rule and model (Snakemake's benchmark files), the rules of no
+    model summed in one row, and the cores the run kept busy."""
+    from flynn import roster
+
+    run = record[record.get("part", "run")]
+    per_model = run["job_seconds_per_model"]
+    labels = {model.name: model.label for model in roster.ROSTER}
+    models = list(dict.fromkeys(m for rule in per_model.values() for m in rule))
+    rows = []
+    of_no_model = 0.0
+    for rule, seconds in run["job_seconds_per_rule"].items():
+        if rule not in per_model:
+            of_no_model += seconds
+            continue
+        cells = [per_model[rule].get(m) for m in models]
+        rows.append([rule, *("-" if s is None else f"{s:,.0f}" for s in cells), f"{seconds:,.0f}"])
+    rows.append(["the rest", *[""] * len(models), f"{of_no_model:,.0f}"])
+    table = _table(["rule", *(labels.get(m, m) for m in models), "all"], rows)
+    busy = run["job_seconds"] / run["wall_s"]
+    return [
+        *table,
+        "",
+        f"{run['job_seconds']:,} job-seconds in {_duration(run['wall_s'])} of wall time: "
+        f"{busy:.2f} cores kept busy ({run['wall_note']}).",
+    ]
+
+
+def _published_csv(record: Mapping[str, Any], folder: Path, name: str) -> list[dict[str, str]]:
+    """The rows of ``name``, a file published beside the record; a KeyError (a record of
+    another kind) where the record did not publish it."""
+    import csv
+
+    if name not in record["files"]:
+        raise KeyError(name)
+    with open(folder / name, newline="") as stream:
+        return list(csv.DictReader(stream))
+
+
+def _percent(value: str) -> str:
+    return f"{100 * float(value):.0f} %"
+
+
+@renderer("nulls-table")
+def _nulls_table(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """FLYNN against each null family (the ``nulls.csv`` published beside the record): per
+    family and condition FLYNN's success, the draws' mean and range, the difference with its
+    interval, FLYNN's rank and the two tests."""
+    from flynn.analysis.table import PLAIN_CONDITION_LABELS
+
+    rows = []
+    for row in _published_csv(record, folder, "nulls.csv"):
+        rows.append(
+            [
+                row["family"],
+                PLAIN_CONDITION_LABELS.get(row["condition"], row["condition"]),
+                _percent(row["flynn_success"]),
+                f"{_percent(row['null_mean'])} ({_percent(row['null_min'])}-"
+                f"{_percent(row['null_max'])})",
+                "{:+.0f} [{:+.0f}, {:+.0f}]".format(
+                    *(
+                        100 * float(row[k])
+                        for k in ("difference", "difference_low", "difference_high")
+                    )
+                ),
+                f"{row['rank']} of {int(row['draws']) + 1}",
+                f"{float(row['p_draws']):.2f}",
+                f"{float(row['p_episodes_holm']):.3f}",
+            ]
+        )
+    header = [
+        "family",
+        "condition",
+        "FLYNN",
+        "draws' mean (range)",
+        "difference, points [95 % interval]",
+        "FLYNN's rank (1: above every draw)",
+        "p (draws)",
+        "p (episodes, Holm)",
+    ]
+    return _table(header, rows)
+
+
+@renderer("spread")
+def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """How far one model's training runs differ (the ``table1.csv`` of a run of several training
+    runs per model): per condition and model the lowest and highest run's success."""
+    from flynn import roster
+    from flynn.analysis.table import PLAIN_CONDITION_LABELS
+
+    rows = [
+        row
+        for row in _published_csv(record, folder, record["table1_csv"])
+        if row.get("success_run_min")
+    ]
+    if not rows:
+        raise KeyError("success_run_min")
+    labels = {model.name: model.label for model in roster.ROSTER}
+    models = list(dict.fromkeys(row["model"] for row in rows))
+    conditions = list(dict.fromkeys(row["condition"] for row in rows))
+    cell = {(row["condition"], row["model"]): row for row in rows}
+    body = []
+    for condition in conditions:
+        cells = []
+        for model in models:
+            row = cell.get((condition, model))
+            cells.append(
+                "-"
+                if row is None
+                else f"{_percent(row['success_run_min'])}-{_percent(row['success_run_max'])}"
+            )
+        body.append([PLAIN_CONDITION_LABELS.get(condition, condition), *cells])
+    header = ["lowest-highest run's success", *(labels.get(m, m) for m in models)]
+    return _table(header, body)
+
+
+# A rule whose longest job is shorter than this is summed with the other light rules.
+LIGHT_JOB_S = 15.0
+
+
+def _per_unit(seconds: float, unit: str) -> str:
+    return f"{seconds * 1000:.1f} ms / {unit}" if seconds < 1 else f"{seconds:,.0f} s / {unit}"
+
+
+@renderer("paper-size-rules")
+def _paper_size_rules(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """The paper-size run per rule (``benchmarks/paper_scale.py``'s record): jobs, peak memory,
+    longest job, all jobs' seconds, seconds per unit of work and bytes written; the rules of no
+    job of :data:`LIGHT_JOB_S` seconds or more summed in one row; then each model's training
+    step and peak."""
+    from flynn import roster
+
+    header = record["reference"]
+    per_rule = record["per_rule"]
+    heavy = {rule: row for rule, row in per_rule.items() if row["longest_s"] >= LIGHT_JOB_S}
+    light = {rule: row for rule, row in per_rule.items() if rule not in heavy}
+    order = sorted(heavy, key=lambda rule: -heavy[rule]["total_s"])
+    rows = [
+        [
+            rule,
+            row["jobs"],
+            f"{row['peak_rss_mb']:,.0f} MB",
+            f"{row['longest_s']:,.0f} s",
+            f"{row['total_s']:,.0f} s",
+            _per_unit(row["seconds_per_unit"], row["unit"]) if "unit" in row else "",
+            f"{row['written_mb']:,.1f} MB",
+        ]
+        for rule, row in ((rule, heavy[rule]) for rule in order)
+    ]
+    if light:
+        rows.append(
+            [
+                f"the {len(light)} light rules ({', '.join(sorted(light))})",
+                sum(row["jobs"] for row in light.values()),
+                f"{max(row['peak_rss_mb'] for row in light.values()):,.0f} MB",
+                f"{max(row['longest_s'] for row in light.values()):,.0f} s",
+                f"{sum(row['total_s'] for row in light.values()):,.0f} s",
+                "",
+                f"{sum(row['written_mb'] for row in light.values()):,.1f} MB",
+            ]
+        )
+    table = _table(
+        ["rule", "jobs", "peak RSS", "longest job", "all jobs", "per unit", "written"], rows
+    )
+    labels = {model.name: model.label for model in roster.ROSTER}
+    training = per_rule["train_dagger"]["per_model"]
+    steps = "; ".join(
+        f"{labels.get(model, model)} {row['seconds_per_unit']:,.0f} s, "
+        f"{row['peak_rss_mb'] / 1000:.1f} GB"
+        for model, row in training.items()
+    )
+    return [
+        f"`{header['command']}`: {header['jobs']} jobs in {_duration(header['wall_s'])} of wall "
+        f"time ({header['wall_note']}).",
+        "",
+        *table,
+        "",
+        f"Training per step and the job's peak: {steps}.",
+    ]
+
+
+@renderer("ci-times")
+def _ci_times(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """One run of ``.ci/run`` on a fresh clone (``benchmarks/ci_run.py``'s record): its wall
+    time, its steps, the tests and their slowest."""
+    header, ci = record["reference"], record["ci"]
+    steps = "; ".join(f"{name} {seconds:,} s" for name, seconds in ci["steps_s"].items())
+    slowest = "; ".join(
+        f"`{test['test']}` ({test['phase']}) {test['seconds']:,.0f} s"
+        for test in ci["slowest_tests"][:5]
+    )
+    return [
+        f"`{header['command']}` on a fresh clone: {_duration(ci['wall_s'])} of wall time "
+        f"({header['wall_note']}); {ci['tests_passed']:,} tests passed in "
+        f"{_duration(ci['pytest_s'])} of pytest's two workers.",
+        "",
+        f"Its steps: {steps}.",
+        "",
+        f"The slowest tests: {slowest}.",
+    ]
+
+
+@renderer("slurm-requests")
+def _slurm_requests(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """A SLURM profile's requests against a run's measured use (``benchmarks/slurm_requests.py
+    --publish``): per rule, the peak and the request, and their ratio."""
+    rows = []
+    for row in record["rows"]:
+        if "jobs" not in row:
+            rows.append([row["rule"], "; ".join(row["problems"]), *[""] * 8])
+            continue
+        rows.append(
+            [
+                row["rule"],
+                row["jobs"],
+                f"{row['peak_rss_mb']:,} MB",
+                f"{row['mem_mb']:,}",
+                f"{row['memory_ratio']:.1f}x",
+                f"{row['longest_s']:,} s",
+                f"{row['runtime_min']} min",
+                f"{row['runtime_ratio']:.0f}x",
+                f"{row['cores_busy']:.2f}",
+                row["cpus"],
+            ]
+        )
+    header = [
+        "rule",
+        "jobs",
+        "peak RSS",
+        "mem_mb",
+        "ratio",
+        "longest job",
+        "runtime",
+        "ratio",
+        "cores busy",
+        "cpus",
+    ]
+    problems = sum(len(row["problems"]) for row in record["rows"])
+    verdict = "every request within bounds" if not problems else f"{problems} problems"
+    return [
+        f"`{record['profile']}` at commit {record['requests_commit'][:7]}: {verdict}.",
+        "",
+        *_table(header, rows),
+    ]
