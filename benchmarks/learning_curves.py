@@ -55,6 +55,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
 from flynn import config as flynn_config  # noqa: E402
+from flynn.analysis.results import PARITY_POINTS  # noqa: E402
 from flynn.config import family_value, model_family  # noqa: E402
 from flynn.evaluate.stats import wilson_interval  # noqa: E402
 from flynn.io import atomic_path, write_text  # noqa: E402
@@ -287,10 +288,13 @@ def estimated_dag_minutes(summary: Mapping, rest: RestOfDag) -> float:
 
 
 def models_at_parity(summary: Mapping, points: float) -> list[str]:
-    """Models whose checkerboard success is within ``points`` (percentage points) of the best."""
+    """Models whose checkerboard success is within ``points`` (percentage points) of the best
+    (Table 1's caption names the others by the same rule)."""
+    from flynn.analysis.results import models_below_parity
+
     rates = {m: v["checker"]["rate"] for m, v in summary["models"].items()}
-    best = max(rates.values())
-    return [m for m, rate in rates.items() if best - rate <= points / 100 + 1e-12]
+    below = models_below_parity(rates, points)
+    return [m for m in rates if m not in below]
 
 
 def choose_budget(
@@ -404,7 +408,7 @@ def main() -> None:
     parser.add_argument("--workdir", type=Path, default=REPO / "results/learning_curves")
     parser.add_argument("--figure", type=Path, default=REPO / "results/figures/learning_curves.pdf")
     parser.add_argument("--cores", type=int, default=2)
-    parser.add_argument("--parity-points", type=float, default=15.0)
+    parser.add_argument("--parity-points", type=float, default=PARITY_POINTS)
     parser.add_argument("--wall-limit-minutes", type=float, default=WALL_LIMIT_MINUTES)
     parser.add_argument(
         "--rest-from",

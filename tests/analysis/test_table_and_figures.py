@@ -315,6 +315,23 @@ def test_the_caption_names_the_training_budgets_and_what_n_resolves():
     assert "no difference between two models can be significant" in table_caption(stamp, 4)
 
 
+def test_the_caption_names_the_models_below_parity_on_the_checkerboard():
+    stamp = {"preset": "default", "connectome_source": "synthetic", "commit": "abc"}
+    success = {"flynn": 0.50, "smallworld": 0.0, "efficientnet": 0.35, "mobilenet": 0.34}
+    caption = table_caption(stamp, 30, 1, list(success), checker_success=success)
+    # Exactly 15 points under FLYNN's 50 % is at parity (the learning curves' rule).
+    assert (
+        "MobileNet and SmallWorldNet are below parity on the checkerboard (more than 15 points "
+        "under the best model's success), so at this budget their rows"
+    ) in caption
+    assert "EfficientNet" not in caption.split("below parity")[0].rsplit(".", 1)[-1]
+    alone = table_caption(stamp, 30, 1, list(success), checker_success={"flynn": 0.5, "a": 0.1})
+    assert "a is below parity" in alone and "its rows" in alone
+    level = {model: 0.5 for model in success}
+    assert "parity" not in table_caption(stamp, 30, 1, list(success), checker_success=level)
+    assert "parity" not in table_caption(stamp, 30, 1, list(success))
+
+
 def test_the_caption_counts_the_protocol_deviations():
     deliberate = ["models.wired.alpha_min", "open.spl_optimal_length"]
     # The paper preset: only the deliberate deviations, which the protocol gives reasons for.

@@ -53,9 +53,11 @@ def table_caption(
     vision_use: Mapping[str, float] | None = None,
     no_vision_use_below: float = 0.05,
     run_spread: Mapping[str, Any] | None = None,
+    checker_success: Mapping[str, float] | None = None,
 ) -> str:
     """The caption: what was compared (controls beyond the paper among ``models`` named), what
-    each model trained on (``stamp["budgets"]``: chunks per iteration per family), which
+    each model trained on (``stamp["budgets"]``: chunks per iteration per family), which models
+    are below parity (``checker_success``: checkerboard success rate per model), which
     models do not use vision (``vision_use`` on the checkerboard per model), what the
     episode count can resolve, how far training runs spread (``run_spread``, from
     :func:`largest_run_spread`), and which preset, connectome and commit made it.
@@ -98,6 +100,7 @@ def table_caption(
         )
         + cnn_sentence(stamp.get("cnn_init"), models)
         + budget_sentence(stamp.get("budgets") or {}, models)
+        + parity_sentence(checker_success or {})
         + vision_sentence(vision_use or {}, no_vision_use_below)
         + precision_sentence(episodes_per_condition, confidence, significance)
         + runs_sentence(most, run_spread)
@@ -139,6 +142,36 @@ def stamp_comment(what: str, stamp: Mapping[str, Any]) -> str:
         f"flynn {what}; commit {stamp.get('commit')}; config sha256 {stamp.get('config_sha256')}"
         f"; preset {stamp.get('preset')}; run {stamp.get('run', 'default')}; connectome "
         f"{stamp.get('connectome_source')}"
+    )
+
+
+# Parity: a model's checkerboard success within this many percentage points of the best
+# model's. The learning curves choose the default budget by it (benchmarks/learning_curves.py),
+# and Table 1's caption names the models below it.
+PARITY_POINTS = 15.0
+
+
+def models_below_parity(success: Mapping[str, float], points: float = PARITY_POINTS) -> list[str]:
+    """The models whose success rate (0-1) is more than ``points`` percentage points below the
+    best model's, in ``success``'s order."""
+    if not success:
+        return []
+    best = max(success.values())
+    return [model for model, rate in success.items() if best - rate > points / 100 + 1e-12]
+
+
+def parity_sentence(checker_success: Mapping[str, float], points: float = PARITY_POINTS) -> str:
+    """The caption's word on the models below parity on the checkerboard (``checker_success``:
+    success rate per model), where training budgets alone may explain the gap."""
+    below = models_below_parity(checker_success, points)
+    if not below:
+        return ""
+    labels = [MODEL_LABELS.get(m, m) for m in ordered(below, MODEL_LABELS)]
+    verb, their = ("is", "its") if len(labels) == 1 else ("are", "their")
+    return (
+        f"{_listed(labels)} {verb} below parity on the checkerboard (more than {points:g} "
+        f"points under the best model's success), so at this budget {their} rows may say as "
+        "much about training as about the model. "
     )
 
 
@@ -312,6 +345,11 @@ def build_table1(
         vision_use=dict(zip(checker["model"], checker["vision_use"], strict=True)),
         no_vision_use_below=settings.no_vision_use_below,
         run_spread=largest_run_spread(summary),
+        checker_success={
+            model: rate
+            for model, rate in zip(checker["model"], checker["success_rate"], strict=True)
+            if model in paper_models
+        },
     )
     comment = stamp_comment("Table 1", stamp)
     latex = render_latex(
