@@ -380,3 +380,22 @@ def test_the_paper_size_table_sums_the_light_rules(tmp_path):
     )
     assert "| the 1 light rules (plot_arena) | 1 | 1,000 MB | 6 s | 6 s |  | 1.0 MB |" in lines
     assert lines[-1] == "Training per step and the job's peak: FLYNN 410 s, 5.4 GB."
+
+
+def test_the_paper_claims_block_gives_each_verdict_and_the_cells_inside(tmp_path):
+    claims = [{"claim": "blind", "paper": "FLYNN ahead when blind", "verdict": "cannot tell"}]
+    cells = [
+        {"measure": "success_pct", "inside": "yes"},
+        {"measure": "success_pct", "inside": "no"},
+        {"measure": "spl", "inside": "no"},
+        {"measure": "spl", "inside": ""},
+    ]
+    _published_beside(tmp_path, "paper_claims.csv", claims)
+    _published_beside(tmp_path, "paper_comparison.csv", cells)
+    record = {"files": ["paper_claims.csv", "paper_comparison.csv"]}
+    lines = published.RENDERERS["paper-claims"](record, tmp_path, REPO)
+    assert "| FLYNN ahead when blind | cannot tell |" in lines
+    assert lines[-1] == (
+        "The paper's cells inside this run's 95 % interval: success_pct 1 of 2; spl 0 of 1 "
+        "(1 with no value here)."
+    )

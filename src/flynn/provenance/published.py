@@ -659,3 +659,22 @@ def _slurm_requests(record: Mapping[str, Any], folder: Path, repo: Path) -> list
         "",
         *_table(header, rows),
     ]
+
+
+@renderer("paper-claims")
+def _paper_claims(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
+    """A run against the paper (its ``paper_claims.csv`` and ``paper_comparison.csv``
+    published beside the record): each claim's verdict, then how many of the paper's cells
+    lie inside the run's 95 % intervals, per measure."""
+    claims = _published_csv(record, folder, "paper_claims.csv")
+    cells = _published_csv(record, folder, "paper_comparison.csv")
+    lines = _table(["the paper's claim", "verdict"], [[c["paper"], c["verdict"]] for c in claims])
+    measures: dict[str, list[int]] = {}
+    for cell in cells:
+        counts = measures.setdefault(cell["measure"], [0, 0, 0])
+        counts[{"yes": 0, "no": 1}.get(cell["inside"], 2)] += 1
+    inside = "; ".join(
+        f"{measure} {yes} of {yes + no}" + (f" ({none} with no value here)" if none else "")
+        for measure, (yes, no, none) in measures.items()
+    )
+    return [*lines, "", f"The paper's cells inside this run's 95 % interval: {inside}."]
