@@ -201,3 +201,51 @@ def test_lineage_limits_the_comparison_to_a_file_and_its_sources(run_a, tmp_path
     assert cli.main(["compare", str(run_a), str(run_b), "--lineage", "table.csv"]) == 0
     assert cli.main(["compare", str(run_a), str(run_b), "--lineage", "nope.csv"]) == 2
     assert "--lineage nope.csv: in neither run" in capsys.readouterr().err
+
+
+def _tamper_byte(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    data[0] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+def test_a_tampered_file_is_changed_since_its_sidecar_not_a_match(run_a, tmp_path, capsys):
+    reference = tmp_path / "reference.json"
+    compare.write_reference(run_a, reference)
+    _tamper_byte(run_a / "mid.txt")
+    result = compare.compare(compare.load_run(run_a), compare.load_run(reference))
+    assert [(d.path, d.kind) for d in result.differences] == [
+        ("mid.txt", "changed since its sidecar in A")
+    ]
+    assert cli.main(["compare", str(run_a), str(reference), "--lineage", "table.csv"]) == 1
+    out = capsys.readouterr().out
+    assert "changed since its sidecar in A: mid.txt [make_mid]" in out
+    # Both sides folders: each side's files are hashed.
+    run_b = second_run(tmp_path)
+    result = compared(run_b, run_a)
+    assert [(d.path, d.kind) for d in result.differences] == [
+        ("mid.txt", "changed since its sidecar in B")
+    ]
+
+
+@pytest.mark.parametrize("case", ["byte", "sidecar hash", "deleted", "input remade"])
+def test_audit_and_compare_agree_on_every_planted_fault(run_a, tmp_path, case):
+    from flynn.provenance.audit import audit
+
+    reference = tmp_path / "reference.json"
+    compare.write_reference(run_a, reference)
+    mid = run_a / "mid.txt"
+    if case == "byte":
+        _tamper_byte(mid)
+    elif case == "sidecar hash":
+        record = provenance.read_sidecar(mid)
+        record["output_sha256"] = "0" * 64
+        provenance.sidecar_path(mid).write_text(json.dumps(record))
+    elif case == "deleted":
+        mid.unlink()
+    else:  # mid.txt made again with other bytes; table.csv, made from the old one, kept
+        make_run(tmp_path / "a", contents={"mid.txt": "made again\n"}, skip=("table.csv",))
+    assert not audit("results/table.csv", tmp_path / "a").ok
+    result = compare.compare(compare.load_run(run_a), compare.load_run(reference))
+    assert not result.same
+    assert "mid.txt" in {d.path for d in result.differences}

@@ -465,3 +465,21 @@ def test_a_named_runs_crate_holds_the_default_runs_files_it_read(tmp_path, monke
     # The default run's crate leaves the named run out.
     write_crate(Path("results"))
     assert not any("nodrop" in key for key in _entities(Path("results")))
+
+
+def test_the_crate_holds_the_files_of_its_manifests_dag_only(tmp_path, monkeypatch):
+    results = _run(tmp_path)
+    # A file of another configuration left in the folder, and the run's manifest of its DAG.
+    _job(tmp_path, "train", ["results/raw/a.csv"], {"results/models/extra/checkpoint.pt": "e"})
+    monkeypatch.chdir(tmp_path)
+    manifest = provenance.build_manifest(
+        "results", roots=["results/table1.tex", "results/figures/perf.png"]
+    )
+    (results / "provenance").mkdir()
+    (results / "provenance/manifest.json").write_text(json.dumps(manifest))
+    write_crate(results)
+    entities = _entities(results)
+    assert "models/flynn/checkpoint.pt" in entities
+    assert "models/extra/checkpoint.pt" not in entities
+    # log.json is no input of the targets: the DAG's files are what the targets were made from.
+    assert "models/flynn/log.json" not in entities

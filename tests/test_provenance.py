@@ -1,5 +1,6 @@
 import json
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -123,3 +124,51 @@ def test_a_named_runs_manifest_reaches_into_the_default_run_and_the_default_leav
     default = provenance.build_manifest("results")
     assert "results/runs/nodrop/table1.csv" not in default["files"]
     assert default["files_per_rule"] == {"make_synthetic": 1, "merge_evaluation": 1}
+
+
+def _job(path: Path, rule: str, inputs=()) -> Path:
+    """``path`` written and given its sidecar as a job of ``rule`` reading ``inputs``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(f"{rule}: {[Path(p).read_text() for p in inputs]}")
+    provenance.write_sidecars([path], provenance.build_record(rule=rule, inputs=inputs))
+    return path
+
+
+def test_an_input_changed_by_hand_is_named_by_the_job_the_manifest_and_the_console(
+    tmp_path, monkeypatch, caplog
+):
+    monkeypatch.chdir(tmp_path)
+    shard = _job(Path("results/eval/shard0.parquet"), "evaluate_policy")
+    shard.write_text("tampered")  # after its job wrote it and its sidecar
+    with caplog.at_level("WARNING", logger="flynn"):
+        merged = _job(Path("results/eval/checker.parquet"), "merge_evaluation", [shard])
+    assert provenance.read_sidecar(merged)["inputs_changed_since_sidecar"] == [str(shard)]
+    assert f"{shard}: its bytes are not those its sidecar recorded" in caplog.text
+    table = _job(Path("results/table1.csv"), "make_table1", [merged])
+    assert "inputs_changed_since_sidecar" not in provenance.read_sidecar(table)
+    manifest = provenance.build_manifest("results", roots=[table])
+    assert manifest["made_from_inputs_changed_since_sidecar"] == [
+        {"file": str(merged), "inputs": [str(shard)]}
+    ]
+    Path("results/provenance").mkdir()
+    Path("results/provenance/manifest.json").write_text(json.dumps(manifest))
+    (line,) = provenance.changed_input_lines("results")
+    assert line.startswith(
+        "flynn: 1 file(s) of this run were made from inputs whose bytes are not those their "
+        f"sidecars recorded (changed by hand?): {merged} <- {shard};"
+    )
+    # A run whose inputs are as their jobs wrote them says nothing.
+    Path("results/provenance/manifest.json").write_text(json.dumps({"files": {}}))
+    assert provenance.changed_input_lines("results") == []
+
+
+def test_a_manifest_of_a_runs_targets_leaves_out_other_files_in_the_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    raw = _job(Path("results/raw/connections.csv"), "make_synthetic")
+    table = _job(Path("results/table1.csv"), "make_table1", [raw])
+    _job(Path("results/models/efficientnet/seed2/checkpoint.pt"), "train_dagger", [raw])
+    manifest = provenance.build_manifest("results", roots=[table], preset="tiny")
+    assert list(manifest["files"]) == [str(raw), str(table)]
+    assert manifest["preset"] == "tiny"
+    # Without roots: every sidecar in the folder, as before.
+    assert len(provenance.build_manifest("results")["files"]) == 3

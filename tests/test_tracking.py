@@ -6,6 +6,7 @@ import logging
 import multiprocessing
 import os
 import signal
+import socket
 from types import SimpleNamespace
 
 import pandas as pd
@@ -416,6 +417,50 @@ def test_a_run_left_running_by_a_killed_job_is_closed_by_the_next_write(tmp_path
     assert again.stale_closed == 0
 
 
+def test_a_write_that_fails_between_tries_keeps_its_run_from_another_jobs_stale_check(
+    tmp_path, monkeypatch
+):
+    target = _target(tmp_path)
+    first = tracking.RunRecorder()
+    first.log_metric("k", 1.0)
+    tries = []
+
+    def failing_once(target, run_name, recorder, progress):
+        tries.append(run_name)
+        if len(tries) == 1:
+            # The first try creates its run (RUNNING), then its write fails.
+            client = MlflowClient(tracking_uri=target.uri)
+            experiment = client.create_experiment(target.experiment)
+            owner = {"flynn.host": socket.gethostname(), "flynn.pid": str(os.getpid())}
+            progress.update(
+                stale_closed=0,
+                run_id=client.create_run(experiment, tags=owner).info.run_id,
+                params=0,
+                metrics=0,
+            )
+            raise OSError("disk I/O error")
+        return tracking._write(target, run_name, recorder, progress)
+
+    others = []
+    pause = tracking.time.sleep
+
+    def another_job_writes_meanwhile(seconds):
+        # Between the two tries the store's lock is free: another job writes, and checks for
+        # runs left RUNNING by killed jobs.
+        others.append(tracking.flush(target, "other", tracking.RunRecorder(), logging.getLogger()))
+        pause(0)
+
+    monkeypatch.setattr(tracking.time, "sleep", another_job_writes_meanwhile)
+    outcome = tracking.flush(target, "first job", first, logging.getLogger(), write=failing_once)
+    (other,) = others
+    assert other.failures == 0
+    assert other.stale_closed == 0  # the first job's run was live, not left by a killed job
+    assert outcome.failures == 0 and len(tries) == 2
+    _client, runs = _runs(target)
+    assert sorted(run.info.status for run in runs) == ["FINISHED", "FINISHED"]
+    assert not any(tracking.STALE_TAG in run.data.tags for run in runs)
+
+
 def test_the_manifest_counts_the_runs_of_killed_jobs_closed(tmp_path):
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     _killed_run(tracking.TrackingTarget(uri, "flynn/tiny/abc"))
@@ -453,5 +498,9 @@ def test_on_a_server_only_a_dead_process_on_this_host_makes_a_run_stale():
     assert not tracking._is_stale(run("another-host", 2**22 + 1), server, None)
     assert tracking._is_stale(run(here, 2**22 + 1), server, None)  # beyond pid_max: gone
     sqlite = tracking.TrackingTarget("sqlite:///x.db", "flynn")
-    assert tracking._is_stale(run(here, os.getpid()), sqlite, None)  # under the lock: any
-    assert not tracking._is_stale(run(here, os.getpid()), sqlite, "r")  # but the writer's own
+    # The SQLite store's lock does not make a live writer's run stale, only a dead one's.
+    assert not tracking._is_stale(run(here, os.getpid()), sqlite, None)
+    assert tracking._is_stale(run(here, 2**22 + 1), sqlite, None)
+    untagged = SimpleNamespace(info=SimpleNamespace(run_id="r"), data=SimpleNamespace(tags={}))
+    assert tracking._is_stale(untagged, sqlite, None)  # an older flynn's, under the lock
+    assert not tracking._is_stale(untagged, server, None)

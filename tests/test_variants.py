@@ -9,6 +9,7 @@ import pytest
 
 from flynn import config as config_module
 from flynn import variants
+from flynn.errors import FlynnError
 
 from . import rule_params
 from .conftest import REPO
@@ -150,3 +151,39 @@ def test_a_named_runs_jobs_carry_its_name_and_the_default_runs_none():
         assert variants.without_labels(own) == variants.without_labels(
             rule_params.job_config(config, rule, wildcards)
         )
+
+
+def test_a_folder_holds_one_presets_files_and_a_run_of_another_is_refused(tmp_path):
+    results = tmp_path / "results"
+    variants.check_folder(results, {"preset": "spread"})  # no stamp yet: any preset
+    variants.stamp_folder(results, {"preset": "tiny", "run": ""}, ["config/tiny.yaml"])
+    variants.check_folder(results, {"preset": "tiny"})
+    with pytest.raises(FlynnError) as refused:
+        variants.check_folder(results, {"preset": "spread"})
+    text = str(refused.value)
+    assert text.startswith(
+        f"{results}: holds the files of preset 'tiny' (config/tiny.yaml; "
+        f"{results / 'provenance/run.json'}), not of this run's preset 'spread': give this run "
+        "a folder of its own (--config run=NAME writes under results/runs/NAME"
+    )
+    assert "\n" not in text
+    assert variants.folder_configfiles(results) == ["config/tiny.yaml"]
+
+
+def test_the_rebuild_hint_carries_the_runs_own_configfile_options(tmp_path):
+    from flynn import io
+
+    results = tmp_path / "results"
+    checkpoint = results / "models/flynn/seed0/iter2/checkpoint.pt"
+    checkpoint.parent.mkdir(parents=True)
+    checkpoint.write_bytes(b"half")
+    (results / "models/flynn/seed0/iter2/checkpoint.pt.prov.json").write_text(
+        '{"rule": "train_dagger"}'
+    )
+    variants.stamp_folder(results, {"preset": "tiny"}, ["config/tiny.yaml", "/home/me/more.yaml"])
+    assert io.rebuild_hint(checkpoint) == (
+        f"rule train_dagger made it; rebuild it with: snakemake --cores 2 --force {checkpoint} "
+        "--configfile config/tiny.yaml /home/me/more.yaml"
+    )
+    variants.stamp_folder(results, {"preset": "default"}, [])
+    assert io.rebuild_hint(checkpoint).endswith(f"--force {checkpoint}")

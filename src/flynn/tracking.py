@@ -22,11 +22,11 @@ must not do at once).
 
 A job killed while it writes leaves its run RUNNING. Every write first closes such runs as
 FAILED (tag ``flynn.closed_stale``), and ``flynn tracking close-stale`` does so on demand; the
-job's sidecar counts them and the manifest sums the counts. With the SQLite store a write holds
-the lock from the run's creation to its end, so any run still RUNNING when the lock is taken
-was left by a killed job. A server has no such lock: there a run is stale only when it was
+job's sidecar counts them and the manifest sums the counts. A run is stale only when it was
 started on this host by a process that no longer exists (the ``flynn.host`` and ``flynn.pid``
-tags every run carries).
+tags every run carries): a job retrying a failing write lets the SQLite store's lock go between
+its tries, with its run still RUNNING, so holding the lock does not make every RUNNING run
+another's leftover.
 """
 
 from __future__ import annotations
@@ -202,19 +202,18 @@ def _process_alive(pid: int) -> bool:
 
 
 def _is_stale(run: Any, target: TrackingTarget, keep: str | None) -> bool:
-    """Whether ``run`` (RUNNING) was left by a killed job: under the SQLite store's lock every
-    RUNNING run but ``keep`` is; on a server only one whose process on this host is gone."""
+    """Whether ``run`` (RUNNING) was left by a killed job: one started on this host by a
+    process that no longer exists, on any store. A writer between two tries of a failing write
+    has let the SQLite store's lock go with its run still RUNNING, so the lock alone cannot
+    tell; its process can. A run without the owner tags (written before flynn tagged them) is
+    stale only under the SQLite store's lock, as then no writer holds it."""
     if run.info.run_id == keep:
         return False
-    if target.sqlite_file() is not None:
-        return True
     tags = run.data.tags
     pid = tags.get("flynn.pid", "")
-    return (
-        tags.get("flynn.host") == socket.gethostname()
-        and pid.isdigit()
-        and not (_process_alive(int(pid)))
-    )
+    if "flynn.host" not in tags or not pid.isdigit():
+        return target.sqlite_file() is not None
+    return tags["flynn.host"] == socket.gethostname() and not _process_alive(int(pid))
 
 
 def close_stale_runs(client: Any, target: TrackingTarget, keep: str | None = None) -> int:

@@ -30,7 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from flynn import layout
-from flynn.io import SIDECAR_SUFFIX, read_json
+from flynn.errors import FlynnError
+from flynn.io import SIDECAR_SUFFIX, read_json, write_json
 
 DEFAULT_RESULTS = layout.RESULTS
 RUNS_FOLDER = "runs"
@@ -69,6 +70,64 @@ def results_folder(run: str) -> str:
             "'-' and '_', starting with a letter or digit)"
         )
     return f"{DEFAULT_RESULTS}/{RUNS_FOLDER}/{run}"
+
+
+# Which configuration a results folder's files belong to: written when a run starts executing
+# in it, read before the next run's DAG is built.
+FOLDER_STAMP = "provenance/run.json"
+
+
+def folder_stamp(results: str | Path) -> Path:
+    """Where a results folder records the preset its files were made by."""
+    return Path(results) / FOLDER_STAMP
+
+
+def check_folder(results: str | Path, config: Mapping[str, Any]) -> None:
+    """Refuse, in one line naming both, a run whose preset is not the one the files in
+    ``results`` were made by: two presets in one folder would mix their files in its Table 1,
+    figures, manifest and crate. A folder without a stamp takes any preset."""
+    stamp = folder_stamp(results)
+    if not stamp.is_file():
+        return
+    try:
+        made_by = read_json(stamp)
+    except (OSError, ValueError) as error:
+        raise FlynnError(
+            f"{stamp}: unreadable ({error}); delete it if {results} is empty"
+        ) from None
+    if made_by.get("preset") == config["preset"]:
+        return
+    given = " ".join(made_by.get("configfiles") or []) or "no --configfile"
+    raise FlynnError(
+        f"{results}: holds the files of preset {made_by.get('preset')!r} ({given}; {stamp}), "
+        f"not of this run's preset {config['preset']!r}: give this run a folder of its own "
+        f"(--config run=NAME writes under {DEFAULT_RESULTS}/{RUNS_FOLDER}/NAME, reading the "
+        "files it shares with the default run), or empty the folder first"
+    )
+
+
+def stamp_folder(
+    results: str | Path, config: Mapping[str, Any], configfiles: Iterable[str | Path]
+) -> None:
+    """Record in ``results`` the preset of the run starting there, and the ``--configfile``
+    options that gave it (the rebuild commands the jobs print repeat them)."""
+    write_json(
+        folder_stamp(results),
+        {
+            "preset": config["preset"],
+            "run": config.get("run") or "",
+            "configfiles": [str(path) for path in configfiles],
+        },
+    )
+
+
+def folder_configfiles(results: str | Path) -> list[str]:
+    """The ``--configfile`` options of the run that last started in ``results`` ([] where no
+    run recorded them)."""
+    try:
+        return list(read_json(folder_stamp(results)).get("configfiles") or [])
+    except (OSError, ValueError):
+        return []
 
 
 def current_code() -> dict[str, str | None]:

@@ -7,6 +7,7 @@ import flynn.dagger.memory
 import flynn.errors
 import flynn.jobs
 import flynn.layout
+import flynn.provenance
 import flynn.roster
 import flynn.runplan
 import flynn.variants
@@ -40,6 +41,12 @@ PLAN = flynn.runplan.RunPlan(
     ),
 )
 RESULTS = PLAN.results
+# One folder, one preset: a run of another preset than the one the folder's files were made by
+# is refused here, in one line naming both (flynn.variants.check_folder).
+try:
+    flynn.variants.check_folder(RESULTS, config)
+except flynn.errors.FlynnError as error:
+    raise WorkflowError(str(error)) from None
 FIGURES = flynn.layout.figures(RESULTS)
 ENV = "../envs/flynn.yaml"
 CONNECTOME = config["connectome"]

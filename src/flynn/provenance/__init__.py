@@ -11,6 +11,7 @@ import datetime as dt
 import hashlib
 import importlib.metadata
 import json
+import logging
 import platform
 import subprocess
 import sys
@@ -191,8 +192,20 @@ def build_record(
 
     ``numerics`` is the job's numerical environment (flynn.numerics.fingerprint), recorded
     with its hash so that two records can be told apart by it alone. ``started_utc`` is when
-    the job started (default: when this process did, :func:`process_started_utc`)."""
+    the job started (default: when this process did, :func:`process_started_utc`).
+
+    An input whose bytes are not those its own sidecar recorded (changed by hand since its job
+    wrote it) is still read, as Snakemake asks, and named in the record
+    (``inputs_changed_since_sidecar``) and in a warning."""
     input_hashes = {str(Path(p)): sha256_file(p) for p in inputs}
+    changed = inputs_changed_since_sidecar(input_hashes)
+    for path in changed:
+        logging.getLogger("flynn").warning(
+            "%s: its bytes are not those its sidecar recorded (changed by hand?); "
+            "rule %s reads it as it is",
+            path,
+            rule,
+        )
     return {
         "sidecar_version": SIDECAR_VERSION,
         "rule": rule,
@@ -209,7 +222,25 @@ def build_record(
         "extra": _jsonable(dict(extra or {})),
         "started_utc": started_utc or process_started_utc(),
         "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        **({"inputs_changed_since_sidecar": changed} if changed else {}),
     }
+
+
+def inputs_changed_since_sidecar(input_hashes: Mapping[str, str]) -> list[str]:
+    """The inputs (path -> sha256 now) whose own sidecar recorded other bytes; inputs without
+    a sidecar (raw data, files of no rule) are not judged."""
+    changed = []
+    for path, digest in input_hashes.items():
+        sidecar = sidecar_path(path)
+        if not sidecar.is_file():
+            continue
+        try:
+            recorded = read_json(sidecar).get("output_sha256")
+        except (OSError, ValueError):
+            continue  # an unreadable sidecar is the audit's to name
+        if recorded is not None and recorded != digest:
+            changed.append(path)
+    return changed
 
 
 def write_sidecars(outputs: Iterable[str | Path], record: Mapping[str, Any]) -> list[Path]:
@@ -271,20 +302,34 @@ def figure_metadata(stamp: Mapping[str, str], title: str) -> dict[str, dict[str,
     }
 
 
-def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> dict[str, Any]:
+def build_manifest(
+    results: str | Path,
+    exclude: Iterable[str | Path] = (),
+    roots: Iterable[str | Path] | None = None,
+    preset: str | None = None,
+) -> dict[str, Any]:
     """Every sidecar under ``results`` whose file still exists, keyed by the file's path, and
     those of the files outside it they were made from (a named run's inputs from the default
     run, flynn.variants), so that every file traces back to its raw data. The default run's
-    manifest leaves out the named runs under ``results/runs/``."""
+    manifest leaves out the named runs under ``results/runs/``.
+
+    With ``roots`` (a run's targets) it holds only those files and what they were made from:
+    the files of that DAG, not whatever else lies in the folder. ``preset`` names the
+    configuration that made them."""
     results = Path(results)
     skipped = {str(Path(p)) for p in exclude}
     named_runs = results / "runs"
     files = {}
-    for sidecar in sorted(results.rglob(f"*{SIDECAR_SUFFIX}")):
-        data = Path(str(sidecar)[: -len(SIDECAR_SUFFIX)])
-        if str(data) in skipped or not data.is_file() or named_runs in data.parents:
-            continue
-        files[str(data)] = read_json(sidecar)
+    if roots is not None:
+        for data in sorted(Path(p) for p in roots):
+            if str(data) not in skipped and data.is_file() and sidecar_path(data).is_file():
+                files[str(data)] = read_json(sidecar_path(data))
+    else:
+        for sidecar in sorted(results.rglob(f"*{SIDECAR_SUFFIX}")):
+            data = Path(str(sidecar)[: -len(SIDECAR_SUFFIX)])
+            if str(data) in skipped or not data.is_file() or named_runs in data.parents:
+                continue
+            files[str(data)] = read_json(sidecar)
     seen = {Path(p).resolve() for p in files}
     upstream = [p for record in files.values() for p in record.get("inputs") or {}]
     while upstream:
@@ -310,10 +355,18 @@ def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> d
         for written in extra.get("tracked_jobs") or ():
             job = (written.get("rule", "?"), json.dumps(written.get("wildcards"), sort_keys=True))
             tracked[job] = written
+    changed = [
+        {"file": path, "inputs": record["inputs_changed_since_sidecar"]}
+        for path, record in files.items()
+        if record.get("inputs_changed_since_sidecar")
+    ]
     return {
         "manifest_version": 1,
         "created_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        **({"preset": preset} if preset is not None else {}),
         "files_per_rule": dict(sorted(rules.items())),
+        # Files whose job read an input whose bytes were not those its sidecar recorded.
+        "made_from_inputs_changed_since_sidecar": changed,
         # MLflow runs of the jobs (flynn.tracking): how many were tracked, how many failed.
         "tracking": {
             "jobs": len(tracked),
@@ -325,3 +378,23 @@ def build_manifest(results: str | Path, exclude: Iterable[str | Path] = ()) -> d
         },
         "files": files,
     }
+
+
+def changed_input_lines(results: str | Path, shown: int = 3) -> list[str]:
+    """What a run's manifest (``results/provenance/manifest.json``) lists as made from inputs
+    changed since their sidecars, as the lines said once at a run's end ([] when none, or
+    when the run made no manifest)."""
+    manifest = Path(results) / "provenance" / "manifest.json"
+    try:
+        changed = read_json(manifest).get("made_from_inputs_changed_since_sidecar") or []
+    except (OSError, ValueError):
+        return []
+    if not changed:
+        return []
+    examples = "; ".join(f"{e['file']} <- {', '.join(e['inputs'])}" for e in changed[:shown])
+    more = f" and {len(changed) - shown} more" if len(changed) > shown else ""
+    return [
+        f"flynn: {len(changed)} file(s) of this run were made from inputs whose bytes are not "
+        f"those their sidecars recorded (changed by hand?): {examples}{more}; {manifest} lists "
+        "them, `flynn audit` traces each"
+    ]

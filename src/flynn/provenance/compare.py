@@ -4,6 +4,11 @@ A run is a results folder (its sidecars are read) or a manifest (``results/prove
 manifest.json``, or a published reference written by :func:`reference_manifest`). Files are
 matched by their path inside the results folder, so runs in different folders compare.
 
+A results folder's files are hashed as they are now, not as their sidecars recorded them: a
+file whose bytes are no longer those its sidecar recorded (changed by hand, say) is reported as
+"changed since its sidecar", and its bytes are what is compared. A manifest only has what was
+recorded.
+
 A differing file whose recorded inputs all agree is where a difference starts (a root); the
 record then says what else differs: the code (tree hash, lock file, package versions), the
 job's configuration, or only the numerical environment (flynn.numerics: which field), and if
@@ -20,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from flynn.errors import FlynnError
-from flynn.io import read_json, write_json
+from flynn.io import read_json, sha256_file, write_json
 from flynn.numerics import differences
 from flynn.provenance import SIDECAR_SUFFIX, build_manifest
 
@@ -40,6 +45,19 @@ class Run:
     label: str
     records: dict[str, dict[str, Any]]
     numerics: dict[str, dict[str, Any]] = field(default_factory=dict)  # sha256 -> fingerprint
+    # A results folder's files are hashed as they are; a manifest's are as recorded.
+    folder: Path | None = None
+    _hashes: dict[str, str | None] = field(default_factory=dict, repr=False)
+
+    def current_sha256(self, path: str) -> str | None:
+        """The sha256 of ``path``'s bytes now (None: no such file), or, for a manifest, the
+        one recorded."""
+        if self.folder is None:
+            return self.records[path].get("output_sha256")
+        if path not in self._hashes:
+            file = self.folder / path
+            self._hashes[path] = sha256_file(file) if file.is_file() else None
+        return self._hashes[path]
 
     def fingerprint(self, record: Mapping[str, Any]) -> dict[str, Any] | None:
         """The numerical environment a record points at (inline, or by hash in a reference)."""
@@ -73,7 +91,7 @@ def _from_folder(folder: Path) -> Run:
         records[relative] = _normalised(record, prefix)
     if not records:
         raise FlynnError(f"{folder}: no provenance sidecars (*{SIDECAR_SUFFIX}) under it")
-    return Run(str(folder), records)
+    return Run(str(folder), records, folder=folder)
 
 
 def _from_manifest(path: Path) -> Run:
@@ -167,7 +185,7 @@ class Difference:
     """One file that is not the same in both runs."""
 
     path: str
-    kind: str  # differs | only in A | only in B
+    kind: str  # differs | only in A | only in B | changed since its sidecar in A (or B)
     rule: str | None = None
     # Inputs whose recorded hashes differ: the file follows from them.
     upstream: list[str] = field(default_factory=list)
@@ -247,6 +265,12 @@ def compare(
     compared = 0
     for path in dag_order(union):
         a, b = a_records.get(path), b_records.get(path)
+        changed = [
+            Difference(path, f"changed since its sidecar in {side}", record.get("rule"))
+            for side, run, record in (("A", run_a, a), ("B", run_b, b))
+            if record is not None and run.current_sha256(path) != record.get("output_sha256")
+        ]
+        found += changed
         if a is None or b is None:
             if not common_only:
                 found.append(
@@ -256,7 +280,7 @@ def compare(
                 )
             continue
         compared += 1
-        if a.get("output_sha256") == b.get("output_sha256"):
+        if changed or run_a.current_sha256(path) == run_b.current_sha256(path):
             continue
         inputs_a, inputs_b = a.get("inputs") or {}, b.get("inputs") or {}
         upstream = sorted(
@@ -277,7 +301,12 @@ def render(comparison: Comparison, limit: int = 40, fields: int = 6) -> list[str
             lines.append(f"... and {len(comparison.differences) - limit} more")
             break
         rule = f" [{item.rule}]" if item.rule else ""
-        if item.kind != "differs":
+        if item.kind.startswith("changed since its sidecar"):
+            lines.append(
+                f"{item.kind}: {item.path}{rule}  (its bytes are not those its job wrote: "
+                "changed by hand or damaged; flynn audit traces what was made from it)"
+            )
+        elif item.kind != "differs":
             lines.append(f"{item.kind}: {item.path}{rule}")
         elif item.upstream:
             more = f" and {len(item.upstream) - 1} more" if len(item.upstream) > 1 else ""

@@ -148,6 +148,7 @@ def read_sidecars(results: str | Path) -> dict[str, dict[str, Any]]:
         # a lineage the crate would silently lose.
         listed = read_json(manifest).get("files") or {}
         prefix = _prefix(records)
+        wanted = set()
         for name in sorted(listed):
             relative = _inside(name, results, prefix)
             if relative not in records:
@@ -155,6 +156,10 @@ def read_sidecars(results: str | Path) -> dict[str, dict[str, Any]]:
                     f"{sidecar_path(results / relative)}: missing (expected the provenance "
                     f"sidecar of {name}, which {manifest} lists)"
                 )
+            wanted.add(relative)
+        # The run is the manifest's DAG: files of another configuration that lie in the same
+        # folder are no part of it.
+        records = {relative: record for relative, record in records.items() if relative in wanted}
     return records
 
 
@@ -695,7 +700,13 @@ def _add_job(graph: _Graph, job: Job, inputs: list[str], started: str | None) ->
         "name": f"rule {rule}" + (f" {where}" if where else ""),
         "description": f"The job of Snakemake rule {rule}"
         + (f" with wildcards {where}" if where else "")
-        + ": its inputs and parameters (object) and its outputs (result)",
+        + ": its inputs and parameters (object) and its outputs (result)"
+        + (
+            "; it read inputs whose bytes were not those their sidecars recorded: "
+            + ", ".join(job.record["inputs_changed_since_sidecar"])
+            if job.record.get("inputs_changed_since_sidecar")
+            else ""
+        ),
         "instrument": _ref(f"#rule/{rule}"),
         "object": _refs(
             [*inputs, *(_value_id(rule, k, v) for k, v in job_parameters(job.record).items())]
