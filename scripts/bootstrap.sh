@@ -71,7 +71,9 @@ export PATH="$venv/bin:$PATH"
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 case "$command" in
   install) ;;
-  pipeline) exec snakemake --cores 2 "$@" ;;
+  # Snakemake reads --configfile overlays before the workflow's code: a bad one is a traceback
+  # there, and one line here.
+  pipeline) python -m flynn.overlays "$@" && exec snakemake --cores 2 "$@" ;;
   test) exec python -m pytest "$@" ;;
   *) log "unknown command '$command' (expected pipeline, test or install)"; exit 2 ;;
 esac

@@ -213,3 +213,28 @@ def test_episode_of_a_model_names_what_is_missing_in_one_line(tmp_path, capsys, 
         "right_eye, blind (evaluation conditions need --model)"
     )
     assert not list(tmp_path.glob("*.gif")) and not list(tmp_path.glob("*.png"))
+
+
+@pytest.mark.parametrize("stride", ["0", "-3"])
+def test_a_frame_stride_below_one_is_one_line(tmp_path, capsys, stride):
+    out = tmp_path / "x.mp4"
+    assert cli.main(["episode", "--out", str(out), "--frame-stride", stride]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"flynn: error: --frame-stride {stride}: expected a whole number of steps, at least 1 "
+        "(1 films every step)"
+    )
+    assert not out.exists()
+
+
+def test_closing_stale_runs_on_a_server_that_is_down_is_one_line(capsys):
+    import socket
+
+    with socket.socket() as probe:  # a port nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    uri = f"http://127.0.0.1:{port}"
+    assert cli.main(["tracking", "close-stale", "--uri", uri]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"flynn: error: tracking store {uri}: not reachable or not writable (")
+    assert "\n" not in err

@@ -266,6 +266,27 @@ def test_one_writer_logs_each_evaluation_job_as_the_job_would_have_once(tmp_path
     assert tracking.log_finished_jobs(off, _finished(outputs), logging.getLogger()) == []
 
 
+def test_a_store_that_fails_is_tried_once_for_all_the_runs_one_writer_logs(tmp_path):
+    outputs = [_evaluation_job(tmp_path, k, True) for k in range(3)]
+    (tmp_path / "not-a-folder").write_text("")  # the store's folder cannot be made
+    target = tracking.TrackingTarget(f"sqlite:///{tmp_path / 'not-a-folder/mlflow.db'}", "flynn")
+    records = []
+    log = logging.getLogger("flynn.test.writer")
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = records.append
+    log.addHandler(handler)
+    try:
+        entries = tracking.log_finished_jobs(target, _finished(outputs), log)
+    finally:
+        log.removeHandler(handler)
+    assert [e["failures"] for e in entries] == [1, 1, 1]
+    assert len({e["error"] for e in entries}) == 1
+    warnings = [r.getMessage() for r in records]
+    assert sum("not recorded in" in w for w in warnings) == 1, warnings
+    assert "tracking: the 2 other run(s) of this job not tried after that failure" in warnings
+    assert all("\n" not in w for w in warnings)
+
+
 def _tracked(output):
     return json.loads(sidecar_path(output).read_text())["extra"]["tracked_jobs"]
 

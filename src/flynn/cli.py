@@ -196,6 +196,11 @@ EXPERT_VISION = ("full", "left_eye", "right_eye", "blind")
 
 
 def cmd_episode(args: argparse.Namespace) -> int:
+    if args.frame_stride < 1:
+        raise FlynnError(
+            f"--frame-stride {args.frame_stride}: expected a whole number of steps, at least 1 "
+            "(1 films every step)"
+        )
     if args.model is not None:
         return _model_episode(args)
     from flynn.analysis.figures import save_figure, trajectory_figure
@@ -680,7 +685,15 @@ def cmd_tracking_close_stale(args: argparse.Namespace) -> int:
     from flynn import tracking
 
     target = tracking.TrackingTarget(args.uri, tracking.EXPERIMENT_PREFIX)
-    closed = tracking.close_stale(target)
+    try:
+        closed = tracking.close_stale(target)
+    except FlynnError:
+        raise
+    except Exception as error:  # MLflow's, SQLAlchemy's or the HTTP client's: one line
+        raise FlynnError(
+            f"tracking store {args.uri}: not reachable or not writable "
+            f"({type(error).__name__}: {tracking.first_line(error)})"
+        ) from None
     print(f"{closed} run(s) left RUNNING by killed jobs closed as FAILED in {args.uri}")
     return 0
 

@@ -51,6 +51,14 @@ def load_yaml(path: str | Path) -> Any:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError as error:
         raise ConfigError(f"{path}: file not found") from error
+    except UnicodeDecodeError as error:
+        line = path.read_bytes()[: error.start].count(b"\n") + 1
+        raise ConfigError(
+            f"{path}: line {line} is not UTF-8 (byte 0x{error.object[error.start]:02x}); "
+            "save the file as UTF-8"
+        ) from error
+    except OSError as error:
+        raise ConfigError(f"{path}: not readable ({error.strerror or error})") from error
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as error:

@@ -191,6 +191,14 @@ class TrackingOutcome:
         }
 
 
+def first_line(error: BaseException, limit: int = 300) -> str:
+    """The first line of an error's message, cut at ``limit`` characters: MLflow wraps whole
+    tracebacks and SQL statements into its messages."""
+    text = str(error).strip().splitlines()
+    line = text[0] if text else ""
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
 def _process_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -270,6 +278,8 @@ def _quiet_mlflow() -> None:
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "20")
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    # Each HTTP retry is a warning of urllib3's; the failure, if it comes, is flynn's one line.
+    logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)
 
 
 def _write(
@@ -362,7 +372,7 @@ def flush(
                 log.warning("tracking: %d run(s) left RUNNING by killed jobs now FAILED", stale)
             return TrackingOutcome(run_id, 0, stale_closed=stale)
         except Exception as exc:  # tracking must never fail the job, whatever went wrong
-            error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            error = f"{type(exc).__name__}: {first_line(exc)}"
             if attempt + 1 < attempts:
                 time.sleep(backoff_s * 2**attempt)
     if "run_id" in progress:
@@ -445,15 +455,26 @@ def log_finished_jobs(
         with _store_lock(target):
             written = _written_outputs(target)
     except Exception as exc:  # the runs are then written again: a duplicate, not a loss
-        log.warning("tracking: could not list the runs already in %s (%s)", target.uri, exc)
+        log.warning(
+            "tracking: could not list the runs already in %s (%s: %s)",
+            target.uri,
+            type(exc).__name__,
+            first_line(exc),
+        )
         written = {}
     entries = []
+    failed: TrackingOutcome | None = None
     for job in jobs:
         record = job.record
         identity = {"rule": record["rule"], "wildcards": job.wildcards}
         known = written.get((job.sidecar, str(record.get("output_sha256"))))
         if known is not None:
             entries.append({**identity, **TrackingOutcome(known, 0).record(target)})
+            continue
+        if failed is not None:
+            # The store failed every try of the last write (a full disk, a server down): the
+            # others would fail alike, each after its retries; they are counted, not tried.
+            entries.append({**identity, **failed.record(target)})
             continue
         recorder = RunRecorder()
         recorder.log_params((record.get("params") or {}).get("config") or {})
@@ -463,4 +484,11 @@ def log_finished_jobs(
         recorder.log_metrics(job.metrics)
         outcome = flush(target, run_name(record["rule"], identity["wildcards"]), recorder, log)
         entries.append({**identity, **outcome.record(target)})
+        if outcome.failures:
+            failed = TrackingOutcome(None, 1, outcome.error)
+    skipped = sum(1 for entry in entries if entry.get("failures")) - (failed is not None)
+    if skipped > 0:
+        log.warning(
+            "tracking: the %d other run(s) of this job not tried after that failure", skipped
+        )
     return entries

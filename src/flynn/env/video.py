@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,11 @@ def video_frame(top: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndar
 
 
 def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
-    """RGB frames (H, W, 3) uint8 to ``path``, .mp4 (mp4v) or .gif (looping), atomically."""
+    """RGB frames (H, W, 3) uint8 to ``path``, .mp4 (mp4v) or .gif (looping), atomically.
+
+    The file is read back before it takes ``path``'s name: a video writer that fails quietly
+    (OpenCV's, on a full disk) is an OutputError naming ``path``, never a film that does not
+    play."""
     with atomic_path(path) as temp:
         if path.suffix.lower() == ".gif":
             from PIL import Image
@@ -35,15 +40,81 @@ def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
                 duration=round(1000 / fps),
                 loop=0,
             )
-            return
-        import cv2
+        else:
+            _write_mp4(temp, frames, fps)
+        _check_whole(temp, path, len(frames))
 
-        height, width = frames[0].shape[:2]
-        staging = Path(str(temp) + ".mp4")  # OpenCV picks the container by the extension
+
+def _quiet_opencv() -> None:
+    """A failed write is this module's one error line, not OpenCV's and FFmpeg's warnings
+    (read when OpenCV is first imported; set only where the user has not chosen)."""
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "ERROR")
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
+
+def _write_mp4(temp: Path, frames: list[np.ndarray], fps: int) -> None:
+    _quiet_opencv()
+    import cv2
+
+    height, width = frames[0].shape[:2]
+    staging = Path(str(temp) + ".mp4")  # OpenCV picks the container by the extension
+    try:
         writer = cv2.VideoWriter(
             str(staging), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height)
         )
         for frame in frames:
             writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
         writer.release()
-        staging.replace(temp)
+        if staging.exists():
+            staging.replace(temp)
+    finally:
+        staging.unlink(missing_ok=True)
+
+
+def frames_readable(film: Path) -> int:
+    """How many frames of the video ``film`` (.mp4 or .gif, whatever its name) can be read
+    back: 0 for an empty, cut-off or unreadable file."""
+    if not film.is_file() or film.stat().st_size == 0:
+        return 0
+    with open(film, "rb") as stream:
+        gif = stream.read(6) in (b"GIF87a", b"GIF89a")
+    if gif:
+        from PIL import Image
+
+        try:
+            with Image.open(film) as image:
+                return int(getattr(image, "n_frames", 1))
+        except (OSError, ValueError):
+            return 0
+    _quiet_opencv()
+    import cv2
+
+    capture = cv2.VideoCapture(str(film))
+    try:
+        count = 0
+        while capture.isOpened():
+            ok, _ = capture.read()
+            if not ok:
+                break
+            count += 1
+        return count
+    finally:
+        capture.release()
+
+
+def _check_whole(written: Path, path: Path, expected: int) -> None:
+    """An OutputError naming ``path`` unless ``written`` reads back with ``expected`` frames
+    (the disk's free space in the message where it ran out)."""
+    from flynn.errors import OutputError
+    from flynn.io import no_space_error
+
+    readable = frames_readable(written)
+    if readable == expected:
+        return
+    error = no_space_error(path)
+    if "(0 B free" in str(error) or not written.is_file() or written.stat().st_size == 0:
+        raise error
+    raise OutputError(
+        f"{path}: not written whole ({readable} of {expected} frames read back from what the "
+        "video writer left); nothing was kept"
+    )
