@@ -472,3 +472,42 @@ def test_an_overlay_with_the_old_family_section_name_is_told_its_new_name(schema
         "config key 'dagger.connectome': unknown key (renamed dagger.wired: the model family of "
         "FLYNN, SmallWorldNet and the rewired fly; 'connectome' is the wiring stage only)"
     )
+
+
+def _bounded_counts(schema, prefix=""):
+    """Every integer key of the schema with a maximum, as (dotted key, maximum)."""
+    for key, sub in schema.get("properties", {}).items():
+        name = f"{prefix}{key}"
+        if sub.get("type") == "object":
+            yield from _bounded_counts(sub, f"{name}.")
+        elif sub.get("type") == "integer" and "maximum" in sub:
+            yield name, sub["maximum"]
+
+
+def test_a_count_that_would_exhaust_memory_is_refused_in_one_line(tmp_path):
+    huge = tmp_path / "huge.yaml"
+    huge.write_text("evaluation:\n  episodes: 1000000000\n")
+    with pytest.raises(ConfigError) as error:
+        cfg.load(REPO / "config.yaml", huge)
+    assert str(error.value) == (
+        "config key 'evaluation.episodes': expected maximum 100000, got 1000000000"
+    )
+    draws = tmp_path / "draws.yaml"
+    draws.write_text("connectome:\n  nulls:\n    - {family: rewired, draws: 100000}\n")
+    with pytest.raises(ConfigError, match=r"connectome\.nulls.*expected maximum 1000"):
+        cfg.load(REPO / "config.yaml", draws)
+
+
+def test_the_count_bounds_leave_the_paper_preset_ten_times_its_counts():
+    schema = cfg.load_schema()
+    paper = cfg.load(REPO / "config.yaml", REPO / "config/paper.yaml")
+    bounded = dict(_bounded_counts(schema))
+    for key in ("evaluation.episodes", "dagger.episodes_per_iteration", "dagger.buffer_capacity"):
+        assert key in bounded
+    for key, maximum in bounded.items():
+        value = paper
+        for part in key.split("."):
+            value = value[part]
+        # dagger.iterations had its bound (8) before the counts got theirs: the paper's 4 fit.
+        if value is not None and key != "dagger.iterations":
+            assert 10 * value <= maximum, key

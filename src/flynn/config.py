@@ -506,6 +506,8 @@ def _schema_rows(schema: Mapping[str, Any], prefix: str = "") -> list[tuple[str,
             continue
         kind = sub.get("type", "")
         kind = " or ".join(kind) if isinstance(kind, list) else kind
+        if kind == "integer" and "maximum" in sub:  # a count bounded: memory, disk, time
+            kind += f", {sub.get('minimum', 0):,} to {sub['maximum']:,}"
         default = json.dumps(sub["default"]) if "default" in sub else ""
         description = " ".join(str(sub.get("description", "")).split())
         rows.append((name, kind, default, description))

@@ -76,6 +76,7 @@ properties:
           n_neurons:
             type: integer
             minimum: 500
+            maximum: 1000000
             default: 4000
             description: Number of neurons (139255 reproduces the FlyWire v783 size).
           mean_out_degree:
@@ -235,6 +236,7 @@ properties:
             draws:
               type: integer
               minimum: 1
+              maximum: 1000
               description: >-
                 Draws 1..draws; adding one builds, trains and evaluates only the new draw.
             seed:
@@ -473,21 +475,25 @@ properties:
       episodes_per_iteration:
         type: integer
         minimum: 1
+        maximum: 100000
         default: 16
         description: New episodes collected per iteration (500 in the paper).
       shards:
         type: integer
         minimum: 1
+        maximum: 10000
         default: 2
         description: Collection jobs per iteration (episodes are split evenly between them).
       train_steps:
         type: integer
         minimum: 1
+        maximum: 1000000
         default: 40
         description: Optimiser steps per iteration (300 in the paper).
       batch_chunks:
         type: integer
         minimum: 1
+        maximum: 4096
         default: 16
         description: Chunks per optimiser step (128 in the paper), split over accumulation.
       accumulation:
@@ -498,11 +504,13 @@ properties:
       buffer_capacity:
         type: integer
         minimum: 1
+        maximum: 1000000
         default: 10000
         description: FIFO capacity of each behaviour category, in chunks.
       validation_episodes:
         type: integer
         minimum: 0
+        maximum: 10000
         default: 8
         description: Held-out checker episodes run after each iteration (success rate logged).
       unequal_budgets:
@@ -516,6 +524,7 @@ properties:
       max_steps:
         type: integer
         minimum: 1
+        maximum: 100000
         default: 600
         description: >-
           Episode limit of DAgger's collection and validation episodes (600 steps = 12 s, the
@@ -529,11 +538,13 @@ properties:
           train_steps:
             type: [integer, "null"]
             minimum: 1
+            maximum: 1000000
             default: null
             description: This family's optimiser steps per iteration (null = dagger.train_steps).
           batch_chunks:
             type: [integer, "null"]
             minimum: 1
+            maximum: 4096
             default: null
             description: This family's chunks per optimiser step (null = dagger.batch_chunks).
           burn_in:
@@ -592,11 +603,13 @@ properties:
           train_steps:
             type: [integer, "null"]
             minimum: 1
+            maximum: 1000000
             default: null
             description: This family's optimiser steps per iteration (null = dagger.train_steps).
           batch_chunks:
             type: [integer, "null"]
             minimum: 1
+            maximum: 4096
             default: null
             description: This family's chunks per optimiser step (null = dagger.batch_chunks).
           burn_in:
@@ -655,6 +668,7 @@ properties:
       episodes:
         type: integer
         minimum: 1
+        maximum: 100000
         default: 300
         description: >-
           Episodes per model and condition; layout seeds 1..episodes, shared by every model and
@@ -662,6 +676,7 @@ properties:
       shards:
         type: integer
         minimum: 1
+        maximum: 10000
         default: 1
         description: Jobs per (model, condition); the episodes are split evenly between them.
       conditions:
@@ -687,6 +702,7 @@ properties:
       max_steps:
         type: integer
         minimum: 1
+        maximum: 100000
         default: 600
         description: Episode limit (600 steps = 12 s); success = goal reached within it.
       collision_merge_steps:
@@ -697,6 +713,7 @@ properties:
       bootstrap_samples:
         type: integer
         minimum: 100
+        maximum: 1000000
         default: 2000
         description: Resamples of episodes for the bootstrap intervals of the means.
       confidence:
@@ -773,6 +790,7 @@ properties:
       bootstrap_samples:
         type: integer
         minimum: 0
+        maximum: 1000000
         default: 200
         description: Episode resamples for the intervals of |BF|, |BL+BR| and the cosine (0 = none).
       confidence:
