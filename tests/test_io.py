@@ -177,3 +177,42 @@ def test_a_broken_binary_input_names_itself_and_the_rule_that_rebuilds_it(tmp_pa
     with pytest.raises(InputError, match=r"weights\.npz: not a readable weights archive \(npz\)"):
         io.read_weights(weights)
     assert "no provenance sidecar names the rule that made it" in io.rebuild_hint(weights)
+
+
+@pytest.mark.parametrize("suffix", ["pdf", "png", "mp4", "gif"])
+def test_a_figure_or_film_on_a_full_disk_is_the_same_one_line(full_disk, suffix):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from flynn.analysis.figures import save_figure
+    from flynn.env.video import write_video
+
+    rng = np.random.default_rng(0)
+    target = full_disk / f"out.{suffix}"
+    with pytest.raises(OutputError) as error:
+        if suffix in ("pdf", "png"):
+            figure, axes = plt.subplots(figsize=(8, 8))
+            axes.imshow(rng.random((400, 400)))
+            save_figure(figure, target)
+        else:
+            frames = [rng.integers(0, 255, (240, 320, 3), dtype=np.uint8) for _ in range(8)]
+            write_video(target, frames, 10)
+    assert str(error.value).startswith(f"{target}: not written, no space left on device (")
+    assert list(full_disk.iterdir()) == []
+
+
+def test_an_error_raised_while_handling_a_full_disk_is_the_full_disk(tmp_path):
+    import zlib
+
+    target = tmp_path / "figure.pdf"
+    full = r"figure\.pdf: not written, no space left on device"
+    with pytest.raises(OutputError, match=full), io.atomic_path(target):
+        try:
+            raise OSError(28, "No space left on device")
+        except OSError:
+            # What matplotlib's PDF writer raises as it closes the stream cut off.
+            raise zlib.error("Error -2 while flushing: inconsistent stream state") from None
+    assert list(tmp_path.iterdir()) == []
+    assert not io.is_no_space(ValueError("unrelated"))

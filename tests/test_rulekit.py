@@ -152,3 +152,38 @@ def test_a_bug_in_a_script_exits_1_with_its_traceback_once(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("Traceback") == 1 and "KeyError: 'no such column'" in err
     assert "KeyError: 'no such column'" in (tmp_path / "logs" / "demo.log").read_text()
+
+
+def test_the_temp_file_of_a_killed_write_goes_with_the_next_run_of_its_job(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    output = tmp_path / "checkpoint.pt"
+    # A writer killed (SIGKILL) inside atomic_path: its temp file stays beside the output.
+    writer = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from flynn.io import atomic_path\n"
+            "with atomic_path(sys.argv[1]) as temp:\n"
+            "    temp.write_bytes(b'x' * 1000); print('writing', flush=True); time.sleep(60)\n",
+            str(output),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert writer.stdout.readline().strip() == "writing"
+    writer.send_signal(signal.SIGKILL)
+    writer.wait(timeout=30)
+    (left,) = list(tmp_path.glob(".tmp-checkpoint.pt.*"))
+    other = tmp_path / ".tmp-other.pt.abc"  # another output's: not this job's to remove
+    other.write_text("")
+
+    def body(job):
+        output.write_text("ok")
+
+    run_rule(None, body, job=_job(tmp_path, [output]), exit_on_error=False)
+    assert not left.exists() and other.exists()
+    log = (tmp_path / "logs" / "demo.log").read_text()
+    assert f"removed {left}, left by a killed write of checkpoint.pt" in log

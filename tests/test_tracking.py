@@ -525,3 +525,23 @@ def test_on_a_server_only_a_dead_process_on_this_host_makes_a_run_stale():
     untagged = SimpleNamespace(info=SimpleNamespace(run_id="r"), data=SimpleNamespace(tags={}))
     assert tracking._is_stale(untagged, sqlite, None)  # an older flynn's, under the lock
     assert not tracking._is_stale(untagged, server, None)
+
+
+def test_a_tracking_store_outside_the_results_folder_is_named_once(tmp_path):
+    from flynn import config as flynn_config
+    from flynn.runplan import tracking_notice
+
+    from .conftest import REPO
+
+    config = flynn_config.load(REPO / "config.yaml")
+    assert tracking_notice(config, "results", tmp_path) is None  # results/mlflow.db
+    inside = {**config, "tracking": {**config["tracking"], "uri": "sqlite:///results/x.db"}}
+    assert tracking_notice(inside, "results", tmp_path) is None
+    for uri in ("sqlite:////var/tmp/mlflow.db", "http://mlflow.example:5000"):
+        elsewhere = {**config, "tracking": {**config["tracking"], "uri": uri}}
+        assert tracking_notice(elsewhere, "results", tmp_path) == (
+            f"tracking: MLflow runs go to {uri}, outside results/ (config key tracking.uri); "
+            "results/ then holds every file of the run but those runs"
+        )
+    off = {**config, "tracking": {**config["tracking"], "enabled": False}}
+    assert tracking_notice(off, "results", tmp_path) is None

@@ -48,11 +48,19 @@ _NO_SPACE_ERRNOS = {errno.ENOSPC, errno.EDQUOT}
 _NO_SPACE_TEXT = re.compile(r"no space left on device|\d+ requested and \d+ written", re.I)
 
 
-def is_no_space(error: BaseException) -> bool:
-    """Whether ``error`` is a write that failed for want of disk space."""
-    return isinstance(error, OSError) and (
-        error.errno in _NO_SPACE_ERRNOS or bool(_NO_SPACE_TEXT.search(str(error)))
-    )
+def is_no_space(error: BaseException | None) -> bool:
+    """Whether ``error`` is a write that failed for want of disk space, or an error raised
+    while handling one (matplotlib's PDF writer, say, fails again in zlib as it closes the
+    stream the full disk cut off)."""
+    seen = 0
+    while error is not None and seen < 16:
+        if isinstance(error, OSError) and (
+            error.errno in _NO_SPACE_ERRNOS or bool(_NO_SPACE_TEXT.search(str(error)))
+        ):
+            return True
+        error = error.__cause__ or error.__context__
+        seen += 1
+    return False
 
 
 def human_bytes(count: float) -> str:
@@ -92,12 +100,24 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
         yield temp
         os.chmod(temp, 0o666 & ~_UMASK)
         os.replace(temp, target)
-    except OSError as error:
-        if is_no_space(error):
+    except Exception as error:
+        if is_no_space(error) and not isinstance(error, OutputError):
             raise no_space_error(target) from error
         raise
     finally:
         temp.unlink(missing_ok=True)
+
+
+def leftover_temps(target: str | Path) -> list[Path]:
+    """The temp files a killed write of ``target`` left beside it (:func:`atomic_path`'s
+    ``.tmp-<name>.*``, and what a writer staged from one)."""
+    target = Path(target)
+    return sorted(target.parent.glob(f".tmp-{glob_escape(target.name)}.*"))
+
+
+def glob_escape(name: str) -> str:
+    """``name`` with the characters glob reads as patterns taken literally."""
+    return "".join(f"[{c}]" if c in "*?[" else c for c in name)
 
 
 def write_bytes(target: str | Path, data: bytes) -> None:

@@ -83,6 +83,24 @@ def tracking_resources(config: Mapping[str, Any], results: str) -> dict[str, str
     }
 
 
+def tracking_notice(config: Mapping[str, Any], results: str, repo: Path) -> str | None:
+    """The line a run says when its MLflow runs go outside its results folder (a server, or a
+    store file elsewhere, from ``tracking.uri``): that folder is then not all the run wrote."""
+    uri = tracking_resources(config, results)["tracking_uri"]
+    if not uri:
+        return None
+    if uri.startswith("sqlite:///"):
+        store = Path(uri.removeprefix("sqlite:///"))
+        store = store if store.is_absolute() else repo / store
+        inside = (repo / results).resolve()
+        if store.resolve().is_relative_to(inside):
+            return None
+    return (
+        f"tracking: MLflow runs go to {uri}, outside {results}/ (config key tracking.uri); "
+        f"{results}/ then holds every file of the run but those runs"
+    )
+
+
 @dataclass
 class RunPlan:
     """The run of ``config``, its files under ``results`` (this run's folder).

@@ -27,7 +27,7 @@ from typing import Any
 from flynn import numerics, provenance, tracking
 from flynn.config import config_sha256
 from flynn.errors import FlynnError, OutputError
-from flynn.io import is_no_space, no_space_error, write_json
+from flynn.io import is_no_space, leftover_temps, no_space_error, write_json
 from flynn.jobrun import allocator
 from flynn.jobs import RECORD_READS_VARIABLE, RecordingConfig, leaf_keys
 
@@ -205,6 +205,12 @@ def run_rule(
     mode = job.config.get("reproducibility") if job.config else None
     allocator.keep_freed_memory()
     provenance.remove_stale_sidecars(job.output_paths)
+    # A job killed inside a write (kill -9, the OOM killer) left its temp file: only this
+    # job writes it, so the next run of the job removes it.
+    for output in job.output_paths:
+        for leftover in leftover_temps(output):
+            leftover.unlink(missing_ok=True)
+            job.logger.info("removed %s, left by a killed write of %s", leftover, output.name)
     started = time.monotonic()
     job.logger.info("rule %s %s started", job.rule, dict(job.wildcards) or "")
     try:
