@@ -335,3 +335,17 @@ def test_the_branch_of_the_real_workflow(tmp_path):
     assert "results/models/flynn/seed1/iter2/validation.json" in outputs
     assert "results/eval/flynn/seed1/blind/shard0.states.npy" in outputs
     assert not {p for p in outputs if p.startswith(("results/analysis", "results/connectome"))}
+
+
+def test_a_named_runs_branch_is_what_its_own_table_is_made_from():
+    from flynn.rerun import PlannedJob, branch_jobs, run_table
+
+    table = "results/runs/seeds/table1.tex"
+    checkpoint = "results/runs/seeds/models/flynn/seed1/iter1/checkpoint.pt"
+    jobs = [
+        PlannedJob("train_dagger", {"model": "flynn", "training_seed": "1"}, (), (checkpoint,)),
+        PlannedJob("make_table1", {}, (checkpoint,), (table, "results/runs/seeds/table1.csv")),
+    ]
+    assert run_table(jobs) == table
+    assert branch_jobs(jobs, "flynn") == {0: 0}
+    assert run_table(jobs[:1]) == "results/table1.tex"

@@ -2,8 +2,9 @@
 interruption, and prove the result with an audit of Table 1's lineage.
 
 A branch is the part of Table 1's lineage that is a model's own: the jobs with the model's
-wildcard that results/table1.tex is made from (its DAgger collections and trainings, its
-evaluations and their merges), of all its training runs or of one (``--training-seed K``).
+wildcard that the run's Table 1 (``results/table1.tex``, or a named run's under
+``results/runs/``) is made from (its DAgger collections and trainings, its evaluations and
+their merges), of all its training runs or of one (``--training-seed K``).
 It is read from the workflow itself: Snakemake's dry run (``--dry-run --forceall``), with the
 user's Snakefile, folder and configuration, plans every job of the DAG, and this module takes
 each planned job's rule, wildcards, inputs and outputs from Snakemake's structured log records
@@ -201,6 +202,16 @@ def model_runs(jobs: Sequence[PlannedJob], model: str) -> list[int]:
     )
 
 
+def run_table(jobs: Sequence[PlannedJob]) -> str:
+    """The Table 1 the planned DAG makes: ``results/table1.tex``, or a named run's
+    ``results/runs/<run>/table1.tex`` (flynn.variants)."""
+    for job in jobs:
+        for output in job.outputs:
+            if job.rule == "make_table1" and Path(output).name == Path(TABLE).name:
+                return output
+    return TABLE
+
+
 def branch_jobs(
     jobs: Sequence[PlannedJob], model: str, training_seed: int | None = None
 ) -> dict[int, int]:
@@ -214,7 +225,7 @@ def branch_jobs(
             training_seed is None or job.wildcards.get("training_seed") == str(training_seed)
         )
 
-    members = {k for k in _lineage(jobs, TABLE) if own(jobs[k])}
+    members = {k for k in _lineage(jobs, run_table(jobs)) if own(jobs[k])}
     producers = _producers(jobs)
     before = {
         k: {producers[p] for p in jobs[k].inputs if producers.get(p) in members} for k in members
@@ -387,12 +398,13 @@ def rerun(
             f"{left[0].path}); run flynn rerun {name} again to go on"
         )
         return 1
-    report = audit(TABLE, root)
+    table = run_table(jobs)
+    report = audit(table, root)
     if not report.ok:
-        log(f"rerun {name}: {TABLE} does not audit clean: {describe_break(report)}")
+        log(f"rerun {name}: {table} does not audit clean: {describe_break(report)}")
         return 1
     marker.unlink()
-    log(f"rerun {name}: branch remade and {TABLE} audits clean ({len(report.order)} files)")
+    log(f"rerun {name}: branch remade and {table} audits clean ({len(report.order)} files)")
     return 0
 
 
