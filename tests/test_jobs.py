@@ -250,8 +250,9 @@ def test_a_null_familys_seed_and_draws_reach_its_draws_and_the_comparison_only()
 
 def test_the_spread_preset_trains_run_0_as_the_default_run_does():
     # config/spread.yaml: FLYNN and EfficientNet three times; run 0's jobs are the default's
-    # but for the preset's name, which every job records.
-    spread = _jobs({**_resolved("config/spread.yaml"), "preset": "default"})
+    # but for the labels preset and run (every job records them; a named run's reuse check
+    # leaves them out, so it reads run 0 from the default run).
+    spread = _jobs({**_resolved("config/spread.yaml"), "preset": "default", "run": ""})
     default = _jobs(_resolved())
     for rule in (*MODEL_RULES, "evaluate_policy"):
         for model in ("flynn", "efficientnet"):
