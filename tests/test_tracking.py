@@ -266,7 +266,7 @@ def test_one_writer_logs_each_evaluation_job_as_the_job_would_have_once(tmp_path
     assert tracking.log_finished_jobs(off, _finished(outputs), logging.getLogger()) == []
 
 
-def test_a_store_that_fails_is_tried_once_for_all_the_runs_one_writer_logs(tmp_path):
+def test_a_store_that_fails_twice_in_a_row_is_not_tried_for_the_other_runs(tmp_path):
     outputs = [_evaluation_job(tmp_path, k, True) for k in range(3)]
     (tmp_path / "not-a-folder").write_text("")  # the store's folder cannot be made
     target = tracking.TrackingTarget(f"sqlite:///{tmp_path / 'not-a-folder/mlflow.db'}", "flynn")
@@ -282,8 +282,8 @@ def test_a_store_that_fails_is_tried_once_for_all_the_runs_one_writer_logs(tmp_p
     assert [e["failures"] for e in entries] == [1, 1, 1]
     assert len({e["error"] for e in entries}) == 1
     warnings = [r.getMessage() for r in records]
-    assert sum("not recorded in" in w for w in warnings) == 1, warnings
-    assert "tracking: the 2 other run(s) of this job not tried after that failure" in warnings
+    assert sum("not recorded in" in w for w in warnings) == 2, warnings
+    assert "tracking: the 1 other run(s) of this job not tried after those failures" in warnings
     assert all("\n" not in w for w in warnings)
 
 
@@ -517,6 +517,8 @@ def test_on_a_server_only_a_dead_process_on_this_host_makes_a_run_stale():
     here = socket.gethostname()
     assert not tracking._is_stale(run(here, os.getpid()), server, None)  # alive
     assert not tracking._is_stale(run("another-host", 2**22 + 1), server, None)
+    # Another node's run, where the user says no job runs anywhere (close-stale --every-host).
+    assert tracking._is_stale(run("another-host", 2**22 + 1), server, None, every_host=True)
     assert tracking._is_stale(run(here, 2**22 + 1), server, None)  # beyond pid_max: gone
     sqlite = tracking.TrackingTarget("sqlite:///x.db", "flynn")
     # The SQLite store's lock does not make a live writer's run stale, only a dead one's.

@@ -155,19 +155,28 @@ def test_a_named_runs_jobs_carry_its_name_and_the_default_runs_none():
 
 def test_a_folder_holds_one_presets_files_and_a_run_of_another_is_refused(tmp_path):
     results = tmp_path / "results"
-    variants.check_folder(results, {"preset": "spread"})  # no stamp yet: any preset
-    variants.stamp_folder(results, {"preset": "tiny", "run": ""}, ["config/tiny.yaml"])
-    variants.check_folder(results, {"preset": "tiny"})
+    tiny, spread = str(REPO / "config/tiny.yaml"), str(REPO / "config/spread.yaml")
+    variants.check_folder(results, {"preset": "spread"}, [spread])  # no stamp yet: any preset
+    variants.stamp_folder(results, {"preset": "tiny", "run": ""}, [tiny])
+    variants.check_folder(results, {"preset": "tiny"}, [tiny])
+    # An overlay that names no preset (a user's changed keys) is the same preset.
+    keys = tmp_path / "mine.yaml"
+    keys.write_text("seed: 3\n")
+    variants.check_folder(results, {"preset": "tiny"}, [tiny, str(keys)])
     with pytest.raises(FlynnError) as refused:
-        variants.check_folder(results, {"preset": "spread"})
+        variants.check_folder(results, {"preset": "spread"}, [spread])
     text = str(refused.value)
     assert text.startswith(
-        f"{results}: holds the files of preset 'tiny' (config/tiny.yaml; "
-        f"{results / 'provenance/run.json'}), not of this run's preset 'spread': give this run "
-        "a folder of its own (--config run=NAME writes under results/runs/NAME"
+        f"{results}: holds the files of preset tiny ({tiny}; "
+        f"{results / 'provenance/run.json'}), not of this run's preset spread: give "
+        "this run a folder of its own (--config run=NAME writes under results/runs/NAME"
     )
     assert "\n" not in text
-    assert variants.folder_configfiles(results) == ["config/tiny.yaml"]
+    # The tiny preset's spread and the default's spread are two configurations too.
+    variants.stamp_folder(results, {"preset": "spread", "run": "spread"}, [tiny, spread])
+    with pytest.raises(FlynnError, match="preset tiny \\+ spread"):
+        variants.check_folder(results, {"preset": "spread"}, [spread])
+    assert variants.folder_configfiles(results) == [tiny, spread]
 
 
 def test_the_rebuild_hint_carries_the_runs_own_configfile_options(tmp_path):
@@ -180,10 +189,15 @@ def test_the_rebuild_hint_carries_the_runs_own_configfile_options(tmp_path):
     (results / "models/flynn/seed0/iter2/checkpoint.pt.prov.json").write_text(
         '{"rule": "train_dagger"}'
     )
-    variants.stamp_folder(results, {"preset": "tiny"}, ["config/tiny.yaml", "/home/me/more.yaml"])
+    variants.stamp_folder(
+        results,
+        {"preset": "tiny"},
+        ["config/tiny.yaml", "/home/me/more.yaml"],
+        {"run": "mine", "seed": 3},
+    )
     assert io.rebuild_hint(checkpoint) == (
         f"rule train_dagger made it; rebuild it with: snakemake --cores 2 --force {checkpoint} "
-        "--configfile config/tiny.yaml /home/me/more.yaml"
+        "--configfile config/tiny.yaml /home/me/more.yaml --config run=mine seed=3"
     )
     variants.stamp_folder(results, {"preset": "default"}, [])
     assert io.rebuild_hint(checkpoint).endswith(f"--force {checkpoint}")

@@ -686,7 +686,7 @@ def cmd_tracking_close_stale(args: argparse.Namespace) -> int:
 
     target = tracking.TrackingTarget(args.uri, tracking.EXPERIMENT_PREFIX)
     try:
-        closed = tracking.close_stale(target)
+        closed = tracking.close_stale(target, every_host=args.every_host)
     except FlynnError:
         raise
     except Exception as error:  # MLflow's, SQLAlchemy's or the HTTP client's: one line
@@ -713,6 +713,12 @@ def _add_tracking_commands(commands: Commands) -> None:
         "--uri",
         default="sqlite:///results/mlflow.db",
         help="the MLflow store (default: the embedded store of the run in ./results)",
+    )
+    sub.add_argument(
+        "--every-host",
+        action="store_true",
+        help="also close the RUNNING runs other hosts started (a store shared by cluster "
+        "nodes; only when no job runs anywhere)",
     )
     sub.set_defaults(run=cmd_tracking_close_stale)
 

@@ -137,29 +137,39 @@ def rebuild_hint(path: str | Path) -> str:
     except (OSError, ValueError):
         rule = None
     made = f"rule {rule} made it" if rule else "no provenance sidecar names the rule that made it"
-    configfiles = _run_configfiles(Path(path))
-    if configfiles is None:
+    options = _run_options(Path(path))
+    if options is None:
         return (
             f"{made}; rebuild it with: snakemake --cores 2 --force {path} "
             "(with the run's --configfile options)"
         )
-    options = f" --configfile {' '.join(configfiles)}" if configfiles else ""
     return f"{made}; rebuild it with: snakemake --cores 2 --force {path}{options}"
 
 
-def _run_configfiles(path: Path) -> list[str] | None:
-    """The ``--configfile`` options of the run whose folder holds ``path``, as the folder's
-    stamp recorded them when the run started (flynn.variants); None where no folder above
-    ``path`` has one."""
+def _run_options(path: Path) -> str | None:
+    """The ``--configfile`` and ``--config`` options of the run whose folder holds ``path``,
+    as the folder's stamp recorded them when the run started (flynn.variants), as they are
+    typed; None where no folder above ``path`` has a readable stamp."""
     from flynn.variants import FOLDER_STAMP  # flynn.variants imports this module
 
     for folder in path.parents:
         stamp = folder / FOLDER_STAMP
-        if stamp.is_file():
-            try:
-                return [str(p) for p in json.loads(stamp.read_text()).get("configfiles") or []]
-            except (OSError, ValueError):
-                return None
+        if not stamp.is_file():
+            continue
+        try:
+            record = json.loads(stamp.read_text())
+        except (OSError, ValueError):
+            return None
+        options = ""
+        if record.get("configfiles"):
+            options += " --configfile " + " ".join(map(str, record["configfiles"]))
+        values = record.get("config") or {}
+        if values:
+            options += " --config " + " ".join(
+                f"{key}={value if isinstance(value, str) else json.dumps(value)}"
+                for key, value in values.items()
+            )
+        return options
     return None
 
 

@@ -378,6 +378,9 @@ def rerun(
             f"(dagger.training_seeds: {configured})"
         )
     marker_name = model if training_seed is None else f"{model}.seed{training_seed}"
+    table = run_table(jobs)
+    if table != TABLE:  # a named run's rerun of the model is not the default run's
+        marker_name = f"{Path(table).parent.name}.{marker_name}"
     marker = root / MARKERS / f"{marker_name}.started"
     if marker.is_file():
         log(f"rerun {name}: going on with the rerun begun at {time.ctime(marker.stat().st_mtime)}")
@@ -398,7 +401,6 @@ def rerun(
             f"{left[0].path}); run flynn rerun {name} again to go on"
         )
         return 1
-    table = run_table(jobs)
     report = audit(table, root)
     if not report.ok:
         log(f"rerun {name}: {table} does not audit clean: {describe_break(report)}")

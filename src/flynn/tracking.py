@@ -209,7 +209,7 @@ def _process_alive(pid: int) -> bool:
     return True
 
 
-def _is_stale(run: Any, target: TrackingTarget, keep: str | None) -> bool:
+def _is_stale(run: Any, target: TrackingTarget, keep: str | None, every_host: bool = False) -> bool:
     """Whether ``run`` (RUNNING) was left by a killed job: one started on this host by a
     process that no longer exists, on any store. A writer between two tries of a failing write
     has let the SQLite store's lock go with its run still RUNNING, so the lock alone cannot
@@ -221,10 +221,16 @@ def _is_stale(run: Any, target: TrackingTarget, keep: str | None) -> bool:
     pid = tags.get("flynn.pid", "")
     if "flynn.host" not in tags or not pid.isdigit():
         return target.sqlite_file() is not None
-    return tags["flynn.host"] == socket.gethostname() and not _process_alive(int(pid))
+    if tags["flynn.host"] != socket.gethostname():
+        # Another node's process cannot be asked from here: only a user who knows that no
+        # job runs anywhere says so (flynn tracking close-stale --every-host).
+        return every_host
+    return not _process_alive(int(pid))
 
 
-def close_stale_runs(client: Any, target: TrackingTarget, keep: str | None = None) -> int:
+def close_stale_runs(
+    client: Any, target: TrackingTarget, keep: str | None = None, every_host: bool = False
+) -> int:
     """Close the runs of flynn's experiments left RUNNING by killed jobs as FAILED, tagged
     ``flynn.closed_stale``; how many. For the SQLite store, call it holding the store's lock."""
     from mlflow.entities import RunStatus
@@ -239,7 +245,7 @@ def close_stale_runs(client: Any, target: TrackingTarget, keep: str | None = Non
     running = client.search_runs(experiments, filter_string="attributes.status = 'RUNNING'")
     closed = 0
     for run in running:
-        if _is_stale(run, target, keep):
+        if _is_stale(run, target, keep, every_host):
             client.set_tag(run.info.run_id, STALE_TAG, "left RUNNING by a killed job")
             client.set_terminated(run.info.run_id, RunStatus.to_string(RunStatus.FAILED))
             closed += 1
@@ -329,9 +335,10 @@ def _mark_failed(target: TrackingTarget, run_id: str) -> None:
             )
 
 
-def close_stale(target: TrackingTarget) -> int:
+def close_stale(target: TrackingTarget, every_host: bool = False) -> int:
     """:func:`close_stale_runs` on ``target``'s store, holding its lock (``flynn tracking
-    close-stale``); a store that does not exist yet holds none."""
+    close-stale``); a store that does not exist yet holds none. ``every_host``: the RUNNING
+    runs of other hosts too (a shared store, no job running anywhere)."""
     database = target.sqlite_file()
     if database is not None and not database.exists():
         return 0
@@ -339,7 +346,9 @@ def close_stale(target: TrackingTarget) -> int:
     from mlflow.tracking import MlflowClient
 
     with _store_lock(target):
-        return close_stale_runs(MlflowClient(tracking_uri=target.uri), target)
+        return close_stale_runs(
+            MlflowClient(tracking_uri=target.uri), target, every_host=every_host
+        )
 
 
 def flush(
@@ -464,6 +473,7 @@ def log_finished_jobs(
         written = {}
     entries = []
     failed: TrackingOutcome | None = None
+    failures_in_a_row = skipped = 0
     for job in jobs:
         record = job.record
         identity = {"rule": record["rule"], "wildcards": job.wildcards}
@@ -472,9 +482,10 @@ def log_finished_jobs(
             entries.append({**identity, **TrackingOutcome(known, 0).record(target)})
             continue
         if failed is not None:
-            # The store failed every try of the last write (a full disk, a server down): the
-            # others would fail alike, each after its retries; they are counted, not tried.
+            # The store failed every try of the last two writes (a full disk, a server down):
+            # the others would fail alike, each after its retries; they are counted, not tried.
             entries.append({**identity, **failed.record(target)})
+            skipped += 1
             continue
         recorder = RunRecorder()
         recorder.log_params((record.get("params") or {}).get("config") or {})
@@ -484,11 +495,12 @@ def log_finished_jobs(
         recorder.log_metrics(job.metrics)
         outcome = flush(target, run_name(record["rule"], identity["wildcards"]), recorder, log)
         entries.append({**identity, **outcome.record(target)})
-        if outcome.failures:
+        # One failure may be the run's own; two in a row, after every retry, are the store.
+        failures_in_a_row = failures_in_a_row + 1 if outcome.failures else 0
+        if failures_in_a_row == 2:
             failed = TrackingOutcome(None, 1, outcome.error)
-    skipped = sum(1 for entry in entries if entry.get("failures")) - (failed is not None)
-    if skipped > 0:
+    if skipped:
         log.warning(
-            "tracking: the %d other run(s) of this job not tried after that failure", skipped
+            "tracking: the %d other run(s) of this job not tried after those failures", skipped
         )
     return entries

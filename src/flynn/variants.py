@@ -82,10 +82,33 @@ def folder_stamp(results: str | Path) -> Path:
     return Path(results) / FOLDER_STAMP
 
 
-def check_folder(results: str | Path, config: Mapping[str, Any]) -> None:
-    """Refuse, in one line naming both, a run whose preset is not the one the files in
-    ``results`` were made by: two presets in one folder would mix their files in its Table 1,
-    figures, manifest and crate. A folder without a stamp takes any preset."""
+def preset_chain(config: Mapping[str, Any], configfiles: Iterable[str | Path] = ()) -> list[str]:
+    """The presets a run's configuration is made of, in order: the base's, each overlay's that
+    names one, and the final one where ``--config`` set it. Overlays that name no preset (a
+    user's changed keys) add nothing: within one preset a changed key reruns what reads it."""
+    from flynn.config import find_repo_root, load_yaml
+
+    chain = []
+    for path in [find_repo_root() / "config.yaml", *configfiles]:
+        try:
+            named = (load_yaml(path) or {}).get("preset")
+        except (FlynnError, OSError, AttributeError):
+            named = None
+        if named:
+            chain.append(str(named))
+    if not chain or chain[-1] != config["preset"]:
+        chain.append(str(config["preset"]))
+    return chain
+
+
+def check_folder(
+    results: str | Path, config: Mapping[str, Any], configfiles: Iterable[str | Path] = ()
+) -> None:
+    """Refuse, in one line naming both, a run whose presets (:func:`preset_chain`) are not
+    those the files in ``results`` were made by: two presets in one folder (the tiny preset
+    and then the default; ``tiny.yaml spread.yaml`` and then ``spread.yaml`` alone) would mix
+    their files in its Table 1, figures, manifest and crate. A folder without a stamp takes
+    any preset; the check runs before the DAG is built, dry runs included."""
     stamp = folder_stamp(results)
     if not stamp.is_file():
         return
@@ -95,28 +118,37 @@ def check_folder(results: str | Path, config: Mapping[str, Any]) -> None:
         raise FlynnError(
             f"{stamp}: unreadable ({error}); delete it if {results} is empty"
         ) from None
-    if made_by.get("preset") == config["preset"]:
+    this = preset_chain(config, configfiles)
+    folder = made_by.get("presets") or [made_by.get("preset")]
+    if folder == this:
         return
     given = " ".join(made_by.get("configfiles") or []) or "no --configfile"
     raise FlynnError(
-        f"{results}: holds the files of preset {made_by.get('preset')!r} ({given}; {stamp}), "
-        f"not of this run's preset {config['preset']!r}: give this run a folder of its own "
-        f"(--config run=NAME writes under {DEFAULT_RESULTS}/{RUNS_FOLDER}/NAME, reading the "
-        "files it shares with the default run), or empty the folder first"
+        f"{results}: holds the files of preset {' + '.join(map(str, folder))} ({given}; "
+        f"{stamp}), not of this run's preset {' + '.join(this)}: give this run a folder of "
+        f"its own (--config run=NAME writes under {DEFAULT_RESULTS}/{RUNS_FOLDER}/NAME, reading "
+        "the files it shares with the default run), or empty the folder first"
     )
 
 
 def stamp_folder(
-    results: str | Path, config: Mapping[str, Any], configfiles: Iterable[str | Path]
+    results: str | Path,
+    config: Mapping[str, Any],
+    configfiles: Iterable[str | Path],
+    overrides: Mapping[str, Any] | None = None,
 ) -> None:
-    """Record in ``results`` the preset of the run starting there, and the ``--configfile``
-    options that gave it (the rebuild commands the jobs print repeat them)."""
+    """Record in ``results`` the presets of the run starting there, and the ``--configfile``
+    options and ``--config`` values that gave it (the rebuild commands the jobs print repeat
+    them)."""
+    configfiles = [str(path) for path in configfiles]
     write_json(
         folder_stamp(results),
         {
             "preset": config["preset"],
+            "presets": preset_chain(config, configfiles),
             "run": config.get("run") or "",
-            "configfiles": [str(path) for path in configfiles],
+            "configfiles": configfiles,
+            "config": dict(overrides or {}),
         },
     )
 

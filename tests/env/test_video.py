@@ -51,3 +51,9 @@ def test_a_film_cut_off_reads_back_fewer_frames(tmp_path):
     out.write_bytes(out.read_bytes()[:40])
     assert video.frames_readable(out) < len(FRAMES)
     assert video.frames_readable(tmp_path / "absent.mp4") == 0
+
+
+def test_a_gif_of_repeated_frames_is_whole_though_pillow_merges_them(tmp_path):
+    out = tmp_path / "still.gif"
+    video.write_video(out, [FRAMES[0]] * 5, 10)
+    assert 1 <= video.frames_readable(out) <= 5

@@ -44,7 +44,7 @@ RESULTS = PLAN.results
 # One folder, one preset: a run of another preset than the one the folder's files were made by
 # is refused here, in one line naming both (flynn.variants.check_folder).
 try:
-    flynn.variants.check_folder(RESULTS, config)
+    flynn.variants.check_folder(RESULTS, config, workflow.overwrite_configfiles)
 except flynn.errors.FlynnError as error:
     raise WorkflowError(str(error)) from None
 FIGURES = flynn.layout.figures(RESULTS)

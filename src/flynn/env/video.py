@@ -42,7 +42,10 @@ def write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
             )
         else:
             _write_mp4(temp, frames, fps)
-        _check_whole(temp, path, len(frames))
+        # Pillow merges identical consecutive frames into one of a longer duration: a whole
+        # GIF reads back with at most as many frames as were given, every one of them readable.
+        gif = path.suffix.lower() == ".gif"
+        _check_whole(temp, path, len(frames), at_most=gif)
 
 
 def _quiet_opencv() -> None:
@@ -79,12 +82,16 @@ def frames_readable(film: Path) -> int:
     with open(film, "rb") as stream:
         gif = stream.read(6) in (b"GIF87a", b"GIF89a")
     if gif:
-        from PIL import Image
+        from PIL import Image, ImageSequence
 
         try:
             with Image.open(film) as image:
-                return int(getattr(image, "n_frames", 1))
-        except (OSError, ValueError):
+                count = 0
+                for frame in ImageSequence.Iterator(image):
+                    frame.load()  # a cut-off file fails here, not at the header
+                    count += 1
+                return count
+        except (OSError, ValueError, EOFError):
             return 0
     _quiet_opencv()
     import cv2
@@ -102,14 +109,15 @@ def frames_readable(film: Path) -> int:
         capture.release()
 
 
-def _check_whole(written: Path, path: Path, expected: int) -> None:
+def _check_whole(written: Path, path: Path, expected: int, at_most: bool = False) -> None:
     """An OutputError naming ``path`` unless ``written`` reads back with ``expected`` frames
-    (the disk's free space in the message where it ran out)."""
+    (``at_most``: between one and ``expected``); the disk's free space in the message where it
+    ran out."""
     from flynn.errors import OutputError
     from flynn.io import no_space_error
 
     readable = frames_readable(written)
-    if readable == expected:
+    if readable == expected or (at_most and 0 < readable <= expected):
         return
     error = no_space_error(path)
     if "(0 B free" in str(error) or not written.is_file() or written.stat().st_size == 0:

@@ -265,12 +265,6 @@ def compare(
     compared = 0
     for path in dag_order(union):
         a, b = a_records.get(path), b_records.get(path)
-        changed = [
-            Difference(path, f"changed since its sidecar in {side}", record.get("rule"))
-            for side, run, record in (("A", run_a, a), ("B", run_b, b))
-            if record is not None and run.current_sha256(path) != record.get("output_sha256")
-        ]
-        found += changed
         if a is None or b is None:
             if not common_only:
                 found.append(
@@ -280,6 +274,12 @@ def compare(
                 )
             continue
         compared += 1
+        changed = [
+            Difference(path, f"changed since its sidecar in {side}", record.get("rule"))
+            for side, run, record in (("A", run_a, a), ("B", run_b, b))
+            if run.current_sha256(path) != record.get("output_sha256")
+        ]
+        found += changed
         if changed or run_a.current_sha256(path) == run_b.current_sha256(path):
             continue
         inputs_a, inputs_b = a.get("inputs") or {}, b.get("inputs") or {}

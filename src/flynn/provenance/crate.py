@@ -157,8 +157,9 @@ def read_sidecars(results: str | Path) -> dict[str, dict[str, Any]]:
                     f"sidecar of {name}, which {manifest} lists)"
                 )
             wanted.add(relative)
-        # The run is the manifest's DAG: files of another configuration that lie in the same
-        # folder are no part of it.
+        # The run is the manifest's DAG (and the manifest itself): files of another
+        # configuration that lie in the same folder are no part of it.
+        wanted.add(MANIFEST)
         records = {relative: record for relative, record in records.items() if relative in wanted}
     return records
 
