@@ -165,6 +165,20 @@ def test_a_block_of_one_part_of_a_run_record_shows_that_parts_time(tmp_path):
         "it), 155 jobs, 4,148 job-seconds (train_dagger 1,721; make_table1 4)."
     ) in default.expected
     assert "0 min 59 s of wall time" in controls.expected
+    named = {
+        **run,
+        "named_run": "nulls",
+        "default_run_commit": "cceb8de7b4d6",
+        "reuse": [
+            "run nulls: wiring fly: read from the default run",
+            "run nulls: wiring rewired/draw1: made in this run (not built by the default run)",
+        ],
+    }
+    (line,) = published.RENDERERS["run-time"]({"run": named}, tmp_path, REPO)
+    assert line.endswith(
+        "A named run (nulls): 1 of its 2 parts (a wiring, a training run's models or "
+        "evaluations) were read from the default run of commit cceb8de, the rest made in the run."
+    )
     doc.write_text(f"<!-- generated: process-tricks {source} -->\n<!-- end generated -->\n")
     with pytest.raises(
         InputError, match=r"run\.md: .*tricks\.json is not a record a process-tricks"

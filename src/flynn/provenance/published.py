@@ -380,10 +380,19 @@ def _run_time(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
 def _run_time_line(run: Mapping[str, Any]) -> str:
     per_rule = sorted(run["job_seconds_per_rule"].items(), key=lambda item: -item[1])
     largest = "; ".join(f"{rule} {seconds:,.0f}" for rule, seconds in per_rule[:5])
-    return (
+    line = (
         f"`{run['command']}`: {_duration(run['wall_s'])} of wall time ({run['wall_note']}), "
         f"{run['jobs']} jobs, {run['job_seconds']:,} job-seconds ({largest})."
     )
+    if run.get("named_run"):
+        reuse = run.get("reuse") or []
+        read = sum(1 for entry in reuse if entry.endswith(": read from the default run"))
+        line += (
+            f" A named run ({run['named_run']}): {read} of its {len(reuse)} parts (a wiring, a "
+            "training run's models or evaluations) were read from the default run of commit "
+            f"{run['default_run_commit'][:7]}, the rest made in the run."
+        )
+    return line
 
 
 # What one null draw runs: FLYNN's chain (the same model on another wiring), without the PCA
