@@ -50,7 +50,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # up here, not among the core utilities.
     # flynn.runplan is the workflow's view of a whole run (targets, reuse, the protocol's
     # deviations for Table 1's caption), beside the CLI.
-    ("cli", ("flynn.cli", "flynn.rerun", "flynn.protocol", "flynn.runplan")),
+    # flynn.overlays checks a Snakemake command line's overlays before Snakemake starts.
+    ("cli", ("flynn.cli", "flynn.rerun", "flynn.protocol", "flynn.runplan", "flynn.overlays")),
 )
 RANK = {name: rank for rank, (_, names) in enumerate(LAYERS) for name in names}
 

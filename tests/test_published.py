@@ -299,8 +299,7 @@ def test_the_nulls_table_shows_each_familys_row_from_the_published_csv(tmp_path)
     folder = _published_beside(tmp_path, "nulls.csv", [row])
     lines = published.RENDERERS["nulls-table"]({"files": ["nulls.csv"]}, folder, REPO)
     assert lines[-1] == (
-        "| rewired | Checkerboard, full vision | 50 % | 20 % (10 %-30 %) | +30 [+10, +45] "
-        "| 1 of 6 | 0.17 | 0.004 |"
+        "| rewired | checker | 50 % | 20 % (10 %-30 %) | +30 [+10, +45] | 1 of 6 | 0.17 | 0.004 |"
     )
     # A record that published no nulls.csv is not one a nulls table is made from.
     with pytest.raises(KeyError):
@@ -318,8 +317,8 @@ def test_the_spread_is_each_cells_lowest_and_highest_run(tmp_path):
     assert lines == [
         "| lowest-highest run's success | FLYNN |",
         "|---|---|",
-        "| Checkerboard, full vision | 40 %-60 % |",
-        "| Total blindness | 0 %-10 % |",
+        "| checker | 40 %-60 % |",
+        "| blind | 0 %-10 % |",
     ]
     # A Table 1 of one run per model has no spread to show.
     _published_beside(tmp_path, "table1.csv", [{**rows[0], "success_run_min": ""}])

@@ -174,9 +174,10 @@ def test_a_broken_checkpoint_is_one_line_and_the_shard_its_job_lost_is_rebuilt(t
         "(a torch archive with a state_dict) (RuntimeError: PytorchStreamReader failed reading "
         "zip archive: failed finding central directory"
     )
+    # The command as pasted: the run's own --configfile options, from the folder's stamp.
     end = (
         "); rule train_dagger made it; rebuild it with: snakemake --cores 2 --force "
-        "results/models/flynn/seed0/iter2/checkpoint.pt (with the run's --configfile options)"
+        f"results/models/flynn/seed0/iter2/checkpoint.pt --configfile {REPO / 'config/tiny.yaml'}"
     )
     (line,) = [line for line in done.stderr.splitlines() if line.startswith(start)]
     assert line.endswith(end)

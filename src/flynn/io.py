@@ -150,7 +150,7 @@ def _run_options(path: Path) -> str | None:
     """The ``--configfile`` and ``--config`` options of the run whose folder holds ``path``,
     as the folder's stamp recorded them when the run started (flynn.variants), as they are
     typed; None where no folder above ``path`` has a readable stamp."""
-    from flynn.variants import FOLDER_STAMP  # flynn.variants imports this module
+    from flynn.layout import FOLDER_STAMP
 
     for folder in path.parents:
         stamp = folder / FOLDER_STAMP

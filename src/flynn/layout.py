@@ -28,6 +28,8 @@ from flynn.io import CONNECTOME_FILES
 
 # The default run's folder, relative to the working directory (named runs: results/runs/<name>).
 RESULTS = "results"
+# Which configuration a results folder's files belong to (flynn.variants.check_folder).
+FOLDER_STAMP = "provenance/run.json"
 
 # The parts of a DAgger iteration's training job (train_dagger's outputs).
 ITERATION_FILES = ("checkpoint.pt", "train_log.parquet", "validation.json")

@@ -74,7 +74,7 @@ def results_folder(run: str) -> str:
 
 # Which configuration a results folder's files belong to: written when a run starts executing
 # in it, read before the next run's DAG is built.
-FOLDER_STAMP = "provenance/run.json"
+FOLDER_STAMP = layout.FOLDER_STAMP
 
 
 def folder_stamp(results: str | Path) -> Path:

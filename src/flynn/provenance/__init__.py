@@ -384,10 +384,14 @@ def changed_input_lines(results: str | Path, shown: int = 3) -> list[str]:
     """What a run's manifest (``results/provenance/manifest.json``) lists as made from inputs
     changed since their sidecars, as the lines said once at a run's end ([] when none, or
     when the run made no manifest)."""
+    from flynn.errors import FlynnError
+
     manifest = Path(results) / "provenance" / "manifest.json"
+    if not manifest.is_file():  # a run of other targets, or one that failed before it
+        return []
     try:
         changed = read_json(manifest).get("made_from_inputs_changed_since_sidecar") or []
-    except (OSError, ValueError):
+    except (OSError, ValueError, FlynnError):
         return []
     if not changed:
         return []

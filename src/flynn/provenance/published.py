@@ -472,14 +472,12 @@ def _nulls_table(record: Mapping[str, Any], folder: Path, repo: Path) -> list[st
     """FLYNN against each null family (the ``nulls.csv`` published beside the record): per
     family and condition FLYNN's success, the draws' mean and range, the difference with its
     interval, FLYNN's rank and the two tests."""
-    from flynn.analysis.table import PLAIN_CONDITION_LABELS
-
     rows = []
     for row in _published_csv(record, folder, "nulls.csv"):
         rows.append(
             [
                 row["family"],
-                PLAIN_CONDITION_LABELS.get(row["condition"], row["condition"]),
+                row["condition"],
                 _percent(row["flynn_success"]),
                 f"{_percent(row['null_mean'])} ({_percent(row['null_min'])}-"
                 f"{_percent(row['null_max'])})",
@@ -512,7 +510,6 @@ def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     """How far one model's training runs differ (the ``table1.csv`` of a run of several training
     runs per model): per condition and model the lowest and highest run's success."""
     from flynn import roster
-    from flynn.analysis.table import PLAIN_CONDITION_LABELS
 
     rows = [
         row
@@ -535,7 +532,7 @@ def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
                 if row is None
                 else f"{_percent(row['success_run_min'])}-{_percent(row['success_run_max'])}"
             )
-        body.append([PLAIN_CONDITION_LABELS.get(condition, condition), *cells])
+        body.append([condition, *cells])
     header = ["lowest-highest run's success", *(labels.get(m, m) for m in models)]
     return _table(header, body)
 
