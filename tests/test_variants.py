@@ -190,14 +190,11 @@ def test_the_rebuild_hint_carries_the_runs_own_configfile_options(tmp_path):
         '{"rule": "train_dagger"}'
     )
     variants.stamp_folder(
-        results,
-        {"preset": "tiny"},
-        ["config/tiny.yaml", "/home/me/more.yaml"],
-        {"run": "mine", "seed": 3},
+        results, {"preset": "tiny", "run": "mine"}, ["config/tiny.yaml", "/home/me/more.yaml"]
     )
     assert io.rebuild_hint(checkpoint) == (
         f"rule train_dagger made it; rebuild it with: snakemake --cores 2 --force {checkpoint} "
-        "--configfile config/tiny.yaml /home/me/more.yaml --config run=mine seed=3"
+        "--configfile config/tiny.yaml /home/me/more.yaml --config run=mine"
     )
     variants.stamp_folder(results, {"preset": "default"}, [])
     assert io.rebuild_hint(checkpoint).endswith(f"--force {checkpoint}")

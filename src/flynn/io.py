@@ -163,12 +163,8 @@ def _run_options(path: Path) -> str | None:
         options = ""
         if record.get("configfiles"):
             options += " --configfile " + " ".join(map(str, record["configfiles"]))
-        values = record.get("config") or {}
-        if values:
-            options += " --config " + " ".join(
-                f"{key}={value if isinstance(value, str) else json.dumps(value)}"
-                for key, value in values.items()
-            )
+        if record.get("run"):  # a named run, however it was named (an overlay or --config)
+            options += f" --config run={record['run']}"
         return options
     return None
 

@@ -132,14 +132,12 @@ def check_folder(
 
 
 def stamp_folder(
-    results: str | Path,
-    config: Mapping[str, Any],
-    configfiles: Iterable[str | Path],
-    overrides: Mapping[str, Any] | None = None,
+    results: str | Path, config: Mapping[str, Any], configfiles: Iterable[str | Path]
 ) -> None:
-    """Record in ``results`` the presets of the run starting there, and the ``--configfile``
-    options and ``--config`` values that gave it (the rebuild commands the jobs print repeat
-    them)."""
+    """Record in ``results`` the presets of the run starting there, its name and the
+    ``--configfile`` options that gave it (the rebuild commands the jobs print repeat them;
+    Snakemake's own record of ``--config`` values holds the overlays' keys too, so only the
+    run's name is kept of those)."""
     configfiles = [str(path) for path in configfiles]
     write_json(
         folder_stamp(results),
@@ -148,7 +146,6 @@ def stamp_folder(
             "presets": preset_chain(config, configfiles),
             "run": config.get("run") or "",
             "configfiles": configfiles,
-            "config": dict(overrides or {}),
         },
     )
 
