@@ -351,24 +351,31 @@ def _default_run(record: Mapping[str, Any], folder: Path, repo: Path) -> list[st
     record), then the run's wall time, jobs and job-seconds per rule."""
     import csv
 
-    from flynn import roster
-
     table = folder / record["table1_csv"]
     with open(table, newline="") as stream:
         rows = list(csv.DictReader(stream))
+    lines = _condition_by_model(
+        rows, "successes", lambda row: f"{row['successes']}/{row['episodes']}"
+    )
+    return [*lines, "", _run_time_line(record[record.get("part", "run")])]
+
+
+def _condition_by_model(
+    rows: list[dict[str, str]], corner: str, text: Callable[[dict[str, str]], str]
+) -> list[str]:
+    """Table 1's rows as a table of conditions (rows) by models (columns, by their labels),
+    each cell ``text(row)``, "-" where a model has no row."""
+    from flynn import roster
+
     labels = {model.name: model.label for model in roster.ROSTER}
     models = list(dict.fromkeys(row["model"] for row in rows))
     conditions = list(dict.fromkeys(row["condition"] for row in rows))
     cell = {(row["condition"], row["model"]): row for row in rows}
-    body = []
-    for condition in conditions:
-        cells = []
-        for model in models:
-            row = cell.get((condition, model))
-            cells.append("-" if row is None else f"{row['successes']}/{row['episodes']}")
-        body.append([condition, *cells])
-    lines = _table(["successes", *(labels.get(m, m) for m in models)], body)
-    return [*lines, "", _run_time_line(record[record.get("part", "run")])]
+    body = [
+        [condition, *("-" if (c := cell.get((condition, m))) is None else text(c) for m in models)]
+        for condition in conditions
+    ]
+    return _table([corner, *(labels.get(m, m) for m in models)], body)
 
 
 @renderer("run-time")
@@ -509,8 +516,6 @@ def _nulls_table(record: Mapping[str, Any], folder: Path, repo: Path) -> list[st
 def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     """How far one model's training runs differ (the ``table1.csv`` of a run of several training
     runs per model): per condition and model the lowest and highest run's success."""
-    from flynn import roster
-
     rows = [
         row
         for row in _published_csv(record, folder, record["table1_csv"])
@@ -518,23 +523,11 @@ def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     ]
     if not rows:
         raise KeyError("success_run_min")
-    labels = {model.name: model.label for model in roster.ROSTER}
-    models = list(dict.fromkeys(row["model"] for row in rows))
-    conditions = list(dict.fromkeys(row["condition"] for row in rows))
-    cell = {(row["condition"], row["model"]): row for row in rows}
-    body = []
-    for condition in conditions:
-        cells = []
-        for model in models:
-            row = cell.get((condition, model))
-            cells.append(
-                "-"
-                if row is None
-                else f"{_percent(row['success_run_min'])}-{_percent(row['success_run_max'])}"
-            )
-        body.append([condition, *cells])
-    header = ["lowest-highest run's success", *(labels.get(m, m) for m in models)]
-    return _table(header, body)
+    return _condition_by_model(
+        rows,
+        "lowest-highest run's success",
+        lambda row: f"{_percent(row['success_run_min'])}-{_percent(row['success_run_max'])}",
+    )
 
 
 # A rule whose longest job is shorter than this is summed with the other light rules.
