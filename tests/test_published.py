@@ -306,20 +306,41 @@ def test_the_nulls_table_shows_each_familys_row_from_the_published_csv(tmp_path)
         published.RENDERERS["nulls-table"]({"files": ["table1.csv"]}, folder, REPO)
 
 
-def test_the_spread_is_each_cells_lowest_and_highest_run(tmp_path):
+def test_the_spread_is_each_cells_mean_lowest_and_highest_run_and_where_models_overlap(
+    tmp_path,
+):
+    def row(condition, model, low, mean, high):
+        return {
+            "condition": condition,
+            "model": model,
+            "success_rate": mean,
+            "success_run_min": low,
+            "success_run_max": high,
+        }
+
     rows = [
-        {"condition": "checker", "model": "flynn", "success_run_min": 0.4, "success_run_max": 0.6},
-        {"condition": "blind", "model": "flynn", "success_run_min": 0.0, "success_run_max": 0.1},
+        row("checker", "flynn", 0.4, 0.5, 0.6),
+        row("checker", "efficientnet", 0.6, 0.7, 0.8),
+        row("blind", "flynn", 0.0, 0.05, 0.1),
+        row("blind", "efficientnet", 0.2, 0.3, 0.4),
     ]
     folder = _published_beside(tmp_path, "table1.csv", rows)
     record = {"files": ["table1.csv"], "table1_csv": "table1.csv"}
     lines = published.RENDERERS["spread"](record, folder, REPO)
     assert lines == [
-        "| lowest-highest run's success | FLYNN |",
-        "|---|---|",
-        "| checker | 40 %-60 % |",
-        "| blind | 0 %-10 % |",
+        "| success: mean over runs (lowest-highest run) | FLYNN | EfficientNet |",
+        "|---|---|---|",
+        "| checker | 50 % (40 %-60 %) | 70 % (60 %-80 %) |",
+        "| blind | 5 % (0 %-10 %) | 30 % (20 %-40 %) |",
+        "",
+        "The models' ranges of runs overlap in 1 of 2 conditions (checker): there, one training"
+        " run of each could have put either model first; they are apart in blind.",
     ]
+    # One model alone has nothing to overlap with: the table only.
+    _published_beside(tmp_path, "table1.csv", rows[:1])
+    assert (
+        published.RENDERERS["spread"](record, folder, REPO)[-1] == "| checker | 50 % (40 %-60 %) |"
+    )
     # A Table 1 of one run per model has no spread to show.
     _published_beside(tmp_path, "table1.csv", [{**rows[0], "success_run_min": ""}])
     with pytest.raises(KeyError, match="success_run_min"):

@@ -349,11 +349,7 @@ def _duration(seconds: float) -> str:
 def _default_run(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     """Table 1's successes per condition and model (the ``table1.csv`` published beside the
     record), then the run's wall time, jobs and job-seconds per rule."""
-    import csv
-
-    table = folder / record["table1_csv"]
-    with open(table, newline="") as stream:
-        rows = list(csv.DictReader(stream))
+    rows = _published_csv(record, folder, record["table1_csv"])
     lines = _condition_by_model(
         rows, "successes", lambda row: f"{row['successes']}/{row['episodes']}"
     )
@@ -515,7 +511,8 @@ def _nulls_table(record: Mapping[str, Any], folder: Path, repo: Path) -> list[st
 @renderer("spread")
 def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     """How far one model's training runs differ (the ``table1.csv`` of a run of several training
-    runs per model): per condition and model the lowest and highest run's success."""
+    runs per model): per condition and model the mean over runs and the lowest and highest
+    run's success, then in how many conditions the models' ranges of runs overlap."""
     rows = [
         row
         for row in _published_csv(record, folder, record["table1_csv"])
@@ -523,11 +520,43 @@ def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     ]
     if not rows:
         raise KeyError("success_run_min")
-    return _condition_by_model(
+    table = _condition_by_model(
         rows,
-        "lowest-highest run's success",
-        lambda row: f"{_percent(row['success_run_min'])}-{_percent(row['success_run_max'])}",
+        "success: mean over runs (lowest-highest run)",
+        lambda row: (
+            f"{_percent(row['success_rate'])} ({_percent(row['success_run_min'])}-"
+            f"{_percent(row['success_run_max'])})"
+        ),
     )
+    sentence = _overlap_sentence(rows)
+    return [*table, "", *sentence] if sentence else table
+
+
+def _overlap_sentence(rows: list[dict[str, str]]) -> list[str]:
+    """Whether the models' ranges of runs overlap, condition by condition: where they do, one
+    training run of each could have put either model first."""
+    ranges: dict[str, list[tuple[float, float]]] = {}
+    for row in rows:
+        span = (float(row["success_run_min"]), float(row["success_run_max"]))
+        ranges.setdefault(row["condition"], []).append(span)
+    compared = {condition: spans for condition, spans in ranges.items() if len(spans) > 1}
+    if not compared:
+        return []
+    overlapping = [
+        condition
+        for condition, spans in compared.items()
+        if max(low for low, _ in spans) <= min(high for _, high in spans)
+    ]
+    apart = [condition for condition in compared if condition not in overlapping]
+    line = f"The models' ranges of runs overlap in {len(overlapping)} of {len(compared)} conditions"
+    if overlapping:
+        line += (
+            f" ({', '.join(overlapping)}): there, one training run of each could have put"
+            " either model first"
+        )
+    if apart:
+        line += f"; they are apart in {', '.join(apart)}"
+    return [line + "."]
 
 
 # A rule whose longest job is shorter than this is summed with the other light rules.
