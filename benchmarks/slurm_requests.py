@@ -175,13 +175,23 @@ def main() -> None:
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n")
     if args.publish:
-        publish(args.publish, args.results, args.profile, rows)
+        publish(
+            args.publish, args.results, args.profile, rows, args.configfile, args.workflow_profile
+        )
     sys.exit(1 if problems else 0)
 
 
-def publish(out: Path, results: Path, profile: Path, rows: list[dict]) -> None:
+def publish(
+    out: Path,
+    results: Path,
+    profile: Path,
+    rows: list[dict],
+    configfiles: list[Path],
+    workflow_profile: Path | None,
+) -> None:
     """``rows`` as a reference record of the run in ``results`` (its Table 1 sidecar names the
-    commit and preset) and of the profile's requests at this checkout's commit."""
+    commit and preset) and of the profile's requests at this checkout's commit, with the
+    profiles and config files that dry run used, so that a test can plan them again."""
     sys.path.insert(0, str(REPO / "src"))
     from flynn.provenance import published, read_sidecar
 
@@ -194,11 +204,17 @@ def publish(out: Path, results: Path, profile: Path, rows: list[dict]) -> None:
         preset=table1.get("preset"),
     )
     body = {
-        "profile": profile.resolve().relative_to(REPO).as_posix(),
+        "profile": _relative(profile),
+        "workflow_profile": None if workflow_profile is None else _relative(workflow_profile),
+        "configfiles": [_relative(path) for path in configfiles],
         "requests_commit": checkout["commit"],
         "rows": rows,
     }
     published.write_reference(out, header, body)
+
+
+def _relative(path: Path) -> str:
+    return path.resolve().relative_to(REPO).as_posix()
 
 
 if __name__ == "__main__":

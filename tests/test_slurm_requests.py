@@ -127,3 +127,28 @@ def test_training_requests_cover_the_measured_paper_size_peaks(paper_size_run):
         assert request >= measured["peak_rss_mb"], model
         # The estimate is a fit to the measurements, not a bound pulled from the air.
         assert abs(estimate - measured["peak_rss_mb"]) <= 0.25 * measured["peak_rss_mb"], model
+
+
+def test_the_published_requests_are_what_todays_profile_asks(slurm_requests):
+    """docs/clusters.md's table is made from a record: a change to a profile or to a rule's
+    resources that the record does not carry is caught here, not read as current."""
+    import json
+
+    record = json.loads((REPO / "docs/reference/benchmarks/slurm-requests.json").read_text())
+    workflow_profile = record["workflow_profile"]
+    planned = slurm_requests.planned_requests(
+        REPO / record["profile"],
+        [REPO / path for path in record["configfiles"]],
+        workflow_profile=None if workflow_profile is None else REPO / workflow_profile,
+    )
+    fields = ("mem_mb", "runtime_min", "cpus", "gpu")
+    published = {
+        row["rule"]: {field: row[field] for field in fields}
+        for row in record["rows"]
+        if "jobs" in row
+    }
+    today = {rule: {field: planned[rule][field] for field in fields} for rule in published}
+    assert published == today, (
+        "docs/reference/benchmarks/slurm-requests.json is stale: rerun "
+        "benchmarks/slurm_requests.py --results results --publish on a default run"
+    )

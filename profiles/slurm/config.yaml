@@ -1,7 +1,7 @@
 # Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm, pinned in
 # environment.lock), with requests sized for the default preset from what its jobs used
-# (Snakemake's benchmarks of a default run; benchmarks/slurm_requests.py checks them, ratios
-# in the README):
+# (Snakemake's benchmarks of a default run; benchmarks/slurm_requests.py checks them, the
+# published peaks and ratios are in docs/clusters.md):
 #   .venv/bin/snakemake --profile profiles/slurm
 # The paper preset adds its own requests (GPUs for training, full-size memory):
 #   .venv/bin/snakemake --profile profiles/slurm --workflow-profile profiles/slurm-paper \
@@ -19,9 +19,9 @@ default-resources:
   mem_mb: 2000
   cpus_per_task: 1
 set-resources:
-  # Measured peaks on the default preset: 1.4-1.5 GB (rollouts, PCA), 4.5 GB (training,
-  # EfficientNet); the longest training job 4 min on one thread
-  # (234-244 s over two default runs; 35 min is 9x, inside the check's 10x with room for noise).
+  # Rollouts and PCA peak near 1.3 GB, training (EfficientNet) near 4.2 GB, the longest
+  # training job about 4 min on one thread: 35 min stays inside the check's 10x with room for
+  # noise (the measured values: docs/clusters.md).
   collect_dagger:
     mem_mb: 3000
   evaluate_policy:
