@@ -176,7 +176,7 @@ def test_a_folder_holds_one_presets_files_and_a_run_of_another_is_refused(tmp_pa
     variants.stamp_folder(results, {"preset": "spread", "run": "spread"}, [tiny, spread])
     with pytest.raises(FlynnError, match="preset tiny \\+ spread"):
         variants.check_folder(results, {"preset": "spread"}, [spread])
-    assert variants.folder_configfiles(results) == [tiny, spread]
+    assert json.loads(variants.folder_stamp(results).read_text())["configfiles"] == [tiny, spread]
 
 
 def test_the_rebuild_hint_carries_the_runs_own_configfile_options(tmp_path):

@@ -157,8 +157,8 @@ def _run_options(path: Path) -> str | None:
         if not stamp.is_file():
             continue
         try:
-            record = json.loads(stamp.read_text())
-        except (OSError, ValueError):
+            record = read_json(stamp)
+        except (OSError, ValueError, InputError):
             return None
         options = ""
         if record.get("configfiles"):

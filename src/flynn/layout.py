@@ -30,6 +30,8 @@ from flynn.io import CONNECTOME_FILES
 RESULTS = "results"
 # Which configuration a results folder's files belong to (flynn.variants.check_folder).
 FOLDER_STAMP = "provenance/run.json"
+# The run's manifest: every file of its DAG with its sidecar (flynn.provenance.build_manifest).
+MANIFEST = "provenance/manifest.json"
 
 # The parts of a DAgger iteration's training job (train_dagger's outputs).
 ITERATION_FILES = ("checkpoint.pt", "train_log.parquet", "validation.json")

@@ -420,7 +420,7 @@ class RunPlan:
             *(layout.wiring_file(self.wiring_root(w), w, "stats.json") for w in roster.wirings()),
             *self.final_checkpoints(),
             *self.results_targets(),
-            layout.table(self.results, "provenance/manifest.json"),
+            layout.table(self.results, layout.MANIFEST),
             layout.table(self.results, "ro-crate-metadata.json"),
         ]
 

@@ -72,14 +72,10 @@ def results_folder(run: str) -> str:
     return f"{DEFAULT_RESULTS}/{RUNS_FOLDER}/{run}"
 
 
-# Which configuration a results folder's files belong to: written when a run starts executing
-# in it, read before the next run's DAG is built.
-FOLDER_STAMP = layout.FOLDER_STAMP
-
-
 def folder_stamp(results: str | Path) -> Path:
-    """Where a results folder records the preset its files were made by."""
-    return Path(results) / FOLDER_STAMP
+    """Where a results folder records the preset its files were made by: written when a run
+    starts executing in it, read before the next run's DAG is built."""
+    return Path(results) / layout.FOLDER_STAMP
 
 
 def preset_chain(config: Mapping[str, Any], configfiles: Iterable[str | Path] = ()) -> list[str]:
@@ -148,15 +144,6 @@ def stamp_folder(
             "configfiles": configfiles,
         },
     )
-
-
-def folder_configfiles(results: str | Path) -> list[str]:
-    """The ``--configfile`` options of the run that last started in ``results`` ([] where no
-    run recorded them)."""
-    try:
-        return list(read_json(folder_stamp(results)).get("configfiles") or [])
-    except (OSError, ValueError):
-        return []
 
 
 def current_code() -> dict[str, str | None]:

@@ -385,8 +385,9 @@ def changed_input_lines(results: str | Path, shown: int = 3) -> list[str]:
     changed since their sidecars, as the lines said once at a run's end ([] when none, or
     when the run made no manifest)."""
     from flynn.errors import FlynnError
+    from flynn.layout import MANIFEST
 
-    manifest = Path(results) / "provenance" / "manifest.json"
+    manifest = Path(results) / MANIFEST
     if not manifest.is_file():  # a run of other targets, or one that failed before it
         return []
     try:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from flynn import layout
 from flynn.errors import FlynnError
 from flynn.io import read_json, sha256_file, write_json
 from flynn.numerics import differences
@@ -32,7 +33,7 @@ from flynn.provenance import SIDECAR_SUFFIX, build_manifest
 REFERENCE_VERSION = 1
 # Records about the run rather than results of it: the manifest and the RO-Crate gather every
 # sidecar with its run's own times, and each file they list is compared by itself.
-NOT_COMPARED = ("provenance/manifest.json", "ro-crate-metadata.json")
+NOT_COMPARED = (layout.MANIFEST, "ro-crate-metadata.json")
 # What a record says about the code that ran, compared field by field.
 # The commit is stamped into figures and Table 1's caption, so it alone can change their bytes.
 CODE_FIELDS = ("src_flynn_sha256", "environment_lock_sha256", "packages", "python", "git")

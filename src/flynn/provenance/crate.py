@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote, unquote
 
+from flynn import layout
 from flynn.errors import FlynnError
 from flynn.io import read_json, write_json
 from flynn.provenance import SIDECAR_SUFFIX, build_manifest, code_root, sidecar_path
@@ -50,7 +51,7 @@ SNAKEMAKE_LANGUAGE = "https://w3id.org/workflowhub/workflow-ro-crate#snakemake"
 SNAKEMAKE_ENGINE = "https://snakemake.github.io/"
 LICENSE = "https://spdx.org/licenses/MIT"
 CITATION_FILE = "CITATION.cff"
-MANIFEST = "provenance/manifest.json"
+MANIFEST = layout.MANIFEST
 COMPLETED = "http://schema.org/CompletedActionStatus"
 # Media types by file ending, longest first; fixed here, not read from the system's table,
 # so the crate is the same on every machine.
