@@ -7,6 +7,10 @@ then the very same job scripts (Snakemake's, kept with --skip-script-cleanup) ru
 qemu-user emulating an Intel Haswell: another vendor, no VAES or VPCLMULQDQ, and exact
 results from the approximate reciprocal instructions that real CPUs round each their own way.
 What the libraries detect changes with it (the sidecars' numerical environment says so).
+A mode's emulated jobs run one after the other in one emulated Python: importing torch alone
+takes about a minute under qemu, and a job's own work (seeded from its configuration, torch
+set up by its own run_rule) does not depend on what ran before it in the process; leftover
+state could only make the bytes differ, never make them agree.
 """
 
 from __future__ import annotations
@@ -85,6 +89,14 @@ SCRIPTS = {
 }
 
 
+# Runs each script named on the command line, in order, as Python runs a script.
+RUN_SCRIPTS = """
+import runpy, sys
+for script in sys.argv[1:]:
+    runpy.run_path(script, run_name="__main__")
+"""
+
+
 def _overlay(workdir: Path, mode: str) -> Path:
     overlay = workdir / "mode.yaml"
     overlay.write_text(
@@ -98,10 +110,14 @@ def _overlay(workdir: Path, mode: str) -> Path:
                 # 3 x 4 chunks took MobileNet's job past 15 minutes on a Zen 2 EPYC host.
                 # The first iteration's policy is the one evaluated: the jobs emulated are the
                 # same, and the native runs skip a collection and a training job per model.
+                # A CNN chunk of 4 + 8 steps rather than 32 + 40 still runs the burn-in's
+                # no-grad pass and the unroll's backward; alone on a Zen 3 EPYC host, MobileNet's
+                # emulated job took 251 s at 32 + 40 (about 70 s of it imports), its own work
+                # 37 s at 4 + 8.
                 "dagger": {
                     "iterations": 1,
                     "unequal_budgets": True,
-                    "vision": {"train_steps": 1, "batch_chunks": 1},
+                    "vision": {"train_steps": 1, "batch_chunks": 1, "burn_in": 4, "unroll": 8},
                 },
             }
         )
@@ -114,7 +130,9 @@ def _wait_all(processes: dict[str, tuple[subprocess.Popen, Path]]) -> None:
     process could fill and block) names a failure."""
     try:
         for name, (process, errors) in processes.items():
-            process.wait(timeout=900)
+            # A guard against a hung job only: the portable mode's three emulated jobs, one
+            # after another beside the other tests, take several minutes.
+            process.wait(timeout=2400)
             assert process.returncode == 0, f"{name}: {errors.read_text()[-3000:]}"
     finally:
         for process, _ in processes.values():
@@ -145,7 +163,7 @@ def _native_then_emulated(workdirs: dict[str, Path]) -> dict[str, dict[str, tupl
     """Per mode (a folder each), run the jobs making EMULATED[mode] natively through Snakemake,
     then the very same job scripts under qemu; per mode and output, (native, emulated)
     snapshots. Both modes' runs go side by side: every job is one thread, and under qemu each
-    takes minutes."""
+    takes minutes (a mode's emulated jobs share one process)."""
     assert QEMU is not None, "FLYNN_REQUIRE_QEMU is set but qemu-x86_64 is not installed"
     natives = {}
     for mode, workdir in workdirs.items():
@@ -169,12 +187,11 @@ def _native_then_emulated(workdirs: dict[str, Path]) -> dict[str, dict[str, tupl
         }
         numerics.apply(mode, environment)
         environment.update(MUJOCO_GL="egl", **dict.fromkeys(numerics.THREAD_VARIABLES, "1"))
-        for k, output in enumerate(EMULATED[mode]):
-            script = _job_script(workdir, *SCRIPTS[output])
-            command = [QEMU, "-cpu", HASWELL, sys.executable, str(script)]
-            emulated[f"{mode} {output} under qemu"] = _start(
-                command, workdir, f"emulated{k}", env=environment
-            )
+        scripts = [str(_job_script(workdir, *SCRIPTS[output])) for output in EMULATED[mode]]
+        command = [QEMU, "-cpu", HASWELL, sys.executable, "-c", RUN_SCRIPTS, *scripts]
+        emulated[f"{mode} mode's {len(scripts)} job(s) under qemu"] = _start(
+            command, workdir, "emulated", env=environment
+        )
     _wait_all(emulated)
     return {
         mode: {
