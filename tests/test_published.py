@@ -336,6 +336,38 @@ def test_the_spread_is_each_cells_mean_lowest_and_highest_run_and_where_models_o
         "The models' ranges of runs overlap in 1 of 2 conditions (checker): there, one training"
         " run of each could have put either model first; they are apart in blind.",
     ]
+
+    # With the pooled test's columns, the sentence says where the runs together tell the
+    # models apart, and which one is ahead; FLYNN's own rows carry no test.
+    def with_tests(blind: tuple[str, str, str]) -> list[str]:
+        tested = {
+            "checker": {"mcnemar_p_holm": "0.3", "differs": "False"},
+            "blind": dict(zip(("differs", "only_flynn", "only_model"), blind, strict=True)),
+        }
+        for entry in rows:
+            test = tested[entry["condition"]] if entry["model"] == "efficientnet" else {}
+            entry.update(
+                mcnemar_p_holm=test.get("mcnemar_p_holm", "0.0123" if test else ""),
+                differs=test.get("differs", "False"),
+                only_flynn=test.get("only_flynn", "4"),
+                only_model=test.get("only_model", "9"),
+            )
+        _published_beside(tmp_path, "table1.csv", rows)
+        return published.RENDERERS["spread"](record, folder, REPO)
+
+    assert with_tests(("True", "1", "12"))[-1].endswith(
+        "they are apart in blind. Over all the runs' paired episodes (McNemar's test, episodes"
+        " as clusters, Holm's correction over the table), these differ from FLYNN:"
+        " EfficientNet in blind (p = 0.0123, EfficientNet ahead); no other difference is"
+        " significant."
+    )
+    assert "(p = 0.0123, FLYNN ahead)" in with_tests(("True", "12", "1"))[-1]
+    assert with_tests(("False", "1", "12"))[-1].endswith(
+        "no model's success differs significantly from FLYNN's."
+    )
+    for entry in rows:
+        for column in ("mcnemar_p_holm", "differs", "only_flynn", "only_model"):
+            del entry[column]
     # One model alone has nothing to overlap with: the table only.
     _published_beside(tmp_path, "table1.csv", rows[:1])
     assert (

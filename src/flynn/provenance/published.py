@@ -282,9 +282,7 @@ def _minutes(seconds: float | None) -> str:
 
 @renderer("learning-curves")
 def _learning_curves(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
-    from flynn import roster
-
-    labels = {model.name: model.label for model in roster.ROSTER}
+    labels = _model_labels()
     summaries = record["summaries"]
     models = list(summaries[0]["models"])
     points = record["parity_points"]
@@ -323,9 +321,7 @@ def _budget_choice(record: Mapping[str, Any], folder: Path, repo: Path) -> list[
 
 
 def _choice_sentence(record: Mapping[str, Any]) -> str:
-    from flynn import roster
-
-    labels = {model.name: model.label for model in roster.ROSTER}
+    labels = _model_labels()
     points, limit = record["parity_points"], record["wall_limit_minutes"]
     choice = record["choice"]
     if choice is None:
@@ -356,14 +352,19 @@ def _default_run(record: Mapping[str, Any], folder: Path, repo: Path) -> list[st
     return [*lines, "", _run_time_line(record[record.get("part", "run")])]
 
 
+def _model_labels() -> dict[str, str]:
+    """The roster's label of each model name (FLYNN, EfficientNet, ...)."""
+    from flynn import roster
+
+    return {model.name: model.label for model in roster.ROSTER}
+
+
 def _condition_by_model(
     rows: list[dict[str, str]], corner: str, text: Callable[[dict[str, str]], str]
 ) -> list[str]:
     """Table 1's rows as a table of conditions (rows) by models (columns, by their labels),
     each cell ``text(row)``, "-" where a model has no row."""
-    from flynn import roster
-
-    labels = {model.name: model.label for model in roster.ROSTER}
+    labels = _model_labels()
     models = list(dict.fromkeys(row["model"] for row in rows))
     conditions = list(dict.fromkeys(row["condition"] for row in rows))
     cell = {(row["condition"], row["model"]): row for row in rows}
@@ -430,11 +431,9 @@ def _nulls_estimate(record: Mapping[str, Any], folder: Path, repo: Path) -> list
 def _job_seconds(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
     """A run's job-seconds per rule and model (Snakemake's benchmark files), the rules of no
     model summed in one row, and the cores the run kept busy."""
-    from flynn import roster
-
     run = record[record.get("part", "run")]
     per_model = run["job_seconds_per_model"]
-    labels = {model.name: model.label for model in roster.ROSTER}
+    labels = _model_labels()
     models = list(dict.fromkeys(m for rule in per_model.values() for m in rule))
     rows = []
     of_no_model = 0.0
@@ -528,8 +527,8 @@ def _spread(record: Mapping[str, Any], folder: Path, repo: Path) -> list[str]:
             f"{_percent(row['success_run_max'])})"
         ),
     )
-    sentence = _overlap_sentence(rows)
-    return [*table, "", *sentence] if sentence else table
+    sentences = [*_overlap_sentence(rows), *_paired_test_sentence(rows)]
+    return [*table, "", " ".join(sentences)] if sentences else table
 
 
 def _overlap_sentence(rows: list[dict[str, str]]) -> list[str]:
@@ -559,6 +558,33 @@ def _overlap_sentence(rows: list[dict[str, str]]) -> list[str]:
     return [line + "."]
 
 
+def _paired_test_sentence(rows: list[dict[str, str]]) -> list[str]:
+    """Where McNemar's test over every run's paired episodes (Holm-corrected across the table,
+    the ``differs`` column) finds a model apart from FLYNN, and which one succeeds more: the
+    ranges' overlap says what one run could show, this what all the runs together do."""
+    tested = [row for row in rows if row.get("mcnemar_p_holm")]
+    if not tested:
+        return []
+    labels = _model_labels()
+    apart = []
+    for row in tested:
+        if row["differs"] != "True":
+            continue
+        label = labels.get(row["model"], row["model"])
+        ahead = "FLYNN" if int(row["only_flynn"]) > int(row["only_model"]) else label
+        p_holm = float(row["mcnemar_p_holm"])
+        apart.append(f"{label} in {row['condition']} (p = {p_holm:.3g}, {ahead} ahead)")
+    line = (
+        "Over all the runs' paired episodes (McNemar's test, episodes as clusters, Holm's "
+        "correction over the table), "
+    )
+    if not apart:
+        return [line + "no model's success differs significantly from FLYNN's."]
+    return [
+        line + f"these differ from FLYNN: {'; '.join(apart)}; no other difference is significant."
+    ]
+
+
 # A rule whose longest job is shorter than this is summed with the other light rules.
 LIGHT_JOB_S = 15.0
 
@@ -573,8 +599,6 @@ def _paper_size_rules(record: Mapping[str, Any], folder: Path, repo: Path) -> li
     longest job, all jobs' seconds, seconds per unit of work and bytes written; the rules of no
     job of :data:`LIGHT_JOB_S` seconds or more summed in one row; then each model's training
     step and peak."""
-    from flynn import roster
-
     header = record["reference"]
     per_rule = record["per_rule"]
     heavy = {rule: row for rule, row in per_rule.items() if row["longest_s"] >= LIGHT_JOB_S}
@@ -607,7 +631,7 @@ def _paper_size_rules(record: Mapping[str, Any], folder: Path, repo: Path) -> li
     table = _table(
         ["rule", "jobs", "peak RSS", "longest job", "all jobs", "per unit", "written"], rows
     )
-    labels = {model.name: model.label for model in roster.ROSTER}
+    labels = _model_labels()
     training = per_rule["train_dagger"]["per_model"]
     steps = "; ".join(
         f"{labels.get(model, model)} {row['seconds_per_unit']:,.0f} s, "
