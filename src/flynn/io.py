@@ -72,14 +72,20 @@ def human_bytes(count: float) -> str:
     raise AssertionError("unreachable")
 
 
+def free_bytes(folder: str | Path) -> int | None:
+    """The bytes free to this user on ``folder``'s disk (None where it cannot be asked)."""
+    try:
+        return shutil.disk_usage(folder).free
+    except OSError:
+        return None
+
+
 def no_space_error(target: str | Path) -> OutputError:
     """The one line for ``target`` not written on a full disk, with the space left there."""
     folder = Path(target).parent
-    try:
-        free = human_bytes(shutil.disk_usage(folder).free)
-    except OSError:
-        free = "unknown"
-    return OutputError(f"{target}: not written, no space left on device ({free} free in {folder})")
+    free = free_bytes(folder)
+    shown = "unknown" if free is None else human_bytes(free)
+    return OutputError(f"{target}: not written, no space left on device ({shown} free in {folder})")
 
 
 @contextlib.contextmanager

@@ -5,7 +5,7 @@ rule collect_provenance:
     input:
         planned(PLAN.results_targets),
     output:
-        flynn.layout.table(RESULTS, "provenance/manifest.json"),
+        flynn.layout.table(RESULTS, flynn.layout.MANIFEST),
     log:
         log_path("collect_provenance"),
     benchmark:
@@ -21,7 +21,7 @@ rule collect_provenance:
 # The run as a Provenance Run Crate (flynn.provenance.crate), from the same sidecars as the manifest.
 rule write_crate:
     input:
-        flynn.layout.table(RESULTS, "provenance/manifest.json"),
+        flynn.layout.table(RESULTS, flynn.layout.MANIFEST),
     output:
         flynn.layout.table(RESULTS, "ro-crate-metadata.json"),
     log:

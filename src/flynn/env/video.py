@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -110,24 +109,17 @@ def frames_readable(film: Path) -> int:
         capture.release()
 
 
-def _disk_full(folder: Path) -> bool:
-    try:
-        return shutil.disk_usage(folder).free == 0
-    except OSError:
-        return False
-
-
 def _check_whole(written: Path, path: Path, expected: int, at_most: bool = False) -> None:
     """An OutputError naming ``path`` unless ``written`` reads back with ``expected`` frames
     (``at_most``: between one and ``expected``); the disk's free space in the message where it
     ran out."""
     from flynn.errors import OutputError
-    from flynn.io import no_space_error
+    from flynn.io import free_bytes, no_space_error
 
     readable = frames_readable(written)
     if readable == expected or (at_most and 0 < readable <= expected):
         return
-    if _disk_full(path.parent) or not written.is_file() or written.stat().st_size == 0:
+    if free_bytes(path.parent) == 0 or not written.is_file() or written.stat().st_size == 0:
         raise no_space_error(path)
     raise OutputError(
         f"{path}: not written whole ({readable} of {expected} frames read back from what the "
